@@ -1,0 +1,173 @@
+"""Reading and writing NGSIM trajectory files.
+
+Two layouts are read, both in feet and at 10 Hz:
+
+* the raw 18-column whitespace layout of the ``trajectories-*.txt`` files (US-101, I-80), one file per
+  recording, rows in blocks per vehicle in time order;
+* the data portal's CSV ("Next Generation Simulation Vehicle Trajectories") with a header row of 25
+  columns ending in ``Location``. One file may hold several locations and recording periods; a recording
+  is a (Location, start time) pair, the start time being ``Global_Time - 100 ms * Frame_ID``.
+
+Errors name the file and line. Nothing is dropped: a row that cannot be read is an error.
+"""
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import numpy as np
+
+from .tracks import Tracks
+
+FEET = 0.3048
+NGSIM_HZ = 10.0
+
+RAW_COLUMNS = ("Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "Local_X", "Local_Y", "Global_X",
+               "Global_Y", "v_Length", "v_Width", "v_Class", "v_Vel", "v_Acc", "Lane_ID", "Preceding",
+               "Following", "Space_Headway", "Time_Headway")
+PORTAL_COLUMNS = ("Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "Local_X", "Local_Y", "Global_X",
+                  "Global_Y", "v_length", "v_Width", "v_Class", "v_Vel", "v_Acc", "Lane_ID", "O_Zone",
+                  "D_Zone", "Int_ID", "Section_ID", "Direction", "Movement", "Preceding", "Following",
+                  "Space_Headway", "Time_Headway", "Location")
+#: The columns the loader uses; each must be finite on every row.
+USED_COLUMNS = ("Vehicle_ID", "Frame_ID", "Global_Time", "Local_X", "Local_Y", "Lane_ID")
+
+
+class NGSIMFormatError(ValueError):
+    """A file that is not valid NGSIM data; the message names the file and line."""
+
+
+def read_ngsim(path: str | Path) -> list[Tracks]:
+    """Read one NGSIM file of either layout into one :class:`Tracks` per recording (metres, 10 Hz)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError as err:
+        raise NGSIMFormatError(f"{path}: not a text file ({err})") from None
+    lines = text.splitlines()
+    first = next((i for i, line in enumerate(lines) if line.strip()), None)
+    if first is None:
+        raise NGSIMFormatError(f"{path}: the file is empty")
+    head = lines[first]
+    if "vehicle_id" in head.lower():
+        return _read_portal_csv(path, lines, first)
+    if len(head.split()) == len(RAW_COLUMNS):
+        return [_read_raw_txt(path, lines)]
+    raise NGSIMFormatError(
+        f"{path}:{first + 1}: unknown layout: expected {len(RAW_COLUMNS)} whitespace-separated numbers "
+        f"(raw NGSIM .txt) or a header row naming {len(PORTAL_COLUMNS)} columns (data portal CSV), "
+        f"got {head[:80]!r}")
+
+
+def _parse_numeric(path: Path, rows: list[list[str]], line_numbers: np.ndarray, names: tuple[str, ...]):
+    """Parse string rows into a float64 table; a bad row is an error naming its line and column."""
+    width = len(names)
+    for row, lineno in zip(rows, line_numbers):
+        if len(row) != width:
+            raise NGSIMFormatError(f"{path}:{lineno}: expected {width} columns, found {len(row)}")
+    try:
+        table = np.array(rows, dtype=np.float64).reshape(len(rows), width)
+    except ValueError:
+        for row, lineno in zip(rows, line_numbers):
+            for name, value in zip(names, row):
+                try:
+                    float(value)
+                except ValueError:
+                    raise NGSIMFormatError(f"{path}:{lineno}: column {name}: {value!r} is not a number") from None
+        raise
+    return table
+
+
+def _check_finite(path: Path, table: np.ndarray, names: tuple[str, ...], line_numbers: np.ndarray):
+    bad = ~np.isfinite(table)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise NGSIMFormatError(f"{path}:{line_numbers[row]}: column {names[col]} is {table[row, col]} "
+                               f"({int(bad.sum())} non-finite value(s) in the file)")
+
+
+def _check_rows(path: Path, vehicle: np.ndarray, frame: np.ndarray, lines: np.ndarray, ordered: bool):
+    """Duplicated (vehicle, frame) pairs are errors; with ``ordered`` so are frames going backwards."""
+    if ordered:
+        same = vehicle[1:] == vehicle[:-1]
+        back = np.flatnonzero(same & (frame[1:] <= frame[:-1]))
+        if len(back):
+            i = back[0]
+            kind = "duplicated" if frame[i + 1] == frame[i] else "negative frame gap:"
+            raise NGSIMFormatError(f"{path}:{lines[i + 1]}: {kind} Frame_ID {int(frame[i + 1])} of vehicle "
+                                   f"{int(vehicle[i + 1])} follows Frame_ID {int(frame[i])} (line {lines[i]})")
+    order = np.lexsort((frame, vehicle))
+    v, f = vehicle[order], frame[order]
+    dup = np.flatnonzero((v[1:] == v[:-1]) & (f[1:] == f[:-1]))
+    if len(dup):
+        a, b = sorted((lines[order[dup[0]]], lines[order[dup[0] + 1]]))
+        raise NGSIMFormatError(f"{path}:{b}: duplicated (Vehicle_ID {int(v[dup[0]])}, Frame_ID "
+                               f"{int(f[dup[0]])}), first seen on line {a}")
+
+
+def _tracks(name: str, path: Path, table: np.ndarray, names: tuple[str, ...], lines: np.ndarray) -> Tracks:
+    col = {n.lower(): table[:, i] for i, n in enumerate(names)}
+    return Tracks(name=name, vehicle_id=col["vehicle_id"].astype(np.int64), frame=col["frame_id"].astype(np.int64),
+                  x=col["local_x"] * FEET, y=col["local_y"] * FEET, lane=col["lane_id"].astype(np.int64),
+                  hz=NGSIM_HZ, source=str(path), line=lines)
+
+
+def _read_raw_txt(path: Path, lines: list[str]) -> Tracks:
+    numbers = np.array([i + 1 for i, line in enumerate(lines) if line.strip()])
+    rows = [lines[i - 1].split() for i in numbers]
+    table = _parse_numeric(path, rows, numbers, RAW_COLUMNS)
+    used = [RAW_COLUMNS.index(c) for c in USED_COLUMNS]
+    _check_finite(path, table[:, used], USED_COLUMNS, numbers)
+    _check_rows(path, table[:, 0], table[:, 1], numbers, ordered=True)
+    return _tracks(path.stem, path, table, RAW_COLUMNS, numbers)
+
+
+def _read_portal_csv(path: Path, lines: list[str], header_index: int) -> list[Tracks]:
+    reader = csv.reader(io.StringIO("\n".join(lines[header_index:])))
+    header = [h.strip() for h in next(reader)]
+    known = {c.lower(): c for c in PORTAL_COLUMNS}
+    unknown = [h for h in header if h.lower() not in known]
+    if unknown:
+        raise NGSIMFormatError(f"{path}:{header_index + 1}: unknown column(s) {unknown}; the portal layout "
+                               f"has {list(PORTAL_COLUMNS)}")
+    missing = [c for c in USED_COLUMNS + ("Location",) if c.lower() not in {h.lower() for h in header}]
+    if missing:
+        raise NGSIMFormatError(f"{path}:{header_index + 1}: missing column(s) {missing}")
+    rows = [row for row in reader]
+    numbers = np.arange(header_index + 2, header_index + 2 + len(rows))
+    keep = np.array([bool(row) and any(v.strip() for v in row) for row in rows], dtype=bool)
+    rows, numbers = [row for row, k in zip(rows, keep) if k], numbers[keep]
+    if not rows:
+        raise NGSIMFormatError(f"{path}: the header is not followed by any data row")
+    index = [[h.lower() for h in header].index(c.lower()) for c in USED_COLUMNS]
+    for row, lineno in zip(rows, numbers):
+        if len(row) != len(header):
+            raise NGSIMFormatError(f"{path}:{lineno}: expected {len(header)} columns, found {len(row)}")
+    table = _parse_numeric(path, [[row[i] for i in index] for row in rows], numbers, USED_COLUMNS)
+    _check_finite(path, table, USED_COLUMNS, numbers)
+    location = np.array([row[[h.lower() for h in header].index("location")].strip() for row in rows])
+    start = np.round(table[:, 2] - 100.0 * table[:, 1]).astype(np.int64)  # Global_Time (ms) - 100 ms * frame
+    recordings = []
+    for loc, t_start in sorted(set(zip(location.tolist(), start.tolist()))):
+        sel = (location == loc) & (start == t_start)
+        _check_rows(path, table[sel, 0], table[sel, 1], numbers[sel], ordered=False)
+        recordings.append(_tracks(f"{loc}-{t_start}", path, table[sel], USED_COLUMNS, numbers[sel]))
+    return recordings
+
+
+def write_ngsim_raw(path: str | Path, columns: dict[str, np.ndarray]):
+    """Write rows in the raw 18-column NGSIM layout (feet). ``columns`` maps names of
+    :data:`RAW_COLUMNS` to arrays in SI units (m, m/s, m/s^2, s); missing columns are written as 0."""
+    n = len(columns["Vehicle_ID"])
+    unknown = set(columns) - set(RAW_COLUMNS)
+    if unknown:
+        raise KeyError(f"unknown NGSIM column(s) {sorted(unknown)}")
+    lengths = {"Local_X", "Local_Y", "Global_X", "Global_Y", "v_Length", "v_Width", "v_Vel", "v_Acc",
+               "Space_Headway"}
+    table = np.zeros((n, len(RAW_COLUMNS)))
+    for i, name in enumerate(RAW_COLUMNS):
+        if name in columns:
+            table[:, i] = np.asarray(columns[name], dtype=np.float64) / (FEET if name in lengths else 1.0)
+    fmt = ["%d"] * 4 + ["%.3f"] * 4 + ["%.1f"] * 2 + ["%d"] + ["%.2f"] * 2 + ["%d"] * 3 + ["%.2f"] * 2
+    np.savetxt(path, table, fmt=fmt, delimiter=" ")

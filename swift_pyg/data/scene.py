@@ -1,0 +1,178 @@
+"""The scene: one moment t0 of traffic as plain numpy arrays, and its conversion to a PyG ``Data``.
+
+A scene holds N agents with a history of H steps ending at t0 (inclusive) and a future of T steps after
+t0, sampled every ``dt`` seconds. Missing steps are masked, never invented: masked entries are stored as
+zeros. Every agent is observed at t0 (the step that defines the scene), so ``pos`` is always known.
+Fields and shapes follow the data contract of DESIGN.md.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from torch_geometric.data import Data
+
+from .frame import compose_frame, heading_at_t0, move_to_frame, to_world
+
+#: Names of the per-step history features; datasets may append more after these four.
+BASE_FEATURES = ("x", "y", "vx", "vy")
+
+
+class SceneError(ValueError):
+    """A scene that breaks the data contract; the message names the scene and the field."""
+
+
+@dataclass
+class Scene:
+    """One scene of N agents (see the module docstring).
+
+    Args:
+        x: ``[N, H, F]`` history features, the first four being x, y, vx, vy (m, m/s).
+        x_mask: ``[N, H]`` observed history steps; ``x_mask[:, -1]`` (t0) must be all true.
+        agent_ids: ``[N]`` integer ids of the agents in their source data.
+        target_mask: ``[N]`` agents whose prediction is scored (at least one).
+        y: ``[N, T, 2]`` future positions, or ``None`` at inference time.
+        y_mask: ``[N, T]`` valid future steps (required with ``y``).
+        lane_pos, lane_mask: ``[L, P, 2]`` / ``[L, P]`` optional lane centerlines.
+        dataset, location, scene_id: where the scene comes from.
+        t0: time of the scene's last history step in the source recording (s).
+        dt: sampling interval (s).
+        origin, theta: the scene frame: world = R(theta) @ local + origin. Zero for a world-frame scene.
+        feature_names: names of the F history features.
+    """
+
+    x: np.ndarray
+    x_mask: np.ndarray
+    agent_ids: np.ndarray
+    target_mask: np.ndarray
+    y: np.ndarray | None = None
+    y_mask: np.ndarray | None = None
+    lane_pos: np.ndarray | None = None
+    lane_mask: np.ndarray | None = None
+    dataset: str = ""
+    location: str = ""
+    scene_id: str = ""
+    t0: float = 0.0
+    dt: float = 0.2
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    theta: float = 0.0
+    feature_names: tuple[str, ...] = BASE_FEATURES
+
+    def __post_init__(self):
+        self.validate()
+
+    @property
+    def num_agents(self) -> int:
+        return int(self.x.shape[0])
+
+    @property
+    def pos(self) -> np.ndarray:
+        """``[N, 2]`` positions at t0."""
+        return self.x[:, -1, :2]
+
+    def _fail(self, name: str, problem: str):
+        raise SceneError(f"scene {self.scene_id!r} ({self.dataset or 'no dataset'}): field {name!r} {problem}")
+
+    def _check_finite(self, name: str, value: np.ndarray):
+        bad = ~np.isfinite(value)
+        if bad.any():
+            index = tuple(int(i) for i in np.argwhere(bad)[0])
+            self._fail(name, f"holds {bad.sum()} non-finite value(s), the first at index {index}")
+
+    def validate(self):
+        """Check shapes, dtypes, masks and finiteness; raise :class:`SceneError` naming the field."""
+        if self.x.ndim != 3 or self.x.shape[2] < 4:
+            self._fail("x", f"must be [N, H, F>=4], got shape {self.x.shape}")
+        n, h, f = self.x.shape
+        if n == 0:
+            self._fail("x", "is empty: a scene needs at least one agent")
+        if len(self.feature_names) != f:
+            self._fail("feature_names", f"names {len(self.feature_names)} features but x has {f}")
+        expected = {"x_mask": (n, h), "agent_ids": (n,), "target_mask": (n,), "origin": (2,)}
+        if self.y is not None:
+            expected.update(y=(n, self.y.shape[1], 2), y_mask=(n, self.y.shape[1]))
+        elif self.y_mask is not None:
+            self._fail("y_mask", "is given without y")
+        if (self.lane_pos is None) != (self.lane_mask is None):
+            self._fail("lane_mask", "and lane_pos must be given together")
+        if self.lane_pos is not None:
+            expected.update(lane_pos=(*self.lane_pos.shape[:2], 2), lane_mask=self.lane_pos.shape[:2])
+        for name, shape in expected.items():
+            value = getattr(self, name)
+            if value is None or tuple(value.shape) != shape:
+                self._fail(name, f"must have shape {shape}, got {None if value is None else value.shape}")
+        for name in ("x_mask", "target_mask", "y_mask", "lane_mask"):
+            value = getattr(self, name)
+            if value is not None and value.dtype != np.bool_:
+                self._fail(name, f"must be bool, got {value.dtype}")
+        for name in ("x", "y", "lane_pos", "origin"):
+            if getattr(self, name) is not None:
+                self._check_finite(name, getattr(self, name))
+        if not np.isfinite(self.theta):
+            self._fail("theta", "is not finite")
+        if not self.x_mask[:, -1].all():
+            self._fail("x_mask", f"is false at t0 for agent(s) {self.agent_ids[~self.x_mask[:, -1]].tolist()}")
+        if not self.target_mask.any():
+            self._fail("target_mask", "selects no agent")
+        if len(np.unique(self.agent_ids)) != n:
+            self._fail("agent_ids", "holds duplicates")
+        if not self.dt > 0:
+            self._fail("dt", f"must be positive, got {self.dt}")
+
+    def to_agent_frame(self, agent: int | None = None, default_heading: float = 0.0) -> "Scene":
+        """This scene in the frame of ``agent`` (default: the first target) at t0.
+
+        The new frame is centred on the agent's position at t0 and rotated so that its heading (from its
+        observed history, see :func:`heading_at_t0`) points along +x. Positions, velocities, the future
+        and the lanes move; ``origin``/``theta`` compose, so :meth:`to_world` maps the new frame to the world.
+        """
+        agent = int(np.flatnonzero(self.target_mask)[0]) if agent is None else int(agent)
+        heading = heading_at_t0(self.x[agent, :, :2], self.x_mask[agent], default_heading)
+        centre = self.x[agent, -1, :2].copy()
+        fields = {"pos": (self.x[..., 0:2], "point"), "vel": (self.x[..., 2:4], "vector")}
+        masks = {"pos": self.x_mask, "vel": self.x_mask}
+        if self.y is not None:
+            fields["y"], masks["y"] = (self.y, "point"), self.y_mask
+        if self.lane_pos is not None:
+            fields["lane_pos"], masks["lane_pos"] = (self.lane_pos, "point"), self.lane_mask
+        moved = move_to_frame(fields, masks, centre, heading)
+        x = self.x.copy()
+        x[..., 0:2], x[..., 2:4] = moved.pop("pos"), moved.pop("vel")
+        origin, theta = compose_frame(self.origin, self.theta, centre, heading)
+        return dataclasses.replace(self, x=x, origin=origin, theta=theta, **moved)
+
+    def to_world(self, points: np.ndarray) -> np.ndarray:
+        """Map ``[..., 2]`` points of this scene's frame (e.g. predictions) back to the world frame."""
+        return to_world(points, self.origin, self.theta)
+
+
+def scene_to_data(scene: Scene) -> Data:
+    """Convert a :class:`Scene` to a ``torch_geometric.data.Data`` with the fields of DESIGN.md.
+
+    Per-agent fields are node-level (``x``, ``x_mask``, ``y``, ``y_mask``, ``pos``, ``target_mask``,
+    ``agent_id``); ``lane_pos``/``lane_mask`` are stacked along their first dimension by ``Batch``;
+    ``origin`` ``[1, 2]``, ``theta`` ``[1]`` and ``t0`` ``[1]`` are per scene; strings stay attributes.
+    """
+    data = Data(
+        x=torch.from_numpy(scene.x).float(),
+        x_mask=torch.from_numpy(scene.x_mask),
+        pos=torch.from_numpy(scene.pos.copy()).float(),
+        target_mask=torch.from_numpy(scene.target_mask),
+        agent_id=torch.from_numpy(scene.agent_ids.astype(np.int64)),
+        origin=torch.from_numpy(scene.origin).float().view(1, 2),
+        theta=torch.tensor([scene.theta], dtype=torch.float),
+        t0=torch.tensor([scene.t0], dtype=torch.float64),
+        dt=scene.dt,
+        dataset=scene.dataset,
+        location=scene.location,
+        scene_id=scene.scene_id,
+    )
+    if scene.y is not None:
+        data.y = torch.from_numpy(scene.y).float()
+        data.y_mask = torch.from_numpy(scene.y_mask)
+    if scene.lane_pos is not None:
+        data.lane_pos = torch.from_numpy(scene.lane_pos).float()
+        data.lane_mask = torch.from_numpy(scene.lane_mask)
+    return data

@@ -1,0 +1,63 @@
+"""Trajectories of one recording in long format: one row per (vehicle, frame)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Tracks:
+    """The vehicles of one recording, one row per (vehicle, frame), sorted by vehicle then frame.
+
+    Positions are in metres in the recording's world frame; ``lateral``/``longitudinal`` name the axes
+    (for NGSIM: ``x`` = Local_X across the road, ``y`` = Local_Y along it, so the road runs along +y).
+
+    Args:
+        name: recording name (unique within a dataset), e.g. the file stem.
+        vehicle_id, frame: ``[R]`` int64 ids and frame numbers (frames count ``1 / hz`` seconds).
+        x, y: ``[R]`` float64 positions (m).
+        lane: ``[R]`` int64 lane ids (0 where unknown).
+        hz: frame rate of ``frame``.
+        source: file the rows came from; ``line``: ``[R]`` their line numbers there (for error messages).
+        road_heading: direction of travel in the world frame (rad), the heading of a standing vehicle.
+    """
+
+    name: str
+    vehicle_id: np.ndarray
+    frame: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    lane: np.ndarray
+    hz: float
+    source: str = ""
+    line: np.ndarray | None = None
+    road_heading: float = np.pi / 2
+
+    def __post_init__(self):
+        order = np.lexsort((self.frame, self.vehicle_id))
+        for name in ("vehicle_id", "frame", "x", "y", "lane", "line"):
+            value = getattr(self, name)
+            if value is not None:
+                setattr(self, name, np.asarray(value)[order])
+
+    def __len__(self) -> int:
+        return len(self.vehicle_id)
+
+    @property
+    def num_vehicles(self) -> int:
+        return len(np.unique(self.vehicle_id))
+
+    def resample(self, hz: float) -> "Tracks":
+        """Keep the frames on a ``hz`` grid aligned to the recording's first frame (10 Hz -> 5 Hz keeps
+        every second frame). ``self.hz / hz`` must be a whole number."""
+        step = self.hz / hz
+        if abs(step - round(step)) > 1e-9 or step < 1:
+            raise ValueError(f"recording {self.name!r}: cannot resample {self.hz} Hz to {hz} Hz "
+                             "(the ratio must be a whole number >= 1)")
+        step = int(round(step))
+        offset = self.frame - self.frame.min()
+        keep = offset % step == 0
+        return Tracks(self.name, self.vehicle_id[keep], offset[keep] // step, self.x[keep], self.y[keep],
+                      self.lane[keep], hz, self.source, None if self.line is None else self.line[keep],
+                      self.road_heading)

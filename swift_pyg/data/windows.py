@@ -1,0 +1,209 @@
+"""Cutting scenes (windows) out of a recording's tracks, for all targets and t0 at once.
+
+For every target vehicle and every t0 on a stride grid where the target has ``hist_sec`` of history and at
+least ``min_future_sec`` of future, the scene holds every vehicle present at t0 within
+``neighbour_range`` metres along the road of the target (across all lanes). Steps where a vehicle is not
+observed are masked; each reason a candidate window is dropped is counted in a :class:`WindowReport`.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from .scene import Scene
+from .tracks import Tracks
+
+NGSIM_NEIGHBOUR_RANGE = 90 * 0.3048  # the classic +-90 ft NGSIM neighbourhood, in metres
+
+
+@dataclass(frozen=True)
+class WindowConfig:
+    """How scenes are cut. Defaults: the highway protocol of DESIGN.md (5 Hz, 3 s history, 5 s future).
+
+    Args:
+        hz: sampling rate of the scenes (tracks are resampled to it).
+        hist_sec: history before t0 (the scene has ``hist_sec * hz + 1`` history steps, t0 included).
+        fut_sec: prediction horizon (``fut_sec * hz`` future steps).
+        min_future_sec: the target's track must reach this far past t0; later steps are masked.
+            ``None`` means the full ``fut_sec``.
+        stride_sec: spacing of t0 on the recording's time grid (0.2 s at 5 Hz = every frame).
+        neighbour_range: longitudinal half-width of the neighbourhood (m).
+    """
+
+    hz: float = 5.0
+    hist_sec: float = 3.0
+    fut_sec: float = 5.0
+    min_future_sec: float | None = None
+    stride_sec: float = 1.0
+    neighbour_range: float = NGSIM_NEIGHBOUR_RANGE
+
+    def steps(self, seconds: float) -> int:
+        value = seconds * self.hz
+        if abs(value - round(value)) > 1e-6:
+            raise ValueError(f"{seconds} s is not a whole number of steps at {self.hz} Hz")
+        return int(round(value))
+
+    @property
+    def hist_steps(self) -> int:
+        return self.steps(self.hist_sec)
+
+    @property
+    def fut_steps(self) -> int:
+        return self.steps(self.fut_sec)
+
+    @property
+    def min_future_steps(self) -> int:
+        steps = self.fut_steps if self.min_future_sec is None else self.steps(self.min_future_sec)
+        if not 1 <= steps <= self.fut_steps:
+            raise ValueError(f"min_future_sec must lie in (0, fut_sec], got {self.min_future_sec}")
+        return steps
+
+    @property
+    def stride(self) -> int:
+        return max(1, self.steps(self.stride_sec))
+
+
+@dataclass
+class WindowReport:
+    """What window cutting kept and dropped, and how much it masked."""
+
+    recordings: int = 0
+    rows: int = 0
+    rows_resampled: int = 0
+    vehicles: int = 0
+    candidate_windows: int = 0
+    kept_windows: int = 0
+    dropped: Counter = field(default_factory=Counter)
+    masked_history_steps: int = 0
+    masked_future_steps: int = 0
+    single_agent_scenes: int = 0
+    unknown_velocity_steps: int = 0
+    agents: int = 0
+
+    def __iadd__(self, other: "WindowReport"):
+        for f in fields(self):
+            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
+        return self
+
+    def to_dict(self) -> dict:
+        return {f.name: dict(getattr(self, f.name)) if f.name == "dropped" else getattr(self, f.name)
+                for f in fields(self)}
+
+    def summary(self) -> str:
+        drops = ", ".join(f"{n} {reason}" for reason, n in sorted(self.dropped.items())) or "none"
+        return (f"{self.recordings} recording(s), {self.rows} rows ({self.rows_resampled} after resampling), "
+                f"{self.vehicles} vehicles: kept {self.kept_windows} of {self.candidate_windows} candidate "
+                f"windows (dropped: {drops}); {self.agents} agents, {self.single_agent_scenes} single-agent "
+                f"scene(s); masked {self.masked_history_steps} history and {self.masked_future_steps} future "
+                f"steps; {self.unknown_velocity_steps} observed history step(s) without a velocity (set to 0)")
+
+
+def _dense(tracks: Tracks):
+    """Vehicles x frames grids of positions and observation masks."""
+    vids, v_index = np.unique(tracks.vehicle_id, return_inverse=True)
+    frames = int(tracks.frame.max()) + 1
+    pos = np.zeros((len(vids), frames, 2))
+    seen = np.zeros((len(vids), frames), dtype=bool)
+    pos[v_index, tracks.frame] = np.stack((tracks.x, tracks.y), -1)
+    seen[v_index, tracks.frame] = True
+    return vids, pos, seen
+
+
+def _gather(grid, rows, cols):
+    """``grid[rows[:, None], cols]`` with out-of-range columns returned as zero / False."""
+    inside = (cols >= 0) & (cols < grid.shape[1])
+    values = grid[rows[:, None], np.clip(cols, 0, grid.shape[1] - 1)]
+    mask_shape = inside.shape + (1,) * (values.ndim - inside.ndim)
+    return np.where(inside.reshape(mask_shape), values, np.zeros((), values.dtype))
+
+
+def _velocities(pos, mask, dt):
+    """Backward differences of ``[A, H, 2]`` positions within the history (never using the future).
+
+    The first observed step of a segment takes the velocity of the step after it (still history);
+    a step with no observed neighbour inside the history gets velocity 0 and is counted.
+    """
+    back = np.zeros_like(pos)
+    back[:, 1:] = (pos[:, 1:] - pos[:, :-1]) / dt
+    known = np.zeros_like(mask)
+    known[:, 1:] = mask[:, 1:] & mask[:, :-1]
+    fill = mask & ~known
+    fill_from_next = fill.copy()
+    fill_from_next[:, :-1] &= known[:, 1:]
+    fill_from_next[:, -1] = False
+    vel = np.where(known[..., None], back, 0.0)
+    vel[:, :-1][fill_from_next[:, :-1]] = back[:, 1:][fill_from_next[:, :-1]]
+    return vel, int((fill & ~fill_from_next).sum())
+
+
+def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", location: str = ""):
+    """All scenes of one recording, each in the frame of its target at t0.
+
+    Returns ``(scenes, target_keys, report)``; ``target_keys`` holds ``(recording, vehicle_id)`` of each
+    scene's target (for splits by vehicle).
+    """
+    raw_rows = len(tracks)
+    tracks = tracks.resample(config.hz)
+    report = WindowReport(recordings=1, rows=raw_rows, rows_resampled=len(tracks), vehicles=tracks.num_vehicles)
+    vids, pos, seen = _dense(tracks)
+    hist, fut, stride = config.hist_steps, config.fut_steps, config.stride
+    frame_ids = np.arange(seen.shape[1])
+    first = np.where(seen.any(1), np.argmax(seen, 1), 0)
+    last = seen.shape[1] - 1 - np.argmax(seen[:, ::-1], 1)
+
+    # Candidate windows: a target observed at a t0 on the stride grid.
+    target, t0 = np.nonzero(seen & (frame_ids % stride == 0))
+    report.candidate_windows = len(target)
+    short_history = first[target] > t0 - hist
+    short_future = ~short_history & (last[target] < t0 + config.min_future_steps)
+    report.dropped.update({"history shorter than %g s" % config.hist_sec: int(short_history.sum()),
+                           "future shorter than %g s" % (config.min_future_steps / config.hz): int(short_future.sum())})
+    keep = ~(short_history | short_future)
+    target, t0 = target[keep], t0[keep]
+    report.kept_windows = len(target)
+    if not len(target):
+        return [], [], report
+
+    # Neighbours: vehicles present at t0 within the range along the road, found for all windows at once by
+    # binary search in the (frame, longitudinal position) order of all observations.
+    obs_v, obs_f = np.nonzero(seen)
+    along = pos[obs_v, obs_f, 1]
+    span = float(np.ptp(pos[..., 1][seen])) + 2 * config.neighbour_range + 1.0
+    key = obs_f * span + (along - along.min())
+    order = np.argsort(key, kind="stable")
+    key, obs_v = key[order], obs_v[order]
+    centre = t0 * span + (pos[target, t0, 1] - along.min())
+    lo = np.searchsorted(key, centre - config.neighbour_range, side="left")
+    hi = np.searchsorted(key, centre + config.neighbour_range, side="right")
+    counts = hi - lo
+    window_of = np.repeat(np.arange(len(target)), counts)
+    members = obs_v[np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + np.repeat(lo, counts)]
+
+    # Histories and futures of every (window, member) at once.
+    member_t0 = t0[window_of]
+    hist_cols = member_t0[:, None] + np.arange(-hist, 1)
+    fut_cols = member_t0[:, None] + np.arange(1, fut + 1)
+    x_pos, x_mask = _gather(pos, members, hist_cols), _gather(seen, members, hist_cols)
+    y_pos, y_mask = _gather(pos, members, fut_cols), _gather(seen, members, fut_cols)
+    velocity, unknown = _velocities(x_pos, x_mask, 1.0 / config.hz)
+    x = np.concatenate((x_pos, velocity), -1)
+    report.unknown_velocity_steps = unknown
+    report.masked_history_steps = int((~x_mask).sum())
+    report.masked_future_steps = int((~y_mask).sum())
+    report.single_agent_scenes = int((counts == 1).sum())
+    report.agents = int(counts.sum())
+
+    scenes, keys = [], []
+    bounds = np.concatenate(([0], np.cumsum(counts)))
+    for w in range(len(target)):
+        a, b = bounds[w], bounds[w + 1]
+        is_target = members[a:b] == target[w]
+        vid, frame = int(vids[target[w]]), int(t0[w])
+        scene = Scene(x=x[a:b], x_mask=x_mask[a:b], agent_ids=vids[members[a:b]], target_mask=is_target,
+                      y=y_pos[a:b], y_mask=y_mask[a:b], dataset=dataset, location=location,
+                      scene_id=f"{tracks.name}/{vid}/{frame}", t0=frame / config.hz, dt=1.0 / config.hz)
+        scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_target)[0]), tracks.road_heading))
+        keys.append((tracks.name, vid))
+    return scenes, keys, report
