@@ -3,9 +3,12 @@ from .frame import to_world
 from .ngsim import NGSIM
 from .ngsim_io import NGSIMFormatError, read_ngsim, write_ngsim_raw
 from .scene import Scene, SceneError, scene_to_data
+from .simulated import SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks
 from .splits import split_by_vehicle
 from .tracks import Tracks
+from .transforms import AgentFrame
 from .windows import WindowConfig, WindowReport, cut_windows
 
-__all__ = ["NGSIM", "NGSIMFormatError", "Scene", "SceneError", "Tracks", "WindowConfig", "WindowReport",
-           "cut_windows", "read_ngsim", "scene_to_data", "split_by_vehicle", "to_world", "write_ngsim_raw"]
+__all__ = ["AgentFrame", "NGSIM", "NGSIMFormatError", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",
+           "cut_windows", "read_ngsim", "regime_scenarios", "scene_to_data", "simulation_scenes",
+           "simulation_tracks", "split_by_vehicle", "to_world", "write_ngsim_raw"]

@@ -53,7 +53,7 @@ def read_ngsim(path: str | Path) -> list[Tracks]:
     if "vehicle_id" in head.lower():
         return _read_portal_csv(path, lines, first)
     if len(head.split()) == len(RAW_COLUMNS):
-        return [_read_raw_txt(path, lines)]
+        return [_read_raw_txt(path, text, lines)]
     raise NGSIMFormatError(
         f"{path}:{first + 1}: unknown layout: expected {len(RAW_COLUMNS)} whitespace-separated numbers "
         f"(raw NGSIM .txt) or a header row naming {len(PORTAL_COLUMNS)} columns (data portal CSV), "
@@ -88,22 +88,18 @@ def _check_finite(path: Path, table: np.ndarray, names: tuple[str, ...], line_nu
 
 
 def _check_rows(path: Path, vehicle: np.ndarray, frame: np.ndarray, lines: np.ndarray, ordered: bool):
-    """Duplicated (vehicle, frame) pairs are errors; with ``ordered`` so are frames going backwards."""
-    if ordered:
-        same = vehicle[1:] == vehicle[:-1]
-        back = np.flatnonzero(same & (frame[1:] <= frame[:-1]))
-        if len(back):
-            i = back[0]
-            kind = "duplicated" if frame[i + 1] == frame[i] else "negative frame gap:"
-            raise NGSIMFormatError(f"{path}:{lines[i + 1]}: {kind} Frame_ID {int(frame[i + 1])} of vehicle "
-                                   f"{int(vehicle[i + 1])} follows Frame_ID {int(frame[i])} (line {lines[i]})")
-    order = np.lexsort((frame, vehicle))
-    v, f = vehicle[order], frame[order]
-    dup = np.flatnonzero((v[1:] == v[:-1]) & (f[1:] == f[:-1]))
-    if len(dup):
-        a, b = sorted((lines[order[dup[0]]], lines[order[dup[0] + 1]]))
-        raise NGSIMFormatError(f"{path}:{b}: duplicated (Vehicle_ID {int(v[dup[0]])}, Frame_ID "
-                               f"{int(f[dup[0]])}), first seen on line {a}")
+    """Duplicated (vehicle, frame) pairs are errors; with ``ordered`` (rows of a vehicle in time order, as
+    in the raw files) so is a vehicle's frame going backwards (a negative frame gap)."""
+    order = np.lexsort((frame, vehicle)) if not ordered else np.argsort(vehicle, kind="stable")
+    v, f, ln = vehicle[order], frame[order], lines[order]
+    same = v[1:] == v[:-1]
+    bad = np.flatnonzero(same & (f[1:] <= f[:-1]))
+    if len(bad):
+        i = bad[0]
+        kind = "duplicated" if f[i + 1] == f[i] else "negative frame gap:"
+        a, b = sorted((ln[i], ln[i + 1]))
+        raise NGSIMFormatError(f"{path}:{b}: {kind} Frame_ID {int(f[i + 1])} of Vehicle_ID {int(v[i])} "
+                               f"after Frame_ID {int(f[i])} (line {a})")
 
 
 def _tracks(name: str, path: Path, table: np.ndarray, names: tuple[str, ...], lines: np.ndarray) -> Tracks:
@@ -113,10 +109,14 @@ def _tracks(name: str, path: Path, table: np.ndarray, names: tuple[str, ...], li
                   hz=NGSIM_HZ, source=str(path), line=lines)
 
 
-def _read_raw_txt(path: Path, lines: list[str]) -> Tracks:
+def _read_raw_txt(path: Path, text: str, lines: list[str]) -> Tracks:
     numbers = np.array([i + 1 for i, line in enumerate(lines) if line.strip()])
-    rows = [lines[i - 1].split() for i in numbers]
-    table = _parse_numeric(path, rows, numbers, RAW_COLUMNS)
+    try:  # numpy's C parser; on any problem the slow path below names the line
+        table = np.loadtxt(io.StringIO(text), dtype=np.float64, ndmin=2)
+        if table.shape != (len(numbers), len(RAW_COLUMNS)):
+            raise ValueError
+    except ValueError:
+        table = _parse_numeric(path, [lines[i - 1].split() for i in numbers], numbers, RAW_COLUMNS)
     used = [RAW_COLUMNS.index(c) for c in USED_COLUMNS]
     _check_finite(path, table[:, used], USED_COLUMNS, numbers)
     _check_rows(path, table[:, 0], table[:, 1], numbers, ordered=True)
@@ -166,8 +166,9 @@ def write_ngsim_raw(path: str | Path, columns: dict[str, np.ndarray]):
     lengths = {"Local_X", "Local_Y", "Global_X", "Global_Y", "v_Length", "v_Width", "v_Vel", "v_Acc",
                "Space_Headway"}
     table = np.zeros((n, len(RAW_COLUMNS)))
+    order = np.lexsort((columns["Frame_ID"], columns["Vehicle_ID"]))  # vehicle blocks in time order
     for i, name in enumerate(RAW_COLUMNS):
         if name in columns:
-            table[:, i] = np.asarray(columns[name], dtype=np.float64) / (FEET if name in lengths else 1.0)
+            table[:, i] = np.asarray(columns[name], dtype=np.float64)[order] / (FEET if name in lengths else 1.0)
     fmt = ["%d"] * 4 + ["%.3f"] * 4 + ["%.1f"] * 2 + ["%d"] + ["%.2f"] * 2 + ["%d"] * 3 + ["%.2f"] * 2
     np.savetxt(path, table, fmt=fmt, delimiter=" ")

@@ -1,0 +1,78 @@
+"""Scenes from the built-in simulator: directly, or as a dataset that writes NGSIM raw files first."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os.path as osp
+from dataclasses import asdict
+from pathlib import Path
+
+from tqdm.auto import tqdm
+
+from ..sim import RECORD_HZ, LaneDrop, OnRamp, Road, SimConfig, SimResult, simulate
+from .ngsim import NGSIM
+from .ngsim_io import write_ngsim_raw
+from .tracks import Tracks
+from .windows import WindowConfig, cut_windows
+
+
+def regime_scenarios(minutes: float = 5.0, seed: int = 0) -> dict[str, SimConfig]:
+    """The default traffic: one run per flow regime on a 2 km, 3-lane road with an on-ramp.
+
+    * ``free``: 1500 veh/h upstream, 300 veh/h on the ramp, far below capacity;
+    * ``synchronized``: 4000 + 700 veh/h, near the capacity of the merge;
+    * ``congested``: 4800 + 900 veh/h and a lane drop at 1.5 km, a queue with stop-and-go waves.
+    """
+    return {
+        "free": SimConfig(road=Road(on_ramp=OnRamp(demand=300.0)), demand=1500.0, minutes=minutes, seed=seed),
+        "synchronized": SimConfig(road=Road(on_ramp=OnRamp(demand=700.0)), demand=4000.0, minutes=minutes,
+                                  seed=seed + 1),
+        "congested": SimConfig(road=Road(on_ramp=OnRamp(demand=900.0), lane_drop=LaneDrop(1500.0)),
+                               demand=4800.0, minutes=minutes, seed=seed + 2),
+    }
+
+
+def simulation_tracks(result: SimResult, name: str = "sim") -> Tracks:
+    """The recorded trajectories of a simulation as :class:`Tracks` (lateral x, longitudinal y)."""
+    c = result.columns
+    return Tracks(name=name, vehicle_id=c["Vehicle_ID"].astype("int64"), frame=c["Frame_ID"].astype("int64"),
+                  x=c["Local_X"], y=c["Local_Y"], lane=c["Lane_ID"].astype("int64"), hz=RECORD_HZ)
+
+
+def simulation_scenes(result: SimResult, config: WindowConfig = WindowConfig(), name: str = "sim"):
+    """Cut a simulation straight into scenes (no files): ``(scenes, target_keys, report)``."""
+    return cut_windows(simulation_tracks(result, name), config, dataset="sim", location=name)
+
+
+class SimulatedTraffic(NGSIM):
+    r"""Scenes from the built-in simulator, through the NGSIM pipeline.
+
+    On first use, runs every scenario (default :func:`regime_scenarios`) and writes its trajectories as
+    raw NGSIM files (``raw/<tag>/<scenario>.txt``, plus ``<scenario>.json`` with the run's summary); then
+    processing, splits and caching are those of :class:`NGSIM`.
+
+    Args:
+        root: dataset folder.
+        split: ``"train"``, ``"val"`` or ``"test"``.
+        scenarios: name -> :class:`~swift_pyg.sim.SimConfig`.
+        **kwargs: the remaining arguments of :class:`NGSIM` (``config``, ``fractions``, ``seed``, ...).
+    """
+
+    dataset_name = "sim"
+
+    def __init__(self, root: str, split: str = "train", scenarios: dict[str, SimConfig] | None = None, **kwargs):
+        self.scenarios = regime_scenarios() if scenarios is None else scenarios
+        tag = hashlib.sha1(json.dumps({k: asdict(v) for k, v in sorted(self.scenarios.items())},
+                                      sort_keys=True).encode()).hexdigest()[:10]
+        super().__init__(root, split, raw_dir=osp.join(root, "raw", tag), **kwargs)
+
+    @property
+    def raw_file_names(self) -> list[str]:
+        return [f"{name}.txt" for name in sorted(self.scenarios)]
+
+    def download(self):
+        Path(self.raw_dir).mkdir(parents=True, exist_ok=True)
+        for name in tqdm(sorted(self.scenarios), desc="SimulatedTraffic: simulating", disable=not self.log):
+            result = simulate(self.scenarios[name])
+            write_ngsim_raw(osp.join(self.raw_dir, f"{name}.txt"), result.columns)
+            Path(self.raw_dir, f"{name}.json").write_text(json.dumps(result.summary, indent=2))

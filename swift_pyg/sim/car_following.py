@@ -1,0 +1,47 @@
+"""Car-following models, vectorized over vehicles: accelerations from speed, gap and leader speed.
+
+Both models read per-driver parameters from a dict of arrays indexed by the subject vehicles, so that
+heterogeneous drivers and the "what if" evaluations of lane changing share one code path.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+MAX_DECELERATION = 9.0  # m/s^2, physical braking limit applied to every model
+
+
+def idm(v, gap, v_lead, p):
+    r"""Intelligent Driver Model (Treiber, Hennecke & Helbing 2000).
+
+    .. math::
+        \dot v = a \Big[1 - (v / v_0)^4 - \big(s^*(v, \Delta v) / s\big)^2\Big], \quad
+        s^* = s_0 + \max\big(0, v T + v \Delta v / (2 \sqrt{a b})\big),
+
+    with gap s, approach rate :math:`\Delta v = v - v_\text{lead}` and per-driver ``p`` keys
+    ``v0, T, a, b, s0``.
+    """
+    s_star = p["s0"] + np.maximum(0.0, v * p["T"] + v * (v - v_lead) / (2.0 * np.sqrt(p["a"] * p["b"])))
+    return p["a"] * (1.0 - (v / p["v0"]) ** 4 - (s_star / np.maximum(gap, 0.1)) ** 2)
+
+
+def optimal_velocity(gap, v0, s_c, width):
+    r"""Optimal velocity of Bando et al. (1995), scaled so that V(0) = 0 and V(inf) = v0:
+
+    .. math:: V(s) = v_0 \, \frac{\tanh((s - s_c)/w) + \tanh(s_c / w)}{1 + \tanh(s_c / w)}.
+    """
+    return v0 * (np.tanh((gap - s_c) / width) + np.tanh(s_c / width)) / (1.0 + np.tanh(s_c / width))
+
+
+def ovm(v, gap, v_lead, p):
+    r"""Optimal-velocity model :math:`\dot v = \kappa\,(V(s) - v)` with per-driver ``p`` keys
+    ``v0, kappa, s_c, width`` (see :func:`optimal_velocity`). ``v_lead`` is unused by the model."""
+    return p["kappa"] * (optimal_velocity(gap, p["v0"], p["s_c"], p["width"]) - v)
+
+
+MODELS = {"idm": idm, "ovm": ovm}
+
+
+def acceleration(model: str, v, gap, v_lead, params: dict, subject):
+    """Acceleration of the ``subject`` vehicles (indices into the per-driver ``params`` arrays)."""
+    p = {k: value[subject] for k, value in params.items()}
+    return np.maximum(MODELS[model](v, gap, v_lead, p), -MAX_DECELERATION)

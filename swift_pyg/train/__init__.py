@@ -1,0 +1,4 @@
+"""Training and evaluation."""
+from .evaluate import evaluate
+
+__all__ = ["evaluate"]
