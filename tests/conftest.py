@@ -1,0 +1,43 @@
+"""Shared fixtures: synthetic NGSIM recordings and the real data beside the repository."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swift_pyg.data import write_ngsim_raw
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+NGSIM_US101 = SHARED_DATA / "ngsim" / "us101"
+
+
+def require(path: Path) -> Path:
+    """Skip (saying why) where a real-data folder is not beside the repository."""
+    if not path.is_dir():
+        pytest.skip(f"real data not found at {path} (it lives in ../shared/data beside the repository)")
+    return path
+
+
+def convoy_columns(n_vehicles=12, frames=150, speed=10.0, spacing=8.0, lanes=3, first_frame=1, lateral_speed=0.0):
+    """NGSIM columns (SI units, 10 Hz) of vehicles driving straight along +y at constant speed,
+    spread over ``lanes`` lanes, ``spacing`` metres apart; vehicle i enters at frame ``first_frame + 2 i``."""
+    ids, frame, x, y, lane = [], [], [], [], []
+    for i in range(n_vehicles):
+        f = np.arange(first_frame + 2 * i, first_frame + 2 * i + frames)
+        t = (f - first_frame) / 10.0
+        ids.append(np.full(len(f), i + 1))
+        frame.append(f)
+        lane.append(np.full(len(f), i % lanes + 1))
+        x.append((i % lanes + 0.5) * 3.6 + lateral_speed * t)
+        y.append(spacing * i + speed * t)
+    cat = np.concatenate
+    return {"Vehicle_ID": cat(ids), "Frame_ID": cat(frame), "Local_X": cat(x), "Local_Y": cat(y),
+            "Lane_ID": cat(lane), "Global_Time": 1118846980000 + 100 * cat(frame), "v_Vel": np.full(len(cat(ids)), speed)}
+
+
+@pytest.fixture
+def convoy_file(tmp_path):
+    path = tmp_path / "raw" / "trajectories-convoy.txt"
+    path.parent.mkdir()
+    write_ngsim_raw(path, convoy_columns())
+    return path

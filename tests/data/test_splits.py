@@ -1,0 +1,30 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swift_pyg.data import split_by_vehicle
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from("abc"), st.integers(0, 60)), min_size=1, max_size=300), st.integers(0, 99))
+def test_no_vehicle_in_two_splits_and_order_independent(keys, seed):
+    splits = split_by_vehicle(keys, seed=seed)
+    assert sorted(np.concatenate(list(splits.values())).tolist()) == list(range(len(keys)))
+    owners = {}
+    for name, idx in splits.items():
+        for i in idx:
+            assert owners.setdefault(keys[i], name) == name
+    perm = np.random.default_rng(seed).permutation(len(keys))
+    shuffled = split_by_vehicle([keys[i] for i in perm], seed=seed)
+    assert {n: sorted(perm[i] for i in idx) for n, idx in shuffled.items()} == {n: sorted(idx) for n, idx in splits.items()}
+
+
+def test_fractions_are_by_vehicle_and_seeded():
+    keys = [("rec", v) for v in range(100) for _ in range(3)]
+    splits = split_by_vehicle(keys, seed=1)
+    assert {n: len(i) // 3 for n, i in splits.items()} == {"train": 70, "val": 10, "test": 20}
+    assert all(np.array_equal(a, b) for a, b in zip(splits.values(), split_by_vehicle(keys, seed=1).values()))
+    assert not np.array_equal(splits["test"], split_by_vehicle(keys, seed=2)["test"])
+    with pytest.raises(ValueError, match="fractions"):
+        split_by_vehicle(keys, fractions=(0.5, 0.5, 0.5))

@@ -1,0 +1,94 @@
+import numpy as np
+import pytest
+
+from swift_pyg.data import Tracks, WindowConfig, cut_windows
+
+from ..conftest import convoy_columns
+
+
+def convoy_tracks(drop_rows=(), **kwargs):
+    cols = convoy_columns(**kwargs)
+    keep = np.ones(len(cols["Vehicle_ID"]), bool)
+    keep[list(drop_rows)] = False
+    return Tracks("convoy", cols["Vehicle_ID"][keep], cols["Frame_ID"][keep], cols["Local_X"][keep],
+                  cols["Local_Y"][keep], cols["Lane_ID"][keep], hz=10.0)
+
+
+def reference_windows(tracks: Tracks, config: WindowConfig):
+    """Straight from the definition, one window at a time: {(vehicle, t0): sorted neighbour ids}."""
+    t = tracks.resample(config.hz)
+    out = {}
+    for v in np.unique(t.vehicle_id):
+        frames = t.frame[t.vehicle_id == v]
+        for t0 in frames:
+            if t0 % config.stride or frames.min() > t0 - config.hist_steps or frames.max() < t0 + config.min_future_steps:
+                continue
+            y0 = t.y[(t.vehicle_id == v) & (t.frame == t0)][0]
+            present = t.frame == t0
+            near = present & (np.abs(t.y - y0) <= config.neighbour_range)
+            out[(int(v), int(t0))] = sorted(t.vehicle_id[near].tolist())
+    return out
+
+
+@pytest.mark.parametrize("config", [WindowConfig(), WindowConfig(stride_sec=0.2, neighbour_range=12.0),
+                                    WindowConfig(min_future_sec=1.0, hist_sec=2.0)])
+def test_windows_match_the_definition(config):
+    tracks = convoy_tracks(drop_rows=range(40, 60))  # a gap in vehicle 1's track
+    scenes, keys, report = cut_windows(tracks, config)
+    expected = reference_windows(tracks, config)
+    got = {(k[1], round(s.t0 * config.hz)): sorted(s.agent_ids.tolist()) for s, k in zip(scenes, keys)}
+    assert got == expected
+    assert report.kept_windows == len(expected)
+    assert report.candidate_windows == report.kept_windows + sum(report.dropped.values())
+    assert report.agents == sum(s.num_agents for s in scenes)
+    for s, k in zip(scenes, keys):
+        assert s.agent_ids[s.target_mask].tolist() == [k[1]]
+        assert s.x.shape[1] == config.hist_steps + 1 and s.y.shape[1] == config.fut_steps
+
+
+def test_masks_gaps_and_partial_futures_and_counts_them():
+    config = WindowConfig(min_future_sec=1.0)
+    tracks = convoy_tracks(drop_rows=range(40, 60))  # vehicle 1, frames 41..60 (10 Hz) missing
+    scenes, _, report = cut_windows(tracks, config)
+    assert report.masked_history_steps == sum(int((~s.x_mask).sum()) for s in scenes) > 0
+    assert report.masked_future_steps == sum(int((~s.y_mask).sum()) for s in scenes) > 0
+    partial = [s for s in scenes if not s.y_mask[s.target_mask].all()]
+    assert partial, "targets near the end of their track keep a masked, partial future"
+    for s in scenes:
+        assert np.all(s.x[~s.x_mask] == 0) and np.all(s.y[~s.y_mask] == 0)
+
+
+def test_scenes_are_in_the_target_frame_with_velocities_from_the_past_only():
+    scenes, _, report = cut_windows(convoy_tracks(), WindowConfig())
+    for s in scenes:
+        target = s.x[s.target_mask][0]
+        assert np.allclose(target[-1, :2], 0.0)
+        assert np.allclose(target[:, 2:4], [10.0, 0.0], atol=1e-6)  # along +x at the convoy's speed
+        assert s.theta == pytest.approx(np.pi / 2)
+        assert np.allclose(s.to_world(s.y[s.target_mask][0])[:, 0], s.to_world(target[:, :2])[-1, 0])
+    # A vehicle seen only at t0 has no velocity from its past: 0, and counted.
+    assert report.unknown_velocity_steps == sum(
+        int(((s.x_mask.sum(1) == 1) & (s.x[:, -1, 2:4] == 0).all(1)).sum()) for s in scenes)
+
+
+def test_single_agent_scenes_are_kept_and_counted():
+    tracks = convoy_tracks(n_vehicles=2, spacing=200.0, frames=120)
+    scenes, _, report = cut_windows(tracks, WindowConfig())
+    assert scenes and all(s.num_agents == 1 for s in scenes)
+    assert report.single_agent_scenes == len(scenes)
+    assert "single-agent" in report.summary()
+
+
+def test_nothing_to_cut_reports_why():
+    scenes, keys, report = cut_windows(convoy_tracks(frames=40), WindowConfig())
+    assert scenes == [] and keys == [] and report.kept_windows == 0
+    assert report.dropped["history shorter than 3 s"] > 0
+
+
+def test_invalid_configs():
+    with pytest.raises(ValueError, match="whole number of steps"):
+        WindowConfig(hist_sec=0.3).hist_steps
+    with pytest.raises(ValueError, match="min_future_sec"):
+        WindowConfig(min_future_sec=6.0).min_future_steps
+    with pytest.raises(ValueError, match="cannot resample 10.0 Hz to 3.0 Hz"):
+        convoy_tracks().resample(3.0)
