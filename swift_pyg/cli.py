@@ -11,6 +11,7 @@ from .data import NGSIM, SimulatedTraffic, WindowConfig, regime_scenarios, write
 from .models import ConstantVelocity
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .train import evaluate
+from .viz import plot_space_time
 
 
 def _window_args(parser):
@@ -53,6 +54,7 @@ def cmd_simulate(args):
         name = out / f"sim-demand{demand:g}-seed{args.seed}"
         write_ngsim_raw(name.with_suffix(".txt"), result.columns)
         name.with_suffix(".json").write_text(json.dumps(result.summary, indent=2))
+        plot_space_time(result.columns, name.with_suffix(".png"), title=f"{demand:g} veh/h, {args.car_following}")
         s = result.summary
         print(f"{name.with_suffix('.txt')}: {s['vehicles_recorded']} vehicles, {s['vehicle_steps']} vehicle-steps, "
               f"mean speed {s['mean_speed']:.1f} m/s, {s['still_queued']} still queued at the entrance "

@@ -1,7 +1,8 @@
 """The built-in multi-lane microscopic traffic simulator (car-following + lane changes)."""
+from .analysis import space_time_speed
 from .car_following import acceleration, idm, optimal_velocity, ovm
 from .road import LaneDrop, OnRamp, Road
 from .simulator import RECORD_HZ, Drivers, SimConfig, SimResult, Simulator, simulate
 
 __all__ = ["Drivers", "LaneDrop", "OnRamp", "RECORD_HZ", "Road", "SimConfig", "SimResult", "Simulator",
-           "acceleration", "idm", "optimal_velocity", "ovm", "simulate"]
+           "acceleration", "idm", "optimal_velocity", "ovm", "simulate", "space_time_speed"]

@@ -6,9 +6,10 @@ Each step (``dt``, default 0.1 s = NGSIM's 10 Hz) acts on all vehicles at once w
 2. car-following (IDM or OVM, :mod:`.car_following`) against the leader or the end of an ending lane;
 3. lane changes by MOBIL (Kesting, Treiber & Helbing 2007): incentive
    ``a_c' - a_c + p (a_n' - a_n + a_o' - a_o) > threshold`` and safety ``a_n' >= -b_safe``, with a bias
-   that pushes drivers out of a lane that ends (on-ramp, lane drop); simultaneous changes into the same
-   gap are resolved front first; a lane change moves the car laterally over ``lane_change_time``;
-4. ballistic update that never overruns the leader; inflow at the upstream end (and the on-ramp) as
+   that pushes drivers out of a lane that ends (on-ramp, lane drop) and polite drivers beside the end of
+   such a lane yielding to the merging car (cooperative merging); simultaneous changes into the same gap
+   are resolved front first; a lane change moves the car laterally over ``lane_change_time``;
+4. ballistic update capped so that no vehicle overruns its leader's new position; inflow at the upstream end (and the on-ramp) as
    Poisson arrivals of the demand, queued while there is no room; outflow at the downstream end.
 
 Drivers are heterogeneous (desired speed, time gap, acceleration, politeness; a share of trucks). The run
@@ -75,6 +76,8 @@ class SimConfig:
     lane_change_threshold: float = 0.2    # MOBIL a_thr (m/s^2)
     safe_decel: float = 4.0               # MOBIL b_safe (m/s^2)
     ending_lane_bias: float = 2.0         # incentive to leave a lane that ends ahead (m/s^2)
+    merge_zone: float = 200.0             # last metres of an ending lane where neighbours yield (m)
+    yield_politeness: float = 0.2         # drivers at least this polite yield to mergers
     lane_change_time: float = 3.0         # lateral move duration (s)
     lane_change_cooldown: float = 4.0     # minimum time between two lane changes of a driver (s)
     seed: int = 0
@@ -180,6 +183,23 @@ class Simulator:
         return acceleration(self.config.car_following, self.fleet.v[subject], gap, v_lead, self.fleet.a, subject)
 
     # -- lane changes -------------------------------------------------------------------------------
+    def _yield_to_mergers(self, acc):
+        """Cooperative merging: a polite driver next to a vehicle that must leave an ending lane within
+        ``merge_zone`` metres treats it as its leader, if that needs no more than ``safe_decel``."""
+        cfg, f = self.config, self.fleet
+        end = self.lane_end[f.lane]
+        merging = np.flatnonzero((end < self.road.length) & (end - f.pos < cfg.merge_zone) & (f.lane > 0))
+        if not len(merging):
+            return acc
+        _, fol = self._around(f.lane[merging] - 1, f.pos[merging])
+        ok = fol >= 0
+        m, fol = merging[ok], fol[ok]
+        a_yield = self._acc(fol, f.pos[m] - f.length[m] - f.pos[fol], f.v[m])
+        polite = (f.politeness[fol] >= cfg.yield_politeness) & (a_yield >= -cfg.safe_decel) & (f.pos[m] - f.length[m] > f.pos[fol])
+        acc = acc.copy()
+        np.minimum.at(acc, fol[polite], a_yield[polite])
+        return acc
+
     def _lane_changes(self, acc, leader, follower):
         cfg, f = self.config, self.fleet
         n = len(f)
@@ -280,24 +300,38 @@ class Simulator:
         self._sort()
         leader, follower = self._own_neighbours()
         gap, v_lead = self._gap(f.pos, f.lane, leader)
-        acc = self._acc(np.arange(len(f)), gap, v_lead)
+        acc = self._yield_to_mergers(self._acc(np.arange(len(f)), gap, v_lead))
         acc, changes = self._lane_changes(acc, leader, follower)
         if changes:
             self._sort()
             leader, _ = self._own_neighbours()
-            gap, v_lead = self._gap(f.pos, f.lane, leader)
         dt, v = cfg.dt, f.v
         v_new = v + acc * dt
         dx = np.where(v_new >= 0, 0.5 * (v + v_new) * dt, -0.5 * v * v / np.minimum(acc, -1e-9))
-        # Never overrun the leader (or the end of an ending lane): keep a 0.5 m margin.
-        dx = np.clip(dx, 0.0, np.maximum(0.0, gap + v_lead * dt - 0.5))
-        f.a["pos"] = f.pos + dx
+        new_pos = self._no_overrun(f.pos + np.maximum(dx, 0.0), leader)
+        dx = new_pos - f.pos
+        f.a["pos"] = new_pos
         f.a["v"] = np.minimum(np.maximum(v_new, 0.0), 2.0 * dx / dt - v + 1e-12).clip(min=0.0)
         f.a["acc"] = acc
         step_lat = self.road.lane_width / cfg.lane_change_time * dt
         f.a["offset"] = np.sign(f.offset) * np.maximum(np.abs(f.offset) - step_lat, 0.0)
         f.a["cooldown"] = f.cooldown - dt
         return changes
+
+    def _no_overrun(self, new_pos, leader, margin: float = 0.5):
+        """Cap new positions so that no vehicle passes its leader's new rear (minus ``margin``) or the end
+        of an ending lane; vehicles never move backwards. Iterates along platoons until nothing changes."""
+        f = self.fleet
+        end = self.lane_end[f.lane]
+        new_pos = np.minimum(new_pos, np.where(end < self.road.length, np.maximum(f.pos, end - margin), INF))
+        has, lead = leader >= 0, np.maximum(leader, 0)
+        for _ in range(len(f)):
+            limit = np.where(has, new_pos[lead] - f.length[lead] - margin, INF)
+            capped = np.minimum(new_pos, np.maximum(f.pos, limit))
+            if np.array_equal(capped, new_pos):
+                break
+            new_pos = capped
+        return new_pos
 
     def _record(self, frame: int):
         f, road = self.fleet, self.road
