@@ -1,0 +1,33 @@
+import torch
+from torch_geometric.data import Batch
+
+from swift_pyg.data import scene_to_data
+from swift_pyg.models import ConstantVelocity
+
+from ..data.test_scene import make_scene
+
+
+def straight_line_data(velocity=(3.0, -1.0), h=16, t=25, dt=0.2):
+    times = torch.arange(-h + 1, t + 1, dtype=torch.float64) * dt
+    track = torch.tensor(velocity, dtype=torch.float64) * times[:, None]
+    x = torch.cat((track[:h], torch.tensor(velocity).expand(h, 2)), -1)[None].numpy()
+    return scene_to_data(make_scene(n=1, h=h, t=t, x=x, y=track[h:][None].numpy()))
+
+
+def test_exact_on_constant_velocity_motion_for_every_agent_of_a_batch():
+    batch = Batch.from_data_list([straight_line_data((3.0, -1.0)), straight_line_data((0.0, 20.0))])
+    traj, prob = ConstantVelocity(horizon=25, dt=0.2)(batch)
+    assert traj.shape == (2, 1, 25, 2) and prob.shape == (2, 1)
+    assert torch.allclose(traj[:, 0], batch.y, atol=1e-5)
+    assert torch.equal(prob, torch.ones(2, 1))
+
+
+def test_mean_velocity_over_history_steps():
+    data = straight_line_data((2.0, 0.0))
+    data.x[0, -1, 2:4] = torch.tensor([50.0, 50.0])  # a noisy last velocity
+    traj, _ = ConstantVelocity(velocity_steps=5)(data)
+    assert torch.allclose(traj[0, 0], data.y[0], atol=1e-5)
+    data.x_mask[0, -6] = False  # unobserved: falls back to the velocity features
+    traj, _ = ConstantVelocity(velocity_steps=5)(data)
+    assert torch.allclose(traj[0, 0, 0], data.x[0, -1, :2] + 0.2 * torch.tensor([50.0, 50.0]))
+    assert "velocity_steps=5" in repr(ConstantVelocity(velocity_steps=5))

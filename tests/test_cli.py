@@ -1,0 +1,30 @@
+import json
+
+import pytest
+
+from swift_pyg.cli import main
+
+
+def test_simulate_writes_ngsim_files_summary_and_plot(tmp_path, capsys):
+    main(["simulate", "--demand", "1000", "--minutes", "0.5", "--length", "800", "--ramp-demand", "0",
+          "--out", str(tmp_path)])
+    stem = tmp_path / "sim-demand1000-seed0"
+    assert stem.with_suffix(".txt").stat().st_size > 0 and stem.with_suffix(".png").stat().st_size > 0
+    summary = json.loads(stem.with_suffix(".json").read_text())
+    assert summary["vehicles_recorded"] > 0
+    assert "vehicle-steps" in capsys.readouterr().out
+
+
+def test_demo_builds_the_dataset_and_scores_the_baseline(tmp_path, capsys):
+    main(["demo", "--out", str(tmp_path), "--minutes", "1"])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    cv = metrics["models"]["constant velocity"]
+    assert cv["n_windows"] > 100 and len(cv["rmse"]) == 5
+    assert all(a < b for a, b in zip(cv["rmse"], cv["rmse"][1:])), "errors grow with the horizon"
+    out = capsys.readouterr().out
+    assert "RMSE 5 s" in out and "test" in out
+
+
+def test_prepare_names_a_missing_folder(tmp_path):
+    with pytest.raises(SystemExit, match="no such folder"):
+        main(["prepare", "--raw", str(tmp_path / "nope"), "--root", str(tmp_path)])
