@@ -13,7 +13,7 @@ import numpy as np
 
 from _common import parser, table, write
 from swift_pyg.data import regime_scenarios
-from swift_pyg.sim import Simulator, simulate
+from swift_pyg.sim import Simulator
 from swift_pyg.viz import plot_space_time
 
 

@@ -7,7 +7,6 @@ import os.path as osp
 from dataclasses import asdict
 from pathlib import Path
 
-import torch
 from torch_geometric.data import InMemoryDataset
 from tqdm.auto import tqdm
 
@@ -80,7 +79,7 @@ class NGSIM(InMemoryDataset):
         scenes, keys, report = [], [], WindowReport()
         for path in tqdm(self.raw_paths, desc=f"{type(self).__name__}: reading", disable=not self.log):
             for tracks in read_ngsim(path):
-                s, k, r = cut_windows(tracks, self.config, self.dataset_name, location=Path(path).stem)
+                s, k, r = cut_windows(tracks, self.config, self.dataset_name)
                 scenes += s
                 keys += k
                 report += r

@@ -102,11 +102,12 @@ def _check_rows(path: Path, vehicle: np.ndarray, frame: np.ndarray, lines: np.nd
                                f"after Frame_ID {int(f[i])} (line {a})")
 
 
-def _tracks(name: str, path: Path, table: np.ndarray, names: tuple[str, ...], lines: np.ndarray) -> Tracks:
+def _tracks(name: str, path: Path, table: np.ndarray, names: tuple[str, ...], lines: np.ndarray,
+            location: str = "") -> Tracks:
     col = {n.lower(): table[:, i] for i, n in enumerate(names)}
     return Tracks(name=name, vehicle_id=col["vehicle_id"].astype(np.int64), frame=col["frame_id"].astype(np.int64),
                   x=col["local_x"] * FEET, y=col["local_y"] * FEET, lane=col["lane_id"].astype(np.int64),
-                  hz=NGSIM_HZ, source=str(path), line=lines)
+                  hz=NGSIM_HZ, source=str(path), line=lines, location=location)
 
 
 def _read_raw_txt(path: Path, text: str, lines: list[str]) -> Tracks:
@@ -152,7 +153,7 @@ def _read_portal_csv(path: Path, lines: list[str], header_index: int) -> list[Tr
     for loc, t_start in sorted(set(zip(location.tolist(), start.tolist()))):
         sel = (location == loc) & (start == t_start)
         _check_rows(path, table[sel, 0], table[sel, 1], numbers[sel], ordered=False)
-        recordings.append(_tracks(f"{loc}-{t_start}", path, table[sel], USED_COLUMNS, numbers[sel]))
+        recordings.append(_tracks(f"{loc}-{t_start}", path, table[sel], USED_COLUMNS, numbers[sel], loc))
     return recordings
 
 

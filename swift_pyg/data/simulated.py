@@ -41,7 +41,7 @@ def simulation_tracks(result: SimResult, name: str = "sim") -> Tracks:
 
 def simulation_scenes(result: SimResult, config: WindowConfig = WindowConfig(), name: str = "sim"):
     """Cut a simulation straight into scenes (no files): ``(scenes, target_keys, report)``."""
-    return cut_windows(simulation_tracks(result, name), config, dataset="sim", location=name)
+    return cut_windows(simulation_tracks(result, name), config, dataset="sim")
 
 
 class SimulatedTraffic(NGSIM):

@@ -21,6 +21,7 @@ class Tracks:
         hz: frame rate of ``frame``.
         source: file the rows came from; ``line``: ``[R]`` their line numbers there (for error messages).
         road_heading: direction of travel in the world frame (rad), the heading of a standing vehicle.
+        location: where it was recorded (e.g. the portal's ``Location``); the name when not known.
     """
 
     name: str
@@ -33,8 +34,10 @@ class Tracks:
     source: str = ""
     line: np.ndarray | None = None
     road_heading: float = np.pi / 2
+    location: str = ""
 
     def __post_init__(self):
+        self.location = self.location or self.name
         order = np.lexsort((self.frame, self.vehicle_id))
         for name in ("vehicle_id", "frame", "x", "y", "lane", "line"):
             value = getattr(self, name)
@@ -60,4 +63,4 @@ class Tracks:
         keep = offset % step == 0
         return Tracks(self.name, self.vehicle_id[keep], offset[keep] // step, self.x[keep], self.y[keep],
                       self.lane[keep], hz, self.source, None if self.line is None else self.line[keep],
-                      self.road_heading)
+                      self.road_heading, self.location)

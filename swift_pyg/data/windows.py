@@ -138,8 +138,8 @@ def _velocities(pos, mask, dt):
     return vel, int((fill & ~fill_from_next).sum())
 
 
-def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", location: str = ""):
-    """All scenes of one recording, each in the frame of its target at t0.
+def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = ""):
+    """All scenes of one recording, each in the frame of its target at t0 (``location`` from the tracks).
 
     Returns ``(scenes, target_keys, report)``; ``target_keys`` holds ``(recording, vehicle_id)`` of each
     scene's target (for splits by vehicle).
@@ -202,7 +202,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", locatio
         is_target = members[a:b] == target[w]
         vid, frame = int(vids[target[w]]), int(t0[w])
         scene = Scene(x=x[a:b], x_mask=x_mask[a:b], agent_ids=vids[members[a:b]], target_mask=is_target,
-                      y=y_pos[a:b], y_mask=y_mask[a:b], dataset=dataset, location=location,
+                      y=y_pos[a:b], y_mask=y_mask[a:b], dataset=dataset, location=tracks.location,
                       scene_id=f"{tracks.name}/{vid}/{frame}", t0=frame / config.hz, dt=1.0 / config.hz)
         scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_target)[0]), tracks.road_heading))
         keys.append((tracks.name, vid))

@@ -42,7 +42,7 @@ def test_portal_csv_layout_splits_locations_and_periods(tmp_path):
     path = tmp_path / "portal.csv"
     write_portal_csv(path, [("us-101", a), ("i-80", convoy_columns(n_vehicles=2, frames=10)), ("us-101", b)])
     recordings = read_ngsim(path)
-    assert [r.name.split("-")[0] for r in recordings] == ["i", "us", "us"]
+    assert [r.location for r in recordings] == ["i-80", "us-101", "us-101"]
     sizes = sorted(len(r) for r in recordings)
     assert sizes == [20, 3 * 20, 4 * 30]
     us = [r for r in recordings if r.name.startswith("us") and len(r) == 120][0]
