@@ -1,0 +1,209 @@
+r"""Batched simulated annealing of Algorithm 1: every agent of every scene optimises its connected set at once.
+
+Each of the H iterations makes one proposal per agent (add a non-member, remove a member, or swap one for
+the other, uniformly among the moves available), evaluates its cost change and accepts it by the
+Metropolis rule :math:`\min(1, \exp(-\Delta / T_k))` with :math:`T_k = \eta^k T^0`. All of this is tensor
+operations over ``[B * N, N]``; nothing loops over agents or scenes.
+
+Incremental updates: for every agent i and every other agent w the state keeps the distance from w to its
+nearest and second-nearest source (:math:`\mathcal{N}(i) \cup \{i\}`), which source is nearest, and for
+every source j the isolation it saves, :math:`G_{ij} = \sum_{w: \text{nearest}(w) = j} (d_2(w) - d_1(w))`.
+A removal's cost change is then :math:`\beta G_{ij}` (O(1)); an addition of k costs O(N)
+(:math:`\sum_w \min(d_1(w), \phi(w, k))`), a swap O(N) as well; nothing recomputes the minimum over the
+set. After an accepted move, that agent's state is rebuilt from its short member list in
+O(N |N(i)|).
+
+Defaults where the paper gives none: :math:`T^0 = 1` (distances are dimensionless, see
+:mod:`.distance`, so typical cost changes are of order 0.1-10), :math:`\eta = 0.98`, :math:`H = 300`
+(final temperature :math:`\approx 2 \cdot 10^{-3}`), and the empty initial set. :math:`\varphi = 3` as in the
+paper.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from .cost import _as_scene, information_cost
+
+INF = float("inf")
+BIG = 1e30  # "no second source": finite, so that 0 * BIG stays 0
+
+
+@dataclass(frozen=True)
+class AnnealSchedule:
+    """Temperature schedule and length of Algorithm 1."""
+
+    t0: float = 1.0
+    eta: float = 0.98
+    iterations: int = 300
+    init: str = "empty"   # "empty" or "nearest" (the nearest other agent)
+
+    def __post_init__(self):
+        if not (self.t0 > 0 and 0 < self.eta <= 1 and self.iterations >= 0):
+            raise ValueError(f"need t0 > 0, 0 < eta <= 1 and iterations >= 0, got {self}")
+        if self.init not in ("empty", "nearest"):
+            raise ValueError(f"init must be 'empty' or 'nearest', got {self.init!r}")
+
+
+def _initial_members(dist: Tensor, valid: Tensor, init: str) -> Tensor:
+    b, n, _ = dist.shape
+    members = torch.zeros(b, n, n, dtype=torch.bool, device=dist.device)
+    if init == "nearest":
+        eye = torch.eye(n, dtype=torch.bool, device=dist.device)
+        pair = valid[:, :, None] & valid[:, None, :] & ~eye
+        nearest = dist.masked_fill(~pair, INF).argmin(-1)
+        members.scatter_(2, nearest[..., None], True)
+        members &= pair.any(-1, keepdim=True)
+    return members
+
+
+def _nearest_sources(rows: Tensor, order: Tensor, n_members: Tensor, self_index: Tensor, dist_cols: Tensor,
+                     scene_base: Tensor, blank: int):
+    """Distance to the nearest and second-nearest source (members and the agent) of every w, the nearest
+    source, and the isolation each source saves, for the given rows, from their compact member lists:
+    O(len(rows) * (|N(i)| + 1) * N). ``dist_cols[blank]`` is a row of BIG (no second source)."""
+    width = int(n_members[rows].max()) if len(rows) else 0
+    src = torch.cat((order[rows, :width], self_index[rows, None]), 1)            # [A, K + 1]
+    used = torch.arange(width + 1, device=order.device) < n_members[rows, None]
+    used[:, -1] = True
+    lookup = torch.where(used, scene_base[rows, None] + src, blank)
+    to_w = dist_cols.index_select(0, lookup.reshape(-1)).reshape(*lookup.shape, -1)  # [A, K + 1, N]
+    near1, pos1 = to_w.min(1)
+    to_w.scatter_(1, pos1[:, None], BIG)
+    near2 = to_w.amin(1)
+    arg1 = src.gather(1, pos1)
+    saving = torch.zeros_like(near1).scatter_add_(1, arg1, near2 - near1)
+    return near1, arg1.int(), near2, saving
+
+
+def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varphi: float = 3.0,
+           schedule: AnnealSchedule = AnnealSchedule(), generator: torch.Generator | None = None,
+           return_trace: bool = False):
+    """Run Algorithm 1 for all agents of all scenes.
+
+    Args:
+        dist: ``[B, N, N]`` dimensionless distances (:func:`~.distance.scene_distances`).
+        valid: ``[B, N]`` real agents (padding takes no part).
+        alpha, beta: weights of the connection and isolation costs, scalars or per scene ``[B]``.
+        varphi: connection-cost exponent.
+        schedule: :class:`AnnealSchedule`.
+        generator: a ``torch.Generator`` on ``dist``'s device, for reproducible runs.
+        return_trace: also return the ``[H + 1, B, N]`` cost after each iteration.
+
+    Returns:
+        ``connected [B, N, N]`` (``connected[b, i, j]``: j in N*(i)) and the final cost ``[B, N]``
+        (and the trace).
+    """
+    if dist.ndim != 3 or dist.size(1) != dist.size(2):
+        raise ValueError(f"dist must be [B, N, N], got {tuple(dist.shape)}")
+    b, n, _ = dist.shape
+    device, dtype = dist.device, dist.dtype
+    valid = torch.ones(b, n, dtype=torch.bool, device=device) if valid is None else valid
+    if torch.isnan(dist[valid[:, :, None] & valid[:, None, :]]).any():
+        raise ValueError("dist holds NaN distances between valid agents")
+    # phi(i, i) = 0 exactly (cdist's fast mode leaves ~1e-3), and 0 to and from padding, so that the
+    # nearest-source distance of a source, of the agent itself and of padding is 0: summing it over all
+    # columns counts exactly the isolation cost of the non-members.
+    pair = valid[:, :, None] & valid[:, None, :]
+    dist = dist.masked_fill(~pair | torch.eye(n, dtype=torch.bool, device=device), 0.0)
+    rows = b * n
+    r = torch.arange(rows, device=device)
+    scene = r // n
+    self_index = r % n
+    dist_cols = dist.transpose(1, 2).reshape(rows, n)  # row (b, k) -> dist[b, :, k]
+    row_valid = valid.reshape(rows)
+    n_valid = valid.sum(-1)[scene]                     # valid agents are the first slots of a dense batch
+    if not (valid == (torch.arange(n, device=device) < valid.sum(-1, keepdim=True))).all():
+        raise ValueError("valid must mark the first slots of each scene (as torch_geometric's to_dense_batch)")
+    is_self = torch.zeros(rows, n, dtype=torch.bool, device=device)
+    is_self[r, self_index] = True
+    # An extra all-BIG row: the "distances to k" of rows that add nobody, and of unused member slots.
+    dist_cols = torch.cat((dist_cols, dist_cols.new_full((1, n), BIG)))
+    blank = rows
+    connection = dist.pow(varphi).reshape(rows, n)
+    a, bt = (_as_scene(w, dist).expand(b, n).reshape(rows) for w in (alpha, beta))
+
+    members = _initial_members(dist, valid, schedule.init).reshape(rows, n)
+    n_members = members.sum(-1)
+    n_candidates = (n_valid - 1 - n_members) * row_valid
+    # order[r] lists row r's members first, then its candidates (other valid agents), then the agent and
+    # the padding; moves swap entries, so members and candidates are drawn in O(1).
+    group = torch.where(members, 0, torch.where(is_self | ~valid[scene], 2, 1))
+    order = torch.sort(group, dim=-1, stable=True).indices
+    scene_base = scene * n
+    near1, arg1, near2, saving = _nearest_sources(r, order, n_members, self_index, dist_cols, scene_base, blank)
+    conn = (connection * members).sum(-1)
+    iso = near1.sum(-1)
+    cost = (a * conn + bt * iso) * row_valid
+    trace = [cost.clone()] if return_trace else None
+
+    temperature = schedule.t0
+    uniforms = torch.rand(schedule.iterations, 4, rows, generator=generator, device=device, dtype=dtype)
+    for u_move, u_member, u_candidate, u_accept in uniforms:
+        has_member, has_candidate = n_members > 0, n_candidates > 0
+        # Move: 0 add, 1 remove, 2 swap, uniform among those available.
+        move = torch.where(has_member & has_candidate, (3 * u_move).long().clamp(max=2),
+                           torch.where(has_candidate, 0, 1))
+        can_move = has_member | has_candidate
+        remove = can_move & (move >= 1)
+        add = can_move & (move != 1)
+        swap = move == 2
+        j_pos = (u_member * n_members).long().clamp(max=n - 1)
+        k_pos = (n_members + (u_candidate * n_candidates).long()).clamp(max=n - 1)
+        j, k = order.gather(1, j_pos[:, None]).squeeze(1), order.gather(1, k_pos[:, None]).squeeze(1)
+
+        # Isolation after the move: add k (all w take min with phi(w, k)), remove j (the saving of j
+        # comes back), or swap (remove j, then add k, on the swapping rows only).
+        to_k = dist_cols.index_select(0, torch.where(add, scene_base + k, blank))
+        iso_new = torch.where(remove, iso + saving.gather(1, j[:, None]).squeeze(1), torch.minimum(near1, to_k).sum(-1))
+        sw = swap.nonzero().squeeze(-1)
+        if len(sw):
+            hit = arg1.index_select(0, sw) == j.int()[sw, None]
+            base = torch.maximum(near1.index_select(0, sw), near2.index_select(0, sw) * hit)
+            iso_new[sw] = torch.minimum(base, to_k.index_select(0, sw)).sum(-1)
+        conn_new = conn - remove * connection.gather(1, j[:, None]).squeeze(1) \
+            + add * connection.gather(1, k[:, None]).squeeze(1)
+        cost_new = a * conn_new + bt * iso_new
+        delta = cost_new - cost
+        accept = can_move & ((delta < 0) | (u_accept < torch.exp(-delta / temperature)))
+
+        acc = accept.nonzero().squeeze(-1)
+        if len(acc):
+            ad, rm, nm = add[acc], remove[acc], n_members[acc]
+            # Exchange two entries of order: add (k, first candidate), remove (j, last member), swap (j, k).
+            pa = torch.where(rm, j_pos[acc], k_pos[acc])
+            pb = torch.where(ad & rm, k_pos[acc], torch.where(ad, nm, nm - 1))
+            va, vb = order[acc, pa], order[acc, pb]
+            order[acc, pa], order[acc, pb] = vb, va
+            n_members[acc] = nm + ad.long() - rm.long()
+            n_candidates[acc] -= ad.long() - rm.long()
+            conn[acc], iso[acc], cost[acc] = conn_new[acc], iso_new[acc], cost_new[acc]
+            near1[acc], arg1[acc], near2[acc], saving[acc] = _nearest_sources(
+                acc, order, n_members, self_index, dist_cols, scene_base, blank)
+        temperature *= schedule.eta
+        if return_trace:
+            trace.append(cost.clone())
+
+    slots = torch.arange(n, device=device)
+    members = torch.zeros(rows, n, dtype=torch.bool, device=device)
+    members.scatter_(1, order, slots < n_members[:, None])
+    connected = members.reshape(b, n, n)
+    final = information_cost(dist, connected, alpha, beta, varphi, valid)
+    return (connected, final, torch.stack(trace).reshape(-1, b, n)) if return_trace else (connected, final)
+
+
+def to_edge_index(connected: Tensor, valid: Tensor, self_loops: bool = False) -> Tensor:
+    """Edges of ``connected [B, N, N]`` in a PyG batch's node numbering (scenes in order, padding
+    skipped), DESIGN.md's convention: ``e_ij = 1`` (i influenced by j) is the edge j -> i, i.e.
+    ``edge_index[0] = j`` (source), ``edge_index[1] = i`` (target). ``self_loops`` adds i -> i (the
+    paper's edge rule ``e_ii = 1``)."""
+    n = connected.size(-1)
+    offset = torch.cumsum(valid.sum(-1), 0) - valid.sum(-1)
+    node = (offset[:, None] + valid.long().cumsum(-1) - 1)  # global index of each valid slot
+    links = connected & valid[:, :, None] & valid[:, None, :]
+    if self_loops:
+        links = links | (torch.eye(n, dtype=torch.bool, device=connected.device) & valid[:, :, None])
+    bs, i, j = links.nonzero(as_tuple=True)
+    return torch.stack((node[bs, j], node[bs, i]))

@@ -1,0 +1,82 @@
+"""Pairwise agent distances phi(i, j) of the scenes of a batch, dense and dimensionless.
+
+Scenes are padded to ``[B, N]`` (``valid`` marks real agents). Distances are divided by a characteristic
+length so that the information-acquisition cost is dimensionless (see :func:`characteristic_length`).
+"""
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+from torch_geometric.utils import to_dense_batch
+
+#: Lower bound (m) of the per-scene characteristic length (coincident agents would make it zero).
+MIN_LENGTH = 1.0
+
+
+def _check_finite(name: str, value: Tensor):
+    if not torch.isfinite(value).all():
+        bad = (~torch.isfinite(value)).nonzero()[0].tolist()
+        raise ValueError(f"{name} holds non-finite values (first at index {bad})")
+
+
+def euclidean_t0(x: Tensor, x_mask: Tensor) -> Tensor:
+    """Euclidean distance at t0 (the last history step) of ``[B, N, H, F]`` padded histories: ``[B, N, N]``."""
+    pos = x[:, :, -1, :2]
+    return torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist")
+
+
+def mean_history(x: Tensor, x_mask: Tensor) -> Tensor:
+    """Mean Euclidean distance over the history steps where both agents are observed: ``[B, N, N]``.
+
+    Every agent is observed at t0, so each pair shares at least that step.
+    """
+    pos = x[..., :2].transpose(1, 2)  # [B, H, N, 2]
+    mask = x_mask.transpose(1, 2)
+    both = (mask[..., :, None] & mask[..., None, :]).to(x.dtype)  # [B, H, N, N]
+    dist = torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist")
+    return (dist * both).sum(1) / both.sum(1).clamp(min=1)
+
+
+DISTANCES = {"t0": euclidean_t0, "history": mean_history}
+
+
+def characteristic_length(dist: Tensor, valid: Tensor, min_length: float = MIN_LENGTH) -> Tensor:
+    """Per scene: the median over agents of the distance to the nearest other agent, at least
+    ``min_length`` metres (also for single-agent scenes): ``[B]``."""
+    n = dist.size(-1)
+    eye = torch.eye(n, dtype=torch.bool, device=dist.device)
+    pair = valid[:, :, None] & valid[:, None, :] & ~eye
+    nearest = dist.masked_fill(~pair, float("inf")).amin(-1)  # [B, N]
+    nearest = nearest.masked_fill(~valid | torch.isinf(nearest), float("nan"))
+    length = nearest.nanmedian(-1).values
+    return torch.nan_to_num(length, nan=min_length).clamp(min=min_length)
+
+
+def scene_distances(x: Tensor, x_mask: Tensor, batch: Tensor | None = None, distance: str = "t0",
+                    scale: str | float = "median_nn") -> tuple[Tensor, Tensor, Tensor]:
+    """Dimensionless pairwise distances of the scenes of a PyG batch.
+
+    Args:
+        x, x_mask: node-level histories ``[N_total, H, F]`` and masks ``[N_total, H]``.
+        batch: scene of each node (``None``: one scene).
+        distance: ``"t0"`` (Euclidean at t0) or ``"history"`` (mean over the jointly observed history).
+        scale: ``"median_nn"`` (per scene, :func:`characteristic_length`) or a fixed length in metres.
+
+    Returns:
+        ``dist [B, N, N]`` (0 on padding), ``valid [B, N]``, and the length used per scene ``[B]`` (m).
+    """
+    _check_finite("x", x[x_mask])
+    if distance not in DISTANCES:
+        raise ValueError(f"distance must be one of {sorted(DISTANCES)}, got {distance!r}")
+    dense_x, valid = to_dense_batch(x, batch)
+    dense_mask, _ = to_dense_batch(x_mask, batch)
+    dist = DISTANCES[distance](dense_x.masked_fill(~dense_mask[..., None], 0.0), dense_mask)
+    pair = valid[:, :, None] & valid[:, None, :]
+    dist = dist.masked_fill(~pair, 0.0)
+    if scale == "median_nn":
+        length = characteristic_length(dist, valid)
+    elif isinstance(scale, (int, float)) and scale > 0:
+        length = torch.full((dist.size(0),), float(scale), dtype=dist.dtype, device=dist.device)
+    else:
+        raise ValueError(f"scale must be 'median_nn' or a positive length in metres, got {scale!r}")
+    return dist / length[:, None, None], valid, length
