@@ -10,6 +10,8 @@ from pathlib import Path
 from .data import NGSIM, SimulatedTraffic, WindowConfig, regime_scenarios, write_ngsim_raw
 from .models import ConstantVelocity
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
+from .smallworld import AnnealSchedule
+from .smallworld.report import graph_report
 from .train import evaluate
 from .viz import plot_space_time
 
@@ -89,6 +91,25 @@ def cmd_demo(args):
     print(f"wrote {out / 'metrics.json'} and {out / 'metrics.md'} in {time.perf_counter() - start:.1f} s")
 
 
+def _dataset(args, split: str):
+    """The dataset a report reads: NGSIM files (``--raw``) or the simulator's default traffic."""
+    config = _window_config(args)
+    if args.data == "ngsim":
+        if args.raw is None:
+            sys.exit("swift-pyg: error: --data ngsim needs --raw DIR (the NGSIM trajectory files)")
+        return NGSIM(args.root, split, raw_dir=args.raw, config=config)
+    return SimulatedTraffic(args.root, split, scenarios=regime_scenarios(minutes=args.minutes), config=config)
+
+
+def cmd_report(args):
+    dataset = _dataset(args, args.split)
+    schedule = AnnealSchedule(t0=args.t0, eta=args.eta, iterations=args.iterations)
+    graph_report(dataset, args.out, title=f"{args.data} {args.split}", max_scenes=args.max_scenes,
+                 radius=args.radius_graph, k=args.knn, schedule=schedule, alpha=args.alpha, beta=args.beta,
+                 varphi=args.varphi, distance=args.distance, seed=args.seed)
+    print(f"wrote {Path(args.out) / 'graph_report.json'}, .md and .png")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swift-pyg", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -111,6 +132,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="split seed")
     _window_args(p)
     p.set_defaults(func=cmd_prepare)
+
+    p = sub.add_parser("report", help="reports over a dataset: 'graphs' (small-world metrics of E_op vs baselines)")
+    p.add_argument("kind", choices=("graphs",))
+    p.add_argument("--data", choices=("ngsim", "sim"), default="sim")
+    p.add_argument("--raw", default=None, help="NGSIM folder (with --data ngsim)")
+    p.add_argument("--root", required=True, help="dataset folder (cache)")
+    p.add_argument("--split", choices=("train", "val", "test"), default="test")
+    p.add_argument("--out", required=True)
+    p.add_argument("--max-scenes", type=int, default=None)
+    p.add_argument("--minutes", type=float, default=3.0, help="simulated minutes per regime (with --data sim)")
+    p.add_argument("--alpha", type=float, default=0.45)
+    p.add_argument("--beta", type=float, default=0.55)
+    p.add_argument("--varphi", type=float, default=3.0)
+    p.add_argument("--distance", choices=("t0", "history"), default="t0")
+    p.add_argument("--t0", type=float, default=1.0, help="annealing start temperature")
+    p.add_argument("--eta", type=float, default=0.98, help="cooling rate")
+    p.add_argument("--iterations", type=int, default=300, help="annealing iterations H")
+    p.add_argument("--radius-graph", type=float, default=15.0, help="radius of the baseline radius graph (m)")
+    p.add_argument("--knn", type=int, default=3, help="k of the baseline k-NN graph")
+    p.add_argument("--seed", type=int, default=0)
+    _window_args(p)
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("demo", help="the main job on the built-in simulator's traffic")
     p.add_argument("--out", default="demo_output")

@@ -1,0 +1,59 @@
+"""E_op for PyG scenes: the annealer applied to ``Data`` / ``Batch`` objects, and the caching transform."""
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+from torch_geometric.data import Data
+from torch_geometric.transforms import BaseTransform
+
+from .anneal import AnnealSchedule, anneal, to_edge_index
+from .distance import scene_distances
+
+#: Default weights: the middle of the paper's optimal range for free flow (its Table "flowadapt"), the
+#: regime of about 90 % of NGSIM scenes; per-regime values come from the flow regime encoder.
+DEFAULT_ALPHA, DEFAULT_BETA = 0.45, 0.55
+
+
+def small_world_edges(data, alpha=DEFAULT_ALPHA, beta=DEFAULT_BETA, varphi: float = 3.0, distance: str = "t0",
+                      scale="median_nn", schedule: AnnealSchedule = AnnealSchedule(), self_loops: bool = True,
+                      generator: torch.Generator | None = None) -> Tensor:
+    """The optimized edge set E_op of every scene of a ``Data`` or ``Batch``, as ``edge_index``.
+
+    ``alpha``/``beta`` are scalars or per scene ``[num_graphs]``. Edges follow DESIGN.md (row 0 = source j,
+    row 1 = target i, for j in N*(i)); ``self_loops`` adds i -> i, the paper's ``e_ii = 1``.
+    """
+    batch = getattr(data, "batch", None)
+    dist, valid, _ = scene_distances(data.x, data.x_mask, batch, distance, scale)
+    connected, _ = anneal(dist, valid, alpha, beta, varphi, schedule, generator)
+    return to_edge_index(connected, valid, self_loops)
+
+
+class SmallWorldGraph(BaseTransform):
+    r"""Add the small-world interaction edges E_op (Algorithm 1) to a scene as ``edge_index``.
+
+    Use it as a ``pre_transform`` so that a PyG dataset computes E_op once and caches it. Each scene's
+    annealing is seeded by ``seed``, so the result is reproducible.
+
+    Args:
+        alpha, beta, varphi: the cost of :mod:`.cost` (defaults: free flow, :math:`\varphi = 3`).
+        distance, scale: see :func:`~.distance.scene_distances`.
+        schedule: :class:`~.anneal.AnnealSchedule`.
+        self_loops: add i -> i (the paper's edge rule).
+        seed: seed of the annealer's generator.
+    """
+
+    def __init__(self, alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA, varphi: float = 3.0,
+                 distance: str = "t0", scale="median_nn", schedule: AnnealSchedule = AnnealSchedule(),
+                 self_loops: bool = True, seed: int = 0):
+        self.kwargs = dict(alpha=alpha, beta=beta, varphi=varphi, distance=distance, scale=scale,
+                           schedule=schedule, self_loops=self_loops)
+        self.seed = seed
+
+    def forward(self, data: Data) -> Data:
+        generator = torch.Generator(device=data.x.device).manual_seed(self.seed)
+        data.edge_index = small_world_edges(data, generator=generator, **self.kwargs)
+        return data
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.kwargs.items() if k != "schedule")
+        return f"{type(self).__name__}({args}, seed={self.seed})"
