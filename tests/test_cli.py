@@ -28,3 +28,16 @@ def test_demo_builds_the_dataset_and_scores_the_baseline(tmp_path, capsys):
 def test_prepare_names_a_missing_folder(tmp_path):
     with pytest.raises(SystemExit, match="no such folder"):
         main(["prepare", "--raw", str(tmp_path / "nope"), "--root", str(tmp_path)])
+
+
+def test_report_graphs_on_simulated_traffic(tmp_path, capsys):
+    main(["report", "graphs", "--data", "sim", "--root", str(tmp_path / "data"), "--minutes", "0.5",
+          "--out", str(tmp_path / "report"), "--max-scenes", "64", "--iterations", "50"])
+    result = json.loads((tmp_path / "report" / "graph_report.json").read_text())
+    assert result["scenes"] == 64 and result["settings"]["schedule"]["iterations"] == 50
+    assert "| overall | E_op |" in capsys.readouterr().out
+
+
+def test_report_needs_raw_files_for_ngsim(tmp_path):
+    with pytest.raises(SystemExit, match="needs --raw"):
+        main(["report", "graphs", "--data", "ngsim", "--root", str(tmp_path), "--out", str(tmp_path)])

@@ -93,7 +93,9 @@ class NGSIM(InMemoryDataset):
                 kept = [d for d in data_list if self.pre_filter(d)]
                 summary.setdefault("pre_filter_dropped", {})[name] = len(data_list) - len(kept)
                 data_list = kept
-            if self.pre_transform is not None:
+            if hasattr(self.pre_transform, "apply_batched"):  # e.g. SmallWorldGraph: many scenes at once
+                data_list = self.pre_transform.apply_batched(data_list)
+            elif self.pre_transform is not None:
                 data_list = [self.pre_transform(d) for d in data_list]
             if not data_list:
                 raise RuntimeError(f"{type(self).__name__}: split {name!r} has no windows "

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor
-from torch_geometric.data import Data
+from torch_geometric.data import Batch, Data
 from torch_geometric.transforms import BaseTransform
 
 from .anneal import AnnealSchedule, anneal, to_edge_index
@@ -31,8 +31,10 @@ def small_world_edges(data, alpha=DEFAULT_ALPHA, beta=DEFAULT_BETA, varphi: floa
 class SmallWorldGraph(BaseTransform):
     r"""Add the small-world interaction edges E_op (Algorithm 1) to a scene as ``edge_index``.
 
-    Use it as a ``pre_transform`` so that a PyG dataset computes E_op once and caches it. Each scene's
-    annealing is seeded by ``seed``, so the result is reproducible.
+    Use it as a ``pre_transform`` so that a PyG dataset computes E_op once and caches it. Called on one
+    ``Data`` it anneals that scene with a generator seeded by ``seed``; :meth:`apply_batched` anneals many
+    scenes at once (the datasets of :mod:`swift_pyg.data` use it for their ``pre_transform``), seeded once
+    per chunk, so a dataset's edges are reproducible for a given order of scenes.
 
     Args:
         alpha, beta, varphi: the cost of :mod:`.cost` (defaults: free flow, :math:`\varphi = 3`).
@@ -53,6 +55,21 @@ class SmallWorldGraph(BaseTransform):
         generator = torch.Generator(device=data.x.device).manual_seed(self.seed)
         data.edge_index = small_world_edges(data, generator=generator, **self.kwargs)
         return data
+
+    def apply_batched(self, data_list: list[Data], batch_size: int = 256) -> list[Data]:
+        """Add E_op to every scene of ``data_list``, annealing ``batch_size`` scenes at a time."""
+        generator = torch.Generator().manual_seed(self.seed)
+        for start in range(0, len(data_list), batch_size):
+            chunk = data_list[start:start + batch_size]
+            batch = Batch.from_data_list(chunk)
+            edges = small_world_edges(batch, generator=generator, **self.kwargs)
+            graph = batch.batch[edges[1]]
+            order = torch.argsort(graph, stable=True)
+            edges, graph = edges[:, order], graph[order]
+            bounds = torch.searchsorted(graph, torch.arange(len(chunk) + 1)).tolist()
+            for g, data in enumerate(chunk):
+                data.edge_index = edges[:, bounds[g]:bounds[g + 1]] - int(batch.ptr[g])
+        return data_list
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.kwargs.items() if k != "schedule")
