@@ -140,19 +140,24 @@ def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varph
     trace = [cost.clone()] if return_trace else None
 
     temperature = schedule.t0
-    uniforms = torch.rand(schedule.iterations, 4, rows, generator=generator, device=device, dtype=dtype)
-    for u_move, u_member, u_candidate, u_accept in uniforms:
+    uniforms = torch.rand(schedule.iterations, 3, rows, generator=generator, device=device, dtype=dtype)
+    # Metropolis: accept when delta < -T log(u), i.e. u < exp(-delta / T) (always when delta < 0).
+    uniforms[:, 2].log_().neg_()
+    # Move: add, remove or swap, uniform among those available. A third of the draws each; where a
+    # move is not available the other one is taken, which keeps the choice uniform.
+    third = torch.rand(schedule.iterations, rows, generator=generator, device=device, dtype=dtype) * 3
+    pick_remove, pick_add = third >= 1, (third < 1) | (third >= 2)
+    for (u_member, u_candidate, u_accept), want_remove, want_add in zip(uniforms, pick_remove, pick_add,
+                                                                          strict=True):
         has_member, has_candidate = n_members > 0, n_candidates > 0
-        # Move: 0 add, 1 remove, 2 swap, uniform among those available.
-        move = torch.where(has_member & has_candidate, (3 * u_move).long().clamp(max=2),
-                           torch.where(has_candidate, 0, 1))
-        can_move = has_member | has_candidate
-        remove = can_move & (move >= 1)
-        add = can_move & (move != 1)
-        swap = move == 2
-        j_pos = (u_member * n_members).long().clamp(max=n - 1)
-        k_pos = (n_members + (u_candidate * n_candidates).long()).clamp(max=n - 1)
-        j, k = order.gather(1, j_pos[:, None]).squeeze(1), order.gather(1, k_pos[:, None]).squeeze(1)
+        remove = has_member & (want_remove | ~has_candidate)
+        add = has_candidate & (want_add | ~has_member)
+        can_move = remove | add
+        swap = remove & add
+        j_pos = (u_member * n_members).long().clamp_(max=n - 1)
+        k_pos = (u_candidate * n_candidates).long().add_(n_members).clamp_(max=n - 1)
+        jk = order.gather(1, torch.stack((j_pos, k_pos), 1))
+        j, k = jk[:, 0], jk[:, 1]
 
         # Isolation after the move: add k (all w take min with phi(w, k)), remove j (the saving of j
         # comes back), or swap (remove j, then add k, on the swapping rows only).
@@ -163,23 +168,24 @@ def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varph
             hit = arg1.index_select(0, sw) == j.int()[sw, None]
             base = torch.maximum(near1.index_select(0, sw), near2.index_select(0, sw) * hit)
             iso_new[sw] = torch.minimum(base, to_k.index_select(0, sw)).sum(-1)
-        conn_new = conn - remove * connection.gather(1, j[:, None]).squeeze(1) \
-            + add * connection.gather(1, k[:, None]).squeeze(1)
+        conn_jk = connection.gather(1, jk)
+        conn_new = conn - remove * conn_jk[:, 0] + add * conn_jk[:, 1]
         cost_new = a * conn_new + bt * iso_new
         delta = cost_new - cost
-        accept = can_move & ((delta < 0) | (u_accept < torch.exp(-delta / temperature)))
+        accept = can_move & (delta < temperature * u_accept)
 
+        # Exchange two entries of order: add (k, first candidate), remove (j, last member), swap (j, k).
+        pos_a = torch.where(remove, j_pos, k_pos)
+        pos_b = torch.where(swap, k_pos, torch.where(add, n_members, n_members - 1))
+        change = torch.where(accept, add.long() - remove.long(), 0)
+        n_members, n_candidates = n_members + change, n_candidates - change
+        conn, iso, cost = (torch.where(accept, new, old) for new, old in ((conn_new, conn), (iso_new, iso),
+                                                                          (cost_new, cost)))
         acc = accept.nonzero().squeeze(-1)
         if len(acc):
-            ad, rm, nm = add[acc], remove[acc], n_members[acc]
-            # Exchange two entries of order: add (k, first candidate), remove (j, last member), swap (j, k).
-            pa = torch.where(rm, j_pos[acc], k_pos[acc])
-            pb = torch.where(ad & rm, k_pos[acc], torch.where(ad, nm, nm - 1))
+            pa, pb = pos_a[acc], pos_b[acc]
             va, vb = order[acc, pa], order[acc, pb]
             order[acc, pa], order[acc, pb] = vb, va
-            n_members[acc] = nm + ad.long() - rm.long()
-            n_candidates[acc] -= ad.long() - rm.long()
-            conn[acc], iso[acc], cost[acc] = conn_new[acc], iso_new[acc], cost_new[acc]
             near1[acc], arg1[acc], near2[acc], saving[acc] = _nearest_sources(
                 acc, order, n_members, self_index, dist_cols, scene_base, blank)
         temperature *= schedule.eta
