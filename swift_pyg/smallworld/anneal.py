@@ -78,6 +78,40 @@ def _nearest_sources(rows: Tensor, order: Tensor, n_members: Tensor, self_index:
     return near1, arg1.int(), near2, saving
 
 
+def _propose(u_member, u_candidate, u_accept, want_remove, want_add, n_members, n_candidates, order, near1, near2,
+             arg1, saving, dist_cols, connection, scene_base, conn, iso, cost, a, bt, temperature: float, blank: int,
+             n: int):
+    """One proposal per row and its Metropolis decision (see the module docstring); all rows at once.
+
+    Counts are float tensors, which saves dtype conversions in this hot path."""
+    has_member, has_candidate = n_members > 0, n_candidates > 0
+    remove = has_member & (want_remove | ~has_candidate)
+    add = has_candidate & (want_add | ~has_member)
+    can_move = remove | add
+    swap = remove & add
+    j_pos = (u_member * n_members).long().clamp_(max=n - 1)
+    k_pos = (u_candidate * n_candidates + n_members).long().clamp_(max=n - 1)
+    jk = order.gather(1, torch.stack((j_pos, k_pos), 1))
+    j, k = jk[:, 0], jk[:, 1]
+    # Isolation after the move: add k (every w takes the min with phi(w, k)), remove j (the saving of j
+    # comes back), or swap (w whose nearest source was j fall back to their second, then add k).
+    to_k = dist_cols.index_select(0, torch.where(add, scene_base + k, blank))
+    removed = iso + saving.gather(1, j[:, None]).squeeze(1)
+    iso_new = torch.where(remove, removed, torch.minimum(near1, to_k).sum(-1))
+    sw = swap.nonzero().squeeze(-1)
+    if len(sw):  # swaps: on those rows only
+        hit = arg1.index_select(0, sw) == j.int()[sw, None]
+        base = torch.maximum(near1.index_select(0, sw), near2.index_select(0, sw) * hit)
+        iso_new[sw] = torch.minimum(base, to_k.index_select(0, sw)).sum(-1)
+    conn_jk = connection.gather(1, jk)
+    zero = torch.zeros_like(conn)
+    conn_new = conn - torch.where(remove, conn_jk[:, 0], zero) + torch.where(add, conn_jk[:, 1], zero)
+    cost_new = a * conn_new + bt * iso_new
+    # Metropolis: u_accept holds -log(u), so this is u < exp(-delta / T) (always when delta < 0).
+    accept = can_move & (cost_new - cost < temperature * u_accept)
+    return accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new
+
+
 def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varphi: float = 3.0,
            schedule: AnnealSchedule = AnnealSchedule(), generator: torch.Generator | None = None,
            return_trace: bool = False):
@@ -126,7 +160,7 @@ def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varph
     a, bt = (_as_scene(w, dist).expand(b, n).reshape(rows) for w in (alpha, beta))
 
     members = _initial_members(dist, valid, schedule.init).reshape(rows, n)
-    n_members = members.sum(-1)
+    n_members = members.sum(-1).to(dtype)
     n_candidates = (n_valid - 1 - n_members) * row_valid
     # order[r] lists row r's members first, then its candidates (other valid agents), then the agent and
     # the padding; moves swap entries, so members and candidates are drawn in O(1).
@@ -139,45 +173,22 @@ def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varph
     cost = (a * conn + bt * iso) * row_valid
     trace = [cost.clone()] if return_trace else None
 
-    temperature = schedule.t0
+    temperatures = (schedule.t0 * schedule.eta ** torch.arange(schedule.iterations, dtype=torch.float64)).tolist()
     uniforms = torch.rand(schedule.iterations, 3, rows, generator=generator, device=device, dtype=dtype)
-    # Metropolis: accept when delta < -T log(u), i.e. u < exp(-delta / T) (always when delta < 0).
-    uniforms[:, 2].log_().neg_()
+    uniforms[:, 2].log_().neg_()  # -log(u) for the Metropolis test
     # Move: add, remove or swap, uniform among those available. A third of the draws each; where a
     # move is not available the other one is taken, which keeps the choice uniform.
     third = torch.rand(schedule.iterations, rows, generator=generator, device=device, dtype=dtype) * 3
     pick_remove, pick_add = third >= 1, (third < 1) | (third >= 2)
-    for (u_member, u_candidate, u_accept), want_remove, want_add in zip(uniforms, pick_remove, pick_add,
-                                                                          strict=True):
-        has_member, has_candidate = n_members > 0, n_candidates > 0
-        remove = has_member & (want_remove | ~has_candidate)
-        add = has_candidate & (want_add | ~has_member)
-        can_move = remove | add
-        swap = remove & add
-        j_pos = (u_member * n_members).long().clamp_(max=n - 1)
-        k_pos = (u_candidate * n_candidates).long().add_(n_members).clamp_(max=n - 1)
-        jk = order.gather(1, torch.stack((j_pos, k_pos), 1))
-        j, k = jk[:, 0], jk[:, 1]
-
-        # Isolation after the move: add k (all w take min with phi(w, k)), remove j (the saving of j
-        # comes back), or swap (remove j, then add k, on the swapping rows only).
-        to_k = dist_cols.index_select(0, torch.where(add, scene_base + k, blank))
-        iso_new = torch.where(remove, iso + saving.gather(1, j[:, None]).squeeze(1), torch.minimum(near1, to_k).sum(-1))
-        sw = swap.nonzero().squeeze(-1)
-        if len(sw):
-            hit = arg1.index_select(0, sw) == j.int()[sw, None]
-            base = torch.maximum(near1.index_select(0, sw), near2.index_select(0, sw) * hit)
-            iso_new[sw] = torch.minimum(base, to_k.index_select(0, sw)).sum(-1)
-        conn_jk = connection.gather(1, jk)
-        conn_new = conn - remove * conn_jk[:, 0] + add * conn_jk[:, 1]
-        cost_new = a * conn_new + bt * iso_new
-        delta = cost_new - cost
-        accept = can_move & (delta < temperature * u_accept)
-
+    for (u_member, u_candidate, u_accept), want_remove, want_add, temperature in zip(
+            uniforms, pick_remove, pick_add, temperatures, strict=True):
+        accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new = _propose(
+            u_member, u_candidate, u_accept, want_remove, want_add, n_members, n_candidates, order, near1, near2,
+            arg1, saving, dist_cols, connection, scene_base, conn, iso, cost, a, bt, temperature, blank, n)
         # Exchange two entries of order: add (k, first candidate), remove (j, last member), swap (j, k).
         pos_a = torch.where(remove, j_pos, k_pos)
-        pos_b = torch.where(swap, k_pos, torch.where(add, n_members, n_members - 1))
-        change = torch.where(accept, add.long() - remove.long(), 0)
+        pos_b = torch.where(swap, k_pos, torch.where(add, n_members, n_members - 1).long())
+        change = (accept & add).to(dtype) - (accept & remove).to(dtype)
         n_members, n_candidates = n_members + change, n_candidates - change
         conn, iso, cost = (torch.where(accept, new, old) for new, old in ((conn_new, conn), (iso_new, iso),
                                                                           (cost_new, cost)))
@@ -188,7 +199,6 @@ def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varph
             order[acc, pa], order[acc, pb] = vb, va
             near1[acc], arg1[acc], near2[acc], saving[acc] = _nearest_sources(
                 acc, order, n_members, self_index, dist_cols, scene_base, blank)
-        temperature *= schedule.eta
         if return_trace:
             trace.append(cost.clone())
 

@@ -13,14 +13,14 @@ from .anneal import AnnealSchedule
 
 
 def agent_cost(dist: np.ndarray, i: int, members, alpha: float, beta: float, varphi: float) -> float:
-    """:math:`\\mathcal{J}(v_i)` of one agent for the member list ``members`` (numpy over the set)."""
-    members = np.asarray(members, dtype=np.int64)
-    sources = np.append(members, i)
-    isolated = np.ones(len(dist), dtype=bool)
-    isolated[sources] = False
-    connection = np.sum(dist[i, members] ** varphi)
-    isolation = dist[np.ix_(isolated, sources)].min(1).sum() if isolated.any() else 0.0
-    return float(alpha * connection + beta * isolation)
+    r""":math:`\mathcal{J}(v_i)` of one agent for the member list ``members`` (numpy over the set).
+
+    ``dist`` must have a zero diagonal: the sources' own terms of the minimum are then 0, so summing the
+    nearest-source distance over every agent is the isolation sum over the non-members.
+    """
+    sources = list(members) + [i]
+    connection = np.sum(dist[i, members] ** varphi) if len(members) else 0.0
+    return float(alpha * connection + beta * dist[:, sources].min(1).sum())
 
 
 def anneal_reference(dist: np.ndarray, alpha: float = 0.5, beta: float = 0.5, varphi: float = 3.0,
@@ -32,6 +32,8 @@ def anneal_reference(dist: np.ndarray, alpha: float = 0.5, beta: float = 0.5, va
     the final costs ``[N]``.
     """
     rng = np.random.default_rng() if rng is None else rng
+    dist = np.array(dist, dtype=np.float64)
+    np.fill_diagonal(dist, 0.0)
     n = len(dist)
     connected = np.zeros((n, n), dtype=bool)
     costs = np.zeros(n)
@@ -43,22 +45,20 @@ def anneal_reference(dist: np.ndarray, alpha: float = 0.5, beta: float = 0.5, va
         candidates = [w for w in others if w not in members]
         cost = agent_cost(dist, i, members, alpha, beta, varphi)
         temperature = schedule.t0
-        for _ in range(schedule.iterations):
-            moves = [m for m, ok in (("add", candidates), ("remove", members), ("swap", members and candidates)) if ok]
+        for u_move, u_member, u_candidate, u_accept in rng.random((schedule.iterations, 4)):
+            moves = [m for m, ok in (("add", candidates), ("remove", members), ("swap", members and candidates))
+                     if ok]
             if not moves:
                 break
-            move = moves[rng.integers(len(moves))]
+            move = moves[int(u_move * len(moves))]
             new_members, new_candidates = list(members), list(candidates)
-            if move in ("remove", "swap"):
-                new_candidates.append(new_members.pop(rng.integers(len(new_members))))
-            if move in ("add", "swap"):
-                pool = candidates  # the added agent is a candidate before the move
-                k = pool[rng.integers(len(pool))]
-                new_candidates.remove(k)
-                new_members.append(k)
+            if move != "add":  # remove or swap: a uniform member leaves
+                new_candidates.append(new_members.pop(int(u_member * len(members))))
+            if move != "remove":  # add or swap: a uniform candidate (of before the move) joins
+                new_members.append(new_candidates.pop(int(u_candidate * len(candidates))))
             new_cost = agent_cost(dist, i, new_members, alpha, beta, varphi)
             delta = new_cost - cost
-            if delta < 0 or rng.random() < np.exp(-delta / temperature):
+            if delta < 0 or u_accept < np.exp(-delta / temperature):
                 members, candidates, cost = new_members, new_candidates, new_cost
             temperature *= schedule.eta
         connected[i, members] = True
