@@ -11,6 +11,7 @@ from .data import NGSIM, SimulatedTraffic, WindowConfig, regime_scenarios, write
 from .models import ConstantVelocity
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .smallworld import AnnealSchedule
+from .flow.report import regime_report
 from .smallworld.report import graph_report
 from .train import evaluate
 from .viz import plot_space_time
@@ -103,6 +104,10 @@ def _dataset(args, split: str):
 
 def cmd_report(args):
     dataset = _dataset(args, args.split)
+    if args.kind == "regimes":
+        regime_report(dataset, args.out, title=f"{args.data} {args.split}")
+        print(f"wrote {Path(args.out) / 'regime_report.json'}, .md and .png")
+        return
     schedule = AnnealSchedule(t0=args.t0, eta=args.eta, iterations=args.iterations)
     graph_report(dataset, args.out, title=f"{args.data} {args.split}", max_scenes=args.max_scenes,
                  radius=args.radius_graph, k=args.knn, schedule=schedule, alpha=args.alpha, beta=args.beta,
@@ -133,8 +138,9 @@ def build_parser() -> argparse.ArgumentParser:
     _window_args(p)
     p.set_defaults(func=cmd_prepare)
 
-    p = sub.add_parser("report", help="reports over a dataset: 'graphs' (small-world metrics of E_op vs baselines)")
-    p.add_argument("kind", choices=("graphs",))
+    p = sub.add_parser("report", help="reports over a dataset: 'graphs' (small-world metrics of E_op vs "
+                                      "baselines), 'regimes' (shares of the flow regimes)")
+    p.add_argument("kind", choices=("graphs", "regimes"))
     p.add_argument("--data", choices=("ngsim", "sim"), default="sim")
     p.add_argument("--raw", default=None, help="NGSIM folder (with --data ngsim)")
     p.add_argument("--root", required=True, help="dataset folder (cache)")

@@ -41,3 +41,13 @@ def test_report_graphs_on_simulated_traffic(tmp_path, capsys):
 def test_report_needs_raw_files_for_ngsim(tmp_path):
     with pytest.raises(SystemExit, match="needs --raw"):
         main(["report", "graphs", "--data", "ngsim", "--root", str(tmp_path), "--out", str(tmp_path)])
+
+
+def test_report_regimes_on_simulated_traffic(tmp_path, capsys):
+    main(["report", "regimes", "--data", "sim", "--root", str(tmp_path / "data"), "--minutes", "0.5",
+          "--out", str(tmp_path / "report")])
+    result = json.loads((tmp_path / "report" / "regime_report.json").read_text())
+    shares = result["groups"]["overall"]
+    assert shares["free_share"] + shares["synchronized_share"] + shares["congested_share"] == pytest.approx(1.0)
+    assert {"location free", "location synchronized", "location congested"} <= set(result["groups"])
+    assert "| overall |" in capsys.readouterr().out

@@ -1,0 +1,98 @@
+r"""The optimal-velocity model (Bando et al. 1995) and its linear stability (the paper's Theorem 2).
+
+.. math:: \ddot x_n = a\,[V(s_n) - \dot x_n], \qquad s_n = x_{n+1} - x_n .
+
+Around the homogeneous state of spacing :math:`s_0` a Fourier mode of wavenumber k grows at
+:math:`\lambda_\pm(k) = -a/2 \pm \sqrt{a^2/4 + a V'(s_0) (e^{ik} - 1)}` (eq. R); the flow is linearly
+stable iff :math:`V'(s_0) < a/2`, and for long waves
+:math:`\Re\lambda_+(k) = V'(s_0)\,(V'(s_0)/a - 1/2)\,k^2 + O(k^4)`.
+
+Every function accepts numpy arrays and torch tensors (and returns the same kind).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+
+def _lib(x):
+    return torch if isinstance(x, torch.Tensor) else np
+
+
+@dataclass(frozen=True)
+class OptimalVelocityModel:
+    r"""OVM with the optimal velocity of Helbing & Tilch (1998):
+
+    .. math:: V(s) = V_1 + V_2 \tanh\big(C_1 (s - l) - C_2\big),
+
+    spacing s front to front (m). Defaults: their fit to empirical car-following data,
+    :math:`V_1 = 6.75` m/s, :math:`V_2 = 7.91` m/s, :math:`C_1 = 0.13` m⁻¹, :math:`C_2 = 1.57`,
+    :math:`l = 5` m, and the sensitivity :math:`a = 0.85` s⁻¹ they report for the OVM. With these,
+    :math:`V' \le V_2 C_1 = 1.03` s⁻¹ peaks at :math:`s^* = l + C_2 / C_1 \approx 17` m, and the flow is
+    unstable for spacings of about 12-25 m. :meth:`highway` gives a calibration with a highway free speed.
+    """
+
+    v1: float = 6.75
+    v2: float = 7.91
+    c1: float = 0.13
+    c2: float = 1.57
+    length: float = 5.0
+    a: float = 0.85
+
+    @classmethod
+    def highway(cls, free_speed: float = 30.0, peak_spacing: float = 40.0, width: float = 12.0, a: float = 1.0):
+        """A highway calibration of the same tanh form: V(0) ~ 0, V(inf) = ``free_speed``, the slope peaking
+        at ``peak_spacing`` (m) over a ``width`` (m)."""
+        c1 = 1.0 / width
+        c2 = c1 * (peak_spacing - 5.0)
+        half = free_speed / (1.0 + np.tanh(c2))  # V1 = V2 so that V(inf) = V1 + V2 = free speed
+        return cls(v1=half * np.tanh(c2), v2=half, c1=c1, c2=c2, length=5.0, a=a)
+
+    @property
+    def free_speed(self) -> float:
+        return self.v1 + self.v2
+
+    @property
+    def peak_spacing(self) -> float:
+        """Spacing where V' is largest (m)."""
+        return self.length + self.c2 / self.c1
+
+    def V(self, s):
+        """Optimal velocity (m/s) at spacing ``s`` (m)."""
+        return self.v1 + self.v2 * _lib(s).tanh(self.c1 * (s - self.length) - self.c2)
+
+    def dV(self, s):
+        """V'(s) (1/s)."""
+        lib = _lib(s)
+        return self.v2 * self.c1 / lib.cosh(self.c1 * (s - self.length) - self.c2) ** 2
+
+    def is_stable(self, s0, a: float | None = None):
+        """Linear stability of homogeneous flow at spacing ``s0``: V'(s0) < a/2 (Theorem 2)."""
+        return self.dV(s0) < (self.a if a is None else a) / 2
+
+    def growth_rate(self, k, s0, a: float | None = None):
+        r""":math:`\Re \lambda_+(k)` of eq. (star) for wavenumbers ``k`` in [-pi, pi] (broadcast with ``s0``)."""
+        a = self.a if a is None else a
+        lib = _lib(k) if isinstance(k, torch.Tensor) else _lib(s0)
+        k = lib.asarray(k) if lib is np else torch.as_tensor(k, dtype=torch.float64)
+        d = self.dV(s0)
+        u = a * a / 4 - a * d * (1 - lib.cos(k))
+        v = a * d * lib.sin(k)
+        return -a / 2 + lib.sqrt((lib.sqrt(u * u + v * v) + u) / 2)
+
+    def long_wave_coefficient(self, s0, a: float | None = None):
+        r"""The :math:`k^2` coefficient :math:`V'(V'/a - 1/2)` of :math:`\Re\lambda_+` for long waves."""
+        a = self.a if a is None else a
+        d = self.dV(s0)
+        return d * (d / a - 0.5)
+
+    def unstable_band(self, a: float | None = None) -> tuple[float, float]:
+        """Spacings (m) between which V'(s) >= a/2, or (nan, nan) if the flow is stable everywhere."""
+        a = self.a if a is None else a
+        ratio = a / 2 / (self.v2 * self.c1)
+        if ratio >= 1:
+            return float("nan"), float("nan")
+        half_width = np.arccosh(1 / np.sqrt(ratio)) / self.c1
+        return self.peak_spacing - half_width, self.peak_spacing + half_width

@@ -1,0 +1,85 @@
+"""Scene statistics F_s for a batch of scenes at once (masked), and the regime labels of Definitions 2-4.
+
+Scenes are in their target's frame (x along the road, y across it). Statistics, per scene:
+
+=================  =======  ==================================================================
+``mean_speed``     m/s      mean speed of the agents at t0
+``speed_std``      m/s      standard deviation of those speeds
+``density``        veh/km   per lane, ``1000 / mean_spacing``
+``mean_spacing``   m        mean front-to-front distance between consecutive agents of a lane
+``time_headway``   s        ``mean_spacing / mean_speed``
+``accel_std``      m/s²     standard deviation of the longitudinal acceleration at t0
+``agents``         -        agents in the scene
+``lanes``          -        occupied lanes (lateral position / ``lane_width``, rounded)
+=================  =======  ==================================================================
+
+Where no two agents share a lane the spacing is not observed; it is then ``max_spacing`` (open road).
+"""
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from .ovm import OptimalVelocityModel
+
+STAT_NAMES = ("mean_speed", "speed_std", "density", "mean_spacing", "time_headway", "accel_std", "agents", "lanes")
+REGIMES = ("free", "synchronized", "congested")
+LANE_WIDTH = 3.7
+MAX_SPACING = 200.0
+
+
+def _scatter_mean(values: Tensor, index: Tensor, size: int) -> tuple[Tensor, Tensor]:
+    total = torch.zeros(size, dtype=values.dtype, device=values.device).index_add_(0, index, values)
+    count = torch.zeros(size, dtype=values.dtype, device=values.device).index_add_(0, index, torch.ones_like(values))
+    return total / count.clamp(min=1), count
+
+
+def scene_statistics(x: Tensor, x_mask: Tensor, batch: Tensor | None = None, dt=0.2,
+                     lane_width: float = LANE_WIDTH, max_spacing: float = MAX_SPACING) -> Tensor:
+    """F_s ``[B, len(STAT_NAMES)]`` of the scenes of a PyG batch (see the module docstring).
+
+    ``dt`` is the step (s), a float or per scene ``[B]`` (``batch.dt``).
+    """
+    if x.size(0) == 0:
+        raise ValueError("scene_statistics: no agents")
+    batch = torch.zeros(x.size(0), dtype=torch.long, device=x.device) if batch is None else batch
+    b = int(batch.max()) + 1
+    dt = torch.as_tensor(dt, dtype=x.dtype, device=x.device).expand(b)
+    speed = torch.linalg.vector_norm(x[:, -1, 2:4], dim=-1)
+    mean_speed, agents = _scatter_mean(speed, batch, b)
+    speed_var, _ = _scatter_mean((speed - mean_speed[batch]) ** 2, batch, b)
+    # Longitudinal acceleration at t0 from the last two velocities (where both are observed).
+    known = x_mask[:, -1] & x_mask[:, -2] if x.size(1) > 1 else torch.zeros_like(x_mask[:, -1])
+    accel = (x[:, -1, 2] - x[:, -2, 2]) / dt[batch] if x.size(1) > 1 else torch.zeros_like(speed)
+    accel_mean, accel_count = _scatter_mean(accel[known], batch[known], b)
+    accel_var, _ = _scatter_mean((accel[known] - accel_mean[batch[known]]) ** 2, batch[known], b)
+    # Spacing: consecutive agents of a lane, ordered along the road.
+    lane = torch.round(x[:, -1, 1] / lane_width).long()
+    lane_key = batch * 100_000 + lane - lane.min()
+    order = torch.argsort(lane_key.double() * 1e7 + x[:, -1, 0].double(), stable=True)
+    key_sorted, along = lane_key[order], x[order, -1, 0]
+    same = key_sorted[1:] == key_sorted[:-1]
+    gaps = (along[1:] - along[:-1])[same]
+    spacing, pairs = _scatter_mean(gaps, batch[order][1:][same], b)
+    spacing = torch.where(pairs > 0, spacing.clamp(max=max_spacing), torch.full_like(spacing, max_spacing))
+    first_of_lane = torch.cat((torch.ones(1, dtype=torch.bool, device=x.device), ~same))
+    lanes = torch.bincount(batch[order][first_of_lane], minlength=b).to(x.dtype)
+    return torch.stack((mean_speed, speed_var.sqrt(), 1000.0 / spacing, spacing, spacing / mean_speed.clamp(min=0.1),
+                        accel_var.sqrt(), agents, lanes), -1)
+
+
+def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocityModel()) -> Tensor:
+    """Regime per scene from its statistics (Definitions 2-4), with ``s0 = 1 / k`` the mean spacing:
+
+    * synchronized (1): linearly unstable, ``V'(s0) >= a/2`` (Definition 2);
+    * free (0): stable on the large-spacing side of the V' hump (``s0`` above the peak of V', where
+      V' -> 0 and V -> free speed; Definition 3);
+    * congested (2): stable on the small-spacing side (V -> 0; Definition 4).
+
+    The thresholds are those of ``model`` (its V and sensitivity ``a``); see
+    :meth:`OptimalVelocityModel.unstable_band`.
+    """
+    s0 = stats[..., STAT_NAMES.index("mean_spacing")]
+    unstable = ~model.is_stable(s0)
+    free = s0 > model.peak_spacing
+    return torch.where(unstable, 1, torch.where(free, 0, 2)).long()

@@ -1,0 +1,65 @@
+"""The Flow Regime Encoder: scene statistics -> regime-weighted features -> (alpha, beta, gamma)."""
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from ..flow.statistics import STAT_NAMES
+
+#: Typical magnitude of each statistic of :data:`~swift_pyg.flow.statistics.STAT_NAMES` (m/s, m/s,
+#: veh/km, m, s, m/s², agents, lanes): inputs are divided by these so that all are of order one.
+FEATURE_SCALES = (30.0, 5.0, 100.0, 100.0, 5.0, 2.0, 20.0, 5.0)
+
+
+def _mlp(sizes: list[int]) -> nn.Sequential:
+    layers = []
+    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+        layers.append(nn.Linear(a, b))
+        if i < len(sizes) - 2:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+class FlowRegimeEncoder(nn.Module):
+    r"""Flow Regime Encoder of the paper (eq. fre-encoders):
+
+    .. math::
+        (h_r, w_r) = \phi_r(\mathcal{F}_s), \quad r \in \{f, s, c\}, \qquad
+        h = \sum_r \operatorname{softmax}(w)_r\, h_r, \qquad
+        (\alpha, \beta, \gamma) = \sigma(\mathrm{MLP}(h)) \in (0, 1)^3 .
+
+    The confidences :math:`w_r` double as regime logits for the regime loss :math:`L_b`
+    (:func:`swift_pyg.losses.regime_loss`).
+
+    Args:
+        in_features: number of scene statistics (default: those of :func:`~swift_pyg.flow.scene_statistics`).
+        hidden: width of the regime encoders and of h.
+        feature_scales: divisors of the inputs (default :data:`FEATURE_SCALES`).
+
+    Shapes:
+        - input: ``[B, in_features]`` scene statistics
+        - output: ``params [B, 3]`` (alpha, beta, gamma), ``logits [B, 3]``, ``weights [B, 3]`` (softmax)
+    """
+
+    def __init__(self, in_features: int = len(STAT_NAMES), hidden: int = 64, feature_scales=FEATURE_SCALES):
+        super().__init__()
+        scales = torch.as_tensor(feature_scales, dtype=torch.float)
+        if scales.numel() != in_features:
+            raise ValueError(f"feature_scales has {scales.numel()} entries for {in_features} features")
+        self.register_buffer("feature_scales", scales)
+        self.regime_encoders = nn.ModuleList(_mlp([in_features, hidden, hidden + 1]) for _ in range(3))
+        self.decoder = _mlp([hidden, hidden, 3])
+        self.reset_parameters()
+
+    def reset_parameters(self):
+        for module in self.modules():
+            if isinstance(module, nn.Linear):
+                module.reset_parameters()
+
+    def forward(self, stats: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        z = stats / self.feature_scales
+        out = torch.stack([encoder(z) for encoder in self.regime_encoders], 1)  # [B, 3, hidden + 1]
+        h, logits = out[..., :-1], out[..., -1]
+        weights = logits.softmax(-1)
+        params = torch.sigmoid(self.decoder((weights.unsqueeze(-1) * h).sum(1)))
+        return params, logits, weights

@@ -1,0 +1,67 @@
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swift_pyg.flow import OptimalVelocityModel, ring_road
+
+MODELS = [OptimalVelocityModel(), OptimalVelocityModel.highway()]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_v_and_its_derivative(model):
+    s = np.linspace(2, 150, 400)
+    h = 1e-5
+    assert np.allclose(model.dV(s), (model.V(s + h) - model.V(s - h)) / (2 * h), atol=1e-6)
+    assert np.all(np.diff(model.V(s)) >= 0) and np.all(np.diff(model.V(s[s < 60])) > 0)
+    assert model.V(1e4) == pytest.approx(model.free_speed)
+    st_ = torch.tensor(s)
+    assert torch.allclose(model.V(st_), torch.from_numpy(model.V(s))) and torch.allclose(model.dV(st_), torch.from_numpy(model.dV(s)))
+    assert model.dV(model.peak_spacing) == pytest.approx(model.dV(s).max(), rel=1e-3)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_stability_criterion_and_unstable_band(model):
+    lo, hi = model.unstable_band()
+    assert model.dV(lo) == pytest.approx(model.a / 2) and model.dV(hi) == pytest.approx(model.a / 2)
+    s = np.array([lo - 1, (lo + hi) / 2, hi + 1])
+    assert model.is_stable(s).tolist() == [True, False, True]
+    assert model.is_stable((lo + hi) / 2, a=10.0)  # a larger sensitivity stabilises
+    assert np.isnan(OptimalVelocityModel(a=10.0).unstable_band()[0])
+    assert isinstance(model.is_stable(torch.tensor(s)), torch.Tensor)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-np.pi, np.pi), st.floats(3.0, 120.0), st.floats(0.2, 3.0))
+def test_growth_rate_is_the_largest_real_root_of_the_characteristic_equation(k, s0, a):
+    model = OptimalVelocityModel()
+    d = model.dV(s0)
+    roots = np.roots([1.0, a, -a * d * (np.exp(1j * k) - 1)])
+    assert model.growth_rate(k, s0, a) == pytest.approx(roots.real.max(), abs=1e-7)
+    assert model.growth_rate(torch.tensor(k), s0, a).item() == pytest.approx(roots.real.max(), abs=1e-7)
+
+
+def test_long_wave_expansion_and_stability():
+    model = OptimalVelocityModel()
+    for s0 in (8.0, 17.0, 40.0):
+        k = 1e-3
+        assert model.growth_rate(k, s0) == pytest.approx(model.long_wave_coefficient(s0) * k * k, rel=1e-3)
+        ks = np.linspace(-np.pi, np.pi, 721)
+        unstable = (model.growth_rate(ks, s0) > 1e-12).any()
+        assert unstable == (not model.is_stable(s0))
+
+
+def test_ring_road_grows_or_decays_as_theorem_2_says():
+    model = OptimalVelocityModel()
+    lo, hi = model.unstable_band()
+    spacings = np.array([lo - 3, lo + 2, model.peak_spacing, hi - 2, hi + 5])
+    result = ring_road(model, spacings, n_vehicles=30, duration=200.0)
+    expected = model.growth_rate(result["k"], spacings)
+    assert np.allclose(result["growth"], expected, rtol=0.05, atol=2e-4)
+    assert ((result["growth"] < 0) == model.is_stable(spacings)).all()
+    # A higher mode of the highway calibration too.
+    highway = OptimalVelocityModel.highway()
+    s = np.array([20.0, 40.0, 70.0])
+    r = ring_road(highway, s, n_vehicles=40, mode=3, duration=120.0)
+    assert np.allclose(r["growth"], highway.growth_rate(r["k"], s), rtol=0.05, atol=2e-4)

@@ -1,0 +1,78 @@
+import numpy as np
+import pytest
+import torch
+from torch_geometric.data import Batch
+
+from swift_pyg.data import NGSIM, Scene, scene_to_data, write_ngsim_raw
+from swift_pyg.flow import STAT_NAMES, FlowRegimeLabel, OptimalVelocityModel, classify_regime, scene_statistics
+from swift_pyg.flow.report import regime_report
+
+from ..conftest import convoy_columns
+
+
+def platoon(spacing: float, speed: float, lanes: int = 3, per_lane: int = 6, accel: float = 0.0, h: int = 16):
+    """Agents on ``lanes`` lanes (3.7 m apart), ``spacing`` m apart at ``speed`` m/s, in the target frame."""
+    xs = np.arange(per_lane) * spacing - spacing * (per_lane // 2)
+    pos = np.array([(x, 3.7 * lane) for lane in range(lanes) for x in xs])
+    n = len(pos)
+    t = np.arange(-h + 1, 1) * 0.2
+    speeds = speed + accel * t
+    track = pos[:, None, :] + np.stack((speed * t + 0.5 * accel * t ** 2, 0 * t), -1)[None]
+    vel = np.stack((np.broadcast_to(speeds, (n, h)), np.zeros((n, h))), -1)
+    return Scene(x=np.concatenate((track, vel), -1), x_mask=np.ones((n, h), bool), agent_ids=np.arange(n),
+                 target_mask=np.arange(n) == 0, dt=0.2)
+
+
+def stats_of(*scenes):
+    batch = Batch.from_data_list([scene_to_data(s) for s in scenes])
+    return scene_statistics(batch.x, batch.x_mask, batch.batch, batch.dt)
+
+
+def test_statistics_of_hand_made_scenes():
+    s = stats_of(platoon(25.0, 12.0, accel=0.5), platoon(8.0, 2.0, lanes=2, per_lane=4))
+    col = {name: s[:, i] for i, name in enumerate(STAT_NAMES)}
+    assert col["mean_spacing"].tolist() == pytest.approx([25.0, 8.0], abs=1e-4)
+    assert col["density"].tolist() == pytest.approx([40.0, 125.0], abs=1e-3)
+    assert col["mean_speed"].tolist() == pytest.approx([12.0, 2.0], abs=1e-4)
+    assert col["speed_std"].tolist() == pytest.approx([0.0, 0.0], abs=1e-4)
+    assert col["time_headway"].tolist() == pytest.approx([25 / 12, 4.0], rel=1e-4)
+    assert col["accel_std"].tolist() == pytest.approx([0.0, 0.0], abs=1e-3)
+    assert col["agents"].tolist() == [18, 8] and col["lanes"].tolist() == [3, 2]
+
+
+def test_open_road_when_no_two_agents_share_a_lane():
+    s = stats_of(platoon(30.0, 20.0, lanes=3, per_lane=1))
+    assert s[0, STAT_NAMES.index("mean_spacing")] == 200.0 and s[0, STAT_NAMES.index("lanes")] == 3
+
+
+def test_labels_of_each_regime():
+    model = OptimalVelocityModel()
+    lo, hi = model.unstable_band()
+    free, synchronized, congested = platoon(60.0, 14.0), platoon((lo + hi) / 2, 8.0), platoon(7.0, 0.5)
+    assert classify_regime(stats_of(free, synchronized, congested), model).tolist() == [0, 1, 2]
+    # Thresholds follow the model: a more sensitive driver population stabilises the middle scene.
+    assert classify_regime(stats_of(synchronized), OptimalVelocityModel(a=3.0)).tolist() == [2]
+
+
+def test_flow_regime_label_in_a_dataset(tmp_path):
+    (tmp_path / "raw").mkdir()
+    write_ngsim_raw(tmp_path / "raw" / "convoy.txt", convoy_columns(n_vehicles=30, frames=160, spacing=5.0, lanes=1))
+    ds = NGSIM(str(tmp_path), "train", pre_transform=FlowRegimeLabel(), log=False)
+    d = ds[0]
+    assert d.regime.shape == (1,) and d.flow_stats.shape == (1, len(STAT_NAMES))
+    # 30 vehicles 5 m apart in one lane (resampled scene spacing 5 m): congested.
+    assert d.regime.item() == 2 and d.flow_stats[0, STAT_NAMES.index("mean_spacing")] == pytest.approx(5.0, abs=0.05)
+    batch = Batch.from_data_list([ds[0], ds[1]])
+    assert batch.regime.shape == (2,) and batch.flow_stats.shape == (2, len(STAT_NAMES))
+
+
+def test_regime_report(tmp_path, capsys):
+    scenes = [scene_to_data(s) for s in (platoon(60.0, 14.0), platoon(17.0, 8.0), platoon(7.0, 0.5), platoon(80.0, 20.0))]
+    for d, loc in zip(scenes, "aabb", strict=True):
+        d.location = loc
+    result = regime_report(scenes, tmp_path, title="unit", progress=False)
+    overall = result["groups"]["overall"]
+    assert (overall["free_share"], overall["synchronized_share"], overall["congested_share"]) == (0.5, 0.25, 0.25)
+    assert result["groups"]["location a"]["scenes"] == 2
+    assert (tmp_path / "regime_report.png").stat().st_size > 0
+    assert "| overall | 4 | 50.00 %" in capsys.readouterr().out
