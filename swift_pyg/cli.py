@@ -11,6 +11,7 @@ from .data import NGSIM, SimulatedTraffic, WindowConfig, regime_scenarios, write
 from .models import ConstantVelocity
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .smallworld import AnnealSchedule
+from .flow import FlowRegimeLabel
 from .flow.report import regime_report
 from .smallworld.report import graph_report
 from .train import evaluate
@@ -109,6 +110,7 @@ def cmd_report(args):
         print(f"wrote {Path(args.out) / 'regime_report.json'}, .md and .png")
         return
     schedule = AnnealSchedule(t0=args.t0, eta=args.eta, iterations=args.iterations)
+    dataset.transform = FlowRegimeLabel()  # the report also groups scenes by flow regime
     graph_report(dataset, args.out, title=f"{args.data} {args.split}", max_scenes=args.max_scenes,
                  radius=args.radius_graph, k=args.knn, schedule=schedule, alpha=args.alpha, beta=args.beta,
                  varphi=args.varphi, distance=args.distance, seed=args.seed)

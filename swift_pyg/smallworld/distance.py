@@ -59,18 +59,20 @@ def scene_distances(x: Tensor, x_mask: Tensor, batch: Tensor | None = None, dist
     Args:
         x, x_mask: node-level histories ``[N_total, H, F]`` and masks ``[N_total, H]``.
         batch: scene of each node (``None``: one scene).
-        distance: ``"t0"`` (Euclidean at t0) or ``"history"`` (mean over the jointly observed history).
+        distance: ``"t0"`` (Euclidean at t0), ``"history"`` (mean over the jointly observed history), or a
+            callable ``(x [B, N, H, F], x_mask [B, N, H]) -> [B, N, N]`` of padded scenes (masked steps are 0).
         scale: ``"median_nn"`` (per scene, :func:`characteristic_length`) or a fixed length in metres.
 
     Returns:
         ``dist [B, N, N]`` (0 on padding), ``valid [B, N]``, and the length used per scene ``[B]`` (m).
     """
     _check_finite("x", x[x_mask])
-    if distance not in DISTANCES:
-        raise ValueError(f"distance must be one of {sorted(DISTANCES)}, got {distance!r}")
+    if not callable(distance) and distance not in DISTANCES:
+        raise ValueError(f"distance must be one of {sorted(DISTANCES)} or a callable, got {distance!r}")
+    distance_fn = distance if callable(distance) else DISTANCES[distance]
     dense_x, valid = to_dense_batch(x, batch)
     dense_mask, _ = to_dense_batch(x_mask, batch)
-    dist = DISTANCES[distance](dense_x.masked_fill(~dense_mask[..., None], 0.0), dense_mask)
+    dist = distance_fn(dense_x.masked_fill(~dense_mask[..., None], 0.0), dense_mask)
     pair = valid[:, :, None] & valid[:, None, :]
     dist = dist.masked_fill(~pair, 0.0)
     if scale == "median_nn":

@@ -104,6 +104,8 @@ def test_history_distance_averages_jointly_observed_steps(n, h, seed):
             assert dist[0, i, j] == pytest.approx(float(expected), rel=1e-4, abs=1e-4)
     t0, _, _ = scene_distances(x, mask, scale=1.0)
     assert torch.allclose(t0[0], torch.cdist(x[:, -1, :2], x[:, -1, :2]), atol=1e-4)
+    lateral = scene_distances(x, mask, scale=1.0, distance=lambda px, m: (px[:, :, -1, None, 1] - px[:, None, :, -1, 1]).abs())
+    assert torch.allclose(lateral[0][0], (x[:, -1, None, 1] - x[None, :, -1, 1]).abs(), atol=1e-5)
 
 
 def test_bad_distance_inputs():
