@@ -1,0 +1,98 @@
+r"""The three interaction adjacencies of the paper (Definitions of :math:`M_p`, :math:`M_i`, :math:`M_t`).
+
+Edges follow DESIGN.md: an edge ``j -> i`` (``edge_index[0] = j``, ``edge_index[1] = i``) with weight
+:math:`e_{ij} \in [0, 1]` means agent i is influenced by agent j; :math:`A[i, j] = e_{ij}`.
+
+* direct: :math:`M_p(i, j) = e_{ij} \lor e_{ji}`, for soft edges :math:`1 - (1 - e_{ij})(1 - e_{ji})`;
+* co-influenced: :math:`M_i(i, j) = \sum_k e_{ik} e_{jk} / \sum_p e_{pk}` (i and j share an influencer k);
+* co-influencing: :math:`M_t(i, j) = \sum_k e_{ki} e_{kj} / \sum_p e_{kp}` (i and j influence the same k).
+
+All three are symmetric. The sparse builders return ``(index, weight)`` of the non-zero entries with
+``index[0] = j`` (column, message source) and ``index[1] = i`` (row, receiver); the dense builders work on
+``[B, N, N]`` padded adjacency. :func:`normalize` gives :math:`D^{-1/2} M D^{-1/2}`.
+"""
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+from torch_geometric.utils import coalesce, scatter
+
+
+def _weights(edge_index: Tensor, edge_weight: Tensor | None, dtype=torch.float) -> Tensor:
+    if edge_weight is None:
+        return torch.ones(edge_index.size(1), dtype=dtype, device=edge_index.device)
+    return edge_weight
+
+
+def _pairs_by_group(group: Tensor, num_groups: int) -> tuple[Tensor, Tensor]:
+    """All ordered pairs (a, b) of edges that share ``group`` (their source or their target)."""
+    order = torch.argsort(group, stable=True)
+    grouped = group[order]
+    counts = torch.bincount(grouped, minlength=num_groups)
+    start = torch.cumsum(counts, 0) - counts
+    size = counts[grouped]
+    left = torch.repeat_interleave(torch.arange(group.numel(), device=group.device), size)
+    offset = torch.arange(left.numel(), device=group.device) - torch.repeat_interleave(torch.cumsum(size, 0) - size, size)
+    right = start[grouped[left]] + offset
+    return order[left], order[right]
+
+
+def direct_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
+    """:math:`M_p`: the edges in both directions, merged by a (soft) logical or."""
+    w = _weights(edge_index, edge_weight)
+    edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
+    loop = edge_index[0] == edge_index[1]
+    index = torch.cat((edge_index, edge_index[:, ~loop].flip(0)), 1)
+    keep = torch.cat((1 - w, 1 - w[~loop]))
+    index, keep = coalesce(index, keep, num_nodes, reduce="mul")
+    return index, 1 - keep
+
+
+def co_influenced_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
+    """:math:`M_i(i, j) = \\sum_k e_{ik} e_{jk} / \\sum_p e_{pk}`: pairs of targets of each source k."""
+    w = _weights(edge_index, edge_weight)
+    edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
+    source, target = edge_index
+    out_degree = scatter(w, source, 0, num_nodes, reduce="sum")
+    a, b = _pairs_by_group(source, num_nodes)
+    value = w[a] * w[b] / out_degree[source[a]]
+    return coalesce(torch.stack((target[b], target[a])), value, num_nodes, reduce="sum")
+
+
+def co_influencing_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
+    """:math:`M_t(i, j) = \\sum_k e_{ki} e_{kj} / \\sum_p e_{kp}`: pairs of sources of each target k."""
+    w = _weights(edge_index, edge_weight)
+    edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
+    source, target = edge_index
+    in_degree = scatter(w, target, 0, num_nodes, reduce="sum")
+    a, b = _pairs_by_group(target, num_nodes)
+    value = w[a] * w[b] / in_degree[target[a]]
+    return coalesce(torch.stack((source[b], source[a])), value, num_nodes, reduce="sum")
+
+
+def normalize(index: Tensor, weight: Tensor, num_nodes: int) -> Tensor:
+    """Weights of :math:`D^{-1/2} M D^{-1/2}` with :math:`D = \\operatorname{diag}(\\sum_j M(i, j))`;
+    isolated nodes (D = 0) get no messages."""
+    degree = scatter(weight, index[1], 0, num_nodes, reduce="sum")
+    inv_sqrt = degree.pow(-0.5).masked_fill(degree <= 0, 0.0)
+    return inv_sqrt[index[0]] * weight * inv_sqrt[index[1]]
+
+
+def dense_adjacencies(adj: Tensor) -> dict[str, Tensor]:
+    """The three matrices of ``[B, N, N]`` adjacency ``adj[b, i, j] = e_ij`` (padded scenes), densely."""
+    col = adj.sum(-2, keepdim=True)  # sum_p e_pk, per column k
+    row = adj.sum(-1, keepdim=True)  # sum_p e_kp, per row k
+    inv_col = torch.where(col > 0, 1 / col, torch.zeros_like(col))
+    inv_row = torch.where(row > 0, 1 / row, torch.zeros_like(row))
+    direct = adj + adj.transpose(-1, -2) - adj * adj.transpose(-1, -2)
+    eye = torch.eye(adj.size(-1), dtype=torch.bool, device=adj.device)
+    direct = torch.where(eye, torch.diagonal(adj, dim1=-2, dim2=-1).unsqueeze(-1).expand_as(adj), direct)
+    return {"direct": direct, "co_influenced": (adj * inv_col) @ adj.transpose(-1, -2),
+            "co_influencing": adj.transpose(-1, -2) @ (adj * inv_row)}
+
+
+def dense_normalize(m: Tensor) -> Tensor:
+    """:math:`D^{-1/2} M D^{-1/2}` of ``[B, N, N]`` matrices."""
+    degree = m.sum(-1)
+    inv_sqrt = torch.where(degree > 0, degree.clamp(min=1e-30).pow(-0.5), torch.zeros_like(degree))
+    return inv_sqrt.unsqueeze(-1) * m * inv_sqrt.unsqueeze(-2)

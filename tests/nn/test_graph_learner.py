@@ -1,0 +1,70 @@
+import numpy as np
+import torch
+from torch_geometric.data import Batch
+
+from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
+from swift_pyg.nn import AdaptiveGraphLearner, edge_f1, interaction_loss
+from swift_pyg.nn.graph_learner import pair_context
+from swift_pyg.sim import simulate
+from swift_pyg.smallworld import scene_distances, small_world_edges
+
+
+def test_straight_through_edges_carry_gradients_to_the_mlp():
+    torch.manual_seed(0)
+    learner = AdaptiveGraphLearner(4, 16)
+    h, pos = torch.randn(7, 4), torch.randn(7, 2) * 3
+    out = learner(h, pos, gamma=0.0)  # keep everything: E_le = all candidates
+    assert out.candidates.size(1) == 7 * 6 and torch.equal(out.edge_index, out.candidates)
+    assert torch.allclose(out.edge_weight, torch.ones_like(out.edge_weight))  # hard in the forward pass
+    out.edge_weight.sum().backward()
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in learner.head.parameters())
+    none = learner(h, pos, gamma=1.0)
+    assert none.edge_index.size(1) == 0
+
+
+def test_per_scene_parameters_and_radius_candidates():
+    learner = AdaptiveGraphLearner(2, 8, radius=2.0)
+    pos = torch.tensor([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0], [0.0, 0.0], [0.5, 0.0]])
+    batch = torch.tensor([0, 0, 0, 1, 1])
+    out = learner(torch.randn(5, 2), pos, batch, alpha=torch.tensor([0.2, 0.8]), beta=torch.tensor([0.9, 0.1]),
+                  gamma=torch.tensor([0.0, 1.0]))
+    assert sorted(map(tuple, out.candidates.t().tolist())) == [(0, 1), (1, 0), (3, 4), (4, 3)]
+    assert sorted(map(tuple, out.edge_index.t().tolist())) == [(0, 1), (1, 0)]  # gamma 1 drops scene 1
+
+
+def test_pair_context_by_hand():
+    pos = torch.tensor([[0.0, 0.0], [1.0, 0.0], [3.0, 0.0]])
+    ctx = pair_context(pos, torch.zeros(3, dtype=torch.long), torch.tensor([[1, 2], [0, 0]]))
+    # j = 1 for i = 0: w = 2 is 3 from i and 2 from j -> (0 + 1 + 1) / 3; j is i's nearest (rank 0).
+    assert torch.allclose(ctx[0], torch.tensor([2 / 3, 0.0]))
+    assert torch.allclose(ctx[1], torch.tensor([(0 + 0 + 3) / 3, 1.0]))
+
+
+def test_learns_to_reproduce_e_op_on_simulator_scenes():
+    torch.manual_seed(0)
+    result = simulate(regime_scenarios(minutes=1.0)["congested"])
+    scenes, _, _ = simulation_scenes(result, WindowConfig())
+    rng = np.random.default_rng(0)
+    scenes = [s for s in scenes if s.num_agents >= 3]
+    batch = Batch.from_data_list([scene_to_data(scenes[i]) for i in rng.choice(len(scenes), 128, replace=False)])
+    target = small_world_edges(batch, self_loops=False, generator=torch.Generator().manual_seed(0))
+    _, _, length = scene_distances(batch.x, batch.x_mask, batch.batch)
+    scale = length[batch.batch, None]
+    nearest = (torch.cdist(batch.pos, batch.pos) + 1e9 * (batch.batch[:, None] != batch.batch[None])
+               + 1e9 * torch.eye(batch.num_nodes)).amin(1, keepdim=True)
+    h = torch.cat((batch.x[:, -1, 2:4] / 10, nearest.clamp(max=100.0) / scale), -1)
+    pos = batch.pos / scale  # the units E_op was built in
+    learner = AdaptiveGraphLearner(3, 64)
+    optimizer = torch.optim.Adam(learner.parameters(), lr=1e-2)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=1e-2, total_steps=600)
+    losses = []
+    for _ in range(600):
+        out = learner(h, pos, batch.batch)
+        loss = interaction_loss(out.prob, out.candidates, target, batch.num_nodes)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        schedule.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.3 * losses[0]
+    assert edge_f1(out.edge_index, target, batch.num_nodes) > 0.9
