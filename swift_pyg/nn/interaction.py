@@ -86,7 +86,7 @@ class InteractionReasoning(nn.Module):
         # The last layer's channels go to the decoder, so it needs no fusion parameters ("add").
         fusions = [fusion] * (num_layers - 1) + ["add"]
         self.layers = nn.ModuleList(MultiRelationalConv(a, b, f, pairwise)
-                                    for a, b, f in zip(sizes, sizes[1:], fusions, strict=True))
+                                    for a, b, f in zip(sizes[:-1], sizes[1:], fusions, strict=True))
         channels = 1 if pairwise else 3
         self.decoder = nn.Sequential(nn.Linear(channels * hidden_channels, hidden_channels), nn.ReLU(),
                                      nn.Linear(hidden_channels, out_channels))
