@@ -40,3 +40,12 @@ def test_interaction_reasoning_shapes_and_gradients(pairwise):
     model.reset_parameters()
     with pytest.raises(ValueError, match="num_layers"):
         InteractionReasoning(5, 16, 8, num_layers=0)
+
+
+def test_shared_adjacencies_equal_layer_by_layer_computation():
+    _, edge_index, weight = random_graph(seed=4)
+    model = InteractionReasoning(5, 8, 4, num_layers=2)
+    x = torch.randn(9, 5)
+    h, _ = model.layers[0](x, edge_index, weight.float())
+    _, channels = model.layers[1](h.relu(), edge_index, weight.float())
+    assert torch.allclose(model(x, edge_index, weight.float()), model.decoder(channels.flatten(1)), atol=1e-6)

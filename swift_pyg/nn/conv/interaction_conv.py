@@ -46,6 +46,10 @@ class _InteractionConv(MessagePassing):
 
     def forward(self, x: Tensor, edge_index: Adj, edge_weight: OptTensor = None) -> Tensor:
         index, weight = self.normalized_adjacency(edge_index, edge_weight, x.size(0))
+        return self.forward_normalized(x, index, weight)
+
+    def forward_normalized(self, x: Tensor, index: Tensor, weight: Tensor) -> Tensor:
+        """The layer on a precomputed :meth:`normalized_adjacency` (to share it between layers)."""
         out = self.propagate(index, x=self.lin(x), edge_weight=weight)
         return out if self.bias is None else out + self.bias
 
