@@ -42,15 +42,15 @@ class MultiRelationalConv(nn.Module):
             if module is not self and hasattr(module, "reset_parameters"):
                 module.reset_parameters()
 
-    def adjacencies(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> list[tuple[Tensor, Tensor]]:
-        """The normalised adjacency of each channel, to compute once and pass to several layers."""
-        return [conv.normalized_adjacency(edge_index, edge_weight, num_nodes) for conv in self.convs]
+    def prepare(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> list[tuple]:
+        """Each channel's propagation plan, to compute once and pass to several layers on the same graph."""
+        return [conv.prepare(edge_index, edge_weight, num_nodes) for conv in self.convs]
 
     def forward(self, x: Tensor, edge_index: Tensor, edge_weight: OptTensor = None,
-                adjacencies: list[tuple[Tensor, Tensor]] | None = None) -> tuple[Tensor, Tensor]:
-        adjacencies = self.adjacencies(edge_index, edge_weight, x.size(0)) if adjacencies is None else adjacencies
-        channels = torch.stack([conv.forward_normalized(x, *adj) for conv, adj in zip(self.convs, adjacencies,
-                                                                                         strict=True)], 1)
+                plans: list[tuple] | None = None) -> tuple[Tensor, Tensor]:
+        plans = self.prepare(edge_index, edge_weight, x.size(0)) if plans is None else plans
+        channels = torch.stack([conv.forward_prepared(x, plan) for conv, plan in zip(self.convs, plans, strict=True)],
+                               1)
         if self.fusion == "concat":
             fused = self.fuse(channels.flatten(1))
         elif self.fusion == "add":
@@ -107,10 +107,10 @@ class InteractionReasoning(nn.Module):
                 module.reset_parameters()
 
     def forward(self, x: Tensor, edge_index: Tensor, edge_weight: OptTensor = None) -> Tensor:
-        # The adjacencies depend on the edges only: build them once for all layers.
-        adjacencies = self.layers[0].adjacencies(edge_index, edge_weight, x.size(0))
+        # The propagation plans depend on the edges only: build them once for all layers.
+        plans = self.layers[0].prepare(edge_index, edge_weight, x.size(0))
         for i, layer in enumerate(self.layers):
-            x, channels = layer(x, edge_index, edge_weight, adjacencies)
+            x, channels = layer(x, edge_index, edge_weight, plans)
             if i < len(self.layers) - 1:
                 x = self.dropout(x.relu())
         return self.decoder(channels.flatten(1))

@@ -9,14 +9,16 @@ from torch_geometric.nn.dense.linear import Linear
 from torch_geometric.nn.inits import zeros
 from torch_geometric.typing import Adj, OptTensor
 
+from torch_geometric.utils import coalesce, scatter
+
 from .adjacency import co_influenced_adjacency, co_influencing_adjacency, direct_adjacency, normalize
 
 
 class _InteractionConv(MessagePassing):
-    """Shared machinery: build the layer's adjacency M from the interaction edges, normalise it to
-    D^-1/2 M D^-1/2 (cached like ``GCNConv(cached=True)``), then propagate ``x W``."""
+    """Shared machinery: from the interaction edges, :meth:`prepare` what the layer's propagation needs
+    (cached like ``GCNConv(cached=True)``), then propagate ``x W`` with :math:`D^{-1/2} M D^{-1/2}`."""
 
-    adjacency = None  # set by subclasses: (edge_index, edge_weight, num_nodes) -> (index, weight)
+    adjacency = None  # set by subclasses: (edge_index, edge_weight, num_nodes) -> (index, weight) of M
 
     def __init__(self, in_channels: int, out_channels: int, cached: bool = False, bias: bool = True, **kwargs):
         kwargs.setdefault("aggr", "add")
@@ -35,22 +37,32 @@ class _InteractionConv(MessagePassing):
         self._cached = None
 
     def normalized_adjacency(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int):
-        """``(index, weight)`` of D^-1/2 M D^-1/2 (index[0] = source j, index[1] = receiver i)."""
+        """``(index, weight)`` of the materialised D^-1/2 M D^-1/2 (index[0] = source j, index[1] = receiver i)."""
+        index, weight = type(self).adjacency(edge_index, edge_weight, num_nodes)
+        return index, normalize(index, weight, num_nodes)
+
+    def prepare(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> tuple:
+        """What :meth:`forward_prepared` needs for these edges (computed once per graph when ``cached``)."""
         if self.cached and self._cached is not None:
             return self._cached
-        index, weight = type(self).adjacency(edge_index, edge_weight, num_nodes)
-        result = (index, normalize(index, weight, num_nodes))
+        plan = self._plan(edge_index, edge_weight, num_nodes)
         if self.cached:
-            self._cached = result
-        return result
+            self._cached = plan
+        return plan
+
+    def _plan(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> tuple:
+        return self.normalized_adjacency(edge_index, edge_weight, num_nodes)
+
+    def _propagate_plan(self, x: Tensor, plan: tuple) -> Tensor:
+        index, weight = plan
+        return self.propagate(index, x=x, edge_weight=weight)
 
     def forward(self, x: Tensor, edge_index: Adj, edge_weight: OptTensor = None) -> Tensor:
-        index, weight = self.normalized_adjacency(edge_index, edge_weight, x.size(0))
-        return self.forward_normalized(x, index, weight)
+        return self.forward_prepared(x, self.prepare(edge_index, edge_weight, x.size(0)))
 
-    def forward_normalized(self, x: Tensor, index: Tensor, weight: Tensor) -> Tensor:
-        """The layer on a precomputed :meth:`normalized_adjacency` (to share it between layers)."""
-        out = self.propagate(index, x=self.lin(x), edge_weight=weight)
+    def forward_prepared(self, x: Tensor, plan: tuple) -> Tensor:
+        """The layer on a precomputed :meth:`prepare` (to share it between layers on the same graph)."""
+        out = self._propagate_plan(self.lin(x), plan)
         return out if self.bias is None else out + self.bias
 
     def message(self, x_j: Tensor, edge_weight: Tensor) -> Tensor:
@@ -58,6 +70,33 @@ class _InteractionConv(MessagePassing):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.in_channels}, {self.out_channels})"
+
+
+class _SecondOrderConv(_InteractionConv):
+    r"""Second-order layers, factorised: with :math:`A[i, j] = e_{ij}`, :math:`M_i = A \Lambda^{-1} A^	op`
+    (:math:`\Lambda` the column sums) and :math:`M_t = A^	op \Lambda'^{-1} A` (row sums), so
+    :math:`D^{-1/2} M D^{-1/2} X W` is two sparse propagations over the E edges (out and back through the
+    shared agent k) instead of one over the up to :math:`\sum_k \deg(k)^2` entries of M. The degrees of
+    M are the in- (:math:`M_i`) or out-weights (:math:`M_t`) of the nodes."""
+
+    via_sources = True  # M_i: the shared agent k is the source of both edges; M_t: the target
+
+    def _plan(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> tuple:
+        w = edge_weight if edge_weight is not None else torch.ones(edge_index.size(1), device=edge_index.device)
+        edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
+        source, target = edge_index
+        shared, other = (source, target) if self.via_sources else (target, source)
+        degree = scatter(w, other, 0, num_nodes, reduce="sum")     # D of M
+        fan = scatter(w, shared, 0, num_nodes, reduce="sum")       # sum_p e_pk (M_i) or e_kp (M_t)
+        inv_sqrt = degree.pow(-0.5).masked_fill(degree <= 0, 0.0)
+        inv_fan = fan.reciprocal().masked_fill(fan <= 0, 0.0)
+        to_shared = torch.stack((other, shared))  # messages from i (or j) to the shared agent k
+        return to_shared, to_shared.flip(0), w, inv_sqrt, inv_fan
+
+    def _propagate_plan(self, x: Tensor, plan: tuple) -> Tensor:
+        to_shared, from_shared, w, inv_sqrt, inv_fan = plan
+        z = self.propagate(to_shared, x=x * inv_sqrt.view(-1, 1), edge_weight=w) * inv_fan.view(-1, 1)
+        return self.propagate(from_shared, x=z, edge_weight=w) * inv_sqrt.view(-1, 1)
 
 
 class DirectInteractionConv(_InteractionConv):
@@ -89,7 +128,7 @@ class DirectInteractionConv(_InteractionConv):
     adjacency = staticmethod(direct_adjacency)
 
 
-class CoInfluencedConv(_InteractionConv):
+class CoInfluencedConv(_SecondOrderConv):
     r"""Co-influenced convolution (the paper's :math:`H_i`): agents influenced by the same agent exchange
     messages.
 
@@ -98,8 +137,9 @@ class CoInfluencedConv(_InteractionConv):
         \qquad M_i(i, j) = \sum_k \frac{e_{ik}\, e_{jk}}{\sum_p e_{pk}},
 
     the second-order out-degree proximity of Tong et al.'s DGCN (2020) (shared "parents" k), normalised by
-    how many agents k influences. :math:`\mathbf{M}_i` is built sparsely from ``edge_index`` (one entry
-    per pair of targets of each source; no dense :math:`N \times N`).
+    how many agents k influences. Computed sparsely from ``edge_index`` as two propagations over the edges
+    (:math:`\mathbf{M}_i = \mathbf{A} \Lambda^{-1} \mathbf{A}^\top`, never materialised);
+    :meth:`normalized_adjacency` gives the explicit matrix.
 
     Args:
         in_channels: size of each input feature.
@@ -117,7 +157,7 @@ class CoInfluencedConv(_InteractionConv):
     adjacency = staticmethod(co_influenced_adjacency)
 
 
-class CoInfluencingConv(_InteractionConv):
+class CoInfluencingConv(_SecondOrderConv):
     r"""Co-influencing convolution (the paper's :math:`H_t`): agents that influence the same agent
     exchange messages.
 
@@ -126,7 +166,8 @@ class CoInfluencingConv(_InteractionConv):
         \qquad M_t(i, j) = \sum_k \frac{e_{ki}\, e_{kj}}{\sum_p e_{kp}},
 
     the second-order in-degree proximity of Tong et al.'s DGCN (2020) (shared "children" k), normalised by
-    how many agents influence k. Built sparsely from ``edge_index``.
+    how many agents influence k. Computed sparsely as two propagations over the edges
+    (:math:`\mathbf{M}_t = \mathbf{A}^\top \Lambda'^{-1} \mathbf{A}`).
 
     Args:
         in_channels: size of each input feature.
@@ -142,3 +183,4 @@ class CoInfluencingConv(_InteractionConv):
     """
 
     adjacency = staticmethod(co_influencing_adjacency)
+    via_sources = False
