@@ -112,6 +112,19 @@ def _propose(u_member, u_candidate, u_accept, want_remove, want_add, n_members, 
     return accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new
 
 
+def _draws(iterations: int, rows: int, generator, device, dtype, block: int = 50):
+    """The random numbers of each iteration, drawn ``block`` iterations at a time (bounded memory)."""
+    for start in range(0, iterations, block):
+        u = torch.rand(min(block, iterations - start), 4, rows, generator=generator, device=device, dtype=dtype)
+        u[:, 2].log_().neg_()  # -log(u) for the Metropolis test
+        # Move: add, remove or swap, a third of the draws each; where a move is not available the other
+        # one is taken, which keeps the choice uniform among the available moves.
+        third = u[:, 3] * 3
+        pick_remove, pick_add = third >= 1, (third < 1) | (third >= 2)
+        for k in range(u.size(0)):
+            yield u[k, 0], u[k, 1], u[k, 2], pick_remove[k], pick_add[k]
+
+
 def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varphi: float = 3.0,
            schedule: AnnealSchedule = AnnealSchedule(), generator: torch.Generator | None = None,
            return_trace: bool = False):
@@ -174,14 +187,8 @@ def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varph
     trace = [cost.clone()] if return_trace else None
 
     temperatures = (schedule.t0 * schedule.eta ** torch.arange(schedule.iterations, dtype=torch.float64)).tolist()
-    uniforms = torch.rand(schedule.iterations, 3, rows, generator=generator, device=device, dtype=dtype)
-    uniforms[:, 2].log_().neg_()  # -log(u) for the Metropolis test
-    # Move: add, remove or swap, uniform among those available. A third of the draws each; where a
-    # move is not available the other one is taken, which keeps the choice uniform.
-    third = torch.rand(schedule.iterations, rows, generator=generator, device=device, dtype=dtype) * 3
-    pick_remove, pick_add = third >= 1, (third < 1) | (third >= 2)
-    for (u_member, u_candidate, u_accept), want_remove, want_add, temperature in zip(
-            uniforms, pick_remove, pick_add, temperatures, strict=True):
+    for temperature, (u_member, u_candidate, u_accept, want_remove, want_add) in zip(
+            temperatures, _draws(schedule.iterations, rows, generator, device, dtype), strict=True):
         accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new = _propose(
             u_member, u_candidate, u_accept, want_remove, want_add, n_members, n_candidates, order, near1, near2,
             arg1, saving, dist_cols, connection, scene_base, conn, iso, cost, a, bt, temperature, blank, n)
