@@ -3,21 +3,13 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor, nn
+from torch_geometric.nn import MLP
 
 from ..flow.statistics import STAT_NAMES
 
 #: Typical magnitude of each statistic of :data:`~swift_pyg.flow.statistics.STAT_NAMES` (m/s, m/s,
 #: veh/km, m, s, m/s², agents, lanes): inputs are divided by these so that all are of order one.
 FEATURE_SCALES = (30.0, 5.0, 100.0, 100.0, 5.0, 2.0, 20.0, 5.0)
-
-
-def _mlp(sizes: list[int]) -> nn.Sequential:
-    layers = []
-    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
-        layers.append(nn.Linear(a, b))
-        if i < len(sizes) - 2:
-            layers.append(nn.ReLU())
-    return nn.Sequential(*layers)
 
 
 class FlowRegimeEncoder(nn.Module):
@@ -47,14 +39,13 @@ class FlowRegimeEncoder(nn.Module):
         if scales.numel() != in_features:
             raise ValueError(f"feature_scales has {scales.numel()} entries for {in_features} features")
         self.register_buffer("feature_scales", scales)
-        self.regime_encoders = nn.ModuleList(_mlp([in_features, hidden, hidden + 1]) for _ in range(3))
-        self.decoder = _mlp([hidden, hidden, 3])
+        self.regime_encoders = nn.ModuleList(MLP([in_features, hidden, hidden + 1], norm=None) for _ in range(3))
+        self.decoder = MLP([hidden, hidden, 3], norm=None)
         self.reset_parameters()
 
     def reset_parameters(self):
-        for module in self.modules():
-            if isinstance(module, nn.Linear):
-                module.reset_parameters()
+        for mlp in (*self.regime_encoders, self.decoder):
+            mlp.reset_parameters()
 
     def forward(self, stats: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         z = stats / self.feature_scales

@@ -6,6 +6,7 @@ from typing import NamedTuple
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
+from torch_geometric.nn import MLP
 from torch_geometric.utils import scatter, to_dense_batch
 
 from ..smallworld.baselines import complete_edges, radius_edges
@@ -23,13 +24,6 @@ class LearnedGraph(NamedTuple):
     edge_weight: Tensor
     candidates: Tensor
     prob: Tensor
-
-
-def _mlp(sizes):
-    layers = []
-    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
-        layers += [nn.Linear(a, b), nn.ReLU()]
-    return nn.Sequential(*layers[:-1])
 
 
 def _per_edge(value, batch: Tensor, index: Tensor, like: Tensor) -> Tensor:
@@ -67,15 +61,14 @@ class AdaptiveGraphLearner(nn.Module):
     def __init__(self, in_channels: int, hidden_channels: int = 64, radius: float | None = None):
         super().__init__()
         self.radius = radius
-        self.local = _mlp([2 * in_channels + 4, hidden_channels, hidden_channels])
-        self.global_ = _mlp([3 * in_channels + 2, hidden_channels, hidden_channels])
-        self.head = _mlp([hidden_channels, hidden_channels, 1])
+        self.local = MLP([2 * in_channels + 4, hidden_channels, hidden_channels], norm=None)
+        self.global_ = MLP([3 * in_channels + 2, hidden_channels, hidden_channels], norm=None)
+        self.head = MLP([hidden_channels, hidden_channels, 1], norm=None)
         self.reset_parameters()
 
     def reset_parameters(self):
-        for module in self.modules():
-            if isinstance(module, nn.Linear):
-                module.reset_parameters()
+        for mlp in (self.local, self.global_, self.head):
+            mlp.reset_parameters()
 
     def candidates(self, pos: Tensor, batch: Tensor | None) -> Tensor:
         return complete_edges(pos, batch) if self.radius is None else radius_edges(pos, batch, self.radius)

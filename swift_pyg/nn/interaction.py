@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor, nn
+from torch_geometric.nn import MLP
 from torch_geometric.typing import OptTensor
 
 from .conv import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv
@@ -95,16 +96,13 @@ class InteractionReasoning(nn.Module):
         self.layers = nn.ModuleList(MultiRelationalConv(a, b, f, pairwise)
                                     for a, b, f in zip(sizes[:-1], sizes[1:], fusions, strict=True))
         channels = 1 if pairwise else 3
-        self.decoder = nn.Sequential(nn.Linear(channels * hidden_channels, hidden_channels), nn.ReLU(),
-                                     nn.Linear(hidden_channels, out_channels))
+        self.decoder = MLP([channels * hidden_channels, hidden_channels, out_channels], norm=None)
         self.dropout = nn.Dropout(dropout)
 
     def reset_parameters(self):
         for layer in self.layers:
             layer.reset_parameters()
-        for module in self.decoder:
-            if hasattr(module, "reset_parameters"):
-                module.reset_parameters()
+        self.decoder.reset_parameters()
 
     def forward(self, x: Tensor, edge_index: Tensor, edge_weight: OptTensor = None) -> Tensor:
         # The propagation plans depend on the edges only: build them once for all layers.

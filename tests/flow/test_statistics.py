@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-import torch
 from torch_geometric.data import Batch
 
 from swift_pyg.data import NGSIM, Scene, scene_to_data, write_ngsim_raw

@@ -33,8 +33,8 @@ def test_regime_loss_ignores_unlabelled_scenes():
 
 def test_reset_and_bad_scales():
     encoder = FlowRegimeEncoder(hidden=8)
-    before = encoder.decoder[0].weight.clone()
+    before = encoder.decoder.lins[0].weight.clone()
     encoder.reset_parameters()
-    assert not torch.equal(before, encoder.decoder[0].weight)
+    assert not torch.equal(before, encoder.decoder.lins[0].weight)
     with pytest.raises(ValueError, match="feature_scales"):
         FlowRegimeEncoder(in_features=3)

@@ -48,26 +48,27 @@ def direct_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: 
     return index, 1 - keep
 
 
-def co_influenced_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
-    """:math:`M_i(i, j) = \\sum_k e_{ik} e_{jk} / \\sum_p e_{pk}`: pairs of targets of each source k."""
+def _second_order(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, via_sources: bool):
+    """Pairs of edges that share an agent k (their source, or their target), weighted
+    ``e e' / (sum of k's edge weights)``, summed per (i, j)."""
     w = _weights(edge_index, edge_weight)
     edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
     source, target = edge_index
-    out_degree = scatter(w, source, 0, num_nodes, reduce="sum")
-    a, b = _pairs_by_group(source, num_nodes)
-    value = w[a] * w[b] / out_degree[source[a]]
-    return coalesce(torch.stack((target[b], target[a])), value, num_nodes, reduce="sum")
+    shared, other = (source, target) if via_sources else (target, source)
+    fan = scatter(w, shared, 0, num_nodes, reduce="sum")
+    a, b = _pairs_by_group(shared, num_nodes)
+    value = w[a] * w[b] / fan[shared[a]]
+    return coalesce(torch.stack((other[b], other[a])), value, num_nodes, reduce="sum")
+
+
+def co_influenced_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
+    r""":math:`M_i(i, j) = \sum_k e_{ik} e_{jk} / \sum_p e_{pk}`: pairs of targets of each source k."""
+    return _second_order(edge_index, edge_weight, num_nodes, via_sources=True)
 
 
 def co_influencing_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
-    """:math:`M_t(i, j) = \\sum_k e_{ki} e_{kj} / \\sum_p e_{kp}`: pairs of sources of each target k."""
-    w = _weights(edge_index, edge_weight)
-    edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
-    source, target = edge_index
-    in_degree = scatter(w, target, 0, num_nodes, reduce="sum")
-    a, b = _pairs_by_group(target, num_nodes)
-    value = w[a] * w[b] / in_degree[target[a]]
-    return coalesce(torch.stack((source[b], source[a])), value, num_nodes, reduce="sum")
+    r""":math:`M_t(i, j) = \sum_k e_{ki} e_{kj} / \sum_p e_{kp}`: pairs of sources of each target k."""
+    return _second_order(edge_index, edge_weight, num_nodes, via_sources=False)
 
 
 def normalize(index: Tensor, weight: Tensor, num_nodes: int) -> Tensor:
