@@ -1,0 +1,129 @@
+r"""Selective state-space (Mamba) blocks in pure PyTorch, and their bidirectional form (BiMamba).
+
+A Mamba block (Gu & Dao, 2023) maps a sequence ``[B, L, D]`` through an input projection to ``(u, z)``,
+a causal depthwise convolution and SiLU on ``u``, input-dependent step sizes and matrices
+:math:`\Delta_t, B_t, C_t`, and the selective scan
+
+.. math::
+    h_t = \exp(\Delta_t A)\, h_{t-1} + \Delta_t B_t\, u_t, \qquad y_t = C_t h_t + D u_t,
+
+gated by :math:`\mathrm{SiLU}(z_t)` and projected back to ``D``. Masked (padded) steps get
+:math:`\Delta_t = 0`: the state passes them unchanged and they add nothing, so their inputs cannot change
+any output. The scan runs step by step over the sequence (trajectories are short, 16-50 steps); on CUDA
+with the ``mamba_ssm`` package installed its fused kernel is used instead.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+try:  # the fused CUDA kernel, when installed
+    from mamba_ssm.ops.selective_scan_interface import selective_scan_fn as _cuda_scan
+except Exception:  # noqa: BLE001 - any import failure means "not available"
+    _cuda_scan = None
+
+
+def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor) -> Tensor:
+    """The recurrence of the module docstring. Shapes: ``u, delta [Bt, L, E]``, ``A [E, N]``,
+    ``B, C [Bt, L, N]``, ``D [E]``; returns ``y [Bt, L, E]``."""
+    if _cuda_scan is not None and u.is_cuda:
+        y = _cuda_scan(u.transpose(1, 2).contiguous(), delta.transpose(1, 2).contiguous(), A,
+                       B.transpose(1, 2).contiguous(), C.transpose(1, 2).contiguous(), D.float())
+        return y.transpose(1, 2)
+    decay = torch.exp(delta.unsqueeze(-1) * A)                      # [Bt, L, E, N]
+    drive = (delta * u).unsqueeze(-1) * B.unsqueeze(2)              # [Bt, L, E, N]
+    h = u.new_zeros(u.size(0), u.size(2), A.size(1))
+    ys = []
+    for t in range(u.size(1)):
+        h = decay[:, t] * h + drive[:, t]
+        ys.append((h * C[:, t].unsqueeze(1)).sum(-1))
+    return torch.stack(ys, 1) + u * D
+
+
+class Mamba(nn.Module):
+    r"""One Mamba block (see the module docstring).
+
+    Args:
+        d_model: feature size D.
+        d_state: state size N per channel.
+        d_conv: width of the causal depthwise convolution.
+        expand: inner width E = ``expand * d_model``.
+
+    Shapes:
+        - input: ``x [B, L, D]``, ``mask [B, L]`` bool (optional; False = padding)
+        - output: ``[B, L, D]`` (zero at masked steps)
+    """
+
+    def __init__(self, d_model: int, d_state: int = 16, d_conv: int = 4, expand: int = 2):
+        super().__init__()
+        inner = expand * d_model
+        self.dt_rank = math.ceil(d_model / 16)
+        self.in_proj = nn.Linear(d_model, 2 * inner, bias=False)
+        self.conv = nn.Conv1d(inner, inner, d_conv, groups=inner, padding=d_conv - 1)
+        self.x_proj = nn.Linear(inner, self.dt_rank + 2 * d_state, bias=False)
+        self.dt_proj = nn.Linear(self.dt_rank, inner)
+        self.A_log = nn.Parameter(torch.empty(inner, d_state))
+        self.D = nn.Parameter(torch.empty(inner))
+        self.out_proj = nn.Linear(inner, d_model, bias=False)
+        self.d_state = d_state
+        self.reset_parameters()
+
+    def reset_parameters(self):
+        for module in (self.in_proj, self.conv, self.x_proj, self.dt_proj, self.out_proj):
+            module.reset_parameters()
+        with torch.no_grad():  # S4D-real initialisation and step sizes in [1e-3, 1e-1], as in Mamba
+            self.A_log.copy_(torch.log(torch.arange(1, self.d_state + 1, dtype=torch.float)).expand_as(self.A_log))
+            self.D.fill_(1.0)
+            dt = torch.exp(torch.rand(self.dt_proj.bias.shape) * (math.log(0.1) - math.log(1e-3)) + math.log(1e-3))
+            self.dt_proj.bias.copy_(dt + torch.log(-torch.expm1(-dt)))  # softplus^-1(dt)
+
+    def forward(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
+        length = x.size(1)
+        if mask is not None:
+            x = x * mask.unsqueeze(-1)
+        u, z = self.in_proj(x).chunk(2, -1)
+        u = F.silu(self.conv(u.transpose(1, 2))[..., :length].transpose(1, 2))
+        dt, B, C = self.x_proj(u).split((self.dt_rank, self.d_state, self.d_state), -1)
+        delta = F.softplus(self.dt_proj(dt))
+        if mask is not None:
+            delta = delta * mask.unsqueeze(-1)
+            u = u * mask.unsqueeze(-1)
+        y = selective_scan(u, delta, -torch.exp(self.A_log.float()), B, C, self.D)
+        out = self.out_proj(y * F.silu(z))
+        return out if mask is None else out * mask.unsqueeze(-1)
+
+
+class BiMamba(nn.Module):
+    r"""Bidirectional Mamba: one :class:`Mamba` block over the sequence and one over its reverse, merged
+    by a linear map of their concatenation, with a residual connection and layer norm (masked steps are
+    transparent to both scans, wherever they are):
+
+    .. math:: \mathrm{LN}\big(x + W [\,\overrightarrow{\mathrm{M}}(x);\ \mathrm{flip}(\overleftarrow{\mathrm{M}}(\mathrm{flip}(x)))\,]\big)
+
+    Args:
+        d_model, d_state, d_conv, expand: of :class:`Mamba`.
+
+    Shapes:
+        - input: ``x [B, L, D]``, ``mask [B, L]`` bool (optional; False = missing step)
+        - output: ``[B, L, D]``
+    """
+
+    def __init__(self, d_model: int, d_state: int = 16, d_conv: int = 4, expand: int = 2):
+        super().__init__()
+        self.forward_block = Mamba(d_model, d_state, d_conv, expand)
+        self.backward_block = Mamba(d_model, d_state, d_conv, expand)
+        self.merge = nn.Linear(2 * d_model, d_model)
+        self.norm = nn.LayerNorm(d_model)
+
+    def reset_parameters(self):
+        for module in (self.forward_block, self.backward_block, self.merge, self.norm):
+            module.reset_parameters()
+
+    def forward(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
+        ahead = self.forward_block(x, mask)
+        back = self.backward_block(x.flip(1), None if mask is None else mask.flip(1)).flip(1)
+        out = self.norm(x + self.merge(torch.cat((ahead, back), -1)))
+        return out if mask is None else out * mask.unsqueeze(-1)
