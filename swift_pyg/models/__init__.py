@@ -1,4 +1,5 @@
 """Models assembled from :mod:`swift_pyg.nn`, and baselines."""
 from .baselines import ConstantVelocity
+from .swift import SWIFT, SWIFTConfig, SWIFTOutput
 
-__all__ = ["ConstantVelocity"]
+__all__ = ["SWIFT", "ConstantVelocity", "SWIFTConfig", "SWIFTOutput"]

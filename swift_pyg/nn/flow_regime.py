@@ -27,30 +27,35 @@ class FlowRegimeEncoder(nn.Module):
         in_features: number of scene statistics (default: those of :func:`~swift_pyg.flow.scene_statistics`).
         hidden: width of the regime encoders and of h.
         feature_scales: divisors of the inputs (default :data:`FEATURE_SCALES`).
+        with_params: build the decoder of (alpha, beta, gamma); without it (a model that does not use them)
+            ``params`` is None and only the regime logits are produced.
 
     Shapes:
         - input: ``[B, in_features]`` scene statistics
         - output: ``params [B, 3]`` (alpha, beta, gamma), ``logits [B, 3]``, ``weights [B, 3]`` (softmax)
     """
 
-    def __init__(self, in_features: int = len(STAT_NAMES), hidden: int = 64, feature_scales=FEATURE_SCALES):
+    def __init__(self, in_features: int = len(STAT_NAMES), hidden: int = 64, feature_scales=FEATURE_SCALES,
+                 with_params: bool = True):
         super().__init__()
         scales = torch.as_tensor(feature_scales, dtype=torch.float)
         if scales.numel() != in_features:
             raise ValueError(f"feature_scales has {scales.numel()} entries for {in_features} features")
         self.register_buffer("feature_scales", scales)
         self.regime_encoders = nn.ModuleList(MLP([in_features, hidden, hidden + 1], norm=None) for _ in range(3))
-        self.decoder = MLP([hidden, hidden, 3], norm=None)
+        self.decoder = MLP([hidden, hidden, 3], norm=None) if with_params else None
         self.reset_parameters()
 
     def reset_parameters(self):
-        for mlp in (*self.regime_encoders, self.decoder):
+        for mlp in (*self.regime_encoders, *([self.decoder] if self.decoder is not None else [])):
             mlp.reset_parameters()
 
-    def forward(self, stats: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    def forward(self, stats: Tensor) -> tuple[Tensor | None, Tensor, Tensor]:
         z = stats / self.feature_scales
         out = torch.stack([encoder(z) for encoder in self.regime_encoders], 1)  # [B, 3, hidden + 1]
         h, logits = out[..., :-1], out[..., -1]
         weights = logits.softmax(-1)
+        if self.decoder is None:
+            return None, logits, weights
         params = torch.sigmoid(self.decoder((weights.unsqueeze(-1) * h).sum(1)))
         return params, logits, weights

@@ -1,0 +1,237 @@
+"""SWIFT assembled from :mod:`swift_pyg.nn` (paper, Overall Framework and Trajectory Generation)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+from torch_geometric.nn import MLP
+from torch_geometric.utils import to_dense_batch
+
+from ..flow import classify_regime, scene_statistics
+from ..losses import LOSS_WEIGHTS, regime_loss, total_loss, trajectory_loss
+from ..nn import (AdaptiveGraphLearner, AttentionBlock, BiMamba, FlowRegimeEncoder, InteractionReasoning,
+                  MapEncoder, interaction_loss)
+from ..smallworld.baselines import radius_edges
+from ..smallworld.distance import characteristic_length
+from ..smallworld.graph import small_world_edges
+
+GRAPHS = ("learned", "radius")
+
+
+@dataclass(frozen=True)
+class SWIFTConfig:
+    """Sizes and the ablation switches of the paper's tables.
+
+    Args:
+        features: history features per step (x, y, vx, vy, ...); horizon: future steps T; modes: K.
+        hidden: model width; heads: attention heads; interaction_layers: L.
+        fusion: ``concat`` / ``add`` / ``attention`` (interaction channels).
+        pairwise: direct interactions only ("without IR").
+        static_encoder, dynamic_encoder, hybrid_decoder: False removes that stage ("without SE / DE /
+            hybrid decoder"; without the hybrid decoder the output MLP reads the dynamic queries directly,
+            and the static encoder, which only feeds the hybrid decoder, is not built either).
+        flow_regime_encoder: False uses the fixed ``alpha``, ``beta``, ``gamma`` ("without FRE").
+        graph: ``learned`` (SWIN: the adaptive graph learner) or ``radius`` (a radius graph of
+            ``radius`` metres, the paper's SWIFT* without SWIN).
+        use_map: encode lanes (``lane_pos``) with :class:`MapEncoder` as the road features; False is the
+            paper's map-free setting (NGSIM, MoCAD), where F_i takes their place.
+        e_op: the learner's target E_op: ``precomputed`` (``data.edge_index``, from the ``SmallWorldGraph``
+            transform, with alpha, beta of the scene's regime) or ``online`` (the batched annealer with the
+            encoder's current alpha, beta, detached). The paper optimises E_op per scene before training
+            ("the optimization algorithm constructs an optimal interaction graph, which serves as the
+            ground truth"), so ``precomputed`` is the default; it also keeps the annealer out of the loop.
+        protocol, loss_weights: the trajectory loss (``ngsim``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL)
+            and (lambda_a, lambda_b, lambda_c).
+
+    Modules an ablation removes are not built, so every parameter of a configuration is trained.
+    """
+
+    features: int = 4
+    horizon: int = 25
+    modes: int = 6
+    hidden: int = 64
+    heads: int = 4
+    interaction_layers: int = 2
+    fusion: str = "concat"
+    pairwise: bool = False
+    static_encoder: bool = True
+    dynamic_encoder: bool = True
+    hybrid_decoder: bool = True
+    flow_regime_encoder: bool = True
+    alpha: float = 0.45
+    beta: float = 0.55
+    gamma: float = 0.5
+    graph: str = "learned"
+    radius: float = 15.0
+    use_map: bool = False
+    e_op: str = "precomputed"
+    protocol: str = "ngsim"
+    loss_weights: tuple = LOSS_WEIGHTS["ngsim"]
+
+    def __post_init__(self):
+        if self.graph not in GRAPHS:
+            raise ValueError(f"graph must be one of {GRAPHS}, got {self.graph!r}")
+
+
+class SWIFTOutput(NamedTuple):
+    """Predictions for every agent (scene frame), and what the losses need."""
+
+    trajectory: Tensor      # [N, K, T, 2] positions
+    scale: Tensor           # [N, K, T, 2] Laplace scales
+    prob: Tensor            # [N, K] mode probabilities
+    regime_logits: Tensor | None  # [B, 3] (None without the Flow Regime Encoder)
+    params: Tensor          # [B, 3] alpha, beta, gamma
+    edge_index: Tensor      # E_le (or the radius graph)
+    edge_prob: Tensor | None
+    candidates: Tensor | None
+
+
+def _per_agent(values: Tensor, batch: Tensor) -> tuple[Tensor, Tensor]:
+    """For each agent, the rows of its scene: ``[N, M, D]`` and their mask ``[N, M]``."""
+    dense, mask = to_dense_batch(values, batch)
+    return dense[batch], mask[batch]
+
+
+class SWIFT(nn.Module):
+    r"""SWIFT: history encoder -> Flow Regime Encoder (alpha, beta, gamma) -> adaptive graph learner (E_le)
+    -> interaction reasoning (F_i) -> static encoder -> dynamic encoder -> hybrid decoder -> K modes of
+    (x, y, scale_x, scale_y) per future step and mode probabilities, for **every agent** of every scene
+    of a PyG batch in one pass.
+
+    * History: per-step embedding of the masked history and a :class:`BiMamba` over time; its last
+      step is the agent embedding :math:`V^{(0)}` and the sequence initialises the static query
+      :math:`Q_s`.
+    * Static encoder: :math:`Q_s = \phi_{BM}(\phi_A(Q_s, F_r + PE(F_r), F_r))` with road features from
+      :class:`MapEncoder` when the batch has ``lane_pos`` (with ``lane_pos_batch``), else the scene's
+      interaction features :math:`F_i` (the paper's map-free setting).
+    * Dynamic encoder: K learned mode queries plus :math:`F_i`, attention over the scene's :math:`F_i`,
+      then self-attention among the modes.
+    * Hybrid decoder: :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`, self-attention, then
+      :math:`F_m = \phi_{BM}(Q_h \oplus Q_s \oplus Q_d)`, and an MLP per mode.
+
+    Positions are predicted as offsets from the agent's position at t0 in the scene frame.
+    """
+
+    def __init__(self, config: SWIFTConfig = SWIFTConfig()):
+        super().__init__()
+        self.config = c = config
+        d = c.hidden
+        self.embed = MLP([c.features + 1, d, d], norm=None)
+        self.history = BiMamba(d)
+        # With a radius graph (SWIFT*) alpha, beta, gamma steer nothing: only the regime logits remain.
+        self.regime_encoder = FlowRegimeEncoder(hidden=d, with_params=c.graph == "learned") \
+            if c.flow_regime_encoder else None
+        self.learner = AdaptiveGraphLearner(d, d) if c.graph == "learned" else None
+        self.interaction = InteractionReasoning(d, d, d, c.interaction_layers, c.fusion, c.pairwise)
+        # The static queries reach the output only through the hybrid decoder.
+        static = c.static_encoder and c.hybrid_decoder
+        self.map_encoder = MapEncoder(d) if c.use_map and static else None
+        if static:
+            self.static_attention, self.static_mamba = AttentionBlock(d, c.heads), BiMamba(d)
+        self.mode_queries = nn.Parameter(torch.randn(c.modes, d) * 0.1)
+        if c.dynamic_encoder:
+            self.dynamic_cross = AttentionBlock(d, c.heads, positional=False)
+            self.dynamic_self = AttentionBlock(d, c.heads)
+        if c.hybrid_decoder:
+            self.hybrid_cross, self.hybrid_self = AttentionBlock(d, c.heads), AttentionBlock(d, c.heads)
+            self.hybrid_mamba = BiMamba(d)
+        self.head = MLP([d, 2 * d, c.horizon * 4], norm=None)
+        self.mode_logit = MLP([d, d, 1], norm=None)
+
+    def scene_parameters(self, data, batch: Tensor) -> tuple[Tensor, Tensor | None]:
+        """``(alpha, beta, gamma) [B, 3]`` and regime logits ``[B, 3]`` of each scene (the fixed values and
+        no logits without the Flow Regime Encoder)."""
+        if self.regime_encoder is None:
+            fixed = torch.tensor([self.config.alpha, self.config.beta, self.config.gamma], device=data.x.device)
+            return fixed.expand(int(batch.max()) + 1, 3), None
+        params, logits, _ = self.regime_encoder(scene_statistics(data.x, data.x_mask, batch, data.dt))
+        if params is None:
+            params = torch.tensor([self.config.alpha, self.config.beta, self.config.gamma],
+                                  device=data.x.device).expand(logits.size(0), 3)
+        return params, logits
+
+    def forward(self, data) -> SWIFTOutput:
+        c = self.config
+        batch = data.batch if getattr(data, "batch", None) is not None else torch.zeros(
+            data.num_nodes, dtype=torch.long, device=data.x.device)
+        x, x_mask = data.x, data.x_mask
+        steps = self.embed(torch.cat((x * x_mask.unsqueeze(-1), x_mask.unsqueeze(-1).to(x.dtype)), -1))
+        sequence = self.history(steps, x_mask)                               # [N, H, D]
+        v = sequence[:, -1]                                                  # t0 is always observed
+        params, logits = self.scene_parameters(data, batch)
+        # Interaction graph: learned E_le (positions in the scenes' characteristic length, like E_op).
+        if self.learner is not None:
+            dense_pos, valid = to_dense_batch(data.pos, batch)
+            dist = torch.cdist(dense_pos, dense_pos, compute_mode="donot_use_mm_for_euclid_dist")
+            length = characteristic_length(dist, valid)
+            graph = self.learner(v, data.pos / length[batch, None], batch, params[:, 0], params[:, 1], params[:, 2])
+            edge_index, edge_weight, candidates, edge_prob = graph
+        else:
+            edge_index = radius_edges(data.pos, batch, c.radius)
+            edge_weight, edge_prob, candidates = None, None, None
+        f_i = self.interaction(v, edge_index, edge_weight)                  # [N, D]
+        scene_f_i, scene_mask = _per_agent(f_i, batch)
+        # Static encoder.
+        q_s = sequence
+        if c.static_encoder and c.hybrid_decoder:
+            if self.map_encoder is not None:
+                road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch)
+                dense_road, road_mask = to_dense_batch(road, data.lane_pos_batch, batch_size=int(batch.max()) + 1)
+                keys, key_mask = dense_road[batch], road_mask[batch]
+            else:
+                keys, key_mask = scene_f_i, scene_mask
+            q_s = self.static_mamba(self.static_attention(q_s, keys, key_mask), x_mask)
+        # Dynamic encoder: K mode queries per agent.
+        q_d = self.mode_queries.unsqueeze(0) + f_i.unsqueeze(1)             # [N, K, D]
+        if c.dynamic_encoder:
+            q_d = self.dynamic_self(self.dynamic_cross(q_d, scene_f_i, scene_mask))
+        # Hybrid decoder.
+        if c.hybrid_decoder:
+            q_h = self.hybrid_self(self.hybrid_cross(q_d, q_s, x_mask))
+            joint = torch.cat((q_h, q_s, q_d), 1)
+            joint_mask = torch.cat((torch.ones_like(x_mask[:, :1]).expand(-1, c.modes), x_mask,
+                                    torch.ones_like(x_mask[:, :1]).expand(-1, c.modes)), 1)
+            modes = self.hybrid_mamba(joint, joint_mask)[:, : c.modes]
+        else:
+            modes = q_d
+        out = self.head(modes).view(-1, c.modes, c.horizon, 4)
+        trajectory = data.pos[:, None, None, :] + out[..., :2].cumsum(2)
+        scale = nn.functional.softplus(out[..., 2:]) + 1e-3
+        prob = self.mode_logit(modes).squeeze(-1).softmax(-1)
+        return SWIFTOutput(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)
+
+    def loss(self, data, out: SWIFTOutput) -> dict[str, Tensor]:
+        """The paper's L = lambda_a L_a + lambda_b L_b + lambda_c L_c, and its terms.
+
+        L_a over ``data.target_mask``; L_b against ``data.regime`` (or, without it, the labels of
+        :func:`swift_pyg.flow.classify_regime`); L_c against E_op (see ``SWIFTConfig.e_op``).
+        """
+        c = self.config
+        t = data.target_mask
+        terms = {"trajectory": trajectory_loss(out.trajectory[t], out.scale[t], out.prob[t], data.y[t],
+                                               data.y_mask[t], c.protocol, k=c.modes)}
+        zero = out.trajectory.new_zeros(())
+        if out.regime_logits is not None:
+            batch = data.batch if getattr(data, "batch", None) is not None else torch.zeros_like(data.target_mask,
+                                                                                              dtype=torch.long)
+            labels = data.regime if "regime" in data else classify_regime(
+                scene_statistics(data.x, data.x_mask, batch, data.dt))
+            terms["regime"] = regime_loss(out.regime_logits, labels)
+        else:
+            terms["regime"] = zero
+        if out.edge_prob is not None:
+            if c.e_op == "online":
+                target = small_world_edges(data, alpha=out.params[:, 0].detach(), beta=out.params[:, 1].detach(),
+                                           self_loops=False)
+            elif "edge_index" in data:
+                target = data.edge_index
+            else:
+                raise ValueError("SWIFT.loss: e_op='precomputed' needs data.edge_index (use the SmallWorldGraph "
+                                 "pre_transform) or set e_op='online'")
+            terms["interaction"] = interaction_loss(out.edge_prob, out.candidates, target, data.num_nodes)
+        else:
+            terms["interaction"] = zero
+        terms["total"] = total_loss(terms["trajectory"], terms["regime"], terms["interaction"], c.loss_weights)
+        return terms
