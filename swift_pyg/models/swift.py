@@ -35,6 +35,7 @@ class SWIFTConfig:
         flow_regime_encoder: False uses the fixed ``alpha``, ``beta``, ``gamma`` ("without FRE").
         graph: ``learned`` (SWIN: the adaptive graph learner) or ``radius`` (a radius graph of
             ``radius`` metres, the paper's SWIFT* without SWIN).
+        mamba_state, mamba_expand: state size and inner expansion of the BiMamba blocks.
         use_map: encode lanes (``lane_pos``) with :class:`MapEncoder` as the road features; False is the
             paper's map-free setting (NGSIM, MoCAD), where F_i takes their place.
         e_op: the learner's target E_op: ``precomputed`` (``data.edge_index``, from the ``SmallWorldGraph``
@@ -65,6 +66,8 @@ class SWIFTConfig:
     gamma: float = 0.5
     graph: str = "learned"
     radius: float = 15.0
+    mamba_state: int = 8
+    mamba_expand: int = 1
     use_map: bool = False
     e_op: str = "precomputed"
     protocol: str = "ngsim"
@@ -119,7 +122,8 @@ class SWIFT(nn.Module):
         self.config = c = config
         d = c.hidden
         self.embed = MLP([c.features + 1, d, d], norm=None)
-        self.history = BiMamba(d)
+        mamba = dict(d_state=c.mamba_state, expand=c.mamba_expand)
+        self.history = BiMamba(d, **mamba)
         # With a radius graph (SWIFT*) alpha, beta, gamma steer nothing: only the regime logits remain.
         self.regime_encoder = FlowRegimeEncoder(hidden=d, with_params=c.graph == "learned") \
             if c.flow_regime_encoder else None
@@ -129,14 +133,14 @@ class SWIFT(nn.Module):
         static = c.static_encoder and c.hybrid_decoder
         self.map_encoder = MapEncoder(d) if c.use_map and static else None
         if static:
-            self.static_attention, self.static_mamba = AttentionBlock(d, c.heads), BiMamba(d)
+            self.static_attention, self.static_mamba = AttentionBlock(d, c.heads), BiMamba(d, **mamba)
         self.mode_queries = nn.Parameter(torch.randn(c.modes, d) * 0.1)
         if c.dynamic_encoder:
             self.dynamic_cross = AttentionBlock(d, c.heads, positional=False)
             self.dynamic_self = AttentionBlock(d, c.heads)
         if c.hybrid_decoder:
             self.hybrid_cross, self.hybrid_self = AttentionBlock(d, c.heads), AttentionBlock(d, c.heads)
-            self.hybrid_mamba = BiMamba(d)
+            self.hybrid_mamba = BiMamba(d, **mamba)
         self.head = MLP([d, 2 * d, c.horizon * 4], norm=None)
         self.mode_logit = MLP([d, d, 1], norm=None)
 

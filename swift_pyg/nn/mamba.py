@@ -33,13 +33,12 @@ def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D:
         y = _cuda_scan(u.transpose(1, 2).contiguous(), delta.transpose(1, 2).contiguous(), A,
                        B.transpose(1, 2).contiguous(), C.transpose(1, 2).contiguous(), D.float())
         return y.transpose(1, 2)
-    decay = torch.exp(delta.unsqueeze(-1) * A)                      # [Bt, L, E, N]
-    drive = (delta * u).unsqueeze(-1) * B.unsqueeze(2)              # [Bt, L, E, N]
-    h = u.new_zeros(u.size(0), u.size(2), A.size(1))
+    h = u.new_zeros(u.size(0), u.size(2), A.size(1))                # [Bt, E, N], one step at a time
+    du = delta * u
     ys = []
     for t in range(u.size(1)):
-        h = decay[:, t] * h + drive[:, t]
-        ys.append((h * C[:, t].unsqueeze(1)).sum(-1))
+        h = torch.exp(delta[:, t, :, None] * A) * h + du[:, t, :, None] * B[:, t, None, :]
+        ys.append(torch.einsum("ben,bn->be", h, C[:, t]))
     return torch.stack(ys, 1) + u * D
 
 
