@@ -1,5 +1,5 @@
 """Models assembled from :mod:`swift_pyg.nn`, and baselines."""
-from .baselines import ConstantVelocity
+from .baselines import ConstantVelocity, LSTMBaseline
 from .swift import SWIFT, SWIFTConfig, SWIFTOutput
 
-__all__ = ["SWIFT", "ConstantVelocity", "SWIFTConfig", "SWIFTOutput"]
+__all__ = ["SWIFT", "ConstantVelocity", "LSTMBaseline", "SWIFTConfig", "SWIFTOutput"]

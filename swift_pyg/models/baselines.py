@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor, nn
+from torch_geometric.utils import scatter
+
+from ..losses import trajectory_loss
 
 
 class ConstantVelocity(nn.Module):
@@ -47,3 +50,49 @@ class ConstantVelocity(nn.Module):
 
     def extra_repr(self) -> str:
         return f"horizon={self.horizon}, dt={self.dt}, velocity_steps={self.velocity_steps}"
+
+
+class LSTMBaseline(nn.Module):
+    r"""LSTM encoder-decoder with neighbour pooling, in the spirit of CS-LSTM (Deo & Trivedi, 2018).
+
+    Every agent's masked history is encoded by an LSTM; each agent's code is concatenated with the
+    max-pool of the codes of its scene (the neighbourhood pooling) and decoded by an LSTM into T steps of
+    offsets and Laplace scales, accumulated from the position at t0. One mode (``K = 1``), with the output
+    of :class:`~swift_pyg.models.SWIFT` so that the same losses, metrics and evaluation apply.
+
+    Args:
+        features: history features per step; horizon: T; hidden: LSTM width.
+
+    Shapes:
+        - input: a ``Data``/``Batch`` with ``x [N, H, F]``, ``x_mask [N, H]``, ``pos [N, 2]``, ``batch``
+        - output: ``(trajectory [N, 1, T, 2], scale [N, 1, T, 2], prob [N, 1])``
+    """
+
+    def __init__(self, features: int = 4, horizon: int = 25, hidden: int = 64):
+        super().__init__()
+        self.horizon = horizon
+        self.embed = nn.Linear(features + 1, hidden)
+        self.encoder = nn.LSTM(hidden, hidden, batch_first=True)
+        self.decoder = nn.LSTM(2 * hidden, hidden, batch_first=True)
+        self.out = nn.Linear(hidden, 4)
+
+    def forward(self, data):
+        x, mask = data.x, data.x_mask
+        batch = data.batch if getattr(data, "batch", None) is not None else torch.zeros(
+            x.size(0), dtype=torch.long, device=x.device)
+        steps = torch.relu(self.embed(torch.cat((x * mask.unsqueeze(-1), mask.unsqueeze(-1).to(x.dtype)), -1)))
+        _, (h, _) = self.encoder(steps)
+        code = h[-1]                                                   # [N, hidden]
+        pooled = scatter(code, batch, 0, reduce="max")[batch]          # the scene's neighbourhood
+        context = torch.cat((code, pooled), -1).unsqueeze(1).expand(-1, self.horizon, -1)
+        decoded, _ = self.decoder(context)
+        out = self.out(decoded)                                        # [N, T, 4]
+        trajectory = data.pos[:, None] + out[..., :2].cumsum(1)
+        scale = torch.nn.functional.softplus(out[..., 2:]) + 1e-3
+        return trajectory.unsqueeze(1), scale.unsqueeze(1), x.new_ones(x.size(0), 1)
+
+    def loss(self, data, out) -> Tensor:
+        """L_a of the highway protocol (L_MSE + L_NLL) over ``data.target_mask``."""
+        trajectory, scale, prob = out
+        t = data.target_mask
+        return trajectory_loss(trajectory[t], scale[t], prob[t], data.y[t], data.y_mask[t], "ngsim")

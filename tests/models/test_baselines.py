@@ -31,3 +31,35 @@ def test_mean_velocity_over_history_steps():
     traj, _ = ConstantVelocity(velocity_steps=5)(data)
     assert torch.allclose(traj[0, 0, 0], data.x[0, -1, :2] + 0.2 * torch.tensor([50.0, 50.0]))
     assert "velocity_steps=5" in repr(ConstantVelocity(velocity_steps=5))
+
+
+def test_lstm_baseline_shapes_overfit_and_permutation():
+    from swift_pyg.metrics import min_ade
+    from swift_pyg.models import LSTMBaseline
+
+    torch.manual_seed(0)
+    datas = [straight_line_data((3.0, -1.0)), straight_line_data((10.0, 0.5))]
+    for d in datas:
+        d.target_mask = torch.ones(1, dtype=torch.bool)
+    batch = Batch.from_data_list(datas)
+    model = LSTMBaseline(hidden=32)
+    traj, scale, prob = model(batch)
+    assert traj.shape == (2, 1, 25, 2) and scale.shape == (2, 1, 25, 2) and (scale > 0).all()
+    assert torch.equal(prob, torch.ones(2, 1))
+    optimizer = torch.optim.Adam(model.parameters(), lr=1e-2)
+    start = min_ade(traj.detach(), batch.y, batch.y_mask).item()
+    for _ in range(200):
+        loss = model.loss(batch, model(batch))
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    end = min_ade(model(batch)[0].detach(), batch.y, batch.y_mask).item()
+    assert end < start / 10, (start, end)
+    # One scene of two agents, swapped: the predictions swap.
+    scene = scene_to_data(make_scene(n=3, seed=5))
+    swapped = scene.clone()
+    perm = torch.tensor([2, 0, 1])
+    for key in ("x", "x_mask", "pos"):
+        swapped[key] = scene[key][perm]
+    with torch.no_grad():
+        assert torch.allclose(model(swapped)[0], model(scene)[0][perm], atol=1e-5)
