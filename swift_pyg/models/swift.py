@@ -14,7 +14,7 @@ from ..losses import LOSS_WEIGHTS, regime_loss, total_loss, trajectory_loss
 from ..nn import (AdaptiveGraphLearner, AttentionBlock, BiMamba, FlowRegimeEncoder, InteractionReasoning,
                   MapEncoder, interaction_loss)
 from ..smallworld.baselines import radius_edges
-from ..smallworld.distance import characteristic_length
+from ..smallworld.distance import scene_distances
 from ..smallworld.graph import small_world_edges
 
 GRAPHS = ("learned", "radius")
@@ -167,9 +167,7 @@ class SWIFT(nn.Module):
         params, logits = self.scene_parameters(data, batch)
         # Interaction graph: learned E_le (positions in the scenes' characteristic length, like E_op).
         if self.learner is not None:
-            dense_pos, valid = to_dense_batch(data.pos, batch)
-            dist = torch.cdist(dense_pos, dense_pos, compute_mode="donot_use_mm_for_euclid_dist")
-            length = characteristic_length(dist, valid)
+            _, _, length = scene_distances(x, x_mask, batch)
             graph = self.learner(v, data.pos / length[batch, None], batch, params[:, 0], params[:, 1], params[:, 2])
             edge_index, edge_weight, candidates, edge_prob = graph
         else:

@@ -230,3 +230,15 @@ def to_edge_index(connected: Tensor, valid: Tensor, self_loops: bool = False) ->
         links = links | (torch.eye(n, dtype=torch.bool, device=connected.device) & valid[:, :, None])
     bs, i, j = links.nonzero(as_tuple=True)
     return torch.stack((node[bs, j], node[bs, i]))
+
+
+def split_edge_index(edge_index: Tensor, batch: Tensor, num_graphs: int) -> list[Tensor]:
+    """The edges of each graph of a batch, renumbered from 0 within their graph (``batch`` assigns nodes
+    to graphs; an edge belongs to its target's graph)."""
+    counts = torch.bincount(batch, minlength=num_graphs)
+    starts = (torch.cumsum(counts, 0) - counts).tolist()
+    graph = batch[edge_index[1]]
+    order = torch.argsort(graph, stable=True)
+    edge_index, graph = edge_index[:, order], graph[order]
+    bounds = torch.searchsorted(graph, torch.arange(num_graphs + 1, device=graph.device)).tolist()
+    return [edge_index[:, bounds[g]:bounds[g + 1]] - starts[g] for g in range(num_graphs)]

@@ -6,7 +6,7 @@ from torch import Tensor
 from torch_geometric.data import Batch, Data
 from torch_geometric.transforms import BaseTransform
 
-from .anneal import AnnealSchedule, anneal, to_edge_index
+from .anneal import AnnealSchedule, anneal, split_edge_index, to_edge_index
 from .distance import scene_distances
 
 #: Default weights: the middle of the paper's optimal range for free flow (its Table "flowadapt"), the
@@ -63,12 +63,8 @@ class SmallWorldGraph(BaseTransform):
             chunk = data_list[start:start + batch_size]
             batch = Batch.from_data_list(chunk)
             edges = small_world_edges(batch, generator=generator, **self.kwargs)
-            graph = batch.batch[edges[1]]
-            order = torch.argsort(graph, stable=True)
-            edges, graph = edges[:, order], graph[order]
-            bounds = torch.searchsorted(graph, torch.arange(len(chunk) + 1)).tolist()
-            for g, data in enumerate(chunk):
-                data.edge_index = edges[:, bounds[g]:bounds[g + 1]] - int(batch.ptr[g])
+            for data, own in zip(chunk, split_edge_index(edges, batch.batch, len(chunk)), strict=True):
+                data.edge_index = own
         return data_list
 
     def __repr__(self) -> str:

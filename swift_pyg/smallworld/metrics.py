@@ -28,6 +28,8 @@ import networkx as nx
 import numpy as np
 import torch
 
+from .anneal import split_edge_index
+
 EULER_GAMMA = 0.5772156649015329
 MIN_NODES = 4  # below this, C and L of a graph carry no small-world information
 
@@ -101,10 +103,5 @@ def batch_graph_metrics(edge_index, batch, exact: bool = False) -> list[dict]:
     """:func:`graph_metrics` of every scene of a PyG batch (``batch`` assigns nodes to scenes)."""
     batch = torch.as_tensor(batch)
     counts = torch.bincount(batch).tolist()
-    starts = np.concatenate(([0], np.cumsum(counts)))
-    scene_of_edge = batch[edge_index[1]]
-    order = torch.argsort(scene_of_edge, stable=True)
-    edge_index, scene_of_edge = edge_index[:, order], scene_of_edge[order]
-    bounds = torch.searchsorted(scene_of_edge, torch.arange(len(counts) + 1)).tolist()
-    return [graph_metrics(edge_index[:, bounds[g]:bounds[g + 1]] - int(starts[g]), counts[g], exact)
-            for g in range(len(counts))]
+    return [graph_metrics(edges, n, exact)
+            for edges, n in zip(split_edge_index(edge_index, batch, len(counts)), counts, strict=True)]

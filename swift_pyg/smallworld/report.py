@@ -10,13 +10,13 @@ import torch
 from torch_geometric.loader import DataLoader
 from tqdm.auto import tqdm
 
+from ..flow.statistics import REGIMES
 from .anneal import AnnealSchedule
 from .baselines import complete_edges, knn_edges, radius_edges
 from .graph import small_world_edges
 from .metrics import batch_graph_metrics
 
 SUMMARY_KEYS = ("clustering", "path_length", "lcc_share", "degree_mean", "directed_clustering", "sigma", "omega")
-REGIMES = ("free", "synchronized", "congested")
 
 
 def scene_graphs(batch, radius: float, k: int, generator, **small_world) -> dict:
