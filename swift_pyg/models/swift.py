@@ -195,7 +195,7 @@ class SWIFT(nn.Module):
             joint = torch.cat((q_h, q_s, q_d), 1)
             joint_mask = torch.cat((torch.ones_like(x_mask[:, :1]).expand(-1, c.modes), x_mask,
                                     torch.ones_like(x_mask[:, :1]).expand(-1, c.modes)), 1)
-            modes = self.hybrid_mamba(joint, joint_mask)[:, : c.modes]
+            modes = self.hybrid_mamba(joint, joint_mask, first=c.modes)      # F_m at the mode positions
         else:
             modes = q_d
         out = self.head(modes).view(-1, c.modes, c.horizon, 4)

@@ -6,8 +6,8 @@ from .flow_regime import FlowRegimeEncoder
 from .graph_learner import AdaptiveGraphLearner, LearnedGraph, edge_f1, interaction_loss
 from .interaction import InteractionReasoning, MultiRelationalConv
 from .map_encoder import MapEncoder
-from .mamba import BiMamba, Mamba, selective_scan
+from .mamba import BiMamba, Mamba, selective_scan, torch_selective_scan
 
 __all__ = ["AdaptiveGraphLearner", "AttentionBlock", "BiMamba", "Mamba", "CoInfluencedConv", "CoInfluencingConv", "DirectInteractionConv",
            "FlowRegimeEncoder", "InteractionReasoning", "LearnedGraph", "MapEncoder", "MultiRelationalConv", "edge_f1",
-           "interaction_loss", "positional_encoding", "selective_scan"]
+           "interaction_loss", "positional_encoding", "selective_scan", "torch_selective_scan"]

@@ -9,8 +9,9 @@ a causal depthwise convolution and SiLU on ``u``, input-dependent step sizes and
 
 gated by :math:`\mathrm{SiLU}(z_t)` and projected back to ``D``. Masked (padded) steps get
 :math:`\Delta_t = 0`: the state passes them unchanged and they add nothing, so their inputs cannot change
-any output. The scan runs step by step over the sequence (trajectories are short, 16-50 steps); on CUDA
-with the ``mamba_ssm`` package installed its fused kernel is used instead.
+any output. Three implementations, picked by :func:`selective_scan`: ``mamba_ssm``'s fused kernel on CUDA
+when that package is installed; on the CPU the fused kernel of :mod:`swift_pyg.nn.scan_kernel`; otherwise
+(and as the reference) PyTorch operations one step at a time (trajectories are short, 16-50 steps).
 """
 from __future__ import annotations
 
@@ -19,6 +20,8 @@ import math
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
+
+from .scan_kernel import FusedScan, fused_scan_available
 
 try:  # the fused CUDA kernel, when installed
     from mamba_ssm.ops.selective_scan_interface import selective_scan_fn as _cuda_scan
@@ -33,6 +36,13 @@ def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D:
         y = _cuda_scan(u.transpose(1, 2).contiguous(), delta.transpose(1, 2).contiguous(), A,
                        B.transpose(1, 2).contiguous(), C.transpose(1, 2).contiguous(), D.float())
         return y.transpose(1, 2)
+    if fused_scan_available(u):
+        return FusedScan.apply(u, delta, A, B, C, D)
+    return torch_selective_scan(u, delta, A, B, C, D)
+
+
+def torch_selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor) -> Tensor:
+    """:func:`selective_scan` in PyTorch operations, one step at a time (any device, double backward)."""
     h = u.new_zeros(u.size(0), u.size(2), A.size(1))                # [Bt, E, N], one step at a time
     du = delta * u
     ys = []
@@ -79,12 +89,22 @@ class Mamba(nn.Module):
             dt = torch.exp(torch.rand(self.dt_proj.bias.shape) * (math.log(0.1) - math.log(1e-3)) + math.log(1e-3))
             self.dt_proj.bias.copy_(dt + torch.log(-torch.expm1(-dt)))  # softplus^-1(dt)
 
+    def causal_conv(self, u: Tensor) -> Tensor:
+        """``self.conv`` as a sum of shifted copies, ``[B, L, E] -> [B, L, E]``: the same result as
+        ``Conv1d`` over time, and measured here 1.6x faster (forward + backward, 960 x 28 x 64) than its
+        depthwise kernel."""
+        width, length = self.conv.kernel_size[0], u.size(1)
+        padded, weight = F.pad(u, (0, 0, width - 1, 0)), self.conv.weight.squeeze(1)   # [E, width]
+        out = torch.addcmul(self.conv.bias, padded[:, :length], weight[:, 0])
+        for k in range(1, width):
+            out = torch.addcmul(out, padded[:, k:k + length], weight[:, k])
+        return out
+
     def forward(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
-        length = x.size(1)
         if mask is not None:
             x = x * mask.unsqueeze(-1)
         u, z = self.in_proj(x).chunk(2, -1)
-        u = F.silu(self.conv(u.transpose(1, 2))[..., :length].transpose(1, 2))
+        u = F.silu(self.causal_conv(u))
         dt, B, C = self.x_proj(u).split((self.dt_rank, self.d_state, self.d_state), -1)
         delta = F.softplus(self.dt_proj(dt))
         if mask is not None:
@@ -107,7 +127,7 @@ class BiMamba(nn.Module):
 
     Shapes:
         - input: ``x [B, L, D]``, ``mask [B, L]`` bool (optional; False = missing step)
-        - output: ``[B, L, D]``
+        - output: ``[B, L, D]`` (``[B, first, D]`` with ``first``)
     """
 
     def __init__(self, d_model: int, d_state: int = 16, d_conv: int = 4, expand: int = 2):
@@ -121,8 +141,12 @@ class BiMamba(nn.Module):
         for module in (self.forward_block, self.backward_block, self.merge, self.norm):
             module.reset_parameters()
 
-    def forward(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
-        ahead = self.forward_block(x, mask)
-        back = self.backward_block(x.flip(1), None if mask is None else mask.flip(1)).flip(1)
+    def forward(self, x: Tensor, mask: Tensor | None = None, first: int | None = None) -> Tensor:
+        """``first``: compute only the first ``first`` output steps (the same values as the full output's);
+        the forward scan then stops there, being causal."""
+        first = x.size(1) if first is None else first
+        ahead = self.forward_block(x[:, :first], None if mask is None else mask[:, :first])
+        back = self.backward_block(x.flip(1), None if mask is None else mask.flip(1)).flip(1)[:, :first]
+        x = x[:, :first]
         out = self.norm(x + self.merge(torch.cat((ahead, back), -1)))
-        return out if mask is None else out * mask.unsqueeze(-1)
+        return out if mask is None else out * mask[:, :first].unsqueeze(-1)

@@ -2,7 +2,10 @@ import math
 
 import torch
 
-from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan
+import pytest
+
+from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan, torch_selective_scan
+from swift_pyg.nn.scan_kernel import FusedScan, load_kernel
 
 
 def naive_scan(u, delta, A, B, C, D):
@@ -20,13 +23,37 @@ def naive_scan(u, delta, A, B, C, D):
     return y
 
 
-def test_selective_scan_equals_the_sequential_recurrence():
-    g = torch.Generator().manual_seed(0)
-    u, delta = torch.randn(2, 7, 3, generator=g, dtype=torch.float64), torch.rand(2, 7, 3, generator=g, dtype=torch.float64)
-    A = -torch.rand(3, 4, generator=g, dtype=torch.float64) * 2
-    B, C = torch.randn(2, 7, 4, generator=g, dtype=torch.float64), torch.randn(2, 7, 4, generator=g, dtype=torch.float64)
-    D = torch.randn(3, generator=g, dtype=torch.float64)
-    assert torch.allclose(selective_scan(u, delta, A, B, C, D), naive_scan(u, delta, A, B, C, D), atol=1e-12)
+def scan_inputs(dtype=torch.float64, shape=(2, 7, 3, 4), seed=0):
+    bt, length, e, n = shape
+    g = torch.Generator().manual_seed(seed)
+    u, delta = torch.randn(bt, length, e, generator=g, dtype=dtype), torch.rand(bt, length, e, generator=g, dtype=dtype)
+    delta[0, 2] = 0.0  # a masked step
+    A = -torch.rand(e, n, generator=g, dtype=dtype) * 2
+    B, C = torch.randn(bt, length, n, generator=g, dtype=dtype), torch.randn(bt, length, n, generator=g, dtype=dtype)
+    return u, delta, A, B, C, torch.randn(e, generator=g, dtype=dtype)
+
+
+@pytest.mark.parametrize("scan", [selective_scan, torch_selective_scan])
+def test_selective_scan_equals_the_sequential_recurrence(scan):
+    inputs = scan_inputs()
+    assert torch.allclose(scan(*inputs), naive_scan(*inputs), atol=1e-12)
+
+
+requires_kernel = pytest.mark.skipif(load_kernel() is None, reason="the fused CPU scan could not be built here")
+
+
+@requires_kernel
+def test_fused_scan_gradients():
+    inputs = [t.requires_grad_() for t in scan_inputs()]
+    assert torch.autograd.gradcheck(FusedScan.apply, inputs)
+    # float32 at a model's sizes agrees with the PyTorch scan, values and gradients
+    inputs = [t.requires_grad_() for t in scan_inputs(torch.float32, (5, 28, 64, 8), seed=1)]
+    grad = torch.randn(5, 28, 64, generator=torch.Generator().manual_seed(2))
+    fused = torch.autograd.grad(FusedScan.apply(*inputs), inputs, grad)
+    reference = torch.autograd.grad(torch_selective_scan(*inputs), inputs, grad)
+    assert torch.allclose(FusedScan.apply(*inputs), torch_selective_scan(*inputs), atol=1e-5)
+    for a, b in zip(fused, reference):
+        assert torch.allclose(a, b, rtol=1e-4, atol=1e-4)
 
 
 def test_mamba_is_causal_and_respects_masks():
@@ -59,6 +86,8 @@ def test_bimamba_sees_both_directions_and_respects_masks():
     assert torch.allclose(block(x, mask), block(changed, mask), atol=1e-10)
     block(x, mask).sum().backward()
     assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in block.parameters())
+    # only the first steps: the same values as the full output's
+    assert torch.allclose(block(x, mask, first=3), block(x, mask)[:, :3], atol=1e-12)
 
 
 def test_positional_encoding_and_attention_masks():
