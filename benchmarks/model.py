@@ -5,7 +5,8 @@
 Scenes are synthetic highway scenes (4 lanes, 16 history and 25 future steps at 5 Hz) with E_op
 precomputed, as in training with the SmallWorldGraph pre-transform. The script runs itself with larger
 glibc malloc thresholds (see MALLOC_ENV): measured here, a 32 x 30 train step took 1.57 s without them and
-1.43 s with them, and the forward pass 509 ms and 406 ms. Goals (issue 6):
+1.43 s with them, and the forward pass 509 ms and 406 ms (before the fused CPU scan). Inference runs under
+torch.inference_mode, as swift-pyg predict does. Goals (issue 6):
 train_step_s_32x30 <= 0.5 s and inference_ms_1x30 <= 20 ms. Writes model.json.
 """
 from __future__ import annotations
@@ -84,7 +85,7 @@ def main():
     model.eval()
 
     def infer():
-        with torch.no_grad():
+        with torch.inference_mode():
             model(single)
     result["inference_ms_1x30"] = median_time(infer, 20) * 1000
     result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

@@ -13,11 +13,13 @@ from ..flow import classify_regime, scene_statistics
 from ..losses import LOSS_WEIGHTS, regime_loss, total_loss, trajectory_loss
 from ..nn import (AdaptiveGraphLearner, AttentionBlock, BiMamba, FlowRegimeEncoder, InteractionReasoning,
                   MapEncoder, interaction_loss)
+from ..nn.interaction import FUSIONS
 from ..smallworld.baselines import radius_edges
 from ..smallworld.distance import scene_distances
 from ..smallworld.graph import small_world_edges
 
 GRAPHS = ("learned", "radius")
+DECODER_FUSIONS = ("attention", "concat", "add")
 
 
 @dataclass(frozen=True)
@@ -27,7 +29,12 @@ class SWIFTConfig:
     Args:
         features: history features per step (x, y, vx, vy, ...); horizon: future steps T; modes: K.
         hidden: model width; heads: attention heads; interaction_layers: L.
-        fusion: ``concat`` / ``add`` / ``attention`` (interaction channels).
+        decoder_fusion: how the hybrid decoder fuses the static and dynamic queries, the paper's fusion
+            ablation: ``attention`` (Eq. hybrid1, :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`), ``concat``
+            (:math:`Q_h = W [Q_d; q_s]`) or ``add`` (:math:`Q_h = Q_d + q_s`), with :math:`q_s` the static
+            query at t0 (Q_s is a sequence over the history, Q_d one query per mode).
+        fusion: ``concat`` / ``add`` / ``attention``: how interaction reasoning merges its three channels,
+            f_Theta(H_p, H_i, H_t) (the paper leaves f_Theta open).
         pairwise: direct interactions only ("without IR").
         static_encoder, dynamic_encoder, hybrid_decoder: False removes that stage ("without SE / DE /
             hybrid decoder"; without the hybrid decoder the output MLP reads the dynamic queries directly,
@@ -40,7 +47,8 @@ class SWIFTConfig:
             paper's map-free setting (NGSIM, MoCAD), where F_i takes their place.
         e_op: the learner's target E_op: ``precomputed`` (``data.edge_index``, from the ``SmallWorldGraph``
             transform, with alpha, beta of the scene's regime) or ``online`` (the batched annealer with the
-            encoder's current alpha, beta, detached). The paper optimises E_op per scene before training
+            encoder's current alpha, beta, detached, and the cost exponent ``varphi``, the paper's
+            varphi ablation; a precomputed E_op takes it from ``SmallWorldGraph(varphi=...)``). The paper optimises E_op per scene before training
             ("the optimization algorithm constructs an optimal interaction graph, which serves as the
             ground truth"), so ``precomputed`` is the default; it also keeps the annealer out of the loop.
         protocol, loss_weights: the trajectory loss (``ngsim``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL)
@@ -56,6 +64,7 @@ class SWIFTConfig:
     heads: int = 4
     interaction_layers: int = 2
     fusion: str = "concat"
+    decoder_fusion: str = "attention"
     pairwise: bool = False
     static_encoder: bool = True
     dynamic_encoder: bool = True
@@ -70,12 +79,15 @@ class SWIFTConfig:
     mamba_expand: int = 1
     use_map: bool = False
     e_op: str = "precomputed"
+    varphi: float = 3.0
     protocol: str = "ngsim"
     loss_weights: tuple = LOSS_WEIGHTS["ngsim"]
 
     def __post_init__(self):
-        if self.graph not in GRAPHS:
-            raise ValueError(f"graph must be one of {GRAPHS}, got {self.graph!r}")
+        for field, choices in (("graph", GRAPHS), ("fusion", FUSIONS), ("decoder_fusion", DECODER_FUSIONS),
+                               ("e_op", ("precomputed", "online")), ("protocol", ("ngsim", "nuscenes"))):
+            if getattr(self, field) not in choices:
+                raise ValueError(f"SWIFTConfig.{field} must be one of {choices}, got {getattr(self, field)!r}")
 
 
 class SWIFTOutput(NamedTuple):
@@ -139,7 +151,11 @@ class SWIFT(nn.Module):
             self.dynamic_cross = AttentionBlock(d, c.heads, positional=False)
             self.dynamic_self = AttentionBlock(d, c.heads)
         if c.hybrid_decoder:
-            self.hybrid_cross, self.hybrid_self = AttentionBlock(d, c.heads), AttentionBlock(d, c.heads)
+            if c.decoder_fusion == "attention":
+                self.hybrid_cross = AttentionBlock(d, c.heads)
+            elif c.decoder_fusion == "concat":
+                self.hybrid_concat = nn.Linear(2 * d, d)
+            self.hybrid_self = AttentionBlock(d, c.heads)
             self.hybrid_mamba = BiMamba(d, **mamba)
         self.head = MLP([d, 2 * d, c.horizon * 4], norm=None)
         self.mode_logit = MLP([d, d, 1], norm=None)
@@ -155,6 +171,14 @@ class SWIFT(nn.Module):
             params = torch.tensor([self.config.alpha, self.config.beta, self.config.gamma],
                                   device=data.x.device).expand(logits.size(0), 3)
         return params, logits
+
+    def fuse(self, q_d: Tensor, q_s: Tensor, x_mask: Tensor) -> Tensor:
+        """The hybrid query before its self-attention (``SWIFTConfig.decoder_fusion``): ``[N, K, D]``."""
+        fusion = self.config.decoder_fusion
+        if fusion == "attention":
+            return self.hybrid_cross(q_d, q_s, x_mask)
+        q_s0 = q_s[:, -1:].expand_as(q_d)                                   # t0 is always observed
+        return self.hybrid_concat(torch.cat((q_d, q_s0), -1)) if fusion == "concat" else q_d + q_s0
 
     def forward(self, data) -> SWIFTOutput:
         c = self.config
@@ -191,7 +215,7 @@ class SWIFT(nn.Module):
             q_d = self.dynamic_self(self.dynamic_cross(q_d, scene_f_i, scene_mask))
         # Hybrid decoder.
         if c.hybrid_decoder:
-            q_h = self.hybrid_self(self.hybrid_cross(q_d, q_s, x_mask))
+            q_h = self.hybrid_self(self.fuse(q_d, q_s, x_mask))
             joint = torch.cat((q_h, q_s, q_d), 1)
             joint_mask = torch.cat((torch.ones_like(x_mask[:, :1]).expand(-1, c.modes), x_mask,
                                     torch.ones_like(x_mask[:, :1]).expand(-1, c.modes)), 1)
@@ -226,7 +250,7 @@ class SWIFT(nn.Module):
         if out.edge_prob is not None:
             if c.e_op == "online":
                 target = small_world_edges(data, alpha=out.params[:, 0].detach(), beta=out.params[:, 1].detach(),
-                                           self_loops=False)
+                                           varphi=c.varphi, self_loops=False)
             elif "edge_index" in data:
                 target = data.edge_index
             else:

@@ -15,6 +15,8 @@ ABLATIONS = {
     "full": {}, "without IR": {"pairwise": True}, "without SE": {"static_encoder": False},
     "without DE": {"dynamic_encoder": False}, "without hybrid decoder": {"hybrid_decoder": False},
     "fusion add": {"fusion": "add"}, "fusion attention": {"fusion": "attention"},
+    "decoder fusion add": {"decoder_fusion": "add"}, "decoder fusion concat": {"decoder_fusion": "concat"},
+    "online E_op, varphi 1": {"e_op": "online", "varphi": 1.0},
     "without FRE": {"flow_regime_encoder": False}, "without SWIN (radius graph)": {"graph": "radius"},
 }
 
