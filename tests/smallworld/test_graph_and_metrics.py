@@ -121,6 +121,24 @@ def test_transform_inside_a_pyg_dataset_is_cached_and_deterministic(tmp_path):
     assert "SmallWorldGraph(alpha=0.45" in repr(transform)
 
 
+def test_per_regime_weights_follow_the_scene_regime():
+    from swift_pyg.smallworld.graph import REGIME_ALPHA_BETA
+    datas = [scene_to_data(make_scene(n=12, seed=s)) for s in range(3)]
+    for regime, data in enumerate(datas):
+        data.regime = torch.tensor([regime])
+    transform = SmallWorldGraph(per_regime=True, self_loops=False, seed=3)
+    batched = transform.apply_batched([d.clone() for d in datas])
+    for regime, (data, got) in enumerate(zip(datas, batched, strict=True)):
+        alpha, beta = REGIME_ALPHA_BETA[regime]
+        expected = small_world_edges(data, alpha=alpha, beta=beta, self_loops=False,
+                                     generator=torch.Generator().manual_seed(3))
+        assert transform(data.clone()).edge_index.equal(expected)
+        assert got.edge_index.size(0) == 2
+    with pytest.raises(ValueError, match="FlowRegimeLabel"):
+        transform(scene_to_data(make_scene(n=4, seed=0)))
+    assert "per_regime=True" in repr(transform)
+
+
 def test_graph_report_writes_json_markdown_and_png(tmp_path, capsys):
     datas = [scene_to_data(make_scene(n=n, seed=n)) for n in (1, 3, 5, 8, 12, 15, 20, 25)]
     result = graph_report(datas, tmp_path, title="unit", batch_size=3, progress=False)
