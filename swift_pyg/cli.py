@@ -1,4 +1,5 @@
-"""The ``swift-pyg`` command line: ``simulate``, ``prepare``, ``demo``."""
+"""The ``swift-pyg`` command line: ``simulate``, ``prepare``, ``train``, ``evaluate``, ``predict``, ``plot``,
+``report``, ``demo``."""
 from __future__ import annotations
 
 import argparse
@@ -15,6 +16,7 @@ from .flow import FlowRegimeLabel
 from .flow.report import regime_report
 from .smallworld.report import graph_report
 from .train import evaluate
+from .train.commands import add_parsers as add_train_parsers
 from .viz import plot_space_time
 
 
@@ -139,6 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="split seed")
     _window_args(p)
     p.set_defaults(func=cmd_prepare)
+
+    add_train_parsers(sub)
 
     p = sub.add_parser("report", help="reports over a dataset: 'graphs' (small-world metrics of E_op vs "
                                       "baselines), 'regimes' (shares of the flow regimes)")

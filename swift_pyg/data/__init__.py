@@ -7,8 +7,10 @@ from .simulated import SimulatedTraffic, regime_scenarios, simulation_scenes, si
 from .splits import split_by_vehicle
 from .tracks import Tracks
 from .transforms import AgentFrame
+from .scene_io import load_scene_data, read_scene, scene_to_json
 from .windows import WindowConfig, WindowReport, cut_windows
 
 __all__ = ["AgentFrame", "NGSIM", "NGSIMFormatError", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",
-           "cut_windows", "read_ngsim", "regime_scenarios", "scene_to_data", "simulation_scenes",
+           "cut_windows", "load_scene_data", "read_ngsim", "read_scene", "scene_to_json", "regime_scenarios", "scene_to_data", "simulation_scenes",
            "simulation_tracks", "split_by_vehicle", "to_world", "write_ngsim_raw"]
+

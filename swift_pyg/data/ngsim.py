@@ -8,6 +8,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from torch_geometric.data import InMemoryDataset
+from torch_geometric.transforms import Compose
 from tqdm.auto import tqdm
 
 from .ngsim_io import read_ngsim
@@ -16,6 +17,20 @@ from .splits import SPLITS, split_by_vehicle
 from .windows import WindowConfig, WindowReport, cut_windows
 
 RAW_SUFFIXES = (".txt", ".csv")
+
+
+def apply_transform(transform, data_list: list) -> list:
+    """``transform`` on every scene, through ``apply_batched`` where a transform has it (e.g.
+    SmallWorldGraph: many scenes at once), also inside a PyG ``Compose``."""
+    if transform is None:
+        return data_list
+    if isinstance(transform, Compose):
+        for inner in transform.transforms:
+            data_list = apply_transform(inner, data_list)
+        return data_list
+    if hasattr(transform, "apply_batched"):
+        return transform.apply_batched(data_list)
+    return [transform(d) for d in data_list]
 
 
 class NGSIM(InMemoryDataset):
@@ -63,6 +78,7 @@ class NGSIM(InMemoryDataset):
     @property
     def processed_dir(self) -> str:
         settings = {"config": asdict(self.config), "fractions": self.fractions, "seed": self.seed,
+                    "pre_transform": repr(self.pre_transform),
                     "files": [(p, osp.getsize(p)) for p in self.raw_paths if osp.exists(p)]}
         tag = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:10]
         return osp.join(self.root, "processed", tag)
@@ -93,10 +109,7 @@ class NGSIM(InMemoryDataset):
                 kept = [d for d in data_list if self.pre_filter(d)]
                 summary.setdefault("pre_filter_dropped", {})[name] = len(data_list) - len(kept)
                 data_list = kept
-            if hasattr(self.pre_transform, "apply_batched"):  # e.g. SmallWorldGraph: many scenes at once
-                data_list = self.pre_transform.apply_batched(data_list)
-            elif self.pre_transform is not None:
-                data_list = [self.pre_transform(d) for d in data_list]
+            data_list = apply_transform(self.pre_transform, data_list)
             if not data_list:
                 raise RuntimeError(f"{type(self).__name__}: split {name!r} has no windows "
                                    f"({report.summary()}); use more data or other fractions")

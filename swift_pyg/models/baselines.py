@@ -6,6 +6,7 @@ from torch import Tensor, nn
 from torch_geometric.utils import scatter
 
 from ..losses import trajectory_loss
+from .prediction import Prediction, extrapolate
 
 
 class ConstantVelocity(nn.Module):
@@ -44,8 +45,7 @@ class ConstantVelocity(nn.Module):
 
     def forward(self, data) -> tuple[Tensor, Tensor]:
         x = data.x
-        steps = torch.arange(1, self.horizon + 1, device=x.device, dtype=x.dtype) * self.dt
-        traj = x[:, -1, None, :2] + steps[:, None] * self.velocity(x, data.x_mask)[:, None]
+        traj = extrapolate(x[:, -1, :2], self.velocity(x, data.x_mask), self.dt, self.horizon)
         return traj.unsqueeze(1), x.new_ones(x.size(0), 1)
 
     def extra_repr(self) -> str:
@@ -57,7 +57,7 @@ class LSTMBaseline(nn.Module):
 
     Every agent's masked history is encoded by an LSTM; each agent's code is concatenated with the
     max-pool of the codes of its scene (the neighbourhood pooling) and decoded by an LSTM into T steps of
-    offsets and Laplace scales, accumulated from the position at t0. One mode (``K = 1``), with the output
+    offsets and Laplace scales, accumulated on the constant-velocity extrapolation from t0 (as SWIFT's). One mode (``K = 1``), with the output
     of :class:`~swift_pyg.models.SWIFT` so that the same losses, metrics and evaluation apply.
 
     Args:
@@ -65,7 +65,7 @@ class LSTMBaseline(nn.Module):
 
     Shapes:
         - input: a ``Data``/``Batch`` with ``x [N, H, F]``, ``x_mask [N, H]``, ``pos [N, 2]``, ``batch``
-        - output: ``(trajectory [N, 1, T, 2], scale [N, 1, T, 2], prob [N, 1])``
+        - output: :class:`Prediction` ``(trajectory [N, 1, T, 2], scale [N, 1, T, 2], prob [N, 1])``
     """
 
     def __init__(self, features: int = 4, horizon: int = 25, hidden: int = 64):
@@ -87,12 +87,13 @@ class LSTMBaseline(nn.Module):
         context = torch.cat((code, pooled), -1).unsqueeze(1).expand(-1, self.horizon, -1)
         decoded, _ = self.decoder(context)
         out = self.out(decoded)                                        # [N, T, 4]
-        trajectory = data.pos[:, None] + out[..., :2].cumsum(1)
+        trajectory = extrapolate(data.pos, x[:, -1, 2:4], data.dt, self.horizon, batch) + out[..., :2].cumsum(1)
         scale = torch.nn.functional.softplus(out[..., 2:]) + 1e-3
-        return trajectory.unsqueeze(1), scale.unsqueeze(1), x.new_ones(x.size(0), 1)
+        return Prediction(trajectory.unsqueeze(1), scale.unsqueeze(1), x.new_ones(x.size(0), 1))
 
-    def loss(self, data, out) -> Tensor:
-        """L_a of the highway protocol (L_MSE + L_NLL) over ``data.target_mask``."""
-        trajectory, scale, prob = out
+    def loss(self, data, out: Prediction) -> dict[str, Tensor]:
+        """L_a of the highway protocol (L_MSE + L_NLL) over ``data.target_mask``, as ``trajectory`` and
+        ``total`` (the form of :meth:`SWIFT.loss`)."""
         t = data.target_mask
-        return trajectory_loss(trajectory[t], scale[t], prob[t], data.y[t], data.y_mask[t], "ngsim")
+        loss = trajectory_loss(out.trajectory[t], out.scale[t], out.prob[t], data.y[t], data.y_mask[t], "ngsim")
+        return {"trajectory": loss, "total": loss}

@@ -17,6 +17,7 @@ from ..nn.interaction import FUSIONS
 from ..smallworld.baselines import radius_edges
 from ..smallworld.distance import scene_distances
 from ..smallworld.graph import small_world_edges
+from .prediction import extrapolate
 
 GRAPHS = ("learned", "radius")
 DECODER_FUSIONS = ("attention", "concat", "add")
@@ -126,7 +127,9 @@ class SWIFT(nn.Module):
     * Hybrid decoder: :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`, self-attention, then
       :math:`F_m = \phi_{BM}(Q_h \oplus Q_s \oplus Q_d)`, and an MLP per mode.
 
-    Positions are predicted as offsets from the agent's position at t0 in the scene frame.
+    Positions are predicted as accumulated offsets from the agent's constant-velocity extrapolation (position
+    and velocity features at t0, scene frame), so that an untrained model starts at the kinematic baseline
+    (the paper does not say what its MLP decoder outputs; this is our choice).
     """
 
     def __init__(self, config: SWIFTConfig = SWIFTConfig()):
@@ -223,7 +226,8 @@ class SWIFT(nn.Module):
         else:
             modes = q_d
         out = self.head(modes).view(-1, c.modes, c.horizon, 4)
-        trajectory = data.pos[:, None, None, :] + out[..., :2].cumsum(2)
+        prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, c.horizon, batch)   # constant velocity
+        trajectory = prior.unsqueeze(1) + out[..., :2].cumsum(2)
         scale = nn.functional.softplus(out[..., 2:]) + 1e-3
         prob = self.mode_logit(modes).squeeze(-1).softmax(-1)
         return SWIFTOutput(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)

@@ -49,7 +49,7 @@ def test_lstm_baseline_shapes_overfit_and_permutation():
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-2)
     start = min_ade(traj.detach(), batch.y, batch.y_mask).item()
     for _ in range(200):
-        loss = model.loss(batch, model(batch))
+        loss = model.loss(batch, model(batch))["total"]
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()

@@ -1,0 +1,36 @@
+"""What every model of :mod:`swift_pyg.models` returns, read the same way by metrics, training and tools."""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from torch import Tensor
+
+
+class Prediction(NamedTuple):
+    """K modes per agent: ``trajectory [N, K, T, 2]`` (scene frame), Laplace ``scale [N, K, T, 2]`` (None
+    for models without one) and ``prob [N, K]``."""
+
+    trajectory: Tensor
+    scale: Tensor | None
+    prob: Tensor
+
+
+def modes(out) -> tuple[Tensor, Tensor]:
+    """``(trajectory [N, K, T, 2], prob [N, K])`` of a model's output: a :class:`Prediction`, a
+    :class:`~swift_pyg.models.SWIFTOutput`, or a plain ``(trajectory, prob)`` pair."""
+    if hasattr(out, "trajectory"):
+        return out.trajectory, out.prob
+    trajectory, prob = out
+    return trajectory, prob
+
+
+def extrapolate(position: Tensor, velocity: Tensor, dt, horizon: int, batch: Tensor | None = None) -> Tensor:
+    """Constant-velocity positions at t0 + s dt, s = 1..T: ``[N, T, 2]`` from ``position, velocity [N, 2]``;
+    ``dt`` a float or per scene ``[B]`` (``batch.dt``, indexed by ``batch``)."""
+    dt = torch.as_tensor(dt, dtype=position.dtype, device=position.device)
+    if dt.dim() and dt.numel() > 1:
+        dt = dt[batch]
+    dt = dt.reshape(-1, 1, 1) if dt.dim() else dt
+    steps = torch.arange(1, horizon + 1, device=position.device, dtype=position.dtype).view(1, -1, 1)
+    return position.unsqueeze(1) + steps * dt * velocity.unsqueeze(1)

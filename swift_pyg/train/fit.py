@@ -1,0 +1,103 @@
+"""Training runs: a configuration in, checkpoints, CSV logs and test metrics out."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import lightning as L
+import torch
+import yaml
+from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+from lightning.pytorch.loggers import CSVLogger
+from lightning.pytorch.strategies import DDPStrategy
+
+from .config import window_config
+from .data import TrajectoryDataModule
+from .models import build_model
+from .module import TrajectoryModule
+
+
+def build_module(config: dict) -> TrajectoryModule:
+    window = window_config(config)
+    return TrajectoryModule(config["model"]["name"], config["model"]["config"], horizon=window.fut_steps,
+                            dt=1.0 / window.hz, run_config=config, **config["optim"])
+
+
+def _strategy(trainer: dict, accelerator: str):
+    if trainer["devices"] == 1 and trainer["num_nodes"] == 1:
+        return "auto"
+    cuda = accelerator == "gpu" or (accelerator == "auto" and torch.cuda.is_available())
+    return DDPStrategy(process_group_backend="nccl" if cuda else "gloo")
+
+
+class _OneThreadPerRank(L.Callback):
+    """On the CPU with several processes, one thread each (two cores are not shared well otherwise)."""
+
+    def setup(self, trainer, pl_module, stage):
+        if trainer.world_size > 1 and pl_module.device.type == "cpu":
+            torch.set_num_threads(1)
+
+
+def build_trainer(config: dict, out: Path) -> L.Trainer:
+    t = config["trainer"]
+    return L.Trainer(
+        default_root_dir=str(out), max_epochs=t["max_epochs"], max_time=t["max_time"], accelerator=t["accelerator"],
+        devices=t["devices"], num_nodes=t["num_nodes"], strategy=_strategy(t, t["accelerator"]),
+        gradient_clip_val=t["gradient_clip_val"], deterministic=True, use_distributed_sampler=False,
+        limit_train_batches=t["limit_train_batches"], limit_val_batches=t["limit_val_batches"],
+        num_sanity_val_steps=0, enable_progress_bar=t["progress_bar"], logger=CSVLogger(str(out), name="logs"),
+        callbacks=[ModelCheckpoint(dirpath=str(out / "checkpoints"), filename="best", monitor="val_loss",
+                                   save_last=True),
+                   EarlyStopping(monitor="val_loss", patience=t["patience"]), _OneThreadPerRank()])
+
+
+def train(config: dict, out: str | Path, resume: bool = False) -> dict:
+    """Train the configured model (``config`` from :func:`~.config.load_config`) into ``out``.
+
+    ``out`` receives ``config.yaml``, ``checkpoints/last.ckpt`` (every epoch end: model, optimizer,
+    scheduler, loops, callbacks, hyper-parameters) and ``best.ckpt``, ``logs/`` (CSV) and ``test.json``.
+    ``resume`` continues from ``checkpoints/last.ckpt``: epoch-end checkpoints and per-epoch data order
+    make the resumed run end with the weights of an uninterrupted one, wherever it was killed.
+    """
+    out = Path(out)
+    last = out / "checkpoints" / "last.ckpt"
+    if resume and not last.is_file():
+        raise FileNotFoundError(f"--resume: no checkpoint at {last}")
+    if not resume and last.is_file():
+        raise FileExistsError(f"{out} already holds a run ({last}); pass --resume to continue it or use another --out")
+    L.seed_everything(config["seed"], workers=True, verbose=False)
+    datamodule = TrajectoryDataModule(config["data"], config["seed"])
+    module = build_module(config)
+    trainer = build_trainer(config, out)
+    if trainer.is_global_zero:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if resume else None)
+    results = trainer.test(module, datamodule=datamodule, ckpt_path=None, verbose=False)
+    summary = {"epochs": trainer.current_epoch, "global_step": trainer.global_step,
+               "checkpoint": str(last), "test": results[0] if results else {}}
+    if trainer.is_global_zero:
+        (out / "test.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:
+    """The model of a training checkpoint and its hyper-parameters, without Lightning's trainer."""
+    path = Path(checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    try:
+        state = torch.load(path, map_location=map_location, weights_only=False)
+    except Exception as error:  # noqa: BLE001 - a truncated or foreign file
+        raise ValueError(f"checkpoint {str(path)!r} cannot be read: {error}") from error
+    if "hyper_parameters" not in state or "state_dict" not in state:
+        raise ValueError(f"{str(path)!r} is not a swift-pyg training checkpoint (no hyper_parameters / state_dict)")
+    h = state["hyper_parameters"]
+    model = build_model(h["model"], h["model_config"] or {}, h["horizon"], h["dt"])
+    weights = {k.removeprefix("model."): v for k, v in state["state_dict"].items() if k.startswith("model.")}
+    try:
+        model.load_state_dict(weights)
+    except RuntimeError as error:
+        raise ValueError(f"checkpoint {str(path)!r} does not fit the model it names ({h['model']}): {error}") from error
+    return model.eval(), dict(h)
+
