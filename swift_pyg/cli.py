@@ -6,16 +6,15 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 from .data import NGSIM, SimulatedTraffic, WindowConfig, regime_scenarios, write_ngsim_raw
-from .models import ConstantVelocity
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .smallworld import AnnealSchedule
 from .flow import FlowRegimeLabel
 from .flow.report import regime_report
 from .smallworld.report import graph_report
-from .train import evaluate
 from .train.commands import add_parsers as add_train_parsers
 from .viz import plot_space_time
 
@@ -34,16 +33,6 @@ def _window_args(parser):
 def _window_config(args) -> WindowConfig:
     return WindowConfig(hz=args.hz, hist_sec=args.hist, fut_sec=args.fut, min_future_sec=args.min_future,
                         stride_sec=args.stride, neighbour_range=args.neighbour_range)
-
-
-def _rmse_table(rows: dict[str, dict]) -> str:
-    """Markdown table of RMSE per horizon, one row per model."""
-    first = next(iter(rows.values()))
-    head = "| model | windows | " + " | ".join(f"RMSE {h} s" for h in first["horizons_s"]) + " |"
-    lines = [head, "|" + "---|" * (len(first["horizons_s"]) + 2)]
-    for name, r in rows.items():
-        lines.append(f"| {name} | {r['n_windows']} | " + " | ".join(f"{v:.2f}" for v in r["rmse"]) + " |")
-    return "\n".join(lines)
 
 
 def cmd_simulate(args):
@@ -76,23 +65,46 @@ def cmd_prepare(args):
 
 
 def cmd_demo(args):
-    """Simulate the default traffic, build the dataset, evaluate the constant-velocity baseline."""
+    """The main job: simulate the default traffic, train SWIFT and the LSTM baseline for a few minutes,
+    evaluate both against constant velocity (overall and per regime), and write the metrics table, the
+    graph report and a prediction plot into ``--out``."""
+    from .train.commands import evaluation_table, plot_scene
+    from .train.config import load_config, validate
+    from .train.data import make_dataset
+    from .train.fit import load_model, train
+    from .train.models import build_model
+
     start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    config = _window_config(args)
-    scenarios = regime_scenarios(minutes=args.minutes, seed=args.seed)
-    sets = {split: SimulatedTraffic(str(out / "data"), split, scenarios=scenarios, config=config)
-            for split in ("train", "val", "test")}
-    print("dataset: " + ", ".join(f"{split} {len(ds)} windows" for split, ds in sets.items()))
-    model = ConstantVelocity(horizon=config.fut_steps, dt=1.0 / config.hz)
-    rows = {"constant velocity": evaluate(model, sets["test"])}
-    table = _rmse_table(rows)
-    print(table)
-    (out / "metrics.json").write_text(json.dumps({"dataset": "sim", "split": "test", "models": rows,
-                                                  "report": sets["test"].report}, indent=2))
-    (out / "metrics.md").write_text(table + "\n")
-    print(f"wrote {out / 'metrics.json'} and {out / 'metrics.md'} in {time.perf_counter() - start:.1f} s")
+    common = [f"data.root={out / 'data'}", f"data.minutes={args.minutes}", f"seed={args.seed}"]
+    window = _window_config(args)
+    runs = {}
+    for name, minutes, epochs in (("swift", args.swift_minutes, args.epochs), ("lstm", args.lstm_minutes, args.epochs)):
+        seconds = int(minutes * 60)
+        config = load_config(None, [*common, f"trainer.max_epochs={epochs}",
+                                    f"trainer.max_time=00:00:{seconds // 60:02d}:{seconds % 60:02d}"])
+        config["data"]["window"] = asdict(window)
+        if name == "lstm":
+            config["model"] = {"name": "lstm", "config": {}}
+        config = validate(config)
+        run = out / "runs" / name
+        if (run / "checkpoints" / "last.ckpt").exists():
+            print(f"{name}: reusing the run in {run}")
+        else:
+            print(f"training {name} for at most {minutes:g} min")
+            train(config, run)
+        best = run / "checkpoints" / "best.ckpt"
+        runs[name] = load_model(best if best.exists() else run / "checkpoints" / "last.ckpt")[0]
+    test = make_dataset(config["data"], "test", config["seed"], log=False)
+    runs["constant_velocity"] = build_model("constant_velocity", {}, window.fut_steps, 1.0 / window.hz)
+    evaluation_table(runs, test, out, title=f"simulated traffic, test split ({len(test)} windows)")
+    graph_report(test, out / "graphs", title="simulated traffic, test", max_scenes=args.graph_scenes,
+                 seed=args.seed, progress=False)
+    busiest = max(range(min(len(test), 500)), key=lambda i: int(test[i].num_nodes))
+    plot_scene(runs["swift"], test[busiest], out / "prediction.png", title=f"SWIFT, test scene {busiest}")
+    print(f"wrote {out / 'metrics.md'}, {out / 'graphs'}, {out / 'prediction.png'} "
+          f"in {time.perf_counter() - start:.0f} s")
 
 
 def _dataset(args, split: str):
@@ -167,9 +179,13 @@ def build_parser() -> argparse.ArgumentParser:
     _window_args(p)
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("demo", help="the main job on the built-in simulator's traffic")
+    p = sub.add_parser("demo", help="the main job on the built-in simulator's traffic: train, evaluate, report")
     p.add_argument("--out", default="demo_output")
     p.add_argument("--minutes", type=float, default=3.0, help="simulated minutes per regime")
+    p.add_argument("--swift-minutes", type=float, default=4.0, help="training time of SWIFT (min)")
+    p.add_argument("--lstm-minutes", type=float, default=1.0, help="training time of the LSTM baseline (min)")
+    p.add_argument("--epochs", type=int, default=8, help="epochs the learning-rate schedule spans")
+    p.add_argument("--graph-scenes", type=int, default=300, help="scenes in the graph report")
     p.add_argument("--seed", type=int, default=0)
     _window_args(p)
     p.set_defaults(func=cmd_demo)

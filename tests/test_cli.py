@@ -15,14 +15,19 @@ def test_simulate_writes_ngsim_files_summary_and_plot(tmp_path, capsys):
     assert "vehicle-steps" in capsys.readouterr().out
 
 
-def test_demo_builds_the_dataset_and_scores_the_baseline(tmp_path, capsys):
-    main(["demo", "--out", str(tmp_path), "--minutes", "1"])
-    metrics = json.loads((tmp_path / "metrics.json").read_text())
-    cv = metrics["models"]["constant velocity"]
-    assert cv["n_windows"] > 100 and len(cv["rmse"]) == 5
+def test_demo_trains_evaluates_and_reports(tmp_path, capsys):
+    main(["demo", "--out", str(tmp_path), "--minutes", "0.25", "--swift-minutes", "0.1", "--lstm-minutes", "0.05",
+          "--epochs", "1", "--graph-scenes", "20", "--stride", "2"])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())["models"]
+    assert set(metrics) == {"swift", "lstm", "constant_velocity"}
+    cv = metrics["constant_velocity"]
+    assert cv["n_windows"] > 50 and len(cv["rmse"]) == 5 and cv["per_regime"]
     assert all(a < b for a, b in zip(cv["rmse"], cv["rmse"][1:])), "errors grow with the horizon"
+    assert all(len(metrics[m]["rmse"]) == 5 for m in metrics)
+    for path in ("metrics.md", "graphs/graph_report.json", "prediction.png", "runs/swift/checkpoints/last.ckpt"):
+        assert (tmp_path / path).is_file(), path
     out = capsys.readouterr().out
-    assert "RMSE 5 s" in out and "test" in out
+    assert "RMSE 5 s" in out and "constant_velocity" in out
 
 
 def test_prepare_names_a_missing_folder(tmp_path):

@@ -112,7 +112,10 @@ def pair_context(pos: Tensor, batch: Tensor, pairs: Tensor) -> Tensor:
 
 def interaction_loss(prob: Tensor, candidates: Tensor, target: Tensor, num_nodes: int) -> Tensor:
     """L_c: binary cross-entropy of the candidate probabilities against the optimized edges E_op
-    (``target`` edge_index; self-loops there are ignored, candidates never include them)."""
+    (``target`` edge_index; self-loops there are ignored, candidates never include them). Zero (with a
+    gradient path) when there is no candidate, e.g. a batch of single-agent scenes."""
+    if prob.numel() == 0:
+        return prob.sum()
     key = candidates[0] * num_nodes + candidates[1]
     target_key = target[0] * num_nodes + target[1]
     label = torch.isin(key, target_key).to(prob.dtype)

@@ -95,8 +95,21 @@ def parse_override(text: str) -> dict:
     parts = key.strip().split(".")
     for part in parts[:-1]:
         node = node.setdefault(part, {})
-    node[parts[-1]] = yaml.safe_load(value) if value.strip() else None
+    node[parts[-1]] = _scalar(value)
     return out
+
+
+def _scalar(text: str):
+    """A value as YAML reads it, with ``1e-3`` a float (YAML 1.1 wants ``1.0e-3``)."""
+    if not text.strip():
+        return None
+    value = yaml.safe_load(text)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
 
 
 def load_config(path: str | Path | None = None, overrides=()) -> dict:

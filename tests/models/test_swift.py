@@ -112,3 +112,13 @@ def test_precomputed_e_op_is_required_or_online(scenes):
     assert torch.isfinite(online.loss(batch, online(batch))["interaction"])
     with pytest.raises(ValueError, match="graph must be"):
         SWIFTConfig(graph="knn")
+
+
+def test_a_batch_of_single_agent_scenes_has_finite_losses():
+    from tests.data.test_scene import make_scene
+    datas = [SmallWorldGraph(self_loops=False)(scene_to_data(make_scene(n=1, seed=s))) for s in range(3)]
+    batch = Batch.from_data_list(datas)
+    model = SWIFT(TINY)
+    losses = model.loss(batch, model(batch))
+    assert all(torch.isfinite(v) for v in losses.values()) and losses["interaction"] == 0
+    losses["total"].backward()

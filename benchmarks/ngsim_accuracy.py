@@ -1,0 +1,70 @@
+"""SWIFT and the LSTM baseline trained on NGSIM US-101, against constant velocity, on the test split.
+
+    python benchmarks/ngsim_accuracy.py [--quick] [--raw DIR] [--swift-minutes 20] [--lstm-minutes 10]
+
+Trains each model with configs/ngsim.yaml (time-boxed by --*-minutes; the learning-rate schedule spans
+--*-epochs), takes the checkpoint with the best validation loss, and prints RMSE at 1..5 s of all three on
+the test split (split by vehicle, 70/10/20). Writes ngsim_accuracy.json (models -> {swift, lstm,
+constant_velocity} -> rmse, n_test_windows, train_minutes) and the runs under <out>/ngsim_runs.
+Goal (issue 7): SWIFT <= 0.6 x constant velocity at 5 s, and below the LSTM at every horizon from 2 s on.
+"""
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+from _common import REPO, parser, table, write
+from swift_pyg.train import evaluate, load_config, load_model, train
+from swift_pyg.train.config import validate
+from swift_pyg.train.data import make_dataset
+from swift_pyg.train.models import build_model
+
+
+def minutes_to_max_time(minutes: float) -> str:
+    seconds = int(minutes * 60)
+    return f"00:{seconds // 3600:02d}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
+
+
+def main():
+    p = parser(__doc__)
+    p.add_argument("--raw", default=str(REPO.parent / "shared" / "data" / "ngsim" / "us101"))
+    p.add_argument("--root", default=str(REPO / "data" / "ngsim"), help="dataset cache")
+    p.add_argument("--swift-minutes", type=float, default=20.0)
+    p.add_argument("--lstm-minutes", type=float, default=10.0)
+    p.add_argument("--swift-epochs", type=int, default=10)
+    p.add_argument("--lstm-epochs", type=int, default=25)
+    args = p.parse_args()
+    if args.quick:
+        args.swift_minutes, args.lstm_minutes, args.swift_epochs, args.lstm_epochs = 0.7, 0.3, 1, 1
+    runs = Path(args.out) / "ngsim_runs"
+    common = [f"data.raw={args.raw}", f"data.root={args.root}", "trainer.progress_bar=false"]
+    results, minutes = {}, {}
+    for name, budget, epochs in (("swift", args.swift_minutes, args.swift_epochs),
+                                 ("lstm", args.lstm_minutes, args.lstm_epochs)):
+        config = load_config(REPO / "configs" / "ngsim.yaml", [
+            *common, f"trainer.max_epochs={epochs}", f"trainer.max_time={minutes_to_max_time(budget)}"])
+        if name == "lstm":
+            config = validate({**config, "model": {"name": "lstm", "config": {"hidden": 64}}})
+        shutil.rmtree(runs / name, ignore_errors=True)
+        start = time.perf_counter()
+        train(config, runs / name)
+        minutes[name] = (time.perf_counter() - start) / 60
+        best = runs / name / "checkpoints" / "best.ckpt"
+        model, _ = load_model(best if best.is_file() else runs / name / "checkpoints" / "last.ckpt")
+        test = make_dataset(config["data"], "test", config["seed"], log=False)
+        results[name] = evaluate(model, test, progress=True)
+    window = 1.0 / 5.0
+    results["constant_velocity"] = evaluate(build_model("constant_velocity", {}, 25, window), test)
+    rows = [{"model": name, **{f"RMSE {h} s": f"{v:.2f}" for h, v in zip(r["horizons_s"], r["rmse"])},
+             "train min": f"{minutes.get(name, 0):.1f}"} for name, r in results.items()]
+    print(table(rows, list(rows[0])))
+    swift, lstm, cv = (results[k]["rmse"] for k in ("swift", "lstm", "constant_velocity"))
+    print(f"goal: SWIFT 5 s {swift[4]:.2f} <= 0.6 x CV {0.6 * cv[4]:.2f}: {swift[4] <= 0.6 * cv[4]}; "
+          f"SWIFT below LSTM from 2 s on: {all(s < m for s, m in zip(swift[1:], lstm[1:]))}")
+    write(__file__, args.out, {"models": results, "n_test_windows": results["constant_velocity"]["n_windows"],
+                               "train_minutes": minutes, "quick": args.quick})
+
+
+if __name__ == "__main__":
+    main()

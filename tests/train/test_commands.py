@@ -1,0 +1,63 @@
+"""swift-pyg train / evaluate / predict / plot end to end on a tiny simulated dataset, and their errors."""
+import json
+
+import pytest
+
+from swift_pyg.cli import main
+from swift_pyg.data import scene_to_json
+
+from .conftest import tiny_overrides
+
+
+@pytest.fixture(scope="module")
+def run(sim_root, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    main(["train", "--config", "configs/sim.yaml", "--out", str(out), "--epochs", "1", *tiny_overrides(sim_root)])
+    return out
+
+
+def test_train_evaluate_predict_plot(run, tmp_path, capsys):
+    assert (run / "config.yaml").is_file() and (run / "logs").is_dir()
+    checkpoint = str(run / "checkpoints" / "last.ckpt")
+    main(["evaluate", "--checkpoint", checkpoint, "--out", str(tmp_path / "eval")])
+    metrics = json.loads((tmp_path / "eval" / "metrics.json").read_text())["models"]
+    assert set(metrics) == {"swift", "constant_velocity"} and len(metrics["swift"]["rmse"]) == 5
+    assert "| swift | all |" in (tmp_path / "eval" / "metrics.md").read_text()
+
+    main(["predict", "--checkpoint", checkpoint, "--index", "2", "--out", str(tmp_path / "pred.json")])
+    pred = json.loads((tmp_path / "pred.json").read_text())
+    modes = pred["agents"][0]["modes"]
+    assert pred["frame"] == "world" and len(modes) == 2 and len(modes[0]["trajectory"]) == 25
+    assert sum(m["probability"] for m in modes) == pytest.approx(1.0, abs=1e-5)
+    assert modes[0]["probability"] >= modes[1]["probability"]
+
+    from tests.data.test_scene import make_scene
+    scene_file = tmp_path / "scene.json"
+    scene_to_json(make_scene(n=4, seed=1), scene_file)
+    main(["predict", "--checkpoint", checkpoint, "--scene", str(scene_file), "--out", str(tmp_path / "p2.json")])
+    assert len(json.loads((tmp_path / "p2.json").read_text())["agents"]) == 4
+    main(["plot", "--checkpoint", checkpoint, "--scene", str(scene_file), "--out", str(tmp_path / "scene.png")])
+    assert (tmp_path / "scene.png").stat().st_size > 10_000
+
+
+def test_clear_errors(run, sim_root, tmp_path):
+    with pytest.raises(SystemExit, match="trainer.max_epochs"):
+        main(["train", "--out", str(tmp_path / "x"), "trainer.max_epoch=1"])
+    with pytest.raises(SystemExit, match="does not exist"):
+        main(["train", "--config", str(tmp_path / "nope.yaml"), "--out", str(tmp_path / "x")])
+    with pytest.raises(SystemExit, match="already holds a run"):
+        main(["train", "--out", str(run), *tiny_overrides(sim_root)])
+    with pytest.raises(SystemExit, match="no checkpoint"):
+        main(["train", "--out", str(tmp_path / "fresh"), "--resume", *tiny_overrides(sim_root)])
+    with pytest.raises(SystemExit, match="does not exist"):
+        main(["evaluate", "--checkpoint", str(tmp_path / "missing.ckpt")])
+    (tmp_path / "junk.ckpt").write_bytes(b"not a checkpoint")
+    with pytest.raises(SystemExit, match="cannot be read"):
+        main(["evaluate", "--checkpoint", str(tmp_path / "junk.ckpt")])
+    checkpoint = str(run / "checkpoints" / "last.ckpt")
+    with pytest.raises(SystemExit, match="another model configuration.*hidden"):
+        main(["evaluate", "--checkpoint", checkpoint, "--config", "configs/sim.yaml", *tiny_overrides(sim_root)[:-3]])
+    bad_scene = tmp_path / "bad.json"
+    bad_scene.write_text('{"x": [], "colour": 1}')
+    with pytest.raises(SystemExit, match="unknown scene fields"):
+        main(["predict", "--checkpoint", checkpoint, "--scene", str(bad_scene)])

@@ -1,0 +1,74 @@
+"""Training runs: determinism, resume after a kill, DDP on two CPU processes."""
+import json
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from swift_pyg.train import load_model, train
+
+from .conftest import tiny_config, tiny_overrides
+
+
+def weights(checkpoint):
+    return load_model(checkpoint)[0].state_dict()
+
+
+def assert_same_weights(a, b, atol=0.0):
+    assert a.keys() == b.keys()
+    for key in a:
+        assert torch.allclose(a[key], b[key], atol=atol, rtol=0), key
+
+
+def cli(*args, **popen):
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    return subprocess.Popen([sys.executable, "-m", "swift_pyg.cli", *args], env=env, **popen)
+
+
+def test_resume_after_a_kill_ends_with_the_weights_of_an_uninterrupted_run(sim_root, tmp_path):
+    config = tiny_config(sim_root)
+    first = train(config, tmp_path / "a")
+    assert first["epochs"] == 3 and (tmp_path / "a" / "test.json").is_file()
+    with pytest.raises(FileExistsError, match="--resume"):
+        train(config, tmp_path / "a")
+
+    # The same run in a subprocess, killed (SIGKILL) as soon as its first epoch-end checkpoint exists.
+    killed = tmp_path / "killed"
+    process = cli("train", "--out", str(killed), *tiny_overrides(sim_root), stdout=subprocess.DEVNULL,
+                  stderr=subprocess.DEVNULL)
+    last = killed / "checkpoints" / "last.ckpt"
+    while not last.exists() and process.poll() is None:
+        time.sleep(0.02)
+    time.sleep(0.2)
+    assert process.poll() is None, "the run ended before it could be killed"
+    process.kill()
+    process.wait()
+    assert torch.load(last, weights_only=False)["epoch"] < 2 and not (killed / "test.json").exists()
+    train(config, killed, resume=True)  # same seed, and resumed: the weights of the uninterrupted run
+    assert_same_weights(weights(tmp_path / "a/checkpoints/last.ckpt"), weights(last))
+
+
+def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root, tmp_path):
+    overrides = [*tiny_overrides(sim_root, "lstm"), "model.name=lstm", "model.config.hidden=8",
+                 "trainer.max_epochs=2", "data.batch_size=8"]
+    # model.config keys of SWIFT do not apply to the LSTM: build its section from scratch
+    overrides = [o for o in overrides if not o.startswith("model.config.") or o == "model.config.hidden=8"]
+    single = tmp_path / "single"
+    assert cli("train", "--out", str(single), *overrides, stdout=subprocess.DEVNULL).wait() == 0
+    ddp = tmp_path / "ddp"
+    assert cli("train", "--out", str(ddp), "--devices", "2", *overrides, stdout=subprocess.DEVNULL).wait() == 0
+    assert_same_weights(weights(single / "checkpoints/last.ckpt"), weights(ddp / "checkpoints/last.ckpt"), atol=1e-5)
+    # Test metrics reduced over the two ranks equal one process's on the same weights.
+    ddp_test = json.loads((ddp / "test.json").read_text())["test"]
+    model, _ = load_model(ddp / "checkpoints/last.ckpt")
+    from swift_pyg.train import evaluate
+    from swift_pyg.train.data import make_dataset
+    config = tiny_config(sim_root, "lstm")
+    result = evaluate(model, make_dataset(config["data"], "test", log=False))
+    assert result["n_windows"] > 8
+    for i, h in enumerate((1, 2, 3, 4, 5)):
+        assert ddp_test[f"test_rmse_{h}s"] == pytest.approx(result["rmse"][i], rel=1e-4)
+    assert ddp_test["test_min_ade"] == pytest.approx(result["min_ade"], rel=1e-4)
