@@ -6,7 +6,7 @@ from torch import Tensor, nn
 from torch_geometric.utils import scatter
 
 from ..losses import trajectory_loss
-from .prediction import Prediction, extrapolate
+from .prediction import Prediction, extrapolate, history_features
 
 
 class ConstantVelocity(nn.Module):
@@ -80,7 +80,7 @@ class LSTMBaseline(nn.Module):
         x, mask = data.x, data.x_mask
         batch = data.batch if getattr(data, "batch", None) is not None else torch.zeros(
             x.size(0), dtype=torch.long, device=x.device)
-        steps = torch.relu(self.embed(torch.cat((x * mask.unsqueeze(-1), mask.unsqueeze(-1).to(x.dtype)), -1)))
+        steps = torch.relu(self.embed(history_features(x, mask)))
         _, (h, _) = self.encoder(steps)
         code = h[-1]                                                   # [N, hidden]
         pooled = scatter(code, batch, 0, reduce="max")[batch]          # the scene's neighbourhood

@@ -16,6 +16,15 @@ class Prediction(NamedTuple):
     prob: Tensor
 
 
+#: Inputs are divided by this scale (metres, m/s) before the first layer, so that they are of order one.
+FEATURE_SCALE = 10.0
+
+
+def history_features(x: Tensor, x_mask: Tensor) -> Tensor:
+    """The masked, scaled history features and the mask as one more feature: ``[N, H, F + 1]``."""
+    return torch.cat((x * x_mask.unsqueeze(-1) / FEATURE_SCALE, x_mask.unsqueeze(-1).to(x.dtype)), -1)
+
+
 def modes(out) -> tuple[Tensor, Tensor]:
     """``(trajectory [N, K, T, 2], prob [N, K])`` of a model's output: a :class:`Prediction`, a
     :class:`~swift_pyg.models.SWIFTOutput`, or a plain ``(trajectory, prob)`` pair."""

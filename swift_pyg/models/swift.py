@@ -17,7 +17,7 @@ from ..nn.interaction import FUSIONS
 from ..smallworld.baselines import radius_edges
 from ..smallworld.distance import scene_distances
 from ..smallworld.graph import small_world_edges
-from .prediction import extrapolate
+from .prediction import extrapolate, history_features
 
 GRAPHS = ("learned", "radius")
 DECODER_FUSIONS = ("attention", "concat", "add")
@@ -188,7 +188,7 @@ class SWIFT(nn.Module):
         batch = data.batch if getattr(data, "batch", None) is not None else torch.zeros(
             data.num_nodes, dtype=torch.long, device=data.x.device)
         x, x_mask = data.x, data.x_mask
-        steps = self.embed(torch.cat((x * x_mask.unsqueeze(-1), x_mask.unsqueeze(-1).to(x.dtype)), -1))
+        steps = self.embed(history_features(x, x_mask))
         sequence = self.history(steps, x_mask)                               # [N, H, D]
         v = sequence[:, -1]                                                  # t0 is always observed
         params, logits = self.scene_parameters(data, batch)
