@@ -13,6 +13,10 @@ A removal's cost change is then :math:`\beta G_{ij}` (O(1)); an addition of k co
 set. After an accepted move, that agent's state is rebuilt from its short member list in
 O(N |N(i)|).
 
+On the CPU the same chains run fused in :mod:`swift_pyg.kernels` (one thread-local state per agent, the
+same moves, costs and draws from the same generator), about 10x faster than the tensor loop, which serves
+CUDA and ``return_trace`` and is the reference of the tests (``SWIFT_PYG_CPU_KERNEL=0`` forces it).
+
 Defaults where the paper gives none: :math:`T^0 = 1` (distances are dimensionless, see
 :mod:`.distance`, so typical cost changes are of order 0.1-10), :math:`\eta = 0.98`, :math:`H = 300`
 (final temperature :math:`\approx 2 \cdot 10^{-3}`), and the empty initial set. :math:`\varphi = 3` as in the
@@ -25,6 +29,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from .. import kernels
 from .cost import _as_scene, information_cost
 
 INF = float("inf")
@@ -112,17 +117,24 @@ def _propose(u_member, u_candidate, u_accept, want_remove, want_add, n_members, 
     return accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new
 
 
-def _draws(iterations: int, rows: int, generator, device, dtype, block: int = 50):
-    """The random numbers of each iteration, drawn ``block`` iterations at a time (bounded memory)."""
+def _draw_blocks(iterations: int, rows: int, generator, device, dtype, block: int = 50):
+    """The random numbers of the iterations, ``block`` iterations at a time (bounded memory): ``u_member,
+    u_candidate, u_accept`` (-log u, for the Metropolis test), ``pick_remove, pick_add``, each
+    ``[block, rows]``."""
     for start in range(0, iterations, block):
         u = torch.rand(min(block, iterations - start), 4, rows, generator=generator, device=device, dtype=dtype)
-        u[:, 2].log_().neg_()  # -log(u) for the Metropolis test
+        u[:, 2].log_().neg_()
         # Move: add, remove or swap, a third of the draws each; where a move is not available the other
         # one is taken, which keeps the choice uniform among the available moves.
         third = u[:, 3] * 3
-        pick_remove, pick_add = third >= 1, (third < 1) | (third >= 2)
-        for k in range(u.size(0)):
-            yield u[k, 0], u[k, 1], u[k, 2], pick_remove[k], pick_add[k]
+        yield u[:, 0], u[:, 1], u[:, 2], third >= 1, (third < 1) | (third >= 2)
+
+
+def _draws(iterations: int, rows: int, generator, device, dtype):
+    """The random numbers of each iteration in turn (see :func:`_draw_blocks`)."""
+    for block in _draw_blocks(iterations, rows, generator, device, dtype):
+        for k in range(block[0].size(0)):
+            yield tuple(t[k] for t in block)
 
 
 def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varphi: float = 3.0,
@@ -186,9 +198,19 @@ def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varph
     cost = (a * conn + bt * iso) * row_valid
     trace = [cost.clone()] if return_trace else None
 
-    temperatures = (schedule.t0 * schedule.eta ** torch.arange(schedule.iterations, dtype=torch.float64)).tolist()
+    temperatures = schedule.t0 * schedule.eta ** torch.arange(schedule.iterations, dtype=torch.float64)
+    if kernels.available(dist) and not return_trace:  # the same chains, fused (swift_pyg.kernels)
+        draws = [torch.cat(parts).contiguous() for parts in zip(
+            *_draw_blocks(schedule.iterations, rows, generator, device, dtype), strict=True)] \
+            if schedule.iterations else [torch.empty(0, rows, dtype=t) for t in (dtype,) * 3 + (torch.bool,) * 2]
+        order, n_members, n_candidates = order.contiguous(), n_members.contiguous(), n_candidates.contiguous()
+        kernels.load().anneal(dist_cols.contiguous(), connection.contiguous(), order, n_members, n_candidates,
+                              conn.contiguous(), iso.contiguous(), cost.contiguous(), a.contiguous(),
+                              bt.contiguous(), self_index, scene_base, temperatures, *draws, BIG)
+        schedule = AnnealSchedule(schedule.t0, schedule.eta, 0, schedule.init)  # nothing left for the loop
     for temperature, (u_member, u_candidate, u_accept, want_remove, want_add) in zip(
-            temperatures, _draws(schedule.iterations, rows, generator, device, dtype), strict=True):
+            temperatures[:schedule.iterations].tolist(), _draws(schedule.iterations, rows, generator, device, dtype),
+            strict=True):
         accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new = _propose(
             u_member, u_candidate, u_accept, want_remove, want_add, n_members, n_candidates, order, near1, near2,
             arg1, saving, dist_cols, connection, scene_base, conn, iso, cost, a, bt, temperature, blank, n)

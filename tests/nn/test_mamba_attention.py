@@ -5,7 +5,8 @@ import torch
 import pytest
 
 from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan, torch_selective_scan
-from swift_pyg.nn.scan_kernel import FusedScan, load_kernel
+from swift_pyg.kernels import load as load_kernel
+from swift_pyg.nn.scan_kernel import FusedScan
 
 
 def naive_scan(u, delta, A, B, C, D):

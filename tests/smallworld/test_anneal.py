@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 import torch
 
+from swift_pyg import kernels
 from swift_pyg.smallworld import (AnnealSchedule, anneal, anneal_reference, exhaustive_optimum, information_cost,
                                   to_edge_index)
 
@@ -106,6 +107,22 @@ def test_deterministic_under_a_seed():
     c = anneal(dist, valid, generator=torch.Generator().manual_seed(6), schedule=AnnealSchedule(iterations=50))
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
     assert not torch.equal(a[0], c[0])
+
+
+@pytest.mark.skipif(kernels.load() is None, reason="the fused CPU kernels could not be built here")
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+def test_fused_cpu_chains_equal_the_tensor_loop(monkeypatch, dtype):
+    rng = np.random.default_rng(7)
+    dist, valid = pad([random_scene(rng, n) for n in (1, 3, 12, 40)])
+    dist = dist.to(dtype)
+    alpha, beta = torch.tensor([0.4, 0.5, 0.8, 0.45]), torch.tensor([0.6, 0.5, 0.4, 0.55])
+    for init in ("empty", "nearest"):
+        schedule = AnnealSchedule(iterations=120, init=init)
+        fused = anneal(dist, valid, alpha, beta, 2.0, schedule, torch.Generator().manual_seed(9))
+        with monkeypatch.context() as m:
+            m.setattr(kernels, "available", lambda tensor: False)
+            loop = anneal(dist, valid, alpha, beta, 2.0, schedule, torch.Generator().manual_seed(9))
+        assert torch.equal(fused[0], loop[0]) and torch.allclose(fused[1], loop[1])
 
 
 def test_degenerate_scenes_give_defined_results():

@@ -1,4 +1,4 @@
-// Fused selective scan on the CPU (swift_pyg.nn.scan_kernel): for each sequence one pass over time, the
+// Fused selective scan on the CPU (swift_pyg.kernels, used by swift_pyg.nn.mamba): for each sequence one pass over time, the
 // state in a thread-local buffer laid out [N][E] so that the innermost loops run over the E channels.
 #include <torch/extension.h>
 #include <ATen/Parallel.h>
@@ -92,7 +92,7 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
   });
 }
 
-torch::Tensor forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B, torch::Tensor C,
+torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B, torch::Tensor C,
                       torch::Tensor D) {
   auto y = torch::empty_like(u);
   auto At = A.t().contiguous();
@@ -105,7 +105,7 @@ torch::Tensor forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, tor
   return y;
 }
 
-std::vector<torch::Tensor> backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
+std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
                                     torch::Tensor C, torch::Tensor D, torch::Tensor gy) {
   const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), N = A.size(1);
   auto At = A.t().contiguous();
@@ -120,9 +120,4 @@ std::vector<torch::Tensor> backward(torch::Tensor u, torch::Tensor delta, torch:
                             gD.data_ptr<scalar_t>(), Bt, L, E, N);
   });
   return {gu, gdelta, gAt.sum(0).t(), gB, gC, gD.sum(0)};
-}
-
-PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
-  m.def("forward", &forward, "selective scan, forward (CPU)");
-  m.def("backward", &backward, "selective scan, backward (CPU)");
 }

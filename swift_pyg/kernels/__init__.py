@@ -1,0 +1,58 @@
+"""Fused CPU kernels (``csrc/``), compiled on first use: the selective scan of :mod:`swift_pyg.nn.mamba`
+and the annealing chains of :mod:`swift_pyg.smallworld.anneal`.
+
+PyTorch runs both as many small passes over memory per step; a kernel keeps each sequence's (or agent's)
+state in cache and does one pass. They are built with :func:`torch.utils.cpp_extension.load` (g++ and
+ninja; about 40 s once, then cached in ``TORCH_EXTENSIONS_DIR``) for this machine's instruction set. Where
+they cannot be built, or with ``SWIFT_PYG_CPU_KERNEL=0``, every caller stays on its PyTorch operations
+(with one warning saying why), which also serve CUDA and remain the reference in the tests.
+
+The library is compiled with ``-ffast-math`` but not linked with it, so the process's floating-point mode
+(denormals) is left alone; the reassociation only reorders sums.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import warnings
+from functools import lru_cache
+from pathlib import Path
+
+import torch
+
+SOURCES = [Path(__file__).parent / "csrc" / name for name in ("bindings.cpp", "selective_scan.cpp", "anneal.cpp")]
+
+
+def _cpu_tag() -> str:
+    """A short fingerprint of this CPU's instruction set, so that a build with ``-march=native`` is never
+    loaded on another CPU sharing the same extensions folder."""
+    flags = platform.machine()
+    try:
+        flags += next(line for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags"))
+    except (OSError, StopIteration):
+        pass
+    return hashlib.sha1(flags.encode()).hexdigest()[:10]
+
+
+@lru_cache(maxsize=1)
+def load():
+    """The compiled extension module, or None (with one warning) where it cannot be used."""
+    if os.environ.get("SWIFT_PYG_CPU_KERNEL", "1") == "0":
+        return None
+    try:
+        from torch.utils.cpp_extension import load as build
+        native = ["-march=native"] if platform.machine() in ("x86_64", "AMD64", "aarch64") else []
+        return build(f"swift_pyg_kernels_{_cpu_tag()}", [str(p) for p in SOURCES],
+                     extra_cflags=["-O3", "-ffast-math", *native], verbose=False)
+    except Exception as error:  # noqa: BLE001 - no compiler, no ninja, a failed build: all mean "fall back"
+        text = str(error).strip()
+        warnings.warn(f"swift_pyg: the fused CPU kernels could not be built ({type(error).__name__}: "
+                      f"{text.splitlines()[-1] if text else ''}); using PyTorch operations, which are several "
+                      "times slower on the CPU", RuntimeWarning, stacklevel=3)
+        return None
+
+
+def available(tensor: torch.Tensor) -> bool:
+    """Whether the kernels serve this tensor (float32/float64 on the CPU, kernels built)."""
+    return tensor.device.type == "cpu" and tensor.dtype in (torch.float32, torch.float64) and load() is not None

@@ -1,0 +1,19 @@
+// The fused CPU kernels of swift_pyg (swift_pyg/kernels/__init__.py builds them on first use).
+#include <torch/extension.h>
+#include <vector>
+
+torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
+                                     torch::Tensor C, torch::Tensor D);
+std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A,
+                                                   torch::Tensor B, torch::Tensor C, torch::Tensor D, torch::Tensor gy);
+void anneal_cpu(torch::Tensor cols, torch::Tensor connection, torch::Tensor order, torch::Tensor n_members,
+                torch::Tensor n_candidates, torch::Tensor conn, torch::Tensor iso, torch::Tensor cost, torch::Tensor a,
+                torch::Tensor bt, torch::Tensor self_index, torch::Tensor scene_base, torch::Tensor temperatures,
+                torch::Tensor u_member, torch::Tensor u_candidate, torch::Tensor u_accept, torch::Tensor pick_remove,
+                torch::Tensor pick_add, double big);
+
+PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
+  m.def("selective_scan_forward", &selective_scan_forward, "selective scan, forward (CPU)");
+  m.def("selective_scan_backward", &selective_scan_backward, "selective scan, backward (CPU)");
+  m.def("anneal", &anneal_cpu, "Algorithm 1, one fused chain per agent (CPU)");
+}
