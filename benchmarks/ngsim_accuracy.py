@@ -32,8 +32,8 @@ def main():
     p.add_argument("--root", default=str(REPO / "data" / "ngsim"), help="dataset cache")
     p.add_argument("--swift-minutes", type=float, default=20.0)
     p.add_argument("--lstm-minutes", type=float, default=10.0)
-    p.add_argument("--swift-epochs", type=int, default=10)
-    p.add_argument("--lstm-epochs", type=int, default=25)
+    p.add_argument("--swift-epochs", type=int, default=20)
+    p.add_argument("--lstm-epochs", type=int, default=40)
     args = p.parse_args()
     if args.quick:
         args.swift_minutes, args.lstm_minutes, args.swift_epochs, args.lstm_epochs = 0.7, 0.3, 1, 1

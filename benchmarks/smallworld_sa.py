@@ -2,8 +2,9 @@
 
     python benchmarks/smallworld_sa.py [--quick] [--out DIR] [--batch 64]
 
-For N agents per scene: milliseconds per scene of the batched annealer (a batch of --batch scenes) and
-of the reference (one agent and one proposal at a time, numpy), the speed-up, and the mean final cost of
+For N agents per scene: milliseconds per scene of the batched annealer (a batch of --batch scenes; on the
+CPU its fused chains of swift_pyg.kernels, and for comparison its tensor loop, CUDA's path) and of the
+reference (one agent and one proposal at a time, numpy), the speed-up, and the mean final cost of
 both on the scenes the reference ran. Goal (issue 3), 64 scenes of 50 agents on this 2-core CPU:
 batched <= 5 ms per scene, speed-up >= 50x, mean cost no worse than the reference's.
 Writes smallworld_sa.json (a list of rows, one per N) and smallworld_sa.png.
@@ -16,6 +17,7 @@ import numpy as np
 import torch
 
 from _common import parser, table, write
+from swift_pyg import kernels
 from swift_pyg.smallworld import AnnealSchedule, anneal, anneal_reference
 from swift_pyg.smallworld.distance import characteristic_length
 
@@ -37,29 +39,39 @@ def main():
     p.add_argument("--batch", type=int, default=64, help="scenes per batched call")
     args = p.parse_args()
     torch.set_num_threads(2)
+    available = kernels.available
     schedule = AnnealSchedule()
     sizes = (50,) if args.quick else (10, 25, 50, 100, 200)
     rows = []
     for n in sizes:
         dist = highway_scenes(args.batch, n, seed=n)
-        anneal(dist[:2], schedule=AnnealSchedule(iterations=5))  # warm-up
-        times = []
-        for _ in range(1 if n >= 100 else 3):  # best of three: this machine's timings vary by ~10 %
-            start = time.perf_counter()
-            _, cost = anneal(dist, schedule=schedule, generator=torch.Generator().manual_seed(0))
-            times.append((time.perf_counter() - start) * 1000 / args.batch)
-        batched_ms = min(times)
+        anneal(dist[:2], schedule=AnnealSchedule(iterations=5))  # warm-up (and the kernels' build)
+
+        def best_ms(repeats: int) -> tuple[float, torch.Tensor]:
+            times = []
+            for _ in range(repeats):  # best of a few: this machine's timings vary by ~10 %
+                start = time.perf_counter()
+                _, cost = anneal(dist, schedule=schedule, generator=torch.Generator().manual_seed(0))
+                times.append((time.perf_counter() - start) * 1000 / args.batch)
+            return min(times), cost
+        batched_ms, cost = best_ms(1 if n >= 100 else 3)
+        fused = kernels.available(dist)
+        kernels.available = lambda tensor: False  # the tensor loop (CUDA's path), for comparison
+        tensor_ms, tensor_cost = best_ms(1)
+        kernels.available = available
         n_ref = 2 if args.quick else max(2, min(16, 1600 // n))
         start = time.perf_counter()
         ref_costs = [anneal_reference(dist[s].double().numpy(), schedule=schedule, rng=np.random.default_rng(s))[1]
                      for s in range(n_ref)]
         reference_ms = (time.perf_counter() - start) * 1000 / n_ref
         rows.append({"n_agents": n, "batched_ms_per_scene": batched_ms, "reference_ms_per_scene": reference_ms,
-                     "speedup": reference_ms / batched_ms,
+                     "speedup": reference_ms / batched_ms, "fused_cpu_kernel": fused,
+                     "tensor_loop_ms_per_scene": tensor_ms, "cost_tensor_loop": float(tensor_cost.double().mean()),
                      "cost_batched": float(cost[:n_ref].double().mean()), "cost_reference": float(np.mean(ref_costs)),
                      "cost_batched_all_scenes": float(cost.double().mean()), "reference_scenes": n_ref,
                      "batch_scenes": args.batch})
     shown = [{"N": r["n_agents"], "batched ms/scene": f"{r['batched_ms_per_scene']:.2f}",
+              "tensor loop ms/scene": f"{r['tensor_loop_ms_per_scene']:.2f}",
               "reference ms/scene": f"{r['reference_ms_per_scene']:.1f}", "speed-up": f"{r['speedup']:.0f}x",
               "mean J batched": f"{r['cost_batched']:.3f}", "mean J reference": f"{r['cost_reference']:.3f}",
               "ref scenes": r["reference_scenes"]} for r in rows]
@@ -75,7 +87,8 @@ def main():
 
         fig, ax = plt.subplots(figsize=(5, 3.5))
         ns = [r["n_agents"] for r in rows]
-        ax.loglog(ns, [r["batched_ms_per_scene"] for r in rows], "o-", label="batched")
+        ax.loglog(ns, [r["batched_ms_per_scene"] for r in rows], "o-", label="batched (fused CPU chains)")
+        ax.loglog(ns, [r["tensor_loop_ms_per_scene"] for r in rows], "^-", label="batched (tensor loop)")
         ax.loglog(ns, [r["reference_ms_per_scene"] for r in rows], "s-", label="per-agent reference")
         ax.set(xlabel="agents per scene", ylabel="ms per scene", title="simulated annealing, H = %d" % schedule.iterations)
         ax.legend()
