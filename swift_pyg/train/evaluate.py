@@ -39,7 +39,8 @@ def evaluate(model, dataset, horizons=HIGHWAY_HORIZONS, k: int | None = None, ba
              device: str | torch.device | None = None, progress: bool = False) -> dict:
     """Masked metrics of ``model`` over the target agents of ``dataset`` (a PyG dataset or list of ``Data``).
 
-    Returns ``n_windows``, ``rmse`` (of the most probable mode at each horizon in seconds), ``min_ade``
+    Returns ``n_windows``, ``rmse`` (of the most probable mode at each horizon in seconds that the future
+    reaches, listed in ``horizons_s``), ``min_ade``
     and ``min_fde`` (over the ``k`` most probable modes, all when ``None``), all in metres, and, when the
     scenes carry ``regime`` (:class:`~swift_pyg.flow.FlowRegimeLabel`), the same per regime under
     ``per_regime`` (regimes without windows are left out).
@@ -61,7 +62,8 @@ def evaluate(model, dataset, horizons=HIGHWAY_HORIZONS, k: int | None = None, ba
                 groups.setdefault(REGIMES[r], _Sums()).add(*(v[chosen] for v in scored), k)
     if not overall.windows:
         raise ValueError("evaluate: the dataset is empty")
-    index = horizon_indices(horizons, hz)
+    reached = [(h, i) for h, i in zip(horizons, horizon_indices(horizons, hz), strict=True) if i < overall.count.numel()]
+    horizons, index = [h for h, _ in reached], [i for _, i in reached]
     result = overall.result(index, horizons, k)
     if groups:
         result["per_regime"] = {name: groups[name].result(index, horizons, k) for name in REGIMES if name in groups}

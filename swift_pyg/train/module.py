@@ -20,7 +20,7 @@ class TrajectoryModule(L.LightningModule):
     The loss is the model's own (``model.loss(batch, out)["total"]``, for SWIFT the paper's
     lambda_a L_a + lambda_b L_b + lambda_c L_c); AdamW, learning rate warmed up linearly over ``warmup``
     of the steps, then cosine decay to 1 %. Validation and test report ``loss``, RMSE at each horizon of
-    ``HORIZONS`` and minADE / minFDE over the K modes, reduced over ranks by :mod:`.metrics`.
+    ``HORIZONS`` (those the future reaches) and minADE / minFDE over the K modes, reduced over ranks by :mod:`.metrics`.
     Every argument is saved in the checkpoint's hyper-parameters, so :func:`~swift_pyg.train.load_model`
     rebuilds the model without this class's trainer; ``run_config`` (the whole run configuration, unused
     here) travels with it, so tools know the dataset a checkpoint was trained on.
@@ -32,8 +32,10 @@ class TrajectoryModule(L.LightningModule):
         super().__init__()
         self.save_hyperparameters()
         self.model = build_model(model, model_config or {}, horizon, dt)
-        self.metrics = torch.nn.ModuleDict({
-            split: torch.nn.ModuleDict(trajectory_metrics(horizon, HORIZONS, 1.0 / dt, k)) for split in ("val", "test")})
+        # the horizons of HORIZONS that the predicted future reaches
+        self.horizons = [h for h in HORIZONS if round(h / dt) <= horizon] or [round(horizon * dt, 6)]
+        self.metrics = torch.nn.ModuleDict({split: torch.nn.ModuleDict(
+            trajectory_metrics(horizon, self.horizons, 1.0 / dt, k)) for split in ("val", "test")})
 
     def forward(self, batch):
         return self.model(batch)
@@ -65,7 +67,7 @@ class TrajectoryModule(L.LightningModule):
     def _log_metrics(self, split: str):
         metrics = self.metrics[split]
         rmse = metrics["rmse"].compute()
-        values = {f"{split}_rmse_{h}s": rmse[i] for i, h in enumerate(HORIZONS)}
+        values = {f"{split}_rmse_{h:g}s": rmse[i] for i, h in enumerate(self.horizons)}
         values[f"{split}_min_ade"], values[f"{split}_min_fde"] = metrics["min_ade"].compute(), metrics["min_fde"].compute()
         self.log_dict({k: v.float() for k, v in values.items()})
         for metric in metrics.values():
