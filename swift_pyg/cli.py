@@ -9,7 +9,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from .data import NGSIM, SimulatedTraffic, WindowConfig, regime_scenarios, write_ngsim_raw
+from .data import NGSIM, CommonRoad, SimulatedTraffic, WindowConfig, regime_scenarios, write_ngsim_raw
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .smallworld import AnnealSchedule
 from .flow import FlowRegimeLabel
@@ -56,10 +56,13 @@ def cmd_simulate(args):
               f"({time.perf_counter() - start:.1f} s)")
 
 
+PREPARED = {"ngsim": NGSIM, "commonroad": CommonRoad}
+
+
 def cmd_prepare(args):
     config = _window_config(args)
     for split in ("train", "val", "test"):
-        ds = NGSIM(args.root, split, raw_dir=args.raw, config=config, seed=args.seed)
+        ds = PREPARED[args.kind](args.root, split, raw_dir=args.raw, config=config, seed=args.seed)
         print(f"{split}: {len(ds)} windows")
     print(json.dumps(ds.report, indent=2))
 
@@ -108,12 +111,12 @@ def cmd_demo(args):
 
 
 def _dataset(args, split: str):
-    """The dataset a report reads: NGSIM files (``--raw``) or the simulator's default traffic."""
+    """The dataset a report reads: raw files (``--raw``) or the simulator's default traffic."""
     config = _window_config(args)
-    if args.data == "ngsim":
+    if args.data in PREPARED:
         if args.raw is None:
-            sys.exit("swift-pyg: error: --data ngsim needs --raw DIR (the NGSIM trajectory files)")
-        return NGSIM(args.root, split, raw_dir=args.raw, config=config)
+            sys.exit(f"swift-pyg: error: --data {args.data} needs --raw DIR (the raw files)")
+        return PREPARED[args.data](args.root, split, raw_dir=args.raw, config=config)
     return SimulatedTraffic(args.root, split, scenarios=regime_scenarios(minutes=args.minutes), config=config)
 
 
@@ -147,9 +150,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("prepare", help="build (and cache) the NGSIM dataset from raw trajectory files")
-    p.add_argument("--raw", required=True, help="folder with NGSIM .txt / .csv files")
-    p.add_argument("--root", required=True, help="dataset folder (processed files go here)")
+    p = sub.add_parser("prepare", help="build (and cache) a dataset from raw files, with a report of what was kept")
+    p.add_argument("kind", nargs="?", choices=sorted(PREPARED), default="ngsim",
+                   help="ngsim: trajectory .txt / portal .csv; commonroad: scenario .xml")
+    p.add_argument("--raw", required=True, help="folder of raw files")
+    p.add_argument("--root", "--out", required=True, dest="root", help="dataset folder (processed files go here)")
     p.add_argument("--seed", type=int, default=0, help="split seed")
     _window_args(p)
     p.set_defaults(func=cmd_prepare)
@@ -159,7 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="reports over a dataset: 'graphs' (small-world metrics of E_op vs "
                                       "baselines), 'regimes' (shares of the flow regimes)")
     p.add_argument("kind", choices=("graphs", "regimes"))
-    p.add_argument("--data", choices=("ngsim", "sim"), default="sim")
+    p.add_argument("--data", choices=("sim", *sorted(PREPARED)), default="sim")
     p.add_argument("--raw", default=None, help="NGSIM folder (with --data ngsim)")
     p.add_argument("--root", required=True, help="dataset folder (cache)")
     p.add_argument("--split", choices=("train", "val", "test"), default="test")

@@ -53,6 +53,12 @@ class NGSIM(InMemoryDataset):
     """
 
     dataset_name = "ngsim"
+    raw_suffixes = RAW_SUFFIXES
+
+    @staticmethod
+    def read(path: str) -> list:
+        """The recordings (:class:`~swift_pyg.data.tracks.Tracks`) of one raw file."""
+        return read_ngsim(path)
 
     def __init__(self, root: str, split: str = "train", raw_dir: str | None = None,
                  config: WindowConfig = WindowConfig(), fractions=(0.7, 0.1, 0.2), seed: int = 0,
@@ -73,7 +79,7 @@ class NGSIM(InMemoryDataset):
     @property
     def raw_file_names(self) -> list[str]:
         folder = Path(self.raw_dir)
-        return sorted(p.name for p in folder.iterdir() if p.suffix in RAW_SUFFIXES) if folder.is_dir() else []
+        return sorted(p.name for p in folder.iterdir() if p.suffix in self.raw_suffixes) if folder.is_dir() else []
 
     @property
     def processed_dir(self) -> str:
@@ -88,19 +94,22 @@ class NGSIM(InMemoryDataset):
         return [f"{split}.pt" for split in SPLITS] + ["report.json"]
 
     def download(self):
-        raise FileNotFoundError(f"{type(self).__name__}: no raw files ({', '.join(RAW_SUFFIXES)}) in "
+        raise FileNotFoundError(f"{type(self).__name__}: no raw files ({', '.join(self.raw_suffixes)}) in "
                                 f"{self.raw_dir}; put the NGSIM trajectory files there or pass raw_dir=")
 
     def process(self):
-        scenes, keys, report = [], [], WindowReport()
+        scenes, keys, report, per_recording = [], [], WindowReport(), {}
         for path in tqdm(self.raw_paths, desc=f"{type(self).__name__}: reading", disable=not self.log):
-            for tracks in read_ngsim(path):
+            for tracks in self.read(path):
                 s, k, r = cut_windows(tracks, self.config, self.dataset_name)
                 scenes += s
                 keys += k
                 report += r
+                per_recording[tracks.name] = {"vehicles": r.vehicles, "candidate_windows": r.candidate_windows,
+                                              "kept_windows": r.kept_windows, "agents": r.agents}
         splits = split_by_vehicle(keys, self.fractions, self.seed)
         summary = report.to_dict()
+        summary["per_recording"] = per_recording
         summary["windows_per_split"] = {name: len(idx) for name, idx in splits.items()}
         for i, name in enumerate(SPLITS):
             data_list = [scene_to_data(scenes[j]) for j in tqdm(

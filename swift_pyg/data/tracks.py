@@ -22,6 +22,9 @@ class Tracks:
         source: file the rows came from; ``line``: ``[R]`` their line numbers there (for error messages).
         road_heading: direction of travel in the world frame (rad), the heading of a standing vehicle.
         location: where it was recorded (e.g. the portal's ``Location``); the name when not known.
+        vx, vy: ``[R]`` velocities (m/s) where the source gives them (NaN where a row lacks one), or None:
+            then scenes take velocities from position differences.
+        lanes: ``[L, P, 2]`` lane centerlines of the recording's map (world frame), or None.
     """
 
     name: str
@@ -35,11 +38,14 @@ class Tracks:
     line: np.ndarray | None = None
     road_heading: float = np.pi / 2
     location: str = ""
+    vx: np.ndarray | None = None
+    vy: np.ndarray | None = None
+    lanes: np.ndarray | None = None
 
     def __post_init__(self):
         self.location = self.location or self.name
         order = np.lexsort((self.frame, self.vehicle_id))
-        for name in ("vehicle_id", "frame", "x", "y", "lane", "line"):
+        for name in ("vehicle_id", "frame", "x", "y", "lane", "line", "vx", "vy"):
             value = getattr(self, name)
             if value is not None:
                 setattr(self, name, np.asarray(value)[order])
@@ -61,6 +67,7 @@ class Tracks:
         step = int(round(step))
         offset = self.frame - self.frame.min()
         keep = offset % step == 0
+        kept = {name: None if getattr(self, name) is None else getattr(self, name)[keep] for name in ("line", "vx", "vy")}
         return Tracks(self.name, self.vehicle_id[keep], offset[keep] // step, self.x[keep], self.y[keep],
-                      self.lane[keep], hz, self.source, None if self.line is None else self.line[keep],
-                      self.road_heading, self.location)
+                      self.lane[keep], hz, self.source, road_heading=self.road_heading, location=self.location,
+                      lanes=self.lanes, **kept)

@@ -80,6 +80,7 @@ class WindowReport:
     masked_future_steps: int = 0
     single_agent_scenes: int = 0
     unknown_velocity_steps: int = 0
+    velocities_from_positions: int = 0  # observed steps whose source gave no velocity (differences used)
     agents: int = 0
 
     def __iadd__(self, other: "WindowReport"):
@@ -101,14 +102,18 @@ class WindowReport:
 
 
 def _dense(tracks: Tracks):
-    """Vehicles x frames grids of positions and observation masks."""
+    """Vehicles x frames grids of positions, observation masks and given velocities (NaN where none)."""
     vids, v_index = np.unique(tracks.vehicle_id, return_inverse=True)
     frames = int(tracks.frame.max()) + 1
     pos = np.zeros((len(vids), frames, 2))
     seen = np.zeros((len(vids), frames), dtype=bool)
     pos[v_index, tracks.frame] = np.stack((tracks.x, tracks.y), -1)
     seen[v_index, tracks.frame] = True
-    return vids, pos, seen
+    vel = None
+    if tracks.vx is not None:
+        vel = np.full((len(vids), frames, 2), np.nan)
+        vel[v_index, tracks.frame] = np.stack((tracks.vx, tracks.vy), -1)
+    return vids, pos, seen, vel
 
 
 def _gather(grid, rows, cols):
@@ -123,7 +128,8 @@ def _velocities(pos, mask, dt):
     """Backward differences of ``[A, H, 2]`` positions within the history (never using the future).
 
     The first observed step of a segment takes the velocity of the step after it (still history);
-    a step with no observed neighbour inside the history gets velocity 0 and is counted.
+    a step with no observed neighbour inside the history gets velocity 0; returns the velocities and the
+    mask of those steps.
     """
     back = np.zeros_like(pos)
     back[:, 1:] = (pos[:, 1:] - pos[:, :-1]) / dt
@@ -135,7 +141,7 @@ def _velocities(pos, mask, dt):
     fill_from_next[:, -1] = False
     vel = np.where(known[..., None], back, 0.0)
     vel[:, :-1][fill_from_next[:, :-1]] = back[:, 1:][fill_from_next[:, :-1]]
-    return vel, int((fill & ~fill_from_next).sum())
+    return vel, fill & ~fill_from_next
 
 
 def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = ""):
@@ -147,7 +153,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = ""):
     raw_rows = len(tracks)
     tracks = tracks.resample(config.hz)
     report = WindowReport(recordings=1, rows=raw_rows, rows_resampled=len(tracks), vehicles=tracks.num_vehicles)
-    vids, pos, seen = _dense(tracks)
+    vids, pos, seen, given_velocity = _dense(tracks)
     hist, fut, stride = config.hist_steps, config.fut_steps, config.stride
     frame_ids = np.arange(seen.shape[1])
     first = np.where(seen.any(1), np.argmax(seen, 1), 0)
@@ -168,13 +174,15 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = ""):
 
     # Neighbours: vehicles present at t0 within the range along the road, found for all windows at once by
     # binary search in the (frame, longitudinal position) order of all observations.
+    # "Along the road" is the projection on the road's heading (NGSIM: Local_Y).
+    heading = np.array([np.cos(tracks.road_heading), np.sin(tracks.road_heading)])
     obs_v, obs_f = np.nonzero(seen)
-    along = pos[obs_v, obs_f, 1]
-    span = float(np.ptp(pos[..., 1][seen])) + 2 * config.neighbour_range + 1.0
+    along = pos[obs_v, obs_f] @ heading
+    span = float(np.ptp(along)) + 2 * config.neighbour_range + 1.0
     key = obs_f * span + (along - along.min())
     order = np.argsort(key, kind="stable")
     key, obs_v = key[order], obs_v[order]
-    centre = t0 * span + (pos[target, t0, 1] - along.min())
+    centre = t0 * span + (pos[target, t0] @ heading - along.min())
     lo = np.searchsorted(key, centre - config.neighbour_range, side="left")
     hi = np.searchsorted(key, centre + config.neighbour_range, side="right")
     counts = hi - lo
@@ -188,8 +196,14 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = ""):
     x_pos, x_mask = _gather(pos, members, hist_cols), _gather(seen, members, hist_cols)
     y_pos, y_mask = _gather(pos, members, fut_cols), _gather(seen, members, fut_cols)
     velocity, unknown = _velocities(x_pos, x_mask, 1.0 / config.hz)
+    if given_velocity is not None:  # the source's velocities, differences only where a state lacks one
+        given = _gather(np.nan_to_num(given_velocity, nan=np.inf), members, hist_cols)
+        has = np.isfinite(given).all(-1) & x_mask
+        report.velocities_from_positions = int((x_mask & ~has).sum())
+        velocity = np.where(has[..., None], given, velocity)
+        unknown = unknown & ~has
     x = np.concatenate((x_pos, velocity), -1)
-    report.unknown_velocity_steps = unknown
+    report.unknown_velocity_steps = int(unknown.sum())
     report.masked_history_steps = int((~x_mask).sum())
     report.masked_future_steps = int((~y_mask).sum())
     report.single_agent_scenes = int((counts == 1).sum())
@@ -202,7 +216,9 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = ""):
         is_target = members[a:b] == target[w]
         vid, frame = int(vids[target[w]]), int(t0[w])
         scene = Scene(x=x[a:b], x_mask=x_mask[a:b], agent_ids=vids[members[a:b]], target_mask=is_target,
-                      y=y_pos[a:b], y_mask=y_mask[a:b], dataset=dataset, location=tracks.location,
+                      y=y_pos[a:b], y_mask=y_mask[a:b], lane_pos=tracks.lanes, dataset=dataset,
+                      lane_mask=None if tracks.lanes is None else np.ones(tracks.lanes.shape[:2], bool),
+                      location=tracks.location,
                       scene_id=f"{tracks.name}/{vid}/{frame}", t0=frame / config.hz, dt=1.0 / config.hz)
         scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_target)[0]), tracks.road_heading))
         keys.append((tracks.name, vid))

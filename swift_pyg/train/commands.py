@@ -99,14 +99,28 @@ def cmd_evaluate(args):
                      Path(args.out) if args.out else None, f"{config['data']['source']} {args.split}")
 
 
-def _scene(args):
+def _model(args) -> tuple[torch.nn.Module, str, dict | None]:
+    """The model of ``--checkpoint`` (its name, run configuration), or constant velocity without one."""
+    if args.checkpoint:
+        model, hparams, config = _checkpoint(args)
+        return model, hparams["model"], config
+    from .config import ConfigError, load_config
+    try:
+        config = load_config(args.config, args.overrides)
+    except ConfigError as error:
+        _fail(str(error))
+    window = config["data"]["window"]
+    return build_model("constant_velocity", {}, round(window.get("fut_sec", 5.0) * window.get("hz", 5.0)),
+                       1.0 / window.get("hz", 5.0)), "constant_velocity", config
+
+
+def _scene(args, config):
     from .data import make_dataset
     if args.scene:
         try:
             return load_scene_data(args.scene)
         except (SceneError, FileNotFoundError) as error:
             _fail(str(error))
-    _, _, config = _checkpoint(args)
     dataset = make_dataset(config["data"], args.split, config["seed"], log=False)
     if not 0 <= args.index < len(dataset):
         _fail(f"--index {args.index}: the {args.split} split has {len(dataset)} scenes")
@@ -130,8 +144,8 @@ def predict_scene(model, data) -> tuple[dict, object]:
 
 
 def cmd_predict(args):
-    model, _, _ = _checkpoint(args)
-    result, _ = predict_scene(model, _scene(args))
+    model, _, config = _model(args)
+    result, _ = predict_scene(model, _scene(args, config))
     text = json.dumps(result, indent=1)
     if args.out:
         Path(args.out).write_text(text)
@@ -155,9 +169,9 @@ def plot_scene(model, data, path: str | Path, title: str = "") -> None:
 
 
 def cmd_plot(args):
-    model, hparams, _ = _checkpoint(args)
-    data = _scene(args)
-    plot_scene(model, data, args.out, title=f"{hparams['model']}: {args.scene or f'{args.split} scene {args.index}'}")
+    model, name, config = _model(args)
+    data = _scene(args, config)
+    plot_scene(model, data, args.out, title=f"{name}: {args.scene or f'{args.split} scene {args.index}'}")
     print(f"wrote {args.out}")
 
 
@@ -183,10 +197,12 @@ def add_parsers(sub) -> None:
     for name, helptext in (("predict", "K trajectories with probabilities of every agent of a scene, as JSON"),
                            ("plot", "PNG of a scene: history, ground truth, the K modes, the interaction graph")):
         p = sub.add_parser(name, help=helptext)
-        p.add_argument("--checkpoint", required=True)
+        p.add_argument("--checkpoint", default=None, help="a training checkpoint (default: constant velocity)")
+        p.add_argument("--config", default=None, help="without --checkpoint: the dataset's configuration")
         p.add_argument("--scene", default=None, help="scene file (.json of Scene fields, or a saved Data .pt)")
         p.add_argument("--split", choices=("train", "val", "test"), default="test",
-                       help="without --scene: a scene of the checkpoint's dataset")
+                       help="without --scene: a scene of the checkpoint's (or --config's) dataset")
         p.add_argument("--index", type=int, default=0)
         p.add_argument("--out", default=None if name == "predict" else "prediction.png")
-        p.set_defaults(func=cmd_predict if name == "predict" else cmd_plot, config=None, overrides=())
+        p.add_argument("overrides", nargs="*", help="key.sub=value pairs (e.g. data.source=commonroad data.raw=DIR)")
+        p.set_defaults(func=cmd_predict if name == "predict" else cmd_plot)

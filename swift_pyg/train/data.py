@@ -6,10 +6,13 @@ from torch.utils.data import DistributedSampler, Sampler
 from torch_geometric.loader import DataLoader
 from torch_geometric.transforms import Compose
 
-from ..data import NGSIM, SimulatedTraffic, regime_scenarios
+from ..data import NGSIM, CommonRoad, SimulatedTraffic, regime_scenarios
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
 from .config import ConfigError, window_config
+
+
+FILE_SOURCES = {"ngsim": NGSIM, "commonroad": CommonRoad}
 
 
 def pre_transform(data: dict) -> Compose:
@@ -21,14 +24,14 @@ def pre_transform(data: dict) -> Compose:
 def make_dataset(data: dict, split: str, seed: int = 0, log: bool = True):
     """The ``split`` of the dataset that ``data`` (a configuration's data section) names."""
     kwargs = dict(config=window_config({"data": data}), pre_transform=pre_transform(data), log=log)
-    if data["source"] == "ngsim":
+    if data["source"] in FILE_SOURCES:
         if not data["raw"]:
-            raise ConfigError("config key 'data.raw': data.source 'ngsim' needs the folder of raw NGSIM files")
-        return NGSIM(data["root"], split, raw_dir=data["raw"], **kwargs)
+            raise ConfigError(f"config key 'data.raw': data.source {data['source']!r} needs the folder of raw files")
+        return FILE_SOURCES[data["source"]](data["root"], split, raw_dir=data["raw"], **kwargs)
     if data["source"] == "sim":
         return SimulatedTraffic(data["root"], split, scenarios=regime_scenarios(minutes=data["minutes"], seed=seed),
                                 **kwargs)
-    raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of 'sim', 'ngsim'")
+    raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {['sim', *FILE_SOURCES]}")
 
 
 class ShardSampler(Sampler):
