@@ -2,6 +2,8 @@
 from .commonroad import CommonRoad
 from .commonroad_io import CommonRoadFormatError, read_commonroad
 from .frame import to_world
+from .highd import HighD
+from .highd_io import HighDFormatError, read_highd
 from .ngsim import NGSIM
 from .ngsim_io import NGSIMFormatError, read_ngsim, write_ngsim_raw
 from .scene import Scene, SceneError, scene_to_data
@@ -12,7 +14,7 @@ from .transforms import AgentFrame
 from .scene_io import load_scene_data, read_scene, scene_to_json
 from .windows import WindowConfig, WindowReport, cut_windows
 
-__all__ = ["AgentFrame", "CommonRoad", "CommonRoadFormatError", "NGSIM", "NGSIMFormatError", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",
-           "cut_windows", "load_scene_data", "read_commonroad", "read_ngsim", "read_scene", "scene_to_json", "regime_scenarios", "scene_to_data", "simulation_scenes",
+__all__ = ["AgentFrame", "CommonRoad", "CommonRoadFormatError", "HighD", "HighDFormatError", "NGSIM", "NGSIMFormatError", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",
+           "cut_windows", "load_scene_data", "read_commonroad", "read_highd", "read_ngsim", "read_scene", "scene_to_json", "regime_scenarios", "scene_to_data", "simulation_scenes",
            "simulation_tracks", "split_by_vehicle", "to_world", "write_ngsim_raw"]
 

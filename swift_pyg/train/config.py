@@ -20,8 +20,8 @@ from .models import MODEL_ARGUMENTS
 DEFAULTS: dict = {
     "seed": 0,
     "data": {
-        "source": "sim",          # sim (the built-in simulator), ngsim or commonroad (raw files in data.raw)
-        "raw": None,              # folder of raw files (sources ngsim, commonroad)
+        "source": "sim",          # sim (the built-in simulator); ngsim, commonroad, highd (raw files in data.raw)
+        "raw": None,              # folder of raw files (file sources)
         "root": "data/sim",       # dataset folder (processed cache)
         "minutes": 10.0,          # simulated minutes per regime scenario (source sim)
         "window": {},             # WindowConfig fields (hz, hist_sec, fut_sec, stride_sec, neighbour_range, ...)
