@@ -9,7 +9,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from .data import NGSIM, CommonRoad, HighD, SimulatedTraffic, WindowConfig, regime_scenarios, write_ngsim_raw
+from .data import NGSIM, CommonRoad, CSLSTMMat, HighD, SimulatedTraffic, WindowConfig, regime_scenarios, write_ngsim_raw
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .smallworld import AnnealSchedule
 from .flow import FlowRegimeLabel
@@ -56,7 +56,7 @@ def cmd_simulate(args):
               f"({time.perf_counter() - start:.1f} s)")
 
 
-PREPARED = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD}
+PREPARED = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD, "mat": CSLSTMMat}
 
 
 def cmd_prepare(args):
@@ -153,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("prepare", help="build (and cache) a dataset from raw files, with a report of what was kept")
     p.add_argument("kind", nargs="?", choices=sorted(PREPARED), default="ngsim",
                    help="ngsim: trajectory .txt / portal .csv; commonroad: scenario .xml; highd: XX_tracks.csv "
-                        "with its tracksMeta / recordingMeta")
+                        "with its tracksMeta / recordingMeta; mat: CS-LSTM TrainSet/ValSet/TestSet.mat (feet)")
     p.add_argument("--raw", required=True, help="folder of raw files")
     p.add_argument("--root", "--out", required=True, dest="root", help="dataset folder (processed files go here)")
     p.add_argument("--seed", type=int, default=0, help="split seed")

@@ -1,7 +1,9 @@
 """Scenes, their PyG ``Data`` form, datasets, splits and transforms."""
 from .commonroad import CommonRoad
 from .commonroad_io import CommonRoadFormatError, read_commonroad
+from .cslstm import CSLSTMMat
 from .frame import to_world
+from .mat_io import MatFormatError, read_cslstm_mat
 from .highd import HighD
 from .highd_io import HighDFormatError, read_highd
 from .ngsim import NGSIM
@@ -14,7 +16,7 @@ from .transforms import AgentFrame
 from .scene_io import load_scene_data, read_scene, scene_to_json
 from .windows import WindowConfig, WindowReport, cut_windows
 
-__all__ = ["AgentFrame", "CommonRoad", "CommonRoadFormatError", "HighD", "HighDFormatError", "NGSIM", "NGSIMFormatError", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",
-           "cut_windows", "load_scene_data", "read_commonroad", "read_highd", "read_ngsim", "read_scene", "scene_to_json", "regime_scenarios", "scene_to_data", "simulation_scenes",
+__all__ = ["AgentFrame", "CSLSTMMat", "CommonRoad", "CommonRoadFormatError", "HighD", "HighDFormatError", "MatFormatError", "NGSIM", "NGSIMFormatError", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",
+           "cut_windows", "load_scene_data", "read_commonroad", "read_cslstm_mat", "read_highd", "read_ngsim", "read_scene", "scene_to_json", "regime_scenarios", "scene_to_data", "simulation_scenes",
            "simulation_tracks", "split_by_vehicle", "to_world", "write_ngsim_raw"]
 

@@ -97,22 +97,35 @@ class NGSIM(InMemoryDataset):
         raise FileNotFoundError(f"{type(self).__name__}: no raw files ({', '.join(self.raw_suffixes)}) in "
                                 f"{self.raw_dir}; put the NGSIM trajectory files there or pass raw_dir=")
 
-    def process(self):
+    def cut(self, recordings) -> tuple[list, list, WindowReport, dict]:
+        """Scenes, target keys, report and per-recording counts of ``(tracks, targets)`` pairs (``targets``:
+        the windows to cut, or None for all; see :func:`cut_windows`)."""
         scenes, keys, report, per_recording = [], [], WindowReport(), {}
-        for path in tqdm(self.raw_paths, desc=f"{type(self).__name__}: reading", disable=not self.log):
-            for tracks in self.read(path):
-                s, k, r = cut_windows(tracks, self.config, self.dataset_name)
-                scenes += s
-                keys += k
-                report += r
-                per_recording[tracks.name] = {"vehicles": r.vehicles, "candidate_windows": r.candidate_windows,
-                                              "kept_windows": r.kept_windows, "agents": r.agents}
+        for tracks, targets in recordings:
+            s, k, r = cut_windows(tracks, self.config, self.dataset_name, targets)
+            scenes += s
+            keys += k
+            report += r
+            per_recording[tracks.name] = {"vehicles": r.vehicles, "candidate_windows": r.candidate_windows,
+                                          "kept_windows": r.kept_windows, "agents": r.agents}
+        return scenes, keys, report, per_recording
+
+    def split_scenes(self) -> tuple[dict[str, list], WindowReport, dict]:
+        """The scenes of each split, the report and per-recording counts (here: every raw file, split by
+        target vehicle)."""
+        recordings = ((t, None) for path in tqdm(self.raw_paths, desc=f"{type(self).__name__}: reading",
+                                                 disable=not self.log) for t in self.read(path))
+        scenes, keys, report, per_recording = self.cut(recordings)
         splits = split_by_vehicle(keys, self.fractions, self.seed)
+        return {name: [scenes[j] for j in idx] for name, idx in splits.items()}, report, per_recording
+
+    def process(self):
+        splits, report, per_recording = self.split_scenes()
         summary = report.to_dict()
         summary["per_recording"] = per_recording
-        summary["windows_per_split"] = {name: len(idx) for name, idx in splits.items()}
+        summary["windows_per_split"] = {name: len(scenes) for name, scenes in splits.items()}
         for i, name in enumerate(SPLITS):
-            data_list = [scene_to_data(scenes[j]) for j in tqdm(
+            data_list = [scene_to_data(scene) for scene in tqdm(
                 splits[name], desc=f"{type(self).__name__}: {name}", disable=not self.log)]
             if self.pre_filter is not None:
                 kept = [d for d in data_list if self.pre_filter(d)]

@@ -144,13 +144,18 @@ def _velocities(pos, mask, dt):
     return vel, fill & ~fill_from_next
 
 
-def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = ""):
+def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets: np.ndarray | None = None):
     """All scenes of one recording, each in the frame of its target at t0 (``location`` from the tracks).
+
+    ``targets`` ``[W, 2]`` (vehicle id, frame in the recording's own numbering) lists the windows to cut
+    instead of every ``config.stride``-th frame of every vehicle (e.g. the windows of a published split);
+    listed frames off the ``config.hz`` grid are dropped and counted.
 
     Returns ``(scenes, target_keys, report)``; ``target_keys`` holds ``(recording, vehicle_id)`` of each
     scene's target (for splits by vehicle).
     """
     raw_rows = len(tracks)
+    first_frame, step = int(tracks.frame.min()), int(round(tracks.hz / config.hz))
     tracks = tracks.resample(config.hz)
     report = WindowReport(recordings=1, rows=raw_rows, rows_resampled=len(tracks), vehicles=tracks.num_vehicles)
     vids, pos, seen, given_velocity = _dense(tracks)
@@ -159,8 +164,19 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = ""):
     first = np.where(seen.any(1), np.argmax(seen, 1), 0)
     last = seen.shape[1] - 1 - np.argmax(seen[:, ::-1], 1)
 
-    # Candidate windows: a target observed at a t0 on the stride grid.
-    target, t0 = np.nonzero(seen & (frame_ids % stride == 0))
+    # Candidate windows: a target observed at a t0 on the stride grid, or the listed ones.
+    if targets is None:
+        target, t0 = np.nonzero(seen & (frame_ids % stride == 0))
+    else:
+        offset = np.asarray(targets[:, 1], dtype=np.int64) - first_frame
+        row = np.searchsorted(vids, targets[:, 0])
+        on_grid = (offset % step == 0) & (offset >= 0) & (row < len(vids))
+        on_grid[on_grid] &= vids[row[on_grid]] == targets[on_grid, 0]
+        col = offset // step
+        on_grid[on_grid] &= col[on_grid] < seen.shape[1]
+        on_grid[on_grid] &= seen[row[on_grid], col[on_grid]]
+        report.dropped["listed window not observed on the %g Hz grid" % config.hz] = int((~on_grid).sum())
+        target, t0 = row[on_grid], col[on_grid]
     report.candidate_windows = len(target)
     short_history = first[target] > t0 - hist
     short_future = ~short_history & (last[target] < t0 + config.min_future_steps)
