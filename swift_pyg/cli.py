@@ -9,11 +9,20 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from .data import NGSIM, CommonRoad, CSLSTMMat, HighD, SimulatedTraffic, WindowConfig, regime_scenarios, write_ngsim_raw
-from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
-from .smallworld import AnnealSchedule
+from .data import (
+    NGSIM,
+    CommonRoad,
+    CSLSTMMat,
+    HighD,
+    SimulatedTraffic,
+    WindowConfig,
+    regime_scenarios,
+    write_ngsim_raw,
+)
 from .flow import FlowRegimeLabel
 from .flow.report import regime_report
+from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
+from .smallworld import AnnealSchedule
 from .smallworld.report import graph_report
 from .train.commands import add_parsers as add_train_parsers
 from .viz import plot_space_time

@@ -3,17 +3,22 @@ from .commonroad import CommonRoad
 from .commonroad_io import CommonRoadFormatError, read_commonroad
 from .cslstm import CSLSTMMat
 from .frame import to_world
-from .mat_io import MatFormatError, read_cslstm_mat
 from .highd import HighD
 from .highd_io import HighDFormatError, read_highd
+from .mat_io import MatFormatError, read_cslstm_mat
 from .ngsim import NGSIM
 from .ngsim_io import NGSIMFormatError, read_ngsim, write_ngsim_raw
 from .scene import Scene, SceneError, scene_to_data
-from .simulated import SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks
+from .scene_io import load_scene_data, read_scene, scene_to_json
+from .simulated import (
+           SimulatedTraffic,
+           regime_scenarios,
+           simulation_scenes,
+           simulation_tracks,
+)
 from .splits import split_by_vehicle
 from .tracks import Tracks
 from .transforms import AgentFrame
-from .scene_io import load_scene_data, read_scene, scene_to_json
 from .windows import WindowConfig, WindowReport, cut_windows
 
 __all__ = ["AgentFrame", "CSLSTMMat", "CommonRoad", "CommonRoadFormatError", "HighD", "HighDFormatError", "MatFormatError", "NGSIM", "NGSIMFormatError", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",

@@ -6,11 +6,17 @@ from torch.utils.data import DistributedSampler, Sampler
 from torch_geometric.loader import DataLoader
 from torch_geometric.transforms import Compose
 
-from ..data import NGSIM, CommonRoad, CSLSTMMat, HighD, SimulatedTraffic, regime_scenarios
+from ..data import (
+    NGSIM,
+    CommonRoad,
+    CSLSTMMat,
+    HighD,
+    SimulatedTraffic,
+    regime_scenarios,
+)
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
 from .config import ConfigError, window_config
-
 
 FILE_SOURCES = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD, "mat": CSLSTMMat}
 
