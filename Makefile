@@ -4,6 +4,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.swift_pyg-installed
+TEST_STAMP := $(VENV)/.swift_pyg-test-extras
 DEMO_OUT ?= demo_output
 
 .PHONY: install demo test clean
@@ -19,7 +20,12 @@ $(STAMP): setup.cfg pyproject.toml
 demo: $(STAMP)
 	$(BIN)/swift-pyg demo --out $(DEMO_OUT)
 
-test: $(STAMP)
+# The tests also run SUMO (extra sumo, ~530 MB), which the demo does not need.
+$(TEST_STAMP): $(STAMP)
+	$(BIN)/pip install --quiet -e '.[sumo]'
+	touch $(TEST_STAMP)
+
+test: $(TEST_STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:

@@ -17,6 +17,7 @@ from .data import (
     SimulatedTraffic,
     WindowConfig,
     regime_scenarios,
+    sumo_regime_scenarios,
     write_ngsim_raw,
 )
 from .flow import FlowRegimeLabel
@@ -70,8 +71,14 @@ PREPARED = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD, "mat": CSL
 
 def cmd_prepare(args):
     config = _window_config(args)
+    if args.kind != "sumo" and args.raw is None:
+        sys.exit(f"swift-pyg: error: prepare {args.kind} needs --raw DIR")
     for split in ("train", "val", "test"):
-        ds = PREPARED[args.kind](args.root, split, raw_dir=args.raw, config=config, seed=args.seed)
+        if args.kind == "sumo":  # SUMO runs the default regime scenarios
+            ds = SimulatedTraffic(args.root, split, scenarios=sumo_regime_scenarios(args.minutes, args.seed),
+                                  config=config, seed=args.seed)
+        else:
+            ds = PREPARED[args.kind](args.root, split, raw_dir=args.raw, config=config, seed=args.seed)
         print(f"{split}: {len(ds)} windows")
     print(json.dumps(ds.report, indent=2))
 
@@ -160,10 +167,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("prepare", help="build (and cache) a dataset from raw files, with a report of what was kept")
-    p.add_argument("kind", nargs="?", choices=sorted(PREPARED), default="ngsim",
+    p.add_argument("kind", nargs="?", choices=sorted([*PREPARED, "sumo"]), default="ngsim",
                    help="ngsim: trajectory .txt / portal .csv; commonroad: scenario .xml; highd: XX_tracks.csv "
-                        "with its tracksMeta / recordingMeta; mat: CS-LSTM TrainSet/ValSet/TestSet.mat (feet)")
-    p.add_argument("--raw", required=True, help="folder of raw files")
+                        "with its tracksMeta / recordingMeta; mat: CS-LSTM TrainSet/ValSet/TestSet.mat (feet); sumo: run "
+                        "SUMO's default regime scenarios (no --raw)")
+    p.add_argument("--raw", default=None, help="folder of raw files")
+    p.add_argument("--minutes", type=float, default=5.0, help="simulated minutes per scenario (sumo)")
     p.add_argument("--root", "--out", required=True, dest="root", help="dataset folder (processed files go here)")
     p.add_argument("--seed", type=int, default=0, help="split seed")
     _window_args(p)

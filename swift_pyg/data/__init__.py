@@ -23,5 +23,5 @@ from .windows import WindowConfig, WindowReport, cut_windows
 
 __all__ = ["AgentFrame", "CSLSTMMat", "CommonRoad", "CommonRoadFormatError", "HighD", "HighDFormatError", "MatFormatError", "NGSIM", "NGSIMFormatError", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",
            "cut_windows", "load_scene_data", "read_commonroad", "read_cslstm_mat", "read_highd", "read_ngsim", "read_scene", "scene_to_json", "regime_scenarios", "scene_to_data", "simulation_scenes",
-           "simulation_tracks", "split_by_vehicle", "to_world", "write_ngsim_raw"]
+           "simulation_tracks", "split_by_vehicle", "sumo_regime_scenarios", "to_world", "write_ngsim_raw"]
 

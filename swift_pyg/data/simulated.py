@@ -10,10 +10,20 @@ from pathlib import Path
 from tqdm.auto import tqdm
 
 from ..sim import RECORD_HZ, LaneDrop, OnRamp, Road, SimConfig, SimResult, simulate
+from ..sim.sumo import SumoConfig, run_sumo
 from .ngsim import NGSIM
 from .ngsim_io import write_ngsim_raw
 from .tracks import Tracks
 from .windows import WindowConfig, cut_windows
+
+
+def sumo_regime_scenarios(minutes: float = 5.0, seed: int = 0) -> dict[str, SumoConfig]:
+    """The default traffic of :func:`regime_scenarios`, simulated by SUMO (:mod:`swift_pyg.sim.sumo`)."""
+    return {
+        "free": SumoConfig(demand=1500.0, ramp_demand=300.0, minutes=minutes, seed=seed),
+        "synchronized": SumoConfig(demand=4000.0, ramp_demand=700.0, minutes=minutes, seed=seed + 1),
+        "congested": SumoConfig(demand=4800.0, ramp_demand=900.0, lane_drop=1500.0, minutes=minutes, seed=seed + 2),
+    }
 
 
 def regime_scenarios(minutes: float = 5.0, seed: int = 0) -> dict[str, SimConfig]:
@@ -54,7 +64,8 @@ class SimulatedTraffic(NGSIM):
     Args:
         root: dataset folder.
         split: ``"train"``, ``"val"`` or ``"test"``.
-        scenarios: name -> :class:`~swift_pyg.sim.SimConfig`.
+        scenarios: name -> :class:`~swift_pyg.sim.SimConfig` (the built-in simulator) or
+            :class:`~swift_pyg.sim.sumo.SumoConfig` (SUMO, extra ``sumo``); default :func:`regime_scenarios`.
         **kwargs: the remaining arguments of :class:`NGSIM` (``config``, ``fractions``, ``seed``, ...).
     """
 
@@ -62,7 +73,7 @@ class SimulatedTraffic(NGSIM):
 
     def __init__(self, root: str, split: str = "train", scenarios: dict[str, SimConfig] | None = None, **kwargs):
         self.scenarios = regime_scenarios() if scenarios is None else scenarios
-        tag = hashlib.sha1(json.dumps({k: asdict(v) for k, v in sorted(self.scenarios.items())},
+        tag = hashlib.sha1(json.dumps({k: [type(v).__name__, asdict(v)] for k, v in sorted(self.scenarios.items())},
                                       sort_keys=True).encode()).hexdigest()[:10]
         super().__init__(root, split, raw_dir=osp.join(root, "raw", tag), **kwargs)
 
@@ -73,6 +84,7 @@ class SimulatedTraffic(NGSIM):
     def download(self):
         Path(self.raw_dir).mkdir(parents=True, exist_ok=True)
         for name in tqdm(sorted(self.scenarios), desc="SimulatedTraffic: simulating", disable=not self.log):
-            result = simulate(self.scenarios[name])
+            scenario = self.scenarios[name]
+            result = run_sumo(scenario) if isinstance(scenario, SumoConfig) else simulate(scenario)
             write_ngsim_raw(osp.join(self.raw_dir, f"{name}.txt"), result.columns)
             Path(self.raw_dir, f"{name}.json").write_text(json.dumps(result.summary, indent=2))

@@ -11,8 +11,15 @@ from torch_geometric.utils import to_dense_batch
 
 from ..flow import classify_regime, scene_statistics
 from ..losses import LOSS_WEIGHTS, regime_loss, total_loss, trajectory_loss
-from ..nn import (AdaptiveGraphLearner, AttentionBlock, BiMamba, FlowRegimeEncoder, InteractionReasoning,
-                  MapEncoder, interaction_loss)
+from ..nn import (
+    AdaptiveGraphLearner,
+    AttentionBlock,
+    BiMamba,
+    FlowRegimeEncoder,
+    InteractionReasoning,
+    MapEncoder,
+    interaction_loss,
+)
 from ..nn.interaction import FUSIONS
 from ..smallworld.baselines import radius_edges
 from ..smallworld.distance import scene_distances

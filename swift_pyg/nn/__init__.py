@@ -5,8 +5,8 @@ from .conv import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv
 from .flow_regime import FlowRegimeEncoder
 from .graph_learner import AdaptiveGraphLearner, LearnedGraph, edge_f1, interaction_loss
 from .interaction import InteractionReasoning, MultiRelationalConv
-from .map_encoder import MapEncoder
 from .mamba import BiMamba, Mamba, selective_scan, torch_selective_scan
+from .map_encoder import MapEncoder
 
 __all__ = ["AdaptiveGraphLearner", "AttentionBlock", "BiMamba", "Mamba", "CoInfluencedConv", "CoInfluencingConv", "DirectInteractionConv",
            "FlowRegimeEncoder", "InteractionReasoning", "LearnedGraph", "MapEncoder", "MultiRelationalConv", "edge_f1",

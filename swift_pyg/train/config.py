@@ -20,10 +20,10 @@ from .models import MODEL_ARGUMENTS
 DEFAULTS: dict = {
     "seed": 0,
     "data": {
-        "source": "sim",          # sim (the built-in simulator); ngsim, commonroad, highd (raw files in data.raw)
+        "source": "sim",          # sim (built-in simulator), sumo; ngsim, commonroad, highd, mat (files in data.raw)
         "raw": None,              # folder of raw files (file sources)
         "root": "data/sim",       # dataset folder (processed cache)
-        "minutes": 10.0,          # simulated minutes per regime scenario (source sim)
+        "minutes": 10.0,          # simulated minutes per regime scenario (sources sim, sumo)
         "window": {},             # WindowConfig fields (hz, hist_sec, fut_sec, stride_sec, neighbour_range, ...)
         "per_regime_graph": True,  # E_op with alpha, beta of each scene's regime (else the defaults)
         "varphi": 3.0,            # cost exponent of E_op

@@ -13,11 +13,13 @@ from ..data import (
     HighD,
     SimulatedTraffic,
     regime_scenarios,
+    sumo_regime_scenarios,
 )
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
 from .config import ConfigError, window_config
 
+SIMULATED = {"sim": regime_scenarios, "sumo": sumo_regime_scenarios}
 FILE_SOURCES = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD, "mat": CSLSTMMat}
 
 
@@ -34,10 +36,10 @@ def make_dataset(data: dict, split: str, seed: int = 0, log: bool = True):
         if not data["raw"]:
             raise ConfigError(f"config key 'data.raw': data.source {data['source']!r} needs the folder of raw files")
         return FILE_SOURCES[data["source"]](data["root"], split, raw_dir=data["raw"], **kwargs)
-    if data["source"] == "sim":
-        return SimulatedTraffic(data["root"], split, scenarios=regime_scenarios(minutes=data["minutes"], seed=seed),
+    if data["source"] in SIMULATED:
+        return SimulatedTraffic(data["root"], split, scenarios=SIMULATED[data["source"]](data["minutes"], seed),
                                 **kwargs)
-    raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {['sim', *FILE_SOURCES]}")
+    raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {[*SIMULATED, *FILE_SOURCES]}")
 
 
 class ShardSampler(Sampler):

@@ -8,10 +8,14 @@ from torch_geometric.nn.conv import MessagePassing
 from torch_geometric.nn.dense.linear import Linear
 from torch_geometric.nn.inits import zeros
 from torch_geometric.typing import Adj, OptTensor
-
 from torch_geometric.utils import coalesce, scatter
 
-from .adjacency import co_influenced_adjacency, co_influencing_adjacency, direct_adjacency, normalize
+from .adjacency import (
+    co_influenced_adjacency,
+    co_influencing_adjacency,
+    direct_adjacency,
+    normalize,
+)
 
 
 class _InteractionConv(MessagePassing):
