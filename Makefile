@@ -20,9 +20,9 @@ $(STAMP): setup.cfg pyproject.toml
 demo: $(STAMP)
 	$(BIN)/swift-pyg demo --out $(DEMO_OUT)
 
-# The tests also run SUMO (extra sumo, ~530 MB), which the demo does not need.
+# The tests also run SUMO (extra sumo, ~530 MB) and the nuScenes devkit, which the demo does not need.
 $(TEST_STAMP): $(STAMP)
-	$(BIN)/pip install --quiet -e '.[sumo]'
+	$(BIN)/pip install --quiet -e '.[sumo,nuscenes]'
 	touch $(TEST_STAMP)
 
 test: $(TEST_STAMP)

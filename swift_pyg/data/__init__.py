@@ -7,22 +7,48 @@ from .highd import HighD
 from .highd_io import HighDFormatError, read_highd
 from .mat_io import MatFormatError, read_cslstm_mat
 from .ngsim import NGSIM
-from .nuscenes import NuScenes
 from .ngsim_io import NGSIMFormatError, read_ngsim, write_ngsim_raw
+from .nuscenes import NuScenes
 from .scene import Scene, SceneError, scene_to_data
 from .scene_io import load_scene_data, read_scene, scene_to_json
-from .simulated import (
-           SimulatedTraffic,
-           regime_scenarios,
-           simulation_scenes,
-           simulation_tracks,
-)
+from .simulated import (SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks,
+                        sumo_regime_scenarios)
 from .splits import split_by_vehicle
 from .tracks import Tracks
 from .transforms import AgentFrame
 from .windows import WindowConfig, WindowReport, cut_windows
 
-__all__ = ["AgentFrame", "CSLSTMMat", "CommonRoad", "CommonRoadFormatError", "HighD", "HighDFormatError", "MatFormatError", "NGSIM", "NGSIMFormatError", "NuScenes", "Scene", "SceneError", "SimulatedTraffic", "Tracks", "WindowConfig", "WindowReport",
-           "cut_windows", "load_scene_data", "read_commonroad", "read_cslstm_mat", "read_highd", "read_ngsim", "read_scene", "scene_to_json", "regime_scenarios", "scene_to_data", "simulation_scenes",
-           "simulation_tracks", "split_by_vehicle", "sumo_regime_scenarios", "to_world", "write_ngsim_raw"]
-
+__all__ = [
+    "AgentFrame",
+    "CSLSTMMat",
+    "CommonRoad",
+    "CommonRoadFormatError",
+    "HighD",
+    "HighDFormatError",
+    "MatFormatError",
+    "NGSIM",
+    "NGSIMFormatError",
+    "NuScenes",
+    "Scene",
+    "SceneError",
+    "SimulatedTraffic",
+    "Tracks",
+    "WindowConfig",
+    "WindowReport",
+    "cut_windows",
+    "load_scene_data",
+    "read_commonroad",
+    "read_cslstm_mat",
+    "read_highd",
+    "read_ngsim",
+    "read_scene",
+    "regime_scenarios",
+    "scene_to_data",
+    "scene_to_json",
+    "simulation_scenes",
+    "simulation_tracks",
+    "split_by_vehicle",
+    "sumo_regime_scenarios",
+    "to_world",
+    "write_ngsim_raw",
+]
