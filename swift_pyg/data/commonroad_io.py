@@ -1,0 +1,140 @@
+"""CommonRoad XML scenarios (2020a layout): dynamic obstacles as tracks, the lanelet network as the map.
+
+Parsed with the standard library's ``xml.etree`` (the ``commonroad-io`` package pulls in shapely,
+matplotlib styles and more to read the same two element types). Positions and velocities are in the
+file's metres and m/s; the frame rate is ``1 / timeStepSize``. A state's ``velocity`` (along its
+``orientation``) gives vx, vy; states without one get velocities from positions in the scenes, counted in
+the dataset report. Lane centerlines are the midpoints of the left and right bounds, both resampled by
+arc length to ``points`` points (fixed-length polylines for ``lane_pos``); the lanelets' successor and
+adjacency relations come with :func:`read_lanelets`.
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .tracks import Tracks
+
+LANE_POINTS = 20
+
+
+class CommonRoadFormatError(ValueError):
+    """A file that is not a usable CommonRoad scenario; the message names the file and the element."""
+
+
+@dataclass
+class Lanelet:
+    """One lanelet: its bounds ``[P_i, 2]``, centerline ``[points, 2]`` and relations (lanelet ids)."""
+
+    id: int
+    left: np.ndarray
+    right: np.ndarray
+    centerline: np.ndarray
+    successors: list[int] = field(default_factory=list)
+    predecessors: list[int] = field(default_factory=list)
+    adjacent_left: int | None = None
+    adjacent_right: int | None = None
+
+
+def resample_polyline(points: np.ndarray, count: int) -> np.ndarray:
+    """``count`` points evenly spaced by arc length along a polyline ``[P, 2]`` (ends kept)."""
+    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    arc = np.concatenate(([0.0], np.cumsum(step)))
+    if arc[-1] == 0:
+        return np.repeat(points[:1], count, 0)
+    target = np.linspace(0.0, arc[-1], count)
+    return np.stack([np.interp(target, arc, points[:, d]) for d in range(2)], -1)
+
+
+def _fail(path, message: str):
+    raise CommonRoadFormatError(f"{path}: {message}")
+
+
+def _number(element, tag: str, path, where: str) -> float:
+    node = element.find(tag)
+    if node is None or node.text is None:
+        _fail(path, f"{where} has no <{tag.replace('/', '><')}>")
+    try:
+        value = float(node.text)
+    except ValueError:
+        _fail(path, f"{where}: <{tag}> is {node.text!r}, not a number")
+    if not np.isfinite(value):
+        _fail(path, f"{where}: <{tag}> is {value}")
+    return value
+
+
+def _points(bound, path, where: str) -> np.ndarray:
+    points = [(_number(p, "x", path, where), _number(p, "y", path, where)) for p in bound.findall("point")]
+    if len(points) < 2:
+        _fail(path, f"{where} has {len(points)} point(s); a bound needs at least 2")
+    return np.asarray(points)
+
+
+def _parse(path) -> ET.Element:
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as error:
+        line, column = error.position
+        _fail(path, f"not well-formed XML at line {line}, column {column} (truncated or corrupt file?)")
+    except OSError as error:
+        _fail(path, f"cannot be read ({error})")
+    if root.tag != "commonRoad":
+        _fail(path, f"root element is <{root.tag}>, not <commonRoad>")
+    return root
+
+
+def read_lanelets(root: ET.Element, path="", points: int = LANE_POINTS) -> list[Lanelet]:
+    """The lanelet network of a parsed scenario."""
+    lanelets = []
+    for element in root.findall("lanelet"):
+        where = f"lanelet {element.get('id')}"
+        bounds = [element.find(side) for side in ("leftBound", "rightBound")]
+        if any(b is None for b in bounds):
+            _fail(path, f"{where} lacks its leftBound or rightBound")
+        left, right = (_points(b, path, where) for b in bounds)
+        centre = (resample_polyline(left, points) + resample_polyline(right, points)) / 2
+
+        def refs(tag):
+            return [int(e.get("ref")) for e in element.findall(tag)]
+        adjacent = {tag: (refs(tag) or [None])[0] for tag in ("adjacentLeft", "adjacentRight")}
+        lanelets.append(Lanelet(int(element.get("id")), left, right, centre, refs("successor"), refs("predecessor"),
+                                adjacent["adjacentLeft"], adjacent["adjacentRight"]))
+    return lanelets
+
+
+def read_commonroad(path: str | Path, points: int = LANE_POINTS) -> Tracks:
+    """One scenario file as :class:`~swift_pyg.data.tracks.Tracks` with ``lanes`` (centerlines) and
+    velocities; the road heading is the circular mean of the obstacles' orientations."""
+    path = Path(path)
+    root = _parse(path)
+    try:
+        hz = 1.0 / float(root.get("timeStepSize"))
+    except (TypeError, ValueError, ZeroDivisionError):
+        _fail(path, f"<commonRoad> has no usable timeStepSize ({root.get('timeStepSize')!r})")
+    rows = []
+    for obstacle in root.findall("dynamicObstacle"):
+        oid = obstacle.get("id")
+        states = [obstacle.find("initialState"), *obstacle.findall("trajectory/state")]
+        if states[0] is None:
+            _fail(path, f"dynamicObstacle {oid} has no initialState")
+        for state in states:
+            where = f"dynamicObstacle {oid}, state"
+            step = _number(state, "time/exact", path, where)
+            where = f"dynamicObstacle {oid}, time step {int(step)}"
+            x, y = _number(state, "position/point/x", path, where), _number(state, "position/point/y", path, where)
+            theta = _number(state, "orientation/exact", path, where)
+            speed = _number(state, "velocity/exact", path, where) if state.find("velocity/exact") is not None \
+                else np.nan
+            rows.append((int(oid), int(step), x, y, speed * np.cos(theta), speed * np.sin(theta), theta))
+    if not rows:
+        _fail(path, "has no dynamicObstacle with states")
+    vid, frame, x, y, vx, vy, theta = (np.asarray(c) for c in zip(*rows, strict=True))
+    lanelets = read_lanelets(root, path, points)
+    lanes = np.stack([lane.centerline for lane in lanelets]) if lanelets else None
+    heading = float(np.arctan2(np.sin(theta).mean(), np.cos(theta).mean()))
+    return Tracks(path.stem, vid.astype(np.int64), frame.astype(np.int64), x, y, np.zeros(len(vid), np.int64),
+                  hz, str(path), road_heading=heading, location=root.get("benchmarkID") or path.stem,
+                  vx=vx, vy=vy, lanes=lanes)
