@@ -104,14 +104,13 @@ def _model(args) -> tuple[torch.nn.Module, str, dict | None]:
     if args.checkpoint:
         model, hparams, config = _checkpoint(args)
         return model, hparams["model"], config
-    from .config import ConfigError, load_config
+    from .config import ConfigError, load_config, window_config
     try:
         config = load_config(args.config, args.overrides)
     except ConfigError as error:
         _fail(str(error))
-    window = config["data"]["window"]
-    return build_model("constant_velocity", {}, round(window.get("fut_sec", 5.0) * window.get("hz", 5.0)),
-                       1.0 / window.get("hz", 5.0)), "constant_velocity", config
+    window = window_config(config)
+    return build_model("constant_velocity", {}, window.fut_steps, 1.0 / window.hz), "constant_velocity", config
 
 
 def _scene(args, config):
