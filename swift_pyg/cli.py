@@ -9,17 +9,8 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from .data import (
-    NGSIM,
-    CommonRoad,
-    CSLSTMMat,
-    HighD,
-    SimulatedTraffic,
-    WindowConfig,
-    regime_scenarios,
-    sumo_regime_scenarios,
-    write_ngsim_raw,
-)
+from .data import (FILE_DATASETS, SimulatedTraffic, WindowConfig, regime_scenarios, sumo_regime_scenarios,
+                   write_ngsim_raw)
 from .flow import FlowRegimeLabel
 from .flow.report import regime_report
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
@@ -66,7 +57,6 @@ def cmd_simulate(args):
               f"({time.perf_counter() - start:.1f} s)")
 
 
-PREPARED = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD, "mat": CSLSTMMat}
 
 
 def cmd_prepare(args):
@@ -78,7 +68,7 @@ def cmd_prepare(args):
             ds = SimulatedTraffic(args.root, split, scenarios=sumo_regime_scenarios(args.minutes, args.seed),
                                   config=config, seed=args.seed)
         else:
-            ds = PREPARED[args.kind](args.root, split, raw_dir=args.raw, config=config, seed=args.seed)
+            ds = FILE_DATASETS[args.kind](args.root, split, raw_dir=args.raw, config=config, seed=args.seed)
         print(f"{split}: {len(ds)} windows")
     print(json.dumps(ds.report, indent=2))
 
@@ -129,10 +119,10 @@ def cmd_demo(args):
 def _dataset(args, split: str):
     """The dataset a report reads: raw files (``--raw``) or the simulator's default traffic."""
     config = _window_config(args)
-    if args.data in PREPARED:
+    if args.data in FILE_DATASETS:
         if args.raw is None:
             sys.exit(f"swift-pyg: error: --data {args.data} needs --raw DIR (the raw files)")
-        return PREPARED[args.data](args.root, split, raw_dir=args.raw, config=config)
+        return FILE_DATASETS[args.data](args.root, split, raw_dir=args.raw, config=config)
     return SimulatedTraffic(args.root, split, scenarios=regime_scenarios(minutes=args.minutes), config=config)
 
 
@@ -167,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("prepare", help="build (and cache) a dataset from raw files, with a report of what was kept")
-    p.add_argument("kind", nargs="?", choices=sorted([*PREPARED, "sumo"]), default="ngsim",
+    p.add_argument("kind", nargs="?", choices=sorted([*FILE_DATASETS, "sumo"]), default="ngsim",
                    help="ngsim: trajectory .txt / portal .csv; commonroad: scenario .xml; highd: XX_tracks.csv "
                         "with its tracksMeta / recordingMeta; mat: CS-LSTM TrainSet/ValSet/TestSet.mat (feet); sumo: run "
                         "SUMO's default regime scenarios (no --raw)")
@@ -183,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="reports over a dataset: 'graphs' (small-world metrics of E_op vs "
                                       "baselines), 'regimes' (shares of the flow regimes)")
     p.add_argument("kind", choices=("graphs", "regimes"))
-    p.add_argument("--data", choices=("sim", *sorted(PREPARED)), default="sim")
+    p.add_argument("--data", choices=("sim", *sorted(FILE_DATASETS)), default="sim")
     p.add_argument("--raw", default=None, help="NGSIM folder (with --data ngsim)")
     p.add_argument("--root", required=True, help="dataset folder (cache)")
     p.add_argument("--split", choices=("train", "val", "test"), default="test")

@@ -18,7 +18,11 @@ from .tracks import Tracks
 from .transforms import AgentFrame
 from .windows import WindowConfig, WindowReport, cut_windows
 
+#: The datasets read from a folder of raw files, by the name configurations and the CLI use.
+FILE_DATASETS = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD, "mat": CSLSTMMat}
+
 __all__ = [
+    "FILE_DATASETS",
     "AgentFrame",
     "CSLSTMMat",
     "CommonRoad",

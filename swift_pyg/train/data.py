@@ -6,21 +6,12 @@ from torch.utils.data import DistributedSampler, Sampler
 from torch_geometric.loader import DataLoader
 from torch_geometric.transforms import Compose
 
-from ..data import (
-    NGSIM,
-    CommonRoad,
-    CSLSTMMat,
-    HighD,
-    SimulatedTraffic,
-    regime_scenarios,
-    sumo_regime_scenarios,
-)
+from ..data import FILE_DATASETS, SimulatedTraffic, regime_scenarios, sumo_regime_scenarios
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
 from .config import ConfigError, window_config
 
 SIMULATED = {"sim": regime_scenarios, "sumo": sumo_regime_scenarios}
-FILE_SOURCES = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD, "mat": CSLSTMMat}
 
 
 def pre_transform(data: dict) -> Compose:
@@ -32,14 +23,14 @@ def pre_transform(data: dict) -> Compose:
 def make_dataset(data: dict, split: str, seed: int = 0, log: bool = True):
     """The ``split`` of the dataset that ``data`` (a configuration's data section) names."""
     kwargs = dict(config=window_config({"data": data}), pre_transform=pre_transform(data), log=log)
-    if data["source"] in FILE_SOURCES:
+    if data["source"] in FILE_DATASETS:
         if not data["raw"]:
             raise ConfigError(f"config key 'data.raw': data.source {data['source']!r} needs the folder of raw files")
-        return FILE_SOURCES[data["source"]](data["root"], split, raw_dir=data["raw"], **kwargs)
+        return FILE_DATASETS[data["source"]](data["root"], split, raw_dir=data["raw"], **kwargs)
     if data["source"] in SIMULATED:
         return SimulatedTraffic(data["root"], split, scenarios=SIMULATED[data["source"]](data["minutes"], seed),
                                 **kwargs)
-    raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {[*SIMULATED, *FILE_SOURCES]}")
+    raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {[*SIMULATED, *FILE_DATASETS]}")
 
 
 class ShardSampler(Sampler):
