@@ -4,7 +4,10 @@ The windows are the prediction challenge's (``get_prediction_challenge_split``: 
 tokens); each becomes one scene of the target and every vehicle annotated at that sample within
 ``config.neighbour_range`` metres, with 2 s of history and 6 s of future at 2 Hz read by ``PredictHelper``
 (annotations placed on the 2 Hz grid by their sample timestamps, gaps masked), in the target's frame.
-The map-free setting: lanes from the devkit's map expansion are not read yet.
+Lanes: where the map expansion is present (``maps/expansion/<location>.json``), the lanes and lane
+connectors within ``config.neighbour_range`` of the target (``NuScenesMap.get_records_in_radius``),
+discretized at 1 m, cut to that radius and resampled to ``LANE_POINTS`` points as ``lane_pos``; without
+it, the map-free setting (no ``lane_pos``).
 """
 from __future__ import annotations
 
@@ -12,6 +15,7 @@ import os.path as osp
 
 import numpy as np
 
+from .commonroad_io import LANE_POINTS, resample_polyline
 from .ngsim import NGSIM
 from .scene import Scene
 from .windows import WindowConfig, WindowReport, _velocities
@@ -59,6 +63,7 @@ class NuScenes(NGSIM):
                               "'swift_pyg[nuscenes]'") from error
         nusc = Devkit(self.version, self.raw_dir, verbose=False)
         helper = PredictHelper(nusc)
+        self._maps = {}
         names = SPLIT_NAMES["mini" if "mini" in self.version else "full"]
         splits, report = {}, WindowReport(recordings=len(nusc.scene), vehicles=len(nusc.instance))
         for split, name in names.items():
@@ -98,10 +103,30 @@ class NuScenes(NGSIM):
         scene_record = nusc.get("scene", nusc.get("sample", sample)["scene_token"])
         location = nusc.get("log", scene_record["log_token"])["location"]
         ids = np.array([nusc.getind("instance", a["instance_token"]) for a in agents])
+        lanes = self._lanes(location, np.asarray(target["translation"][:2]))
         scene = Scene(x=np.concatenate((x_pos, velocity), -1), x_mask=x_mask, agent_ids=ids,
                       target_mask=np.arange(len(agents)) == 0, y=y, y_mask=y_mask, dataset="nuscenes",
-                      location=location, scene_id=token, t0=t0 / 1e6, dt=1.0 / c.hz)
+                      location=location, scene_id=token, t0=t0 / 1e6, dt=1.0 / c.hz, lane_pos=lanes,
+                      lane_mask=None if lanes is None else np.ones(lanes.shape[:2], bool))
         return scene.to_agent_frame(0)
+
+    def _lanes(self, location: str, centre: np.ndarray) -> np.ndarray | None:
+        """``[L, LANE_POINTS, 2]`` lane centerlines near ``centre`` (world frame), or None without the map."""
+        if location not in self._maps:
+            from nuscenes.map_expansion.map_api import NuScenesMap
+            found = osp.exists(osp.join(self.raw_dir, "maps", "expansion", f"{location}.json"))
+            self._maps[location] = NuScenesMap(self.raw_dir, location) if found else None
+        nusc_map, radius = self._maps[location], self.config.neighbour_range
+        if nusc_map is None:
+            return None
+        records = nusc_map.get_records_in_radius(*centre, radius, ["lane", "lane_connector"])
+        lanes = []
+        for points in nusc_map.discretize_lanes(records["lane"] + records["lane_connector"], 1.0).values():
+            xy = np.asarray(points)[:, :2]
+            xy = xy[np.linalg.norm(xy - centre, axis=1) <= radius]
+            if len(xy) >= 2:
+                lanes.append(resample_polyline(xy, LANE_POINTS))
+        return np.stack(lanes) if lanes else np.zeros((0, LANE_POINTS, 2))  # same fields in every scene
 
     @property
     def processed_dir(self) -> str:

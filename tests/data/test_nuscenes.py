@@ -75,6 +75,38 @@ def test_prediction_windows_become_scenes(tmp_path):
     assert report["kept_windows"] == 9 and report["masked_future_steps"] > 0
 
 
+def write_map(root, lanes_y=(0.0, 3.5, 40.0, 300.0)):
+    """A map expansion with straight lanes along x (the devkit's layers, arcline paths of one segment)."""
+    layers = {k: [] for k in ("polygon", "line", "node", "drivable_area", "road_segment", "road_block", "lane",
+                              "ped_crossing", "walkway", "stop_line", "carpark_area", "road_divider", "lane_divider",
+                              "traffic_light", "lane_connector")}
+    arcs = {}
+    for i, y in enumerate(lanes_y):
+        corners = [(-100.0, y - 1.75), (300.0, y - 1.75), (300.0, y + 1.75), (-100.0, y + 1.75)]
+        layers["node"] += [{"token": f"n{i}{k}", "x": x, "y": yy} for k, (x, yy) in enumerate(corners)]
+        layers["polygon"].append({"token": f"p{i}", "exterior_node_tokens": [f"n{i}{k}" for k in range(4)],
+                                  "holes": []})
+        layers["lane"].append({"token": f"lane{i}", "polygon_token": f"p{i}", "lane_type": "CAR",
+                               "from_edge_line_token": "", "to_edge_line_token": "",
+                               "left_lane_divider_segments": [], "right_lane_divider_segments": []})
+        arcs[f"lane{i}"] = [{"start_pose": [-100.0, y, 0.0], "end_pose": [300.0, y, 0.0], "shape": "LSR",
+                             "radius": 999.999, "segment_length": [0.0, 400.0, 0.0]}]
+    (root / "maps" / "expansion").mkdir(parents=True)
+    (root / "maps" / "expansion" / "boston-seaport.json").write_text(json.dumps(
+        {"version": "1.3", "canvas_edge": [2000.0, 2000.0], **layers, "arcline_path_3": arcs, "connectivity": {}}))
+
+
+def test_lanes_from_the_map_expansion(tmp_path):
+    write_fixture(tmp_path / "nuscenes")
+    write_map(tmp_path / "nuscenes")
+    data = NuScenes(str(tmp_path / "ds"), "train", raw_dir=str(tmp_path / "nuscenes"), version="v1.0-mini",
+                    log=False)[0]
+    # the lanes at y = 0, 3.5 and 40 m lie within 50 m of the target (at (20, 0)); the one at 300 m does not
+    assert data.lane_pos.shape == (3, 20, 2) and data.lane_mask.all()
+    assert (data.lane_pos.norm(dim=-1) <= 50.0 + 1e-4).all()          # cut to the neighbourhood
+    assert torch_close(data.lane_pos[0, :, 1], [0.0] * 20)             # the target's lane, along its +x
+
+
 def torch_close(tensor, values):
     return np.allclose(tensor.numpy(), values, atol=1e-5)
 
