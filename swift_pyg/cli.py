@@ -9,7 +9,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from .data import (FILE_DATASETS, SimulatedTraffic, WindowConfig, regime_scenarios, sumo_regime_scenarios,
+from .data import (FILE_DATASETS, NuScenes, SimulatedTraffic, WindowConfig, regime_scenarios, sumo_regime_scenarios,
                    write_ngsim_raw)
 from .flow import FlowRegimeLabel
 from .flow.report import regime_report
@@ -67,6 +67,8 @@ def cmd_prepare(args):
         if args.kind == "sumo":  # SUMO runs the default regime scenarios
             ds = SimulatedTraffic(args.root, split, scenarios=sumo_regime_scenarios(args.minutes, args.seed),
                                   config=config, seed=args.seed)
+        elif args.kind == "nuscenes":  # the prediction challenge's 2 Hz, 2 s + 6 s windows and splits
+            ds = NuScenes(args.root, split, raw_dir=args.raw, version=args.version)
         else:
             ds = FILE_DATASETS[args.kind](args.root, split, raw_dir=args.raw, config=config, seed=args.seed)
         print(f"{split}: {len(ds)} windows")
@@ -157,12 +159,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("prepare", help="build (and cache) a dataset from raw files, with a report of what was kept")
-    p.add_argument("kind", nargs="?", choices=sorted([*FILE_DATASETS, "sumo"]), default="ngsim",
+    p.add_argument("kind", nargs="?", choices=sorted([*FILE_DATASETS, "nuscenes", "sumo"]), default="ngsim",
                    help="ngsim: trajectory .txt / portal .csv; commonroad: scenario .xml; highd: XX_tracks.csv "
-                        "with its tracksMeta / recordingMeta; mat: CS-LSTM TrainSet/ValSet/TestSet.mat (feet); sumo: run "
+                        "with its tracksMeta / recordingMeta; mat: CS-LSTM TrainSet/ValSet/TestSet.mat (feet); nuscenes: the dataroot "
+                        "(extra nuscenes; its own 2 Hz windows); sumo: run "
                         "SUMO's default regime scenarios (no --raw)")
     p.add_argument("--raw", default=None, help="folder of raw files")
     p.add_argument("--minutes", type=float, default=5.0, help="simulated minutes per scenario (sumo)")
+    p.add_argument("--version", default="v1.0-trainval", help="nuScenes version (nuscenes), e.g. v1.0-mini")
     p.add_argument("--root", "--out", required=True, dest="root", help="dataset folder (processed files go here)")
     p.add_argument("--seed", type=int, default=0, help="split seed")
     _window_args(p)

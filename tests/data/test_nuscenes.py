@@ -111,6 +111,15 @@ def torch_close(tensor, values):
     return np.allclose(tensor.numpy(), values, atol=1e-5)
 
 
+def test_prepare_from_the_command_line(tmp_path, capsys):
+    from swift_pyg.cli import main
+    write_fixture(tmp_path / "nuscenes")
+    main(["prepare", "nuscenes", "--raw", str(tmp_path / "nuscenes"), "--out", str(tmp_path / "ds"),
+          "--version", "v1.0-mini"])
+    out = capsys.readouterr().out
+    assert "train: 3 windows" in out and '"kept_windows": 9' in out
+
+
 def test_a_missing_dataroot_is_named(tmp_path):
     with pytest.raises(FileNotFoundError, match="prediction_scenes.json"):
         NuScenes(str(tmp_path / "ds"), "train", raw_dir=str(tmp_path / "missing"), version="v1.0-mini", log=False)
