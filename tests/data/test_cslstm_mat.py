@@ -63,3 +63,30 @@ def test_bad_files_and_a_wrong_units_flag(tmp_path):
     (tmp_path / "junk.mat").write_bytes(b"MATLAB 5.0 but not really")
     with pytest.raises(MatFormatError, match="junk.mat"):
         read_cslstm_mat(tmp_path / "junk.mat")
+
+
+def write_v73(path, n_vehicles=4, frames=120):
+    """The same layout as a MATLAB v7.3 file: HDF5 behind MATLAB's 512-byte header, column-major arrays,
+    ``tracks`` a cell array of object references."""
+    h5py = pytest.importorskip("h5py", reason="h5py is not installed (pip install 'swift_pyg[mat]')")
+    traj = []
+    with h5py.File(path, "w", userblock_size=512) as f:
+        refs = np.empty((n_vehicles, 1), dtype=h5py.ref_dtype)      # MATLAB's {1, n} cell, transposed
+        for v in range(n_vehicles):
+            frame = np.arange(1, frames + 1)
+            track = np.stack((frame, np.full(frames, 6.0 + 12 * v), 40.0 * v + 49.2 * (frame - 1) / 10))
+            refs[v, 0] = f.create_dataset(f"#refs#/t{v}", data=track.T).ref
+            traj += [[1, v + 1, t, 0, 0, 1, 1, 1] for t in range(40, frames - 50, 10)]
+        f.create_dataset("tracks", data=refs)
+        f.create_dataset("traj", data=np.asarray(traj, float).T)
+    header = b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Sun Dec 13 2026 HDF5 schema 1.00 ."
+    with open(path, "r+b") as f:
+        f.write(header.ljust(116) + b"\x00" * 8 + b"\x00\x02" + b"IM")
+    return len(traj)
+
+
+def test_matlab_v73_files_are_read_with_h5py(tmp_path):
+    listed = write_v73(tmp_path / "TestSet.mat")
+    (tracks, windows), = read_cslstm_mat(tmp_path / "TestSet.mat")
+    assert tracks.num_vehicles == 4 and len(windows) == listed
+    assert np.allclose(tracks.y[tracks.vehicle_id == 2][:2], [40.0 * FT, 44.92 * FT])
