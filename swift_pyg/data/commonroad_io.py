@@ -6,7 +6,7 @@ file's metres and m/s; the frame rate is ``1 / timeStepSize``. A state's ``veloc
 ``orientation``) gives vx, vy; states without one get velocities from positions in the scenes, counted in
 the dataset report. Lane centerlines are the midpoints of the left and right bounds, both resampled by
 arc length to ``points`` points (fixed-length polylines for ``lane_pos``); the lanelets' successor and
-adjacency relations come with :func:`read_lanelets`.
+adjacency relations (:func:`read_lanelets`) become ``lane_edges`` for the map encoder's lane graph.
 """
 from __future__ import annotations
 
@@ -137,4 +137,18 @@ def read_commonroad(path: str | Path, points: int = LANE_POINTS) -> Tracks:
     heading = float(np.arctan2(np.sin(theta).mean(), np.cos(theta).mean()))
     return Tracks(path.stem, vid.astype(np.int64), frame.astype(np.int64), x, y, np.zeros(len(vid), np.int64),
                   hz, str(path), road_heading=heading, location=root.get("benchmarkID") or path.stem,
-                  vx=vx, vy=vy, lanes=lanes)
+                  vx=vx, vy=vy, lanes=lanes, lane_edges=lane_relations(lanelets) if lanelets else None)
+
+
+def lane_relations(lanelets: list[Lanelet]) -> np.ndarray:
+    """``[2, E]`` edges between lanelets, by list position: j -> successor of j, predecessor -> j, and
+    both ways between left/right neighbours (relations to lanelets not in the list are left out)."""
+    index = {lane.id: i for i, lane in enumerate(lanelets)}
+    pairs = set()
+    for i, lane in enumerate(lanelets):
+        pairs.update((i, index[s]) for s in lane.successors if s in index)
+        pairs.update((index[p], i) for p in lane.predecessors if p in index)
+        for side in (lane.adjacent_left, lane.adjacent_right):
+            if side in index:
+                pairs.update(((i, index[side]), (index[side], i)))
+    return np.asarray(sorted(pairs), dtype=np.int64).reshape(-1, 2).T

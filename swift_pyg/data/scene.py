@@ -36,6 +36,8 @@ class Scene:
         y: ``[N, T, 2]`` future positions, or ``None`` at inference time.
         y_mask: ``[N, T]`` valid future steps (required with ``y``).
         lane_pos, lane_mask: ``[L, P, 2]`` / ``[L, P]`` optional lane centerlines.
+        lane_edges: ``[2, E]`` optional relations between those lanes (lane j -> lane i, e.g. successors and
+            neighbours), for the map encoder's lane graph.
         dataset, location, scene_id: where the scene comes from.
         t0: time of the scene's last history step in the source recording (s).
         dt: sampling interval (s).
@@ -51,6 +53,7 @@ class Scene:
     y_mask: np.ndarray | None = None
     lane_pos: np.ndarray | None = None
     lane_mask: np.ndarray | None = None
+    lane_edges: np.ndarray | None = None
     dataset: str = ""
     location: str = ""
     scene_id: str = ""
@@ -99,6 +102,12 @@ class Scene:
             self._fail("lane_mask", "and lane_pos must be given together")
         if self.lane_pos is not None:
             expected.update(lane_pos=(*self.lane_pos.shape[:2], 2), lane_mask=self.lane_pos.shape[:2])
+        if self.lane_edges is not None:
+            lanes = 0 if self.lane_pos is None else len(self.lane_pos)
+            if self.lane_edges.ndim != 2 or self.lane_edges.shape[0] != 2:
+                self._fail("lane_edges", f"must be [2, E], got shape {self.lane_edges.shape}")
+            if self.lane_edges.size and (self.lane_edges.min() < 0 or self.lane_edges.max() >= lanes):
+                self._fail("lane_edges", f"refers to lanes outside 0..{lanes - 1}")
         for name, shape in expected.items():
             value = getattr(self, name)
             if value is None or tuple(value.shape) != shape:
@@ -148,14 +157,27 @@ class Scene:
         return to_world(points, self.origin, self.theta)
 
 
+class SceneData(Data):
+    """A scene's ``Data``: as PyG's, with ``lane_edge_index`` counted in lanes (``lane_pos``) when batched."""
+
+    def __inc__(self, key, value, *args, **kwargs):
+        if key == "lane_edge_index":
+            return self.lane_pos.size(0)
+        return super().__inc__(key, value, *args, **kwargs)
+
+
+torch.serialization.add_safe_globals([SceneData])  # cached datasets load with torch.load(weights_only=True)
+
+
 def scene_to_data(scene: Scene) -> Data:
     """Convert a :class:`Scene` to a ``torch_geometric.data.Data`` with the fields of DESIGN.md.
 
     Per-agent fields are node-level (``x``, ``x_mask``, ``y``, ``y_mask``, ``pos``, ``target_mask``,
     ``agent_id``); ``lane_pos``/``lane_mask`` are stacked along their first dimension by ``Batch``;
-    ``origin`` ``[1, 2]``, ``theta`` ``[1]`` and ``t0`` ``[1]`` are per scene; strings stay attributes.
+    ``origin`` ``[1, 2]``, ``theta`` ``[1]`` and ``t0`` ``[1]`` are per scene; strings stay attributes;
+    ``lane_edges`` become ``lane_edge_index``, offset by the lanes of the scenes before it in a batch.
     """
-    data = Data(
+    data = SceneData(
         x=torch.from_numpy(scene.x).float(),
         x_mask=torch.from_numpy(scene.x_mask),
         pos=torch.from_numpy(scene.pos.copy()).float(),
@@ -175,4 +197,6 @@ def scene_to_data(scene: Scene) -> Data:
     if scene.lane_pos is not None:
         data.lane_pos = torch.from_numpy(scene.lane_pos).float()
         data.lane_mask = torch.from_numpy(scene.lane_mask)
+    if scene.lane_edges is not None:
+        data.lane_edge_index = torch.from_numpy(scene.lane_edges.astype(np.int64))
     return data

@@ -16,7 +16,8 @@ from torch_geometric.data import Data
 
 from .scene import Scene, SceneError, scene_to_data
 
-_ARRAYS = ("x", "x_mask", "agent_ids", "target_mask", "y", "y_mask", "lane_pos", "lane_mask", "origin")
+_ARRAYS = ("x", "x_mask", "agent_ids", "target_mask", "y", "y_mask", "lane_pos", "lane_mask", "lane_edges", "origin")
+_INT = ("agent_ids", "lane_edges")
 _BOOL = ("x_mask", "target_mask", "y_mask", "lane_mask")
 
 
@@ -45,7 +46,7 @@ def read_scene(path: str | Path) -> Scene:
     kwargs = {}
     for key, value in raw.items():
         if key in _ARRAYS:
-            kwargs[key] = np.asarray(value, dtype=bool if key in _BOOL else np.int64 if key == "agent_ids" else float)
+            kwargs[key] = np.asarray(value, dtype=bool if key in _BOOL else np.int64 if key in _INT else float)
         elif key == "feature_names":
             kwargs[key] = tuple(value)
         else:

@@ -24,7 +24,8 @@ class Tracks:
         location: where it was recorded (e.g. the portal's ``Location``); the name when not known.
         vx, vy: ``[R]`` velocities (m/s) where the source gives them (NaN where a row lacks one), or None:
             then scenes take velocities from position differences.
-        lanes: ``[L, P, 2]`` lane centerlines of the recording's map (world frame), or None.
+        lanes: ``[L, P, 2]`` lane centerlines of the recording's map (world frame), or None;
+            ``lane_edges`` ``[2, E]`` relations between them (lane j -> lane i), or None.
     """
 
     name: str
@@ -41,6 +42,7 @@ class Tracks:
     vx: np.ndarray | None = None
     vy: np.ndarray | None = None
     lanes: np.ndarray | None = None
+    lane_edges: np.ndarray | None = None
 
     def __post_init__(self):
         self.location = self.location or self.name
@@ -70,4 +72,4 @@ class Tracks:
         kept = {name: None if getattr(self, name) is None else getattr(self, name)[keep] for name in ("line", "vx", "vy")}
         return Tracks(self.name, self.vehicle_id[keep], offset[keep] // step, self.x[keep], self.y[keep],
                       self.lane[keep], hz, self.source, road_heading=self.road_heading, location=self.location,
-                      lanes=self.lanes, **kept)
+                      lanes=self.lanes, lane_edges=self.lane_edges, **kept)

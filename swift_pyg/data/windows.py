@@ -234,6 +234,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
         scene = Scene(x=x[a:b], x_mask=x_mask[a:b], agent_ids=vids[members[a:b]], target_mask=is_target,
                       y=y_pos[a:b], y_mask=y_mask[a:b], lane_pos=tracks.lanes, dataset=dataset,
                       lane_mask=None if tracks.lanes is None else np.ones(tracks.lanes.shape[:2], bool),
+                      lane_edges=tracks.lane_edges,
                       location=tracks.location,
                       scene_id=f"{tracks.name}/{vid}/{frame}", t0=frame / config.hz, dt=1.0 / config.hz)
         scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_target)[0]), tracks.road_heading))

@@ -213,7 +213,8 @@ class SWIFT(nn.Module):
         q_s = sequence
         if c.static_encoder and c.hybrid_decoder:
             if self.map_encoder is not None:
-                road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch)
+                road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch,
+                                        data.get("lane_edge_index"))
                 dense_road, road_mask = to_dense_batch(road, data.lane_pos_batch, batch_size=int(batch.max()) + 1)
                 keys, key_mask = dense_road[batch], road_mask[batch]
             else:

@@ -94,6 +94,21 @@ def test_the_us101_scenarios(tmp_path):
     data = sets["test"][0]
     assert data.lane_pos.dim() == 3 and data.lane_pos.size(-1) == 2 and data.x.size(-1) == 4
     assert data.x_mask[:, -1].all() and (data.x[data.target_mask, -1, 2] > 0).all()  # driving along +x
+    # lanelet relations: a lane graph in lane numbering, offset per scene when batched, read by the map encoder
+    from torch_geometric.data import Batch
+    from torch_geometric.loader import DataLoader
+
+    from swift_pyg.models import SWIFT, SWIFTConfig
+    from swift_pyg.smallworld import SmallWorldGraph
+    lanes = data.lane_pos.size(0)
+    assert data.lane_edge_index.size(1) > 0 and data.lane_edge_index.max() < lanes
+    pair = Batch.from_data_list([data, sets["test"][1]], follow_batch=["lane_pos"])
+    second = pair.lane_edge_index[:, data.lane_edge_index.size(1):]
+    assert second.min() >= lanes and pair.lane_edge_index.max() < pair.lane_pos.size(0)
+    batch = next(iter(DataLoader([SmallWorldGraph(self_loops=False)(d) for d in sets["test"][:4]], batch_size=4,
+                                 follow_batch=["lane_pos"])))
+    model = SWIFT(SWIFTConfig(hidden=16, heads=2, modes=2, use_map=True))
+    assert model.loss(batch, model(batch))["total"].isfinite()
 
 
 def test_prepare_and_plot_from_the_command_line(tmp_path, capsys):
