@@ -200,7 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the main job on the built-in simulator's traffic: train, evaluate, report")
     p.add_argument("--out", default="demo_output")
     p.add_argument("--minutes", type=float, default=3.0, help="simulated minutes per regime")
-    p.add_argument("--swift-minutes", type=float, default=4.0, help="training time of SWIFT (min)")
+    p.add_argument("--swift-minutes", type=float, default=3.0, help="training time of SWIFT (min)")
     p.add_argument("--lstm-minutes", type=float, default=1.0, help="training time of the LSTM baseline (min)")
     p.add_argument("--epochs", type=int, default=8, help="epochs the learning-rate schedule spans")
     p.add_argument("--graph-scenes", type=int, default=300, help="scenes in the graph report")
