@@ -16,14 +16,10 @@ from pathlib import Path
 
 from _common import REPO, parser, table, write
 from swift_pyg.train import evaluate, load_config, load_model, train
-from swift_pyg.train.config import validate
+from swift_pyg.train.config import max_time, validate
+from swift_pyg.train.fit import best_checkpoint
 from swift_pyg.train.data import make_dataset
 from swift_pyg.train.models import build_model
-
-
-def minutes_to_max_time(minutes: float) -> str:
-    seconds = int(minutes * 60)
-    return f"00:{seconds // 3600:02d}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
 def main():
@@ -43,15 +39,14 @@ def main():
     for name, budget, epochs in (("swift", args.swift_minutes, args.swift_epochs),
                                  ("lstm", args.lstm_minutes, args.lstm_epochs)):
         config = load_config(REPO / "configs" / "ngsim.yaml", [
-            *common, f"trainer.max_epochs={epochs}", f"trainer.max_time={minutes_to_max_time(budget)}"])
+            *common, f"trainer.max_epochs={epochs}", f"trainer.max_time={max_time(budget)}"])
         if name == "lstm":
             config = validate({**config, "model": {"name": "lstm", "config": {"hidden": 64}}})
         shutil.rmtree(runs / name, ignore_errors=True)
         start = time.perf_counter()
         train(config, runs / name)
         minutes[name] = (time.perf_counter() - start) / 60
-        best = runs / name / "checkpoints" / "best.ckpt"
-        model, _ = load_model(best if best.is_file() else runs / name / "checkpoints" / "last.ckpt")
+        model, _ = load_model(best_checkpoint(runs / name))
         test = make_dataset(config["data"], "test", config["seed"], log=False)
         results[name] = evaluate(model, test, progress=True)
     window = 1.0 / 5.0

@@ -80,9 +80,9 @@ def cmd_demo(args):
     evaluate both against constant velocity (overall and per regime), and write the metrics table, the
     graph report and a prediction plot into ``--out``."""
     from .train.commands import evaluation_table, plot_scene
-    from .train.config import load_config, validate
+    from .train.config import load_config, max_time, validate
     from .train.data import make_dataset
-    from .train.fit import load_model, train
+    from .train.fit import best_checkpoint, load_model, train
     from .train.models import build_model
 
     start = time.perf_counter()
@@ -92,9 +92,7 @@ def cmd_demo(args):
     window = _window_config(args)
     runs = {}
     for name, minutes, epochs in (("swift", args.swift_minutes, args.epochs), ("lstm", args.lstm_minutes, args.epochs)):
-        seconds = int(minutes * 60)
-        config = load_config(None, [*common, f"trainer.max_epochs={epochs}",
-                                    f"trainer.max_time=00:00:{seconds // 60:02d}:{seconds % 60:02d}"])
+        config = load_config(None, [*common, f"trainer.max_epochs={epochs}", f"trainer.max_time={max_time(minutes)}"])
         config["data"]["window"] = asdict(window)
         if name == "lstm":
             config["model"] = {"name": "lstm", "config": {}}
@@ -105,8 +103,7 @@ def cmd_demo(args):
         else:
             print(f"training {name} for at most {minutes:g} min")
             train(config, run)
-        best = run / "checkpoints" / "best.ckpt"
-        runs[name] = load_model(best if best.exists() else run / "checkpoints" / "last.ckpt")[0]
+        runs[name] = load_model(best_checkpoint(run))[0]
     test = make_dataset(config["data"], "test", config["seed"], log=False)
     runs["constant_velocity"] = build_model("constant_velocity", {}, window.fut_steps, 1.0 / window.hz)
     evaluation_table(runs, test, out, title=f"simulated traffic, test split ({len(test)} windows)")

@@ -81,17 +81,19 @@ class NuScenes(NGSIM):
                   np.hypot(*np.subtract(a["translation"][:2], target["translation"][:2])) <= c.neighbour_range]
         agents = [target, *agents]
         h, t = c.hist_steps, c.fut_steps
-        t0 = helper._timestamp_for_sample(sample)
+        def stamp(token):  # microseconds
+            return nusc.get("sample", token)["timestamp"]
+        t0 = stamp(sample)
         x_pos, x_mask = np.zeros((len(agents), h + 1, 2)), np.zeros((len(agents), h + 1), bool)
         y, y_mask = np.zeros((len(agents), t, 2)), np.zeros((len(agents), t), bool)
         for n, agent in enumerate(agents):
             x_pos[n, -1], x_mask[n, -1] = agent["translation"][:2], True
             for past in helper.get_past_for_agent(agent["instance_token"], sample, c.hist_sec, False, False):
-                k = h - int(round((t0 - helper._timestamp_for_sample(past["sample_token"])) / 1e6 * c.hz))
+                k = h - int(round((t0 - stamp(past["sample_token"])) / 1e6 * c.hz))
                 if 0 <= k < h:
                     x_pos[n, k], x_mask[n, k] = past["translation"][:2], True
             for future in helper.get_future_for_agent(agent["instance_token"], sample, c.fut_sec, False, False):
-                k = int(round((helper._timestamp_for_sample(future["sample_token"]) - t0) / 1e6 * c.hz)) - 1
+                k = int(round((stamp(future["sample_token"]) - t0) / 1e6 * c.hz)) - 1
                 if 0 <= k < t:
                     y[n, k], y_mask[n, k] = future["translation"][:2], True
         velocity, unknown = _velocities(x_pos, x_mask, 1.0 / c.hz)

@@ -21,7 +21,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from .scan_kernel import FusedScan, fused_scan_available
+from .. import kernels
+from .scan_kernel import FusedScan
 
 try:  # the fused CUDA kernel, when installed
     from mamba_ssm.ops.selective_scan_interface import selective_scan_fn as _cuda_scan
@@ -36,7 +37,7 @@ def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D:
         y = _cuda_scan(u.transpose(1, 2).contiguous(), delta.transpose(1, 2).contiguous(), A,
                        B.transpose(1, 2).contiguous(), C.transpose(1, 2).contiguous(), D.float())
         return y.transpose(1, 2)
-    if fused_scan_available(u):
+    if kernels.available(u):
         return FusedScan.apply(u, delta, A, B, C, D)
     return torch_selective_scan(u, delta, A, B, C, D)
 

@@ -25,7 +25,3 @@ class FusedScan(torch.autograd.Function):
         grads = kernels.load().selective_scan_backward(*ctx.saved_tensors, grad.contiguous())
         return tuple(g.to(t.dtype) for g, t in zip(grads, ctx.saved_tensors))
 
-
-def fused_scan_available(u: Tensor) -> bool:
-    """Whether :class:`FusedScan` serves this input."""
-    return kernels.available(u)

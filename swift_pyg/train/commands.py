@@ -15,9 +15,6 @@ from ..models import SWIFTOutput, modes
 from .evaluate import evaluate
 from .models import build_model
 
-MODEL_SECTION_KEYS = ("name", "config")
-
-
 def _fail(message: str):
     sys.exit(f"swift-pyg: error: {message}")
 

@@ -134,5 +134,11 @@ def load_config(path: str | Path | None = None, overrides=()) -> dict:
     return validate(config)
 
 
+def max_time(minutes: float) -> str:
+    """``trainer.max_time`` (``DD:HH:MM:SS``) of a budget in minutes."""
+    seconds = int(minutes * 60)
+    return f"{seconds // 86400:02d}:{seconds % 86400 // 3600:02d}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
+
+
 def window_config(config: dict) -> WindowConfig:
     return WindowConfig(**config["data"]["window"])

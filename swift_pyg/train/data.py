@@ -95,7 +95,3 @@ class TrajectoryDataModule(L.LightningDataModule):
 
     def test_dataloader(self):
         return self._eval_loader("test")
-
-    def first_scene(self):
-        """One training scene (its sizes tell how the model must be built)."""
-        return self.sets["train"][0] if "train" in self.sets else make_dataset(self.data, "train", self.seed)[0]

@@ -81,6 +81,12 @@ def train(config: dict, out: str | Path, resume: bool = False) -> dict:
     return summary
 
 
+def best_checkpoint(run: str | Path) -> Path:
+    """The checkpoint of a run to evaluate: ``best.ckpt`` (lowest ``val_loss``), else ``last.ckpt``."""
+    best = Path(run) / "checkpoints" / "best.ckpt"
+    return best if best.is_file() else Path(run) / "checkpoints" / "last.ckpt"
+
+
 def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:
     """The model of a training checkpoint and its hyper-parameters, without Lightning's trainer."""
     path = Path(checkpoint)

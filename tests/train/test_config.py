@@ -36,3 +36,8 @@ def test_bad_files(tmp_path):
     bad.write_text("trainer:\n  epochs: 3\n")
     with pytest.raises(ConfigError, match="'trainer.epochs' does not exist"):
         load_config(bad)
+
+
+def test_max_time_formats_a_budget_for_the_trainer():
+    from swift_pyg.train.config import max_time
+    assert max_time(0.1) == "00:00:00:06" and max_time(90) == "00:01:30:00" and max_time(1500) == "01:01:00:00"
