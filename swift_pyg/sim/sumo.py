@@ -108,11 +108,9 @@ def _columns(fcd: Path, c: SumoConfig) -> dict[str, np.ndarray]:
         raise RuntimeError(f"{fcd}: SUMO recorded no vehicle after the warm-up")
     names = {name: i + 1 for i, name in enumerate(dict.fromkeys(r["vehicle_id"] for r in rows))}
     time = np.array([float(r["timestep_time"]) for r in rows]) - start
-    lane = [r["vehicle_lane"] for r in rows]
-    lanes_of = {}
-    lane_id = np.array([c.lanes + 1 if name.startswith("ramp") else
-                        lanes_of.setdefault(name.rsplit("_", 1)[0], c.lanes) - int(name.rsplit("_", 1)[1])
-                        for name in lane])
+    # SUMO numbers lanes from the right (lane_0); NGSIM from the left. Lanes keep their number past a drop.
+    lane_id = np.array([c.lanes + 1 if r["vehicle_lane"].startswith("ramp") else
+                        c.lanes - int(r["vehicle_lane"].rsplit("_", 1)[1]) for r in rows])
     return {"Vehicle_ID": np.array([names[r["vehicle_id"]] for r in rows]),
             "Frame_ID": np.rint(time * RECORD_HZ).astype(np.int64) + 1,
             "Global_Time": time * 1000.0,

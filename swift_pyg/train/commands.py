@@ -40,14 +40,17 @@ def cmd_train(args):
 
 
 def _checkpoint(args) -> tuple[torch.nn.Module, dict, dict]:
-    """Model, hyper-parameters and run configuration of ``--checkpoint`` (``--config`` must agree with it)."""
-    from .config import ConfigError, load_config
+    """Model, hyper-parameters and run configuration of ``--checkpoint``: the one it was trained with, or
+    ``--config`` (which must agree with it on the model), with the overrides applied."""
+    from .config import ConfigError, apply_overrides, load_config
     from .fit import load_model
     try:
         model, hparams = load_model(args.checkpoint)
         config = hparams.get("run_config")
-        if getattr(args, "config", None):
-            given = load_config(args.config, getattr(args, "overrides", ()))
+        if config is not None and not args.config:
+            config = apply_overrides(config, args.overrides)
+        if args.config:
+            given = load_config(args.config, args.overrides)
             if config is not None and given["model"] != config["model"]:
                 diff = sorted(k for k in set(given["model"]["config"]) | set(config["model"]["config"])
                               if given["model"]["config"].get(k) != config["model"]["config"].get(k))

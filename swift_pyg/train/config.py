@@ -127,6 +127,11 @@ def load_config(path: str | Path | None = None, overrides=()) -> dict:
             raise ConfigError(f"config file {str(path)!r} must hold a mapping of sections")
         _check_keys(loaded, DEFAULTS)
         config = _merge(config, loaded)
+    return apply_overrides(config, overrides)
+
+
+def apply_overrides(config: dict, overrides=()) -> dict:
+    """``config`` with each ``key.sub=value`` override applied; validated."""
     for text in overrides:
         update = parse_override(text)
         _check_keys(update, DEFAULTS)

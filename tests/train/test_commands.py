@@ -19,7 +19,9 @@ def run(sim_root, tmp_path_factory):
 def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     assert (run / "config.yaml").is_file() and (run / "logs").is_dir()
     checkpoint = str(run / "checkpoints" / "last.ckpt")
-    main(["evaluate", "--checkpoint", checkpoint, "--out", str(tmp_path / "eval")])
+    main(["evaluate", "--checkpoint", checkpoint, "--out", str(tmp_path / "eval"), "trainer.max_epochs=7"])  # overrides apply to the checkpoint's own configuration
+    with pytest.raises(SystemExit, match="trainer.max_epoch"):
+        main(["evaluate", "--checkpoint", checkpoint, "trainer.max_epoch=7"])
     metrics = json.loads((tmp_path / "eval" / "metrics.json").read_text())["models"]
     assert set(metrics) == {"swift", "constant_velocity"} and len(metrics["swift"]["rmse"]) == 5
     assert "| swift | all |" in (tmp_path / "eval" / "metrics.md").read_text()
