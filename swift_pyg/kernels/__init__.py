@@ -44,7 +44,8 @@ def load():
         from torch.utils.cpp_extension import load as build
         native = ["-march=native"] if platform.machine() in ("x86_64", "AMD64", "aarch64") else []
         return build(f"swift_pyg_kernels_{_cpu_tag()}", [str(p) for p in SOURCES],
-                     extra_cflags=["-O3", "-ffast-math", *native], verbose=False)
+                     extra_cflags=["-O3", "-ffast-math", "-fopenmp", *native], extra_ldflags=["-fopenmp"],
+                     verbose=False)
     except Exception as error:  # noqa: BLE001 - no compiler, no ninja, a failed build: all mean "fall back"
         text = str(error).strip()
         warnings.warn(f"swift_pyg: the fused CPU kernels could not be built ({type(error).__name__}: "

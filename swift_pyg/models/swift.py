@@ -111,12 +111,6 @@ class SWIFTOutput(NamedTuple):
     candidates: Tensor | None
 
 
-def _per_agent(values: Tensor, batch: Tensor) -> tuple[Tensor, Tensor]:
-    """For each agent, the rows of its scene: ``[N, M, D]`` and their mask ``[N, M]``."""
-    dense, mask = to_dense_batch(values, batch)
-    return dense[batch], mask[batch]
-
-
 class SWIFT(nn.Module):
     r"""SWIFT: history encoder -> Flow Regime Encoder (alpha, beta, gamma) -> adaptive graph learner (E_le)
     -> interaction reasoning (F_i) -> static encoder -> dynamic encoder -> hybrid decoder -> K modes of
@@ -155,10 +149,11 @@ class SWIFT(nn.Module):
         static = c.static_encoder and c.hybrid_decoder
         self.map_encoder = MapEncoder(d) if c.use_map and static else None
         if static:
-            self.static_attention, self.static_mamba = AttentionBlock(d, c.heads), BiMamba(d, **mamba)
+            self.static_attention, self.static_mamba = AttentionBlock(d, c.heads, key_positional=False), \
+                BiMamba(d, **mamba)
         self.mode_queries = nn.Parameter(torch.randn(c.modes, d) * 0.1)
         if c.dynamic_encoder:
-            self.dynamic_cross = AttentionBlock(d, c.heads, positional=False)
+            self.dynamic_cross = AttentionBlock(d, c.heads, query_positional=False, key_positional=False)
             self.dynamic_self = AttentionBlock(d, c.heads)
         if c.hybrid_decoder:
             if c.decoder_fusion == "attention":
@@ -208,22 +203,21 @@ class SWIFT(nn.Module):
             edge_index = radius_edges(data.pos, batch, c.radius)
             edge_weight, edge_prob, candidates = None, None, None
         f_i = self.interaction(v, edge_index, edge_weight)                  # [N, D]
-        scene_f_i, scene_mask = _per_agent(f_i, batch)
+        scene_f_i, scene_mask = to_dense_batch(f_i, batch)                  # [B, M, D], keys per scene
         # Static encoder.
         q_s = sequence
         if c.static_encoder and c.hybrid_decoder:
             if self.map_encoder is not None:
                 road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch,
                                         data.get("lane_edge_index"))
-                dense_road, road_mask = to_dense_batch(road, data.lane_pos_batch, batch_size=int(batch.max()) + 1)
-                keys, key_mask = dense_road[batch], road_mask[batch]
+                keys, key_mask = to_dense_batch(road, data.lane_pos_batch, batch_size=scene_f_i.size(0))
             else:
                 keys, key_mask = scene_f_i, scene_mask
-            q_s = self.static_mamba(self.static_attention(q_s, keys, key_mask), x_mask)
+            q_s = self.static_mamba(self.static_attention(q_s, keys, key_mask, batch), x_mask)
         # Dynamic encoder: K mode queries per agent.
         q_d = self.mode_queries.unsqueeze(0) + f_i.unsqueeze(1)             # [N, K, D]
         if c.dynamic_encoder:
-            q_d = self.dynamic_self(self.dynamic_cross(q_d, scene_f_i, scene_mask))
+            q_d = self.dynamic_self(self.dynamic_cross(q_d, scene_f_i, scene_mask, batch))
         # Hybrid decoder.
         if c.hybrid_decoder:
             q_h = self.hybrid_self(self.fuse(q_d, q_s, x_mask))

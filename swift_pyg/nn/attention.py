@@ -5,6 +5,7 @@ import math
 
 import torch
 from torch import Tensor, nn
+from torch_geometric.utils import to_dense_batch
 
 
 def positional_encoding(length: int, d_model: int, device=None, dtype=torch.float) -> Tensor:
@@ -26,38 +27,60 @@ class AttentionBlock(nn.Module):
         \mathrm{out} = \mathrm{LN}(Y + \mathrm{FFN}(Y)).
 
     Self-attention when ``key`` is omitted. ``key_mask`` marks valid keys (False = padding); a query with
-    no valid key gets zeros from the attention.
+    no valid key gets zeros from the attention. PE is added only where the order means something
+    (``query_positional`` / ``key_positional``): over time steps, never over a set such as a scene's agents
+    or lanes, whose order is arbitrary (PE there would break permutation equivariance). In self-attention
+    the keys are the queries and follow ``query_positional``.
+
+    With ``batch`` the keys are **shared per scene**: ``key [B, Lk, D]`` holds scene ``b``'s keys, and query
+    row ``n`` attends to the keys of scene ``batch[n]``. The result is that of ``key[batch]``, but the keys
+    are projected once per scene and every scene's queries go through one attention call.
 
     Args:
         d_model: feature size; heads: attention heads; dropout: on attention weights and the FFN;
-        positional: add PE to queries and keys (sequences); False for sets (e.g. agents).
+        query_positional, key_positional: add PE to the queries (their second axis) / the keys.
 
     Shapes:
-        - input: ``query [B, Lq, D]``, ``key [B, Lk, D]`` (optional), ``key_mask [B, Lk]`` (optional)
-        - output: ``[B, Lq, D]``
+        - input: ``query [N, Lq, D]``, ``key [N, Lk, D]`` or, with ``batch [N]``, ``[B, Lk, D]``
+          (optional), ``key_mask`` of ``key``'s first two axes (optional)
+        - output: ``[N, Lq, D]``
     """
 
-    def __init__(self, d_model: int, heads: int = 4, dropout: float = 0.0, positional: bool = True):
+    def __init__(self, d_model: int, heads: int = 4, dropout: float = 0.0, query_positional: bool = True,
+                 key_positional: bool = True):
         super().__init__()
-        self.positional = positional
+        self.query_positional, self.key_positional = query_positional, key_positional
         self.attention = nn.MultiheadAttention(d_model, heads, dropout=dropout, batch_first=True)
         self.norm1, self.norm2 = nn.LayerNorm(d_model), nn.LayerNorm(d_model)
         self.ffn = nn.Sequential(nn.Linear(d_model, 4 * d_model), nn.GELU(), nn.Dropout(dropout),
                                  nn.Linear(4 * d_model, d_model))
 
-    def forward(self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None) -> Tensor:
-        key = query if key is None else key
-        q, k = query, key
-        if self.positional:
-            q = q + positional_encoding(q.size(1), q.size(2), q.device, q.dtype)
-            k = k + positional_encoding(k.size(1), k.size(2), k.device, k.dtype)
+    def reset_parameters(self):
+        self.attention._reset_parameters()
+        for module in (self.norm1, self.norm2, self.ffn[0], self.ffn[3]):
+            module.reset_parameters()
+
+    def forward(self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None,
+                batch: Tensor | None = None) -> Tensor:
+        q = query + positional_encoding(query.size(1), query.size(2), query.device, query.dtype) \
+            if self.query_positional else query
+        if key is None:
+            key, k = query, q
+        else:
+            k = key + positional_encoding(key.size(1), key.size(2), key.device, key.dtype) \
+                if self.key_positional else key
         padding = None if key_mask is None else ~key_mask
         if padding is not None:
             empty = padding.all(1)
-            padding = padding.clone()
-            padding[empty] = False  # avoid NaN rows; their output is zeroed below
-        attended, _ = self.attention(q, k, key, key_padding_mask=padding, need_weights=False)
+            padding = padding.masked_fill(empty[:, None], False)  # avoid NaN rows; zeroed below
+        if batch is None:
+            attended = self.attention(q, k, key, key_padding_mask=padding, need_weights=False)[0]
+        else:  # every scene's queries [B, M * Lq, D] against the scene's keys
+            rows, row_mask = to_dense_batch(q.flatten(1), batch, batch_size=key.size(0))
+            grouped = rows.view(key.size(0), -1, query.size(2))
+            attended = self.attention(grouped, k, key, key_padding_mask=padding, need_weights=False)[0]
+            attended = attended.reshape(rows.shape)[row_mask].view_as(query)
         if key_mask is not None:
-            attended = attended * (~empty)[:, None, None]
+            attended = attended * ~(empty if batch is None else empty[batch])[:, None, None]
         y = self.norm1(query + attended)
         return self.norm2(y + self.ffn(y))

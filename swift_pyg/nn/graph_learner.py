@@ -48,6 +48,11 @@ class AdaptiveGraphLearner(nn.Module):
     are scalars or per scene (from the Flow Regime Encoder). Positions should be in the units the target
     graph was built in (for E_op: divided by the scene's characteristic length).
 
+    Each encoder is a two-layer MLP over the concatenated pair features. Its first layer is linear, so it is
+    computed as the sum of its parts: the agent terms (and the scene term) once per agent, gathered per
+    pair, plus the small pair-geometry terms; the same function as a first layer over the concatenation,
+    without building ``[P, 2 * in_channels + ...]`` inputs for the ``P ~ N^2`` candidate pairs.
+
     Args:
         in_channels: size of the agent embeddings.
         hidden_channels: width of the encoders.
@@ -60,15 +65,32 @@ class AdaptiveGraphLearner(nn.Module):
 
     def __init__(self, in_channels: int, hidden_channels: int = 64, radius: float | None = None):
         super().__init__()
-        self.radius = radius
-        self.local = MLP([2 * in_channels + 4, hidden_channels, hidden_channels], norm=None)
-        self.global_ = MLP([3 * in_channels + 2, hidden_channels, hidden_channels], norm=None)
+        self.radius, self.hidden = radius, hidden_channels
+        # First layers, by input: the target agent i and the source j (local | global halves), the scene
+        # mean (global), the pair geometry (local: rel, d, d^3; global: pair_context).
+        self.target = nn.Linear(in_channels, 2 * hidden_channels)
+        self.source = nn.Linear(in_channels, 2 * hidden_channels, bias=False)
+        self.scene = nn.Linear(in_channels, hidden_channels, bias=False)
+        self.local_pair = nn.Linear(4, hidden_channels, bias=False)
+        self.global_pair = nn.Linear(2, hidden_channels, bias=False)
+        self.local_out = nn.Linear(hidden_channels, hidden_channels)
+        self.global_out = nn.Linear(hidden_channels, hidden_channels)
         self.head = MLP([hidden_channels, hidden_channels, 1], norm=None)
         self.reset_parameters()
 
     def reset_parameters(self):
-        for mlp in (self.local, self.global_, self.head):
-            mlp.reset_parameters()
+        # The parts of each first layer drawn as nn.Linear draws the concatenated layer: U(+-1/sqrt(fan_in)).
+        h, d = self.hidden, self.target.in_features
+        local, global_ = (2 * d + 4) ** -0.5, (3 * d + 2) ** -0.5
+        with torch.no_grad():
+            for part, bound in ((self.target.weight[:h], local), (self.target.bias[:h], local),
+                                (self.source.weight[:h], local), (self.local_pair.weight, local),
+                                (self.target.weight[h:], global_), (self.target.bias[h:], global_),
+                                (self.source.weight[h:], global_), (self.scene.weight, global_),
+                                (self.global_pair.weight, global_)):
+                part.uniform_(-bound, bound)
+        for module in (self.local_out, self.global_out, self.head):
+            module.reset_parameters()
 
     def candidates(self, pos: Tensor, batch: Tensor | None) -> Tensor:
         return complete_edges(pos, batch) if self.radius is None else radius_edges(pos, batch, self.radius)
@@ -80,9 +102,11 @@ class AdaptiveGraphLearner(nn.Module):
         j, i = cand
         rel = pos[j] - pos[i]
         d = rel.norm(dim=-1, keepdim=True)
-        local = self.local(torch.cat((h[i], h[j], rel, d, d ** 3), -1))
-        context = scatter(h, batch, 0, reduce="mean")[batch[i]]
-        global_ = self.global_(torch.cat((h[i], h[j], context, pair_context(pos, batch, cand)), -1))
+        target = self.target(h) + F.pad(self.scene(scatter(h, batch, 0, reduce="mean"))[batch], (self.hidden, 0))
+        first = target[i] + self.source(h)[j] + torch.cat(
+            (self.local_pair(torch.cat((rel, d, d ** 3), -1)), self.global_pair(pair_context(pos, batch, cand))), -1)
+        local, global_ = F.relu(first).split(self.hidden, -1)
+        local, global_ = self.local_out(local), self.global_out(global_)
         a, b = _per_edge(alpha, batch, i, h), _per_edge(beta, batch, i, h)
         prob = torch.sigmoid(self.head(a[:, None] * local + b[:, None] * global_).squeeze(-1))
         hard = (prob > _per_edge(gamma, batch, i, h)).to(prob.dtype)

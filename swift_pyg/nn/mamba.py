@@ -30,27 +30,55 @@ except Exception:  # noqa: BLE001 - any import failure means "not available"
     _cuda_scan = None
 
 
-def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor) -> Tensor:
-    """The recurrence of the module docstring. Shapes: ``u, delta [Bt, L, E]``, ``A [E, N]``,
-    ``B, C [Bt, L, N]``, ``D [E]``; returns ``y [Bt, L, E]``."""
+def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor, z: Tensor | None = None,
+                   delta_bias: Tensor | None = None, mask: Tensor | None = None,
+                   delta_softplus: bool = False) -> Tensor:
+    """The recurrence of the module docstring, with the options of ``mamba_ssm``'s ``selective_scan_fn``:
+    step sizes ``softplus(delta + delta_bias)`` (``delta_softplus``; else ``delta + delta_bias``), output
+    gated by ``SiLU(z)``, and a step ``mask`` (False: the state passes unchanged, the output is zero).
+
+    Shapes: ``u, delta, z [Bt, L, E]``, ``A [E, N]``, ``B, C [Bt, L, N]``, ``D, delta_bias [E]``,
+    ``mask [Bt, L]`` bool; returns ``y [Bt, L, E]``."""
     if _cuda_scan is not None and u.is_cuda:
-        y = _cuda_scan(u.transpose(1, 2).contiguous(), delta.transpose(1, 2).contiguous(), A,
-                       B.transpose(1, 2).contiguous(), C.transpose(1, 2).contiguous(), D.float())
-        return y.transpose(1, 2)
+        if mask is not None:  # mamba_ssm has no mask: step sizes and inputs masked here
+            u, delta = _step_inputs(u, delta, delta_bias, mask, delta_softplus)
+            delta_bias, delta_softplus = None, False
+        t = lambda v: None if v is None else v.transpose(1, 2).contiguous()  # noqa: E731 - [Bt, E, L] layout
+        y = _cuda_scan(t(u), t(delta), A, t(B), t(C), D.float(), t(z), delta_bias, delta_softplus).transpose(1, 2)
+        return y if mask is None else y * mask.unsqueeze(-1)
     if kernels.available(u):
-        return FusedScan.apply(u, delta, A, B, C, D)
-    return torch_selective_scan(u, delta, A, B, C, D)
+        return FusedScan.apply(u, delta, A, B, C, D, z, delta_bias, mask, delta_softplus)
+    return torch_selective_scan(u, delta, A, B, C, D, z, delta_bias, mask, delta_softplus)
 
 
-def torch_selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor) -> Tensor:
+def _step_inputs(u: Tensor, delta: Tensor, delta_bias: Tensor | None, mask: Tensor | None,
+                 delta_softplus: bool) -> tuple[Tensor, Tensor]:
+    """``(u, delta)`` as the recurrence reads them: bias, softplus, and zero at masked steps."""
+    if delta_bias is not None:
+        delta = delta + delta_bias
+    if delta_softplus:
+        delta = F.softplus(delta)
+    if mask is not None:
+        keep = mask.unsqueeze(-1).to(u.dtype)
+        u, delta = u * keep, delta * keep
+    return u, delta
+
+
+def torch_selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor,
+                         z: Tensor | None = None, delta_bias: Tensor | None = None, mask: Tensor | None = None,
+                         delta_softplus: bool = False) -> Tensor:
     """:func:`selective_scan` in PyTorch operations, one step at a time (any device, double backward)."""
+    u, delta = _step_inputs(u, delta, delta_bias, mask, delta_softplus)
     h = u.new_zeros(u.size(0), u.size(2), A.size(1))                # [Bt, E, N], one step at a time
     du = delta * u
     ys = []
     for t in range(u.size(1)):
         h = torch.exp(delta[:, t, :, None] * A) * h + du[:, t, :, None] * B[:, t, None, :]
         ys.append(torch.einsum("ben,bn->be", h, C[:, t]))
-    return torch.stack(ys, 1) + u * D
+    y = torch.stack(ys, 1) + u * D
+    if z is not None:
+        y = y * F.silu(z)
+    return y if mask is None else y * mask.unsqueeze(-1)
 
 
 class Mamba(nn.Module):
@@ -107,13 +135,9 @@ class Mamba(nn.Module):
         u, z = self.in_proj(x).chunk(2, -1)
         u = F.silu(self.causal_conv(u))
         dt, B, C = self.x_proj(u).split((self.dt_rank, self.d_state, self.d_state), -1)
-        delta = F.softplus(self.dt_proj(dt))
-        if mask is not None:
-            delta = delta * mask.unsqueeze(-1)
-            u = u * mask.unsqueeze(-1)
-        y = selective_scan(u, delta, -torch.exp(self.A_log.float()), B, C, self.D)
-        out = self.out_proj(y * F.silu(z))
-        return out if mask is None else out * mask.unsqueeze(-1)
+        y = selective_scan(u, F.linear(dt, self.dt_proj.weight), -torch.exp(self.A_log.float()), B, C, self.D,
+                           z=z, delta_bias=self.dt_proj.bias, mask=mask, delta_softplus=True)
+        return self.out_proj(y)  # zero at masked steps: y is, and out_proj has no bias
 
 
 class BiMamba(nn.Module):

@@ -12,16 +12,26 @@ from .. import kernels
 
 
 class FusedScan(torch.autograd.Function):
-    """Autograd wrapper of the kernel: the backward recomputes the states instead of storing them."""
+    """Autograd wrapper of the kernel (arguments of :func:`~swift_pyg.nn.mamba.selective_scan`); the
+    backward recomputes the states instead of storing them."""
 
     @staticmethod
-    def forward(ctx, u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor) -> Tensor:
-        inputs = [t.to(u.dtype).contiguous() for t in (u, delta, A, B, C, D)]
-        ctx.save_for_backward(*inputs)
-        return kernels.load().selective_scan_forward(*inputs)
+    def forward(ctx, u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor, z: Tensor | None,
+                delta_bias: Tensor | None, mask: Tensor | None, delta_softplus: bool) -> Tensor:
+        dtype = u.dtype
+        u, delta, A, B, C, D = (t.to(dtype).contiguous() for t in (u, delta, A, B, C, D))
+        z = None if z is None else z.to(dtype).contiguous()
+        ctx.has_bias = delta_bias is not None
+        bias = delta.new_zeros(u.size(-1)) if delta_bias is None else delta_bias.to(dtype).contiguous()
+        steps = torch.ones(u.shape[:2], dtype=torch.uint8) if mask is None else mask.to(torch.uint8).contiguous()
+        ctx.softplus = delta_softplus
+        ctx.save_for_backward(u, delta, A, B, C, D, z, bias, steps)
+        return kernels.load().selective_scan_forward(u, delta, A, B, C, D, z, bias, steps, delta_softplus)
 
     @staticmethod
     def backward(ctx, grad: Tensor):
-        grads = kernels.load().selective_scan_backward(*ctx.saved_tensors, grad.contiguous())
-        return tuple(g.to(t.dtype) for g, t in zip(grads, ctx.saved_tensors))
-
+        u, delta, A, B, C, D, z, bias, steps = ctx.saved_tensors
+        gu, gdelta, gA, gB, gC, gD, gz, gbias = kernels.load().selective_scan_backward(
+            u, delta, A, B, C, D, z, bias, steps, ctx.softplus, grad.contiguous())
+        return (gu, gdelta, gA, gB, gC, gD, gz if z is not None else None, gbias if ctx.has_bias else None,
+                None, None)

@@ -43,17 +43,46 @@ def test_selective_scan_equals_the_sequential_recurrence(scan):
 requires_kernel = pytest.mark.skipif(load_kernel() is None, reason="the fused CPU scan could not be built here")
 
 
+def scan_options(dtype=torch.float64, shape=(2, 7, 3, 4), seed=3):
+    """z, delta_bias and a mask with a gap and a masked first step, for the mamba_ssm-style options."""
+    bt, length, e, _ = shape
+    g = torch.Generator().manual_seed(seed)
+    mask = torch.ones(bt, length, dtype=torch.bool)
+    mask[0, 2:4] = False
+    mask[-1, 0] = False
+    return torch.randn(bt, length, e, generator=g, dtype=dtype), torch.randn(e, generator=g, dtype=dtype), mask
+
+
+def test_scan_options_are_the_plain_scan_of_prepared_inputs():
+    u, delta, A, B, C, D = scan_inputs()
+    z, bias, mask = scan_options()
+    y = torch_selective_scan(u, delta, A, B, C, D, z, bias, mask, delta_softplus=True)
+    keep = mask.unsqueeze(-1).double()
+    step = torch.nn.functional.softplus(delta + bias) * keep
+    expected = naive_scan(u * keep, step, A, B, C, D) * torch.nn.functional.silu(z) * keep
+    assert torch.allclose(y, expected, atol=1e-12)
+
+
 @requires_kernel
-def test_fused_scan_gradients():
+@pytest.mark.parametrize("options", [False, True], ids=["plain", "z, bias, mask, softplus"])
+def test_fused_scan_gradients(options):
+    def extra(dtype, shape):
+        if not options:
+            return [None, None, None, False]
+        z, bias, mask = scan_options(dtype, shape)
+        return [z.requires_grad_(), bias.requires_grad_(), mask, True]
+
     inputs = [t.requires_grad_() for t in scan_inputs()]
-    assert torch.autograd.gradcheck(FusedScan.apply, inputs)
+    assert torch.autograd.gradcheck(FusedScan.apply, inputs + extra(torch.float64, (2, 7, 3, 4)))
     # float32 at a model's sizes agrees with the PyTorch scan, values and gradients
     inputs = [t.requires_grad_() for t in scan_inputs(torch.float32, (5, 28, 64, 8), seed=1)]
+    args = inputs + extra(torch.float32, (5, 28, 64, 8))
+    differentiable = [t for t in args if isinstance(t, torch.Tensor) and t.requires_grad]
     grad = torch.randn(5, 28, 64, generator=torch.Generator().manual_seed(2))
-    fused = torch.autograd.grad(FusedScan.apply(*inputs), inputs, grad)
-    reference = torch.autograd.grad(torch_selective_scan(*inputs), inputs, grad)
-    assert torch.allclose(FusedScan.apply(*inputs), torch_selective_scan(*inputs), atol=1e-5)
-    for a, b in zip(fused, reference):
+    fused, reference = FusedScan.apply(*args), torch_selective_scan(*args)
+    assert torch.allclose(fused, reference, atol=1e-5)
+    for a, b in zip(torch.autograd.grad(fused, differentiable, grad),
+                    torch.autograd.grad(reference, differentiable, grad)):
         assert torch.allclose(a, b, rtol=1e-4, atol=1e-4)
 
 

@@ -3,9 +3,12 @@
 #include <vector>
 
 torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
-                                     torch::Tensor C, torch::Tensor D);
+                                     torch::Tensor C, torch::Tensor D, std::optional<torch::Tensor> z,
+                                     torch::Tensor delta_bias, torch::Tensor mask, bool delta_softplus);
 std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A,
-                                                   torch::Tensor B, torch::Tensor C, torch::Tensor D, torch::Tensor gy);
+                                                   torch::Tensor B, torch::Tensor C, torch::Tensor D,
+                                                   std::optional<torch::Tensor> z, torch::Tensor delta_bias,
+                                                   torch::Tensor mask, bool delta_softplus, torch::Tensor gy);
 void anneal_cpu(torch::Tensor cols, torch::Tensor connection, torch::Tensor order, torch::Tensor n_members,
                 torch::Tensor n_candidates, torch::Tensor conn, torch::Tensor iso, torch::Tensor cost, torch::Tensor a,
                 torch::Tensor bt, torch::Tensor self_index, torch::Tensor scene_base, torch::Tensor temperatures,

@@ -1,5 +1,8 @@
-// Fused selective scan on the CPU (swift_pyg.kernels, used by swift_pyg.nn.mamba): for each sequence one pass over time, the
-// state in a thread-local buffer laid out [N][E] so that the innermost loops run over the E channels.
+// Fused selective scan on the CPU (swift_pyg.kernels, used by swift_pyg.nn.mamba), with mamba_ssm's
+// selective_scan_fn options fused in: delta = softplus(delta + delta_bias) (softplus optional), the gate
+// y * SiLU(z) (optional), and a step mask (masked steps leave the state unchanged and output zero).
+// For each sequence one pass over time, the state in a thread-local buffer laid out [N][E] so that the
+// innermost loops run over the E channels.
 #include <torch/extension.h>
 #include <ATen/Parallel.h>
 #include <cmath>
@@ -7,19 +10,39 @@
 
 #define R __restrict__
 
-// u, delta, y [Bt, L, E]; At [N, E] (A transposed); B, C [Bt, L, N]; D [E].
+namespace {
+
+template <typename T> inline T softplus(T x) { return x > T(20) ? x : std::log1p(std::exp(x)); }
+template <typename T> inline T sigmoid(T x) { return T(1) / (T(1) + std::exp(-x)); }
+
+// The step sizes of one row: softplus(delta + bias) or delta + bias, written to out [E].
+template <typename T>
+inline void step_sizes(const T* R raw, const T* R bias, bool use_softplus, int64_t E, T* R out) {
+  if (use_softplus) {
+    for (int64_t e = 0; e < E; ++e) out[e] = softplus(raw[e] + bias[e]);
+  } else {
+    for (int64_t e = 0; e < E; ++e) out[e] = raw[e] + bias[e];
+  }
+}
+
+struct Shape { int64_t Bt, L, E, N; };
+
+// u, delta, z, y [Bt, L, E]; At [N, E] (A transposed); B, C [Bt, L, N]; D, bias [E]; mask [Bt, L].
 template <typename T>
 void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R B, const T* R C, const T* R D,
-                  T* R y, int64_t Bt, int64_t L, int64_t E, int64_t N) {
-  at::parallel_for(0, Bt, 1, [&](int64_t begin, int64_t end) {
-    std::vector<T> state(N * E), scaled(E);
-    T* R h = state.data(); T* R du = scaled.data();
+                  const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, T* R y, Shape s) {
+  const int64_t L = s.L, E = s.E, N = s.N;
+  at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
+    std::vector<T> state(N * E), buffer(2 * E);
+    T* R h = state.data(); T* R dt = buffer.data(); T* R du = buffer.data() + E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(state.begin(), state.end(), T(0));
       for (int64_t t = 0; t < L; ++t) {
         const int64_t row = b * L + t;
-        const T* R ut = u + row * E; const T* R dt = delta + row * E;
         T* R yt = y + row * E;
+        if (!mask[row]) { std::fill(yt, yt + E, T(0)); continue; }
+        const T* R ut = u + row * E;
+        step_sizes(delta + row * E, bias, use_softplus, E, dt);
         for (int64_t e = 0; e < E; ++e) { du[e] = dt[e] * ut[e]; yt[e] = D[e] * ut[e]; }
         for (int64_t n = 0; n < N; ++n) {
           const T bn = B[row * N + n], cn = C[row * N + n];
@@ -29,39 +52,58 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R B, c
             yt[e] += hn[e] * cn;
           }
         }
+        if (z) {
+          const T* R zt = z + row * E;
+          for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sigmoid(zt[e]);
+        }
       }
     }
   });
 }
 
-// Gradients of the scan; gAt [Bt, N, E] and gD [Bt, E] are per-sequence partial sums.
+// Gradients; gAt [Bt, N, E], gD and gbias [Bt, E] are per-sequence partial sums.
 template <typename T>
 void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, const T* R C, const T* R D,
-                   const T* R gy, T* R gu, T* R gdelta, T* R gAt, T* R gB, T* R gC, T* R gD,
-                   int64_t Bt, int64_t L, int64_t E, int64_t N) {
-  at::parallel_for(0, Bt, 1, [&](int64_t begin, int64_t end) {
-    // states[0] = 0 is the state before the first step, states[t + 1] the state after step t.
-    std::vector<T> states((L + 1) * N * E), grad(N * E), scaled(E), sums(2 * E);
-    T* R hs = states.data(); T* R g = grad.data(); T* R du = scaled.data();
-    T* R gdu = sums.data(); T* R gd = sums.data() + E;
+                   const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, const T* R gy,
+                   T* R gu, T* R gdelta, T* R gAt, T* R gB, T* R gC, T* R gD, T* R gz, T* R gbias, Shape s) {
+  const int64_t L = s.L, E = s.E, N = s.N;
+  at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
+    // states[t + 1] is the state after step t (states[0] = 0); dts[t] the step sizes of step t.
+    std::vector<T> states((L + 1) * N * E), dts(L * E), grad(N * E), buffer(5 * E);
+    T* R hs = states.data(); T* R g = grad.data();
+    T* R du = buffer.data(); T* R gdu = du + E; T* R gd = du + 2 * E; T* R gyt = du + 3 * E; T* R yt = du + 4 * E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(states.begin(), states.begin() + N * E, T(0));
       for (int64_t t = 0; t < L; ++t) {  // recompute the states
         const int64_t row = b * L + t;
-        const T* R ut = u + row * E; const T* R dt = delta + row * E;
+        T* R next = hs + (t + 1) * N * E; const T* R prev = hs + t * N * E;
+        if (!mask[row]) { std::copy(prev, prev + N * E, next); continue; }
+        const T* R ut = u + row * E; T* R dt = dts.data() + t * E;
+        step_sizes(delta + row * E, bias, use_softplus, E, dt);
         for (int64_t e = 0; e < E; ++e) du[e] = dt[e] * ut[e];
         for (int64_t n = 0; n < N; ++n) {
           const T bn = B[row * N + n];
-          const T* R hp = hs + (t * N + n) * E; T* R ht = hs + ((t + 1) * N + n) * E; const T* R An = At + n * E;
+          const T* R hp = prev + n * E; T* R ht = next + n * E; const T* R An = At + n * E;
           for (int64_t e = 0; e < E; ++e) ht[e] = std::exp(dt[e] * An[e]) * hp[e] + du[e] * bn;
         }
       }
       std::fill(grad.begin(), grad.end(), T(0));
-      T* R gAb = gAt + b * N * E; T* R gDb = gD + b * E;
+      T* R gAb = gAt + b * N * E; T* R gDb = gD + b * E; T* R gbb = gbias + b * E;
       for (int64_t t = L - 1; t >= 0; --t) {
         const int64_t row = b * L + t;
-        const T* R ut = u + row * E; const T* R dt = delta + row * E; const T* R gyt = gy + row * E;
-        for (int64_t e = 0; e < E; ++e) { du[e] = dt[e] * ut[e]; gdu[e] = 0; gd[e] = 0; }
+        if (!mask[row]) {  // the state passed through; nothing here depends on the inputs
+          std::fill(gu + row * E, gu + (row + 1) * E, T(0));
+          std::fill(gdelta + row * E, gdelta + (row + 1) * E, T(0));
+          if (z) std::fill(gz + row * E, gz + (row + 1) * E, T(0));
+          std::fill(gB + row * N, gB + (row + 1) * N, T(0));
+          std::fill(gC + row * N, gC + (row + 1) * N, T(0));
+          continue;
+        }
+        const T* R ut = u + row * E; const T* R dt = dts.data() + t * E; const T* R zt = z ? z + row * E : nullptr;
+        for (int64_t e = 0; e < E; ++e) {
+          du[e] = dt[e] * ut[e]; gdu[e] = 0; gd[e] = 0; yt[e] = D[e] * ut[e];
+          gyt[e] = zt ? gy[row * E + e] * zt[e] * sigmoid(zt[e]) : gy[row * E + e];  // through the gate
+        }
         for (int64_t n = 0; n < N; ++n) {
           const T bn = B[row * N + n], cn = C[row * N + n];
           const T* R hp = hs + (t * N + n) * E; const T* R ht = hs + ((t + 1) * N + n) * E;
@@ -70,6 +112,7 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
           for (int64_t e = 0; e < E; ++e) {
             gn[e] += gyt[e] * cn;                 // dL/dh_t
             gc += gyt[e] * ht[e];
+            yt[e] += ht[e] * cn;
             gdu[e] += gn[e] * bn;
             gb += gn[e] * du[e];
           }
@@ -82,42 +125,61 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
           }
           gB[row * N + n] = gb; gC[row * N + n] = gc;
         }
+        const T* R raw = delta + row * E;
         for (int64_t e = 0; e < E; ++e) {
-          gdelta[row * E + e] = gd[e] + gdu[e] * ut[e];
+          T gdt = gd[e] + gdu[e] * ut[e];
+          if (use_softplus) gdt *= sigmoid(raw[e] + bias[e]);
+          gdelta[row * E + e] = gdt;
+          gbb[e] += gdt;
           gu[row * E + e] = gdu[e] * dt[e] + gyt[e] * D[e];
           gDb[e] += gyt[e] * ut[e];
+          if (zt) {  // d/dz of y * z sigmoid(z)
+            const T sg = sigmoid(zt[e]);
+            gz[row * E + e] = gy[row * E + e] * yt[e] * sg * (T(1) + zt[e] * (T(1) - sg));
+          }
         }
       }
     }
   });
 }
 
-torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B, torch::Tensor C,
-                      torch::Tensor D) {
+}  // namespace
+
+torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
+                                     torch::Tensor C, torch::Tensor D, std::optional<torch::Tensor> z,
+                                     torch::Tensor delta_bias, torch::Tensor mask, bool delta_softplus) {
   auto y = torch::empty_like(u);
   auto At = A.t().contiguous();
-  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), N = A.size(1);
+  const Shape s{u.size(0), u.size(1), u.size(2), A.size(1)};
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_forward", [&] {
     scan_forward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
                            B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
-                           y.data_ptr<scalar_t>(), Bt, L, E, N);
+                           z ? z->data_ptr<scalar_t>() : nullptr, delta_bias.data_ptr<scalar_t>(),
+                           mask.data_ptr<uint8_t>(), delta_softplus, y.data_ptr<scalar_t>(), s);
   });
   return y;
 }
 
-std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
-                                    torch::Tensor C, torch::Tensor D, torch::Tensor gy) {
-  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), N = A.size(1);
+// {gu, gdelta, gA, gB, gC, gD, gz (undefined without z), gdelta_bias}
+std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A,
+                                                   torch::Tensor B, torch::Tensor C, torch::Tensor D,
+                                                   std::optional<torch::Tensor> z, torch::Tensor delta_bias,
+                                                   torch::Tensor mask, bool delta_softplus, torch::Tensor gy) {
+  const Shape s{u.size(0), u.size(1), u.size(2), A.size(1)};
   auto At = A.t().contiguous();
   auto gu = torch::empty_like(u), gdelta = torch::empty_like(u);
-  auto gAt = torch::zeros({Bt, N, E}, u.options()), gD = torch::zeros({Bt, E}, u.options());
+  auto gz = z ? torch::empty_like(u) : torch::Tensor();
+  auto gAt = torch::zeros({s.Bt, s.N, s.E}, u.options());
+  auto gD = torch::zeros({s.Bt, s.E}, u.options()), gbias = torch::zeros({s.Bt, s.E}, u.options());
   auto gB = torch::empty_like(B), gC = torch::empty_like(C);
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_backward", [&] {
     scan_backward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
                             B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
-                            gy.data_ptr<scalar_t>(), gu.data_ptr<scalar_t>(), gdelta.data_ptr<scalar_t>(),
-                            gAt.data_ptr<scalar_t>(), gB.data_ptr<scalar_t>(), gC.data_ptr<scalar_t>(),
-                            gD.data_ptr<scalar_t>(), Bt, L, E, N);
+                            z ? z->data_ptr<scalar_t>() : nullptr, delta_bias.data_ptr<scalar_t>(),
+                            mask.data_ptr<uint8_t>(), delta_softplus, gy.data_ptr<scalar_t>(),
+                            gu.data_ptr<scalar_t>(), gdelta.data_ptr<scalar_t>(), gAt.data_ptr<scalar_t>(),
+                            gB.data_ptr<scalar_t>(), gC.data_ptr<scalar_t>(), gD.data_ptr<scalar_t>(),
+                            z ? gz.data_ptr<scalar_t>() : nullptr, gbias.data_ptr<scalar_t>(), s);
   });
-  return {gu, gdelta, gAt.sum(0).t(), gB, gC, gD.sum(0)};
+  return {gu, gdelta, gAt.sum(0).t(), gB, gC, gD.sum(0), gz, gbias.sum(0)};
 }
