@@ -60,7 +60,7 @@ def main():
     args = parser(__doc__).parse_args()
     torch.manual_seed(0)
     model = SWIFT(SWIFTConfig())
-    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3, fused=True)  # as swift_pyg.train does
     n_params = sum(p.numel() for p in model.parameters())
     rows, result = [], {"n_params": n_params}
     for n in ((30,) if args.quick else (10, 30, 100)):

@@ -1,5 +1,5 @@
 """Fused CPU kernels (``csrc/``), compiled on first use: the selective scan of :mod:`swift_pyg.nn.mamba`
-and the annealing chains of :mod:`swift_pyg.smallworld.anneal`.
+(and its short causal convolution + SiLU) and the annealing chains of :mod:`swift_pyg.smallworld.anneal`.
 
 PyTorch runs both as many small passes over memory per step; a kernel keeps each sequence's (or agent's)
 state in cache and does one pass. They are built with :func:`torch.utils.cpp_extension.load` (g++ and
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import torch
 
-SOURCES = [Path(__file__).parent / "csrc" / name for name in ("bindings.cpp", "selective_scan.cpp", "anneal.cpp")]
+SOURCES = [Path(__file__).parent / "csrc" / name for name in ("bindings.cpp", "selective_scan.cpp", "causal_conv.cpp", "anneal.cpp")]
 
 
 def _cpu_tag() -> str:

@@ -76,10 +76,11 @@ class AttentionBlock(nn.Module):
         if batch is None:
             attended = self.attention(q, k, key, key_padding_mask=padding, need_weights=False)[0]
         else:  # every scene's queries [B, M * Lq, D] against the scene's keys
-            rows, row_mask = to_dense_batch(q.flatten(1), batch, batch_size=key.size(0))
-            grouped = rows.view(key.size(0), -1, query.size(2))
+            dense, row_mask = to_dense_batch(q.flatten(1), batch, batch_size=key.size(0))
+            grouped = dense.view(key.size(0), -1, query.size(2))
             attended = self.attention(grouped, k, key, key_padding_mask=padding, need_weights=False)[0]
-            attended = attended.reshape(rows.shape)[row_mask].view_as(query)
+            rows = row_mask.view(-1).nonzero().squeeze(1)  # index_select: a fast backward
+            attended = attended.reshape(-1, q[0].numel()).index_select(0, rows).view_as(query)
         if key_mask is not None:
             attended = attended * ~(empty if batch is None else empty[batch])[:, None, None]
         y = self.norm1(query + attended)

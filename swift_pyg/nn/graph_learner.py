@@ -102,8 +102,10 @@ class AdaptiveGraphLearner(nn.Module):
         j, i = cand
         rel = pos[j] - pos[i]
         d = rel.norm(dim=-1, keepdim=True)
-        target = self.target(h) + F.pad(self.scene(scatter(h, batch, 0, reduce="mean"))[batch], (self.hidden, 0))
-        first = target[i] + self.source(h)[j] + torch.cat(
+        # index_select, not [i]: its backward is an index_add, measured 11x faster than indexing's here
+        scene = self.scene(scatter(h, batch, 0, reduce="mean")).index_select(0, batch)
+        target = self.target(h) + F.pad(scene, (self.hidden, 0))
+        first = target.index_select(0, i) + self.source(h).index_select(0, j) + torch.cat(
             (self.local_pair(torch.cat((rel, d, d ** 3), -1)), self.global_pair(pair_context(pos, batch, cand))), -1)
         local, global_ = F.relu(first).split(self.hidden, -1)
         local, global_ = self.local_out(local), self.global_out(global_)

@@ -10,7 +10,7 @@ a causal depthwise convolution and SiLU on ``u``, input-dependent step sizes and
 gated by :math:`\mathrm{SiLU}(z_t)` and projected back to ``D``. Masked (padded) steps get
 :math:`\Delta_t = 0`: the state passes them unchanged and they add nothing, so their inputs cannot change
 any output. Three implementations, picked by :func:`selective_scan`: ``mamba_ssm``'s fused kernel on CUDA
-when that package is installed; on the CPU the fused kernel of :mod:`swift_pyg.nn.scan_kernel`; otherwise
+when that package is installed; on the CPU the fused kernels of :mod:`swift_pyg.nn.fused`; otherwise
 (and as the reference) PyTorch operations one step at a time (trajectories are short, 16-50 steps).
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .. import kernels
-from .scan_kernel import FusedScan
+from .fused import FusedCausalConvSiLU, FusedScan
 
 try:  # the fused CUDA kernel, when installed
     from mamba_ssm.ops.selective_scan_interface import selective_scan_fn as _cuda_scan
@@ -31,14 +31,22 @@ except Exception:  # noqa: BLE001 - any import failure means "not available"
 
 
 def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor, z: Tensor | None = None,
-                   delta_bias: Tensor | None = None, mask: Tensor | None = None,
-                   delta_softplus: bool = False) -> Tensor:
+                   delta_bias: Tensor | None = None, mask: Tensor | None = None, delta_softplus: bool = False,
+                   reverse: bool = False) -> Tensor:
     """The recurrence of the module docstring, with the options of ``mamba_ssm``'s ``selective_scan_fn``:
     step sizes ``softplus(delta + delta_bias)`` (``delta_softplus``; else ``delta + delta_bias``), output
-    gated by ``SiLU(z)``, and a step ``mask`` (False: the state passes unchanged, the output is zero).
+    gated by ``SiLU(z)``; a step ``mask`` (False: the state passes unchanged, the output is zero); and
+    ``reverse``: the recurrence runs from the last step to the first (the scan of the time-flipped inputs,
+    flipped back).
 
     Shapes: ``u, delta, z [Bt, L, E]``, ``A [E, N]``, ``B, C [Bt, L, N]``, ``D, delta_bias [E]``,
     ``mask [Bt, L]`` bool; returns ``y [Bt, L, E]``."""
+    if kernels.available(u):
+        return FusedScan.apply(u, delta, A, B, C, D, z, delta_bias, mask, delta_softplus, reverse)
+    if reverse:  # the other implementations run forward in time
+        flip = lambda v: None if v is None else v.flip(1)  # noqa: E731
+        return selective_scan(flip(u), flip(delta), A, flip(B), flip(C), D, flip(z), delta_bias, flip(mask),
+                              delta_softplus).flip(1)
     if _cuda_scan is not None and u.is_cuda:
         if mask is not None:  # mamba_ssm has no mask: step sizes and inputs masked here
             u, delta = _step_inputs(u, delta, delta_bias, mask, delta_softplus)
@@ -46,8 +54,6 @@ def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D:
         t = lambda v: None if v is None else v.transpose(1, 2).contiguous()  # noqa: E731 - [Bt, E, L] layout
         y = _cuda_scan(t(u), t(delta), A, t(B), t(C), D.float(), t(z), delta_bias, delta_softplus).transpose(1, 2)
         return y if mask is None else y * mask.unsqueeze(-1)
-    if kernels.available(u):
-        return FusedScan.apply(u, delta, A, B, C, D, z, delta_bias, mask, delta_softplus)
     return torch_selective_scan(u, delta, A, B, C, D, z, delta_bias, mask, delta_softplus)
 
 
@@ -89,14 +95,17 @@ class Mamba(nn.Module):
         d_state: state size N per channel.
         d_conv: width of the causal depthwise convolution.
         expand: inner width E = ``expand * d_model``.
+        reverse: run from the last step to the first (convolution and scan), as the block would over the
+            time-flipped sequence, without flipping anything.
 
     Shapes:
         - input: ``x [B, L, D]``, ``mask [B, L]`` bool (optional; False = padding)
         - output: ``[B, L, D]`` (zero at masked steps)
     """
 
-    def __init__(self, d_model: int, d_state: int = 16, d_conv: int = 4, expand: int = 2):
+    def __init__(self, d_model: int, d_state: int = 16, d_conv: int = 4, expand: int = 2, reverse: bool = False):
         super().__init__()
+        self.reverse = reverse
         inner = expand * d_model
         self.dt_rank = math.ceil(d_model / 16)
         self.in_proj = nn.Linear(d_model, 2 * inner, bias=False)
@@ -118,6 +127,13 @@ class Mamba(nn.Module):
             dt = torch.exp(torch.rand(self.dt_proj.bias.shape) * (math.log(0.1) - math.log(1e-3)) + math.log(1e-3))
             self.dt_proj.bias.copy_(dt + torch.log(-torch.expm1(-dt)))  # softplus^-1(dt)
 
+    def conv_silu(self, u: Tensor) -> Tensor:
+        """``SiLU(self.conv(u))`` over time, ``[B, L, E] -> [B, L, E]``: the fused CPU kernel where
+        available, else :meth:`causal_conv`."""
+        if kernels.available(u):
+            return FusedCausalConvSiLU.apply(u, self.conv.weight.squeeze(1), self.conv.bias, self.reverse)
+        return F.silu(self.causal_conv(u.flip(1)).flip(1) if self.reverse else self.causal_conv(u))
+
     def causal_conv(self, u: Tensor) -> Tensor:
         """``self.conv`` as a sum of shifted copies, ``[B, L, E] -> [B, L, E]``: the same result as
         ``Conv1d`` over time, and measured here 1.6x faster (forward + backward, 960 x 28 x 64) than its
@@ -133,10 +149,10 @@ class Mamba(nn.Module):
         if mask is not None:
             x = x * mask.unsqueeze(-1)
         u, z = self.in_proj(x).chunk(2, -1)
-        u = F.silu(self.causal_conv(u))
+        u = self.conv_silu(u)
         dt, B, C = self.x_proj(u).split((self.dt_rank, self.d_state, self.d_state), -1)
         y = selective_scan(u, F.linear(dt, self.dt_proj.weight), -torch.exp(self.A_log.float()), B, C, self.D,
-                           z=z, delta_bias=self.dt_proj.bias, mask=mask, delta_softplus=True)
+                           z=z, delta_bias=self.dt_proj.bias, mask=mask, delta_softplus=True, reverse=self.reverse)
         return self.out_proj(y)  # zero at masked steps: y is, and out_proj has no bias
 
 
@@ -158,7 +174,7 @@ class BiMamba(nn.Module):
     def __init__(self, d_model: int, d_state: int = 16, d_conv: int = 4, expand: int = 2):
         super().__init__()
         self.forward_block = Mamba(d_model, d_state, d_conv, expand)
-        self.backward_block = Mamba(d_model, d_state, d_conv, expand)
+        self.backward_block = Mamba(d_model, d_state, d_conv, expand, reverse=True)
         self.merge = nn.Linear(2 * d_model, d_model)
         self.norm = nn.LayerNorm(d_model)
 
@@ -171,7 +187,7 @@ class BiMamba(nn.Module):
         the forward scan then stops there, being causal."""
         first = x.size(1) if first is None else first
         ahead = self.forward_block(x[:, :first], None if mask is None else mask[:, :first])
-        back = self.backward_block(x.flip(1), None if mask is None else mask.flip(1)).flip(1)[:, :first]
+        back = self.backward_block(x, mask)[:, :first]
         x = x[:, :first]
         out = self.norm(x + self.merge(torch.cat((ahead, back), -1)))
         return out if mask is None else out * mask[:, :first].unsqueeze(-1)

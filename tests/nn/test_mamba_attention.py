@@ -6,7 +6,7 @@ import pytest
 
 from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan, torch_selective_scan
 from swift_pyg.kernels import load as load_kernel
-from swift_pyg.nn.scan_kernel import FusedScan
+from swift_pyg.nn.fused import FusedCausalConvSiLU, FusedScan
 
 
 def naive_scan(u, delta, A, B, C, D):
@@ -64,13 +64,14 @@ def test_scan_options_are_the_plain_scan_of_prepared_inputs():
 
 
 @requires_kernel
-@pytest.mark.parametrize("options", [False, True], ids=["plain", "z, bias, mask, softplus"])
-def test_fused_scan_gradients(options):
+@pytest.mark.parametrize("options, reverse", [(False, False), (True, False), (True, True)],
+                         ids=["plain", "z, bias, mask, softplus", "all, reverse"])
+def test_fused_scan_gradients(options, reverse):
     def extra(dtype, shape):
         if not options:
-            return [None, None, None, False]
+            return [None, None, None, False, reverse]
         z, bias, mask = scan_options(dtype, shape)
-        return [z.requires_grad_(), bias.requires_grad_(), mask, True]
+        return [z.requires_grad_(), bias.requires_grad_(), mask, True, reverse]
 
     inputs = [t.requires_grad_() for t in scan_inputs()]
     assert torch.autograd.gradcheck(FusedScan.apply, inputs + extra(torch.float64, (2, 7, 3, 4)))
@@ -79,11 +80,44 @@ def test_fused_scan_gradients(options):
     args = inputs + extra(torch.float32, (5, 28, 64, 8))
     differentiable = [t for t in args if isinstance(t, torch.Tensor) and t.requires_grad]
     grad = torch.randn(5, 28, 64, generator=torch.Generator().manual_seed(2))
-    fused, reference = FusedScan.apply(*args), torch_selective_scan(*args)
+    fused = FusedScan.apply(*args)
+    sequences = (0, 1, 3, 4, 6, 8)  # u, delta, B, C, z, mask: reverse is the scan of their time flip
+    flipped = [a.flip(1) if reverse and i in sequences and a is not None else a for i, a in enumerate(args[:-1])]
+    reference = torch_selective_scan(*flipped)
+    reference = reference.flip(1) if reverse else reference
     assert torch.allclose(fused, reference, atol=1e-5)
     for a, b in zip(torch.autograd.grad(fused, differentiable, grad),
                     torch.autograd.grad(reference, differentiable, grad)):
         assert torch.allclose(a, b, rtol=1e-4, atol=1e-4)
+
+
+@requires_kernel
+def test_fused_conv_silu_equals_the_shifted_sums():
+    torch.manual_seed(0)
+    block = Mamba(6, d_state=4).double()
+    u = torch.randn(3, 9, 12, dtype=torch.float64, requires_grad=True)
+    weight, bias = block.conv.weight.squeeze(1), block.conv.bias
+    reference = torch.nn.functional.silu(block.conv(u.transpose(1, 2))[..., :9].transpose(1, 2))
+    assert torch.allclose(torch.nn.functional.silu(block.causal_conv(u)), reference, atol=1e-12)
+    for reverse in (False, True):
+        assert torch.autograd.gradcheck(FusedCausalConvSiLU.apply, (u, weight, bias, reverse))
+        fused = FusedCausalConvSiLU.apply(u.flip(1) if reverse else u, weight, bias, reverse)
+        assert torch.allclose(fused.flip(1) if reverse else fused, reference, atol=1e-12)
+
+
+@pytest.mark.parametrize("kernel", [True, False], ids=["fused kernels", "PyTorch"])
+def test_a_reverse_mamba_is_the_block_over_the_flipped_sequence(kernel, monkeypatch):
+    if kernel and load_kernel() is None:
+        pytest.skip("the fused CPU kernels could not be built here")
+    monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor: kernel)
+    torch.manual_seed(0)
+    ahead, back = Mamba(8, d_state=4).double(), Mamba(8, d_state=4, reverse=True).double()
+    back.load_state_dict(ahead.state_dict())
+    x = torch.randn(3, 10, 8, dtype=torch.float64)
+    mask = torch.ones(3, 10, dtype=torch.bool)
+    mask[0, :3] = False
+    mask[1, 4:6] = False
+    assert torch.allclose(back(x, mask), ahead(x.flip(1), mask.flip(1)).flip(1), atol=1e-12)
 
 
 def test_mamba_is_causal_and_respects_masks():

@@ -4,11 +4,15 @@
 
 torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
                                      torch::Tensor C, torch::Tensor D, std::optional<torch::Tensor> z,
-                                     torch::Tensor delta_bias, torch::Tensor mask, bool delta_softplus);
+                                     torch::Tensor delta_bias, torch::Tensor mask, bool delta_softplus, bool reverse);
 std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A,
                                                    torch::Tensor B, torch::Tensor C, torch::Tensor D,
                                                    std::optional<torch::Tensor> z, torch::Tensor delta_bias,
-                                                   torch::Tensor mask, bool delta_softplus, torch::Tensor gy);
+                                                   torch::Tensor mask, bool delta_softplus, bool reverse,
+                                                   torch::Tensor gy);
+torch::Tensor causal_conv_silu_forward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias, bool reverse);
+std::vector<torch::Tensor> causal_conv_silu_backward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias,
+                                                     bool reverse, torch::Tensor grad);
 void anneal_cpu(torch::Tensor cols, torch::Tensor connection, torch::Tensor order, torch::Tensor n_members,
                 torch::Tensor n_candidates, torch::Tensor conn, torch::Tensor iso, torch::Tensor cost, torch::Tensor a,
                 torch::Tensor bt, torch::Tensor self_index, torch::Tensor scene_base, torch::Tensor temperatures,
@@ -18,5 +22,7 @@ void anneal_cpu(torch::Tensor cols, torch::Tensor connection, torch::Tensor orde
 PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
   m.def("selective_scan_forward", &selective_scan_forward, "selective scan, forward (CPU)");
   m.def("selective_scan_backward", &selective_scan_backward, "selective scan, backward (CPU)");
+  m.def("causal_conv_silu_forward", &causal_conv_silu_forward, "causal depthwise conv + SiLU, forward (CPU)");
+  m.def("causal_conv_silu_backward", &causal_conv_silu_backward, "causal depthwise conv + SiLU, backward (CPU)");
   m.def("anneal", &anneal_cpu, "Algorithm 1, one fused chain per agent (CPU)");
 }

@@ -1,6 +1,7 @@
 // Fused selective scan on the CPU (swift_pyg.kernels, used by swift_pyg.nn.mamba), with mamba_ssm's
 // selective_scan_fn options fused in: delta = softplus(delta + delta_bias) (softplus optional), the gate
-// y * SiLU(z) (optional), and a step mask (masked steps leave the state unchanged and output zero).
+// y * SiLU(z) (optional), a step mask (masked steps leave the state unchanged and output zero), and the
+// direction (reverse: the recurrence runs from the last step to the first, as a flipped sequence would).
 // For each sequence one pass over time, the state in a thread-local buffer laid out [N][E] so that the
 // innermost loops run over the E channels.
 #include <torch/extension.h>
@@ -30,15 +31,16 @@ struct Shape { int64_t Bt, L, E, N; };
 // u, delta, z, y [Bt, L, E]; At [N, E] (A transposed); B, C [Bt, L, N]; D, bias [E]; mask [Bt, L].
 template <typename T>
 void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R B, const T* R C, const T* R D,
-                  const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, T* R y, Shape s) {
+                  const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse, T* R y,
+                  Shape s) {
   const int64_t L = s.L, E = s.E, N = s.N;
   at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
     std::vector<T> state(N * E), buffer(2 * E);
     T* R h = state.data(); T* R dt = buffer.data(); T* R du = buffer.data() + E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(state.begin(), state.end(), T(0));
-      for (int64_t t = 0; t < L; ++t) {
-        const int64_t row = b * L + t;
+      for (int64_t k = 0; k < L; ++k) {
+        const int64_t row = b * L + (reverse ? L - 1 - k : k);
         T* R yt = y + row * E;
         if (!mask[row]) { std::fill(yt, yt + E, T(0)); continue; }
         const T* R ut = u + row * E;
@@ -61,36 +63,39 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R B, c
   });
 }
 
-// Gradients; gAt [Bt, N, E], gD and gbias [Bt, E] are per-sequence partial sums.
+// Gradients; gAt [Bt, N, E], gD and gbias [Bt, E] are per-sequence partial sums. The states and exp(delta A)
+// are recomputed once per sequence and kept in thread-local buffers.
 template <typename T>
 void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, const T* R C, const T* R D,
-                   const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, const T* R gy,
+                   const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse, const T* R gy,
                    T* R gu, T* R gdelta, T* R gAt, T* R gB, T* R gC, T* R gD, T* R gz, T* R gbias, Shape s) {
   const int64_t L = s.L, E = s.E, N = s.N;
   at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
-    // states[t + 1] is the state after step t (states[0] = 0); dts[t] the step sizes of step t.
-    std::vector<T> states((L + 1) * N * E), dts(L * E), grad(N * E), buffer(5 * E);
-    T* R hs = states.data(); T* R g = grad.data();
+    // By step k of the recurrence (time t = k, or L - 1 - k in reverse): states[k + 1] is the state after
+    // step k (states[0] = 0), dts[k] its step sizes, dAs[k] its exp(delta A).
+    std::vector<T> states((L + 1) * N * E), decays(L * N * E), dts(L * E), grad(N * E), buffer(5 * E);
+    T* R hs = states.data(); T* R dAs = decays.data(); T* R g = grad.data();
     T* R du = buffer.data(); T* R gdu = du + E; T* R gd = du + 2 * E; T* R gyt = du + 3 * E; T* R yt = du + 4 * E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(states.begin(), states.begin() + N * E, T(0));
-      for (int64_t t = 0; t < L; ++t) {  // recompute the states
-        const int64_t row = b * L + t;
-        T* R next = hs + (t + 1) * N * E; const T* R prev = hs + t * N * E;
+      for (int64_t k = 0; k < L; ++k) {  // recompute the states
+        const int64_t row = b * L + (reverse ? L - 1 - k : k);
+        T* R next = hs + (k + 1) * N * E; const T* R prev = hs + k * N * E;
         if (!mask[row]) { std::copy(prev, prev + N * E, next); continue; }
-        const T* R ut = u + row * E; T* R dt = dts.data() + t * E;
+        const T* R ut = u + row * E; T* R dt = dts.data() + k * E;
         step_sizes(delta + row * E, bias, use_softplus, E, dt);
         for (int64_t e = 0; e < E; ++e) du[e] = dt[e] * ut[e];
         for (int64_t n = 0; n < N; ++n) {
           const T bn = B[row * N + n];
           const T* R hp = prev + n * E; T* R ht = next + n * E; const T* R An = At + n * E;
-          for (int64_t e = 0; e < E; ++e) ht[e] = std::exp(dt[e] * An[e]) * hp[e] + du[e] * bn;
+          T* R dA = dAs + (k * N + n) * E;
+          for (int64_t e = 0; e < E; ++e) { dA[e] = std::exp(dt[e] * An[e]); ht[e] = dA[e] * hp[e] + du[e] * bn; }
         }
       }
       std::fill(grad.begin(), grad.end(), T(0));
       T* R gAb = gAt + b * N * E; T* R gDb = gD + b * E; T* R gbb = gbias + b * E;
-      for (int64_t t = L - 1; t >= 0; --t) {
-        const int64_t row = b * L + t;
+      for (int64_t k = L - 1; k >= 0; --k) {
+        const int64_t row = b * L + (reverse ? L - 1 - k : k);
         if (!mask[row]) {  // the state passed through; nothing here depends on the inputs
           std::fill(gu + row * E, gu + (row + 1) * E, T(0));
           std::fill(gdelta + row * E, gdelta + (row + 1) * E, T(0));
@@ -99,14 +104,14 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
           std::fill(gC + row * N, gC + (row + 1) * N, T(0));
           continue;
         }
-        const T* R ut = u + row * E; const T* R dt = dts.data() + t * E; const T* R zt = z ? z + row * E : nullptr;
+        const T* R ut = u + row * E; const T* R dt = dts.data() + k * E; const T* R zt = z ? z + row * E : nullptr;
         for (int64_t e = 0; e < E; ++e) {
           du[e] = dt[e] * ut[e]; gdu[e] = 0; gd[e] = 0; yt[e] = D[e] * ut[e];
           gyt[e] = zt ? gy[row * E + e] * zt[e] * sigmoid(zt[e]) : gy[row * E + e];  // through the gate
         }
         for (int64_t n = 0; n < N; ++n) {
           const T bn = B[row * N + n], cn = C[row * N + n];
-          const T* R hp = hs + (t * N + n) * E; const T* R ht = hs + ((t + 1) * N + n) * E;
+          const T* R hp = hs + (k * N + n) * E; const T* R ht = hs + ((k + 1) * N + n) * E;
           const T* R An = At + n * E; T* R gn = g + n * E; T* R gAn = gAb + n * E;
           T gb = 0, gc = 0;
           for (int64_t e = 0; e < E; ++e) {
@@ -116,12 +121,12 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
             gdu[e] += gn[e] * bn;
             gb += gn[e] * du[e];
           }
+          const T* R dA = dAs + (k * N + n) * E;
           for (int64_t e = 0; e < E; ++e) {
-            const T dA = std::exp(dt[e] * An[e]);
-            const T gdA = gn[e] * hp[e] * dA;     // through exp(delta A)
+            const T gdA = gn[e] * hp[e] * dA[e];  // through exp(delta A)
             gd[e] += gdA * An[e];
             gAn[e] += gdA * dt[e];
-            gn[e] *= dA;                          // on to h_{t-1}
+            gn[e] *= dA[e];                       // on to h_{t-1}
           }
           gB[row * N + n] = gb; gC[row * N + n] = gc;
         }
@@ -147,7 +152,7 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
 
 torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
                                      torch::Tensor C, torch::Tensor D, std::optional<torch::Tensor> z,
-                                     torch::Tensor delta_bias, torch::Tensor mask, bool delta_softplus) {
+                                     torch::Tensor delta_bias, torch::Tensor mask, bool delta_softplus, bool reverse) {
   auto y = torch::empty_like(u);
   auto At = A.t().contiguous();
   const Shape s{u.size(0), u.size(1), u.size(2), A.size(1)};
@@ -155,7 +160,7 @@ torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch
     scan_forward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
                            B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
                            z ? z->data_ptr<scalar_t>() : nullptr, delta_bias.data_ptr<scalar_t>(),
-                           mask.data_ptr<uint8_t>(), delta_softplus, y.data_ptr<scalar_t>(), s);
+                           mask.data_ptr<uint8_t>(), delta_softplus, reverse, y.data_ptr<scalar_t>(), s);
   });
   return y;
 }
@@ -164,7 +169,8 @@ torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch
 std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A,
                                                    torch::Tensor B, torch::Tensor C, torch::Tensor D,
                                                    std::optional<torch::Tensor> z, torch::Tensor delta_bias,
-                                                   torch::Tensor mask, bool delta_softplus, torch::Tensor gy) {
+                                                   torch::Tensor mask, bool delta_softplus, bool reverse,
+                                                   torch::Tensor gy) {
   const Shape s{u.size(0), u.size(1), u.size(2), A.size(1)};
   auto At = A.t().contiguous();
   auto gu = torch::empty_like(u), gdelta = torch::empty_like(u);
@@ -176,7 +182,7 @@ std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tenso
     scan_backward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
                             B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
                             z ? z->data_ptr<scalar_t>() : nullptr, delta_bias.data_ptr<scalar_t>(),
-                            mask.data_ptr<uint8_t>(), delta_softplus, gy.data_ptr<scalar_t>(),
+                            mask.data_ptr<uint8_t>(), delta_softplus, reverse, gy.data_ptr<scalar_t>(),
                             gu.data_ptr<scalar_t>(), gdelta.data_ptr<scalar_t>(), gAt.data_ptr<scalar_t>(),
                             gB.data_ptr<scalar_t>(), gC.data_ptr<scalar_t>(), gD.data_ptr<scalar_t>(),
                             z ? gz.data_ptr<scalar_t>() : nullptr, gbias.data_ptr<scalar_t>(), s);
