@@ -76,7 +76,7 @@ def main():
             loss.backward()
             optimizer.step()
 
-        repeats = 3 if n >= 100 else 5
+        repeats = 3 if n >= 100 else 11  # this shared 2-core machine's timings vary by +-25 % from run to run
         fwd, step = median_time(forward, repeats), median_time(train_step, repeats)
         rows.append({"scenes x agents": f"32 x {n}", "forward ms": f"{fwd * 1000:.0f}",
                      "train step s": f"{step:.3f}"})

@@ -189,5 +189,7 @@ class BiMamba(nn.Module):
         ahead = self.forward_block(x[:, :first], None if mask is None else mask[:, :first])
         back = self.backward_block(x, mask)[:, :first]
         x = x[:, :first]
-        out = self.norm(x + self.merge(torch.cat((ahead, back), -1)))
+        d = ahead.size(-1)  # W [ahead; back] as two products: no concatenated copy, forward or backward
+        merged = F.linear(ahead, self.merge.weight[:, :d]) + F.linear(back, self.merge.weight[:, d:], self.merge.bias)
+        out = self.norm(x + merged)
         return out if mask is None else out * mask[:, :first].unsqueeze(-1)
