@@ -20,11 +20,11 @@ def positional_encoding(length: int, d_model: int, device=None, dtype=torch.floa
 
 
 class AttentionBlock(nn.Module):
-    r"""Attention with positional encoding and a residual feed-forward block:
+    r"""Attention with positional encoding and, optionally, a residual feed-forward block:
 
     .. math::
         Y = \mathrm{LN}(Q + \mathrm{MHA}(Q + PE, K + PE, V)), \qquad
-        \mathrm{out} = \mathrm{LN}(Y + \mathrm{FFN}(Y)).
+        \mathrm{out} = \mathrm{LN}(Y + \mathrm{FFN}(Y)) \ \text{(or } Y \text{ without FFN)}.
 
     Self-attention when ``key`` is omitted. ``key_mask`` marks valid keys (False = padding); a query with
     no valid key gets zeros from the attention. PE is added only where the order means something
@@ -39,6 +39,7 @@ class AttentionBlock(nn.Module):
     Args:
         d_model: feature size; heads: attention heads; dropout: on attention weights and the FFN;
         query_positional, key_positional: add PE to the queries (their second axis) / the keys.
+        ffn: width of the feed-forward block as a multiple of ``d_model`` (Transformer: 4); 0 for none.
 
     Shapes:
         - input: ``query [N, Lq, D]``, ``key [N, Lk, D]`` or, with ``batch [N]``, ``[B, Lk, D]``
@@ -47,18 +48,20 @@ class AttentionBlock(nn.Module):
     """
 
     def __init__(self, d_model: int, heads: int = 4, dropout: float = 0.0, query_positional: bool = True,
-                 key_positional: bool = True):
+                 key_positional: bool = True, ffn: int = 4):
         super().__init__()
         self.query_positional, self.key_positional = query_positional, key_positional
         self.attention = nn.MultiheadAttention(d_model, heads, dropout=dropout, batch_first=True)
-        self.norm1, self.norm2 = nn.LayerNorm(d_model), nn.LayerNorm(d_model)
-        self.ffn = nn.Sequential(nn.Linear(d_model, 4 * d_model), nn.GELU(), nn.Dropout(dropout),
-                                 nn.Linear(4 * d_model, d_model))
+        self.norm1 = nn.LayerNorm(d_model)
+        self.ffn = nn.Sequential(nn.Linear(d_model, ffn * d_model), nn.GELU(), nn.Dropout(dropout),
+                                 nn.Linear(ffn * d_model, d_model)) if ffn else None
+        self.norm2 = nn.LayerNorm(d_model) if ffn else None
 
     def reset_parameters(self):
         self.attention._reset_parameters()
-        for module in (self.norm1, self.norm2, self.ffn[0], self.ffn[3]):
-            module.reset_parameters()
+        for module in (self.norm1, self.norm2, *(self.ffn[i] for i in (0, 3) if self.ffn is not None)):
+            if module is not None:
+                module.reset_parameters()
 
     def forward(self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None,
                 batch: Tensor | None = None) -> Tensor:
@@ -84,4 +87,4 @@ class AttentionBlock(nn.Module):
         if key_mask is not None:
             attended = attended * ~(empty if batch is None else empty[batch])[:, None, None]
         y = self.norm1(query + attended)
-        return self.norm2(y + self.ffn(y))
+        return y if self.ffn is None else self.norm2(y + self.ffn(y))
