@@ -17,7 +17,7 @@ ABLATIONS = {
     "fusion add": {"fusion": "add"}, "fusion attention": {"fusion": "attention"},
     "decoder fusion add": {"decoder_fusion": "add"}, "decoder fusion concat": {"decoder_fusion": "concat"},
     "online E_op, varphi 1": {"e_op": "online", "varphi": 1.0},
-    "without FRE": {"flow_regime_encoder": False}, "without SWIN (radius graph)": {"graph": "radius"},
+    "without FRE": {"flow_regime_encoder": False}, "phi_A with a 4x FFN": {"attention_ffn": 4}, "without SWIN (radius graph)": {"graph": "radius"},
 }
 
 
@@ -98,8 +98,8 @@ def test_permuting_agents_permutes_predictions(scenes):
     permuted.edge_index = inverse[data.edge_index]
     with torch.no_grad():
         a, b = model(Batch.from_data_list([data])), model(Batch.from_data_list([permuted]))
-    assert torch.allclose(b.trajectory, a.trajectory[perm], atol=2e-3)  # float32 sums in another order
-    assert torch.allclose(b.prob, a.prob[perm], atol=1e-4)
+    assert torch.allclose(b.trajectory, a.trajectory[perm], atol=1e-4)  # float32 sums in another order
+    assert torch.allclose(b.prob, a.prob[perm], atol=1e-6)
 
 
 def test_precomputed_e_op_is_required_or_online(scenes):

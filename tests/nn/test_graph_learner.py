@@ -22,6 +22,28 @@ def test_straight_through_edges_carry_gradients_to_the_mlp():
     assert none.edge_index.size(1) == 0
 
 
+def test_first_layers_are_linear_layers_over_the_concatenated_pair_features():
+    """The learner sums per-agent projections; that is the MLP over [h_i; h_j; rel; d; d^3] (local) and
+    [h_i; h_j; scene mean; pair context] (global) with the concatenated weights."""
+    torch.manual_seed(0)
+    learner = AdaptiveGraphLearner(5, 8)
+    h, pos, batch = torch.randn(7, 5), torch.randn(7, 2) * 3, torch.tensor([0, 0, 0, 1, 1, 1, 1])
+    out = learner(h, pos, batch, alpha=0.3, beta=0.7, gamma=0.5)
+    j, i = out.candidates
+    rel = pos[j] - pos[i]
+    d = rel.norm(dim=-1, keepdim=True)
+    mean = torch.stack([h[batch == b].mean(0) for b in (0, 1)])[batch[i]]
+    k = learner.hidden
+    w_local = torch.cat((learner.target.weight[:k], learner.source.weight[:k], learner.local_pair.weight), 1)
+    w_global = torch.cat((learner.target.weight[k:], learner.source.weight[k:], learner.scene.weight,
+                          learner.global_pair.weight), 1)
+    local = torch.relu(torch.cat((h[i], h[j], rel, d, d ** 3), -1) @ w_local.T + learner.target.bias[:k])
+    global_ = torch.relu(torch.cat((h[i], h[j], mean, pair_context(pos, batch, out.candidates)), -1) @ w_global.T
+                         + learner.target.bias[k:])
+    logit = learner.head(0.3 * learner.local_out(local) + 0.7 * learner.global_out(global_)).squeeze(-1)
+    assert torch.allclose(out.prob, torch.sigmoid(logit), atol=1e-6)
+
+
 def test_per_scene_parameters_and_radius_candidates():
     learner = AdaptiveGraphLearner(2, 8, radius=2.0)
     pos = torch.tensor([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0], [0.0, 0.0], [0.5, 0.0]])

@@ -154,6 +154,18 @@ def test_bimamba_sees_both_directions_and_respects_masks():
     assert torch.allclose(block(x, mask, first=3), block(x, mask)[:, :3], atol=1e-12)
 
 
+@pytest.mark.parametrize("ffn", [0, 4])
+def test_keys_shared_per_scene_equal_keys_per_query_row(ffn):
+    torch.manual_seed(0)
+    block = AttentionBlock(8, heads=2, key_positional=False, ffn=ffn).eval()
+    batch = torch.tensor([0, 0, 0, 1, 2, 2])                       # scene 1 has no valid key
+    query, keys = torch.randn(6, 5, 8), torch.randn(3, 4, 8)
+    key_mask = torch.tensor([[True, True, False, True], [False] * 4, [True, False, False, False]])
+    shared = block(query, keys, key_mask, batch)
+    assert torch.allclose(shared, block(query, keys[batch], key_mask[batch]), atol=1e-6)
+    assert torch.isfinite(shared).all() and (block.ffn is None) == (ffn == 0)
+
+
 def test_positional_encoding_and_attention_masks():
     pe = positional_encoding(5, 6)
     assert pe.shape == (5, 6) and torch.allclose(pe[0], torch.tensor([0.0, 1.0] * 3))
