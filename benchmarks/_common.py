@@ -15,6 +15,15 @@ def parser(description: str) -> argparse.ArgumentParser:
     return p
 
 
+def ngsim_parser(description: str, root: str | None = str(REPO / "data" / "ngsim")) -> argparse.ArgumentParser:
+    """:func:`parser` with ``--raw`` (NGSIM US-101 files, by default ``../shared/data``) and ``--root``."""
+    p = parser(description)
+    p.add_argument("--raw", default=str(REPO.parent / "shared" / "data" / "ngsim" / "us101"))
+    p.add_argument("--root", default=root, help="dataset cache folder (if not given: " +
+                   ("a temporary one)" if root is None else f"{root})"))
+    return p
+
+
 def table(rows: list[dict], columns: list[str]) -> str:
     cells = [[str(r[c]) for c in columns] for r in rows]
     widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]

@@ -16,7 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from _common import REPO, parser, table, write  # noqa: E402
+from _common import ngsim_parser, table, write  # noqa: E402
 from swift_pyg.data import NGSIM  # noqa: E402
 from swift_pyg.models import ConstantVelocity  # noqa: E402
 from swift_pyg.train import evaluate  # noqa: E402
@@ -25,9 +25,7 @@ QUICK_FILE = "trajectories-0820am-0835am.txt"
 
 
 def main():
-    p = parser(__doc__)
-    p.add_argument("--raw", default=str(REPO.parent / "shared" / "data" / "ngsim" / "us101"))
-    p.add_argument("--root", default=None, help="dataset cache folder (default: a temporary one)")
+    p = ngsim_parser(__doc__, root=None)
     args = p.parse_args()
     raw = Path(args.raw)
     if not raw.is_dir():

@@ -14,7 +14,7 @@ import shutil
 import time
 from pathlib import Path
 
-from _common import REPO, parser, table, write
+from _common import REPO, ngsim_parser, table, write
 from swift_pyg.train import evaluate, load_config, load_model, train
 from swift_pyg.train.config import max_time, validate
 from swift_pyg.train.fit import best_checkpoint
@@ -23,9 +23,7 @@ from swift_pyg.train.models import build_model
 
 
 def main():
-    p = parser(__doc__)
-    p.add_argument("--raw", default=str(REPO.parent / "shared" / "data" / "ngsim" / "us101"))
-    p.add_argument("--root", default=str(REPO / "data" / "ngsim"), help="dataset cache")
+    p = ngsim_parser(__doc__)
     p.add_argument("--swift-minutes", type=float, default=20.0)
     p.add_argument("--lstm-minutes", type=float, default=10.0)
     p.add_argument("--swift-epochs", type=int, default=20)

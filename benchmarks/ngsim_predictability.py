@@ -17,7 +17,7 @@ from torch import nn
 from torch_geometric.loader import DataLoader
 from torch_geometric.utils import to_dense_batch
 
-from _common import REPO, parser, table, write
+from _common import REPO, ngsim_parser, table, write
 from swift_pyg.models.prediction import FEATURE_SCALE, extrapolate
 from swift_pyg.train import load_config
 from swift_pyg.train.data import make_dataset
@@ -79,9 +79,7 @@ def fit(train: dict, val: dict, test: dict, features: str, epochs: int, seed: in
 
 
 def main():
-    p = parser(__doc__)
-    p.add_argument("--raw", default=str(REPO.parent / "shared" / "data" / "ngsim" / "us101"))
-    p.add_argument("--root", default=str(REPO / "data" / "ngsim"), help="dataset cache")
+    p = ngsim_parser(__doc__)
     p.add_argument("--epochs", type=int, default=60)
     p.add_argument("--neighbours", type=int, default=8)
     args = p.parse_args()
