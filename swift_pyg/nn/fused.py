@@ -1,8 +1,8 @@
 """Autograd functions over the fused CPU kernels of :mod:`swift_pyg.kernels`, used by :mod:`swift_pyg.nn.mamba`
 where :func:`swift_pyg.kernels.available`; each backward recomputes what it needs instead of storing it.
 
-Measured here (``benchmarks/model.py``'s shapes): a 960 x 28 x 64 scan with 8 states takes 9 ms forward and
-43 ms forward + backward, against 37 and 320 ms for :func:`~swift_pyg.nn.mamba.torch_selective_scan`.
+Measured here (``benchmarks/model.py``'s shapes, 2 threads): a 960 x 28 x 64 scan with 8 states takes 5 ms
+forward and 22 ms forward + backward, against 52 and 228 ms for :func:`~swift_pyg.nn.mamba.torch_selective_scan`.
 """
 from __future__ import annotations
 
