@@ -81,6 +81,11 @@ def main():
         rows.append({"scenes x agents": f"32 x {n}", "forward ms": f"{fwd * 1000:.0f}",
                      "train step s": f"{step:.3f}"})
         result[f"forward_ms_32x{n}"], result[f"train_step_s_32x{n}"] = fwd * 1000, step
+        if n == 30:  # one thread: steadier here than two, for comparing versions
+            threads = torch.get_num_threads()
+            torch.set_num_threads(1)
+            result["train_step_s_32x30_1thread"] = median_time(train_step, 5)
+            torch.set_num_threads(threads)
     single = Batch.from_data_list([synthetic_scene(30, 99)])
     model.eval()
 
@@ -91,6 +96,7 @@ def main():
     result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"SWIFT, {n_params:,} parameters, {torch.get_num_threads()} threads")
     print(table(rows, list(rows[0])))
+    print(f"train step 32 x 30 on one thread: {result['train_step_s_32x30_1thread']:.3f} s")
     print(f"inference, one scene of 30 agents: {result['inference_ms_1x30']:.1f} ms (median of 20); "
           f"peak RSS {result['peak_rss_mb']:.0f} MB")
     print(f"goals: train_step_s_32x30 {result['train_step_s_32x30']:.3f} <= 0.5, "
