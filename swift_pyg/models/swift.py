@@ -39,8 +39,9 @@ class SWIFTConfig:
         hidden: model width; heads: attention heads; interaction_layers: L.
         attention_ffn: the feed-forward block of every attention module phi_A, as a multiple of ``hidden``
             (0: none, attention with residual and layer norm only, as the paper writes phi_A; 4: a
-            Transformer layer). The default 0 was measured better: on simulated traffic, 4 minutes of
-            training gave RMSE 3.77 m at 5 s and minADE 0.47 m without it, 5.85 m and 1.29 m with 4.
+            Transformer layer). The default 0 was never worse in our measurements and is cheaper: on
+            simulated traffic, RMSE at 5 s of 3.77 against 5.85 m (4 min of training, 5 simulated minutes)
+            and 4.44 against 4.44 m (the demo's settings).
         decoder_fusion: how the hybrid decoder fuses the static and dynamic queries, the paper's fusion
             ablation: ``attention`` (Eq. hybrid1, :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`), ``concat``
             (:math:`Q_h = W [Q_d; q_s]`) or ``add`` (:math:`Q_h = Q_d + q_s`), with :math:`q_s` the static
