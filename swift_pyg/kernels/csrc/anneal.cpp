@@ -1,7 +1,7 @@
 // Algorithm 1 (simulated annealing of every agent's connected set) on the CPU, one chain per row, fused:
 // the same moves, incremental costs and Metropolis decisions as swift_pyg.smallworld.anneal's tensor loop,
 // driven by the same random draws, with each row's state kept in thread-local buffers.
-#include <torch/extension.h>
+#include <ATen/ATen.h>  // not torch/extension.h: ATen alone compiles in a fraction of the time
 #include <ATen/Parallel.h>
 #include <algorithm>
 #include <vector>
@@ -98,11 +98,11 @@ void anneal_rows(const T* cols, const T* connection, int64_t* order, T* n_member
 }  // namespace
 
 // In-place on order, n_members, n_candidates, conn, iso and cost (copies made by the caller).
-void anneal_cpu(torch::Tensor cols, torch::Tensor connection, torch::Tensor order, torch::Tensor n_members,
-                torch::Tensor n_candidates, torch::Tensor conn, torch::Tensor iso, torch::Tensor cost, torch::Tensor a,
-                torch::Tensor bt, torch::Tensor self_index, torch::Tensor scene_base, torch::Tensor temperatures,
-                torch::Tensor u_member, torch::Tensor u_candidate, torch::Tensor u_accept, torch::Tensor pick_remove,
-                torch::Tensor pick_add, double big) {
+void anneal_cpu(at::Tensor cols, at::Tensor connection, at::Tensor order, at::Tensor n_members,
+                at::Tensor n_candidates, at::Tensor conn, at::Tensor iso, at::Tensor cost, at::Tensor a,
+                at::Tensor bt, at::Tensor self_index, at::Tensor scene_base, at::Tensor temperatures,
+                at::Tensor u_member, at::Tensor u_candidate, at::Tensor u_accept, at::Tensor pick_remove,
+                at::Tensor pick_add, double big) {
   const int64_t rows = order.size(0), n = order.size(1), iterations = temperatures.size(0);
   AT_DISPATCH_FLOATING_TYPES(cols.scalar_type(), "anneal_cpu", [&] {
     anneal_rows<scalar_t>(cols.data_ptr<scalar_t>(), connection.data_ptr<scalar_t>(), order.data_ptr<int64_t>(),

@@ -1,7 +1,7 @@
 // Causal depthwise convolution over time followed by SiLU, fused (swift_pyg.nn.mamba's short convolution):
 // out[b, t, e] = silu(bias[e] + sum_k w[e, k] u[b, t - (W - 1) + k, e]), steps before the start being zero;
 // reverse: u[b, t + (W - 1) - k, e] (anti-causal: the causal convolution of the flipped sequence, flipped back).
-#include <torch/extension.h>
+#include <ATen/ATen.h>  // not torch/extension.h: ATen alone compiles in a fraction of the time
 #include <ATen/Parallel.h>
 #include <cmath>
 #include <vector>
@@ -37,9 +37,9 @@ template <typename T> inline T sigmoid(T x) { return T(1) / (T(1) + std::exp(-x)
 }  // namespace
 
 // u [Bt, L, E], weight [E, W], bias [E] -> silu(conv) [Bt, L, E]
-torch::Tensor causal_conv_silu_forward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias, bool reverse) {
+at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor bias, bool reverse) {
   const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1);
-  auto out = torch::empty_like(u);
+  auto out = at::empty_like(u);
   auto wt = weight.t().contiguous();
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "causal_conv_silu_forward", [&] {
     const scalar_t* up = u.data_ptr<scalar_t>(); const scalar_t* w = wt.data_ptr<scalar_t>();
@@ -56,12 +56,12 @@ torch::Tensor causal_conv_silu_forward(torch::Tensor u, torch::Tensor weight, to
 }
 
 // {grad u, grad weight [E, W], grad bias [E]}
-std::vector<torch::Tensor> causal_conv_silu_backward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias,
-                                                     bool reverse, torch::Tensor grad) {
+std::vector<at::Tensor> causal_conv_silu_backward(at::Tensor u, at::Tensor weight, at::Tensor bias,
+                                                     bool reverse, at::Tensor grad) {
   const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1);
-  auto gu = torch::empty_like(u);
+  auto gu = at::empty_like(u);
   auto wt = weight.t().contiguous();
-  auto gw = torch::zeros({Bt, W, E}, u.options()), gb = torch::zeros({Bt, E}, u.options());
+  auto gw = at::zeros({Bt, W, E}, u.options()), gb = at::zeros({Bt, E}, u.options());
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "causal_conv_silu_backward", [&] {
     const scalar_t* up = u.data_ptr<scalar_t>(); const scalar_t* w = wt.data_ptr<scalar_t>();
     const scalar_t* bp = bias.data_ptr<scalar_t>(); const scalar_t* gp = grad.data_ptr<scalar_t>();

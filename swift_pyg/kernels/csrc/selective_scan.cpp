@@ -4,7 +4,7 @@
 // direction (reverse: the recurrence runs from the last step to the first, as a flipped sequence would).
 // For each sequence one pass over time, the state in a thread-local buffer laid out [N][E] so that the
 // innermost loops run over the E channels.
-#include <torch/extension.h>
+#include <ATen/ATen.h>  // not torch/extension.h: ATen alone compiles in a fraction of the time
 #include <ATen/Parallel.h>
 #include <cmath>
 #include <vector>
@@ -150,10 +150,10 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
 
 }  // namespace
 
-torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
-                                     torch::Tensor C, torch::Tensor D, std::optional<torch::Tensor> z,
-                                     torch::Tensor delta_bias, torch::Tensor mask, bool delta_softplus, bool reverse) {
-  auto y = torch::empty_like(u);
+at::Tensor selective_scan_forward(at::Tensor u, at::Tensor delta, at::Tensor A, at::Tensor B,
+                                     at::Tensor C, at::Tensor D, std::optional<at::Tensor> z,
+                                     at::Tensor delta_bias, at::Tensor mask, bool delta_softplus, bool reverse) {
+  auto y = at::empty_like(u);
   auto At = A.t().contiguous();
   const Shape s{u.size(0), u.size(1), u.size(2), A.size(1)};
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_forward", [&] {
@@ -166,18 +166,18 @@ torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch
 }
 
 // {gu, gdelta, gA, gB, gC, gD, gz (undefined without z), gdelta_bias}
-std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A,
-                                                   torch::Tensor B, torch::Tensor C, torch::Tensor D,
-                                                   std::optional<torch::Tensor> z, torch::Tensor delta_bias,
-                                                   torch::Tensor mask, bool delta_softplus, bool reverse,
-                                                   torch::Tensor gy) {
+std::vector<at::Tensor> selective_scan_backward(at::Tensor u, at::Tensor delta, at::Tensor A,
+                                                   at::Tensor B, at::Tensor C, at::Tensor D,
+                                                   std::optional<at::Tensor> z, at::Tensor delta_bias,
+                                                   at::Tensor mask, bool delta_softplus, bool reverse,
+                                                   at::Tensor gy) {
   const Shape s{u.size(0), u.size(1), u.size(2), A.size(1)};
   auto At = A.t().contiguous();
-  auto gu = torch::empty_like(u), gdelta = torch::empty_like(u);
-  auto gz = z ? torch::empty_like(u) : torch::Tensor();
-  auto gAt = torch::zeros({s.Bt, s.N, s.E}, u.options());
-  auto gD = torch::zeros({s.Bt, s.E}, u.options()), gbias = torch::zeros({s.Bt, s.E}, u.options());
-  auto gB = torch::empty_like(B), gC = torch::empty_like(C);
+  auto gu = at::empty_like(u), gdelta = at::empty_like(u);
+  auto gz = z ? at::empty_like(u) : at::Tensor();
+  auto gAt = at::zeros({s.Bt, s.N, s.E}, u.options());
+  auto gD = at::zeros({s.Bt, s.E}, u.options()), gbias = at::zeros({s.Bt, s.E}, u.options());
+  auto gB = at::empty_like(B), gC = at::empty_like(C);
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_backward", [&] {
     scan_backward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
                             B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
