@@ -59,9 +59,8 @@ class AttentionBlock(nn.Module):
 
     def reset_parameters(self):
         self.attention._reset_parameters()
-        for module in (self.norm1, self.norm2, *(self.ffn[i] for i in (0, 3) if self.ffn is not None)):
-            if module is not None:
-                module.reset_parameters()
+        for module in [self.norm1] + ([] if self.ffn is None else [self.norm2, self.ffn[0], self.ffn[3]]):
+            module.reset_parameters()
 
     def forward(self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None,
                 batch: Tensor | None = None) -> Tensor:
