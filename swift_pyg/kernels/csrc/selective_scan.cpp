@@ -10,6 +10,9 @@
 #include <vector>
 
 #define R __restrict__
+// Vectorize without runtime alias checks: the loops run over E = 64 channels, about as many instructions
+// as the checks and peeled remainders of an unannotated loop.
+#define SIMD _Pragma("omp simd")
 
 namespace {
 
@@ -20,9 +23,9 @@ template <typename T> inline T sigmoid(T x) { return T(1) / (T(1) + std::exp(-x)
 template <typename T>
 inline void step_sizes(const T* R raw, const T* R bias, bool use_softplus, int64_t E, T* R out) {
   if (use_softplus) {
-    for (int64_t e = 0; e < E; ++e) out[e] = softplus(raw[e] + bias[e]);
+    SIMD for (int64_t e = 0; e < E; ++e) out[e] = softplus(raw[e] + bias[e]);
   } else {
-    for (int64_t e = 0; e < E; ++e) out[e] = raw[e] + bias[e];
+    SIMD for (int64_t e = 0; e < E; ++e) out[e] = raw[e] + bias[e];
   }
 }
 
@@ -45,18 +48,18 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R B, c
         if (!mask[row]) { std::fill(yt, yt + E, T(0)); continue; }
         const T* R ut = u + row * E;
         step_sizes(delta + row * E, bias, use_softplus, E, dt);
-        for (int64_t e = 0; e < E; ++e) { du[e] = dt[e] * ut[e]; yt[e] = D[e] * ut[e]; }
+        SIMD for (int64_t e = 0; e < E; ++e) { du[e] = dt[e] * ut[e]; yt[e] = D[e] * ut[e]; }
         for (int64_t n = 0; n < N; ++n) {
           const T bn = B[row * N + n], cn = C[row * N + n];
           T* R hn = h + n * E; const T* R An = At + n * E;
-          for (int64_t e = 0; e < E; ++e) {
+          SIMD for (int64_t e = 0; e < E; ++e) {
             hn[e] = std::exp(dt[e] * An[e]) * hn[e] + du[e] * bn;
             yt[e] += hn[e] * cn;
           }
         }
         if (z) {
           const T* R zt = z + row * E;
-          for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sigmoid(zt[e]);
+          SIMD for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sigmoid(zt[e]);
         }
       }
     }
@@ -73,9 +76,10 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
   at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
     // By step k of the recurrence (time t = k, or L - 1 - k in reverse): states[k + 1] is the state after
     // step k (states[0] = 0), dts[k] its step sizes, dAs[k] its exp(delta A).
-    std::vector<T> states((L + 1) * N * E), decays(L * N * E), dts(L * E), grad(N * E), buffer(5 * E);
+    std::vector<T> states((L + 1) * N * E), decays(L * N * E), dts(L * E), grad(N * E), buffer(6 * E);
     T* R hs = states.data(); T* R dAs = decays.data(); T* R g = grad.data();
     T* R du = buffer.data(); T* R gdu = du + E; T* R gd = du + 2 * E; T* R gyt = du + 3 * E; T* R yt = du + 4 * E;
+    T* R sg = du + 5 * E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(states.begin(), states.begin() + N * E, T(0));
       for (int64_t k = 0; k < L; ++k) {  // recompute the states
@@ -84,12 +88,12 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
         if (!mask[row]) { std::copy(prev, prev + N * E, next); continue; }
         const T* R ut = u + row * E; T* R dt = dts.data() + k * E;
         step_sizes(delta + row * E, bias, use_softplus, E, dt);
-        for (int64_t e = 0; e < E; ++e) du[e] = dt[e] * ut[e];
+        SIMD for (int64_t e = 0; e < E; ++e) du[e] = dt[e] * ut[e];
         for (int64_t n = 0; n < N; ++n) {
           const T bn = B[row * N + n];
           const T* R hp = prev + n * E; T* R ht = next + n * E; const T* R An = At + n * E;
           T* R dA = dAs + (k * N + n) * E;
-          for (int64_t e = 0; e < E; ++e) { dA[e] = std::exp(dt[e] * An[e]); ht[e] = dA[e] * hp[e] + du[e] * bn; }
+          SIMD for (int64_t e = 0; e < E; ++e) { dA[e] = std::exp(dt[e] * An[e]); ht[e] = dA[e] * hp[e] + du[e] * bn; }
         }
       }
       std::fill(grad.begin(), grad.end(), T(0));
@@ -104,17 +108,21 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
           std::fill(gC + row * N, gC + (row + 1) * N, T(0));
           continue;
         }
-        const T* R ut = u + row * E; const T* R dt = dts.data() + k * E; const T* R zt = z ? z + row * E : nullptr;
-        for (int64_t e = 0; e < E; ++e) {
-          du[e] = dt[e] * ut[e]; gdu[e] = 0; gd[e] = 0; yt[e] = D[e] * ut[e];
-          gyt[e] = zt ? gy[row * E + e] * zt[e] * sigmoid(zt[e]) : gy[row * E + e];  // through the gate
+        // Every per-step loop is branch-free so that it vectorizes (a conditional inside one kept exp scalar).
+        const T* R ut = u + row * E; const T* R dt = dts.data() + k * E; const T* R gyr = gy + row * E;
+        SIMD for (int64_t e = 0; e < E; ++e) { du[e] = dt[e] * ut[e]; gdu[e] = 0; gd[e] = 0; yt[e] = D[e] * ut[e]; }
+        if (z) {  // through the gate SiLU(z)
+          const T* R zt = z + row * E;
+          SIMD for (int64_t e = 0; e < E; ++e) { sg[e] = sigmoid(zt[e]); gyt[e] = gyr[e] * zt[e] * sg[e]; }
+        } else {
+          std::copy(gyr, gyr + E, gyt);
         }
         for (int64_t n = 0; n < N; ++n) {
           const T bn = B[row * N + n], cn = C[row * N + n];
           const T* R hp = hs + (k * N + n) * E; const T* R ht = hs + ((k + 1) * N + n) * E;
           const T* R An = At + n * E; T* R gn = g + n * E; T* R gAn = gAb + n * E;
           T gb = 0, gc = 0;
-          for (int64_t e = 0; e < E; ++e) {
+          _Pragma("omp simd reduction(+ : gb, gc)") for (int64_t e = 0; e < E; ++e) {
             gn[e] += gyt[e] * cn;                 // dL/dh_t
             gc += gyt[e] * ht[e];
             yt[e] += ht[e] * cn;
@@ -122,7 +130,7 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
             gb += gn[e] * du[e];
           }
           const T* R dA = dAs + (k * N + n) * E;
-          for (int64_t e = 0; e < E; ++e) {
+          SIMD for (int64_t e = 0; e < E; ++e) {
             const T gdA = gn[e] * hp[e] * dA[e];  // through exp(delta A)
             gd[e] += gdA * An[e];
             gAn[e] += gdA * dt[e];
@@ -130,18 +138,21 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
           }
           gB[row * N + n] = gb; gC[row * N + n] = gc;
         }
-        const T* R raw = delta + row * E;
-        for (int64_t e = 0; e < E; ++e) {
-          T gdt = gd[e] + gdu[e] * ut[e];
-          if (use_softplus) gdt *= sigmoid(raw[e] + bias[e]);
-          gdelta[row * E + e] = gdt;
-          gbb[e] += gdt;
-          gu[row * E + e] = gdu[e] * dt[e] + gyt[e] * D[e];
+        T* R gdt = gdelta + row * E;
+        SIMD for (int64_t e = 0; e < E; ++e) gdt[e] = gd[e] + gdu[e] * ut[e];
+        if (use_softplus) {
+          const T* R raw = delta + row * E;
+          SIMD for (int64_t e = 0; e < E; ++e) gdt[e] *= sigmoid(raw[e] + bias[e]);
+        }
+        T* R gut = gu + row * E;
+        SIMD for (int64_t e = 0; e < E; ++e) {
+          gbb[e] += gdt[e];
+          gut[e] = gdu[e] * dt[e] + gyt[e] * D[e];
           gDb[e] += gyt[e] * ut[e];
-          if (zt) {  // d/dz of y * z sigmoid(z)
-            const T sg = sigmoid(zt[e]);
-            gz[row * E + e] = gy[row * E + e] * yt[e] * sg * (T(1) + zt[e] * (T(1) - sg));
-          }
+        }
+        if (z) {  // d/dz of y * z sigmoid(z)
+          const T* R zt = z + row * E; T* R gzt = gz + row * E;
+          SIMD for (int64_t e = 0; e < E; ++e) gzt[e] = gyr[e] * yt[e] * sg[e] * (T(1) + zt[e] * (T(1) - sg[e]));
         }
       }
     }
