@@ -3,9 +3,24 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+
+# glibc returns the many ~MB temporaries of a training step to the OS and faults them back in (most of the
+# time then goes to the kernel); larger malloc thresholds keep them (jemalloc or tcmalloc via LD_PRELOAD do
+# the same job).
+MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(1 << 30), "MALLOC_TRIM_THRESHOLD_": str(1 << 30),
+              "MALLOC_TOP_PAD_": str(1 << 29)}
+
+
+def with_malloc_settings():
+    """Re-run the calling script with :data:`MALLOC_ENV` (glibc reads it at start-up only); call it before
+    anything allocates."""
+    if any(os.environ.get(k) != v for k, v in MALLOC_ENV.items()):
+        os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, **MALLOC_ENV})
 
 
 def parser(description: str) -> argparse.ArgumentParser:

@@ -4,33 +4,26 @@
 
 Scenes are synthetic highway scenes (4 lanes, 16 history and 25 future steps at 5 Hz) with E_op
 precomputed, as in training with the SmallWorldGraph pre-transform. The script runs itself with larger
-glibc malloc thresholds (see MALLOC_ENV): measured here, a 32 x 30 train step took 1.57 s without them and
+glibc malloc thresholds (_common.with_malloc_settings): measured here, a 32 x 30 train step took 1.57 s without them and
 1.43 s with them, and the forward pass 509 ms and 406 ms (before the fused CPU scan). Inference runs under
 torch.inference_mode, as swift-pyg predict does. Goals (issue 6):
 train_step_s_32x30 <= 0.5 s and inference_ms_1x30 <= 20 ms. Writes model.json.
 """
 from __future__ import annotations
 
-import os
 import resource
 import statistics
-import sys
 import time
 
-# glibc returns the many ~MB temporaries of a training step to the OS and faults them back in (most of
-# the time then goes to the kernel); larger malloc thresholds keep them. Set before anything allocates,
-# by re-running this script with them (jemalloc or tcmalloc via LD_PRELOAD do the same job).
-MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(1 << 30), "MALLOC_TRIM_THRESHOLD_": str(1 << 30),
-              "MALLOC_TOP_PAD_": str(1 << 29)}
-if any(os.environ.get(k) != v for k, v in MALLOC_ENV.items()):
-    os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, **MALLOC_ENV})
+from _common import parser, table, with_malloc_settings, write
 
-import torch
-from torch_geometric.data import Batch, Data
+with_malloc_settings()  # before anything allocates
 
-from _common import parser, table, write
-from swift_pyg.models import SWIFT, SWIFTConfig
-from swift_pyg.smallworld import small_world_edges
+import torch  # noqa: E402
+from torch_geometric.data import Batch, Data  # noqa: E402
+
+from swift_pyg.models import SWIFT, SWIFTConfig  # noqa: E402
+from swift_pyg.smallworld import small_world_edges  # noqa: E402
 
 
 def synthetic_scene(n: int, seed: int) -> Data:
