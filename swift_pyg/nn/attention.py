@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 from torch_geometric.utils import to_dense_batch
 
@@ -36,6 +37,11 @@ class AttentionBlock(nn.Module):
     row ``n`` attends to the keys of scene ``batch[n]``. The result is that of ``key[batch]``, but the keys
     are projected once per scene and every scene's queries go through one attention call.
 
+    The attention is ``nn.MultiheadAttention``'s (its parameters, initialisation and state-dict keys), computed
+    by :func:`torch.nn.functional.scaled_dot_product_attention` on views of the projections: the module's own
+    batch-first path transposes and copies its inputs and outputs (measured here, forward + backward of the
+    hybrid decoder's self-attention over 960 x 6 queries: 13.1 against 15.4 ms).
+
     Args:
         d_model: feature size; heads: attention heads; dropout: on attention weights and the FFN;
         query_positional, key_positional: add PE to the queries (their second axis) / the keys.
@@ -62,6 +68,25 @@ class AttentionBlock(nn.Module):
         for module in [self.norm1] + ([] if self.ffn is None else [self.norm2, self.ffn[0], self.ffn[3]]):
             module.reset_parameters()
 
+    def attend(self, query: Tensor, key: Tensor, value: Tensor, padding: Tensor | None) -> Tensor:
+        """``self.attention(query, key, value, key_padding_mask=padding)``: ``[B, Lq, D]`` against
+        ``[B, Lk, D]`` keys and values (``padding [B, Lk]``, True = ignore)."""
+        mha, (b, lq, d) = self.attention, query.shape
+        heads, weight, bias = mha.num_heads, mha.in_proj_weight, mha.in_proj_bias
+
+        def project(x: Tensor, part: slice, count: int) -> Tensor:  # [count, B, heads, L, d / heads]
+            out = F.linear(x, weight[part], bias[part])
+            return out.view(b, x.size(1), count, heads, d // heads).permute(2, 0, 3, 1, 4)
+
+        q = project(query, slice(0, d), 1)[0]
+        if key is value:  # one product for both
+            k, v = project(key, slice(d, 3 * d), 2)
+        else:
+            k, v = project(key, slice(d, 2 * d), 1)[0], project(value, slice(2 * d, 3 * d), 1)[0]
+        mask = None if padding is None else ~padding[:, None, None, :]
+        out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=mha.dropout if self.training else 0.0)
+        return mha.out_proj(out.transpose(1, 2).reshape(b, lq, d))
+
     def forward(self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None,
                 batch: Tensor | None = None) -> Tensor:
         q = query + positional_encoding(query.size(1), query.size(2), query.device, query.dtype) \
@@ -76,11 +101,11 @@ class AttentionBlock(nn.Module):
             empty = padding.all(1)
             padding = padding.masked_fill(empty[:, None], False)  # avoid NaN rows; zeroed below
         if batch is None:
-            attended = self.attention(q, k, key, key_padding_mask=padding, need_weights=False)[0]
+            attended = self.attend(q, k, key, padding)
         else:  # every scene's queries [B, M * Lq, D] against the scene's keys
             dense, row_mask = to_dense_batch(q.flatten(1), batch, batch_size=key.size(0))
             grouped = dense.view(key.size(0), -1, query.size(2))
-            attended = self.attention(grouped, k, key, key_padding_mask=padding, need_weights=False)[0]
+            attended = self.attend(grouped, k, key, padding)
             rows = row_mask.view(-1).nonzero().squeeze(1)  # index_select: a fast backward
             attended = attended.reshape(-1, q[0].numel()).index_select(0, rows).view_as(query)
         if key_mask is not None:

@@ -166,6 +166,22 @@ def test_keys_shared_per_scene_equal_keys_per_query_row(ffn):
     assert torch.isfinite(shared).all() and (block.ffn is None) == (ffn == 0)
 
 
+@pytest.mark.parametrize("same_key_value", [False, True])
+def test_attend_is_multihead_attention(same_key_value):
+    torch.manual_seed(0)
+    block = AttentionBlock(8, heads=2)
+    query, key = torch.randn(3, 5, 8, requires_grad=True), torch.randn(3, 4, 8, requires_grad=True)
+    value = key if same_key_value else torch.randn(3, 4, 8, requires_grad=True)
+    padding = torch.tensor([[False, True, False, True], [False] * 4, [True, True, True, False]])
+    ours = block.attend(query, key, value, padding)
+    reference = block.attention(query, key, value, key_padding_mask=padding, need_weights=False)[0]
+    assert torch.allclose(ours, reference, atol=1e-6)
+    grad = torch.randn_like(ours)
+    inputs = [query, key] + ([] if same_key_value else [value]) + list(block.attention.parameters())
+    for a, b in zip(torch.autograd.grad(ours, inputs, grad), torch.autograd.grad(reference, inputs, grad)):
+        assert torch.allclose(a, b, atol=1e-5)
+
+
 def test_positional_encoding_and_attention_masks():
     pe = positional_encoding(5, 6)
     assert pe.shape == (5, 6) and torch.allclose(pe[0], torch.tensor([0.0, 1.0] * 3))
