@@ -88,8 +88,8 @@ def main():
                 measured = timings(fn, case_inputs, repeats)
                 key = f"{case}_{impl}_960x{length}"
                 result[key] = {name: {"median_ms": m, "min_ms": low} for name, (m, low) in measured.items()}
-                rows.append({"kernel": case, "sequences x steps": f"960 x {length}", "implementation": impl,
-                             **{f"{name} ms (median / min)": f"{m:.1f} / {low:.1f}" for name, (m, low) in measured.items()}})
+                cells = {f"{name} ms (median / min)": f"{m:.1f} / {low:.1f}" for name, (m, low) in measured.items()}
+                rows.append({"kernel": case, "sequences x steps": f"960 x {length}", "implementation": impl, **cells})
     print(f"{CHANNELS} channels, {STATES} states, {torch.get_num_threads()} threads"
           f" (OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')})")
     print(table(rows, list(rows[0])))

@@ -6,7 +6,7 @@ from torch import Tensor, nn
 from torch_geometric.utils import scatter
 
 from ..losses import trajectory_loss
-from .prediction import Prediction, extrapolate, history_features
+from .prediction import Prediction, extrapolate, history_features, offsets_and_scales
 
 
 class ConstantVelocity(nn.Module):
@@ -87,8 +87,7 @@ class LSTMBaseline(nn.Module):
         context = torch.cat((code, pooled), -1).unsqueeze(1).expand(-1, self.horizon, -1)
         decoded, _ = self.decoder(context)
         out = self.out(decoded)                                        # [N, T, 4]
-        trajectory = extrapolate(data.pos, x[:, -1, 2:4], data.dt, self.horizon, batch) + out[..., :2].cumsum(1)
-        scale = torch.nn.functional.softplus(out[..., 2:]) + 1e-3
+        trajectory, scale = offsets_and_scales(out, extrapolate(data.pos, x[:, -1, 2:4], data.dt, self.horizon, batch))
         return Prediction(trajectory.unsqueeze(1), scale.unsqueeze(1), x.new_ones(x.size(0), 1))
 
     def loss(self, data, out: Prediction) -> dict[str, Tensor]:

@@ -43,3 +43,11 @@ def extrapolate(position: Tensor, velocity: Tensor, dt, horizon: int, batch: Ten
     dt = dt.reshape(-1, 1, 1) if dt.dim() else dt
     steps = torch.arange(1, horizon + 1, device=position.device, dtype=position.dtype).view(1, -1, 1)
     return position.unsqueeze(1) + steps * dt * velocity.unsqueeze(1)
+
+
+def offsets_and_scales(out: Tensor, prior: Tensor) -> tuple[Tensor, Tensor]:
+    """Positions and Laplace scales from a decoder's per-step output ``out [..., T, 4]`` (offsets, raw
+    scales): ``prior`` (the constant-velocity positions, broadcast to ``[..., T, 2]``) plus the accumulated
+    offsets, and ``softplus(raw) + 1e-3``."""
+    # contiguous first: softplus over the strided slice ran 10x slower here (3.2 against 0.3 ms at 32 x 30 x 6)
+    return prior + out[..., :2].cumsum(-2), torch.nn.functional.softplus(out[..., 2:].contiguous()) + 1e-3

@@ -24,7 +24,7 @@ from ..nn.interaction import FUSIONS
 from ..smallworld.baselines import radius_edges
 from ..smallworld.distance import scene_distances
 from ..smallworld.graph import small_world_edges
-from .prediction import extrapolate, history_features
+from .prediction import extrapolate, history_features, offsets_and_scales
 
 GRAPHS = ("learned", "radius")
 DECODER_FUSIONS = ("attention", "concat", "add")
@@ -240,8 +240,7 @@ class SWIFT(nn.Module):
             modes = q_d
         out = self.head(modes).view(-1, c.modes, c.horizon, 4)
         prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, c.horizon, batch)   # constant velocity
-        trajectory = prior.unsqueeze(1) + out[..., :2].cumsum(2)
-        scale = nn.functional.softplus(out[..., 2:]) + 1e-3
+        trajectory, scale = offsets_and_scales(out, prior.unsqueeze(1))
         prob = self.mode_logit(modes).squeeze(-1).softmax(-1)
         return SWIFTOutput(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)
 
