@@ -57,6 +57,8 @@ def load():
         return None
 
 
-def available(tensor: torch.Tensor) -> bool:
-    """Whether the kernels serve this tensor (float32/float64 on the CPU, kernels built)."""
-    return tensor.device.type == "cpu" and tensor.dtype in (torch.float32, torch.float64) and load() is not None
+def available(tensor: torch.Tensor, reduced_precision: bool = False) -> bool:
+    """Whether the kernels serve this tensor: float32/float64 on the CPU, kernels built; with
+    ``reduced_precision`` also bfloat16/float16 (the caller computes in float32, as under autocast)."""
+    dtypes = (torch.float32, torch.float64) + ((torch.bfloat16, torch.float16) if reduced_precision else ())
+    return tensor.device.type == "cpu" and tensor.dtype in dtypes and load() is not None

@@ -1,8 +1,11 @@
 """Autograd functions over the fused CPU kernels of :mod:`swift_pyg.kernels`, used by :mod:`swift_pyg.nn.mamba`
 where :func:`swift_pyg.kernels.available`; each backward recomputes what it needs instead of storing it.
+bfloat16/float16 inputs (mixed precision: autocast makes the projections' outputs bfloat16) are computed in
+float32 and the output returned in the input's dtype, as ``mamba_ssm`` does on CUDA.
 
-Measured here (``benchmarks/model.py``'s shapes, 2 threads): a 960 x 28 x 64 scan with 8 states takes 5 ms
-forward and 22 ms forward + backward, against 52 and 228 ms for :func:`~swift_pyg.nn.mamba.torch_selective_scan`.
+Measured here by ``benchmarks/kernels.py`` (2 threads, medians): a 960 x 28 x 64 scan with 8 states takes 8 ms
+forward and 29 ms forward + backward, against 60 and 240 ms for :func:`~swift_pyg.nn.mamba.torch_selective_scan`;
+the convolution + SiLU 0.9 and 4.2 ms against 6.6 and 27 ms.
 """
 from __future__ import annotations
 
@@ -12,13 +15,18 @@ from torch import Tensor
 from .. import kernels
 
 
+def compute_dtype(tensor: Tensor) -> torch.dtype:
+    """float32 for bfloat16/float16 inputs, else the input's dtype."""
+    return torch.float32 if tensor.dtype in (torch.bfloat16, torch.float16) else tensor.dtype
+
+
 class FusedScan(torch.autograd.Function):
     """The selective scan (arguments of :func:`~swift_pyg.nn.mamba.selective_scan`)."""
 
     @staticmethod
     def forward(ctx, u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor, z: Tensor | None,
                 delta_bias: Tensor | None, mask: Tensor | None, delta_softplus: bool, reverse: bool) -> Tensor:
-        dtype = u.dtype
+        out_dtype, dtype = u.dtype, compute_dtype(u)
         u, delta, A, B, C, D = (t.to(dtype).contiguous() for t in (u, delta, A, B, C, D))
         z = None if z is None else z.to(dtype).contiguous()
         ctx.has_bias = delta_bias is not None
@@ -26,13 +34,13 @@ class FusedScan(torch.autograd.Function):
         steps = torch.ones(u.shape[:2], dtype=torch.uint8) if mask is None else mask.to(torch.uint8).contiguous()
         ctx.options = delta_softplus, reverse
         ctx.save_for_backward(u, delta, A, B, C, D, z, bias, steps)
-        return kernels.load().selective_scan_forward(u, delta, A, B, C, D, z, bias, steps, *ctx.options)
+        return kernels.load().selective_scan_forward(u, delta, A, B, C, D, z, bias, steps, *ctx.options).to(out_dtype)
 
     @staticmethod
     def backward(ctx, grad: Tensor):
         u, delta, A, B, C, D, z, bias, steps = ctx.saved_tensors
         gu, gdelta, gA, gB, gC, gD, gz, gbias = kernels.load().selective_scan_backward(
-            u, delta, A, B, C, D, z, bias, steps, *ctx.options, grad.contiguous())
+            u, delta, A, B, C, D, z, bias, steps, *ctx.options, grad.to(u.dtype).contiguous())
         return (gu, gdelta, gA, gB, gC, gD, gz if z is not None else None, gbias if ctx.has_bias else None,
                 None, None, None)
 
@@ -43,11 +51,14 @@ class FusedCausalConvSiLU(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, u: Tensor, weight: Tensor, bias: Tensor, reverse: bool) -> Tensor:
-        u, weight, bias = (t.contiguous() for t in (u, weight.to(u.dtype), bias.to(u.dtype)))
+        out_dtype, dtype = u.dtype, compute_dtype(u)
+        u, weight, bias = (t.to(dtype).contiguous() for t in (u, weight, bias))
         ctx.reverse = reverse
         ctx.save_for_backward(u, weight, bias)
-        return kernels.load().causal_conv_silu_forward(u, weight, bias, reverse)
+        return kernels.load().causal_conv_silu_forward(u, weight, bias, reverse).to(out_dtype)
 
     @staticmethod
     def backward(ctx, grad: Tensor):
-        return (*kernels.load().causal_conv_silu_backward(*ctx.saved_tensors, ctx.reverse, grad.contiguous()), None)
+        u, weight, bias = ctx.saved_tensors
+        return (*kernels.load().causal_conv_silu_backward(u, weight, bias, ctx.reverse, grad.to(u.dtype).contiguous()),
+                None)

@@ -41,7 +41,7 @@ def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D:
 
     Shapes: ``u, delta, z [Bt, L, E]``, ``A [E, N]``, ``B, C [Bt, L, N]``, ``D, delta_bias [E]``,
     ``mask [Bt, L]`` bool; returns ``y [Bt, L, E]``."""
-    if kernels.available(u):
+    if kernels.available(u, reduced_precision=True):
         return FusedScan.apply(u, delta, A, B, C, D, z, delta_bias, mask, delta_softplus, reverse)
     if reverse:  # the other implementations run forward in time
         flip = lambda v: None if v is None else v.flip(1)  # noqa: E731
@@ -130,7 +130,7 @@ class Mamba(nn.Module):
     def conv_silu(self, u: Tensor) -> Tensor:
         """``SiLU(self.conv(u))`` over time, ``[B, L, E] -> [B, L, E]``: the fused CPU kernel where
         available, else :meth:`causal_conv`."""
-        if kernels.available(u):
+        if kernels.available(u, reduced_precision=True):
             return FusedCausalConvSiLU.apply(u, self.conv.weight.squeeze(1), self.conv.bias, self.reverse)
         return F.silu(self.causal_conv(u.flip(1)).flip(1) if self.reverse else self.causal_conv(u))
 

@@ -109,7 +109,7 @@ def test_fused_conv_silu_equals_the_shifted_sums():
 def test_a_reverse_mamba_is_the_block_over_the_flipped_sequence(kernel, monkeypatch):
     if kernel and load_kernel() is None:
         pytest.skip("the fused CPU kernels could not be built here")
-    monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor: kernel)
+    monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor, reduced_precision=False: kernel)
     torch.manual_seed(0)
     ahead, back = Mamba(8, d_state=4).double(), Mamba(8, d_state=4, reverse=True).double()
     back.load_state_dict(ahead.state_dict())
@@ -118,6 +118,25 @@ def test_a_reverse_mamba_is_the_block_over_the_flipped_sequence(kernel, monkeypa
     mask[0, :3] = False
     mask[1, 4:6] = False
     assert torch.allclose(back(x, mask), ahead(x.flip(1), mask.flip(1)).flip(1), atol=1e-12)
+
+
+@requires_kernel
+def test_mixed_precision_runs_the_fused_kernels_in_float32(monkeypatch):
+    calls = []
+    for function in (FusedScan, FusedCausalConvSiLU):
+        original = function.apply
+        monkeypatch.setattr(function, "apply", lambda *a, original=original: calls.append(1) or original(*a))
+    torch.manual_seed(0)
+    block = BiMamba(16, d_state=4)
+    x = torch.randn(6, 12, 16)
+    reference = block(x)
+    calls.clear()
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        mixed = block(x)
+    assert len(calls) == 4  # both directions' conv and scan, fused
+    assert torch.allclose(mixed.float(), reference, atol=0.1) and (mixed.float() - reference).abs().mean() < 0.02
+    mixed.float().sum().backward()
+    assert all(torch.isfinite(p.grad).all() for p in block.parameters())
 
 
 def test_mamba_is_causal_and_respects_masks():
