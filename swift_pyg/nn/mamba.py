@@ -146,14 +146,17 @@ class Mamba(nn.Module):
         return out
 
     def forward(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
+        return self.out_proj(self.gated_scan(x, mask))  # zero at masked steps: y is, and out_proj has no bias
+
+    def gated_scan(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
+        """The block before ``out_proj``: the gated scan output ``[B, L, E]`` (zero at masked steps)."""
         if mask is not None:
             x = x * mask.unsqueeze(-1)
         u, z = self.in_proj(x).chunk(2, -1)
         u = self.conv_silu(u)
         dt, B, C = self.x_proj(u).split((self.dt_rank, self.d_state, self.d_state), -1)
-        y = selective_scan(u, F.linear(dt, self.dt_proj.weight), -torch.exp(self.A_log.float()), B, C, self.D,
-                           z=z, delta_bias=self.dt_proj.bias, mask=mask, delta_softplus=True, reverse=self.reverse)
-        return self.out_proj(y)  # zero at masked steps: y is, and out_proj has no bias
+        return selective_scan(u, F.linear(dt, self.dt_proj.weight), -torch.exp(self.A_log.float()), B, C, self.D,
+                              z=z, delta_bias=self.dt_proj.bias, mask=mask, delta_softplus=True, reverse=self.reverse)
 
 
 class BiMamba(nn.Module):
@@ -186,10 +189,14 @@ class BiMamba(nn.Module):
         """``first``: compute only the first ``first`` output steps (the same values as the full output's);
         the forward scan then stops there, being causal."""
         first = x.size(1) if first is None else first
-        ahead = self.forward_block(x[:, :first], None if mask is None else mask[:, :first])
-        back = self.backward_block(x, mask)[:, :first]
+        ahead = self.forward_block.gated_scan(x[:, :first], None if mask is None else mask[:, :first])
+        back = self.backward_block.gated_scan(x, mask)[:, :first]
         x = x[:, :first]
-        d = ahead.size(-1)  # W [ahead; back] as two products: no concatenated copy, forward or backward
-        merged = F.linear(ahead, self.merge.weight[:, :d]) + F.linear(back, self.merge.weight[:, d:], self.merge.bias)
+        # W [out_f(ahead); out_b(back)] as two products with the composed maps W_f out_f and W_b out_b: the
+        # same function and gradients as the blocks' outputs merged, with one product over the sequence for
+        # each direction instead of two (and none for the steps after `first`), and no concatenated copy.
+        d = x.size(-1)
+        merged = F.linear(ahead, self.merge.weight[:, :d] @ self.forward_block.out_proj.weight) + F.linear(
+            back, self.merge.weight[:, d:] @ self.backward_block.out_proj.weight, self.merge.bias)
         out = self.norm(x + merged)
         return out if mask is None else out * mask[:, :first].unsqueeze(-1)

@@ -173,6 +173,21 @@ def test_bimamba_sees_both_directions_and_respects_masks():
     assert torch.allclose(block(x, mask, first=3), block(x, mask)[:, :3], atol=1e-12)
 
 
+def test_bimamba_is_the_merge_of_its_blocks_outputs():
+    torch.manual_seed(3)
+    block = BiMamba(8, d_state=4).double()
+    x = torch.randn(2, 9, 8, dtype=torch.float64, requires_grad=True)
+    mask = torch.rand(2, 9, generator=torch.Generator().manual_seed(4)) > 0.2
+    ahead, back = block.forward_block(x, mask), block.backward_block(x, mask)
+    reference = block.norm(x + block.merge(torch.cat((ahead, back), -1))) * mask.unsqueeze(-1)
+    out = block(x, mask)
+    assert torch.allclose(out, reference, atol=1e-12)
+    grad = torch.randn_like(out)
+    inputs = [x, *block.parameters()]
+    for a, b in zip(torch.autograd.grad(out, inputs, grad), torch.autograd.grad(reference, inputs, grad)):
+        assert torch.allclose(a, b, atol=1e-10)
+
+
 @pytest.mark.parametrize("ffn", [0, 4])
 def test_keys_shared_per_scene_equal_keys_per_query_row(ffn):
     torch.manual_seed(0)
