@@ -146,12 +146,12 @@ class Mamba(nn.Module):
         return out
 
     def forward(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
+        x = x if mask is None else x * mask.unsqueeze(-1)
         return self.out_proj(self.gated_scan(x, mask))  # zero at masked steps: y is, and out_proj has no bias
 
     def gated_scan(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
-        """The block before ``out_proj``: the gated scan output ``[B, L, E]`` (zero at masked steps)."""
-        if mask is not None:
-            x = x * mask.unsqueeze(-1)
+        """The block before ``out_proj``: the gated scan output ``[B, L, E]`` (zero at masked steps) of
+        ``x`` that is already zero at masked steps."""
         u, z = self.in_proj(x).chunk(2, -1)
         u = self.conv_silu(u)
         dt, B, C = self.x_proj(u).split((self.dt_rank, self.d_state, self.d_state), -1)
@@ -189,8 +189,9 @@ class BiMamba(nn.Module):
         """``first``: compute only the first ``first`` output steps (the same values as the full output's);
         the forward scan then stops there, being causal."""
         first = x.size(1) if first is None else first
-        ahead = self.forward_block.gated_scan(x[:, :first], None if mask is None else mask[:, :first])
-        back = self.backward_block.gated_scan(x, mask)[:, :first]
+        inputs = x if mask is None else x * mask.unsqueeze(-1)  # masked once for both directions
+        ahead = self.forward_block.gated_scan(inputs[:, :first], None if mask is None else mask[:, :first])
+        back = self.backward_block.gated_scan(inputs, mask)[:, :first]
         x = x[:, :first]
         # W [out_f(ahead); out_b(back)] as two products with the composed maps W_f out_f and W_b out_b: the
         # same function and gradients as the blocks' outputs merged, with one product over the sequence for
