@@ -74,15 +74,15 @@ class AttentionBlock(nn.Module):
         mha, (b, lq, d) = self.attention, query.shape
         heads, weight, bias = mha.num_heads, mha.in_proj_weight, mha.in_proj_bias
 
-        def project(x: Tensor, part: slice, count: int) -> Tensor:  # [count, B, heads, L, d / heads]
-            out = F.linear(x, weight[part], bias[part])
-            return out.view(b, x.size(1), count, heads, d // heads).permute(2, 0, 3, 1, 4)
+        def project(x: Tensor, part: slice, count: int) -> list[Tensor]:  # count x [B, heads, L, d / heads]
+            out = F.linear(x, weight[part], bias[part]).view(b, x.size(1), count, heads, d // heads)
+            return [t.transpose(1, 2) for t in out.unbind(2)]  # unbind: one copy in backward, no zero-filling
 
-        q = project(query, slice(0, d), 1)[0]
+        q, = project(query, slice(0, d), 1)
         if key is value:  # one product for both
             k, v = project(key, slice(d, 3 * d), 2)
         else:
-            k, v = project(key, slice(d, 2 * d), 1)[0], project(value, slice(2 * d, 3 * d), 1)[0]
+            (k,), (v,) = project(key, slice(d, 2 * d), 1), project(value, slice(2 * d, 3 * d), 1)
         mask = None if padding is None else ~padding[:, None, None, :]
         out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=mha.dropout if self.training else 0.0)
         return mha.out_proj(out.transpose(1, 2).reshape(b, lq, d))
