@@ -1,12 +1,14 @@
-"""SWIFT speed and size on this CPU: parameters, forward / train-step time, inference latency, peak memory.
+"""SWIFT speed and size on this CPU: parameters, forward, forward + backward and train-step time, the size of
+the learned graph, inference latency, peak memory.
 
     python benchmarks/model.py [--quick] [--out DIR]
 
 Scenes are synthetic highway scenes (4 lanes, 16 history and 25 future steps at 5 Hz) with E_op
 precomputed, as in training with the SmallWorldGraph pre-transform. The script runs itself with larger
-glibc malloc thresholds (_common.with_malloc_settings): measured here, a 32 x 30 train step took 1.57 s without them and
-1.43 s with them, and the forward pass 509 ms and 406 ms (before the fused CPU scan). Inference runs under
-torch.inference_mode, as swift-pyg predict does. Goals (issue 6):
+glibc malloc thresholds (_common.with_malloc_settings): measured here, a 32 x 30 train step took 1.57 s
+without them and 1.43 s with them, and the forward pass 509 ms and 406 ms (before the fused CPU scan).
+Inference runs under torch.inference_mode, as swift-pyg predict does. A one-thread matrix product
+(machine_probe_ms) is timed before and after, as a yardstick of how busy the host is. Goals (issue 6):
 train_step_s_32x30 <= 0.5 s and inference_ms_1x30 <= 20 ms. Writes model.json.
 """
 from __future__ import annotations
@@ -49,11 +51,31 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+def machine_probe_ms() -> float:
+    """Median ms of one 15360 x 64 x 64 float32 matrix product on one thread (the size of a Mamba
+    projection at 32 x 30): a yardstick for how busy the host is, read beside the timings (0.9-1.0 ms on
+    this machine when it is quiet)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    g = torch.Generator().manual_seed(0)  # leaves the global seed, hence the model's initialisation, alone
+    a, b = torch.randn(15360, 64, generator=g), torch.randn(64, 64, generator=g)
+    probe = median_time(lambda: a @ b, 101) * 1000
+    torch.set_num_threads(threads)
+    return probe
+
+
 def main():
     args = parser(__doc__).parse_args()
     torch.manual_seed(0)
+    probe_before = machine_probe_ms()
     model = SWIFT(SWIFTConfig())
-    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3, fused=True)  # as swift_pyg.train does
+    # Fused AdamW as swift_pyg.train uses, with lr 0: each step computes the whole update, but the parameters
+    # stay put, so that every timed step does the same work. With a learning rate the learned graph E_le
+    # swings with the parameters on these random scenes (measured: ~4 edges per agent at initialisation,
+    # none after one step, back to 2.4 per agent after a few more), and with it the cost of interaction
+    # reasoning (up to +15 % for a nearly complete graph). The initialisation of seed 0 learns 4.1 edges per
+    # agent at 32 x 30, a little denser than E_op (2.2 per agent).
+    optimizer = torch.optim.AdamW(model.parameters(), lr=0.0, fused=True)
     n_params = sum(p.numel() for p in model.parameters())
     rows, result = [], {"n_params": n_params}
     for n in ((30,) if args.quick else (10, 30, 100)):
@@ -63,17 +85,22 @@ def main():
             with torch.no_grad():
                 model(batch)
 
-        def train_step():
-            loss = model.loss(batch, model(batch))["total"]
+        def forward_backward():
             optimizer.zero_grad()
-            loss.backward()
+            model.loss(batch, model(batch))["total"].backward()
+
+        def train_step():
+            forward_backward()
             optimizer.step()
 
         repeats = 3 if n >= 100 else 11  # this shared 2-core machine's timings vary by +-25 % from run to run
-        fwd, step = median_time(forward, repeats), median_time(train_step, repeats)
-        rows.append({"scenes x agents": f"32 x {n}", "forward ms": f"{fwd * 1000:.0f}",
-                     "train step s": f"{step:.3f}"})
-        result[f"forward_ms_32x{n}"], result[f"train_step_s_32x{n}"] = fwd * 1000, step
+        fwd, both, step = (median_time(fn, repeats) for fn in (forward, forward_backward, train_step))
+        with torch.no_grad():
+            edges = model(batch).edge_index.size(1)
+        rows.append({"scenes x agents": f"32 x {n}", "E_le edges": edges, "forward ms": f"{fwd * 1000:.0f}",
+                     "forward + backward ms": f"{both * 1000:.0f}", "train step s": f"{step:.3f}"})
+        result.update({f"forward_ms_32x{n}": fwd * 1000, f"forward_backward_ms_32x{n}": both * 1000,
+                       f"train_step_s_32x{n}": step, f"learned_edges_32x{n}": edges})
         if n == 30:  # one thread: steadier here than two, for comparing versions
             threads = torch.get_num_threads()
             torch.set_num_threads(1)
@@ -87,11 +114,14 @@ def main():
             model(single)
     result["inference_ms_1x30"] = median_time(infer, 20) * 1000
     result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    result["probe_ms_before"], result["probe_ms_after"] = probe_before, machine_probe_ms()
     print(f"SWIFT, {n_params:,} parameters, {torch.get_num_threads()} threads")
     print(table(rows, list(rows[0])))
     print(f"train step 32 x 30 on one thread: {result['train_step_s_32x30_1thread']:.3f} s")
     print(f"inference, one scene of 30 agents: {result['inference_ms_1x30']:.1f} ms (median of 20); "
           f"peak RSS {result['peak_rss_mb']:.0f} MB")
+    print(f"machine probe (machine_probe_ms, 0.9-1.0 ms when the host is quiet): {probe_before:.2f} ms before, "
+          f"{result['probe_ms_after']:.2f} ms after")
     print(f"goals: train_step_s_32x30 {result['train_step_s_32x30']:.3f} <= 0.5, "
           f"inference_ms_1x30 {result['inference_ms_1x30']:.1f} <= 20")
     write(__file__, args.out, result)
