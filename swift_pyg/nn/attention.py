@@ -74,15 +74,11 @@ class AttentionBlock(nn.Module):
         mha, (b, lq, d) = self.attention, query.shape
         heads, weight, bias = mha.num_heads, mha.in_proj_weight, mha.in_proj_bias
 
-        def project(x: Tensor, part: slice, count: int) -> list[Tensor]:  # count x [B, heads, L, d / heads]
-            out = F.linear(x, weight[part], bias[part]).view(b, x.size(1), count, heads, d // heads)
-            return [t.transpose(1, 2) for t in out.unbind(2)]  # unbind: one copy in backward, no zero-filling
+        def project(x: Tensor, part: int) -> Tensor:  # [B, heads, L, d / heads], views of one product each
+            rows = slice(part * d, (part + 1) * d)
+            return F.linear(x, weight[rows], bias[rows]).view(b, x.size(1), heads, d // heads).transpose(1, 2)
 
-        q, = project(query, slice(0, d), 1)
-        if key is value:  # one product for both
-            k, v = project(key, slice(d, 3 * d), 2)
-        else:
-            (k,), (v,) = project(key, slice(d, 2 * d), 1), project(value, slice(2 * d, 3 * d), 1)
+        q, k, v = project(query, 0), project(key, 1), project(value, 2)
         mask = None if padding is None else ~padding[:, None, None, :]
         out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=mha.dropout if self.training else 0.0)
         return mha.out_proj(out.transpose(1, 2).reshape(b, lq, d))
