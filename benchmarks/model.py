@@ -41,14 +41,19 @@ def synthetic_scene(n: int, seed: int) -> Data:
     return data
 
 
-def median_time(fn, repeats: int) -> float:
+def median_time(fn, repeats: int, until: list | None = None):
+    """Median seconds of ``fn()`` over ``repeats`` calls after one warm-up call; with ``until`` (a list that
+    ``fn`` appends a ``time.perf_counter()`` reading to), also the median time from the start of each call
+    to that reading."""
     fn()
-    times = []
+    times, parts = [], []
     for _ in range(repeats):
         start = time.perf_counter()
         fn()
         times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        if until is not None:
+            parts.append(until[-1] - start)
+    return statistics.median(times) if until is None else (statistics.median(times), statistics.median(parts))
 
 
 def machine_probe_ms() -> float:
@@ -85,16 +90,17 @@ def main():
             with torch.no_grad():
                 model(batch)
 
-        def forward_backward():
-            optimizer.zero_grad()
-            model.loss(batch, model(batch))["total"].backward()
+        backward_done = []  # when each step's backward pass ended: forward + backward is timed within the step
 
         def train_step():
-            forward_backward()
+            optimizer.zero_grad()
+            model.loss(batch, model(batch))["total"].backward()
+            backward_done.append(time.perf_counter())
             optimizer.step()
 
         repeats = 3 if n >= 100 else 11  # this shared 2-core machine's timings vary by +-25 % from run to run
-        fwd, both, step = (median_time(fn, repeats) for fn in (forward, forward_backward, train_step))
+        fwd = median_time(forward, repeats)
+        step, both = median_time(train_step, repeats, until=backward_done)
         with torch.no_grad():
             edges = model(batch).edge_index.size(1)
         rows.append({"scenes x agents": f"32 x {n}", "E_le edges": edges, "forward ms": f"{fwd * 1000:.0f}",
