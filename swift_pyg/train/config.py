@@ -39,6 +39,9 @@ DEFAULTS: dict = {
         "devices": 1,
         "num_nodes": 1,
         "gradient_clip_val": 1.0,
+        # Lightning's precision: "bf16-mixed" trains under autocast (the fused CPU kernels then run in float32;
+        # on this project's 2-core CPU a SWIFT step took 523 against 434 ms in "32-true").
+        "precision": "32-true",
         "patience": 5,             # early stopping on val_loss
         "limit_train_batches": None,
         "limit_val_batches": None,

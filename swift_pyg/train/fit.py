@@ -43,7 +43,8 @@ def build_trainer(config: dict, out: Path) -> L.Trainer:
     return L.Trainer(
         default_root_dir=str(out), max_epochs=t["max_epochs"], max_time=t["max_time"], accelerator=t["accelerator"],
         devices=t["devices"], num_nodes=t["num_nodes"], strategy=_strategy(t, t["accelerator"]),
-        gradient_clip_val=t["gradient_clip_val"], deterministic=True, use_distributed_sampler=False,
+        gradient_clip_val=t["gradient_clip_val"], precision=t["precision"], deterministic=True,
+        use_distributed_sampler=False,
         limit_train_batches=t["limit_train_batches"], limit_val_batches=t["limit_val_batches"],
         num_sanity_val_steps=0, enable_progress_bar=t["progress_bar"], logger=CSVLogger(str(out), name="logs"),
         callbacks=[ModelCheckpoint(dirpath=str(out / "checkpoints"), filename="best", monitor="val_loss",

@@ -81,8 +81,10 @@ class TrajectoryModule(L.LightningModule):
 
     def configure_optimizers(self):
         h = self.hparams
-        # fused: one kernel over all parameters (measured 1.8 ms against 9.3 ms per step for SWIFT's on this CPU)
-        optimizer = torch.optim.AdamW(self.parameters(), lr=h.lr, weight_decay=h.weight_decay, fused=True)
+        # fused: one kernel over all parameters (measured 1.8 ms against 9.3 ms per step for SWIFT's on this CPU);
+        # not under mixed precision, where Lightning refuses gradient clipping with an optimizer that unscales
+        fused = not str(self.trainer.precision).endswith("-mixed")
+        optimizer = torch.optim.AdamW(self.parameters(), lr=h.lr, weight_decay=h.weight_decay, fused=fused)
         total = max(1, int(self.trainer.estimated_stepping_batches))
         warm = max(1, int(h.warmup * total))
 

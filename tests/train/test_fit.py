@@ -72,3 +72,12 @@ def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root,
     for i, h in enumerate((1, 2, 3, 4, 5)):
         assert ddp_test[f"test_rmse_{h}s"] == pytest.approx(result["rmse"][i], rel=1e-4)
     assert ddp_test["test_min_ade"] == pytest.approx(result["min_ade"], rel=1e-4)
+
+
+def test_mixed_precision_training(sim_root, tmp_path):
+    result = train(tiny_config(sim_root, extra=["trainer.precision=bf16-mixed", "trainer.max_epochs=1"]),
+                   tmp_path / "bf16")
+    assert result["epochs"] == 1
+    assert all(torch.isfinite(torch.as_tensor(v)).all() for v in result["test"].values())
+    state = weights(tmp_path / "bf16" / "checkpoints" / "last.ckpt")
+    assert all(t.dtype == torch.float32 for t in state.values() if t.is_floating_point())
