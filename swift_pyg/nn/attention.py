@@ -20,6 +20,10 @@ def positional_encoding(length: int, d_model: int, device=None, dtype=torch.floa
     return pe
 
 
+#: Sequence length up to which :class:`AttentionBlock` keeps its positional encodings precomputed.
+PE_STEPS = 64
+
+
 class AttentionBlock(nn.Module):
     r"""Attention with positional encoding and, optionally, a residual feed-forward block:
 
@@ -62,11 +66,19 @@ class AttentionBlock(nn.Module):
         self.ffn = nn.Sequential(nn.Linear(d_model, ffn * d_model), nn.GELU(), nn.Dropout(dropout),
                                  nn.Linear(ffn * d_model, d_model)) if ffn else None
         self.norm2 = nn.LayerNorm(d_model) if ffn else None
+        # PE computed once for sequences up to PE_STEPS (not saved: a function of d_model)
+        self.register_buffer("pe", positional_encoding(PE_STEPS, d_model), persistent=False)
 
     def reset_parameters(self):
         self.attention._reset_parameters()
         for module in [self.norm1] + ([] if self.ffn is None else [self.norm2, self.ffn[0], self.ffn[3]]):
             module.reset_parameters()
+
+    def encoded(self, x: Tensor) -> Tensor:
+        """``x + PE`` over the second axis of ``x [N, L, D]``."""
+        length = x.size(1)
+        pe = self.pe[:length] if length <= self.pe.size(0) else positional_encoding(length, x.size(2), x.device)
+        return x + pe.to(x.dtype)
 
     def attend(self, query: Tensor, key: Tensor, value: Tensor, padding: Tensor | None) -> Tensor:
         """``self.attention(query, key, value, key_padding_mask=padding)``: ``[B, Lq, D]`` against
@@ -85,13 +97,11 @@ class AttentionBlock(nn.Module):
 
     def forward(self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None,
                 batch: Tensor | None = None) -> Tensor:
-        q = query + positional_encoding(query.size(1), query.size(2), query.device, query.dtype) \
-            if self.query_positional else query
+        q = self.encoded(query) if self.query_positional else query
         if key is None:
             key, k = query, q
         else:
-            k = key + positional_encoding(key.size(1), key.size(2), key.device, key.dtype) \
-                if self.key_positional else key
+            k = self.encoded(key) if self.key_positional else key
         padding = None if key_mask is None else ~key_mask
         if padding is not None:
             empty = padding.all(1)

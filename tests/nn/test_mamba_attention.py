@@ -216,6 +216,15 @@ def test_attend_is_multihead_attention(same_key_value):
         assert torch.allclose(a, b, atol=1e-5)
 
 
+def test_precomputed_positional_encodings():
+    from swift_pyg.nn.attention import PE_STEPS
+    block = AttentionBlock(8, heads=2)
+    for length in (5, PE_STEPS, PE_STEPS + 3):
+        x = torch.randn(2, length, 8)
+        assert torch.allclose(block.encoded(x), x + positional_encoding(length, 8), atol=1e-6)
+    assert not any("pe" in key.split(".") for key in block.state_dict())  # checkpoints are unchanged
+
+
 def test_positional_encoding_and_attention_masks():
     pe = positional_encoding(5, 6)
     assert pe.shape == (5, 6) and torch.allclose(pe[0], torch.tensor([0.0, 1.0] * 3))
