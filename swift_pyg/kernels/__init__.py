@@ -57,8 +57,12 @@ def load():
         return None
 
 
+#: Dtypes that callers of the kernels compute in float32 (mixed precision).
+REDUCED_PRECISION = (torch.bfloat16, torch.float16)
+
+
 def available(tensor: torch.Tensor, reduced_precision: bool = False) -> bool:
     """Whether the kernels serve this tensor: float32/float64 on the CPU, kernels built; with
-    ``reduced_precision`` also bfloat16/float16 (the caller computes in float32, as under autocast)."""
-    dtypes = (torch.float32, torch.float64) + ((torch.bfloat16, torch.float16) if reduced_precision else ())
+    ``reduced_precision`` also :data:`REDUCED_PRECISION` (the caller computes in float32, as under autocast)."""
+    dtypes = (torch.float32, torch.float64) + (REDUCED_PRECISION if reduced_precision else ())
     return tensor.device.type == "cpu" and tensor.dtype in dtypes and load() is not None

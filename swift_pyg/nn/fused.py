@@ -17,7 +17,7 @@ from .. import kernels
 
 def compute_dtype(tensor: Tensor) -> torch.dtype:
     """float32 for bfloat16/float16 inputs, else the input's dtype."""
-    return torch.float32 if tensor.dtype in (torch.bfloat16, torch.float16) else tensor.dtype
+    return torch.float32 if tensor.dtype in kernels.REDUCED_PRECISION else tensor.dtype
 
 
 class FusedScan(torch.autograd.Function):
