@@ -5,6 +5,8 @@ import argparse
 import json
 import os
 import sys
+import time
+from contextlib import contextmanager
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -21,6 +23,29 @@ def with_malloc_settings():
     anything allocates."""
     if any(os.environ.get(k) != v for k, v in MALLOC_ENV.items()):
         os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, **MALLOC_ENV})
+
+
+def call_spans(fn, repeats: int) -> list[tuple[float, float]]:
+    """``(start, end)`` ``time.perf_counter()`` readings of ``repeats`` calls of ``fn``, after one warm-up call."""
+    fn()
+    spans = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        spans.append((start, time.perf_counter()))
+    return spans
+
+
+@contextmanager
+def threads(count: int):
+    """Run the block with ``count`` intra-op threads, then restore the previous number."""
+    import torch
+    previous = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def parser(description: str) -> argparse.ArgumentParser:

@@ -13,9 +13,8 @@ from __future__ import annotations
 import os
 import statistics
 import sys
-import time
 
-from _common import parser, table, with_malloc_settings, write
+from _common import call_spans, parser, table, with_malloc_settings, write
 
 with_malloc_settings()  # before anything allocates, as benchmarks/model.py
 
@@ -55,12 +54,7 @@ def timings(fn, inputs: list, repeats: int) -> dict:
 
     result = {}
     for name, step in (("forward", forward), ("forward+backward", both)):
-        step()
-        times = []
-        for _ in range(repeats):
-            start = time.perf_counter()
-            step()
-            times.append((time.perf_counter() - start) * 1000)
+        times = [(end - start) * 1000 for start, end in call_spans(step, repeats)]
         result[name] = (statistics.median(times), min(times))
     return result
 

@@ -17,7 +17,7 @@ import resource
 import statistics
 import time
 
-from _common import parser, table, with_malloc_settings, write
+from _common import call_spans, parser, table, threads, with_malloc_settings, write
 
 with_malloc_settings()  # before anything allocates
 
@@ -41,32 +41,19 @@ def synthetic_scene(n: int, seed: int) -> Data:
     return data
 
 
-def median_time(fn, repeats: int, until: list | None = None):
-    """Median seconds of ``fn()`` over ``repeats`` calls after one warm-up call; with ``until`` (a list that
-    ``fn`` appends a ``time.perf_counter()`` reading to), also the median time from the start of each call
-    to that reading."""
-    fn()
-    times, parts = [], []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-        if until is not None:
-            parts.append(until[-1] - start)
-    return statistics.median(times) if until is None else (statistics.median(times), statistics.median(parts))
+def median_time(fn, repeats: int) -> float:
+    """Median seconds of ``fn()`` over ``repeats`` calls after one warm-up call."""
+    return statistics.median(end - start for start, end in call_spans(fn, repeats))
 
 
 def machine_probe_ms() -> float:
     """Median ms of one 15360 x 64 x 64 float32 matrix product on one thread (the size of a Mamba
     projection at 32 x 30): a yardstick for how busy the host is, read beside the timings (0.9-1.0 ms on
     this machine when it is quiet)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
     g = torch.Generator().manual_seed(0)  # leaves the global seed, hence the model's initialisation, alone
     a, b = torch.randn(15360, 64, generator=g), torch.randn(64, 64, generator=g)
-    probe = median_time(lambda: a @ b, 101) * 1000
-    torch.set_num_threads(threads)
-    return probe
+    with threads(1):
+        return median_time(lambda: a @ b, 101) * 1000
 
 
 def main():
@@ -100,7 +87,9 @@ def main():
 
         repeats = 3 if n >= 100 else 11  # this shared 2-core machine's timings vary by +-25 % from run to run
         fwd = median_time(forward, repeats)
-        step, both = median_time(train_step, repeats, until=backward_done)
+        spans = call_spans(train_step, repeats)
+        step = statistics.median(end - start for start, end in spans)
+        both = statistics.median(done - start for (start, _), done in zip(spans, backward_done[-repeats:]))
         with torch.no_grad():
             edges = model(batch).edge_index.size(1)
         rows.append({"scenes x agents": f"32 x {n}", "E_le edges": edges, "forward ms": f"{fwd * 1000:.0f}",
@@ -108,10 +97,8 @@ def main():
         result.update({f"forward_ms_32x{n}": fwd * 1000, f"forward_backward_ms_32x{n}": both * 1000,
                        f"train_step_s_32x{n}": step, f"learned_edges_32x{n}": edges})
         if n == 30:  # one thread: steadier here than two, for comparing versions
-            threads = torch.get_num_threads()
-            torch.set_num_threads(1)
-            result["train_step_s_32x30_1thread"] = median_time(train_step, 5)
-            torch.set_num_threads(threads)
+            with threads(1):
+                result["train_step_s_32x30_1thread"] = median_time(train_step, 5)
     single = Batch.from_data_list([synthetic_scene(30, 99)])
     model.eval()
 
