@@ -5,10 +5,13 @@ import numpy as np
 import pytest
 
 from swift_pyg.data import write_ngsim_raw
+from swift_pyg.kernels import load as load_kernel
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
 NGSIM_US101 = SHARED_DATA / "ngsim" / "us101"
+
+requires_kernel = pytest.mark.skipif(load_kernel() is None, reason="the fused CPU kernels could not be built here")
 
 
 def require(path: Path) -> Path:

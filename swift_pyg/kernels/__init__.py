@@ -1,7 +1,8 @@
 """Fused CPU kernels (``csrc/``), compiled on first use: the selective scan of :mod:`swift_pyg.nn.mamba`
-(and its short causal convolution + SiLU) and the annealing chains of :mod:`swift_pyg.smallworld.anneal`.
+(and its short causal convolution + SiLU), the first layer of the graph learner's pair MLPs
+(:func:`swift_pyg.nn.graph_learner.pair_layer`) and the annealing chains of :mod:`swift_pyg.smallworld.anneal`.
 
-PyTorch runs both as many small passes over memory per step; a kernel keeps each sequence's (or agent's)
+PyTorch runs each as many small passes over memory; a kernel keeps each sequence's (agent's, pair's)
 state in cache and does one pass. They are built with :func:`torch.utils.cpp_extension.load` (g++ and
 ninja; about 40 s once, then cached in ``TORCH_EXTENSIONS_DIR``) for this machine's instruction set. Where
 they cannot be built, or with ``SWIFT_PYG_CPU_KERNEL=0``, every caller stays on its PyTorch operations
@@ -21,7 +22,8 @@ from pathlib import Path
 
 import torch
 
-SOURCES = [Path(__file__).parent / "csrc" / name for name in ("bindings.cpp", "selective_scan.cpp", "causal_conv.cpp", "anneal.cpp")]
+SOURCES = [Path(__file__).parent / "csrc" / name
+           for name in ("bindings.cpp", "selective_scan.cpp", "causal_conv.cpp", "pair_layer.cpp", "anneal.cpp")]
 
 
 def _cpu_tag() -> str:

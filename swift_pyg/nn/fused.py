@@ -62,3 +62,26 @@ class FusedCausalConvSiLU(torch.autograd.Function):
         u, weight, bias = ctx.saved_tensors
         return (*kernels.load().causal_conv_silu_backward(u, weight, bias, ctx.reverse, grad.to(u.dtype).contiguous()),
                 None)
+
+
+class FusedPairLayer(torch.autograd.Function):
+    """The graph learner's pair first layer (:func:`~swift_pyg.nn.graph_learner.pair_layer`): ``target,
+    source [N, C]``, ``geometry [P, F]``, ``weight [C, F]``, ``i, j [P]``, ``scale [P, K]``."""
+
+    @staticmethod
+    def forward(ctx, target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor,
+                scale: Tensor) -> Tensor:
+        out_dtype, dtype = target.dtype, compute_dtype(target)
+        inputs = [t.to(dtype).contiguous() for t in (target, source, geometry, weight)]
+        inputs += [i.contiguous(), j.contiguous(), scale.to(dtype).contiguous()]
+        ctx.save_for_backward(*inputs)
+        ctx.dtypes = [t.dtype for t in (target, source, geometry, weight, scale)]
+        return kernels.load().pair_layer_forward(*inputs).to(out_dtype)
+
+    @staticmethod
+    def backward(ctx, grad: Tensor):
+        inputs = ctx.saved_tensors
+        gt, gs, gg, gw, gscale = kernels.load().pair_layer_backward(*inputs, grad.to(inputs[0].dtype).contiguous(),
+                                                                    ctx.needs_input_grad[2])
+        gt, gs, gg, gw, gscale = (g.to(dtype) for g, dtype in zip((gt, gs, gg, gw, gscale), ctx.dtypes))
+        return gt, gs, gg if ctx.needs_input_grad[2] else None, gw, None, None, gscale

@@ -9,7 +9,9 @@ from torch import Tensor, nn
 from torch_geometric.nn import MLP
 from torch_geometric.utils import scatter, to_dense_batch
 
+from .. import kernels
 from ..smallworld.baselines import complete_edges, radius_edges
+from .fused import FusedPairLayer
 
 
 class LearnedGraph(NamedTuple):
@@ -50,8 +52,11 @@ class AdaptiveGraphLearner(nn.Module):
 
     Each encoder is a two-layer MLP over the concatenated pair features. Its first layer is linear, so it is
     computed as the sum of its parts: the agent terms (and the scene term) once per agent, gathered per
-    pair, plus the small pair-geometry terms; the same function as a first layer over the concatenation,
-    without building ``[P, 2 * in_channels + ...]`` inputs for the ``P ~ N^2`` candidate pairs.
+    pair, plus the small pair-geometry terms (:func:`pair_layer`, one fused pass on the CPU); the same
+    function as a first layer over the concatenation, without building ``[P, 2 * in_channels + ...]`` inputs
+    for the ``P ~ N^2`` candidate pairs. The encoders' second layers and the first layer of
+    :math:`\phi_\mathrm{MLP}` have no activation between them, so they run as one composed product.
+    Measured here (32 scenes of 30 agents, forward + backward): 48 against 95 ms for the layers one by one.
 
     Args:
         in_channels: size of the agent embeddings.
@@ -102,38 +107,63 @@ class AdaptiveGraphLearner(nn.Module):
         j, i = cand
         rel = pos[j] - pos[i]
         d = rel.norm(dim=-1, keepdim=True)
-        # index_select, not [i]: its backward is an index_add, measured 11x faster than indexing's here
-        scene = self.scene(scatter(h, batch, 0, reduce="mean")).index_select(0, batch)
-        target = self.target(h) + F.pad(scene, (self.hidden, 0))
-        first = target.index_select(0, i) + self.source(h).index_select(0, j) + torch.cat(
-            (self.local_pair(torch.cat((rel, d, d ** 3), -1)), self.global_pair(pair_context(pos, batch, cand))), -1)
-        local, global_ = F.relu(first).split(self.hidden, -1)
-        local, global_ = self.local_out(local), self.global_out(global_)
-        a, b = _per_edge(alpha, batch, i, h), _per_edge(beta, batch, i, h)
-        prob = torch.sigmoid(self.head(a[:, None] * local + b[:, None] * global_).squeeze(-1))
+        scene = self.scene(scatter(h, batch, 0, reduce="mean"))
+        target = self.target(h) + F.pad(scene, (self.hidden, 0)).index_select(0, batch)
+        geometry = torch.cat((rel, d, d ** 3, pair_context(pos, batch, cand)), -1)
+        scale = torch.stack((_per_edge(alpha, batch, i, h), _per_edge(beta, batch, i, h)), -1)
+        pair_weight = torch.block_diag(self.local_pair.weight, self.global_pair.weight)
+        # [alpha relu(local first layer), beta relu(global first layer)]: [P, 2 * hidden]
+        scaled = pair_layer(target, self.source(h), geometry, pair_weight, i, j, scale)
+        # head(alpha local_out(.) + beta global_out(.)): its first layer composed with local_out and global_out
+        # (no activation between them), one [P, 2 * hidden] x [2 * hidden, hidden] product instead of three
+        # [P, hidden] x [hidden, hidden] ones; the biases enter through alpha and beta.
+        w1, b1 = self.head.lins[0].weight, self.head.lins[0].bias
+        composed = w1 @ torch.cat((self.local_out.weight, self.global_out.weight), 1)
+        bias = torch.stack((w1 @ self.local_out.bias, w1 @ self.global_out.bias), 1)
+        hidden = F.relu(torch.addmm(torch.addmm(b1, scale, bias.t()), scaled, composed.t()))
+        prob = torch.sigmoid(self.head.lins[1](hidden).squeeze(-1))
         hard = (prob > _per_edge(gamma, batch, i, h)).to(prob.dtype)
         straight_through = hard + prob - prob.detach()
         keep = hard > 0
         return LearnedGraph(cand[:, keep], straight_through[keep], cand, prob)
 
 
+def pair_layer(target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor,
+               scale: Tensor) -> Tensor:
+    r"""The first layer of the pair MLPs and its ReLU, each of the ``K`` groups of channels scaled per pair:
+
+    .. math:: \mathrm{out}_p = \mathrm{ReLU}(T_{i_p} + S_{j_p} + W g_p) \odot [s_{p,1}, \dots, s_{p,K}]
+
+    (each :math:`s_{p,k}` repeated over its ``C / K`` channels); the fused CPU kernel where available
+    (:class:`~swift_pyg.nn.fused.FusedPairLayer`), else PyTorch operations.
+
+    Shapes: ``target, source [N, C]``, ``geometry [P, F]``, ``weight [C, F]``, ``i, j [P]``,
+    ``scale [P, K]``; returns ``[P, C]``."""
+    if kernels.available(target, reduced_precision=True):
+        return FusedPairLayer.apply(target, source, geometry, weight, i, j, scale)
+    # index_select, not [i]: its backward is an index_add, measured 11x faster than indexing's here
+    pre = target.index_select(0, i) + source.index_select(0, j) + geometry @ weight.t()
+    return (F.relu(pre).view(pre.size(0), scale.size(1), -1) * scale.unsqueeze(-1)).view_as(pre)
+
+
 def pair_context(pos: Tensor, batch: Tensor, pairs: Tensor) -> Tensor:
     """Scene context of each pair (j -> i), ``[P, 2]``: the mean over the scene's agents w of
     ``max(0, d(w, i) - d(w, j))`` (how much closer the others are to j than to i), and the rank of j among
-    i's neighbours by distance (0: nearest)."""
+    i's neighbours by distance (0: nearest). Both are computed for every pair of every scene, ``[B, M, M]``
+    from ``[B, M, M, M]`` broadcasts, then read at ``pairs``."""
     dense, valid = to_dense_batch(pos, batch)
-    dist = torch.cdist(dense, dense, compute_mode="donot_use_mm_for_euclid_dist")  # [B, N, N], dist[b, w, v]
+    dist = torch.cdist(dense, dense, compute_mode="donot_use_mm_for_euclid_dist")  # [B, M, M], dist[b, w, v]
     n = dist.size(-1)
-    local = torch.cumsum(torch.bincount(batch, minlength=dist.size(0)), 0) - torch.bincount(batch, minlength=dist.size(0))
-    slot = torch.arange(batch.numel(), device=pos.device) - local[batch]
-    columns = dist.transpose(1, 2).reshape(-1, n)  # row (b, v): distances from every w to v
+    # gain[b, i, j] = sum over valid w of max(0, d(w, i) - d(w, j))
+    gain = ((dist.unsqueeze(-1) - dist.unsqueeze(-2)).clamp_(min=0) * valid[:, :, None, None]).sum(1)
+    gain = gain / valid.sum(1, dtype=pos.dtype)[:, None, None]
+    # rank[b, i, j] = how many valid w are closer to i than j is, less i itself (distance 0)
+    rank = ((dist.unsqueeze(-2) < dist.unsqueeze(-1)) & valid[:, None, None, :]).sum(-1) - 1
+    count = torch.bincount(batch, minlength=dist.size(0))
+    slot = torch.arange(batch.numel(), device=pos.device) - (torch.cumsum(count, 0) - count)[batch]
     j, i = pairs
-    to_i, to_j = columns[batch[i] * n + slot[i]], columns[batch[j] * n + slot[j]]
-    mask = valid[batch[i]]
-    gain = (to_i - to_j).clamp(min=0) * mask
-    d_ij = to_i.gather(1, slot[j, None])
-    rank = ((to_i < d_ij) & mask).sum(-1) - 1  # i itself (distance 0) is closer than anyone
-    return torch.stack((gain.sum(-1) / mask.sum(-1), rank.to(pos.dtype)), -1)
+    flat = (batch[i] * n + slot[i]) * n + slot[j]
+    return torch.stack((gain.view(-1)[flat], rank.view(-1)[flat].to(pos.dtype)), -1)
 
 
 def interaction_loss(prob: Tensor, candidates: Tensor, target: Tensor, num_nodes: int) -> Tensor:

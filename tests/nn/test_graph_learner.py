@@ -1,12 +1,27 @@
 import numpy as np
+import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from torch_geometric.data import Batch
 
 from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
 from swift_pyg.nn import AdaptiveGraphLearner, edge_f1, interaction_loss
-from swift_pyg.nn.graph_learner import pair_context
+from swift_pyg.nn.fused import FusedPairLayer
+from swift_pyg.nn.graph_learner import pair_context, pair_layer
+from swift_pyg.smallworld.baselines import complete_edges
 from swift_pyg.sim import simulate
 from swift_pyg.smallworld import scene_distances, small_world_edges
+
+from ..conftest import load_kernel, requires_kernel
+
+kernel_or_not = pytest.mark.parametrize("kernel", [True, False], ids=["fused kernel", "PyTorch"])
+
+
+def use_kernel(kernel, monkeypatch):
+    if kernel and load_kernel() is None:
+        pytest.skip("the fused CPU kernels could not be built here")
+    monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor, reduced_precision=False: kernel)
 
 
 def test_straight_through_edges_carry_gradients_to_the_mlp():
@@ -22,9 +37,12 @@ def test_straight_through_edges_carry_gradients_to_the_mlp():
     assert none.edge_index.size(1) == 0
 
 
-def test_first_layers_are_linear_layers_over_the_concatenated_pair_features():
-    """The learner sums per-agent projections; that is the MLP over [h_i; h_j; rel; d; d^3] (local) and
-    [h_i; h_j; scene mean; pair context] (global) with the concatenated weights."""
+@kernel_or_not
+def test_first_layers_are_linear_layers_over_the_concatenated_pair_features(kernel, monkeypatch):
+    """The learner sums per-agent projections and composes the head's first layer with the encoders' second
+    layers; that is the MLP over [h_i; h_j; rel; d; d^3] (local) and [h_i; h_j; scene mean; pair context]
+    (global) with the concatenated weights, values and gradients."""
+    use_kernel(kernel, monkeypatch)
     torch.manual_seed(0)
     learner = AdaptiveGraphLearner(5, 8)
     h, pos, batch = torch.randn(7, 5), torch.randn(7, 2) * 3, torch.tensor([0, 0, 0, 1, 1, 1, 1])
@@ -42,6 +60,45 @@ def test_first_layers_are_linear_layers_over_the_concatenated_pair_features():
                          + learner.target.bias[k:])
     logit = learner.head(0.3 * learner.local_out(local) + 0.7 * learner.global_out(global_)).squeeze(-1)
     assert torch.allclose(out.prob, torch.sigmoid(logit), atol=1e-6)
+    weights = torch.randn(out.prob.shape)
+    params = list(learner.parameters())
+    for a, b in zip(torch.autograd.grad((out.prob * weights).sum(), params),
+                    torch.autograd.grad((torch.sigmoid(logit) * weights).sum(), params)):
+        assert torch.allclose(a, b, atol=1e-6)
+
+
+def pair_layer_inputs(dtype=torch.float64, agents=6, pairs=20, channels=8, features=3, groups=2, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    tensors = [torch.randn(*shape, generator=g, dtype=dtype) for shape in
+               ((agents, channels), (agents, channels), (pairs, features), (channels, features))]
+    i, j = torch.randint(0, agents, (2, pairs), generator=g)  # repeated indices: the backward must add them up
+    return tensors[:4] + [i, j, torch.rand(pairs, groups, generator=g, dtype=dtype)]
+
+
+@requires_kernel
+def test_fused_pair_layer_equals_its_pytorch_operations(monkeypatch):
+    inputs = pair_layer_inputs()
+    differentiable = [t.requires_grad_() for k, t in enumerate(inputs) if k not in (4, 5)]
+    assert torch.autograd.gradcheck(FusedPairLayer.apply, inputs)
+    fused = FusedPairLayer.apply(*inputs)
+    monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor, reduced_precision=False: False)
+    reference = pair_layer(*inputs)
+    target, source, geometry, weight, i, j, scale = inputs
+    by_hand = torch.relu(target[i] + source[j] + geometry @ weight.T) * scale.repeat_interleave(4, 1)
+    assert torch.allclose(reference, by_hand, atol=1e-12) and torch.allclose(fused, by_hand, atol=1e-12)
+    grad = torch.randn_like(fused)
+    for a, b in zip(torch.autograd.grad(fused, differentiable, grad),
+                    torch.autograd.grad(reference, differentiable, grad)):
+        assert torch.allclose(a, b, atol=1e-12)
+
+
+@requires_kernel
+def test_fused_pair_layer_in_mixed_precision():
+    inputs = pair_layer_inputs(torch.float32, agents=30, pairs=400, channels=32)
+    reference = FusedPairLayer.apply(*inputs)
+    half = [t.bfloat16() if k in (0, 1) else t for k, t in enumerate(inputs)]  # as autocast's linear layers give
+    out = FusedPairLayer.apply(*half)
+    assert out.dtype == torch.bfloat16 and torch.allclose(out.float(), reference, atol=0.05)
 
 
 def test_per_scene_parameters_and_radius_candidates():
@@ -52,6 +109,21 @@ def test_per_scene_parameters_and_radius_candidates():
                   gamma=torch.tensor([0.0, 1.0]))
     assert sorted(map(tuple, out.candidates.t().tolist())) == [(0, 1), (1, 0), (3, 4), (4, 3)]
     assert sorted(map(tuple, out.edge_index.t().tolist())) == [(0, 1), (1, 0)]  # gamma 1 drops scene 1
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.integers(1, 6), min_size=1, max_size=4), st.integers(0, 2 ** 16))
+def test_pair_context_is_its_definition_per_pair(sizes, seed):
+    """Scenes of different sizes (padding in the dense layout) against the definition, pair by pair."""
+    pos = torch.randn(sum(sizes), 2, generator=torch.Generator().manual_seed(seed), dtype=torch.float64) * 5
+    batch = torch.repeat_interleave(torch.arange(len(sizes)), torch.tensor(sizes))
+    pairs = complete_edges(pos, batch)
+    ctx = pair_context(pos, batch, pairs)
+    for (j, i), (gain, rank) in zip(pairs.t().tolist(), ctx.tolist()):
+        scene = (batch == batch[i]).nonzero().squeeze(1)
+        to_i, to_j = (pos[scene] - pos[i]).norm(dim=1), (pos[scene] - pos[j]).norm(dim=1)
+        assert gain == pytest.approx((to_i - to_j).clamp(min=0).mean().item(), abs=1e-12)
+        assert rank == (to_i < to_i[scene == j]).sum().item() - 1
 
 
 def test_pair_context_by_hand():

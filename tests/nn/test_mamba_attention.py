@@ -8,6 +8,8 @@ from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, se
 from swift_pyg.kernels import load as load_kernel
 from swift_pyg.nn.fused import FusedCausalConvSiLU, FusedScan
 
+from ..conftest import requires_kernel
+
 
 def naive_scan(u, delta, A, B, C, D):
     """h_t = exp(delta_t A) h_{t-1} + delta_t B_t u_t, y_t = C_t h_t + D u_t, one scalar at a time."""
@@ -38,9 +40,6 @@ def scan_inputs(dtype=torch.float64, shape=(2, 7, 3, 4), seed=0):
 def test_selective_scan_equals_the_sequential_recurrence(scan):
     inputs = scan_inputs()
     assert torch.allclose(scan(*inputs), naive_scan(*inputs), atol=1e-12)
-
-
-requires_kernel = pytest.mark.skipif(load_kernel() is None, reason="the fused CPU scan could not be built here")
 
 
 def scan_options(dtype=torch.float64, shape=(2, 7, 3, 4), seed=3):

@@ -13,6 +13,11 @@ std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tenso
 torch::Tensor causal_conv_silu_forward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias, bool reverse);
 std::vector<torch::Tensor> causal_conv_silu_backward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias,
                                                      bool reverse, torch::Tensor grad);
+torch::Tensor pair_layer_forward(torch::Tensor T, torch::Tensor S, torch::Tensor G, torch::Tensor W, torch::Tensor i,
+                                 torch::Tensor j, torch::Tensor scale);
+std::vector<torch::Tensor> pair_layer_backward(torch::Tensor T, torch::Tensor S, torch::Tensor G, torch::Tensor W,
+                                               torch::Tensor i, torch::Tensor j, torch::Tensor scale, torch::Tensor grad,
+                                               bool geometry_grad);
 void anneal_cpu(torch::Tensor cols, torch::Tensor connection, torch::Tensor order, torch::Tensor n_members,
                 torch::Tensor n_candidates, torch::Tensor conn, torch::Tensor iso, torch::Tensor cost, torch::Tensor a,
                 torch::Tensor bt, torch::Tensor self_index, torch::Tensor scene_base, torch::Tensor temperatures,
@@ -24,5 +29,7 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
   m.def("selective_scan_backward", &selective_scan_backward, "selective scan, backward (CPU)");
   m.def("causal_conv_silu_forward", &causal_conv_silu_forward, "causal depthwise conv + SiLU, forward (CPU)");
   m.def("causal_conv_silu_backward", &causal_conv_silu_backward, "causal depthwise conv + SiLU, backward (CPU)");
+  m.def("pair_layer_forward", &pair_layer_forward, "graph learner's pair first layer + ReLU, forward (CPU)");
+  m.def("pair_layer_backward", &pair_layer_backward, "graph learner's pair first layer + ReLU, backward (CPU)");
   m.def("anneal", &anneal_cpu, "Algorithm 1, one fused chain per agent (CPU)");
 }
