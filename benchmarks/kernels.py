@@ -2,10 +2,14 @@
 
     python benchmarks/kernels.py [--quick] [--out DIR]
 
-The selective scan and the causal convolution + SiLU of a Mamba block at the shapes of a
-benchmarks/model.py batch (32 scenes x 30 agents = 960 sequences of 16 history steps, or 28 for the hybrid
-decoder's joint sequence; 64 channels, 8 states; gate, step-size bias and softplus as Mamba uses them):
-forward (no autograd) and forward + backward, median and minimum of the repeats (this shared machine's
+At the shapes of a benchmarks/model.py batch (32 scenes x 30 agents):
+
+* the selective scan and the causal convolution + SiLU of a Mamba block: 960 sequences of 16 history steps,
+  or 28 for the hybrid decoder's joint sequence; 64 channels, 8 states; gate, step-size bias and softplus as
+  Mamba uses them;
+* the graph learner's pair layer for the 27 840 candidate pairs (128 channels, 6 pair features).
+
+Forward (no autograd) and forward + backward, median and minimum of the repeats (this shared machine's
 timings vary by +-25 %; the minimum is the steadier figure for comparing versions). Writes kernels.json.
 """
 from __future__ import annotations
@@ -23,7 +27,8 @@ import torch.nn.functional as F  # noqa: E402
 
 from swift_pyg import kernels  # noqa: E402
 from swift_pyg.nn import Mamba  # noqa: E402
-from swift_pyg.nn.fused import FusedCausalConvSiLU, FusedScan  # noqa: E402
+from swift_pyg.nn.fused import FusedCausalConvSiLU, FusedPairLayer, FusedScan  # noqa: E402
+from swift_pyg.nn.graph_learner import torch_pair_layer  # noqa: E402
 from swift_pyg.nn.mamba import torch_selective_scan  # noqa: E402
 
 CHANNELS, STATES = 64, 8
@@ -38,6 +43,19 @@ def scan_inputs(sequences: int, length: int, generator: torch.Generator) -> list
     B, C = rand(sequences, length, STATES), rand(sequences, length, STATES)
     D, bias = torch.ones(CHANNELS).requires_grad_(), (torch.rand(CHANNELS, generator=generator) * -3).requires_grad_()
     return [u, delta, A, B, C, D, z, bias, torch.ones(sequences, length, dtype=torch.bool)]
+
+
+def random(generator: torch.Generator, *shape) -> torch.Tensor:
+    return torch.randn(*shape, generator=generator).requires_grad_()
+
+
+def pair_layer_inputs(agents: int, pairs_per_agent: int, generator: torch.Generator) -> list:
+    pairs = agents * pairs_per_agent
+    i = torch.arange(agents).repeat_interleave(pairs_per_agent)
+    j = torch.randint(0, agents, (pairs,), generator=generator)
+    return [random(generator, agents, 2 * CHANNELS), random(generator, agents, 2 * CHANNELS),
+            torch.randn(pairs, 6, generator=generator), random(generator, 2 * CHANNELS, 6), i, j,
+            torch.rand(pairs, 2, generator=generator).requires_grad_()]
 
 
 def timings(fn, inputs: list, repeats: int) -> dict:
@@ -66,24 +84,24 @@ def main():
     torch.manual_seed(0)
     block = Mamba(CHANNELS, d_state=STATES, expand=1)
     weight, bias = block.conv.weight.squeeze(1), block.conv.bias
-    cases = {
-        "scan": (lambda *a: FusedScan.apply(*a[:8], a[8], True, False),
-                 lambda *a: torch_selective_scan(*a[:8], mask=a[8], delta_softplus=True)),
-        "conv+SiLU": (lambda u: FusedCausalConvSiLU.apply(u, weight, bias, False),
-                      lambda u: F.silu(block.causal_conv(u))),
-    }
-    rows, result = [], {"threads": torch.get_num_threads()}
+    g = torch.Generator().manual_seed(0)
+    cases = []  # (kernel, shape, inputs, fused, PyTorch)
     for length in ((16,) if args.quick else (16, 28)):
         inputs = scan_inputs(960, length, torch.Generator().manual_seed(length))
-        for case, (fused, reference) in cases.items():
-            case_inputs = inputs if case == "scan" else inputs[:1]
-            for impl, fn in (("fused", fused), ("pytorch", reference)):
-                repeats = 5 if args.quick or impl == "pytorch" else 15
-                measured = timings(fn, case_inputs, repeats)
-                key = f"{case}_{impl}_960x{length}"
-                result[key] = {name: {"median_ms": m, "min_ms": low} for name, (m, low) in measured.items()}
-                cells = {f"{name} ms (median / min)": f"{m:.1f} / {low:.1f}" for name, (m, low) in measured.items()}
-                rows.append({"kernel": case, "sequences x steps": f"960 x {length}", "implementation": impl, **cells})
+        cases += [("scan", f"960 x {length}", inputs, lambda *a: FusedScan.apply(*a[:8], a[8], True, False),
+                   lambda *a: torch_selective_scan(*a[:8], mask=a[8], delta_softplus=True)),
+                  ("conv+SiLU", f"960 x {length}", inputs[:1], lambda u: FusedCausalConvSiLU.apply(u, weight, bias, False),
+                   lambda u: F.silu(block.causal_conv(u)))]
+    cases.append(("pair layer", "27840 pairs", pair_layer_inputs(960, 29, g), FusedPairLayer.apply, torch_pair_layer))
+    rows, result = [], {"threads": torch.get_num_threads()}
+    for case, shape, inputs, fused, reference in cases:
+        for impl, fn in (("fused", fused), ("pytorch", reference)):
+            repeats = 5 if args.quick or (impl == "pytorch" and case == "scan") else 15
+            measured = timings(fn, inputs, repeats)
+            key = f"{case}_{impl}_{shape}".replace(" ", "_").replace("+", "_")
+            result[key] = {name: {"median_ms": m, "min_ms": low} for name, (m, low) in measured.items()}
+            cells = {f"{name} ms (median / min)": f"{m:.1f} / {low:.1f}" for name, (m, low) in measured.items()}
+            rows.append({"kernel": case, "shape": shape, "implementation": impl, **cells})
     print(f"{CHANNELS} channels, {STATES} states, {torch.get_num_threads()} threads"
           f" (OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')})")
     print(table(rows, list(rows[0])))

@@ -12,6 +12,14 @@ SHARED_DATA = REPO.parent / "shared" / "data"
 NGSIM_US101 = SHARED_DATA / "ngsim" / "us101"
 
 requires_kernel = pytest.mark.skipif(load_kernel() is None, reason="the fused CPU kernels could not be built here")
+kernel_or_not = pytest.mark.parametrize("kernel", [True, False], ids=["fused kernels", "PyTorch"])
+
+
+def use_kernels(kernel: bool, monkeypatch):
+    """Run a test with the fused CPU kernels (skipped where they cannot be built) or with PyTorch operations."""
+    if kernel and load_kernel() is None:
+        pytest.skip("the fused CPU kernels could not be built here")
+    monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor, reduced_precision=False: kernel)
 
 
 def require(path: Path) -> Path:

@@ -141,6 +141,12 @@ def pair_layer(target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor,
     ``scale [P, K]``; returns ``[P, C]``."""
     if kernels.available(target, reduced_precision=True):
         return FusedPairLayer.apply(target, source, geometry, weight, i, j, scale)
+    return torch_pair_layer(target, source, geometry, weight, i, j, scale)
+
+
+def torch_pair_layer(target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor,
+                     scale: Tensor) -> Tensor:
+    """:func:`pair_layer` in PyTorch operations (any device)."""
     # index_select, not [i]: its backward is an index_add, measured 11x faster than indexing's here
     pre = target.index_select(0, i) + source.index_select(0, j) + geometry @ weight.t()
     return (F.relu(pre).view(pre.size(0), scale.size(1), -1) * scale.unsqueeze(-1)).view_as(pre)

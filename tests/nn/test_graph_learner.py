@@ -13,15 +13,7 @@ from swift_pyg.smallworld.baselines import complete_edges
 from swift_pyg.sim import simulate
 from swift_pyg.smallworld import scene_distances, small_world_edges
 
-from ..conftest import load_kernel, requires_kernel
-
-kernel_or_not = pytest.mark.parametrize("kernel", [True, False], ids=["fused kernel", "PyTorch"])
-
-
-def use_kernel(kernel, monkeypatch):
-    if kernel and load_kernel() is None:
-        pytest.skip("the fused CPU kernels could not be built here")
-    monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor, reduced_precision=False: kernel)
+from ..conftest import kernel_or_not, requires_kernel, use_kernels
 
 
 def test_straight_through_edges_carry_gradients_to_the_mlp():
@@ -42,7 +34,7 @@ def test_first_layers_are_linear_layers_over_the_concatenated_pair_features(kern
     """The learner sums per-agent projections and composes the head's first layer with the encoders' second
     layers; that is the MLP over [h_i; h_j; rel; d; d^3] (local) and [h_i; h_j; scene mean; pair context]
     (global) with the concatenated weights, values and gradients."""
-    use_kernel(kernel, monkeypatch)
+    use_kernels(kernel, monkeypatch)
     torch.manual_seed(0)
     learner = AdaptiveGraphLearner(5, 8)
     h, pos, batch = torch.randn(7, 5), torch.randn(7, 2) * 3, torch.tensor([0, 0, 0, 1, 1, 1, 1])

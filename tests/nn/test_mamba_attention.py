@@ -5,10 +5,9 @@ import torch
 import pytest
 
 from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan, torch_selective_scan
-from swift_pyg.kernels import load as load_kernel
 from swift_pyg.nn.fused import FusedCausalConvSiLU, FusedScan
 
-from ..conftest import requires_kernel
+from ..conftest import kernel_or_not, requires_kernel, use_kernels
 
 
 def naive_scan(u, delta, A, B, C, D):
@@ -104,11 +103,9 @@ def test_fused_conv_silu_equals_the_shifted_sums():
         assert torch.allclose(fused.flip(1) if reverse else fused, reference, atol=1e-12)
 
 
-@pytest.mark.parametrize("kernel", [True, False], ids=["fused kernels", "PyTorch"])
+@kernel_or_not
 def test_a_reverse_mamba_is_the_block_over_the_flipped_sequence(kernel, monkeypatch):
-    if kernel and load_kernel() is None:
-        pytest.skip("the fused CPU kernels could not be built here")
-    monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor, reduced_precision=False: kernel)
+    use_kernels(kernel, monkeypatch)
     torch.manual_seed(0)
     ahead, back = Mamba(8, d_state=4).double(), Mamba(8, d_state=4, reverse=True).double()
     back.load_state_dict(ahead.state_dict())
