@@ -10,7 +10,7 @@ from torch_geometric.nn import MLP
 from torch_geometric.utils import scatter, to_dense_batch
 
 from .. import kernels
-from ..smallworld.baselines import complete_edges, radius_edges
+from ..smallworld.anneal import edge_slots
 from .fused import FusedPairLayer
 
 
@@ -97,19 +97,19 @@ class AdaptiveGraphLearner(nn.Module):
         for module in (self.local_out, self.global_out, self.head):
             module.reset_parameters()
 
-    def candidates(self, pos: Tensor, batch: Tensor | None) -> Tensor:
-        return complete_edges(pos, batch) if self.radius is None else radius_edges(pos, batch, self.radius)
-
     def forward(self, h: Tensor, pos: Tensor, batch: Tensor | None = None, alpha=0.5, beta=0.5,
                 gamma=0.5) -> LearnedGraph:
         batch = torch.zeros(h.size(0), dtype=torch.long, device=h.device) if batch is None else batch
-        cand = self.candidates(pos, batch)
+        # Candidates and their geometry from the scenes' dense positions and distances, computed once.
+        dense, valid = to_dense_batch(pos, batch)
+        dist = torch.cdist(dense, dense, compute_mode="donot_use_mm_for_euclid_dist")  # [B, M, M]
+        pairs = ~torch.eye(dist.size(-1), dtype=torch.bool, device=pos.device)
+        cand, (b, ti, sj) = edge_slots(pairs if self.radius is None else pairs & (dist <= self.radius), valid)
         j, i = cand
-        rel = pos[j] - pos[i]
-        d = rel.norm(dim=-1, keepdim=True)
+        d = dist[b, ti, sj].unsqueeze(-1)
         scene = self.scene(scatter(h, batch, 0, reduce="mean"))
         target = self.target(h) + F.pad(scene, (self.hidden, 0)).index_select(0, batch)
-        geometry = torch.cat((rel, d, d ** 3, pair_context(pos, batch, cand)), -1)
+        geometry = torch.cat((dense[b, sj] - dense[b, ti], d, d ** 3, pair_context(dist, valid)[b, ti, sj]), -1)
         scale = torch.stack((_per_edge(alpha, batch, i, h), _per_edge(beta, batch, i, h)), -1)
         pair_weight = torch.block_diag(self.local_pair.weight, self.global_pair.weight)
         # [alpha relu(local first layer), beta relu(global first layer)]: [P, 2 * hidden]
@@ -152,24 +152,17 @@ def torch_pair_layer(target: Tensor, source: Tensor, geometry: Tensor, weight: T
     return (F.relu(pre).view(pre.size(0), scale.size(1), -1) * scale.unsqueeze(-1)).view_as(pre)
 
 
-def pair_context(pos: Tensor, batch: Tensor, pairs: Tensor) -> Tensor:
-    """Scene context of each pair (j -> i), ``[P, 2]``: the mean over the scene's agents w of
+def pair_context(dist: Tensor, valid: Tensor) -> Tensor:
+    """Scene context of every pair (j -> i) of each scene, ``[B, M, M, 2]`` at ``[b, i, j]``, from the distances
+    ``dist [B, M, M]`` of the padded scenes (``valid [B, M]``): the mean over the scene's agents w of
     ``max(0, d(w, i) - d(w, j))`` (how much closer the others are to j than to i), and the rank of j among
-    i's neighbours by distance (0: nearest). Both are computed for every pair of every scene, ``[B, M, M]``
-    from ``[B, M, M, M]`` broadcasts, then read at ``pairs``."""
-    dense, valid = to_dense_batch(pos, batch)
-    dist = torch.cdist(dense, dense, compute_mode="donot_use_mm_for_euclid_dist")  # [B, M, M], dist[b, w, v]
-    n = dist.size(-1)
-    # gain[b, i, j] = sum over valid w of max(0, d(w, i) - d(w, j))
-    gain = ((dist.unsqueeze(-1) - dist.unsqueeze(-2)).clamp_(min=0) * valid[:, :, None, None]).sum(1)
-    gain = gain / valid.sum(1, dtype=pos.dtype)[:, None, None]
-    # rank[b, i, j] = how many valid w are closer to i than j is, less i itself (distance 0)
+    i's neighbours by distance (0: nearest); computed with ``[B, M, M, M]`` broadcasts."""
+    keep = valid.to(dist.dtype)
+    gain = ((dist.unsqueeze(-1) - dist.unsqueeze(-2)).clamp_(min=0) * keep[:, :, None, None]).sum(1)
+    gain = gain / keep.sum(1).clamp(min=1)[:, None, None]
+    # rank[b, i, j]: how many valid w are closer to i than j is, less i itself (distance 0)
     rank = ((dist.unsqueeze(-2) < dist.unsqueeze(-1)) & valid[:, None, None, :]).sum(-1) - 1
-    count = torch.bincount(batch, minlength=dist.size(0))
-    slot = torch.arange(batch.numel(), device=pos.device) - (torch.cumsum(count, 0) - count)[batch]
-    j, i = pairs
-    flat = (batch[i] * n + slot[i]) * n + slot[j]
-    return torch.stack((gain.view(-1)[flat], rank.view(-1)[flat].to(pos.dtype)), -1)
+    return torch.stack((gain, rank.to(dist.dtype)), -1)
 
 
 def interaction_loss(prob: Tensor, candidates: Tensor, target: Tensor, num_nodes: int) -> Tensor:

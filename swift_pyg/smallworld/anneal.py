@@ -244,6 +244,12 @@ def to_edge_index(connected: Tensor, valid: Tensor, self_loops: bool = False) ->
     skipped), DESIGN.md's convention: ``e_ij = 1`` (i influenced by j) is the edge j -> i, i.e.
     ``edge_index[0] = j`` (source), ``edge_index[1] = i`` (target). ``self_loops`` adds i -> i (the
     paper's edge rule ``e_ii = 1``)."""
+    return edge_slots(connected, valid, self_loops)[0]
+
+
+def edge_slots(connected: Tensor, valid: Tensor, self_loops: bool = False) -> tuple[Tensor, Tensor]:
+    """:func:`to_edge_index` and, for each edge, where it sits in the dense layout: ``[3, E]`` rows scene b,
+    target slot i and source slot j (``connected[b, i, j]``); ``connected`` may broadcast to ``[B, N, N]``."""
     n = connected.size(-1)
     offset = torch.cumsum(valid.sum(-1), 0) - valid.sum(-1)
     node = (offset[:, None] + valid.long().cumsum(-1) - 1)  # global index of each valid slot
@@ -251,7 +257,7 @@ def to_edge_index(connected: Tensor, valid: Tensor, self_loops: bool = False) ->
     if self_loops:
         links = links | (torch.eye(n, dtype=torch.bool, device=connected.device) & valid[:, :, None])
     bs, i, j = links.nonzero(as_tuple=True)
-    return torch.stack((node[bs, j], node[bs, i]))
+    return torch.stack((node[bs, j], node[bs, i])), torch.stack((bs, i, j))
 
 
 def split_edge_index(edge_index: Tensor, batch: Tensor, num_graphs: int) -> list[Tensor]:

@@ -4,6 +4,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from torch_geometric.data import Batch
+from torch_geometric.utils import to_dense_batch
 
 from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
 from swift_pyg.nn import AdaptiveGraphLearner, edge_f1, interaction_loss
@@ -48,7 +49,7 @@ def test_first_layers_are_linear_layers_over_the_concatenated_pair_features(kern
     w_global = torch.cat((learner.target.weight[k:], learner.source.weight[k:], learner.scene.weight,
                           learner.global_pair.weight), 1)
     local = torch.relu(torch.cat((h[i], h[j], rel, d, d ** 3), -1) @ w_local.T + learner.target.bias[:k])
-    global_ = torch.relu(torch.cat((h[i], h[j], mean, pair_context(pos, batch, out.candidates)), -1) @ w_global.T
+    global_ = torch.relu(torch.cat((h[i], h[j], mean, context_of_pairs(pos, batch, out.candidates)), -1) @ w_global.T
                          + learner.target.bias[k:])
     logit = learner.head(0.3 * learner.local_out(local) + 0.7 * learner.global_out(global_)).squeeze(-1)
     assert torch.allclose(out.prob, torch.sigmoid(logit), atol=1e-6)
@@ -57,6 +58,14 @@ def test_first_layers_are_linear_layers_over_the_concatenated_pair_features(kern
     for a, b in zip(torch.autograd.grad((out.prob * weights).sum(), params),
                     torch.autograd.grad((torch.sigmoid(logit) * weights).sum(), params)):
         assert torch.allclose(a, b, atol=1e-6)
+
+
+def context_of_pairs(pos, batch, pairs):
+    """pair_context read at each pair (j -> i) of ``pairs``."""
+    dense, valid = to_dense_batch(pos, batch)
+    slot = torch.arange(batch.numel()) - torch.searchsorted(batch, batch)  # position within its scene
+    j, i = pairs
+    return pair_context(torch.cdist(dense, dense), valid)[batch[i], slot[i], slot[j]]
 
 
 def pair_layer_inputs(dtype=torch.float64, agents=6, pairs=20, channels=8, features=3, groups=2, seed=0):
@@ -110,7 +119,7 @@ def test_pair_context_is_its_definition_per_pair(sizes, seed):
     pos = torch.randn(sum(sizes), 2, generator=torch.Generator().manual_seed(seed), dtype=torch.float64) * 5
     batch = torch.repeat_interleave(torch.arange(len(sizes)), torch.tensor(sizes))
     pairs = complete_edges(pos, batch)
-    ctx = pair_context(pos, batch, pairs)
+    ctx = context_of_pairs(pos, batch, pairs)
     for (j, i), (gain, rank) in zip(pairs.t().tolist(), ctx.tolist()):
         scene = (batch == batch[i]).nonzero().squeeze(1)
         to_i, to_j = (pos[scene] - pos[i]).norm(dim=1), (pos[scene] - pos[j]).norm(dim=1)
@@ -120,7 +129,7 @@ def test_pair_context_is_its_definition_per_pair(sizes, seed):
 
 def test_pair_context_by_hand():
     pos = torch.tensor([[0.0, 0.0], [1.0, 0.0], [3.0, 0.0]])
-    ctx = pair_context(pos, torch.zeros(3, dtype=torch.long), torch.tensor([[1, 2], [0, 0]]))
+    ctx = context_of_pairs(pos, torch.zeros(3, dtype=torch.long), torch.tensor([[1, 2], [0, 0]]))
     # j = 1 for i = 0: w = 2 is 3 from i and 2 from j -> (0 + 1 + 1) / 3; j is i's nearest (rank 0).
     assert torch.allclose(ctx[0], torch.tensor([2 / 3, 0.0]))
     assert torch.allclose(ctx[1], torch.tensor([(0 + 0 + 3) / 3, 1.0]))
