@@ -7,6 +7,7 @@ from torch_geometric.nn import MLP
 from torch_geometric.typing import OptTensor
 
 from .conv import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv
+from .conv.adjacency import merge_duplicates
 
 FUSIONS = ("concat", "add", "attention")
 
@@ -44,8 +45,10 @@ class MultiRelationalConv(nn.Module):
                 module.reset_parameters()
 
     def prepare(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> list[tuple]:
-        """Each channel's propagation plan, to compute once and pass to several layers on the same graph."""
-        return [conv.prepare(edge_index, edge_weight, num_nodes) for conv in self.convs]
+        """Each channel's propagation plan, to compute once and pass to several layers on the same graph (the
+        duplicate edges merged once for all channels)."""
+        edge_index, edge_weight = merge_duplicates(edge_index, edge_weight, num_nodes)
+        return [conv.prepare(edge_index, edge_weight, num_nodes, merged=True) for conv in self.convs]
 
     def forward(self, x: Tensor, edge_index: Tensor, edge_weight: OptTensor = None,
                 plans: list[tuple] | None = None) -> tuple[Tensor, Tensor]:

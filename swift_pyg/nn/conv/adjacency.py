@@ -37,10 +37,15 @@ def _pairs_by_group(group: Tensor, num_groups: int) -> tuple[Tensor, Tensor]:
     return order[left], order[right]
 
 
-def direct_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
+def merge_duplicates(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int) -> tuple[Tensor, Tensor]:
+    """``(edge_index, weight)`` sorted, duplicate edges merged by their largest weight (1 without weights): the
+    edges every adjacency builds on. The builders take ``merged=True`` for edges that already are."""
+    return coalesce(edge_index, _weights(edge_index, edge_weight), num_nodes, reduce="max")
+
+
+def direct_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, merged: bool = False):
     """:math:`M_p`: the edges in both directions, merged by a (soft) logical or."""
-    w = _weights(edge_index, edge_weight)
-    edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
+    edge_index, w = (edge_index, edge_weight) if merged else merge_duplicates(edge_index, edge_weight, num_nodes)
     loop = edge_index[0] == edge_index[1]
     index = torch.cat((edge_index, edge_index[:, ~loop].flip(0)), 1)
     keep = torch.cat((1 - w, 1 - w[~loop]))
@@ -48,11 +53,11 @@ def direct_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: 
     return index, 1 - keep
 
 
-def _second_order(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, via_sources: bool):
+def _second_order(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, via_sources: bool,
+                  merged: bool = False):
     """Pairs of edges that share an agent k (their source, or their target), weighted
     ``e e' / (sum of k's edge weights)``, summed per (i, j)."""
-    w = _weights(edge_index, edge_weight)
-    edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
+    edge_index, w = (edge_index, edge_weight) if merged else merge_duplicates(edge_index, edge_weight, num_nodes)
     source, target = edge_index
     shared, other = (source, target) if via_sources else (target, source)
     fan = scatter(w, shared, 0, num_nodes, reduce="sum")
@@ -61,14 +66,14 @@ def _second_order(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int
     return coalesce(torch.stack((other[b], other[a])), value, num_nodes, reduce="sum")
 
 
-def co_influenced_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
+def co_influenced_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, merged: bool = False):
     r""":math:`M_i(i, j) = \sum_k e_{ik} e_{jk} / \sum_p e_{pk}`: pairs of targets of each source k."""
-    return _second_order(edge_index, edge_weight, num_nodes, via_sources=True)
+    return _second_order(edge_index, edge_weight, num_nodes, via_sources=True, merged=merged)
 
 
-def co_influencing_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int):
+def co_influencing_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, merged: bool = False):
     r""":math:`M_t(i, j) = \sum_k e_{ki} e_{kj} / \sum_p e_{kp}`: pairs of sources of each target k."""
-    return _second_order(edge_index, edge_weight, num_nodes, via_sources=False)
+    return _second_order(edge_index, edge_weight, num_nodes, via_sources=False, merged=merged)
 
 
 def normalize(index: Tensor, weight: Tensor, num_nodes: int) -> Tensor:

@@ -8,12 +8,13 @@ from torch_geometric.nn.conv import MessagePassing
 from torch_geometric.nn.dense.linear import Linear
 from torch_geometric.nn.inits import zeros
 from torch_geometric.typing import Adj, OptTensor
-from torch_geometric.utils import coalesce, scatter
+from torch_geometric.utils import scatter
 
 from .adjacency import (
     co_influenced_adjacency,
     co_influencing_adjacency,
     direct_adjacency,
+    merge_duplicates,
     normalize,
 )
 
@@ -40,22 +41,24 @@ class _InteractionConv(MessagePassing):
             zeros(self.bias)
         self._cached = None
 
-    def normalized_adjacency(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int):
-        """``(index, weight)`` of the materialised D^-1/2 M D^-1/2 (index[0] = source j, index[1] = receiver i)."""
-        index, weight = type(self).adjacency(edge_index, edge_weight, num_nodes)
+    def normalized_adjacency(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int, merged: bool = False):
+        """``(index, weight)`` of the materialised D^-1/2 M D^-1/2 (index[0] = source j, index[1] = receiver i);
+        ``merged``: the edges come from :func:`~swift_pyg.nn.conv.adjacency.merge_duplicates`."""
+        index, weight = type(self).adjacency(edge_index, edge_weight, num_nodes, merged=merged)
         return index, normalize(index, weight, num_nodes)
 
-    def prepare(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> tuple:
-        """What :meth:`forward_prepared` needs for these edges (computed once per graph when ``cached``)."""
+    def prepare(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int, merged: bool = False) -> tuple:
+        """What :meth:`forward_prepared` needs for these edges (computed once per graph when ``cached``);
+        ``merged``: as in :meth:`normalized_adjacency`."""
         if self.cached and self._cached is not None:
             return self._cached
-        plan = self._plan(edge_index, edge_weight, num_nodes)
+        plan = self._plan(edge_index, edge_weight, num_nodes, merged)
         if self.cached:
             self._cached = plan
         return plan
 
-    def _plan(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> tuple:
-        return self.normalized_adjacency(edge_index, edge_weight, num_nodes)
+    def _plan(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int, merged: bool) -> tuple:
+        return self.normalized_adjacency(edge_index, edge_weight, num_nodes, merged)
 
     def _propagate_plan(self, x: Tensor, plan: tuple) -> Tensor:
         index, weight = plan
@@ -85,9 +88,8 @@ class _SecondOrderConv(_InteractionConv):
 
     via_sources = True  # M_i: the shared agent k is the source of both edges; M_t: the target
 
-    def _plan(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int) -> tuple:
-        w = edge_weight if edge_weight is not None else torch.ones(edge_index.size(1), device=edge_index.device)
-        edge_index, w = coalesce(edge_index, w, num_nodes, reduce="max")
+    def _plan(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int, merged: bool) -> tuple:
+        edge_index, w = (edge_index, edge_weight) if merged else merge_duplicates(edge_index, edge_weight, num_nodes)
         source, target = edge_index
         shared, other = (source, target) if self.via_sources else (target, source)
         degree = scatter(w, other, 0, num_nodes, reduce="sum")     # D of M
