@@ -7,8 +7,8 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
-from torch_geometric.utils import to_dense_batch
 
+from ..dense import dense_batch
 from ..flow import classify_regime, scene_statistics
 from ..losses import LOSS_WEIGHTS, regime_loss, total_loss, trajectory_loss
 from ..nn import (
@@ -214,14 +214,14 @@ class SWIFT(nn.Module):
             edge_index = radius_edges(data.pos, batch, c.radius)
             edge_weight, edge_prob, candidates = None, None, None
         f_i = self.interaction(v, edge_index, edge_weight)                  # [N, D]
-        scene_f_i, scene_mask = to_dense_batch(f_i, batch)                  # [B, M, D], keys per scene
+        scene_f_i, scene_mask = dense_batch(f_i, batch)                  # [B, M, D], keys per scene
         # Static encoder.
         q_s = sequence
         if c.static_encoder and c.hybrid_decoder:
             if self.map_encoder is not None:
                 road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch,
                                         data.get("lane_edge_index"))
-                keys, key_mask = to_dense_batch(road, data.lane_pos_batch, batch_size=scene_f_i.size(0))
+                keys, key_mask = dense_batch(road, data.lane_pos_batch, batch_size=scene_f_i.size(0))
             else:
                 keys, key_mask = scene_f_i, scene_mask
             q_s = self.static_mamba(self.static_attention(q_s, keys, key_mask, batch), x_mask)

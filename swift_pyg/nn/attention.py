@@ -6,7 +6,8 @@ import math
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
-from torch_geometric.utils import to_dense_batch
+
+from ..dense import dense_batch
 
 
 def positional_encoding(length: int, d_model: int, device=None, dtype=torch.float) -> Tensor:
@@ -109,7 +110,7 @@ class AttentionBlock(nn.Module):
         if batch is None:
             attended = self.attend(q, k, key, padding)
         else:  # every scene's queries [B, M * Lq, D] against the scene's keys
-            dense, row_mask = to_dense_batch(q.flatten(1), batch, batch_size=key.size(0))
+            dense, row_mask = dense_batch(q.flatten(1), batch, batch_size=key.size(0))
             grouped = dense.view(key.size(0), -1, query.size(2))
             attended = self.attend(grouped, k, key, padding)
             rows = row_mask.view(-1).nonzero().squeeze(1)  # index_select: a fast backward

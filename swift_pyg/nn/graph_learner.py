@@ -7,9 +7,10 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
-from torch_geometric.utils import scatter, to_dense_batch
+from torch_geometric.utils import scatter
 
 from .. import kernels
+from ..dense import dense_batch
 from ..smallworld.anneal import edge_slots
 from .fused import FusedPairLayer
 
@@ -101,7 +102,7 @@ class AdaptiveGraphLearner(nn.Module):
                 gamma=0.5) -> LearnedGraph:
         batch = torch.zeros(h.size(0), dtype=torch.long, device=h.device) if batch is None else batch
         # Candidates and their geometry from the scenes' dense positions and distances, computed once.
-        dense, valid = to_dense_batch(pos, batch)
+        dense, valid = dense_batch(pos, batch)
         dist = torch.cdist(dense, dense, compute_mode="donot_use_mm_for_euclid_dist")  # [B, M, M]
         pairs = ~torch.eye(dist.size(-1), dtype=torch.bool, device=pos.device)
         cand, (b, ti, sj) = edge_slots(pairs if self.radius is None else pairs & (dist <= self.radius), valid)

@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor
-from torch_geometric.utils import to_dense_batch
 
+from ..dense import dense_batch
 from .anneal import to_edge_index
 
 
 def _dense_distances(pos: Tensor, batch: Tensor | None):
-    dense, valid = to_dense_batch(pos, batch)
+    batch = torch.zeros(pos.size(0), dtype=torch.long, device=pos.device) if batch is None else batch
+    dense, valid = dense_batch(pos, batch)
     dist = torch.cdist(dense, dense, compute_mode="donot_use_mm_for_euclid_dist")
     n = dist.size(-1)
     pair = valid[:, :, None] & valid[:, None, :] & ~torch.eye(n, dtype=torch.bool, device=pos.device)

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor
-from torch_geometric.utils import to_dense_batch
+
+from ..dense import scene_slots, to_dense
 
 #: Lower bound (m) of the per-scene characteristic length (coincident agents would make it zero).
 MIN_LENGTH = 1.0
@@ -70,8 +71,8 @@ def scene_distances(x: Tensor, x_mask: Tensor, batch: Tensor | None = None, dist
     if not callable(distance) and distance not in DISTANCES:
         raise ValueError(f"distance must be one of {sorted(DISTANCES)} or a callable, got {distance!r}")
     distance_fn = distance if callable(distance) else DISTANCES[distance]
-    dense_x, valid = to_dense_batch(x, batch)
-    dense_mask, _ = to_dense_batch(x_mask, batch)
+    slots = scene_slots(torch.zeros(x.size(0), dtype=torch.long, device=x.device) if batch is None else batch)
+    dense_x, dense_mask, valid = to_dense(x, slots), to_dense(x_mask, slots), slots.mask
     dist = distance_fn(dense_x.masked_fill(~dense_mask[..., None], 0.0), dense_mask)
     pair = valid[:, :, None] & valid[:, None, :]
     dist = dist.masked_fill(~pair, 0.0)
