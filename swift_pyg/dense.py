@@ -39,7 +39,9 @@ def to_dense(x: Tensor, slots: SceneSlots) -> Tensor:
     return out.view(size, largest, *x.shape[1:])
 
 
-def dense_batch(x: Tensor, batch: Tensor, batch_size: int | None = None) -> tuple[Tensor, Tensor]:
-    """``to_dense_batch(x, batch, batch_size=batch_size)``: ``[B, M, ...]`` (zero fill) and the mask ``[B, M]``."""
+def dense_batch(x: Tensor, batch: Tensor | None = None, batch_size: int | None = None) -> tuple[Tensor, Tensor]:
+    """``to_dense_batch(x, batch, batch_size=batch_size)``: ``[B, M, ...]`` (zero fill) and the mask ``[B, M]``
+    (``batch`` None: one scene)."""
+    batch = x.new_zeros(x.size(0), dtype=torch.long) if batch is None else batch
     slots = scene_slots(batch, batch_size)
     return to_dense(x, slots), slots.mask

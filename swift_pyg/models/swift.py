@@ -214,7 +214,7 @@ class SWIFT(nn.Module):
             edge_index = radius_edges(data.pos, batch, c.radius)
             edge_weight, edge_prob, candidates = None, None, None
         f_i = self.interaction(v, edge_index, edge_weight)                  # [N, D]
-        scene_f_i, scene_mask = dense_batch(f_i, batch)                  # [B, M, D], keys per scene
+        scene_f_i, scene_mask = dense_batch(f_i, batch)                     # [B, M, D], keys per scene
         # Static encoder.
         q_s = sequence
         if c.static_encoder and c.hybrid_decoder:

@@ -13,7 +13,6 @@ from .anneal import to_edge_index
 
 
 def _dense_distances(pos: Tensor, batch: Tensor | None):
-    batch = torch.zeros(pos.size(0), dtype=torch.long, device=pos.device) if batch is None else batch
     dense, valid = dense_batch(pos, batch)
     dist = torch.cdist(dense, dense, compute_mode="donot_use_mm_for_euclid_dist")
     n = dist.size(-1)

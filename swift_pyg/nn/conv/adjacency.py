@@ -37,15 +37,19 @@ def _pairs_by_group(group: Tensor, num_groups: int) -> tuple[Tensor, Tensor]:
     return order[left], order[right]
 
 
-def merge_duplicates(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int) -> tuple[Tensor, Tensor]:
+def merge_duplicates(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int,
+                     merged: bool = False) -> tuple[Tensor, Tensor]:
     """``(edge_index, weight)`` sorted, duplicate edges merged by their largest weight (1 without weights): the
-    edges every adjacency builds on. The builders take ``merged=True`` for edges that already are."""
+    edges every adjacency builds on. ``merged``: they come from this function already (returned as given); the
+    builders and the convolutions' plans take it too."""
+    if merged:
+        return edge_index, edge_weight
     return coalesce(edge_index, _weights(edge_index, edge_weight), num_nodes, reduce="max")
 
 
 def direct_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, merged: bool = False):
     """:math:`M_p`: the edges in both directions, merged by a (soft) logical or."""
-    edge_index, w = (edge_index, edge_weight) if merged else merge_duplicates(edge_index, edge_weight, num_nodes)
+    edge_index, w = merge_duplicates(edge_index, edge_weight, num_nodes, merged)
     loop = edge_index[0] == edge_index[1]
     index = torch.cat((edge_index, edge_index[:, ~loop].flip(0)), 1)
     keep = torch.cat((1 - w, 1 - w[~loop]))
@@ -57,7 +61,7 @@ def _second_order(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int
                   merged: bool = False):
     """Pairs of edges that share an agent k (their source, or their target), weighted
     ``e e' / (sum of k's edge weights)``, summed per (i, j)."""
-    edge_index, w = (edge_index, edge_weight) if merged else merge_duplicates(edge_index, edge_weight, num_nodes)
+    edge_index, w = merge_duplicates(edge_index, edge_weight, num_nodes, merged)
     source, target = edge_index
     shared, other = (source, target) if via_sources else (target, source)
     fan = scatter(w, shared, 0, num_nodes, reduce="sum")

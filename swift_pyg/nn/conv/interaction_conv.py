@@ -89,7 +89,7 @@ class _SecondOrderConv(_InteractionConv):
     via_sources = True  # M_i: the shared agent k is the source of both edges; M_t: the target
 
     def _plan(self, edge_index: Tensor, edge_weight: OptTensor, num_nodes: int, merged: bool) -> tuple:
-        edge_index, w = (edge_index, edge_weight) if merged else merge_duplicates(edge_index, edge_weight, num_nodes)
+        edge_index, w = merge_duplicates(edge_index, edge_weight, num_nodes, merged)
         source, target = edge_index
         shared, other = (source, target) if self.via_sources else (target, source)
         degree = scatter(w, other, 0, num_nodes, reduce="sum")     # D of M
