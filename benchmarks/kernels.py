@@ -34,19 +34,16 @@ from swift_pyg.nn.mamba import torch_selective_scan  # noqa: E402
 CHANNELS, STATES = 64, 8
 
 
+def random(generator: torch.Generator, *shape, scale: float = 1.0) -> torch.Tensor:
+    return (torch.randn(*shape, generator=generator) * scale).requires_grad_()
+
+
 def scan_inputs(sequences: int, length: int, generator: torch.Generator) -> list:
-    def rand(*shape, scale=1.0):
-        return (torch.randn(*shape, generator=generator) * scale).requires_grad_()
     A = (-torch.arange(1, STATES + 1, dtype=torch.float).expand(CHANNELS, STATES)).contiguous().requires_grad_()
-    u, delta, z = rand(sequences, length, CHANNELS), rand(sequences, length, CHANNELS, scale=0.5), \
-        rand(sequences, length, CHANNELS)
-    B, C = rand(sequences, length, STATES), rand(sequences, length, STATES)
+    u, delta, z = (random(generator, sequences, length, CHANNELS, scale=scale) for scale in (1.0, 0.5, 1.0))
+    B, C = random(generator, sequences, length, STATES), random(generator, sequences, length, STATES)
     D, bias = torch.ones(CHANNELS).requires_grad_(), (torch.rand(CHANNELS, generator=generator) * -3).requires_grad_()
     return [u, delta, A, B, C, D, z, bias, torch.ones(sequences, length, dtype=torch.bool)]
-
-
-def random(generator: torch.Generator, *shape) -> torch.Tensor:
-    return torch.randn(*shape, generator=generator).requires_grad_()
 
 
 def pair_layer_inputs(agents: int, pairs_per_agent: int, generator: torch.Generator) -> list:
@@ -90,8 +87,8 @@ def main():
         inputs = scan_inputs(960, length, torch.Generator().manual_seed(length))
         cases += [("scan", f"960 x {length}", inputs, lambda *a: FusedScan.apply(*a[:8], a[8], True, False),
                    lambda *a: torch_selective_scan(*a[:8], mask=a[8], delta_softplus=True)),
-                  ("conv+SiLU", f"960 x {length}", inputs[:1], lambda u: FusedCausalConvSiLU.apply(u, weight, bias, False),
-                   lambda u: F.silu(block.causal_conv(u)))]
+                  ("conv+SiLU", f"960 x {length}", inputs[:1],
+                   lambda u: FusedCausalConvSiLU.apply(u, weight, bias, False), lambda u: F.silu(block.causal_conv(u)))]
     cases.append(("pair layer", "27840 pairs", pair_layer_inputs(960, 29, g), FusedPairLayer.apply, torch_pair_layer))
     rows, result = [], {"threads": torch.get_num_threads()}
     for case, shape, inputs, fused, reference in cases:

@@ -85,9 +85,11 @@ std::vector<at::Tensor> pair_layer_backward(at::Tensor T_, at::Tensor S_, at::Te
         for (int64_t p = chunk_start(chunk, chunks, s.P); p < chunk_start(chunk + 1, chunks, s.P); ++p) {
           const scalar_t* R gp = gout + p * s.C;
           pre_activation(T + i[p] * s.C, S + j[p] * s.C, G + p * s.F, Wt, s, pre);
-          for (int64_t k = 0; k < s.K; ++k) {  // out = relu(pre) a: d/da = sum grad relu(pre), d/dpre = grad a [pre > 0]
+          // out = relu(pre) a: d/da = sum grad relu(pre), d/dpre = grad a [pre > 0]
+          for (int64_t k = 0; k < s.K; ++k) {
             const scalar_t a = scale[p * s.K + k];
-            const scalar_t* R pk = pre + k * group; const scalar_t* R gk = gp + k * group; scalar_t* R gpk = gpre + k * group;
+            const scalar_t* R pk = pre + k * group; const scalar_t* R gk = gp + k * group;
+            scalar_t* R gpk = gpre + k * group;
             scalar_t ga = 0;
             _Pragma("omp simd reduction(+:ga)") for (int64_t c = 0; c < group; ++c) {
               const bool on = pk[c] > scalar_t(0);
