@@ -8,7 +8,9 @@ precomputed, as in training with the SmallWorldGraph pre-transform. The script r
 glibc malloc thresholds (_common.with_malloc_settings): measured here, a 32 x 30 train step took 1.57 s
 without them and 1.43 s with them, and the forward pass 509 ms and 406 ms (before the fused CPU scan).
 Inference runs under torch.inference_mode, as swift-pyg predict does. A one-thread matrix product
-(machine_probe_ms) is timed before and after, as a yardstick of how busy the host is. Goals (issue 6):
+(machine_probe_ms) is timed before and after, as a yardstick of how busy the host is; it runs on one thread and
+cannot see the host taking the second vCPU, which the two-thread speed-up of the 32 x 30 step shows
+(thread_speedup_32x30: 1.5-1.8 here when both vCPUs are free, about 1 when one is taken). Goals (issue 6):
 train_step_s_32x30 <= 0.5 s and inference_ms_1x30 <= 20 ms. Writes model.json.
 """
 from __future__ import annotations
@@ -110,7 +112,9 @@ def main():
     result["probe_ms_before"], result["probe_ms_after"] = probe_before, machine_probe_ms()
     print(f"SWIFT, {n_params:,} parameters, {torch.get_num_threads()} threads")
     print(table(rows, list(rows[0])))
-    print(f"train step 32 x 30 on one thread: {result['train_step_s_32x30_1thread']:.3f} s")
+    result["thread_speedup_32x30"] = speedup = result["train_step_s_32x30_1thread"] / result["train_step_s_32x30"]
+    print(f"train step 32 x 30 on one thread: {result['train_step_s_32x30_1thread']:.3f} s, two-thread speed-up "
+          f"{speedup:.2f}" + (" (below 1.3: the host took the second vCPU for part of the run)" if speedup < 1.3 else ""))
     print(f"inference, one scene of 30 agents: {result['inference_ms_1x30']:.1f} ms (median of 20); "
           f"peak RSS {result['peak_rss_mb']:.0f} MB")
     print(f"machine probe (machine_probe_ms, 0.9-1.0 ms when the host is quiet): {probe_before:.2f} ms before, "
