@@ -10,7 +10,8 @@ without them and 1.43 s with them, and the forward pass 509 ms and 406 ms (befor
 Inference runs under torch.inference_mode, as swift-pyg predict does. A one-thread matrix product
 (machine_probe_ms) is timed before and after, as a yardstick of how busy the host is; it runs on one thread and
 cannot see the host taking the second vCPU, which the two-thread speed-up of the 32 x 30 step shows
-(thread_speedup_32x30: 1.5-1.8 here when both vCPUs are free, about 1 when one is taken). Goals (issue 6):
+(thread_speedup_32x30). Both decide host_contended (see QUIET_PROBE_MS): on this shared machine the same code
+has taken 0.37-0.45 s per 32 x 30 step on a quiet host and 0.5-0.72 s on a contended one. Goals (issue 6):
 train_step_s_32x30 <= 0.5 s and inference_ms_1x30 <= 20 ms. Writes model.json.
 """
 from __future__ import annotations
@@ -46,6 +47,12 @@ def synthetic_scene(n: int, seed: int) -> Data:
 def median_time(fn, repeats: int) -> float:
     """Median seconds of ``fn()`` over ``repeats`` calls after one warm-up call."""
     return statistics.median(end - start for start, end in call_spans(fn, repeats))
+
+
+#: Bounds of a quiet host (host_contended is False within them): the one-thread probe at most 20 % above its
+#: usual 0.9-1.0 ms, and two threads at least 1.3 x faster than one on the 32 x 30 step (1.5-1.8 measured
+#: when both vCPUs are free; about 1 when the host has taken one of them).
+QUIET_PROBE_MS, QUIET_SPEEDUP = 1.2, 1.3
 
 
 def machine_probe_ms() -> float:
@@ -113,12 +120,16 @@ def main():
     print(f"SWIFT, {n_params:,} parameters, {torch.get_num_threads()} threads")
     print(table(rows, list(rows[0])))
     result["thread_speedup_32x30"] = speedup = result["train_step_s_32x30_1thread"] / result["train_step_s_32x30"]
+    probes = (probe_before, result["probe_ms_after"])
+    result["host_contended"] = contended = max(probes) > QUIET_PROBE_MS or speedup < QUIET_SPEEDUP
     print(f"train step 32 x 30 on one thread: {result['train_step_s_32x30_1thread']:.3f} s, two-thread speed-up "
-          f"{speedup:.2f}" + (" (below 1.3: the host took the second vCPU for part of the run)" if speedup < 1.3 else ""))
+          f"{speedup:.2f}")
     print(f"inference, one scene of 30 agents: {result['inference_ms_1x30']:.1f} ms (median of 20); "
           f"peak RSS {result['peak_rss_mb']:.0f} MB")
-    print(f"machine probe (machine_probe_ms, 0.9-1.0 ms when the host is quiet): {probe_before:.2f} ms before, "
-          f"{result['probe_ms_after']:.2f} ms after")
+    print(f"machine probe (machine_probe_ms, 0.9-1.0 ms when the host is quiet): {probes[0]:.2f} ms before, "
+          f"{probes[1]:.2f} ms after")
+    print(f"host {'CONTENDED: these timings do not represent this machine, run again' if contended else 'quiet'} "
+          f"(quiet: probes <= {QUIET_PROBE_MS} ms and two-thread speed-up >= {QUIET_SPEEDUP})")
     print(f"goals: train_step_s_32x30 {result['train_step_s_32x30']:.3f} <= 0.5, "
           f"inference_ms_1x30 {result['inference_ms_1x30']:.1f} <= 20")
     write(__file__, args.out, result)
