@@ -7,6 +7,9 @@ At the shapes of a benchmarks/model.py batch (32 scenes x 30 agents):
 * the selective scan and the causal convolution + SiLU of a Mamba block: 960 sequences of 16 history steps,
   or 28 for the hybrid decoder's joint sequence; 64 channels, 8 states; gate, step-size bias and softplus as
   Mamba uses them;
+* attention (AttentionBlock in training, 4 heads of 16 channels) against flash attention: the 6 mode queries
+  of each of 960 agents on 6 keys (the decoders' self-attention) and on 16 history keys (the hybrid
+  cross-attention);
 * the graph learner's pair layer for the 27 840 candidate pairs (128 channels, 6 pair features).
 
 Forward (no autograd) and forward + backward, median and minimum of the repeats (this shared machine's
@@ -27,11 +30,12 @@ import torch.nn.functional as F  # noqa: E402
 
 from swift_pyg import kernels  # noqa: E402
 from swift_pyg.nn import Mamba  # noqa: E402
-from swift_pyg.nn.fused import FusedCausalConvSiLU, FusedPairLayer, FusedScan  # noqa: E402
+from swift_pyg.nn.attention import heads_attention  # noqa: E402
+from swift_pyg.nn.fused import FusedAttention, FusedCausalConvSiLU, FusedPairLayer, FusedScan  # noqa: E402
 from swift_pyg.nn.graph_learner import torch_pair_layer  # noqa: E402
 from swift_pyg.nn.mamba import torch_selective_scan  # noqa: E402
 
-CHANNELS, STATES = 64, 8
+CHANNELS, STATES, HEADS = 64, 8, 4
 
 
 def random(generator: torch.Generator, *shape, scale: float = 1.0) -> torch.Tensor:
@@ -89,6 +93,11 @@ def main():
                    lambda *a: torch_selective_scan(*a[:8], mask=a[8], delta_softplus=True)),
                   ("conv+SiLU", f"960 x {length}", inputs[:1],
                    lambda u: FusedCausalConvSiLU.apply(u, weight, bias, False), lambda u: F.silu(block.causal_conv(u)))]
+    for keys in ((6,) if args.quick else (6, 16)):
+        inputs = [random(g, 960, 6, CHANNELS), random(g, 960, keys, CHANNELS), random(g, 960, keys, CHANNELS)]
+        cases.append(("attention", f"960 x 6 on {keys}", inputs,
+                      lambda q, k, v: FusedAttention.apply(q, k, v, None, HEADS),
+                      lambda q, k, v: heads_attention(q, k, v, None, HEADS)))
     cases.append(("pair layer", "27840 pairs", pair_layer_inputs(960, 29, g), FusedPairLayer.apply, torch_pair_layer))
     rows, result = [], {"threads": torch.get_num_threads()}
     for case, shape, inputs, fused, reference in cases:
@@ -99,7 +108,7 @@ def main():
             result[key] = {name: {"median_ms": m, "min_ms": low} for name, (m, low) in measured.items()}
             cells = {f"{name} ms (median / min)": f"{m:.1f} / {low:.1f}" for name, (m, low) in measured.items()}
             rows.append({"kernel": case, "shape": shape, "implementation": impl, **cells})
-    print(f"{CHANNELS} channels, {STATES} states, {torch.get_num_threads()} threads"
+    print(f"{CHANNELS} channels, {STATES} states, {HEADS} heads, {torch.get_num_threads()} threads"
           f" (OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')})")
     print(table(rows, list(rows[0])))
     write(__file__, args.out, result)

@@ -1,6 +1,7 @@
 """Fused CPU kernels (``csrc/``), compiled on first use: the selective scan of :mod:`swift_pyg.nn.mamba`
 (and its short causal convolution + SiLU), the first layer of the graph learner's pair MLPs
-(:func:`swift_pyg.nn.graph_learner.pair_layer`) and the annealing chains of :mod:`swift_pyg.smallworld.anneal`.
+(:func:`swift_pyg.nn.graph_learner.pair_layer`), attention over short key sequences
+(:class:`swift_pyg.nn.fused.FusedAttention`) and the annealing chains of :mod:`swift_pyg.smallworld.anneal`.
 
 PyTorch runs each as many small passes over memory; a kernel keeps each sequence's (agent's, pair's)
 state in cache and does one pass. They are built with :func:`torch.utils.cpp_extension.load` (g++ and
@@ -23,7 +24,8 @@ from pathlib import Path
 import torch
 
 SOURCES = [Path(__file__).parent / "csrc" / name
-           for name in ("bindings.cpp", "selective_scan.cpp", "causal_conv.cpp", "pair_layer.cpp", "anneal.cpp")]
+           for name in ("bindings.cpp", "selective_scan.cpp", "causal_conv.cpp", "pair_layer.cpp", "attention.cpp",
+                        "anneal.cpp")]
 
 
 def _cpu_tag() -> str:

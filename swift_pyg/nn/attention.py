@@ -7,7 +7,9 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from .. import kernels
 from ..dense import dense_batch
+from .fused import FusedAttention
 
 
 def positional_encoding(length: int, d_model: int, device=None, dtype=torch.float) -> Tensor:
@@ -23,6 +25,25 @@ def positional_encoding(length: int, d_model: int, device=None, dtype=torch.floa
 
 #: Sequence length up to which :class:`AttentionBlock` keeps its positional encodings precomputed.
 PE_STEPS = 64
+#: Queries per batch row up to which :class:`AttentionBlock` trains with the fused CPU kernel
+#: (:class:`~swift_pyg.nn.fused.FusedAttention`). Its gain is in the backward pass: measured here
+#: (``benchmarks/kernels.py``, forward + backward) 5.0 against 8.7 ms for 960 x 6 queries on 6 keys and 7.5
+#: against 10.6 ms on 16 keys, but the forward pass alone is no faster than PyTorch's flash attention (2.6
+#: against 2.2 ms), and longer query blocks are slower in both (32 x 480 queries on 30 keys: 27 against 13 ms
+#: forward + backward). So flash attention serves inference and long query blocks.
+FUSED_QUERIES = 32
+
+
+def heads_attention(q: Tensor, k: Tensor, v: Tensor, padding: Tensor | None, heads: int,
+                    dropout: float = 0.0) -> Tensor:
+    """Multi-head scaled dot-product attention of projected ``q [B, Lq, D]`` against ``k, v [B, Lk, D]``
+    (``padding [B, Lk]``, True = ignore) by :func:`torch.nn.functional.scaled_dot_product_attention` on
+    ``[B, heads, L, D / heads]`` views; returns ``[B, Lq, D]``."""
+    b, lq, d = q.shape
+    split = lambda t: t.view(b, t.size(1), heads, d // heads).transpose(1, 2)  # noqa: E731
+    mask = None if padding is None else ~padding[:, None, None, :]
+    out = F.scaled_dot_product_attention(split(q), split(k), split(v), attn_mask=mask, dropout_p=dropout)
+    return out.transpose(1, 2).reshape(b, lq, d)
 
 
 class AttentionBlock(nn.Module):
@@ -43,9 +64,10 @@ class AttentionBlock(nn.Module):
     are projected once per scene and every scene's queries go through one attention call.
 
     The attention is ``nn.MultiheadAttention``'s (its parameters, initialisation and state-dict keys), computed
-    by :func:`torch.nn.functional.scaled_dot_product_attention` on views of the projections: the module's own
-    batch-first path transposes and copies its inputs and outputs (measured here, forward + backward of the
-    hybrid decoder's self-attention over 960 x 6 queries: 13.1 against 15.4 ms).
+    by :func:`heads_attention` on views of the projections: the module's own batch-first path transposes and
+    copies its inputs and outputs (measured here, forward + backward of the hybrid decoder's self-attention
+    over 960 x 6 queries: 13.1 against 15.4 ms). Training on the CPU with short query blocks (up to
+    :data:`FUSED_QUERIES`) uses the fused kernel instead.
 
     Args:
         d_model: feature size; heads: attention heads; dropout: on attention weights and the FFN;
@@ -84,17 +106,17 @@ class AttentionBlock(nn.Module):
     def attend(self, query: Tensor, key: Tensor, value: Tensor, padding: Tensor | None) -> Tensor:
         """``self.attention(query, key, value, key_padding_mask=padding)``: ``[B, Lq, D]`` against
         ``[B, Lk, D]`` keys and values (``padding [B, Lk]``, True = ignore)."""
-        mha, (b, lq, d) = self.attention, query.shape
-        heads, weight, bias = mha.num_heads, mha.in_proj_weight, mha.in_proj_bias
-
-        def project(x: Tensor, part: int) -> Tensor:  # [B, heads, L, d / heads], views of one product each
-            rows = slice(part * d, (part + 1) * d)
-            return F.linear(x, weight[rows], bias[rows]).view(b, x.size(1), heads, d // heads).transpose(1, 2)
-
-        q, k, v = project(query, 0), project(key, 1), project(value, 2)
-        mask = None if padding is None else ~padding[:, None, None, :]
-        out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=mha.dropout if self.training else 0.0)
-        return mha.out_proj(out.transpose(1, 2).reshape(b, lq, d))
+        mha, d = self.attention, query.size(-1)
+        weight, bias = mha.in_proj_weight, mha.in_proj_bias
+        q, k, v = (F.linear(x, weight[part * d:(part + 1) * d], bias[part * d:(part + 1) * d])
+                   for part, x in enumerate((query, key, value)))
+        dropout = mha.dropout if self.training else 0.0
+        trains = torch.is_grad_enabled() and q.requires_grad
+        if trains and dropout == 0.0 and q.size(1) <= FUSED_QUERIES and kernels.available(q, reduced_precision=True):
+            out = FusedAttention.apply(q, k, v, None if padding is None else ~padding, mha.num_heads)
+        else:
+            out = heads_attention(q, k, v, padding, mha.num_heads, dropout)
+        return mha.out_proj(out)
 
     def forward(self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None,
                 batch: Tensor | None = None) -> Tensor:

@@ -85,3 +85,26 @@ class FusedPairLayer(torch.autograd.Function):
                                                                     ctx.needs_input_grad[2])
         gt, gs, gg, gw, gscale = (g.to(dtype) for g, dtype in zip((gt, gs, gg, gw, gscale), ctx.dtypes))
         return gt, gs, gg if ctx.needs_input_grad[2] else None, gw, None, None, gscale
+
+
+class FusedAttention(torch.autograd.Function):
+    """Multi-head scaled dot-product attention in the projections' layout: ``query [B, Lq, D]``, ``key,
+    value [B, Lk, D]`` (``heads`` heads of ``D / heads`` channels), ``keep [B, Lk]`` bool or None (False:
+    a masked key); returns ``[B, Lq, D]``, zeros for a query whose keys are all masked."""
+
+    @staticmethod
+    def forward(ctx, query: Tensor, key: Tensor, value: Tensor, keep: Tensor | None, heads: int) -> Tensor:
+        out_dtype, dtype = query.dtype, compute_dtype(query)
+        q, k, v = (t.to(dtype).contiguous() for t in (query, key, value))
+        keep = torch.empty(0, dtype=torch.uint8) if keep is None else keep.to(torch.uint8).contiguous()
+        ctx.heads, ctx.scale = heads, (q.size(-1) // heads) ** -0.5
+        out, prob = kernels.load().attention_forward(q, k, v, keep, heads, ctx.scale)
+        ctx.save_for_backward(q, k, v, prob)
+        ctx.dtypes = query.dtype, key.dtype, value.dtype
+        return out.to(out_dtype)
+
+    @staticmethod
+    def backward(ctx, grad: Tensor):
+        q, k, v, prob = ctx.saved_tensors
+        grads = kernels.load().attention_backward(q, k, v, prob, grad.to(q.dtype).contiguous(), ctx.heads, ctx.scale)
+        return (*(g.to(dtype) for g, dtype in zip(grads, ctx.dtypes)), None, None)

@@ -5,7 +5,8 @@ import torch
 import pytest
 
 from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan, torch_selective_scan
-from swift_pyg.nn.fused import FusedCausalConvSiLU, FusedScan
+from swift_pyg.nn.attention import FUSED_QUERIES
+from swift_pyg.nn.fused import FusedAttention, FusedCausalConvSiLU, FusedScan
 
 from ..conftest import kernel_or_not, requires_kernel, use_kernels
 
@@ -196,11 +197,15 @@ def test_keys_shared_per_scene_equal_keys_per_query_row(ffn):
     assert torch.isfinite(shared).all() and (block.ffn is None) == (ffn == 0)
 
 
+@kernel_or_not
+@pytest.mark.parametrize("queries", [5, FUSED_QUERIES + 1], ids=["short", "long"])
 @pytest.mark.parametrize("same_key_value", [False, True])
-def test_attend_is_multihead_attention(same_key_value):
+def test_attend_is_multihead_attention(same_key_value, queries, kernel, monkeypatch):
+    """Training with short query blocks takes the fused kernel where it is available, else flash attention."""
+    use_kernels(kernel, monkeypatch)
     torch.manual_seed(0)
     block = AttentionBlock(8, heads=2)
-    query, key = torch.randn(3, 5, 8, requires_grad=True), torch.randn(3, 4, 8, requires_grad=True)
+    query, key = torch.randn(3, queries, 8, requires_grad=True), torch.randn(3, 4, 8, requires_grad=True)
     value = key if same_key_value else torch.randn(3, 4, 8, requires_grad=True)
     padding = torch.tensor([[False, True, False, True], [False] * 4, [True, True, True, False]])
     ours = block.attend(query, key, value, padding)
@@ -210,6 +215,26 @@ def test_attend_is_multihead_attention(same_key_value):
     inputs = [query, key] + ([] if same_key_value else [value]) + list(block.attention.parameters())
     for a, b in zip(torch.autograd.grad(ours, inputs, grad), torch.autograd.grad(reference, inputs, grad)):
         assert torch.allclose(a, b, atol=1e-5)
+
+
+@requires_kernel
+def test_fused_attention_gradients_and_masks():
+    g = torch.Generator().manual_seed(0)
+    query, key, value = (torch.randn(3, n, 8, generator=g, dtype=torch.float64, requires_grad=True)
+                         for n in (4, 19, 19))
+    keep = torch.rand(3, 19, generator=g) > 0.3  # 19 keys: the kernel pads them to 32
+    keep[1] = False                              # a batch row with no key gets zeros
+    assert torch.autograd.gradcheck(FusedAttention.apply, (query, key, value, keep, 2))
+    out = FusedAttention.apply(query, key, value, keep, 2)
+    split = lambda t: t.view(3, t.size(1), 2, 4).transpose(1, 2)  # noqa: E731
+    mask = keep.clone()
+    mask[1] = True  # any keys: the reference row is zeroed below
+    reference = torch.nn.functional.scaled_dot_product_attention(split(query), split(key), split(value),
+                                                                  attn_mask=mask[:, None, None, :])
+    reference = reference.transpose(1, 2).reshape(3, 4, 8) * keep.any(1)[:, None, None]
+    assert torch.allclose(out, reference, atol=1e-12) and (out[1] == 0).all()
+    half = FusedAttention.apply(*(t.detach().bfloat16() for t in (query, key, value)), keep, 2)
+    assert half.dtype == torch.bfloat16 and torch.allclose(half.double(), out, atol=0.05)
 
 
 def test_precomputed_positional_encodings():

@@ -18,6 +18,10 @@ torch::Tensor pair_layer_forward(torch::Tensor T, torch::Tensor S, torch::Tensor
 std::vector<torch::Tensor> pair_layer_backward(torch::Tensor T, torch::Tensor S, torch::Tensor G, torch::Tensor W,
                                                torch::Tensor i, torch::Tensor j, torch::Tensor scale, torch::Tensor grad,
                                                bool geometry_grad);
+std::vector<torch::Tensor> attention_forward(torch::Tensor q, torch::Tensor k, torch::Tensor v, torch::Tensor keep,
+                                             int64_t heads, double scale);
+std::vector<torch::Tensor> attention_backward(torch::Tensor q, torch::Tensor k, torch::Tensor v, torch::Tensor prob,
+                                              torch::Tensor grad, int64_t heads, double scale);
 void anneal_cpu(torch::Tensor cols, torch::Tensor connection, torch::Tensor order, torch::Tensor n_members,
                 torch::Tensor n_candidates, torch::Tensor conn, torch::Tensor iso, torch::Tensor cost, torch::Tensor a,
                 torch::Tensor bt, torch::Tensor self_index, torch::Tensor scene_base, torch::Tensor temperatures,
@@ -31,5 +35,7 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
   m.def("causal_conv_silu_backward", &causal_conv_silu_backward, "causal depthwise conv + SiLU, backward (CPU)");
   m.def("pair_layer_forward", &pair_layer_forward, "graph learner's pair first layer + ReLU, forward (CPU)");
   m.def("pair_layer_backward", &pair_layer_backward, "graph learner's pair first layer + ReLU, backward (CPU)");
+  m.def("attention_forward", &attention_forward, "multi-head attention over short key sequences, forward (CPU)");
+  m.def("attention_backward", &attention_backward, "multi-head attention over short key sequences, backward (CPU)");
   m.def("anneal", &anneal_cpu, "Algorithm 1, one fused chain per agent (CPU)");
 }
