@@ -2,10 +2,9 @@
 // head h, out[b, :, h] = softmax(q[b, :, h] k[b, :, h]^T * scale, masked keys excluded) v[b, :, h], with q, k, v
 // and out in the [B, L, heads * head_dim] layout of the projections (no transposes). SWIFT attends over 6-30
 // keys with 16 channels per head; at these sizes PyTorch's CPU flash-attention kernel runs at a few GFLOP/s.
-// Each head runs as small matrix products over all of its queries, looped so that consecutive multiply-adds
-// go to different rows and the innermost loops run over contiguous keys or channels; the keys are padded to a
-// multiple of 16 (probabilities 0) so that the softmax loops have no scalar remainder. The
-// backward pass reads the saved probabilities.
+// Each head runs as small matrix products over all of its queries (multiply_add); the keys are padded to a
+// multiple of 16 (probabilities 0) so that the softmax loops have no scalar remainder. The backward pass reads
+// the saved probabilities.
 #include <ATen/ATen.h>  // not torch/extension.h: ATen alone compiles in a fraction of the time
 #include <ATen/Parallel.h>
 #include <algorithm>
@@ -33,42 +32,38 @@ inline void transpose_head(const T* R x, const Sizes& s, T* R out) {
     for (int64_t d = 0; d < s.Dh; ++d) out[d * s.Lkp + j] = x[j * s.D + d];
 }
 
-// out [Lq, Lkp] = a [Lq, Dh] (rows D apart) xt [Dh, Lkp].
+// out[r, c] += sum_k a[r * ar + k * ak] b[k * bk + c] for r < rows, c < cols, k < inner (out rows `os` apart):
+// each of the head's small products, looped k, r, c so that consecutive multiply-adds go to different rows.
 template <typename T>
-inline void products(const T* R a, const T* R xt, const Sizes& s, T* R out) {
-  std::fill(out, out + s.Lq * s.Lkp, T(0));
-  for (int64_t d = 0; d < s.Dh; ++d) {
-    const T* R xd = xt + d * s.Lkp;
-    for (int64_t i = 0; i < s.Lq; ++i) {
-      const T aid = a[i * s.D + d]; T* R oi = out + i * s.Lkp;
-      SIMD for (int64_t j = 0; j < s.Lkp; ++j) oi[j] += aid * xd[j];
+inline void multiply_add(const T* R a, int64_t ar, int64_t ak, const T* R b, int64_t bk, int64_t rows, int64_t cols,
+                         int64_t inner, T* R out, int64_t os) {
+  for (int64_t k = 0; k < inner; ++k) {
+    const T* R bk_row = b + k * bk;
+    for (int64_t r = 0; r < rows; ++r) {
+      const T ark = a[r * ar + k * ak]; T* R o = out + r * os;
+      SIMD for (int64_t c = 0; c < cols; ++c) o[c] += ark * bk_row[c];
     }
   }
+}
+
+// scores [Lq, Lkp] = a [Lq, Dh] (rows D apart) xt [Dh, Lkp].
+template <typename T>
+inline void scores(const T* R a, const T* R xt, const Sizes& s, T* R out) {
+  std::fill(out, out + s.Lq * s.Lkp, T(0));
+  multiply_add(a, s.D, 1, xt, s.Lkp, s.Lq, s.Lkp, s.Dh, out, s.Lkp);
 }
 
 // out [Lq, Dh] (rows D apart) = w [Lq, Lkp] x [Lk, Dh] (rows D apart).
 template <typename T>
 inline void mix(const T* R w, const T* R x, const Sizes& s, T* R out) {
   for (int64_t i = 0; i < s.Lq; ++i) std::fill(out + i * s.D, out + i * s.D + s.Dh, T(0));
-  for (int64_t j = 0; j < s.Lk; ++j) {
-    const T* R xj = x + j * s.D;
-    for (int64_t i = 0; i < s.Lq; ++i) {
-      const T wij = w[i * s.Lkp + j]; T* R oi = out + i * s.D;
-      SIMD for (int64_t d = 0; d < s.Dh; ++d) oi[d] += wij * xj[d];
-    }
-  }
+  multiply_add(w, s.Lkp, 1, x, s.D, s.Lq, s.Dh, s.Lk, out, s.D);
 }
 
 // out [Lk, Dh] (rows D apart) += w [Lq, Lkp]^T x [Lq, Dh] (rows D apart).
 template <typename T>
 inline void mix_transposed(const T* R w, const T* R x, const Sizes& s, T* R out) {
-  for (int64_t i = 0; i < s.Lq; ++i) {
-    const T* R xi = x + i * s.D; const T* R wi = w + i * s.Lkp;
-    for (int64_t j = 0; j < s.Lk; ++j) {
-      const T wij = wi[j]; T* R oj = out + j * s.D;
-      SIMD for (int64_t d = 0; d < s.Dh; ++d) oj[d] += wij * xi[d];
-    }
-  }
+  multiply_add(w, 1, s.Lkp, x, s.D, s.Lk, s.Dh, s.Lq, out, s.D);
 }
 
 }  // namespace
@@ -107,7 +102,7 @@ std::vector<at::Tensor> attention_forward(at::Tensor q_, at::Tensor k_, at::Tens
           const int64_t queries = b * s.Lq * s.D + h * s.Dh, keys = b * s.Lk * s.D + h * s.Dh;
           scalar_t* R ph = p + (b * s.H + h) * s.Lq * s.Lkp;
           transpose_head(k + keys, s, kt);
-          products(q + queries, kt, s, ph);
+          scores(q + queries, kt, s, ph);
           for (int64_t i = 0; i < s.Lq; ++i) {  // softmax of each query's scores
             scalar_t* R pi = ph + i * s.Lkp;
             scalar_t top = excluded;
@@ -151,7 +146,7 @@ std::vector<at::Tensor> attention_backward(at::Tensor q_, at::Tensor k_, at::Ten
           const int64_t queries = b * s.Lq * s.D + h * s.Dh, keys = b * s.Lk * s.D + h * s.Dh;
           const scalar_t* R ph = p + (b * s.H + h) * s.Lq * s.Lkp;
           transpose_head(v + keys, s, vt);
-          products(go + queries, vt, s, ds);  // dP = dO v^T
+          scores(go + queries, vt, s, ds);  // dP = dO v^T
           for (int64_t i = 0; i < s.Lq; ++i) {  // dS = P (dP - rowsum(P dP)) scale
             const scalar_t* R pi = ph + i * s.Lkp; scalar_t* R di = ds + i * s.Lkp;
             scalar_t rowdot = 0;
