@@ -29,8 +29,9 @@ PE_STEPS = 64
 #: (:class:`~swift_pyg.nn.fused.FusedAttention`). Its gain is in the backward pass: measured here
 #: (``benchmarks/kernels.py``, forward + backward) 5.0 against 8.7 ms for 960 x 6 queries on 6 keys and 7.5
 #: against 10.6 ms on 16 keys, but the forward pass alone is no faster than PyTorch's flash attention (2.6
-#: against 2.2 ms), and longer query blocks are slower in both (32 x 480 queries on 30 keys: 27 against 13 ms
-#: forward + backward). So flash attention serves inference and long query blocks.
+#: against 2.2 ms; 3.3 against 3.5 ms in another run), and longer query blocks are slower in both (32 x 480
+#: queries on 30 keys: 27 against 13 ms forward + backward). So flash attention serves inference and long
+#: query blocks.
 FUSED_QUERIES = 32
 
 
