@@ -1,5 +1,6 @@
-"""Autograd functions over the fused CPU kernels of :mod:`swift_pyg.kernels`, used by :mod:`swift_pyg.nn.mamba`
-where :func:`swift_pyg.kernels.available`; each backward recomputes what it needs instead of storing it.
+"""Autograd functions over the fused CPU kernels of :mod:`swift_pyg.kernels`, used by :mod:`swift_pyg.nn.mamba`,
+:mod:`swift_pyg.nn.graph_learner` and :mod:`swift_pyg.nn.attention` where :func:`swift_pyg.kernels.available`;
+the scan, convolution and pair-layer backward passes recompute what they need instead of storing it.
 bfloat16/float16 inputs (mixed precision: autocast makes the projections' outputs bfloat16) are computed in
 float32 and the output returned in the input's dtype, as ``mamba_ssm`` does on CUDA.
 
@@ -20,6 +21,11 @@ def compute_dtype(tensor: Tensor) -> torch.dtype:
     return torch.float32 if tensor.dtype in kernels.REDUCED_PRECISION else tensor.dtype
 
 
+def as_kernel_inputs(dtype: torch.dtype, *tensors: Tensor | None) -> list[Tensor | None]:
+    """The tensors as a kernel reads them: in ``dtype``, contiguous (None stays None)."""
+    return [None if t is None else t.to(dtype).contiguous() for t in tensors]
+
+
 class FusedScan(torch.autograd.Function):
     """The selective scan (arguments of :func:`~swift_pyg.nn.mamba.selective_scan`)."""
 
@@ -27,8 +33,7 @@ class FusedScan(torch.autograd.Function):
     def forward(ctx, u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor, z: Tensor | None,
                 delta_bias: Tensor | None, mask: Tensor | None, delta_softplus: bool, reverse: bool) -> Tensor:
         out_dtype, dtype = u.dtype, compute_dtype(u)
-        u, delta, A, B, C, D = (t.to(dtype).contiguous() for t in (u, delta, A, B, C, D))
-        z = None if z is None else z.to(dtype).contiguous()
+        u, delta, A, B, C, D, z = as_kernel_inputs(dtype, u, delta, A, B, C, D, z)
         ctx.has_bias = delta_bias is not None
         bias = delta.new_zeros(u.size(-1)) if delta_bias is None else delta_bias.to(dtype).contiguous()
         steps = torch.ones(u.shape[:2], dtype=torch.uint8) if mask is None else mask.to(torch.uint8).contiguous()
@@ -52,7 +57,7 @@ class FusedCausalConvSiLU(torch.autograd.Function):
     @staticmethod
     def forward(ctx, u: Tensor, weight: Tensor, bias: Tensor, reverse: bool) -> Tensor:
         out_dtype, dtype = u.dtype, compute_dtype(u)
-        u, weight, bias = (t.to(dtype).contiguous() for t in (u, weight, bias))
+        u, weight, bias = as_kernel_inputs(dtype, u, weight, bias)
         ctx.reverse = reverse
         ctx.save_for_backward(u, weight, bias)
         return kernels.load().causal_conv_silu_forward(u, weight, bias, reverse).to(out_dtype)
@@ -72,8 +77,8 @@ class FusedPairLayer(torch.autograd.Function):
     def forward(ctx, target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor,
                 scale: Tensor) -> Tensor:
         out_dtype, dtype = target.dtype, compute_dtype(target)
-        inputs = [t.to(dtype).contiguous() for t in (target, source, geometry, weight)]
-        inputs += [i.contiguous(), j.contiguous(), scale.to(dtype).contiguous()]
+        inputs = as_kernel_inputs(dtype, target, source, geometry, weight) + [i.contiguous(), j.contiguous()]
+        inputs += as_kernel_inputs(dtype, scale)
         ctx.save_for_backward(*inputs)
         ctx.dtypes = [t.dtype for t in (target, source, geometry, weight, scale)]
         return kernels.load().pair_layer_forward(*inputs).to(out_dtype)
@@ -95,7 +100,7 @@ class FusedAttention(torch.autograd.Function):
     @staticmethod
     def forward(ctx, query: Tensor, key: Tensor, value: Tensor, keep: Tensor | None, heads: int) -> Tensor:
         out_dtype, dtype = query.dtype, compute_dtype(query)
-        q, k, v = (t.to(dtype).contiguous() for t in (query, key, value))
+        q, k, v = as_kernel_inputs(dtype, query, key, value)
         keep = torch.empty(0, dtype=torch.uint8) if keep is None else keep.to(torch.uint8).contiguous()
         ctx.heads, ctx.scale = heads, (q.size(-1) // heads) ** -0.5
         out, prob = kernels.load().attention_forward(q, k, v, keep, heads, ctx.scale)
