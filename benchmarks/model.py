@@ -11,7 +11,7 @@ Inference runs under torch.inference_mode, as swift-pyg predict does. A one-thre
 (machine_probe_ms) is timed before and after, as a yardstick of how busy the host is; it runs on one thread and
 cannot see the host taking the second vCPU, which the two-thread speed-up of the 32 x 30 step shows
 (thread_speedup_32x30). Both decide host_contended (see QUIET_PROBE_MS): on this shared machine the same code
-has taken 0.37-0.45 s per 32 x 30 step on a quiet host and 0.5-0.72 s on a contended one. Goals (issue 6):
+has taken 0.42-0.51 s per 32 x 30 step in runs classed quiet and 0.37-0.72 s in contended ones. Goals (issue 6):
 train_step_s_32x30 <= 0.5 s and inference_ms_1x30 <= 20 ms. Writes model.json.
 """
 from __future__ import annotations
