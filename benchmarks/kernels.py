@@ -4,9 +4,10 @@
 
 At the shapes of a benchmarks/model.py batch (32 scenes x 30 agents):
 
-* the selective scan and the causal convolution + SiLU of a Mamba block: 960 sequences of 16 history steps,
-  or 28 for the hybrid decoder's joint sequence; 64 channels, 8 states; gate, step-size bias and softplus as
-  Mamba uses them;
+* the selective scan of a Mamba block, and the block from in_proj to the gated scan (Mamba.gated_scan, fused
+  as FusedMambaInner: convolution + SiLU, x_proj, dt_proj, scan) against PyTorch operations: 960 sequences of 16
+  history steps, or 28 for the hybrid decoder's joint sequence; 64 channels, 8 states; gate, step-size bias
+  and softplus as Mamba uses them;
 * attention (AttentionBlock in training, 4 heads of 16 channels) against flash attention: the 6 mode queries
   of each of 960 agents on 6 keys (the decoders' self-attention) and on 16 history keys (the hybrid
   cross-attention);
@@ -26,12 +27,11 @@ from _common import call_spans, parser, table, with_malloc_settings, write
 with_malloc_settings()  # before anything allocates, as benchmarks/model.py
 
 import torch  # noqa: E402
-import torch.nn.functional as F  # noqa: E402
 
 from swift_pyg import kernels  # noqa: E402
 from swift_pyg.nn import Mamba  # noqa: E402
 from swift_pyg.nn.attention import heads_attention  # noqa: E402
-from swift_pyg.nn.fused import FusedAttention, FusedCausalConvSiLU, FusedPairLayer, FusedScan  # noqa: E402
+from swift_pyg.nn.fused import FusedAttention, FusedPairLayer, FusedScan  # noqa: E402
 from swift_pyg.nn.graph_learner import torch_pair_layer  # noqa: E402
 from swift_pyg.nn.mamba import torch_selective_scan  # noqa: E402
 
@@ -59,6 +59,17 @@ def pair_layer_inputs(agents: int, pairs_per_agent: int, generator: torch.Genera
             torch.rand(pairs, 2, generator=generator).requires_grad_()]
 
 
+def without_kernels(fn):
+    """``fn`` on PyTorch operations: run with :func:`swift_pyg.kernels.available` answering False."""
+    def run(*inputs):
+        available, kernels.available = kernels.available, lambda *_, **__: False
+        try:
+            return fn(*inputs)
+        finally:
+            kernels.available = available
+    return run
+
+
 def timings(fn, inputs: list, repeats: int) -> dict:
     """Forward and forward + backward milliseconds (median, min) of ``fn(*inputs)``."""
     grad = torch.ones(1)
@@ -84,15 +95,13 @@ def main():
         sys.exit("the fused kernels could not be built here; nothing to compare")
     torch.manual_seed(0)
     block = Mamba(CHANNELS, d_state=STATES, expand=1)
-    weight, bias = block.conv.weight.squeeze(1), block.conv.bias
     g = torch.Generator().manual_seed(0)
     cases = []  # (kernel, shape, inputs, fused, PyTorch)
     for length in ((16,) if args.quick else (16, 28)):
         inputs = scan_inputs(960, length, torch.Generator().manual_seed(length))
         cases += [("scan", f"960 x {length}", inputs, lambda *a: FusedScan.apply(*a[:8], a[8], True, False),
                    lambda *a: torch_selective_scan(*a[:8], mask=a[8], delta_softplus=True)),
-                  ("conv+SiLU", f"960 x {length}", inputs[:1],
-                   lambda u: FusedCausalConvSiLU.apply(u, weight, bias, False), lambda u: F.silu(block.causal_conv(u)))]
+                  ("Mamba block", f"960 x {length}", inputs[:1], block.gated_scan, without_kernels(block.gated_scan))]
     for keys in ((6,) if args.quick else (6, 16)):
         inputs = [random(g, 960, 6, CHANNELS), random(g, 960, keys, CHANNELS), random(g, 960, keys, CHANNELS)]
         cases.append(("attention", f"960 x 6 on {keys}", inputs,
@@ -102,7 +111,7 @@ def main():
     rows, result = [], {"threads": torch.get_num_threads()}
     for case, shape, inputs, fused, reference in cases:
         for impl, fn in (("fused", fused), ("pytorch", reference)):
-            repeats = 5 if args.quick or (impl == "pytorch" and case == "scan") else 15
+            repeats = 5 if args.quick or (impl == "pytorch" and case in ("scan", "Mamba block")) else 15
             measured = timings(fn, inputs, repeats)
             key = f"{case}_{impl}_{shape}".replace(" ", "_").replace("+", "_")
             result[key] = {name: {"median_ms": m, "min_ms": low} for name, (m, low) in measured.items()}

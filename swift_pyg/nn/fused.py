@@ -1,16 +1,18 @@
-"""Autograd functions over the fused CPU kernels of :mod:`swift_pyg.kernels`, used by :mod:`swift_pyg.nn.mamba`,
-:mod:`swift_pyg.nn.graph_learner` and :mod:`swift_pyg.nn.attention` where :func:`swift_pyg.kernels.available`;
-the scan, convolution and pair-layer backward passes recompute what they need instead of storing it.
+"""Autograd functions over the fused CPU kernels of :mod:`swift_pyg.kernels`, used by :mod:`swift_pyg.nn.mamba`
+(a Mamba block between its projections, and the standalone selective scan), :mod:`swift_pyg.nn.graph_learner`
+and :mod:`swift_pyg.nn.attention` where :func:`swift_pyg.kernels.available`; the scan, convolution and
+pair-layer backward passes recompute what they need instead of storing it.
 bfloat16/float16 inputs (mixed precision: autocast makes the projections' outputs bfloat16) are computed in
 float32 and the output returned in the input's dtype, as ``mamba_ssm`` does on CUDA.
 
-Measured here by ``benchmarks/kernels.py`` (2 threads, medians): a 960 x 28 x 64 scan with 8 states takes 8 ms
-forward and 29 ms forward + backward, against 60 and 240 ms for :func:`~swift_pyg.nn.mamba.torch_selective_scan`;
-the convolution + SiLU 0.9 and 4.2 ms against 6.6 and 27 ms.
+Measured here by ``benchmarks/kernels.py`` (one thread, medians): a 960 x 16 x 64 scan with 8 states takes 5.4 ms
+forward and 21 ms forward + backward, against 50 and 239 ms for :func:`~swift_pyg.nn.mamba.torch_selective_scan`;
+the Mamba block from in_proj to the gated scan 12 and 43 ms against 76 and 309 ms in PyTorch operations.
 """
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 
 from .. import kernels
@@ -44,29 +46,64 @@ class FusedScan(torch.autograd.Function):
     @staticmethod
     def backward(ctx, grad: Tensor):
         u, delta, A, B, C, D, z, bias, steps = ctx.saved_tensors
-        gu, gdelta, gA, gB, gC, gD, gz, gbias = kernels.load().selective_scan_backward(
-            u, delta, A, B, C, D, z, bias, steps, *ctx.options, grad.to(u.dtype).contiguous())
-        return (gu, gdelta, gA, gB, gC, gD, gz if z is not None else None, gbias if ctx.has_bias else None,
-                None, None, None)
+        gB, gC, gz = torch.empty_like(B), torch.empty_like(C), None if z is None else torch.empty_like(z)
+        gu, gdelta, gA, gD, gbias = kernels.load().selective_scan_backward(
+            u, delta, A, B, C, D, z, bias, steps, *ctx.options, grad.to(u.dtype).contiguous(), gB, gC, gz)
+        return gu, gdelta, gA, gB, gC, gD, gz, gbias if ctx.has_bias else None, None, None, None
 
 
-class FusedCausalConvSiLU(torch.autograd.Function):
-    """``SiLU(causal depthwise conv over time)``: ``u [Bt, L, E]``, ``weight [E, W]``, ``bias [E]``;
-    ``reverse``: anti-causal (the causal convolution of the time-flipped sequence, flipped back)."""
+class FusedMambaInner(torch.autograd.Function):
+    """A Mamba block between its two projections (:meth:`~swift_pyg.nn.mamba.Mamba.gated_scan`), as
+    ``mamba_ssm``'s ``mamba_inner_fn`` is on CUDA: ``xz [Bt, L, 2E]`` (in_proj's output: input half, gate half)
+    through the causal depthwise convolution + SiLU (``conv_weight [E, W]``, ``conv_bias [E]``; anti-causal with
+    ``reverse``), x_proj (``[R + 2N, E]``: low-rank step sizes, B, C), dt_proj (``[E, R]`` and its bias) and the
+    gated selective scan (``A [E, N]``, ``D [E]``, ``mask [Bt, L]`` bool or None); returns ``[Bt, L, E]``.
+
+    The kernels read the halves of xz and the columns of x_proj's output as strided views and the backward
+    pass writes their gradients in place, where autograd over the separate operations copies the halves,
+    concatenates their gradients and adds the two gradients of the convolution's output. Under autocast it
+    computes in float32 (its inputs cast), as the kernels do."""
 
     @staticmethod
-    def forward(ctx, u: Tensor, weight: Tensor, bias: Tensor, reverse: bool) -> Tensor:
-        out_dtype, dtype = u.dtype, compute_dtype(u)
-        u, weight, bias = as_kernel_inputs(dtype, u, weight, bias)
-        ctx.reverse = reverse
-        ctx.save_for_backward(u, weight, bias)
-        return kernels.load().causal_conv_silu_forward(u, weight, bias, reverse).to(out_dtype)
+    @torch.amp.custom_fwd(device_type="cpu", cast_inputs=torch.float32)
+    def forward(ctx, xz: Tensor, conv_weight: Tensor, conv_bias: Tensor, x_proj_weight: Tensor, dt_proj_weight: Tensor,
+                dt_proj_bias: Tensor, A: Tensor, D: Tensor, mask: Tensor | None, reverse: bool) -> Tensor:
+        out_dtype = xz.dtype
+        inputs = as_kernel_inputs(compute_dtype(xz), xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight,
+                                  dt_proj_bias, A, D)
+        xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight, dt_proj_bias, A, D = inputs
+        E, R, N = xz.size(-1) // 2, dt_proj_weight.size(1), A.size(1)
+        steps = torch.ones(xz.shape[:2], dtype=torch.uint8) if mask is None else mask.to(torch.uint8).contiguous()
+        kernel = kernels.load()
+        u = kernel.causal_conv_silu_forward(xz[..., :E], conv_weight, conv_bias, reverse)
+        x_dbl = F.linear(u, x_proj_weight)                                      # [Bt, L, R + 2N]
+        delta = F.linear(x_dbl[..., :R], dt_proj_weight)
+        y = kernel.selective_scan_forward(u, delta, A, x_dbl[..., R:R + N], x_dbl[..., R + N:], D, xz[..., E:],
+                                          dt_proj_bias, steps, True, reverse)
+        ctx.reverse, ctx.dtypes = reverse, [t.dtype for t in inputs]
+        ctx.save_for_backward(*inputs, steps, u, x_dbl, delta)
+        return y.to(out_dtype)
 
     @staticmethod
+    @torch.amp.custom_bwd(device_type="cpu")
     def backward(ctx, grad: Tensor):
-        u, weight, bias = ctx.saved_tensors
-        return (*kernels.load().causal_conv_silu_backward(u, weight, bias, ctx.reverse, grad.to(u.dtype).contiguous()),
-                None)
+        xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight, dt_proj_bias, A, D, steps, u, x_dbl, delta = (
+            ctx.saved_tensors)
+        E, R, N = xz.size(-1) // 2, dt_proj_weight.size(1), A.size(1)
+        kernel = kernels.load()
+        gxz, g_dbl = torch.empty_like(xz), torch.empty_like(x_dbl)
+        gu, gdelta, gA, gD, gbias = kernel.selective_scan_backward(
+            u, delta, A, x_dbl[..., R:R + N], x_dbl[..., R + N:], D, xz[..., E:], dt_proj_bias, steps, True,
+            ctx.reverse, grad.to(u.dtype).contiguous(), g_dbl[..., R:R + N], g_dbl[..., R + N:], gxz[..., E:])
+        gdelta, g_dbl, x_dbl = gdelta.view(-1, E), g_dbl.view(-1, R + 2 * N), x_dbl.view(-1, R + 2 * N)
+        g_dbl[:, :R] = gdelta @ dt_proj_weight
+        g_dt_proj = gdelta.t() @ x_dbl[:, :R]
+        gu.view(-1, E).addmm_(g_dbl, x_proj_weight)                            # the scan's u and x_proj's input
+        g_x_proj = g_dbl.t() @ u.view(-1, E)
+        g_conv_weight, g_conv_bias = kernel.causal_conv_silu_backward(xz[..., :E], conv_weight, conv_bias, ctx.reverse,
+                                                                      gu, gxz[..., :E])
+        grads = gxz, g_conv_weight, g_conv_bias, g_x_proj, g_dt_proj, gbias, gA, gD
+        return (*(g.to(dtype) for g, dtype in zip(grads, ctx.dtypes)), None, None)
 
 
 class FusedPairLayer(torch.autograd.Function):

@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .. import kernels
-from .fused import FusedCausalConvSiLU, FusedScan
+from .fused import FusedMambaInner, FusedScan
 
 try:  # the fused CUDA kernel, when installed
     from mamba_ssm.ops.selective_scan_interface import selective_scan_fn as _cuda_scan
@@ -127,13 +127,6 @@ class Mamba(nn.Module):
             dt = torch.exp(torch.rand(self.dt_proj.bias.shape) * (math.log(0.1) - math.log(1e-3)) + math.log(1e-3))
             self.dt_proj.bias.copy_(dt + torch.log(-torch.expm1(-dt)))  # softplus^-1(dt)
 
-    def conv_silu(self, u: Tensor) -> Tensor:
-        """``SiLU(self.conv(u))`` over time, ``[B, L, E] -> [B, L, E]``: the fused CPU kernel where
-        available, else :meth:`causal_conv`."""
-        if kernels.available(u, reduced_precision=True):
-            return FusedCausalConvSiLU.apply(u, self.conv.weight.squeeze(1), self.conv.bias, self.reverse)
-        return F.silu(self.causal_conv(u.flip(1)).flip(1) if self.reverse else self.causal_conv(u))
-
     def causal_conv(self, u: Tensor) -> Tensor:
         """``self.conv`` as a sum of shifted copies, ``[B, L, E] -> [B, L, E]``: the same result as
         ``Conv1d`` over time, and measured here 1.6x faster (forward + backward, 960 x 28 x 64) than its
@@ -152,11 +145,15 @@ class Mamba(nn.Module):
     def gated_scan(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
         """The block before ``out_proj``: the gated scan output ``[B, L, E]`` (zero at masked steps) of
         ``x`` that is already zero at masked steps."""
-        u, z = self.in_proj(x).chunk(2, -1)
-        u = self.conv_silu(u)
+        xz, A = self.in_proj(x), -torch.exp(self.A_log.float())
+        if kernels.available(xz, reduced_precision=True):
+            return FusedMambaInner.apply(xz, self.conv.weight.squeeze(1), self.conv.bias, self.x_proj.weight,
+                                         self.dt_proj.weight, self.dt_proj.bias, A, self.D, mask, self.reverse)
+        u, z = xz.chunk(2, -1)
+        u = F.silu(self.causal_conv(u.flip(1)).flip(1) if self.reverse else self.causal_conv(u))
         dt, B, C = self.x_proj(u).split((self.dt_rank, self.d_state, self.d_state), -1)
-        return selective_scan(u, F.linear(dt, self.dt_proj.weight), -torch.exp(self.A_log.float()), B, C, self.D,
-                              z=z, delta_bias=self.dt_proj.bias, mask=mask, delta_softplus=True, reverse=self.reverse)
+        return selective_scan(u, F.linear(dt, self.dt_proj.weight), A, B, C, self.D, z=z,
+                              delta_bias=self.dt_proj.bias, mask=mask, delta_softplus=True, reverse=self.reverse)
 
 
 class BiMamba(nn.Module):

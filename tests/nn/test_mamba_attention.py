@@ -6,7 +6,7 @@ import pytest
 
 from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan, torch_selective_scan
 from swift_pyg.nn.attention import FUSED_QUERIES
-from swift_pyg.nn.fused import FusedAttention, FusedCausalConvSiLU, FusedScan
+from swift_pyg.nn.fused import FusedAttention, FusedMambaInner, FusedScan
 
 from ..conftest import kernel_or_not, requires_kernel, use_kernels
 
@@ -90,18 +90,37 @@ def test_fused_scan_gradients(options, reverse):
         assert torch.allclose(a, b, rtol=1e-4, atol=1e-4)
 
 
-@requires_kernel
-def test_fused_conv_silu_equals_the_shifted_sums():
+def test_causal_conv_is_the_padded_conv1d():
     torch.manual_seed(0)
     block = Mamba(6, d_state=4).double()
-    u = torch.randn(3, 9, 12, dtype=torch.float64, requires_grad=True)
-    weight, bias = block.conv.weight.squeeze(1), block.conv.bias
-    reference = torch.nn.functional.silu(block.conv(u.transpose(1, 2))[..., :9].transpose(1, 2))
-    assert torch.allclose(torch.nn.functional.silu(block.causal_conv(u)), reference, atol=1e-12)
-    for reverse in (False, True):
-        assert torch.autograd.gradcheck(FusedCausalConvSiLU.apply, (u, weight, bias, reverse))
-        fused = FusedCausalConvSiLU.apply(u.flip(1) if reverse else u, weight, bias, reverse)
-        assert torch.allclose(fused.flip(1) if reverse else fused, reference, atol=1e-12)
+    u = torch.randn(3, 9, 12, dtype=torch.float64)
+    reference = block.conv(u.transpose(1, 2))[..., :9].transpose(1, 2)
+    assert torch.allclose(block.causal_conv(u), reference, atol=1e-12)
+
+
+@requires_kernel
+@pytest.mark.parametrize("reverse", [False, True])
+def test_fused_mamba_inner_is_the_block_of_separate_operations(reverse, monkeypatch):
+    torch.manual_seed(0)
+    block = Mamba(6, d_state=4, reverse=reverse).double()
+    x = torch.randn(3, 9, 6, dtype=torch.float64, requires_grad=True)
+    mask = torch.ones(3, 9, dtype=torch.bool)
+    mask[0, 2:4] = False
+    mask[2, 0] = False
+    weights = (block.conv.weight.squeeze(1), block.conv.bias, block.x_proj.weight, block.dt_proj.weight,
+               block.dt_proj.bias, -torch.exp(block.A_log), block.D)
+    assert torch.autograd.gradcheck(lambda xz, *w: FusedMambaInner.apply(xz, *w, mask, reverse),
+                                    (block.in_proj(x).detach().requires_grad_(), *weights))
+    grad = torch.randn(3, 9, 12, dtype=torch.float64)
+    used = [x] + [p for name, p in block.named_parameters() if not name.startswith("out_proj")]
+    results = []
+    for kernel in (True, False):
+        use_kernels(kernel, monkeypatch)
+        y = block.gated_scan(x * mask.unsqueeze(-1), mask)
+        results.append((y, torch.autograd.grad(y, used, grad)))
+    (fused, fused_grads), (reference, reference_grads) = results
+    assert torch.allclose(fused, reference, atol=1e-12)
+    assert all(torch.allclose(a, b, atol=1e-12) for a, b in zip(fused_grads, reference_grads))
 
 
 @kernel_or_not
@@ -120,9 +139,8 @@ def test_a_reverse_mamba_is_the_block_over_the_flipped_sequence(kernel, monkeypa
 @requires_kernel
 def test_mixed_precision_runs_the_fused_kernels_in_float32(monkeypatch):
     calls = []
-    for function in (FusedScan, FusedCausalConvSiLU):
-        original = function.apply
-        monkeypatch.setattr(function, "apply", lambda *a, original=original: calls.append(1) or original(*a))
+    original = FusedMambaInner.apply
+    monkeypatch.setattr(FusedMambaInner, "apply", lambda *a: calls.append(1) or original(*a))
     torch.manual_seed(0)
     block = BiMamba(16, d_state=4)
     x = torch.randn(6, 12, 16)
@@ -130,7 +148,7 @@ def test_mixed_precision_runs_the_fused_kernels_in_float32(monkeypatch):
     calls.clear()
     with torch.autocast("cpu", dtype=torch.bfloat16):
         mixed = block(x)
-    assert len(calls) == 4  # both directions' conv and scan, fused
+    assert len(calls) == 2  # both directions, fused
     assert torch.allclose(mixed.float(), reference, atol=0.1) and (mixed.float() - reference).abs().mean() < 0.02
     mixed.float().sum().backward()
     assert all(torch.isfinite(p.grad).all() for p in block.parameters())

@@ -9,10 +9,11 @@ std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tenso
                                                    torch::Tensor B, torch::Tensor C, torch::Tensor D,
                                                    std::optional<torch::Tensor> z, torch::Tensor delta_bias,
                                                    torch::Tensor mask, bool delta_softplus, bool reverse,
-                                                   torch::Tensor gy);
+                                                   torch::Tensor gy, torch::Tensor gB, torch::Tensor gC,
+                                                   std::optional<torch::Tensor> gz);
 torch::Tensor causal_conv_silu_forward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias, bool reverse);
 std::vector<torch::Tensor> causal_conv_silu_backward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias,
-                                                     bool reverse, torch::Tensor grad);
+                                                     bool reverse, torch::Tensor grad, torch::Tensor gu);
 torch::Tensor pair_layer_forward(torch::Tensor T, torch::Tensor S, torch::Tensor G, torch::Tensor W, torch::Tensor i,
                                  torch::Tensor j, torch::Tensor scale);
 std::vector<torch::Tensor> pair_layer_backward(torch::Tensor T, torch::Tensor S, torch::Tensor G, torch::Tensor W,

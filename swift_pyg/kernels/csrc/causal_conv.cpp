@@ -1,6 +1,8 @@
 // Causal depthwise convolution over time followed by SiLU, fused (swift_pyg.nn.mamba's short convolution):
 // out[b, t, e] = silu(bias[e] + sum_k w[e, k] u[b, t - (W - 1) + k, e]), steps before the start being zero;
 // reverse: u[b, t + (W - 1) - k, e] (anti-causal: the causal convolution of the flipped sequence, flipped back).
+// u (and its gradient) may be a row-strided view, as the input half of in_proj's output is in
+// swift_pyg.nn.fused.FusedMambaInner; the output is contiguous.
 #include <ATen/ATen.h>  // not torch/extension.h: ATen alone compiles in a fraction of the time
 #include <ATen/Parallel.h>
 #include <cmath>
@@ -16,17 +18,18 @@ inline int64_t source(int64_t t, int64_t k, int64_t L, int64_t W, bool reverse) 
   return s < 0 || s >= L ? -1 : s;
 }
 
-// pre[t] = bias + sum_k w[k] u[source(t, k)] for one sequence, into pre [L, E]; w is [W, E] (transposed).
+// pre[t] = bias + sum_k w[k] u[source(t, k)] for one sequence (rows ld apart), into pre [L, E]; w is [W, E]
+// (transposed).
 template <typename T>
-inline void convolve(const T* R u, const T* R wt, const T* R bias, int64_t L, int64_t E, int64_t W, bool reverse,
-                     T* R pre) {
+inline void convolve(const T* R u, int64_t ld, const T* R wt, const T* R bias, int64_t L, int64_t E, int64_t W,
+                     bool reverse, T* R pre) {
   for (int64_t t = 0; t < L; ++t) {
     T* R p = pre + t * E;
     for (int64_t e = 0; e < E; ++e) p[e] = bias[e];
     for (int64_t k = 0; k < W; ++k) {
       const int64_t s = source(t, k, L, W, reverse);
       if (s < 0) continue;
-      const T* R us = u + s * E; const T* R wk = wt + k * E;
+      const T* R us = u + s * ld; const T* R wk = wt + k * E;
       for (int64_t e = 0; e < E; ++e) p[e] += wk[e] * us[e];
     }
   }
@@ -34,12 +37,19 @@ inline void convolve(const T* R u, const T* R wt, const T* R bias, int64_t L, in
 
 template <typename T> inline T sigmoid(T x) { return T(1) / (T(1) + std::exp(-x)); }
 
+// The row stride of u [Bt, L, E]: its channels contiguous, its rows evenly spaced.
+int64_t row_stride(const at::Tensor& u) {
+  TORCH_CHECK(u.dim() == 3 && u.stride(2) == 1 && u.stride(0) == u.size(1) * u.stride(1),
+              "causal conv: u must be [Bt, L, E] with contiguous rows evenly spaced, got strides ", u.strides());
+  return u.stride(1);
+}
+
 }  // namespace
 
 // u [Bt, L, E], weight [E, W], bias [E] -> silu(conv) [Bt, L, E]
 at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor bias, bool reverse) {
-  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1);
-  auto out = at::empty_like(u);
+  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1), ld = row_stride(u);
+  auto out = at::empty({Bt, L, E}, u.options());
   auto wt = weight.t().contiguous();
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "causal_conv_silu_forward", [&] {
     const scalar_t* up = u.data_ptr<scalar_t>(); const scalar_t* w = wt.data_ptr<scalar_t>();
@@ -47,7 +57,7 @@ at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor 
     at::parallel_for(0, Bt, 1, [&](int64_t begin, int64_t end) {
       for (int64_t b = begin; b < end; ++b) {
         scalar_t* R o = op + b * L * E;
-        convolve(up + b * L * E, w, bp, L, E, W, reverse, o);
+        convolve(up + b * L * ld, ld, w, bp, L, E, W, reverse, o);
         for (int64_t i = 0; i < L * E; ++i) o[i] *= sigmoid(o[i]);
       }
     });
@@ -55,11 +65,12 @@ at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor 
   return out;
 }
 
-// {grad u, grad weight [E, W], grad bias [E]}
+// Writes grad u into gu (laid out as u); returns {grad weight [E, W], grad bias [E]}.
 std::vector<at::Tensor> causal_conv_silu_backward(at::Tensor u, at::Tensor weight, at::Tensor bias,
-                                                     bool reverse, at::Tensor grad) {
-  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1);
-  auto gu = at::empty_like(u);
+                                                     bool reverse, at::Tensor grad, at::Tensor gu) {
+  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1), ld = row_stride(u);
+  TORCH_CHECK(gu.strides() == u.strides() && grad.is_contiguous(),
+              "causal conv backward: gu must be laid out as u, and the output gradient contiguous");
   auto wt = weight.t().contiguous();
   auto gw = at::zeros({Bt, W, E}, u.options()), gb = at::zeros({Bt, E}, u.options());
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "causal_conv_silu_backward", [&] {
@@ -70,27 +81,27 @@ std::vector<at::Tensor> causal_conv_silu_backward(at::Tensor u, at::Tensor weigh
       std::vector<scalar_t> buffer(L * E);
       scalar_t* R g = buffer.data();
       for (int64_t b = begin; b < end; ++b) {
-        const scalar_t* R ub = up + b * L * E; const scalar_t* R gy = gp + b * L * E;
-        scalar_t* R gub = gup + b * L * E; scalar_t* R gwb = gwp + b * W * E; scalar_t* R gbb = gbp + b * E;
-        convolve(ub, w, bp, L, E, W, reverse, g);
+        const scalar_t* R ub = up + b * L * ld; const scalar_t* R gy = gp + b * L * E;
+        scalar_t* R gub = gup + b * L * ld; scalar_t* R gwb = gwp + b * W * E; scalar_t* R gbb = gbp + b * E;
+        convolve(ub, ld, w, bp, L, E, W, reverse, g);
         for (int64_t i = 0; i < L * E; ++i) {  // through SiLU: g = dL/dpre
           const scalar_t sg = sigmoid(g[i]);
           g[i] = gy[i] * sg * (scalar_t(1) + g[i] * (scalar_t(1) - sg));
         }
-        std::fill(gub, gub + L * E, scalar_t(0));
+        for (int64_t t = 0; t < L; ++t) std::fill(gub + t * ld, gub + t * ld + E, scalar_t(0));
         for (int64_t t = 0; t < L; ++t) {
           const scalar_t* R gt = g + t * E;
           for (int64_t e = 0; e < E; ++e) gbb[e] += gt[e];
           for (int64_t k = 0; k < W; ++k) {
             const int64_t s = source(t, k, L, W, reverse);
             if (s < 0) continue;
-            const scalar_t* R us = ub + s * E; const scalar_t* R wk = w + k * E;
-            scalar_t* R gus = gub + s * E; scalar_t* R gwk = gwb + k * E;
+            const scalar_t* R us = ub + s * ld; const scalar_t* R wk = w + k * E;
+            scalar_t* R gus = gub + s * ld; scalar_t* R gwk = gwb + k * E;
             for (int64_t e = 0; e < E; ++e) { gus[e] += gt[e] * wk[e]; gwk[e] += gt[e] * us[e]; }
           }
         }
       }
     });
   });
-  return {gu, gw.sum(0).t().contiguous(), gb.sum(0)};
+  return {gw.sum(0).t().contiguous(), gb.sum(0)};
 }

@@ -3,11 +3,16 @@
 // y * SiLU(z) (optional), a step mask (masked steps leave the state unchanged and output zero), and the
 // direction (reverse: the recurrence runs from the last step to the first, as a flipped sequence would).
 // For each sequence one pass over time, the state in a thread-local buffer laid out [N][E] so that the
-// innermost loops run over the E channels.
+// innermost loops run over the E channels. B, C and z (and their gradients) may be row-strided views, as the
+// columns of x_proj's output and the gate half of in_proj's are in swift_pyg.nn.fused.FusedMambaInner.
 #include <ATen/ATen.h>  // not torch/extension.h: ATen alone compiles in a fraction of the time
 #include <ATen/Parallel.h>
 #include <cmath>
+#include <type_traits>
 #include <vector>
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
 
 #define R __restrict__
 // Vectorize without runtime alias checks: the loops run over E = 64 channels, about as many instructions
@@ -29,17 +34,42 @@ inline void step_sizes(const T* R raw, const T* R bias, bool use_softplus, int64
   }
 }
 
-struct Shape { int64_t Bt, L, E, N; };
-
-// u, delta, z, y [Bt, L, E]; At [N, E] (A transposed); B, C [Bt, L, N]; D, bias [E]; mask [Bt, L].
+// ldz, ldB, ldC: the row strides of z, B and C, and of their gradients.
+// dA[e] = exp(dt[e] A[e]) for e < E, A2 = A log2(e): the recurrence's decays, most of its arithmetic. float32
+// on AVX-512 as 2^k 2^f, k = round(dt A2), f in [-1/2, 1/2], 2^f a degree-6 polynomial (relative error 1e-7,
+// float32 rounding; scalef gives 0 below the normal range): an inline sequence of 10 instructions, where
+// libmvec's expf is a call that spills the loop's vector registers (measured in benchmarks/kernels.py).
 template <typename T>
-void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R B, const T* R C, const T* R D,
+inline void exp_decays(const T* R dt, const T* R A, const T* R A2, int64_t E, T* R dA) {
+  int64_t e = 0;
+#ifdef __AVX512F__
+  if constexpr (std::is_same_v<T, float>) {
+    for (; e + 16 <= E; e += 16) {
+      const __m512 t = _mm512_mul_ps(_mm512_loadu_ps(dt + e), _mm512_loadu_ps(A2 + e));
+      const __m512 k = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+      const __m512 f = _mm512_sub_ps(t, k);
+      __m512 p = _mm512_set1_ps(1.546973198e-4f);
+      for (const float c : {1.340043217e-3f, 9.618025603e-3f, 5.550327214e-2f, 2.402265121e-1f, 6.931472067e-1f, 1.0f})
+        p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(c));
+      _mm512_storeu_ps(dA + e, _mm512_scalef_ps(p, k));
+    }
+  }
+#endif
+  SIMD for (int64_t i = e; i < E; ++i) dA[i] = std::exp(dt[i] * A[i]);
+}
+
+struct Shape { int64_t Bt, L, E, N, ldz, ldB, ldC; };
+
+// u, delta, z, y [Bt, L, E]; At [N, E] (A transposed), At2 = At log2(e); B, C [Bt, L, N]; D, bias [E];
+// mask [Bt, L].
+template <typename T>
+void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2, const T* R B, const T* R C, const T* R D,
                   const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse, T* R y,
                   Shape s) {
-  const int64_t L = s.L, E = s.E, N = s.N;
+  const int64_t L = s.L, E = s.E, N = s.N, ldz = s.ldz, ldB = s.ldB, ldC = s.ldC;
   at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
-    std::vector<T> state(N * E), buffer(2 * E);
-    T* R h = state.data(); T* R dt = buffer.data(); T* R du = buffer.data() + E;
+    std::vector<T> state(N * E), buffer(3 * E);
+    T* R h = state.data(); T* R dt = buffer.data(); T* R du = dt + E; T* R dA = dt + 2 * E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(state.begin(), state.end(), T(0));
       for (int64_t k = 0; k < L; ++k) {
@@ -50,15 +80,16 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R B, c
         step_sizes(delta + row * E, bias, use_softplus, E, dt);
         SIMD for (int64_t e = 0; e < E; ++e) { du[e] = dt[e] * ut[e]; yt[e] = D[e] * ut[e]; }
         for (int64_t n = 0; n < N; ++n) {
-          const T bn = B[row * N + n], cn = C[row * N + n];
-          T* R hn = h + n * E; const T* R An = At + n * E;
+          const T bn = B[row * ldB + n], cn = C[row * ldC + n];
+          T* R hn = h + n * E;
+          exp_decays(dt, At + n * E, At2 + n * E, E, dA);
           SIMD for (int64_t e = 0; e < E; ++e) {
-            hn[e] = std::exp(dt[e] * An[e]) * hn[e] + du[e] * bn;
+            hn[e] = dA[e] * hn[e] + du[e] * bn;
             yt[e] += hn[e] * cn;
           }
         }
         if (z) {
-          const T* R zt = z + row * E;
+          const T* R zt = z + row * ldz;
           SIMD for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sigmoid(zt[e]);
         }
       }
@@ -69,10 +100,10 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R B, c
 // Gradients; gAt [Bt, N, E], gD and gbias [Bt, E] are per-sequence partial sums. The states and exp(delta A)
 // are recomputed once per sequence and kept in thread-local buffers.
 template <typename T>
-void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, const T* R C, const T* R D,
+void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2, const T* R B, const T* R C, const T* R D,
                    const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse, const T* R gy,
                    T* R gu, T* R gdelta, T* R gAt, T* R gB, T* R gC, T* R gD, T* R gz, T* R gbias, Shape s) {
-  const int64_t L = s.L, E = s.E, N = s.N;
+  const int64_t L = s.L, E = s.E, N = s.N, ldz = s.ldz, ldB = s.ldB, ldC = s.ldC;
   at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
     // By step k of the recurrence (time t = k, or L - 1 - k in reverse): states[k + 1] is the state after
     // step k (states[0] = 0), dts[k] its step sizes, dAs[k] its exp(delta A).
@@ -93,15 +124,16 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
         for (int64_t e = 0; e < E; e += 64 / sizeof(T)) {
           __builtin_prefetch(gy + row * E + e); __builtin_prefetch(gu + row * E + e, 1);
           __builtin_prefetch(gdelta + row * E + e, 1);
-          if (z) { __builtin_prefetch(z + row * E + e); __builtin_prefetch(gz + row * E + e, 1); }
+          if (z) { __builtin_prefetch(z + row * ldz + e); __builtin_prefetch(gz + row * ldz + e, 1); }
         }
         step_sizes(delta + row * E, bias, use_softplus, E, dt);
         SIMD for (int64_t e = 0; e < E; ++e) du[e] = dt[e] * ut[e];
         for (int64_t n = 0; n < N; ++n) {
-          const T bn = B[row * N + n];
-          const T* R hp = prev + n * E; T* R ht = next + n * E; const T* R An = At + n * E;
+          const T bn = B[row * ldB + n];
+          const T* R hp = prev + n * E; T* R ht = next + n * E;
           T* R dA = dAs + (k * N + n) * E;
-          SIMD for (int64_t e = 0; e < E; ++e) { dA[e] = std::exp(dt[e] * An[e]); ht[e] = dA[e] * hp[e] + du[e] * bn; }
+          exp_decays(dt, At + n * E, At2 + n * E, E, dA);
+          SIMD for (int64_t e = 0; e < E; ++e) ht[e] = dA[e] * hp[e] + du[e] * bn;
         }
       }
       std::fill(grad.begin(), grad.end(), T(0));
@@ -111,22 +143,22 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
         if (!mask[row]) {  // the state passed through; nothing here depends on the inputs
           std::fill(gu + row * E, gu + (row + 1) * E, T(0));
           std::fill(gdelta + row * E, gdelta + (row + 1) * E, T(0));
-          if (z) std::fill(gz + row * E, gz + (row + 1) * E, T(0));
-          std::fill(gB + row * N, gB + (row + 1) * N, T(0));
-          std::fill(gC + row * N, gC + (row + 1) * N, T(0));
+          if (z) std::fill(gz + row * ldz, gz + row * ldz + E, T(0));
+          std::fill(gB + row * ldB, gB + row * ldB + N, T(0));
+          std::fill(gC + row * ldC, gC + row * ldC + N, T(0));
           continue;
         }
         // Every per-step loop is branch-free so that it vectorizes (a conditional inside one kept exp scalar).
         const T* R ut = u + row * E; const T* R dt = dts.data() + k * E; const T* R gyr = gy + row * E;
         SIMD for (int64_t e = 0; e < E; ++e) { du[e] = dt[e] * ut[e]; gdu[e] = 0; gd[e] = 0; yt[e] = D[e] * ut[e]; }
         if (z) {  // through the gate SiLU(z)
-          const T* R zt = z + row * E;
+          const T* R zt = z + row * ldz;
           SIMD for (int64_t e = 0; e < E; ++e) { sg[e] = sigmoid(zt[e]); gyt[e] = gyr[e] * zt[e] * sg[e]; }
         } else {
           std::copy(gyr, gyr + E, gyt);
         }
         for (int64_t n = 0; n < N; ++n) {
-          const T bn = B[row * N + n], cn = C[row * N + n];
+          const T bn = B[row * ldB + n], cn = C[row * ldC + n];
           const T* R hp = hs + (k * N + n) * E; const T* R ht = hs + ((k + 1) * N + n) * E;
           const T* R An = At + n * E; T* R gn = g + n * E; T* R gAn = gAb + n * E;
           T gb = 0, gc = 0;
@@ -144,7 +176,7 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
             gAn[e] += gdA * dt[e];
             gn[e] *= dA[e];                       // on to h_{t-1}
           }
-          gB[row * N + n] = gb; gC[row * N + n] = gc;
+          gB[row * ldB + n] = gb; gC[row * ldC + n] = gc;
         }
         T* R gdt = gdelta + row * E;
         SIMD for (int64_t e = 0; e < E; ++e) gdt[e] = gd[e] + gdu[e] * ut[e];
@@ -159,12 +191,27 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R B, 
           gDb[e] += gyt[e] * ut[e];
         }
         if (z) {  // d/dz of y * z sigmoid(z)
-          const T* R zt = z + row * E; T* R gzt = gz + row * E;
+          const T* R zt = z + row * ldz; T* R gzt = gz + row * ldz;
           SIMD for (int64_t e = 0; e < E; ++e) gzt[e] = gyr[e] * yt[e] * sg[e] * (T(1) + zt[e] * (T(1) - sg[e]));
         }
       }
     }
   });
+}
+
+// The row stride of t [Bt, L, X] (rows b * L + l): its last dimension contiguous, its rows evenly spaced.
+int64_t row_stride(const at::Tensor& t, const char* name) {
+  TORCH_CHECK(t.dim() == 3 && t.stride(2) == 1 && t.stride(0) == t.size(1) * t.stride(1),
+              "selective scan: ", name, " must be [Bt, L, X] with contiguous rows evenly spaced, got strides ",
+              t.strides());
+  return t.stride(1);
+}
+
+Shape shape_of(const at::Tensor& u, const at::Tensor& delta, const at::Tensor& A, const at::Tensor& B, const at::Tensor& C,
+               const std::optional<at::Tensor>& z) {
+  TORCH_CHECK(u.is_contiguous() && delta.is_contiguous(), "selective scan: u and delta must be contiguous");
+  return {u.size(0), u.size(1), u.size(2), A.size(1), z ? row_stride(*z, "z") : 0, row_stride(B, "B"),
+          row_stride(C, "C")};
 }
 
 }  // namespace
@@ -173,10 +220,10 @@ at::Tensor selective_scan_forward(at::Tensor u, at::Tensor delta, at::Tensor A, 
                                      at::Tensor C, at::Tensor D, std::optional<at::Tensor> z,
                                      at::Tensor delta_bias, at::Tensor mask, bool delta_softplus, bool reverse) {
   auto y = at::empty_like(u);
-  auto At = A.t().contiguous();
-  const Shape s{u.size(0), u.size(1), u.size(2), A.size(1)};
+  auto At = A.t().contiguous(), At2 = At * M_LOG2E;
+  const Shape s = shape_of(u, delta, A, B, C, z);
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_forward", [&] {
-    scan_forward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
+    scan_forward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(), At2.data_ptr<scalar_t>(),
                            B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
                            z ? z->data_ptr<scalar_t>() : nullptr, delta_bias.data_ptr<scalar_t>(),
                            mask.data_ptr<uint8_t>(), delta_softplus, reverse, y.data_ptr<scalar_t>(), s);
@@ -184,27 +231,29 @@ at::Tensor selective_scan_forward(at::Tensor u, at::Tensor delta, at::Tensor A, 
   return y;
 }
 
-// {gu, gdelta, gA, gB, gC, gD, gz (undefined without z), gdelta_bias}
+// Writes gB, gC and gz (with z), laid out as B, C and z; returns {gu, gdelta, gA, gD, gdelta_bias}.
 std::vector<at::Tensor> selective_scan_backward(at::Tensor u, at::Tensor delta, at::Tensor A,
                                                    at::Tensor B, at::Tensor C, at::Tensor D,
                                                    std::optional<at::Tensor> z, at::Tensor delta_bias,
                                                    at::Tensor mask, bool delta_softplus, bool reverse,
-                                                   at::Tensor gy) {
-  const Shape s{u.size(0), u.size(1), u.size(2), A.size(1)};
-  auto At = A.t().contiguous();
+                                                   at::Tensor gy, at::Tensor gB, at::Tensor gC,
+                                                   std::optional<at::Tensor> gz) {
+  const Shape s = shape_of(u, delta, A, B, C, z);
+  TORCH_CHECK(gy.is_contiguous(), "selective scan backward: the output gradient must be contiguous");
+  TORCH_CHECK(gB.strides() == B.strides() && gC.strides() == C.strides() && (!z || (gz && gz->strides() == z->strides())),
+              "selective scan backward: gB, gC and gz must be laid out as B, C and z");
+  auto At = A.t().contiguous(), At2 = At * M_LOG2E;
   auto gu = at::empty_like(u), gdelta = at::empty_like(u);
-  auto gz = z ? at::empty_like(u) : at::Tensor();
   auto gAt = at::zeros({s.Bt, s.N, s.E}, u.options());
   auto gD = at::zeros({s.Bt, s.E}, u.options()), gbias = at::zeros({s.Bt, s.E}, u.options());
-  auto gB = at::empty_like(B), gC = at::empty_like(C);
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_backward", [&] {
-    scan_backward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
+    scan_backward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(), At2.data_ptr<scalar_t>(),
                             B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
                             z ? z->data_ptr<scalar_t>() : nullptr, delta_bias.data_ptr<scalar_t>(),
                             mask.data_ptr<uint8_t>(), delta_softplus, reverse, gy.data_ptr<scalar_t>(),
                             gu.data_ptr<scalar_t>(), gdelta.data_ptr<scalar_t>(), gAt.data_ptr<scalar_t>(),
                             gB.data_ptr<scalar_t>(), gC.data_ptr<scalar_t>(), gD.data_ptr<scalar_t>(),
-                            z ? gz.data_ptr<scalar_t>() : nullptr, gbias.data_ptr<scalar_t>(), s);
+                            z ? gz->data_ptr<scalar_t>() : nullptr, gbias.data_ptr<scalar_t>(), s);
   });
-  return {gu, gdelta, gAt.sum(0).t(), gB, gC, gD.sum(0), gz, gbias.sum(0)};
+  return {gu, gdelta, gAt.sum(0).t(), gD.sum(0), gbias.sum(0)};
 }
