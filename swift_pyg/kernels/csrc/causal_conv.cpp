@@ -8,6 +8,8 @@
 #include <cmath>
 #include <vector>
 
+#include "chunks.h"
+
 #define R __restrict__
 
 namespace {
@@ -72,17 +74,18 @@ std::vector<at::Tensor> causal_conv_silu_backward(at::Tensor u, at::Tensor weigh
   TORCH_CHECK(gu.strides() == u.strides() && grad.is_contiguous(),
               "causal conv backward: gu must be laid out as u, and the output gradient contiguous");
   auto wt = weight.t().contiguous();
-  auto gw = at::zeros({Bt, W, E}, u.options()), gb = at::zeros({Bt, E}, u.options());
+  const int64_t chunks = chunk_count(Bt);  // per-chunk partial sums of the weight and bias gradients
+  auto gw = at::zeros({chunks, W, E}, u.options()), gb = at::zeros({chunks, E}, u.options());
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "causal_conv_silu_backward", [&] {
     const scalar_t* up = u.data_ptr<scalar_t>(); const scalar_t* w = wt.data_ptr<scalar_t>();
     const scalar_t* bp = bias.data_ptr<scalar_t>(); const scalar_t* gp = grad.data_ptr<scalar_t>();
     scalar_t* gup = gu.data_ptr<scalar_t>(); scalar_t* gwp = gw.data_ptr<scalar_t>(); scalar_t* gbp = gb.data_ptr<scalar_t>();
-    at::parallel_for(0, Bt, 1, [&](int64_t begin, int64_t end) {
+    for_each_chunk(chunks, Bt, [&](int64_t chunk, int64_t begin, int64_t end) {
       std::vector<scalar_t> buffer(L * E);
-      scalar_t* R g = buffer.data();
+      scalar_t* R g = buffer.data(); scalar_t* R gwb = gwp + chunk * W * E; scalar_t* R gbb = gbp + chunk * E;
       for (int64_t b = begin; b < end; ++b) {
         const scalar_t* R ub = up + b * L * ld; const scalar_t* R gy = gp + b * L * E;
-        scalar_t* R gub = gup + b * L * ld; scalar_t* R gwb = gwp + b * W * E; scalar_t* R gbb = gbp + b * E;
+        scalar_t* R gub = gup + b * L * ld;
         convolve(ub, ld, w, bp, L, E, W, reverse, g);
         for (int64_t i = 0; i < L * E; ++i) {  // through SiLU: g = dL/dpre
           const scalar_t sg = sigmoid(g[i]);

@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <vector>
 
+#include "chunks.h"
+
 #define R __restrict__
 #define SIMD _Pragma("omp simd")
 
@@ -26,9 +28,6 @@ inline void pre_activation(const T* R ti, const T* R sj, const T* R g, const T* 
     SIMD for (int64_t c = 0; c < s.C; ++c) pre[c] += w[c] * gf;
   }
 }
-
-// Pair ranges of the backward pass's chunks: one per thread, fixed, so that sums do not depend on scheduling.
-inline int64_t chunk_start(int64_t chunk, int64_t chunks, int64_t P) { return P * chunk / chunks; }
 
 }  // namespace
 
@@ -63,7 +62,7 @@ std::vector<at::Tensor> pair_layer_backward(at::Tensor T_, at::Tensor S_, at::Te
                                             at::Tensor i_, at::Tensor j_, at::Tensor scale_, at::Tensor grad_,
                                             bool geometry_grad) {
   const Sizes s{G_.size(0), T_.size(1), G_.size(1), scale_.size(1)};
-  const int64_t N = T_.size(0), chunks = std::max<int64_t>(1, std::min<int64_t>(at::get_num_threads(), s.P));
+  const int64_t N = T_.size(0), chunks = chunk_count(s.P);
   auto Wt_ = W_.t().contiguous();
   auto gT_ = at::zeros({chunks, N, s.C}, T_.options()), gS_ = at::zeros({chunks, N, s.C}, T_.options());
   auto gWt_ = at::zeros({chunks, s.F, s.C}, T_.options());
@@ -75,42 +74,40 @@ std::vector<at::Tensor> pair_layer_backward(at::Tensor T_, at::Tensor S_, at::Te
     const int64_t* i = i_.data_ptr<int64_t>(); const int64_t* j = j_.data_ptr<int64_t>();
     scalar_t* gG = gG_.data_ptr<scalar_t>(); scalar_t* gscale = gscale_.data_ptr<scalar_t>();
     const int64_t group = s.C / s.K;
-    at::parallel_for(0, chunks, 1, [&](int64_t first, int64_t last) {
+    for_each_chunk(chunks, s.P, [&](int64_t chunk, int64_t begin, int64_t end) {
       std::vector<scalar_t> buffer(2 * s.C);
       scalar_t* R pre = buffer.data(); scalar_t* R gpre = buffer.data() + s.C;
-      for (int64_t chunk = first; chunk < last; ++chunk) {
-        scalar_t* gT = gT_.data_ptr<scalar_t>() + chunk * N * s.C;
-        scalar_t* gS = gS_.data_ptr<scalar_t>() + chunk * N * s.C;
-        scalar_t* R gWt = gWt_.data_ptr<scalar_t>() + chunk * s.F * s.C;
-        for (int64_t p = chunk_start(chunk, chunks, s.P); p < chunk_start(chunk + 1, chunks, s.P); ++p) {
-          const scalar_t* R gp = gout + p * s.C;
-          pre_activation(T + i[p] * s.C, S + j[p] * s.C, G + p * s.F, Wt, s, pre);
-          // out = relu(pre) a: d/da = sum grad relu(pre), d/dpre = grad a [pre > 0]
-          for (int64_t k = 0; k < s.K; ++k) {
-            const scalar_t a = scale[p * s.K + k];
-            const scalar_t* R pk = pre + k * group; const scalar_t* R gk = gp + k * group;
-            scalar_t* R gpk = gpre + k * group;
-            scalar_t ga = 0;
-            _Pragma("omp simd reduction(+:ga)") for (int64_t c = 0; c < group; ++c) {
-              const bool on = pk[c] > scalar_t(0);
-              ga += on ? gk[c] * pk[c] : scalar_t(0);
-              gpk[c] = on ? gk[c] * a : scalar_t(0);
-            }
-            gscale[p * s.K + k] = ga;
+      scalar_t* gT = gT_.data_ptr<scalar_t>() + chunk * N * s.C;
+      scalar_t* gS = gS_.data_ptr<scalar_t>() + chunk * N * s.C;
+      scalar_t* R gWt = gWt_.data_ptr<scalar_t>() + chunk * s.F * s.C;
+      for (int64_t p = begin; p < end; ++p) {
+        const scalar_t* R gp = gout + p * s.C;
+        pre_activation(T + i[p] * s.C, S + j[p] * s.C, G + p * s.F, Wt, s, pre);
+        // out = relu(pre) a: d/da = sum grad relu(pre), d/dpre = grad a [pre > 0]
+        for (int64_t k = 0; k < s.K; ++k) {
+          const scalar_t a = scale[p * s.K + k];
+          const scalar_t* R pk = pre + k * group; const scalar_t* R gk = gp + k * group;
+          scalar_t* R gpk = gpre + k * group;
+          scalar_t ga = 0;
+          _Pragma("omp simd reduction(+:ga)") for (int64_t c = 0; c < group; ++c) {
+            const bool on = pk[c] > scalar_t(0);
+            ga += on ? gk[c] * pk[c] : scalar_t(0);
+            gpk[c] = on ? gk[c] * a : scalar_t(0);
           }
-          scalar_t* R gti = gT + i[p] * s.C; scalar_t* R gsj = gS + j[p] * s.C;
-          SIMD for (int64_t c = 0; c < s.C; ++c) { gti[c] += gpre[c]; gsj[c] += gpre[c]; }
+          gscale[p * s.K + k] = ga;
+        }
+        scalar_t* R gti = gT + i[p] * s.C; scalar_t* R gsj = gS + j[p] * s.C;
+        SIMD for (int64_t c = 0; c < s.C; ++c) { gti[c] += gpre[c]; gsj[c] += gpre[c]; }
+        for (int64_t f = 0; f < s.F; ++f) {
+          const scalar_t gf = G[p * s.F + f]; scalar_t* R gw = gWt + f * s.C;
+          SIMD for (int64_t c = 0; c < s.C; ++c) gw[c] += gpre[c] * gf;
+        }
+        if (geometry_grad) {
           for (int64_t f = 0; f < s.F; ++f) {
-            const scalar_t gf = G[p * s.F + f]; scalar_t* R gw = gWt + f * s.C;
-            SIMD for (int64_t c = 0; c < s.C; ++c) gw[c] += gpre[c] * gf;
-          }
-          if (geometry_grad) {
-            for (int64_t f = 0; f < s.F; ++f) {
-              const scalar_t* R w = Wt + f * s.C;
-              scalar_t acc = 0;
-              _Pragma("omp simd reduction(+:acc)") for (int64_t c = 0; c < s.C; ++c) acc += gpre[c] * w[c];
-              gG[p * s.F + f] = acc;
-            }
+            const scalar_t* R w = Wt + f * s.C;
+            scalar_t acc = 0;
+            _Pragma("omp simd reduction(+:acc)") for (int64_t c = 0; c < s.C; ++c) acc += gpre[c] * w[c];
+            gG[p * s.F + f] = acc;
           }
         }
       }

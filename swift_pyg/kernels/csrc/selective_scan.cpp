@@ -14,6 +14,8 @@
 #include <immintrin.h>
 #endif
 
+#include "chunks.h"
+
 #define R __restrict__
 // Vectorize without runtime alias checks: the loops run over E = 64 channels, about as many instructions
 // as the checks and peeled remainders of an unannotated loop.
@@ -34,11 +36,11 @@ inline void step_sizes(const T* R raw, const T* R bias, bool use_softplus, int64
   }
 }
 
-// ldz, ldB, ldC: the row strides of z, B and C, and of their gradients.
 // dA[e] = exp(dt[e] A[e]) for e < E, A2 = A log2(e): the recurrence's decays, most of its arithmetic. float32
 // on AVX-512 as 2^k 2^f, k = round(dt A2), f in [-1/2, 1/2], 2^f a degree-6 polynomial (relative error 1e-7,
 // float32 rounding; scalef gives 0 below the normal range): an inline sequence of 10 instructions, where
-// libmvec's expf is a call that spills the loop's vector registers (measured in benchmarks/kernels.py).
+// libmvec's expf is a call that spills the loop's vector registers (960 x 16 x 64 x 8, one thread, medians of an
+// interleaved A/B: forward 5.6 -> 5.1 ms, backward 12.6 -> 12.1 ms).
 template <typename T>
 inline void exp_decays(const T* R dt, const T* R A, const T* R A2, int64_t E, T* R dA) {
   int64_t e = 0;
@@ -58,7 +60,8 @@ inline void exp_decays(const T* R dt, const T* R A, const T* R A2, int64_t E, T*
   SIMD for (int64_t i = e; i < E; ++i) dA[i] = std::exp(dt[i] * A[i]);
 }
 
-struct Shape { int64_t Bt, L, E, N, ldz, ldB, ldC; };
+// ldz, ldB, ldC: the row strides of z, B and C, and of their gradients; chunks: of the backward pass.
+struct Shape { int64_t Bt, L, E, N, ldz, ldB, ldC, chunks; };
 
 // u, delta, z, y [Bt, L, E]; At [N, E] (A transposed), At2 = At log2(e); B, C [Bt, L, N]; D, bias [E];
 // mask [Bt, L].
@@ -97,20 +100,21 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2,
   });
 }
 
-// Gradients; gAt [Bt, N, E], gD and gbias [Bt, E] are per-sequence partial sums. The states and exp(delta A)
-// are recomputed once per sequence and kept in thread-local buffers.
+// Gradients; gAt [chunks, N, E], gD and gbias [chunks, E] are per-chunk partial sums (chunks.h). The states and
+// exp(delta A) are recomputed once per sequence and kept in thread-local buffers.
 template <typename T>
 void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2, const T* R B, const T* R C, const T* R D,
                    const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse, const T* R gy,
                    T* R gu, T* R gdelta, T* R gAt, T* R gB, T* R gC, T* R gD, T* R gz, T* R gbias, Shape s) {
   const int64_t L = s.L, E = s.E, N = s.N, ldz = s.ldz, ldB = s.ldB, ldC = s.ldC;
-  at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
+  for_each_chunk(s.chunks, s.Bt, [&](int64_t chunk, int64_t begin, int64_t end) {
     // By step k of the recurrence (time t = k, or L - 1 - k in reverse): states[k + 1] is the state after
     // step k (states[0] = 0), dts[k] its step sizes, dAs[k] its exp(delta A).
     std::vector<T> states((L + 1) * N * E), decays(L * N * E), dts(L * E), grad(N * E), buffer(6 * E);
     T* R hs = states.data(); T* R dAs = decays.data(); T* R g = grad.data();
     T* R du = buffer.data(); T* R gdu = du + E; T* R gd = du + 2 * E; T* R gyt = du + 3 * E; T* R yt = du + 4 * E;
     T* R sg = du + 5 * E;
+    T* R gAb = gAt + chunk * N * E; T* R gDb = gD + chunk * E; T* R gbb = gbias + chunk * E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(states.begin(), states.begin() + N * E, T(0));
       for (int64_t k = 0; k < L; ++k) {  // recompute the states
@@ -137,7 +141,6 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
         }
       }
       std::fill(grad.begin(), grad.end(), T(0));
-      T* R gAb = gAt + b * N * E; T* R gDb = gD + b * E; T* R gbb = gbias + b * E;
       for (int64_t k = L - 1; k >= 0; --k) {
         const int64_t row = b * L + (reverse ? L - 1 - k : k);
         if (!mask[row]) {  // the state passed through; nothing here depends on the inputs
@@ -211,7 +214,7 @@ Shape shape_of(const at::Tensor& u, const at::Tensor& delta, const at::Tensor& A
                const std::optional<at::Tensor>& z) {
   TORCH_CHECK(u.is_contiguous() && delta.is_contiguous(), "selective scan: u and delta must be contiguous");
   return {u.size(0), u.size(1), u.size(2), A.size(1), z ? row_stride(*z, "z") : 0, row_stride(B, "B"),
-          row_stride(C, "C")};
+          row_stride(C, "C"), chunk_count(u.size(0))};
 }
 
 }  // namespace
@@ -244,8 +247,8 @@ std::vector<at::Tensor> selective_scan_backward(at::Tensor u, at::Tensor delta, 
               "selective scan backward: gB, gC and gz must be laid out as B, C and z");
   auto At = A.t().contiguous(), At2 = At * M_LOG2E;
   auto gu = at::empty_like(u), gdelta = at::empty_like(u);
-  auto gAt = at::zeros({s.Bt, s.N, s.E}, u.options());
-  auto gD = at::zeros({s.Bt, s.E}, u.options()), gbias = at::zeros({s.Bt, s.E}, u.options());
+  auto gAt = at::zeros({s.chunks, s.N, s.E}, u.options());
+  auto gD = at::zeros({s.chunks, s.E}, u.options()), gbias = at::zeros({s.chunks, s.E}, u.options());
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_backward", [&] {
     scan_backward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(), At2.data_ptr<scalar_t>(),
                             B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
