@@ -150,7 +150,8 @@ def torch_pair_layer(target: Tensor, source: Tensor, geometry: Tensor, weight: T
     """:func:`pair_layer` in PyTorch operations (any device)."""
     # index_select, not [i]: its backward is an index_add, measured 11x faster than indexing's here
     pre = target.index_select(0, i) + source.index_select(0, j) + geometry @ weight.t()
-    return (F.relu(pre).view(pre.size(0), scale.size(1), -1) * scale.unsqueeze(-1)).view_as(pre)
+    groups = scale.size(1)  # sizes spelt out: with no pairs (single-agent scenes) -1 would be ambiguous
+    return (F.relu(pre).view(pre.size(0), groups, pre.size(1) // groups) * scale.unsqueeze(-1)).view_as(pre)
 
 
 def pair_context(dist: Tensor, valid: Tensor) -> Tensor:

@@ -10,6 +10,8 @@ from swift_pyg.models import SWIFT, SWIFTConfig
 from swift_pyg.sim import simulate
 from swift_pyg.smallworld import SmallWorldGraph
 
+from ..conftest import kernel_or_not, use_kernels
+
 TINY = SWIFTConfig(hidden=16, heads=2, modes=3, horizon=25, interaction_layers=2)
 ABLATIONS = {
     "full": {}, "without IR": {"pairwise": True}, "without SE": {"static_encoder": False},
@@ -114,7 +116,10 @@ def test_precomputed_e_op_is_required_or_online(scenes):
         SWIFTConfig(graph="knn")
 
 
-def test_a_batch_of_single_agent_scenes_has_finite_losses():
+@kernel_or_not
+def test_a_batch_of_single_agent_scenes_has_finite_losses(kernel, monkeypatch):
+    """No pairs at all: the fused kernels and the PyTorch operations (as on CUDA) both handle them."""
+    use_kernels(kernel, monkeypatch)
     from tests.data.test_scene import make_scene
     datas = [SmallWorldGraph(self_loops=False)(scene_to_data(make_scene(n=1, seed=s))) for s in range(3)]
     batch = Batch.from_data_list(datas)
