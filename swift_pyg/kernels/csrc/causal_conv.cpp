@@ -8,7 +8,7 @@
 #include <cmath>
 #include <vector>
 
-#include "chunks.h"
+#include "common.h"
 
 #define R __restrict__
 
@@ -39,18 +39,11 @@ inline void convolve(const T* R u, int64_t ld, const T* R wt, const T* R bias, i
 
 template <typename T> inline T sigmoid(T x) { return T(1) / (T(1) + std::exp(-x)); }
 
-// The row stride of u [Bt, L, E]: its channels contiguous, its rows evenly spaced.
-int64_t row_stride(const at::Tensor& u) {
-  TORCH_CHECK(u.dim() == 3 && u.stride(2) == 1 && u.stride(0) == u.size(1) * u.stride(1),
-              "causal conv: u must be [Bt, L, E] with contiguous rows evenly spaced, got strides ", u.strides());
-  return u.stride(1);
-}
-
 }  // namespace
 
 // u [Bt, L, E], weight [E, W], bias [E] -> silu(conv) [Bt, L, E]
 at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor bias, bool reverse) {
-  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1), ld = row_stride(u);
+  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1), ld = row_stride(u, "causal conv: u");
   auto out = at::empty({Bt, L, E}, u.options());
   auto wt = weight.t().contiguous();
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "causal_conv_silu_forward", [&] {
@@ -70,7 +63,7 @@ at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor 
 // Writes grad u into gu (laid out as u); returns {grad weight [E, W], grad bias [E]}.
 std::vector<at::Tensor> causal_conv_silu_backward(at::Tensor u, at::Tensor weight, at::Tensor bias,
                                                      bool reverse, at::Tensor grad, at::Tensor gu) {
-  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1), ld = row_stride(u);
+  const int64_t Bt = u.size(0), L = u.size(1), E = u.size(2), W = weight.size(1), ld = row_stride(u, "causal conv: u");
   TORCH_CHECK(gu.strides() == u.strides() && grad.is_contiguous(),
               "causal conv backward: gu must be laid out as u, and the output gradient contiguous");
   auto wt = weight.t().contiguous();

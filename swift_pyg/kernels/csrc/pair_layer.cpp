@@ -10,7 +10,7 @@
 #include <algorithm>
 #include <vector>
 
-#include "chunks.h"
+#include "common.h"
 
 #define R __restrict__
 #define SIMD _Pragma("omp simd")

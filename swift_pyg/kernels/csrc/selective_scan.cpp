@@ -14,7 +14,7 @@
 #include <immintrin.h>
 #endif
 
-#include "chunks.h"
+#include "common.h"
 
 #define R __restrict__
 // Vectorize without runtime alias checks: the loops run over E = 64 channels, about as many instructions
@@ -51,7 +51,8 @@ inline void exp_decays(const T* R dt, const T* R A, const T* R A2, int64_t E, T*
       const __m512 k = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
       const __m512 f = _mm512_sub_ps(t, k);
       __m512 p = _mm512_set1_ps(1.546973198e-4f);
-      for (const float c : {1.340043217e-3f, 9.618025603e-3f, 5.550327214e-2f, 2.402265121e-1f, 6.931472067e-1f, 1.0f})
+      for (const float c : {1.340043217e-3f, 9.618025603e-3f, 5.550327214e-2f, 2.402265121e-1f, 6.931472067e-1f,
+                            1.0f})
         p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(c));
       _mm512_storeu_ps(dA + e, _mm512_scalef_ps(p, k));
     }
@@ -66,9 +67,9 @@ struct Shape { int64_t Bt, L, E, N, ldz, ldB, ldC, chunks; };
 // u, delta, z, y [Bt, L, E]; At [N, E] (A transposed), At2 = At log2(e); B, C [Bt, L, N]; D, bias [E];
 // mask [Bt, L].
 template <typename T>
-void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2, const T* R B, const T* R C, const T* R D,
-                  const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse, T* R y,
-                  Shape s) {
+void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2, const T* R B, const T* R C,
+                  const T* R D, const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse,
+                  T* R y, Shape s) {
   const int64_t L = s.L, E = s.E, N = s.N, ldz = s.ldz, ldB = s.ldB, ldC = s.ldC;
   at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
     std::vector<T> state(N * E), buffer(3 * E);
@@ -100,12 +101,13 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2,
   });
 }
 
-// Gradients; gAt [chunks, N, E], gD and gbias [chunks, E] are per-chunk partial sums (chunks.h). The states and
+// Gradients; gAt [chunks, N, E], gD and gbias [chunks, E] are per-chunk partial sums (common.h). The states and
 // exp(delta A) are recomputed once per sequence and kept in thread-local buffers.
 template <typename T>
-void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2, const T* R B, const T* R C, const T* R D,
-                   const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse, const T* R gy,
-                   T* R gu, T* R gdelta, T* R gAt, T* R gB, T* R gC, T* R gD, T* R gz, T* R gbias, Shape s) {
+void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2, const T* R B, const T* R C,
+                   const T* R D, const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse,
+                   const T* R gy, T* R gu, T* R gdelta, T* R gAt, T* R gB, T* R gC, T* R gD, T* R gz, T* R gbias,
+                   Shape s) {
   const int64_t L = s.L, E = s.E, N = s.N, ldz = s.ldz, ldB = s.ldB, ldC = s.ldC;
   for_each_chunk(s.chunks, s.Bt, [&](int64_t chunk, int64_t begin, int64_t end) {
     // By step k of the recurrence (time t = k, or L - 1 - k in reverse): states[k + 1] is the state after
@@ -202,19 +204,11 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
   });
 }
 
-// The row stride of t [Bt, L, X] (rows b * L + l): its last dimension contiguous, its rows evenly spaced.
-int64_t row_stride(const at::Tensor& t, const char* name) {
-  TORCH_CHECK(t.dim() == 3 && t.stride(2) == 1 && t.stride(0) == t.size(1) * t.stride(1),
-              "selective scan: ", name, " must be [Bt, L, X] with contiguous rows evenly spaced, got strides ",
-              t.strides());
-  return t.stride(1);
-}
-
-Shape shape_of(const at::Tensor& u, const at::Tensor& delta, const at::Tensor& A, const at::Tensor& B, const at::Tensor& C,
-               const std::optional<at::Tensor>& z) {
+Shape shape_of(const at::Tensor& u, const at::Tensor& delta, const at::Tensor& A, const at::Tensor& B,
+               const at::Tensor& C, const std::optional<at::Tensor>& z) {
   TORCH_CHECK(u.is_contiguous() && delta.is_contiguous(), "selective scan: u and delta must be contiguous");
-  return {u.size(0), u.size(1), u.size(2), A.size(1), z ? row_stride(*z, "z") : 0, row_stride(B, "B"),
-          row_stride(C, "C"), chunk_count(u.size(0))};
+  return {u.size(0), u.size(1), u.size(2), A.size(1), z ? row_stride(*z, "selective scan: z") : 0,
+          row_stride(B, "selective scan: B"), row_stride(C, "selective scan: C"), chunk_count(u.size(0))};
 }
 
 }  // namespace
@@ -226,10 +220,11 @@ at::Tensor selective_scan_forward(at::Tensor u, at::Tensor delta, at::Tensor A, 
   auto At = A.t().contiguous(), At2 = At * M_LOG2E;
   const Shape s = shape_of(u, delta, A, B, C, z);
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_forward", [&] {
-    scan_forward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(), At2.data_ptr<scalar_t>(),
-                           B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
-                           z ? z->data_ptr<scalar_t>() : nullptr, delta_bias.data_ptr<scalar_t>(),
-                           mask.data_ptr<uint8_t>(), delta_softplus, reverse, y.data_ptr<scalar_t>(), s);
+    scan_forward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
+                           At2.data_ptr<scalar_t>(), B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(),
+                           D.data_ptr<scalar_t>(), z ? z->data_ptr<scalar_t>() : nullptr,
+                           delta_bias.data_ptr<scalar_t>(), mask.data_ptr<uint8_t>(), delta_softplus, reverse,
+                           y.data_ptr<scalar_t>(), s);
   });
   return y;
 }
@@ -243,20 +238,22 @@ std::vector<at::Tensor> selective_scan_backward(at::Tensor u, at::Tensor delta, 
                                                    std::optional<at::Tensor> gz) {
   const Shape s = shape_of(u, delta, A, B, C, z);
   TORCH_CHECK(gy.is_contiguous(), "selective scan backward: the output gradient must be contiguous");
-  TORCH_CHECK(gB.strides() == B.strides() && gC.strides() == C.strides() && (!z || (gz && gz->strides() == z->strides())),
+  TORCH_CHECK(gB.strides() == B.strides() && gC.strides() == C.strides() &&
+              (!z || (gz && gz->strides() == z->strides())),
               "selective scan backward: gB, gC and gz must be laid out as B, C and z");
   auto At = A.t().contiguous(), At2 = At * M_LOG2E;
   auto gu = at::empty_like(u), gdelta = at::empty_like(u);
   auto gAt = at::zeros({s.chunks, s.N, s.E}, u.options());
   auto gD = at::zeros({s.chunks, s.E}, u.options()), gbias = at::zeros({s.chunks, s.E}, u.options());
   AT_DISPATCH_FLOATING_TYPES(u.scalar_type(), "selective_scan_backward", [&] {
-    scan_backward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(), At2.data_ptr<scalar_t>(),
-                            B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(), D.data_ptr<scalar_t>(),
-                            z ? z->data_ptr<scalar_t>() : nullptr, delta_bias.data_ptr<scalar_t>(),
-                            mask.data_ptr<uint8_t>(), delta_softplus, reverse, gy.data_ptr<scalar_t>(),
-                            gu.data_ptr<scalar_t>(), gdelta.data_ptr<scalar_t>(), gAt.data_ptr<scalar_t>(),
-                            gB.data_ptr<scalar_t>(), gC.data_ptr<scalar_t>(), gD.data_ptr<scalar_t>(),
-                            z ? gz->data_ptr<scalar_t>() : nullptr, gbias.data_ptr<scalar_t>(), s);
+    scan_backward<scalar_t>(u.data_ptr<scalar_t>(), delta.data_ptr<scalar_t>(), At.data_ptr<scalar_t>(),
+                            At2.data_ptr<scalar_t>(), B.data_ptr<scalar_t>(), C.data_ptr<scalar_t>(),
+                            D.data_ptr<scalar_t>(), z ? z->data_ptr<scalar_t>() : nullptr,
+                            delta_bias.data_ptr<scalar_t>(), mask.data_ptr<uint8_t>(), delta_softplus, reverse,
+                            gy.data_ptr<scalar_t>(), gu.data_ptr<scalar_t>(), gdelta.data_ptr<scalar_t>(),
+                            gAt.data_ptr<scalar_t>(), gB.data_ptr<scalar_t>(), gC.data_ptr<scalar_t>(),
+                            gD.data_ptr<scalar_t>(), z ? gz->data_ptr<scalar_t>() : nullptr,
+                            gbias.data_ptr<scalar_t>(), s);
   });
   return {gu, gdelta, gAt.sum(0).t(), gD.sum(0), gbias.sum(0)};
 }
