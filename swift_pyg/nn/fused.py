@@ -80,7 +80,7 @@ class FusedMambaInner(torch.autograd.Function):
         delta = F.linear(x_dbl[..., :R], dt_proj_weight)
         y = kernel.selective_scan_forward(u, delta, A, x_dbl[..., R:R + N], x_dbl[..., R + N:], D, xz[..., E:],
                                           dt_proj_bias, steps, True, reverse)
-        ctx.reverse, ctx.dtypes = reverse, [t.dtype for t in inputs]
+        ctx.reverse = reverse
         ctx.save_for_backward(*inputs, steps, u, x_dbl, delta)
         return y.to(out_dtype)
 
@@ -102,8 +102,8 @@ class FusedMambaInner(torch.autograd.Function):
         g_x_proj = g_dbl.t() @ u.view(-1, E)
         g_conv_weight, g_conv_bias = kernel.causal_conv_silu_backward(xz[..., :E], conv_weight, conv_bias, ctx.reverse,
                                                                       gu, gxz[..., :E])
-        grads = gxz, g_conv_weight, g_conv_bias, g_x_proj, g_dt_proj, gbias, gA, gD
-        return (*(g.to(dtype) for g, dtype in zip(grads, ctx.dtypes)), None, None)
+        # in the compute dtype: autograd casts each gradient to its input's dtype
+        return gxz, g_conv_weight, g_conv_bias, g_x_proj, g_dt_proj, gbias, gA, gD, None, None
 
 
 class FusedPairLayer(torch.autograd.Function):
