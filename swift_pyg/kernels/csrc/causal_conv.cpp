@@ -37,8 +37,6 @@ inline void convolve(const T* R u, int64_t ld, const T* R wt, const T* R bias, i
   }
 }
 
-template <typename T> inline T sigmoid(T x) { return T(1) / (T(1) + std::exp(-x)); }
-
 }  // namespace
 
 // u [Bt, L, E], weight [E, W], bias [E] -> silu(conv) [Bt, L, E]
@@ -50,10 +48,13 @@ at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor 
     const scalar_t* up = u.data_ptr<scalar_t>(); const scalar_t* w = wt.data_ptr<scalar_t>();
     const scalar_t* bp = bias.data_ptr<scalar_t>(); scalar_t* op = out.data_ptr<scalar_t>();
     at::parallel_for(0, Bt, 1, [&](int64_t begin, int64_t end) {
+      std::vector<scalar_t> buffer(L * E);
+      scalar_t* R sg = buffer.data();
       for (int64_t b = begin; b < end; ++b) {
         scalar_t* R o = op + b * L * E;
         convolve(up + b * L * ld, ld, w, bp, L, E, W, reverse, o);
-        for (int64_t i = 0; i < L * E; ++i) o[i] *= sigmoid(o[i]);
+        sigmoids(o, L * E, sg);
+        for (int64_t i = 0; i < L * E; ++i) o[i] *= sg[i];
       }
     });
   });
@@ -74,16 +75,16 @@ std::vector<at::Tensor> causal_conv_silu_backward(at::Tensor u, at::Tensor weigh
     const scalar_t* bp = bias.data_ptr<scalar_t>(); const scalar_t* gp = grad.data_ptr<scalar_t>();
     scalar_t* gup = gu.data_ptr<scalar_t>(); scalar_t* gwp = gw.data_ptr<scalar_t>(); scalar_t* gbp = gb.data_ptr<scalar_t>();
     for_each_chunk(chunks, Bt, [&](int64_t chunk, int64_t begin, int64_t end) {
-      std::vector<scalar_t> buffer(L * E);
-      scalar_t* R g = buffer.data(); scalar_t* R gwb = gwp + chunk * W * E; scalar_t* R gbb = gbp + chunk * E;
+      std::vector<scalar_t> buffer(2 * L * E);
+      scalar_t* R g = buffer.data(); scalar_t* R sg = g + L * E;
+      scalar_t* R gwb = gwp + chunk * W * E; scalar_t* R gbb = gbp + chunk * E;
       for (int64_t b = begin; b < end; ++b) {
         const scalar_t* R ub = up + b * L * ld; const scalar_t* R gy = gp + b * L * E;
         scalar_t* R gub = gup + b * L * ld;
         convolve(ub, ld, w, bp, L, E, W, reverse, g);
-        for (int64_t i = 0; i < L * E; ++i) {  // through SiLU: g = dL/dpre
-          const scalar_t sg = sigmoid(g[i]);
-          g[i] = gy[i] * sg * (scalar_t(1) + g[i] * (scalar_t(1) - sg));
-        }
+        sigmoids(g, L * E, sg);
+        for (int64_t i = 0; i < L * E; ++i)  // through SiLU: g = dL/dpre
+          g[i] = gy[i] * sg[i] * (scalar_t(1) + g[i] * (scalar_t(1) - sg[i]));
         for (int64_t t = 0; t < L; ++t) std::fill(gub + t * ld, gub + t * ld + E, scalar_t(0));
         for (int64_t t = 0; t < L; ++t) {
           const scalar_t* R gt = g + t * E;

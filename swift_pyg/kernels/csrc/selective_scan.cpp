@@ -10,9 +10,6 @@
 #include <cmath>
 #include <type_traits>
 #include <vector>
-#ifdef __AVX512F__
-#include <immintrin.h>
-#endif
 
 #include "common.h"
 
@@ -24,7 +21,6 @@
 namespace {
 
 template <typename T> inline T softplus(T x) { return x > T(20) ? x : std::log1p(std::exp(x)); }
-template <typename T> inline T sigmoid(T x) { return T(1) / (T(1) + std::exp(-x)); }
 
 // The step sizes of one row: softplus(delta + bias) or delta + bias, written to out [E].
 template <typename T>
@@ -36,26 +32,16 @@ inline void step_sizes(const T* R raw, const T* R bias, bool use_softplus, int64
   }
 }
 
-// dA[e] = exp(dt[e] A[e]) for e < E, A2 = A log2(e): the recurrence's decays, most of its arithmetic. float32
-// on AVX-512 as 2^k 2^f, k = round(dt A2), f in [-1/2, 1/2], 2^f a degree-6 polynomial (relative error 1e-7,
-// float32 rounding; scalef gives 0 below the normal range): an inline sequence of 10 instructions, where
-// libmvec's expf is a call that spills the loop's vector registers (960 x 16 x 64 x 8, one thread, medians of an
-// interleaved A/B: forward 5.6 -> 5.1 ms, backward 12.6 -> 12.1 ms).
+// dA[e] = exp(dt[e] A[e]) for e < E, A2 = A log2(e): the recurrence's decays, most of its arithmetic; float32 on
+// AVX-512 as exp2_lanes(dt A2) (960 x 16 x 64 x 8, one thread, medians of an interleaved A/B against libmvec's
+// expf: forward 5.6 -> 5.1 ms, backward 12.6 -> 12.1 ms).
 template <typename T>
 inline void exp_decays(const T* R dt, const T* R A, const T* R A2, int64_t E, T* R dA) {
   int64_t e = 0;
 #ifdef __AVX512F__
   if constexpr (std::is_same_v<T, float>) {
-    for (; e + 16 <= E; e += 16) {
-      const __m512 t = _mm512_mul_ps(_mm512_loadu_ps(dt + e), _mm512_loadu_ps(A2 + e));
-      const __m512 k = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-      const __m512 f = _mm512_sub_ps(t, k);
-      __m512 p = _mm512_set1_ps(1.546973198e-4f);
-      for (const float c : {1.340043217e-3f, 9.618025603e-3f, 5.550327214e-2f, 2.402265121e-1f, 6.931472067e-1f,
-                            1.0f})
-        p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(c));
-      _mm512_storeu_ps(dA + e, _mm512_scalef_ps(p, k));
-    }
+    for (; e + 16 <= E; e += 16)
+      _mm512_storeu_ps(dA + e, exp2_lanes(_mm512_mul_ps(_mm512_loadu_ps(dt + e), _mm512_loadu_ps(A2 + e))));
   }
 #endif
   SIMD for (int64_t i = e; i < E; ++i) dA[i] = std::exp(dt[i] * A[i]);
@@ -72,8 +58,8 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2,
                   T* R y, Shape s) {
   const int64_t L = s.L, E = s.E, N = s.N, ldz = s.ldz, ldB = s.ldB, ldC = s.ldC;
   at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
-    std::vector<T> state(N * E), buffer(3 * E);
-    T* R h = state.data(); T* R dt = buffer.data(); T* R du = dt + E; T* R dA = dt + 2 * E;
+    std::vector<T> state(N * E), buffer(4 * E);
+    T* R h = state.data(); T* R dt = buffer.data(); T* R du = dt + E; T* R dA = dt + 2 * E; T* R sg = dt + 3 * E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(state.begin(), state.end(), T(0));
       for (int64_t k = 0; k < L; ++k) {
@@ -94,7 +80,8 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2,
         }
         if (z) {
           const T* R zt = z + row * ldz;
-          SIMD for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sigmoid(zt[e]);
+          sigmoids(zt, E, sg);
+          SIMD for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sg[e];
         }
       }
     }
@@ -112,10 +99,10 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
   for_each_chunk(s.chunks, s.Bt, [&](int64_t chunk, int64_t begin, int64_t end) {
     // By step k of the recurrence (time t = k, or L - 1 - k in reverse): states[k + 1] is the state after
     // step k (states[0] = 0), dts[k] its step sizes, dAs[k] its exp(delta A).
-    std::vector<T> states((L + 1) * N * E), decays(L * N * E), dts(L * E), grad(N * E), buffer(6 * E);
+    std::vector<T> states((L + 1) * N * E), decays(L * N * E), dts(L * E), grad(N * E), buffer(8 * E);
     T* R hs = states.data(); T* R dAs = decays.data(); T* R g = grad.data();
     T* R du = buffer.data(); T* R gdu = du + E; T* R gd = du + 2 * E; T* R gyt = du + 3 * E; T* R yt = du + 4 * E;
-    T* R sg = du + 5 * E;
+    T* R sg = du + 5 * E; T* R x = du + 6 * E; T* R sx = du + 7 * E;
     T* R gAb = gAt + chunk * N * E; T* R gDb = gD + chunk * E; T* R gbb = gbias + chunk * E;
     for (int64_t b = begin; b < end; ++b) {
       std::fill(states.begin(), states.begin() + N * E, T(0));
@@ -158,7 +145,8 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
         SIMD for (int64_t e = 0; e < E; ++e) { du[e] = dt[e] * ut[e]; gdu[e] = 0; gd[e] = 0; yt[e] = D[e] * ut[e]; }
         if (z) {  // through the gate SiLU(z)
           const T* R zt = z + row * ldz;
-          SIMD for (int64_t e = 0; e < E; ++e) { sg[e] = sigmoid(zt[e]); gyt[e] = gyr[e] * zt[e] * sg[e]; }
+          sigmoids(zt, E, sg);
+          SIMD for (int64_t e = 0; e < E; ++e) gyt[e] = gyr[e] * zt[e] * sg[e];
         } else {
           std::copy(gyr, gyr + E, gyt);
         }
@@ -185,9 +173,11 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
         }
         T* R gdt = gdelta + row * E;
         SIMD for (int64_t e = 0; e < E; ++e) gdt[e] = gd[e] + gdu[e] * ut[e];
-        if (use_softplus) {
+        if (use_softplus) {  // d softplus(x) / dx = sigmoid(x)
           const T* R raw = delta + row * E;
-          SIMD for (int64_t e = 0; e < E; ++e) gdt[e] *= sigmoid(raw[e] + bias[e]);
+          SIMD for (int64_t e = 0; e < E; ++e) x[e] = raw[e] + bias[e];
+          sigmoids(x, E, sx);
+          SIMD for (int64_t e = 0; e < E; ++e) gdt[e] *= sx[e];
         }
         T* R gut = gu + row * E;
         SIMD for (int64_t e = 0; e < E; ++e) {
