@@ -10,8 +10,8 @@ without them and 1.43 s with them, and the forward pass 509 ms and 406 ms (befor
 Inference runs under torch.inference_mode, as swift-pyg predict does. A one-thread matrix product
 (machine_probe_ms) is timed before and after, as a yardstick of how busy the host is; it runs on one thread and
 cannot see the host taking the second vCPU, which the two-thread speed-up of the 32 x 30 step shows
-(thread_speedup_32x30). Both decide host_contended (see QUIET_PROBE_MS). On this shared machine, eleven runs of one
-version over 80 minutes took 0.33-0.44 s per 32 x 30 step in runs classed quiet and 0.34-0.46 s in contended ones,
+(thread_speedup_32x30). Both decide host_contended (see QUIET_PROBE_MS). On this shared machine, 14 runs over two
+hours (the versions of one session) took 0.33-0.46 s per 32 x 30 step, classed quiet or contended alike, and
 10.7-17.0 ms per inference (an earlier version: up to 0.72 s when the host was busiest). Goals (issue 6):
 train_step_s_32x30 <= 0.5 s and inference_ms_1x30 <= 20 ms. Writes model.json.
 """
