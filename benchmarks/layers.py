@@ -15,7 +15,7 @@ from torch_geometric.nn import GCNConv
 
 from _common import parser, table, write
 from swift_pyg.nn import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv, InteractionReasoning
-from swift_pyg.smallworld.baselines import knn_edges
+from swift_pyg.edges import knn_edges
 
 CHANNELS = 64
 

@@ -18,8 +18,10 @@ import torch
 
 from _common import parser, table, write
 from swift_pyg import kernels
-from swift_pyg.smallworld import AnnealSchedule, anneal, anneal_reference
+from swift_pyg.smallworld import AnnealSchedule, SmallWorldSpec, anneal, anneal_reference
 from swift_pyg.smallworld.distance import characteristic_length
+
+SPEC = SmallWorldSpec()  # the default cost weights and exponent
 
 
 def highway_scenes(n_scenes: int, n_agents: int, seed: int) -> torch.Tensor:
@@ -45,13 +47,14 @@ def main():
     rows = []
     for n in sizes:
         dist = highway_scenes(args.batch, n, seed=n)
-        anneal(dist[:2], schedule=AnnealSchedule(iterations=5))  # warm-up (and the kernels' build)
+        anneal(dist[:2], None, SPEC.alpha, SPEC.beta, SPEC.varphi, AnnealSchedule(iterations=5))  # warm-up (and the kernels' build)
 
         def best_ms(repeats: int) -> tuple[float, torch.Tensor]:
             times = []
             for _ in range(repeats):  # best of a few: this machine's timings vary by ~10 %
                 start = time.perf_counter()
-                _, cost = anneal(dist, schedule=schedule, generator=torch.Generator().manual_seed(0))
+                _, cost = anneal(dist, None, SPEC.alpha, SPEC.beta, SPEC.varphi, schedule,
+                                 torch.Generator().manual_seed(0))
                 times.append((time.perf_counter() - start) * 1000 / args.batch)
             return min(times), cost
         batched_ms, cost = best_ms(1 if n >= 100 else 3)
@@ -61,7 +64,8 @@ def main():
         kernels.available = available
         n_ref = 2 if args.quick else max(2, min(16, 1600 // n))
         start = time.perf_counter()
-        ref_costs = [anneal_reference(dist[s].double().numpy(), schedule=schedule, rng=np.random.default_rng(s))[1]
+        ref_costs = [anneal_reference(dist[s].double().numpy(), SPEC.alpha, SPEC.beta, SPEC.varphi, schedule,
+                                      np.random.default_rng(s))[1]
                      for s in range(n_ref)]
         reference_ms = (time.perf_counter() - start) * 1000 / n_ref
         rows.append({"n_agents": n, "batched_ms_per_scene": batched_ms, "reference_ms_per_scene": reference_ms,

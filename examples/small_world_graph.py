@@ -11,7 +11,7 @@ import torch
 from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
 from swift_pyg.sim import simulate
 from swift_pyg.smallworld import small_world_edges
-from swift_pyg.smallworld.baselines import knn_edges, radius_edges
+from swift_pyg.edges import knn_edges, radius_edges
 from swift_pyg.smallworld.metrics import graph_metrics
 
 scenes, _, report = simulation_scenes(simulate(regime_scenarios(minutes=1.0)["synchronized"]), WindowConfig())

@@ -1,39 +1,26 @@
 """The ``swift-pyg`` command line: ``simulate``, ``prepare``, ``train``, ``evaluate``, ``predict``, ``plot``,
-``report``, ``demo``."""
+``report``, ``demo``.
+
+Parsing lives here; every command calls a workflow of the library (:mod:`swift_pyg.train.workflows`,
+:mod:`swift_pyg.train.demo`, :mod:`swift_pyg.reports`), and the errors those raise are printed as
+``swift-pyg: error: ...`` with exit status 1. Commands that read a dataset take ``--config`` and
+``key.sub=value`` overrides of a run configuration (:mod:`swift_pyg.train.config`), so that ``prepare``
+builds the cache that ``train``, ``evaluate`` and ``report`` read.
+"""
 from __future__ import annotations
 
 import argparse
 import json
 import sys
 import time
-from dataclasses import asdict
 from pathlib import Path
 
-from .data import (FILE_DATASETS, NuScenes, SimulatedTraffic, WindowConfig, regime_scenarios, sumo_regime_scenarios,
-                   write_ngsim_raw)
-from .flow import FlowRegimeLabel
-from .flow.report import regime_report
+from .data import DATASETS, write_ngsim_raw
+from .data.scene import SceneError
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
-from .smallworld import AnnealSchedule
-from .smallworld.report import graph_report
-from .train.commands import add_parsers as add_train_parsers
 from .viz import plot_space_time
 
-
-def _window_args(parser):
-    g = parser.add_argument_group("scenes")
-    g.add_argument("--hz", type=float, default=5.0, help="scene sampling rate (Hz)")
-    g.add_argument("--hist", type=float, default=3.0, help="history (s)")
-    g.add_argument("--fut", type=float, default=5.0, help="prediction horizon (s)")
-    g.add_argument("--min-future", type=float, default=None, help="shortest future kept (s), default --fut")
-    g.add_argument("--stride", type=float, default=1.0, help="spacing of t0 (s)")
-    g.add_argument("--range", type=float, default=90 * 0.3048, dest="neighbour_range",
-                   help="neighbourhood half-length along the road (m), default 90 ft")
-
-
-def _window_config(args) -> WindowConfig:
-    return WindowConfig(hz=args.hz, hist_sec=args.hist, fut_sec=args.fut, min_future_sec=args.min_future,
-                        stride_sec=args.stride, neighbour_range=args.neighbour_range)
+SPLITS = ("train", "val", "test")
 
 
 def cmd_simulate(args):
@@ -57,90 +44,96 @@ def cmd_simulate(args):
               f"({time.perf_counter() - start:.1f} s)")
 
 
+def _data_config(args, source: str | None) -> dict:
+    """The run configuration of a dataset command: ``--config``, then its flags, then the overrides."""
+    from .train.config import load_config
+    flags = {"data.source": source, "data.raw": args.raw, "data.root": args.root, "seed": args.seed,
+             "data.options.minutes": getattr(args, "minutes", None)}
+    return load_config(args.config, [*(f"{k}={v}" for k, v in flags.items() if v is not None), *args.overrides])
 
 
 def cmd_prepare(args):
-    config = _window_config(args)
-    if args.kind != "sumo" and args.raw is None:
-        sys.exit(f"swift-pyg: error: prepare {args.kind} needs --raw DIR")
-    for split in ("train", "val", "test"):
-        if args.kind == "sumo":  # SUMO runs the default regime scenarios
-            ds = SimulatedTraffic(args.root, split, scenarios=sumo_regime_scenarios(args.minutes, args.seed),
-                                  config=config, seed=args.seed)
-        elif args.kind == "nuscenes":  # the prediction challenge's 2 Hz, 2 s + 6 s windows and splits
-            ds = NuScenes(args.root, split, raw_dir=args.raw, version=args.version)
-        else:
-            ds = FILE_DATASETS[args.kind](args.root, split, raw_dir=args.raw, config=config, seed=args.seed)
-        print(f"{split}: {len(ds)} windows")
-    print(json.dumps(ds.report, indent=2))
-
-
-def cmd_demo(args):
-    """The main job: simulate the default traffic, train SWIFT and the LSTM baseline for a few minutes,
-    evaluate both against constant velocity (overall and per regime), and write the metrics table, the
-    graph report and a prediction plot into ``--out``."""
-    from .train.commands import evaluation_table, plot_scene
-    from .train.config import load_config, max_time, validate
-    from .train.data import make_dataset
-    from .train.fit import best_checkpoint, load_model, train
-    from .train.models import build_model
-
-    start = time.perf_counter()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    common = [f"data.root={out / 'data'}", f"data.minutes={args.minutes}", f"seed={args.seed}"]
-    window = _window_config(args)
-    runs = {}
-    for name, minutes, epochs in (("swift", args.swift_minutes, args.epochs), ("lstm", args.lstm_minutes, args.epochs)):
-        config = load_config(None, [*common, f"trainer.max_epochs={epochs}", f"trainer.max_time={max_time(minutes)}"])
-        config["data"]["window"] = asdict(window)
-        if name == "lstm":
-            config["model"] = {"name": "lstm", "config": {}}
-        config = validate(config)
-        run = out / "runs" / name
-        if (run / "checkpoints" / "last.ckpt").exists():
-            print(f"{name}: reusing the run in {run}")
-        else:
-            print(f"training {name} for at most {minutes:g} min")
-            train(config, run)
-        runs[name] = load_model(best_checkpoint(run))[0]
-    test = make_dataset(config["data"], "test", config["seed"], log=False)
-    runs["constant_velocity"] = build_model("constant_velocity", {}, window.fut_steps, 1.0 / window.hz)
-    evaluation_table(runs, test, out, title=f"simulated traffic, test split ({len(test)} windows)")
-    graph_report(test, out / "graphs", title="simulated traffic, test", max_scenes=args.graph_scenes,
-                 seed=args.seed, progress=False)
-    busiest = max(range(min(len(test), 500)), key=lambda i: int(test[i].num_nodes))
-    plot_scene(runs["swift"], test[busiest], out / "prediction.png", title=f"SWIFT, test scene {busiest}")
-    print(f"wrote {out / 'metrics.md'}, {out / 'graphs'}, {out / 'prediction.png'} "
-          f"in {time.perf_counter() - start:.0f} s")
-
-
-def _dataset(args, split: str):
-    """The dataset a report reads: raw files (``--raw``) or the simulator's default traffic."""
-    config = _window_config(args)
-    if args.data in FILE_DATASETS:
-        if args.raw is None:
-            sys.exit(f"swift-pyg: error: --data {args.data} needs --raw DIR (the raw files)")
-        return FILE_DATASETS[args.data](args.root, split, raw_dir=args.raw, config=config)
-    return SimulatedTraffic(args.root, split, scenarios=regime_scenarios(minutes=args.minutes), config=config)
+    from .train.datasets import dataset_from_config
+    config = _data_config(args, args.kind)
+    for split in SPLITS:
+        dataset = dataset_from_config(config, split)
+        print(f"{split}: {len(dataset)} windows in {dataset.processed_dir}")
+    print(json.dumps(dataset.report, indent=2))
 
 
 def cmd_report(args):
-    dataset = _dataset(args, args.split)
+    from .reports import write_graph_report, write_regime_report
+    from .train.config import graph_spec
+    from .train.datasets import dataset_from_config
+    config = _data_config(args, args.data)
+    dataset = dataset_from_config(config, args.split)
+    title = f"{config['data']['source']} {args.split}"
     if args.kind == "regimes":
-        regime_report(dataset, args.out, title=f"{args.data} {args.split}")
+        write_regime_report(dataset, args.out, title)
         print(f"wrote {Path(args.out) / 'regime_report.json'}, .md and .png")
         return
-    schedule = AnnealSchedule(t0=args.t0, eta=args.eta, iterations=args.iterations)
-    dataset.transform = FlowRegimeLabel()  # the report also groups scenes by flow regime
-    graph_report(dataset, args.out, title=f"{args.data} {args.split}", max_scenes=args.max_scenes,
-                 radius=args.radius_graph, k=args.knn, schedule=schedule, alpha=args.alpha, beta=args.beta,
-                 varphi=args.varphi, distance=args.distance, seed=args.seed)
+    write_graph_report(dataset, args.out, graph_spec(config), title, max_scenes=args.max_scenes,
+                       radius=args.radius_graph, k=args.knn, seed=args.seed)
     print(f"wrote {Path(args.out) / 'graph_report.json'}, .md and .png")
 
 
+def _flag_overrides(args) -> list[str]:
+    flags = {"trainer.devices": args.devices, "trainer.max_epochs": args.epochs, "trainer.max_time": args.max_time}
+    return [*args.overrides, *(f"{k}={v}" for k, v in flags.items() if v is not None)]
+
+
+def cmd_train(args):
+    from .train.config import load_config
+    from .train.fit import train
+    config = load_config(args.config, _flag_overrides(args))
+    start = time.perf_counter()
+    summary = train(config, args.out, resume=args.resume)
+    print(f"trained {summary['epochs']} epochs ({summary['global_step']} steps) in "
+          f"{time.perf_counter() - start:.0f} s; checkpoint {summary['checkpoint']}")
+    print("test: " + ", ".join(f"{k.removeprefix('test_')} {v:.3f}" for k, v in summary["test"].items()))
+
+
+def cmd_evaluate(args):
+    from .train.workflows import evaluate_checkpoint
+    evaluate_checkpoint(args.checkpoint, args.config, args.overrides, args.split, args.out)
+
+
+def cmd_predict(args):
+    from .train.workflows import model_or_constant_velocity, scene_of, write_prediction
+    model, _, config = model_or_constant_velocity(args.checkpoint, args.config, args.overrides)
+    write_prediction(model, scene_of(args.scene, config, args.split, args.index), args.out)
+
+
+def cmd_plot(args):
+    from .train.workflows import model_or_constant_velocity, plot_scene, scene_of
+    model, name, config = model_or_constant_velocity(args.checkpoint, args.config, args.overrides)
+    plot_scene(model, scene_of(args.scene, config, args.split, args.index), args.out,
+               title=f"{name}: {args.scene or f'{args.split} scene {args.index}'}")
+    print(f"wrote {args.out}")
+
+
+def cmd_demo(args):
+    from .train.demo import run_demo
+    run_demo(args.out, args.minutes, args.swift_minutes, args.lstm_minutes, args.epochs, args.graph_scenes,
+             args.seed, args.overrides)
+
+
+def _dataset_args(p, positional: str | None = None):
+    names = ", ".join(f"{name}: {kind.help}" for name, kind in DATASETS.items())
+    if positional:
+        p.add_argument(positional, nargs="?", choices=sorted(DATASETS), default=None,
+                       help=f"the dataset (default: the configuration's data.source); {names}")
+    p.add_argument("--config", default=None, help="a run configuration (YAML) to start from")
+    p.add_argument("--raw", default=None, help="folder of raw files (data.raw)")
+    p.add_argument("--root", default=None, help="dataset folder, the processed cache (data.root)")
+    p.add_argument("--minutes", type=float, default=None, help="simulated minutes per scenario (sim, sumo)")
+    p.add_argument("--seed", type=int, default=None, help="split (and simulation) seed")
+    p.add_argument("overrides", nargs="*", help="key.sub=value pairs, e.g. protocol=nuscenes graph.varphi=2 "
+                                                "data.window.neighbour_range=100 data.options.version=v1.0-mini")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="swift-pyg", description=__doc__)
+    parser = argparse.ArgumentParser(prog="swift-pyg", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("simulate", help="run the built-in traffic simulator and write NGSIM raw files")
@@ -155,43 +148,52 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("prepare", help="build (and cache) a dataset from raw files, with a report of what was kept")
-    p.add_argument("kind", nargs="?", choices=sorted([*FILE_DATASETS, "nuscenes", "sumo"]), default="ngsim",
-                   help="ngsim: trajectory .txt / portal .csv; commonroad: scenario .xml; highd: XX_tracks.csv "
-                        "with its tracksMeta / recordingMeta; mat: CS-LSTM TrainSet/ValSet/TestSet.mat (feet); nuscenes: the dataroot "
-                        "(extra nuscenes; its own 2 Hz windows); sumo: run "
-                        "SUMO's default regime scenarios (no --raw)")
-    p.add_argument("--raw", default=None, help="folder of raw files")
-    p.add_argument("--minutes", type=float, default=5.0, help="simulated minutes per scenario (sumo)")
-    p.add_argument("--version", default="v1.0-trainval", help="nuScenes version (nuscenes), e.g. v1.0-mini")
-    p.add_argument("--root", "--out", required=True, dest="root", help="dataset folder (processed files go here)")
-    p.add_argument("--seed", type=int, default=0, help="split seed")
-    _window_args(p)
+    p = sub.add_parser("prepare", help="build (and cache) a dataset with regime labels and E_op, the cache that "
+                                       "train / evaluate / report read, with a report of what was kept")
+    _dataset_args(p, "kind")
     p.set_defaults(func=cmd_prepare)
 
-    add_train_parsers(sub)
+    p = sub.add_parser("train", help="train a model from a YAML configuration (Lightning; CPU or CUDA, DDP)")
+    p.add_argument("--config", default=None, help="YAML file (configs/*.yaml)")
+    p.add_argument("--out", required=True, help="run folder: checkpoints, CSV logs, config.yaml, test.json")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    p.add_argument("--devices", type=int, default=None, help="processes (DDP) or GPUs; trainer.devices")
+    p.add_argument("--epochs", type=int, default=None, help="trainer.max_epochs")
+    p.add_argument("--max-time", default=None, help="trainer.max_time, DD:HH:MM:SS")
+    p.add_argument("overrides", nargs="*", help="key.sub=value pairs overriding the configuration")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="metrics of a checkpoint (and constant velocity), overall and per regime")
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--config", default=None, help="default: the configuration saved in the checkpoint")
+    p.add_argument("--split", choices=SPLITS, default="test")
+    p.add_argument("--out", default=None, help="folder for metrics.json / metrics.md")
+    p.add_argument("overrides", nargs="*", help="key.sub=value pairs (e.g. data.root=...)")
+    p.set_defaults(func=cmd_evaluate)
+
+    for name, helptext in (("predict", "K trajectories with probabilities of every agent of a scene, as JSON"),
+                           ("plot", "PNG of a scene: history, ground truth, the K modes, the interaction graph")):
+        p = sub.add_parser(name, help=helptext)
+        p.add_argument("--checkpoint", default=None, help="a training checkpoint (default: constant velocity)")
+        p.add_argument("--config", default=None, help="without --checkpoint: the dataset's configuration")
+        p.add_argument("--scene", default=None, help="scene file (.json of Scene fields, or a saved Data .pt)")
+        p.add_argument("--split", choices=SPLITS, default="test",
+                       help="without --scene: a scene of the checkpoint's (or --config's) dataset")
+        p.add_argument("--index", type=int, default=0)
+        p.add_argument("--out", default=None if name == "predict" else "prediction.png")
+        p.add_argument("overrides", nargs="*", help="key.sub=value pairs (e.g. data.source=commonroad data.raw=DIR)")
+        p.set_defaults(func=cmd_predict if name == "predict" else cmd_plot)
 
     p = sub.add_parser("report", help="reports over a dataset: 'graphs' (small-world metrics of E_op vs "
                                       "baselines), 'regimes' (shares of the flow regimes)")
     p.add_argument("kind", choices=("graphs", "regimes"))
-    p.add_argument("--data", choices=("sim", *sorted(FILE_DATASETS)), default="sim")
-    p.add_argument("--raw", default=None, help="NGSIM folder (with --data ngsim)")
-    p.add_argument("--root", required=True, help="dataset folder (cache)")
-    p.add_argument("--split", choices=("train", "val", "test"), default="test")
+    p.add_argument("--data", choices=sorted(DATASETS), default=None, help="the dataset (data.source)")
+    p.add_argument("--split", choices=SPLITS, default="test")
     p.add_argument("--out", required=True)
     p.add_argument("--max-scenes", type=int, default=None)
-    p.add_argument("--minutes", type=float, default=3.0, help="simulated minutes per regime (with --data sim)")
-    p.add_argument("--alpha", type=float, default=0.45)
-    p.add_argument("--beta", type=float, default=0.55)
-    p.add_argument("--varphi", type=float, default=3.0)
-    p.add_argument("--distance", choices=("t0", "history"), default="t0")
-    p.add_argument("--t0", type=float, default=1.0, help="annealing start temperature")
-    p.add_argument("--eta", type=float, default=0.98, help="cooling rate")
-    p.add_argument("--iterations", type=int, default=300, help="annealing iterations H")
     p.add_argument("--radius-graph", type=float, default=15.0, help="radius of the baseline radius graph (m)")
     p.add_argument("--knn", type=int, default=3, help="k of the baseline k-NN graph")
-    p.add_argument("--seed", type=int, default=0)
-    _window_args(p)
+    _dataset_args(p)
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("demo", help="the main job on the built-in simulator's traffic: train, evaluate, report")
@@ -202,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--epochs", type=int, default=8, help="epochs the learning-rate schedule spans")
     p.add_argument("--graph-scenes", type=int, default=300, help="scenes in the graph report")
     p.add_argument("--seed", type=int, default=0)
-    _window_args(p)
+    p.add_argument("overrides", nargs="*", help="key.sub=value pairs of the runs (e.g. data.window.stride_sec=2)")
     p.set_defaults(func=cmd_demo)
     return parser
 
@@ -211,7 +213,10 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     if getattr(args, "raw", None) is not None and not Path(args.raw).is_dir():
         sys.exit(f"swift-pyg: error: --raw {args.raw}: no such folder")
-    args.func(args)
+    try:
+        args.func(args)
+    except (ValueError, FileNotFoundError, FileExistsError, SceneError) as error:  # ConfigError is a ValueError
+        sys.exit(f"swift-pyg: error: {error}")
 
 
 if __name__ == "__main__":

@@ -10,14 +10,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from .metrics import displacement, top_k
-
-#: The paper's loss weights (lambda_a, lambda_b, lambda_c) per dataset protocol.
-LOSS_WEIGHTS = {"nuscenes": (1.0, 0.3, 0.3), "ngsim": (1.0, 0.5, 0.5), "mocad": (1.0, 0.5, 0.5)}
-
-
-def _valid(y_mask: Tensor) -> Tensor:
-    return y_mask.any(-1)
+from .metrics import displacement, most_probable, top_k, valid_agents
+from .protocol import Protocol, get_protocol
 
 
 def _mode_ade(pred: Tensor, y: Tensor, y_mask: Tensor) -> Tensor:
@@ -32,7 +26,7 @@ def laplace_nll(pred: Tensor, scale: Tensor, prob: Tensor, y: Tensor, y_mask: Te
     :math:`\log(2\mu) + |y - \hat y| / \mu`, summed over x and y), plus the mode classification term
     :math:`-\frac12 \sum_k \tilde p_k \log p_k` with soft targets
     :math:`\tilde p_k \propto \exp(-\mathrm{ADE}_k)` (no gradient through the targets)."""
-    valid = _valid(y_mask)
+    valid = valid_agents(y_mask)
     pred, scale, prob, y, y_mask = pred[valid], scale[valid], prob[valid], y[valid], y_mask[valid]
     ade = _mode_ade(pred, y, y_mask)
     best = ade.argmin(-1)
@@ -49,25 +43,26 @@ def laplace_nll(pred: Tensor, scale: Tensor, prob: Tensor, y: Tensor, y_mask: Te
 def ade_loss(pred: Tensor, prob: Tensor, y: Tensor, y_mask: Tensor, k: int | None = None) -> Tensor:
     r""":math:`L_\mathrm{ADE} = \min_{k \in \mathcal{K}} \frac1T \sum_t \|\hat y_k^t - y^t\|` over the ``k`` most
     probable modes (nuScenes setting)."""
-    valid = _valid(y_mask)
+    valid = valid_agents(y_mask)
     return _mode_ade(top_k(pred[valid], prob[valid], k), y[valid], y_mask[valid]).amin(-1).mean()
 
 
 def mse_loss(pred: Tensor, prob: Tensor, y: Tensor, y_mask: Tensor) -> Tensor:
     r""":math:`L_\mathrm{MSE} = \frac1T \sum_t \|\hat y_{k^\dagger}^t - y^t\|^2` of the most probable mode
     :math:`k^\dagger = \arg\max_k p_k` (highway setting)."""
-    valid = _valid(y_mask)
+    valid = valid_agents(y_mask)
     pred, prob, y, y_mask = pred[valid], prob[valid], y[valid], y_mask[valid]
-    best = pred[torch.arange(pred.size(0), device=pred.device), prob.argmax(-1)]
+    best = most_probable(pred, prob)
     mask = y_mask.to(pred.dtype)
     return (((best - y) ** 2).sum(-1) * mask).sum(-1).div(mask.sum(-1)).mean()
 
 
-def trajectory_loss(pred: Tensor, scale: Tensor, prob: Tensor, y: Tensor, y_mask: Tensor, protocol: str = "ngsim",
-                    k: int | None = None) -> Tensor:
-    """:math:`L_a`: ``L_ADE + L_NLL`` for nuScenes, ``L_MSE + L_NLL`` for the highway datasets."""
+def trajectory_loss(pred: Tensor, scale: Tensor, prob: Tensor, y: Tensor, y_mask: Tensor,
+                    protocol: str | Protocol, k: int | None = None) -> Tensor:
+    """:math:`L_a` of the protocol (:mod:`swift_pyg.protocol`): ``L_ADE + L_NLL`` for nuScenes, ``L_MSE + L_NLL``
+    for the highway datasets."""
     nll = laplace_nll(pred, scale, prob, y, y_mask)
-    if protocol == "nuscenes":
+    if get_protocol(protocol).loss == "ade":
         return nll + ade_loss(pred, prob, y, y_mask, k)
     return nll + mse_loss(pred, prob, y, y_mask)
 
@@ -78,8 +73,20 @@ def regime_loss(logits: Tensor, regime: Tensor, ignore_index: int = -1) -> Tenso
     return F.cross_entropy(logits, regime, ignore_index=ignore_index)
 
 
-def total_loss(trajectory: Tensor, regime: Tensor, interaction: Tensor, weights=LOSS_WEIGHTS["ngsim"]) -> Tensor:
-    r"""The paper's :math:`L = \lambda_a L_a + \lambda_b L_b + \lambda_c L_c` (``weights`` = the lambdas,
-    see :data:`LOSS_WEIGHTS`)."""
+def total_loss(trajectory: Tensor, regime: Tensor, interaction: Tensor, weights) -> Tensor:
+    r"""The paper's :math:`L = \lambda_a L_a + \lambda_b L_b + \lambda_c L_c` (``weights`` = the lambdas, per
+    protocol :attr:`swift_pyg.protocol.Protocol.loss_weights`)."""
     la, lb, lc = weights
     return la * trajectory + lb * regime + lc * interaction
+
+
+def interaction_loss(prob: Tensor, candidates: Tensor, target: Tensor, num_nodes: int) -> Tensor:
+    """L_c: binary cross-entropy of the learned graph's candidate probabilities against the optimized edges
+    E_op (``target`` edge_index; self-loops there are ignored, candidates never include them). Zero (with a
+    gradient path) when there is no candidate, e.g. a batch of single-agent scenes."""
+    if prob.numel() == 0:
+        return prob.sum()
+    key = candidates[0] * num_nodes + candidates[1]
+    target_key = target[0] * num_nodes + target[1]
+    label = torch.isin(key, target_key).to(prob.dtype)
+    return F.binary_cross_entropy(prob.clamp(1e-6, 1 - 1e-6), label)

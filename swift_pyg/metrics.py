@@ -45,7 +45,8 @@ def horizon_indices(seconds, hz: float) -> list[int]:
     return [int(round(s * hz)) - 1 for s in seconds]
 
 
-def _valid_agents(y_mask: Tensor) -> Tensor:
+def valid_agents(y_mask: Tensor) -> Tensor:
+    """Agents with at least one valid future step: ``[N]`` bool."""
     return y_mask.any(-1)
 
 
@@ -56,7 +57,7 @@ def ade_fde_sums(pred: Tensor, y: Tensor, y_mask: Tensor, prob: Tensor | None = 
     ADE averages over each agent's valid steps; FDE is taken at its last valid step. The minimum is over
     the ``k`` most probable modes of ``pred`` ``[N, K, T, 2]``.
     """
-    valid = _valid_agents(y_mask)
+    valid = valid_agents(y_mask)
     pred, y, y_mask = top_k(pred, prob, k)[valid], y[valid], y_mask[valid]
     err = displacement(pred, y)
     mask = y_mask.unsqueeze(1)
@@ -77,3 +78,15 @@ def min_fde(pred: Tensor, y: Tensor, y_mask: Tensor, prob: Tensor | None = None,
     """Mean minimum final displacement error (at each agent's last valid step)."""
     _, fde, count = ade_fde_sums(pred, y, y_mask, prob, k)
     return fde / count
+
+
+def edge_f1(predicted: Tensor, target: Tensor, num_nodes: int) -> float:
+    """F1 score of a predicted edge set against a target edge set (``edge_index``; self-loops ignored)."""
+    pred = predicted[:, predicted[0] != predicted[1]]
+    true = target[:, target[0] != target[1]]
+    p, t = pred[0] * num_nodes + pred[1], true[0] * num_nodes + true[1]
+    hits = torch.isin(p, t).sum().item()
+    if hits == 0:
+        return 0.0
+    precision, recall = hits / p.numel(), hits / t.numel()
+    return 2 * precision * recall / (precision + recall)

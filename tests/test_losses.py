@@ -3,7 +3,8 @@ import math
 import pytest
 import torch
 
-from swift_pyg.losses import (LOSS_WEIGHTS, ade_loss, laplace_nll, mse_loss, regime_loss, total_loss,
+from swift_pyg.protocol import NUSCENES
+from swift_pyg.losses import (ade_loss, laplace_nll, mse_loss, regime_loss, total_loss,
                               trajectory_loss)
 
 
@@ -46,9 +47,9 @@ def test_ade_and_mse_by_hand_and_masks():
 def test_protocols_and_total():
     pred, scale, prob, y, y_mask = two_modes()
     nll = laplace_nll(pred, scale, prob, y, y_mask)
-    assert trajectory_loss(pred, scale, prob, y, y_mask, "ngsim") == pytest.approx((nll + 9.0).item())
-    assert trajectory_loss(pred, scale, prob, y, y_mask, "nuscenes") == pytest.approx((nll + 1.0).item())
-    la, lb, lc = LOSS_WEIGHTS["nuscenes"]
+    assert trajectory_loss(pred, scale, prob, y, y_mask, "highway") == pytest.approx((nll + 9.0).item())
+    assert trajectory_loss(pred, scale, prob, y, y_mask, NUSCENES) == pytest.approx((nll + 1.0).item())
+    la, lb, lc = NUSCENES.loss_weights
     assert total_loss(torch.tensor(2.0), torch.tensor(1.0), torch.tensor(4.0), (la, lb, lc)) == pytest.approx(
         2.0 + 0.3 + 1.2)
     assert regime_loss(torch.zeros(2, 3), torch.tensor([0, 2])).item() == pytest.approx(math.log(3))
@@ -59,5 +60,5 @@ def test_gradients_flow_to_predictions_scales_and_probabilities():
     pred.requires_grad_(True)
     scale.requires_grad_(True)
     logits = torch.zeros(1, 2, requires_grad=True)
-    trajectory_loss(pred, scale, logits.softmax(-1), y, y_mask).backward()
+    trajectory_loss(pred, scale, logits.softmax(-1), y, y_mask, "highway").backward()
     assert pred.grad.abs().sum() > 0 and scale.grad.abs().sum() > 0 and logits.grad.abs().sum() > 0

@@ -9,6 +9,8 @@ from .mat_io import MatFormatError, read_cslstm_mat
 from .ngsim import NGSIM
 from .ngsim_io import NGSIMFormatError, read_ngsim, write_ngsim_raw
 from .nuscenes import NuScenes
+from .recording import TrackRecordingDataset
+from .registry import DATASETS, DatasetKind, make_dataset
 from .scene import Scene, SceneError, scene_to_data
 from .scene_io import load_scene_data, read_scene, scene_to_json
 from .simulated import (SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks,
@@ -18,15 +20,13 @@ from .tracks import Tracks
 from .transforms import AgentFrame
 from .windows import WindowConfig, WindowReport, cut_windows
 
-#: The datasets read from a folder of raw files, by the name configurations and the CLI use.
-FILE_DATASETS = {"ngsim": NGSIM, "commonroad": CommonRoad, "highd": HighD, "mat": CSLSTMMat}
-
 __all__ = [
-    "FILE_DATASETS",
+    "DATASETS",
     "AgentFrame",
     "CSLSTMMat",
     "CommonRoad",
     "CommonRoadFormatError",
+    "DatasetKind",
     "HighD",
     "HighDFormatError",
     "MatFormatError",
@@ -36,10 +36,12 @@ __all__ = [
     "Scene",
     "SceneError",
     "SimulatedTraffic",
+    "TrackRecordingDataset",
     "Tracks",
     "WindowConfig",
     "WindowReport",
     "cut_windows",
+    "make_dataset",
     "load_scene_data",
     "read_commonroad",
     "read_cslstm_mat",

@@ -4,14 +4,14 @@ from __future__ import annotations
 import os.path as osp
 
 from .mat_io import read_cslstm_mat
-from .ngsim import NGSIM
+from .recording import TrackRecordingDataset
 from .splits import SPLITS
 from .windows import WindowReport
 
 MAT_FILES = {"train": "TrainSet.mat", "val": "ValSet.mat", "test": "TestSet.mat"}
 
 
-class CSLSTMMat(NGSIM):
+class CSLSTMMat(TrackRecordingDataset):
     r"""``TrainSet.mat`` / ``ValSet.mat`` / ``TestSet.mat`` of the CS-LSTM preprocessing as scene graphs.
 
     The splits are the files' own (not re-split by vehicle): each listed window (``traj``) becomes a scene
@@ -21,7 +21,7 @@ class CSLSTMMat(NGSIM):
 
     Args:
         units: of the files' positions, ``"feet"`` (NGSIM) or ``"metres"`` (highD); hz: their frame rate.
-        others: as :class:`NGSIM`.
+        others: as :class:`~swift_pyg.data.recording.TrackRecordingDataset`.
     """
 
     dataset_name = "cslstm"

@@ -1,17 +1,17 @@
-"""The highD dataset: recordings (CSV triplets) -> scenes with lanes, through the pipeline of :class:`NGSIM`."""
+"""The highD dataset: recordings (CSV triplets) -> scenes with lanes, through the pipeline of :class:`~swift_pyg.data.recording.TrackRecordingDataset`."""
 from __future__ import annotations
 
 from .highd_io import read_highd
-from .ngsim import NGSIM
+from .recording import TrackRecordingDataset
 from .tracks import Tracks
 
 
-class HighD(NGSIM):
+class HighD(TrackRecordingDataset):
     r"""highD recordings as scene graphs, both driving directions, lane centre lines as ``lane_pos``.
 
     The raw folder holds the official ``XX_tracks.csv`` / ``XX_tracksMeta.csv`` / ``XX_recordingMeta.csv``
     (:func:`~swift_pyg.data.highd_io.read_highd`); 25 Hz resamples to ``config.hz`` (5 Hz: every fifth
-    frame). Splits, caching and the report are those of :class:`NGSIM`.
+    frame). Splits, caching and the report are those of :class:`~swift_pyg.data.recording.TrackRecordingDataset`.
     """
 
     dataset_name = "highd"

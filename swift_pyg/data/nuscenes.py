@@ -16,16 +16,17 @@ import os.path as osp
 import numpy as np
 
 from .commonroad_io import LANE_POINTS, resample_polyline
-from .ngsim import NGSIM
+from .recording import TrackRecordingDataset
 from .scene import Scene
 from .windows import WindowConfig, WindowReport, _velocities
 
-NUSCENES_CONFIG = WindowConfig(hz=2.0, hist_sec=2.0, fut_sec=6.0, neighbour_range=50.0)
+#: The prediction challenge's windows (:data:`swift_pyg.protocol.NUSCENES`), neighbours within 50 m.
+NUSCENES_CONFIG = WindowConfig.of("nuscenes", neighbour_range=50.0)
 SPLIT_NAMES = {"mini": {"train": "mini_train", "val": "mini_val", "test": "mini_val"},
                "full": {"train": "train", "val": "train_val", "test": "val"}}
 
 
-class NuScenes(NGSIM):
+class NuScenes(TrackRecordingDataset):
     r"""nuScenes prediction-challenge windows as scene graphs (see the module docstring).
 
     Args:

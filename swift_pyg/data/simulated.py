@@ -9,10 +9,10 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from ..sim import RECORD_HZ, LaneDrop, OnRamp, Road, SimConfig, SimResult, simulate
+from ..sim import RECORD_HZ, SIMULATOR_VERSION, LaneDrop, OnRamp, Road, SimConfig, SimResult, simulate
 from ..sim.sumo import SumoConfig, run_sumo
-from .ngsim import NGSIM
-from .ngsim_io import write_ngsim_raw
+from .recording import TrackRecordingDataset
+from .ngsim_io import read_ngsim, write_ngsim_raw
 from .tracks import Tracks
 from .windows import WindowConfig, cut_windows
 
@@ -54,27 +54,32 @@ def simulation_scenes(result: SimResult, config: WindowConfig = WindowConfig(), 
     return cut_windows(simulation_tracks(result, name), config, dataset="sim")
 
 
-class SimulatedTraffic(NGSIM):
-    r"""Scenes from the built-in simulator, through the NGSIM pipeline.
+class SimulatedTraffic(TrackRecordingDataset):
+    r"""Scenes from the built-in simulator, through the NGSIM reader and the shared pipeline.
 
     On first use, runs every scenario (default :func:`regime_scenarios`) and writes its trajectories as
     raw NGSIM files (``raw/<tag>/<scenario>.txt``, plus ``<scenario>.json`` with the run's summary); then
-    processing, splits and caching are those of :class:`NGSIM`.
+    processing, splits and caching are those of :class:`~swift_pyg.data.recording.TrackRecordingDataset`. The
+    raw folder's tag covers the scenarios and :data:`~swift_pyg.sim.SIMULATOR_VERSION`, so a changed
+    simulator never reuses old runs.
 
     Args:
         root: dataset folder.
         split: ``"train"``, ``"val"`` or ``"test"``.
         scenarios: name -> :class:`~swift_pyg.sim.SimConfig` (the built-in simulator) or
             :class:`~swift_pyg.sim.sumo.SumoConfig` (SUMO, extra ``sumo``); default :func:`regime_scenarios`.
-        **kwargs: the remaining arguments of :class:`NGSIM` (``config``, ``fractions``, ``seed``, ...).
+        **kwargs: the remaining arguments of :class:`~swift_pyg.data.recording.TrackRecordingDataset` (``config``, ``fractions``, ``seed``, ...).
     """
 
     dataset_name = "sim"
+    raw_suffixes = (".txt",)
+    read = staticmethod(read_ngsim)
 
     def __init__(self, root: str, split: str = "train", scenarios: dict[str, SimConfig] | None = None, **kwargs):
         self.scenarios = regime_scenarios() if scenarios is None else scenarios
-        tag = hashlib.sha1(json.dumps({k: [type(v).__name__, asdict(v)] for k, v in sorted(self.scenarios.items())},
-                                      sort_keys=True).encode()).hexdigest()[:10]
+        runs = {k: [type(v).__name__, asdict(v)] for k, v in sorted(self.scenarios.items())}
+        tag = hashlib.sha1(json.dumps({"simulator": SIMULATOR_VERSION, "runs": runs}, sort_keys=True).encode())\
+            .hexdigest()[:10]
         super().__init__(root, split, raw_dir=osp.join(root, "raw", tag), **kwargs)
 
     @property

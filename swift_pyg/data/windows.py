@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..protocol import HIGHWAY, Protocol, get_protocol
 from .scene import Scene
 from .tracks import Tracks
 
@@ -20,7 +21,8 @@ NGSIM_NEIGHBOUR_RANGE = 90 * 0.3048  # the classic +-90 ft NGSIM neighbourhood, 
 
 @dataclass(frozen=True)
 class WindowConfig:
-    """How scenes are cut. Defaults: the highway protocol of DESIGN.md (5 Hz, 3 s history, 5 s future).
+    """How scenes are cut. Defaults: the highway protocol (:data:`swift_pyg.protocol.HIGHWAY`); for another
+    protocol, :meth:`of`.
 
     Args:
         hz: sampling rate of the scenes (tracks are resampled to it).
@@ -32,12 +34,18 @@ class WindowConfig:
         neighbour_range: longitudinal half-width of the neighbourhood (m).
     """
 
-    hz: float = 5.0
-    hist_sec: float = 3.0
-    fut_sec: float = 5.0
+    hz: float = HIGHWAY.hz
+    hist_sec: float = HIGHWAY.hist_sec
+    fut_sec: float = HIGHWAY.fut_sec
     min_future_sec: float | None = None
     stride_sec: float = 1.0
     neighbour_range: float = NGSIM_NEIGHBOUR_RANGE
+
+    @classmethod
+    def of(cls, protocol: str | Protocol, **cutting) -> WindowConfig:
+        """The windows of a protocol (its rate, history and future), with the other fields ``cutting``."""
+        p = get_protocol(protocol)
+        return cls(hz=p.hz, hist_sec=p.hist_sec, fut_sec=p.fut_sec, **cutting)
 
     def steps(self, seconds: float) -> int:
         value = seconds * self.hz

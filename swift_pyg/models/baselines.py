@@ -94,5 +94,5 @@ class LSTMBaseline(nn.Module):
         """L_a of the highway protocol (L_MSE + L_NLL) over ``data.target_mask``, as ``trajectory`` and
         ``total`` (the form of :meth:`SWIFT.loss`)."""
         t = data.target_mask
-        loss = trajectory_loss(out.trajectory[t], out.scale[t], out.prob[t], data.y[t], data.y_mask[t], "ngsim")
+        loss = trajectory_loss(out.trajectory[t], out.scale[t], out.prob[t], data.y[t], data.y_mask[t], "highway")
         return {"trajectory": loss, "total": loss}

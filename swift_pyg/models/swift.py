@@ -9,39 +9,43 @@ from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
 from ..dense import dense_batch
+from ..edges import radius_edges
 from ..flow import classify_regime, scene_statistics
-from ..losses import LOSS_WEIGHTS, regime_loss, total_loss, trajectory_loss
+from ..losses import interaction_loss, regime_loss, total_loss, trajectory_loss
 from ..nn import (
     AdaptiveGraphLearner,
-    AttentionBlock,
     BiMamba,
+    DynamicEncoder,
     FlowRegimeEncoder,
+    HybridDecoder,
     InteractionReasoning,
     MapEncoder,
-    interaction_loss,
+    StaticEncoder,
 )
 from ..nn.interaction import FUSIONS
-from ..smallworld.baselines import radius_edges
-from ..smallworld.distance import scene_distances
-from ..smallworld.graph import small_world_edges
+from ..nn.trajectory_stages import DECODER_FUSIONS
+from ..protocol import PROTOCOLS, get_protocol
+from ..smallworld import SmallWorldSpec, small_world_edges
 from .prediction import extrapolate, history_features, offsets_and_scales
 
 GRAPHS = ("learned", "radius")
-DECODER_FUSIONS = ("attention", "concat", "add")
+#: Parameter names of checkpoint format 1 (the stages written inline in SWIFT) -> their modules now.
+FORMAT1_PREFIXES = {"static_attention.": "static_encoder.attention.", "static_mamba.": "static_encoder.mamba.",
+                    "dynamic_cross.": "dynamic_encoder.cross.", "dynamic_self.": "dynamic_encoder.self_attention.",
+                    "hybrid_cross.": "hybrid_decoder.cross.", "hybrid_concat.": "hybrid_decoder.concat.",
+                    "hybrid_self.": "hybrid_decoder.self_attention.", "hybrid_mamba.": "hybrid_decoder.mamba."}
 
 
 @dataclass(frozen=True)
 class SWIFTConfig:
-    """Sizes and the ablation switches of the paper's tables.
+    r"""Sizes and the ablation switches of the paper's tables.
 
     Args:
         features: history features per step (x, y, vx, vy, ...); horizon: future steps T; modes: K.
         hidden: model width; heads: attention heads; interaction_layers: L.
         attention_ffn: the feed-forward block of every attention module phi_A, as a multiple of ``hidden``
             (0: none, attention with residual and layer norm only, as the paper writes phi_A; 4: a
-            Transformer layer). The default 0 was never worse in our measurements and is cheaper: on
-            simulated traffic, RMSE at 5 s of 3.77 against 5.85 m (4 min of training, 5 simulated minutes)
-            and 4.44 against 4.44 m (the demo's settings).
+            Transformer layer). The default 0 is the cheaper one and was never worse where we compared.
         decoder_fusion: how the hybrid decoder fuses the static and dynamic queries, the paper's fusion
             ablation: ``attention`` (Eq. hybrid1, :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`), ``concat``
             (:math:`Q_h = W [Q_d; q_s]`) or ``add`` (:math:`Q_h = Q_d + q_s`), with :math:`q_s` the static
@@ -52,20 +56,23 @@ class SWIFTConfig:
         static_encoder, dynamic_encoder, hybrid_decoder: False removes that stage ("without SE / DE /
             hybrid decoder"; without the hybrid decoder the output MLP reads the dynamic queries directly,
             and the static encoder, which only feeds the hybrid decoder, is not built either).
-        flow_regime_encoder: False uses the fixed ``alpha``, ``beta``, ``gamma`` ("without FRE").
+        flow_regime_encoder: False uses fixed weights ("without FRE"): the graph spec's alpha, beta and
+            ``gamma``.
+        gamma: the learned graph's threshold without the Flow Regime Encoder.
         graph: ``learned`` (SWIN: the adaptive graph learner) or ``radius`` (a radius graph of
             ``radius`` metres, the paper's SWIFT* without SWIN).
         mamba_state, mamba_expand: state size and inner expansion of the BiMamba blocks.
         use_map: encode lanes (``lane_pos``) with :class:`MapEncoder` as the road features; False is the
             paper's map-free setting (NGSIM, MoCAD), where F_i takes their place.
         e_op: the learner's target E_op: ``precomputed`` (``data.edge_index``, from the ``SmallWorldGraph``
-            transform, with alpha, beta of the scene's regime) or ``online`` (the batched annealer with the
-            encoder's current alpha, beta, detached, and the cost exponent ``varphi``, the paper's
-            varphi ablation; a precomputed E_op takes it from ``SmallWorldGraph(varphi=...)``). The paper optimises E_op per scene before training
+            transform) or ``online`` (the batched annealer with the encoder's current alpha, beta, detached,
+            and the rest of the model's :class:`~swift_pyg.smallworld.SmallWorldSpec`, e.g. the varphi of
+            the paper's varphi ablation). The paper optimises E_op per scene before training
             ("the optimization algorithm constructs an optimal interaction graph, which serves as the
             ground truth"), so ``precomputed`` is the default; it also keeps the annealer out of the loop.
-        protocol, loss_weights: the trajectory loss (``ngsim``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL)
-            and (lambda_a, lambda_b, lambda_c).
+        protocol: the name of a :class:`~swift_pyg.protocol.Protocol`, which selects the trajectory loss
+            (``highway``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL).
+        loss_weights: (lambda_a, lambda_b, lambda_c); None: the protocol's.
 
     Modules an ablation removes are not built, so every parameter of a configuration is trained.
     """
@@ -84,8 +91,6 @@ class SWIFTConfig:
     dynamic_encoder: bool = True
     hybrid_decoder: bool = True
     flow_regime_encoder: bool = True
-    alpha: float = 0.45
-    beta: float = 0.55
     gamma: float = 0.5
     graph: str = "learned"
     radius: float = 15.0
@@ -93,17 +98,18 @@ class SWIFTConfig:
     mamba_expand: int = 1
     use_map: bool = False
     e_op: str = "precomputed"
-    varphi: float = 3.0
-    protocol: str = "ngsim"
-    loss_weights: tuple = LOSS_WEIGHTS["ngsim"]
+    protocol: str = "highway"
+    loss_weights: tuple | None = None
 
     def __post_init__(self):
         for field, choices in (("graph", GRAPHS), ("fusion", FUSIONS), ("decoder_fusion", DECODER_FUSIONS),
-                               ("e_op", ("precomputed", "online")), ("protocol", ("ngsim", "nuscenes"))):
+                               ("e_op", ("precomputed", "online")), ("protocol", tuple(PROTOCOLS))):
             if getattr(self, field) not in choices:
                 raise ValueError(f"SWIFTConfig.{field} must be one of {choices}, got {getattr(self, field)!r}")
         if self.attention_ffn < 0:
             raise ValueError(f"SWIFTConfig.attention_ffn must be >= 0, got {self.attention_ffn}")
+        weights = get_protocol(self.protocol).loss_weights if self.loss_weights is None else self.loss_weights
+        object.__setattr__(self, "loss_weights", tuple(float(w) for w in weights))
 
 
 class SWIFTOutput(NamedTuple):
@@ -141,11 +147,18 @@ class SWIFT(nn.Module):
     Positions are predicted as accumulated offsets from the agent's constant-velocity extrapolation (position
     and velocity features at t0, scene frame), so that an untrained model starts at the kinematic baseline
     (the paper does not say what its MLP decoder outputs; this is our choice).
+
+    Args:
+        config: :class:`SWIFTConfig`.
+        graph: the :class:`~swift_pyg.smallworld.SmallWorldSpec` of E_op: the learned graph sees positions in
+            its length scale, the online E_op is annealed with it, and without the Flow Regime Encoder its
+            alpha, beta are the fixed weights. Give the spec the dataset's ``SmallWorldGraph`` used.
     """
 
-    def __init__(self, config: SWIFTConfig = SWIFTConfig()):
+    def __init__(self, config: SWIFTConfig = SWIFTConfig(), graph: SmallWorldSpec = SmallWorldSpec()):
         super().__init__()
         self.config = c = config
+        self.graph = graph
         d = c.hidden
         self.embed = MLP([c.features + 1, d, d], norm=None)
         mamba = dict(d_state=c.mamba_state, expand=c.mamba_expand)
@@ -159,42 +172,22 @@ class SWIFT(nn.Module):
         static = c.static_encoder and c.hybrid_decoder
         self.map_encoder = MapEncoder(d) if c.use_map and static else None
         attention = dict(heads=c.heads, ffn=c.attention_ffn)
-        if static:
-            self.static_attention = AttentionBlock(d, key_positional=False, **attention)
-            self.static_mamba = BiMamba(d, **mamba)
+        self.static_encoder = StaticEncoder(d, **attention, **mamba) if static else None
         self.mode_queries = nn.Parameter(torch.randn(c.modes, d) * 0.1)
-        if c.dynamic_encoder:
-            self.dynamic_cross = AttentionBlock(d, query_positional=False, key_positional=False, **attention)
-            self.dynamic_self = AttentionBlock(d, **attention)
-        if c.hybrid_decoder:
-            if c.decoder_fusion == "attention":
-                self.hybrid_cross = AttentionBlock(d, **attention)
-            elif c.decoder_fusion == "concat":
-                self.hybrid_concat = nn.Linear(2 * d, d)
-            self.hybrid_self = AttentionBlock(d, **attention)
-            self.hybrid_mamba = BiMamba(d, **mamba)
+        self.dynamic_encoder = DynamicEncoder(d, **attention) if c.dynamic_encoder else None
+        self.hybrid_decoder = HybridDecoder(d, c.modes, c.decoder_fusion, **attention, **mamba) \
+            if c.hybrid_decoder else None
         self.head = MLP([d, 2 * d, c.horizon * 4], norm=None)
         self.mode_logit = MLP([d, d, 1], norm=None)
 
     def scene_parameters(self, data, batch: Tensor) -> tuple[Tensor, Tensor | None]:
         """``(alpha, beta, gamma) [B, 3]`` and regime logits ``[B, 3]`` of each scene (the fixed values and
         no logits without the Flow Regime Encoder)."""
+        fixed = torch.tensor([self.graph.alpha, self.graph.beta, self.config.gamma], device=data.x.device)
         if self.regime_encoder is None:
-            fixed = torch.tensor([self.config.alpha, self.config.beta, self.config.gamma], device=data.x.device)
             return fixed.expand(int(batch.max()) + 1, 3), None
         params, logits, _ = self.regime_encoder(scene_statistics(data.x, data.x_mask, batch, data.dt))
-        if params is None:
-            params = torch.tensor([self.config.alpha, self.config.beta, self.config.gamma],
-                                  device=data.x.device).expand(logits.size(0), 3)
-        return params, logits
-
-    def fuse(self, q_d: Tensor, q_s: Tensor, x_mask: Tensor) -> Tensor:
-        """The hybrid query before its self-attention (``SWIFTConfig.decoder_fusion``): ``[N, K, D]``."""
-        fusion = self.config.decoder_fusion
-        if fusion == "attention":
-            return self.hybrid_cross(q_d, q_s, x_mask)
-        q_s0 = q_s[:, -1:].expand_as(q_d)                                   # t0 is always observed
-        return self.hybrid_concat(torch.cat((q_d, q_s0), -1)) if fusion == "concat" else q_d + q_s0
+        return (fixed.expand(logits.size(0), 3) if params is None else params), logits
 
     def forward(self, data) -> SWIFTOutput:
         c = self.config
@@ -207,7 +200,7 @@ class SWIFT(nn.Module):
         params, logits = self.scene_parameters(data, batch)
         # Interaction graph: learned E_le (positions in the scenes' characteristic length, like E_op).
         if self.learner is not None:
-            _, _, length = scene_distances(x, x_mask, batch)
+            _, _, length = self.graph.distances(x, x_mask, batch)
             graph = self.learner(v, data.pos / length[batch, None], batch, params[:, 0], params[:, 1], params[:, 2])
             edge_index, edge_weight, candidates, edge_prob = graph
         else:
@@ -215,29 +208,19 @@ class SWIFT(nn.Module):
             edge_weight, edge_prob, candidates = None, None, None
         f_i = self.interaction(v, edge_index, edge_weight)                  # [N, D]
         scene_f_i, scene_mask = dense_batch(f_i, batch)                     # [B, M, D], keys per scene
-        # Static encoder.
         q_s = sequence
-        if c.static_encoder and c.hybrid_decoder:
+        if self.static_encoder is not None:
             if self.map_encoder is not None:
                 road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch,
                                         data.get("lane_edge_index"))
                 keys, key_mask = dense_batch(road, data.lane_pos_batch, batch_size=scene_f_i.size(0))
             else:
                 keys, key_mask = scene_f_i, scene_mask
-            q_s = self.static_mamba(self.static_attention(q_s, keys, key_mask, batch), x_mask)
-        # Dynamic encoder: K mode queries per agent.
-        q_d = self.mode_queries.unsqueeze(0) + f_i.unsqueeze(1)             # [N, K, D]
-        if c.dynamic_encoder:
-            q_d = self.dynamic_self(self.dynamic_cross(q_d, scene_f_i, scene_mask, batch))
-        # Hybrid decoder.
-        if c.hybrid_decoder:
-            q_h = self.hybrid_self(self.fuse(q_d, q_s, x_mask))
-            joint = torch.cat((q_h, q_s, q_d), 1)
-            joint_mask = torch.cat((torch.ones_like(x_mask[:, :1]).expand(-1, c.modes), x_mask,
-                                    torch.ones_like(x_mask[:, :1]).expand(-1, c.modes)), 1)
-            modes = self.hybrid_mamba(joint, joint_mask, first=c.modes)      # F_m at the mode positions
-        else:
-            modes = q_d
+            q_s = self.static_encoder(q_s, x_mask, keys, key_mask, batch)
+        q_d = self.mode_queries.unsqueeze(0) + f_i.unsqueeze(1)             # [N, K, D]: K mode queries per agent
+        if self.dynamic_encoder is not None:
+            q_d = self.dynamic_encoder(q_d, scene_f_i, scene_mask, batch)
+        modes = q_d if self.hybrid_decoder is None else self.hybrid_decoder(q_d, q_s, x_mask)   # F_m
         out = self.head(modes).view(-1, c.modes, c.horizon, 4)
         prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, c.horizon, batch)   # constant velocity
         trajectory, scale = offsets_and_scales(out, prior.unsqueeze(1))
@@ -265,8 +248,8 @@ class SWIFT(nn.Module):
             terms["regime"] = zero
         if out.edge_prob is not None:
             if c.e_op == "online":
-                target = small_world_edges(data, alpha=out.params[:, 0].detach(), beta=out.params[:, 1].detach(),
-                                           varphi=c.varphi, self_loops=False)
+                target = small_world_edges(data, self.graph, alpha=out.params[:, 0].detach(),
+                                           beta=out.params[:, 1].detach())
             elif "edge_index" in data:
                 target = data.edge_index
             else:
@@ -277,3 +260,12 @@ class SWIFT(nn.Module):
             terms["interaction"] = zero
         terms["total"] = total_loss(terms["trajectory"], terms["regime"], terms["interaction"], c.loss_weights)
         return terms
+
+
+def upgrade_format1(state_dict: dict) -> dict:
+    """A SWIFT state dict of checkpoint format 1 with its parameters renamed to the stage modules."""
+    out = {}
+    for key, value in state_dict.items():
+        old = next((p for p in FORMAT1_PREFIXES if key.startswith(p)), None)
+        out[FORMAT1_PREFIXES[old] + key[len(old):] if old else key] = value
+    return out

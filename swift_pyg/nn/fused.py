@@ -5,15 +5,15 @@ pair-layer backward passes recompute what they need instead of storing it.
 bfloat16/float16 inputs (mixed precision: autocast makes the projections' outputs bfloat16) are computed in
 float32 and the output returned in the input's dtype, as ``mamba_ssm`` does on CUDA.
 
-Measured here by ``benchmarks/kernels.py`` (one thread, medians): a 960 x 16 x 64 scan with 8 states takes 5.4 ms
-forward and 21 ms forward + backward, against 50 and 239 ms for :func:`~swift_pyg.nn.mamba.torch_selective_scan`;
-the Mamba block from in_proj to the gated scan 12 and 43 ms against 76 and 309 ms in PyTorch operations.
+Every backward pass is marked once-differentiable: a double backward raises instead of returning a wrong
+result. ``benchmarks/kernels.py`` compares each function with its PyTorch operations.
 """
 from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor
+from torch.autograd.function import once_differentiable
 
 from .. import kernels
 
@@ -44,6 +44,7 @@ class FusedScan(torch.autograd.Function):
         return kernels.load().selective_scan_forward(u, delta, A, B, C, D, z, bias, steps, *ctx.options).to(out_dtype)
 
     @staticmethod
+    @once_differentiable
     def backward(ctx, grad: Tensor):
         u, delta, A, B, C, D, z, bias, steps = ctx.saved_tensors
         gB, gC, gz = torch.empty_like(B), torch.empty_like(C), None if z is None else torch.empty_like(z)
@@ -86,6 +87,7 @@ class FusedMambaInner(torch.autograd.Function):
 
     @staticmethod
     @torch.amp.custom_bwd(device_type="cpu")
+    @once_differentiable
     def backward(ctx, grad: Tensor):
         xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight, dt_proj_bias, A, D, steps, u, x_dbl, delta = (
             ctx.saved_tensors)
@@ -121,6 +123,7 @@ class FusedPairLayer(torch.autograd.Function):
         return kernels.load().pair_layer_forward(*inputs).to(out_dtype)
 
     @staticmethod
+    @once_differentiable
     def backward(ctx, grad: Tensor):
         inputs = ctx.saved_tensors
         gt, gs, gg, gw, gscale = kernels.load().pair_layer_backward(*inputs, grad.to(inputs[0].dtype).contiguous(),
@@ -146,6 +149,7 @@ class FusedAttention(torch.autograd.Function):
         return out.to(out_dtype)
 
     @staticmethod
+    @once_differentiable
     def backward(ctx, grad: Tensor):
         q, k, v, prob = ctx.saved_tensors
         grads = kernels.load().attention_backward(q, k, v, prob, grad.to(q.dtype).contiguous(), ctx.heads, ctx.scale)

@@ -10,8 +10,7 @@ from torch_geometric.nn import MLP
 from torch_geometric.utils import scatter
 
 from .. import kernels
-from ..dense import dense_batch
-from ..smallworld.anneal import edge_slots
+from ..edges import dense_distances, edge_slots
 from .fused import FusedPairLayer
 
 
@@ -57,7 +56,6 @@ class AdaptiveGraphLearner(nn.Module):
     function as a first layer over the concatenation, without building ``[P, 2 * in_channels + ...]`` inputs
     for the ``P ~ N^2`` candidate pairs. The encoders' second layers and the first layer of
     :math:`\phi_\mathrm{MLP}` have no activation between them, so they run as one composed product.
-    Measured here (32 scenes of 30 agents, forward + backward): 48 against 95 ms for the layers one by one.
 
     Args:
         in_channels: size of the agent embeddings.
@@ -98,13 +96,10 @@ class AdaptiveGraphLearner(nn.Module):
         for module in (self.local_out, self.global_out, self.head):
             module.reset_parameters()
 
-    def forward(self, h: Tensor, pos: Tensor, batch: Tensor | None = None, alpha=0.5, beta=0.5,
-                gamma=0.5) -> LearnedGraph:
+    def forward(self, h: Tensor, pos: Tensor, batch: Tensor | None, alpha, beta, gamma) -> LearnedGraph:
         batch = torch.zeros(h.size(0), dtype=torch.long, device=h.device) if batch is None else batch
         # Candidates and their geometry from the scenes' dense positions and distances, computed once.
-        dense, valid = dense_batch(pos, batch)
-        dist = torch.cdist(dense, dense, compute_mode="donot_use_mm_for_euclid_dist")  # [B, M, M]
-        pairs = ~torch.eye(dist.size(-1), dtype=torch.bool, device=pos.device)
+        dense, dist, valid, pairs = dense_distances(pos, batch)                       # [B, M, M]
         cand, (b, ti, sj) = edge_slots(pairs if self.radius is None else pairs & (dist <= self.radius), valid)
         j, i = cand
         d = dist[b, ti, sj].unsqueeze(-1)
@@ -165,27 +160,3 @@ def pair_context(dist: Tensor, valid: Tensor) -> Tensor:
     # rank[b, i, j]: how many valid w are closer to i than j is, less i itself (distance 0)
     rank = ((dist.unsqueeze(-2) < dist.unsqueeze(-1)) & valid[:, None, None, :]).sum(-1) - 1
     return torch.stack((gain, rank.to(dist.dtype)), -1)
-
-
-def interaction_loss(prob: Tensor, candidates: Tensor, target: Tensor, num_nodes: int) -> Tensor:
-    """L_c: binary cross-entropy of the candidate probabilities against the optimized edges E_op
-    (``target`` edge_index; self-loops there are ignored, candidates never include them). Zero (with a
-    gradient path) when there is no candidate, e.g. a batch of single-agent scenes."""
-    if prob.numel() == 0:
-        return prob.sum()
-    key = candidates[0] * num_nodes + candidates[1]
-    target_key = target[0] * num_nodes + target[1]
-    label = torch.isin(key, target_key).to(prob.dtype)
-    return F.binary_cross_entropy(prob.clamp(1e-6, 1 - 1e-6), label)
-
-
-def edge_f1(predicted: Tensor, target: Tensor, num_nodes: int) -> float:
-    """F1 score of a predicted edge set against a target edge set (self-loops ignored)."""
-    pred = predicted[:, predicted[0] != predicted[1]]
-    true = target[:, target[0] != target[1]]
-    p, t = pred[0] * num_nodes + pred[1], true[0] * num_nodes + true[1]
-    hits = torch.isin(p, t).sum().item()
-    if hits == 0:
-        return 0.0
-    precision, recall = hits / p.numel(), hits / t.numel()
-    return 2 * precision * recall / (precision + recall)

@@ -5,7 +5,7 @@ import torch
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
-from ..smallworld.baselines import radius_edges
+from ..edges import radius_edges
 from .conv import DirectInteractionConv
 
 

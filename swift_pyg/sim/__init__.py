@@ -2,7 +2,7 @@
 from .analysis import space_time_speed
 from .car_following import acceleration, idm, optimal_velocity, ovm
 from .road import LaneDrop, OnRamp, Road
-from .simulator import RECORD_HZ, Drivers, SimConfig, SimResult, Simulator, simulate
+from .simulator import RECORD_HZ, SIMULATOR_VERSION, Drivers, SimConfig, SimResult, Simulator, simulate
 
-__all__ = ["Drivers", "LaneDrop", "OnRamp", "RECORD_HZ", "Road", "SimConfig", "SimResult", "Simulator",
+__all__ = ["Drivers", "LaneDrop", "OnRamp", "RECORD_HZ", "Road", "SIMULATOR_VERSION", "SimConfig", "SimResult", "Simulator",
            "acceleration", "idm", "optimal_velocity", "ovm", "simulate", "space_time_speed"]

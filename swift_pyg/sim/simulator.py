@@ -28,6 +28,9 @@ from .road import Road
 
 INF = 1e9
 RECORD_HZ = 10.0  # trajectories are recorded at NGSIM's rate
+#: Version of the simulator's output: part of the simulated datasets' raw-file key, raised whenever the same
+#: configuration would produce other trajectories.
+SIMULATOR_VERSION = 1
 
 
 @dataclass(frozen=True)

@@ -14,13 +14,13 @@ set. After an accepted move, that agent's state is rebuilt from its short member
 O(N |N(i)|).
 
 On the CPU the same chains run fused in :mod:`swift_pyg.kernels` (one thread-local state per agent, the
-same moves, costs and draws from the same generator), about 10x faster than the tensor loop, which serves
+same moves, costs and draws from the same generator), faster than the tensor loop (``benchmarks/smallworld_sa.py``), which serves
 CUDA and ``return_trace`` and is the reference of the tests (``SWIFT_PYG_CPU_KERNEL=0`` forces it).
 
-Defaults where the paper gives none: :math:`T^0 = 1` (distances are dimensionless, see
-:mod:`.distance`, so typical cost changes are of order 0.1-10), :math:`\eta = 0.98`, :math:`H = 300`
-(final temperature :math:`\approx 2 \cdot 10^{-3}`), and the empty initial set. :math:`\varphi = 3` as in the
-paper.
+The schedule's defaults, where the paper gives none (:class:`AnnealSchedule`): :math:`T^0 = 1` (distances
+are dimensionless, see :mod:`.distance`, so typical cost changes are of order 0.1-10), :math:`\eta = 0.98`,
+:math:`H = 300` (final temperature :math:`\approx 2 \cdot 10^{-3}`), and the empty initial set. The cost's
+weights and exponent come from :class:`~.spec.SmallWorldSpec`.
 """
 from __future__ import annotations
 
@@ -137,7 +137,7 @@ def _draws(iterations: int, rows: int, generator, device, dtype):
             yield tuple(t[k] for t in block)
 
 
-def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varphi: float = 3.0,
+def anneal(dist: Tensor, valid: Tensor | None, alpha, beta, varphi: float,
            schedule: AnnealSchedule = AnnealSchedule(), generator: torch.Generator | None = None,
            return_trace: bool = False):
     """Run Algorithm 1 for all agents of all scenes.
@@ -237,36 +237,3 @@ def anneal(dist: Tensor, valid: Tensor | None = None, alpha=0.5, beta=0.5, varph
     connected = members.reshape(b, n, n)
     final = information_cost(dist, connected, alpha, beta, varphi, valid)
     return (connected, final, torch.stack(trace).reshape(-1, b, n)) if return_trace else (connected, final)
-
-
-def to_edge_index(connected: Tensor, valid: Tensor, self_loops: bool = False) -> Tensor:
-    """Edges of ``connected [B, N, N]`` in a PyG batch's node numbering (scenes in order, padding
-    skipped), DESIGN.md's convention: ``e_ij = 1`` (i influenced by j) is the edge j -> i, i.e.
-    ``edge_index[0] = j`` (source), ``edge_index[1] = i`` (target). ``self_loops`` adds i -> i (the
-    paper's edge rule ``e_ii = 1``)."""
-    return edge_slots(connected, valid, self_loops)[0]
-
-
-def edge_slots(connected: Tensor, valid: Tensor, self_loops: bool = False) -> tuple[Tensor, Tensor]:
-    """:func:`to_edge_index` and, for each edge, where it sits in the dense layout: ``[3, E]`` rows scene b,
-    target slot i and source slot j (``connected[b, i, j]``); ``connected`` may broadcast to ``[B, N, N]``."""
-    n = connected.size(-1)
-    offset = torch.cumsum(valid.sum(-1), 0) - valid.sum(-1)
-    node = (offset[:, None] + valid.long().cumsum(-1) - 1)  # global index of each valid slot
-    links = connected & valid[:, :, None] & valid[:, None, :]
-    if self_loops:
-        links = links | (torch.eye(n, dtype=torch.bool, device=connected.device) & valid[:, :, None])
-    bs, i, j = links.nonzero(as_tuple=True)
-    return torch.stack((node[bs, j], node[bs, i])), torch.stack((bs, i, j))
-
-
-def split_edge_index(edge_index: Tensor, batch: Tensor, num_graphs: int) -> list[Tensor]:
-    """The edges of each graph of a batch, renumbered from 0 within their graph (``batch`` assigns nodes
-    to graphs; an edge belongs to its target's graph)."""
-    counts = torch.bincount(batch, minlength=num_graphs)
-    starts = (torch.cumsum(counts, 0) - counts).tolist()
-    graph = batch[edge_index[1]]
-    order = torch.argsort(graph, stable=True)
-    edge_index, graph = edge_index[:, order], graph[order]
-    bounds = torch.searchsorted(graph, torch.arange(num_graphs + 1, device=graph.device)).tolist()
-    return [edge_index[:, bounds[g]:bounds[g + 1]] - starts[g] for g in range(num_graphs)]

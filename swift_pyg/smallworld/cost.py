@@ -25,7 +25,7 @@ def _as_scene(value, like: Tensor) -> Tensor:
     return value.reshape(-1, 1) if value.ndim else value
 
 
-def information_cost(dist: Tensor, connected: Tensor, alpha=0.5, beta=0.5, varphi: float = 3.0,
+def information_cost(dist: Tensor, connected: Tensor, alpha, beta, varphi: float,
                      valid: Tensor | None = None) -> Tensor:
     """:math:`\\mathcal{J}(v_i)` of every agent of every scene at once.
 

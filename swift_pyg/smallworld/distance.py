@@ -9,6 +9,7 @@ import torch
 from torch import Tensor
 
 from ..dense import scene_slots, to_dense
+from ..edges import pairwise_distances
 
 #: Lower bound (m) of the per-scene characteristic length (coincident agents would make it zero).
 MIN_LENGTH = 1.0
@@ -23,7 +24,7 @@ def _check_finite(name: str, value: Tensor):
 def euclidean_t0(x: Tensor, x_mask: Tensor) -> Tensor:
     """Euclidean distance at t0 (the last history step) of ``[B, N, H, F]`` padded histories: ``[B, N, N]``."""
     pos = x[:, :, -1, :2]
-    return torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist")
+    return pairwise_distances(pos)
 
 
 def mean_history(x: Tensor, x_mask: Tensor) -> Tensor:
@@ -34,7 +35,7 @@ def mean_history(x: Tensor, x_mask: Tensor) -> Tensor:
     pos = x[..., :2].transpose(1, 2)  # [B, H, N, 2]
     mask = x_mask.transpose(1, 2)
     both = (mask[..., :, None] & mask[..., None, :]).to(x.dtype)  # [B, H, N, N]
-    dist = torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist")
+    dist = pairwise_distances(pos)
     return (dist * both).sum(1) / both.sum(1).clamp(min=1)
 
 

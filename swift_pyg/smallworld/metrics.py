@@ -28,7 +28,7 @@ import networkx as nx
 import numpy as np
 import torch
 
-from .anneal import split_edge_index
+from ..edges import split_edge_index
 
 EULER_GAMMA = 0.5772156649015329
 MIN_NODES = 4  # below this, C and L of a graph carry no small-world information

@@ -23,7 +23,7 @@ def agent_cost(dist: np.ndarray, i: int, members, alpha: float, beta: float, var
     return float(alpha * connection + beta * dist[:, sources].min(1).sum())
 
 
-def anneal_reference(dist: np.ndarray, alpha: float = 0.5, beta: float = 0.5, varphi: float = 3.0,
+def anneal_reference(dist: np.ndarray, alpha: float, beta: float, varphi: float,
                      schedule: AnnealSchedule = AnnealSchedule(), rng: np.random.Generator | None = None):
     """Algorithm 1 for every agent of one scene, one agent at a time and one proposal at a time.
 
@@ -66,7 +66,7 @@ def anneal_reference(dist: np.ndarray, alpha: float = 0.5, beta: float = 0.5, va
     return connected, costs
 
 
-def exhaustive_optimum(dist: np.ndarray, alpha: float = 0.5, beta: float = 0.5, varphi: float = 3.0,
+def exhaustive_optimum(dist: np.ndarray, alpha: float, beta: float, varphi: float,
                        max_agents: int = 12):
     """The exact optimum :math:`\\mathcal{J}^*` of every agent by enumerating all subsets of the others.
 

@@ -10,7 +10,8 @@ from .evaluate import evaluate
 
 _LAZY = {"train": "fit", "load_model": "fit", "build_trainer": "fit", "TrajectoryModule": "module",
          "TrajectoryDataModule": "data", "HorizonRMSE": "metrics", "MinADE": "metrics", "MinFDE": "metrics",
-         "load_config": "config", "ConfigError": "config"}
+         "load_config": "config", "ConfigError": "config", "dataset_from_config": "datasets",
+         "evaluation_table": "workflows", "predict_scene": "workflows", "plot_scene": "workflows"}
 
 __all__ = ["evaluate", *_LAZY]
 

@@ -1,9 +1,13 @@
 """Run configurations: YAML files over documented defaults, ``key.sub=value`` overrides, strict keys.
 
-A configuration has five sections (see :data:`DEFAULTS` and ``configs/*.yaml``): ``data`` (which dataset,
-how scenes are cut, batch size), ``model`` (``name`` and the keyword arguments of that model, for SWIFT
-every field of :class:`~swift_pyg.models.SWIFTConfig`, so every ablation switch), ``optim``, ``trainer``
-and ``seed``. A key that does not exist is an error naming it, with the closest existing key.
+A configuration has these sections (see :data:`DEFAULTS` and ``configs/*.yaml``): ``protocol`` (a name of
+:data:`swift_pyg.protocol.PROTOCOLS`, or a mapping of ``name`` and fields to change: rate, history,
+horizon, reported metrics, loss weights), ``data`` (which dataset of :data:`swift_pyg.data.DATASETS`, its
+options, how scenes are cut, batch size), ``graph`` (the :class:`~swift_pyg.smallworld.SmallWorldSpec` of
+E_op), ``model`` (``name`` and the keyword arguments of that model, for SWIFT every field of
+:class:`~swift_pyg.models.SWIFTConfig`, so every ablation switch), ``optim``, ``trainer`` and ``seed``. A
+key that does not exist is an error naming it, with the closest existing key; a key of an earlier
+release is an error naming the key that replaced it (:data:`MOVED`).
 """
 from __future__ import annotations
 
@@ -15,21 +19,27 @@ from pathlib import Path
 import yaml
 
 from ..data.windows import WindowConfig
+from ..protocol import Protocol, resolve_protocol
+from ..smallworld import SmallWorldSpec
 from .models import MODEL_ARGUMENTS
+
+#: Window fields the protocol owns (rate, history, horizon).
+PROTOCOL_WINDOW = ("hz", "hist_sec", "fut_sec")
 
 DEFAULTS: dict = {
     "seed": 0,
+    "protocol": "highway",        # or a mapping: {name: highway, fut_sec: 3, ...}
     "data": {
-        "source": "sim",          # sim (built-in simulator), sumo; ngsim, commonroad, highd, mat (files in data.raw)
+        "source": "sim",          # a name of swift_pyg.data.DATASETS: sim, sumo, ngsim, commonroad, highd, mat, nuscenes
         "raw": None,              # folder of raw files (file sources)
         "root": "data/sim",       # dataset folder (processed cache)
-        "minutes": 10.0,          # simulated minutes per regime scenario (sources sim, sumo)
-        "window": {},             # WindowConfig fields (hz, hist_sec, fut_sec, stride_sec, neighbour_range, ...)
-        "per_regime_graph": True,  # E_op with alpha, beta of each scene's regime (else the defaults)
-        "varphi": 3.0,            # cost exponent of E_op
+        "options": {},            # the dataset's own options: minutes (sim, sumo), version (nuscenes), units, hz (mat)
+        "window": {},             # WindowConfig fields other than the protocol's (stride_sec, neighbour_range, ...)
         "batch_size": 32,
         "num_workers": 0,
     },
+    # The SmallWorldSpec of E_op; training labels every scene's regime first, so E_op takes its weights.
+    "graph": {**SmallWorldSpec().to_dict(), "per_regime": True},
     "model": {"name": "swift", "config": {}},
     "optim": {"lr": 1e-3, "weight_decay": 1e-2, "warmup": 0.1},
     "trainer": {
@@ -39,8 +49,7 @@ DEFAULTS: dict = {
         "devices": 1,
         "num_nodes": 1,
         "gradient_clip_val": 1.0,
-        # Lightning's precision: "bf16-mixed" trains under autocast (the fused CPU kernels then run in float32;
-        # on this project's 2-core CPU a SWIFT step took 523 against 434 ms in "32-true").
+        # Lightning's precision: "bf16-mixed" trains under autocast (the fused CPU kernels then run in float32)
         "precision": "32-true",
         "patience": 5,             # early stopping on val_loss
         "limit_train_batches": None,
@@ -51,6 +60,13 @@ DEFAULTS: dict = {
 }
 
 
+#: Keys of earlier releases and the keys that replaced them.
+MOVED = {"data.varphi": "graph.varphi", "data.per_regime_graph": "graph.per_regime",
+         "model.config.varphi": "graph.varphi", "model.config.alpha": "graph.alpha", "model.config.beta": "graph.beta",
+         "model.config.protocol": "protocol", "data.minutes": "data.options.minutes",
+         **{f"data.window.{key}": "protocol" for key in PROTOCOL_WINDOW}}
+
+
 class ConfigError(ValueError):
     """A configuration file or override that cannot be used; the message names the key."""
 
@@ -58,6 +74,8 @@ class ConfigError(ValueError):
 def _check_keys(config: dict, reference: dict, prefix: str = "") -> None:
     for key, value in config.items():
         name = f"{prefix}{key}"
+        if name in MOVED:
+            raise ConfigError(f"config key {name!r} was replaced by {MOVED[name]!r}")
         if key not in reference:
             close = difflib.get_close_matches(key, list(reference), n=1)
             hint = f" (did you mean '{prefix}{close[0]}'?)" if close else f"; valid keys: {sorted(reference)}"
@@ -80,7 +98,13 @@ def _field_names(cls) -> dict:
 def validate(config: dict) -> dict:
     """Check every key (sections, window fields, the model's arguments); returns ``config``."""
     _check_keys(config, DEFAULTS)
-    _check_keys(config["data"]["window"], _field_names(WindowConfig), "data.window.")
+    window = {k: None for k in _field_names(WindowConfig) if k not in PROTOCOL_WINDOW}
+    _check_keys(config["data"]["window"], window, "data.window.")
+    for key, build in (("protocol", protocol), ("graph", graph_spec)):
+        try:
+            build(config)
+        except (ValueError, TypeError) as error:
+            raise ConfigError(f"config key {key!r}: {error}") from error
     name = config["model"]["name"]
     if name not in MODEL_ARGUMENTS:
         raise ConfigError(f"config key 'model.name': unknown model {name!r}; one of {sorted(MODEL_ARGUMENTS)}")
@@ -148,5 +172,37 @@ def max_time(minutes: float) -> str:
     return f"{seconds // 86400:02d}:{seconds % 86400 // 3600:02d}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
+def protocol(config: dict) -> Protocol:
+    """The configuration's evaluation protocol."""
+    return resolve_protocol(config["protocol"])
+
+
+def graph_spec(config: dict) -> SmallWorldSpec:
+    """The configuration's small-world graph spec."""
+    return SmallWorldSpec.from_dict(config["graph"])
+
+
 def window_config(config: dict) -> WindowConfig:
-    return WindowConfig(**config["data"]["window"])
+    """How the configuration's scenes are cut: the protocol's rate, history and horizon, and ``data.window``."""
+    p = protocol(config)
+    return WindowConfig(hz=p.hz, hist_sec=p.hist_sec, fut_sec=p.fut_sec, **config["data"]["window"])
+
+
+def upgrade_format1(config: dict) -> dict:
+    """A run configuration saved by checkpoint format 1, in today's keys (see :data:`MOVED`)."""
+    config = copy.deepcopy(config)
+    data, model = config["data"], config["model"]["config"]
+    graph = {**DEFAULTS["graph"], "per_regime": data.pop("per_regime_graph", True), "varphi": data.pop("varphi", 3.0)}
+    for key in ("alpha", "beta"):
+        if key in model:
+            graph[key] = model.pop(key)
+    graph["varphi"] = model.pop("varphi", graph["varphi"])
+    name = {"ngsim": "highway", "mocad": "highway"}.get(model.pop("protocol", "ngsim"), "nuscenes")
+    window = data.get("window", {})
+    changed = {k: window.pop(k) for k in PROTOCOL_WINDOW if k in window}
+    config["protocol"] = {"name": name, **changed} if changed else name
+    if "minutes" in data:
+        data["options"] = {"minutes": data.pop("minutes")} if data["source"] in ("sim", "sumo") else {}
+    data.setdefault("options", {})
+    config["graph"] = graph
+    return config

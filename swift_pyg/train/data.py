@@ -1,4 +1,4 @@
-"""Datasets of a run and their Lightning data module."""
+"""The Lightning data module of a run's datasets."""
 from __future__ import annotations
 
 import lightning as L
@@ -6,31 +6,8 @@ from torch.utils.data import DistributedSampler, Sampler
 from torch_geometric.loader import DataLoader
 from torch_geometric.transforms import Compose
 
-from ..data import FILE_DATASETS, SimulatedTraffic, regime_scenarios, sumo_regime_scenarios
-from ..flow import FlowRegimeLabel
-from ..smallworld import SmallWorldGraph
-from .config import ConfigError, window_config
-
-SIMULATED = {"sim": regime_scenarios, "sumo": sumo_regime_scenarios}
-
-
-def pre_transform(data: dict) -> Compose:
-    """Regime labels and E_op (the learner's target; alpha, beta of the scene's regime), cached once."""
-    return Compose([FlowRegimeLabel(), SmallWorldGraph(per_regime=data["per_regime_graph"], varphi=data["varphi"],
-                                                       self_loops=False)])
-
-
-def make_dataset(data: dict, split: str, seed: int = 0, log: bool = True):
-    """The ``split`` of the dataset that ``data`` (a configuration's data section) names."""
-    kwargs = dict(config=window_config({"data": data}), pre_transform=pre_transform(data), log=log)
-    if data["source"] in FILE_DATASETS:
-        if not data["raw"]:
-            raise ConfigError(f"config key 'data.raw': data.source {data['source']!r} needs the folder of raw files")
-        return FILE_DATASETS[data["source"]](data["root"], split, raw_dir=data["raw"], **kwargs)
-    if data["source"] in SIMULATED:
-        return SimulatedTraffic(data["root"], split, scenarios=SIMULATED[data["source"]](data["minutes"], seed),
-                                **kwargs)
-    raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {[*SIMULATED, *FILE_DATASETS]}")
+from .config import ConfigError
+from .datasets import dataset_from_config
 
 
 class ShardSampler(Sampler):
@@ -56,17 +33,17 @@ class TrajectoryDataModule(L.LightningDataModule):
     uninterrupted one, and a DDP run the same global batches as a single process.
     """
 
-    def __init__(self, data: dict, seed: int = 0):
+    def __init__(self, config: dict):
         super().__init__()
-        self.data, self.seed, self.sets = data, seed, {}
+        self.config, self.data, self.seed, self.sets = config, config["data"], config["seed"], {}
 
     def prepare_data(self):
         for split in ("train", "val", "test"):
-            make_dataset(self.data, split, self.seed)
+            dataset_from_config(self.config, split)
 
     def setup(self, stage: str | None = None):
         for split in ("train", "val", "test"):
-            self.sets.setdefault(split, make_dataset(self.data, split, self.seed, log=False))
+            self.sets.setdefault(split, dataset_from_config(self.config, split, log=False))
 
     def _world(self) -> tuple[int, int]:
         trainer = self.trainer

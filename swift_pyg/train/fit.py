@@ -11,16 +11,16 @@ from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.strategies import DDPStrategy
 
-from .config import window_config
+from ..models.swift import upgrade_format1 as upgrade_swift_format1
+from ..protocol import resolve_protocol
+from .config import upgrade_format1 as upgrade_config_format1
 from .data import TrajectoryDataModule
-from .models import build_model
-from .module import TrajectoryModule
+from .module import FORMAT_VERSION, TrajectoryModule
 
 
 def build_module(config: dict) -> TrajectoryModule:
-    window = window_config(config)
-    return TrajectoryModule(config["model"]["name"], config["model"]["config"], horizon=window.fut_steps,
-                            dt=1.0 / window.hz, run_config=config, **config["optim"])
+    return TrajectoryModule(config["model"]["name"], config["model"]["config"], protocol=config["protocol"],
+                            graph=config["graph"], run_config=config, **config["optim"])
 
 
 def _strategy(trainer: dict, accelerator: str):
@@ -67,7 +67,7 @@ def train(config: dict, out: str | Path, resume: bool = False) -> dict:
     if not resume and last.is_file():
         raise FileExistsError(f"{out} already holds a run ({last}); pass --resume to continue it or use another --out")
     L.seed_everything(config["seed"], workers=True, verbose=False)
-    datamodule = TrajectoryDataModule(config["data"], config["seed"])
+    datamodule = TrajectoryDataModule(config)
     module = build_module(config)
     trainer = build_trainer(config, out)
     if trainer.is_global_zero:
@@ -88,8 +88,30 @@ def best_checkpoint(run: str | Path) -> Path:
     return best if best.is_file() else Path(run) / "checkpoints" / "last.ckpt"
 
 
+def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, dict]:
+    """Hyper-parameters and weights of a format-1 checkpoint in format 2: the graph spec and the protocol out of
+    the model's configuration, SWIFT's stage modules renamed."""
+    config = upgrade_config_format1(hparams["run_config"]) if hparams.get("run_config") else None
+    model_config = {k: v for k, v in (hparams["model_config"] or {}).items()
+                    if k not in ("alpha", "beta", "varphi", "protocol")}
+    if config is None:
+        protocol, graph = "highway", None
+    else:
+        protocol, graph = config["protocol"], config["graph"]
+    upgraded = {**{k: v for k, v in hparams.items() if k not in ("horizon", "dt", "k")}, "model_config": model_config,
+                "protocol": protocol, "graph": graph, "run_config": config}
+    module_protocol = resolve_protocol(protocol)
+    if (module_protocol.fut_steps, module_protocol.dt) != (hparams["horizon"], hparams["dt"]):
+        raise ValueError(f"checkpoint {str(path)!r} (format 1) predicts {hparams['horizon']} steps of "
+                         f"{hparams['dt']} s, which its configuration's protocol {protocol!r} does not")
+    return upgraded, upgrade_swift_format1(weights) if hparams["model"] == "swift" else weights
+
+
 def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:
-    """The model of a training checkpoint and its hyper-parameters, without Lightning's trainer."""
+    """The model of a training checkpoint and its hyper-parameters, without Lightning's trainer.
+
+    Checkpoints of format 1 (before :data:`~.module.FORMAT_VERSION` 2) are upgraded (key remap, graph spec and
+    protocol out of the model's configuration); a newer format is an error naming both versions."""
     path = Path(checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
@@ -99,12 +121,18 @@ def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu")
         raise ValueError(f"checkpoint {str(path)!r} cannot be read: {error}") from error
     if "hyper_parameters" not in state or "state_dict" not in state:
         raise ValueError(f"{str(path)!r} is not a swift-pyg training checkpoint (no hyper_parameters / state_dict)")
-    h = state["hyper_parameters"]
-    model = build_model(h["model"], h["model_config"] or {}, h["horizon"], h["dt"])
+    version = state.get("swift_pyg_format", 1)
+    h = dict(state["hyper_parameters"])
     weights = {k.removeprefix("model."): v for k, v in state["state_dict"].items() if k.startswith("model.")}
+    if version == 1:
+        h, weights = _upgrade_format1(path, h, weights)
+    elif version != FORMAT_VERSION:
+        raise ValueError(f"checkpoint {str(path)!r} has format {version}; this swift_pyg reads formats 1 and "
+                         f"{FORMAT_VERSION}: update swift_pyg")
+    module = TrajectoryModule(h["model"], h["model_config"], protocol=h["protocol"], graph=h["graph"])
+    model = module.model
     try:
         model.load_state_dict(weights)
     except RuntimeError as error:
         raise ValueError(f"checkpoint {str(path)!r} does not fit the model it names ({h['model']}): {error}") from error
-    return model.eval(), dict(h)
-
+    return model.eval(), h

@@ -11,6 +11,7 @@ from torch import Tensor
 from torchmetrics import Metric
 
 from ..metrics import ade_fde_sums, horizon_indices, most_probable, squared_error_sums
+from ..protocol import Protocol, metric_name
 
 
 class HorizonRMSE(Metric):
@@ -18,7 +19,7 @@ class HorizonRMSE(Metric):
 
     full_state_update = False
 
-    def __init__(self, steps: int, horizons=(1, 2, 3, 4, 5), hz: float = 5.0, **kwargs):
+    def __init__(self, steps: int, horizons, hz: float, **kwargs):
         super().__init__(**kwargs)
         self.index = horizon_indices(horizons, hz)
         if max(self.index) >= steps:
@@ -66,6 +67,11 @@ class MinFDE(_Displacement):
     final = True
 
 
-def trajectory_metrics(steps: int, horizons=(1, 2, 3, 4, 5), hz: float = 5.0, k: int | None = None) -> dict:
-    """The metrics of every accuracy table: ``rmse``, ``min_ade``, ``min_fde``."""
-    return {"rmse": HorizonRMSE(steps, horizons, hz), "min_ade": MinADE(k), "min_fde": MinFDE(k)}
+def trajectory_metrics(protocol: Protocol) -> dict:
+    """The metrics the protocol reports: ``rmse`` (at its horizons, if any), ``min_ade[_k]`` and ``min_fde[_k]``
+    for each of its k (:func:`swift_pyg.protocol.metric_name`)."""
+    metrics = {"rmse": HorizonRMSE(protocol.fut_steps, protocol.rmse_horizons, protocol.hz)} \
+        if protocol.rmse_horizons else {}
+    metrics.update({metric_name("min_ade", k): MinADE(k) for k in protocol.ade_k})
+    metrics.update({metric_name("min_fde", k): MinFDE(k) for k in protocol.fde_k})
+    return metrics

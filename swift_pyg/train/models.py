@@ -7,6 +7,11 @@ import inspect
 from torch import nn
 
 from ..models import SWIFT, ConstantVelocity, LSTMBaseline, SWIFTConfig
+from ..protocol import Protocol
+from ..smallworld import SmallWorldSpec
+
+#: SWIFTConfig fields a run sets from its protocol, not from ``model.config``.
+FROM_PROTOCOL = ("protocol",)
 
 
 def _init_arguments(cls) -> dict:
@@ -14,24 +19,24 @@ def _init_arguments(cls) -> dict:
 
 
 MODEL_ARGUMENTS = {
-    "swift": {f.name: None for f in dataclasses.fields(SWIFTConfig)},
+    "swift": {f.name: None for f in dataclasses.fields(SWIFTConfig) if f.name not in FROM_PROTOCOL},
     "lstm": _init_arguments(LSTMBaseline),
     "constant_velocity": _init_arguments(ConstantVelocity),
 }
 
 
-def build_model(name: str, config: dict, horizon: int, dt: float) -> nn.Module:
-    """The model ``name`` with ``config``, predicting ``horizon`` steps of ``dt`` seconds (the data's)."""
-    config = dict(config)
+def build_model(name: str, config: dict, protocol: Protocol, graph: SmallWorldSpec | None = None) -> nn.Module:
+    """The model ``name`` with ``config``, predicting the protocol's future (its steps of ``1 / hz`` s); SWIFT
+    also takes the protocol's loss (and its loss weights unless ``config`` sets them) and the graph spec."""
+    config, horizon = dict(config), protocol.fut_steps
     if config.setdefault("horizon", horizon) != horizon:
-        raise ValueError(f"model.config.horizon={config['horizon']} but the data has {horizon} future steps")
+        raise ValueError(f"model.config.horizon={config['horizon']} but the protocol has {horizon} future steps")
     if name == "swift":
-        if isinstance(config.get("loss_weights"), list):
-            config["loss_weights"] = tuple(config["loss_weights"])
-        return SWIFT(SWIFTConfig(**config))
+        config["loss_weights"] = tuple(config.get("loss_weights") or protocol.loss_weights)
+        return SWIFT(SWIFTConfig(**config, protocol=protocol.name), SmallWorldSpec() if graph is None else graph)
     if name == "lstm":
         return LSTMBaseline(**config)
     if name == "constant_velocity":
-        config.setdefault("dt", dt)
+        config.setdefault("dt", protocol.dt)
         return ConstantVelocity(**config)
     raise ValueError(f"unknown model {name!r}; one of {sorted(MODEL_ARGUMENTS)}")

@@ -8,10 +8,14 @@ import torch
 from torch import Tensor
 
 from ..models import modes
+from ..protocol import resolve_protocol
+from ..smallworld import SmallWorldSpec
 from .metrics import trajectory_metrics
 from .models import build_model
 
-HORIZONS = (1, 2, 3, 4, 5)
+#: Version of the checkpoints this module writes (``checkpoint["swift_pyg_format"]``); 1: before the graph
+#: spec, the protocol and SWIFT's stage modules (:func:`swift_pyg.train.load_model` upgrades it).
+FORMAT_VERSION = 2
 
 
 class TrajectoryModule(L.LightningModule):
@@ -19,23 +23,32 @@ class TrajectoryModule(L.LightningModule):
 
     The loss is the model's own (``model.loss(batch, out)["total"]``, for SWIFT the paper's
     lambda_a L_a + lambda_b L_b + lambda_c L_c); AdamW, learning rate warmed up linearly over ``warmup``
-    of the steps, then cosine decay to 1 %. Validation and test report ``loss``, RMSE at each horizon of
-    ``HORIZONS`` (those the future reaches) and minADE / minFDE over the K modes, reduced over ranks by :mod:`.metrics`.
-    Every argument is saved in the checkpoint's hyper-parameters, so :func:`~swift_pyg.train.load_model`
-    rebuilds the model without this class's trainer; ``run_config`` (the whole run configuration, unused
-    here) travels with it, so tools know the dataset a checkpoint was trained on.
+    of the steps, then cosine decay to 1 %. Validation and test report ``loss`` and the protocol's metrics
+    (RMSE at its horizons, minADE_k / minFDE_k), reduced over ranks by :mod:`.metrics`.
+    Every argument is saved in the checkpoint's hyper-parameters (with :data:`FORMAT_VERSION`), so
+    :func:`~swift_pyg.train.load_model` rebuilds the model without this class's trainer; ``run_config`` (the
+    whole run configuration, unused here) travels with it, so tools know the dataset a checkpoint was
+    trained on.
+
+    Args:
+        model, model_config: a name of :data:`~swift_pyg.train.models.MODEL_ARGUMENTS` and its arguments.
+        protocol: a protocol name or mapping (:func:`swift_pyg.protocol.resolve_protocol`).
+        graph: the :class:`~swift_pyg.smallworld.SmallWorldSpec` fields of E_op (SWIFT), as a dict.
+        lr, weight_decay, warmup: the optimizer and its schedule.
     """
 
-    def __init__(self, model: str = "swift", model_config: dict | None = None, horizon: int = 25, dt: float = 0.2,
-                 lr: float = 1e-3, weight_decay: float = 1e-2, warmup: float = 0.1, k: int | None = None,
+    def __init__(self, model: str = "swift", model_config: dict | None = None, protocol: str | dict = "highway",
+                 graph: dict | None = None, lr: float = 1e-3, weight_decay: float = 1e-2, warmup: float = 0.1,
                  run_config: dict | None = None):
         super().__init__()
         self.save_hyperparameters()
-        self.model = build_model(model, model_config or {}, horizon, dt)
-        # the horizons of HORIZONS that the predicted future reaches
-        self.horizons = [h for h in HORIZONS if round(h / dt) <= horizon] or [round(horizon * dt, 6)]
-        self.metrics = torch.nn.ModuleDict({split: torch.nn.ModuleDict(
-            trajectory_metrics(horizon, self.horizons, 1.0 / dt, k)) for split in ("val", "test")})
+        self.protocol = resolve_protocol(protocol)
+        self.model = build_model(model, model_config or {}, self.protocol, SmallWorldSpec.from_dict(graph))
+        self.metrics = torch.nn.ModuleDict({split: torch.nn.ModuleDict(trajectory_metrics(self.protocol))
+                                            for split in ("val", "test")})
+
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        checkpoint["swift_pyg_format"] = FORMAT_VERSION
 
     def forward(self, batch):
         return self.model(batch)
@@ -66,9 +79,10 @@ class TrajectoryModule(L.LightningModule):
 
     def _log_metrics(self, split: str):
         metrics = self.metrics[split]
-        rmse = metrics["rmse"].compute()
-        values = {f"{split}_rmse_{h:g}s": rmse[i] for i, h in enumerate(self.horizons)}
-        values[f"{split}_min_ade"], values[f"{split}_min_fde"] = metrics["min_ade"].compute(), metrics["min_fde"].compute()
+        values = {f"{split}_{name}": metric.compute() for name, metric in metrics.items() if name != "rmse"}
+        if "rmse" in metrics:
+            rmse = metrics["rmse"].compute()
+            values.update({f"{split}_rmse_{h:g}s": rmse[i] for i, h in enumerate(self.protocol.rmse_horizons)})
         self.log_dict({k: v.float() for k, v in values.items()})
         for metric in metrics.values():
             metric.reset()
@@ -81,7 +95,7 @@ class TrajectoryModule(L.LightningModule):
 
     def configure_optimizers(self):
         h = self.hparams
-        # fused: one kernel over all parameters (measured 1.8 ms against 9.3 ms per step for SWIFT's on this CPU);
+        # fused: one kernel over all parameters (faster than the loop over them);
         # not under mixed precision, where Lightning refuses gradient clipping with an optimizer that unscales
         fused = not str(self.trainer.precision).endswith("-mixed")
         optimizer = torch.optim.AdamW(self.parameters(), lr=h.lr, weight_decay=h.weight_decay, fused=fused)

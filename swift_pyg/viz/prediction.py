@@ -3,11 +3,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .backend import pyplot
 
 
 def plot_prediction(path: str | Path, history: np.ndarray, history_mask: np.ndarray, trajectory: np.ndarray,
@@ -21,6 +19,7 @@ def plot_prediction(path: str | Path, history: np.ndarray, history_mask: np.ndar
     the ground truth; ``edge_index [2, E]`` drawn between positions at t0 (source -> target);
     ``lanes [L, P, 2]`` centerlines.
     """
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(12, 4.5))
     if lanes is not None:
         for lane, mask in zip(lanes, lane_mask if lane_mask is not None else np.ones(lanes.shape[:2], bool)):

@@ -3,17 +3,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..sim import space_time_speed  # noqa: E402
+from ..sim import space_time_speed
+from .backend import pyplot
 
 
 def plot_space_time(columns: dict, path: str | Path, title: str = "", cell_m: float = 50.0, cell_s: float = 10.0):
     """Write a PNG of mean speed over position (x) and time (y); stop-and-go waves show as dark stripes."""
     speed, _ = space_time_speed(columns, cell_m, cell_s)
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     image = ax.imshow(speed, origin="lower", aspect="auto", cmap="RdYlGn", vmin=0,
                       extent=(0, speed.shape[1] * cell_m, 0, speed.shape[0] * cell_s))

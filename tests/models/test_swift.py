@@ -8,7 +8,7 @@ from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simula
 from swift_pyg.metrics import min_ade
 from swift_pyg.models import SWIFT, SWIFTConfig
 from swift_pyg.sim import simulate
-from swift_pyg.smallworld import SmallWorldGraph
+from swift_pyg.smallworld import SmallWorldGraph, SmallWorldSpec
 
 from ..conftest import kernel_or_not, use_kernels
 
@@ -18,7 +18,7 @@ ABLATIONS = {
     "without DE": {"dynamic_encoder": False}, "without hybrid decoder": {"hybrid_decoder": False},
     "fusion add": {"fusion": "add"}, "fusion attention": {"fusion": "attention"},
     "decoder fusion add": {"decoder_fusion": "add"}, "decoder fusion concat": {"decoder_fusion": "concat"},
-    "online E_op, varphi 1": {"e_op": "online", "varphi": 1.0},
+    "online E_op, varphi 1": {"e_op": "online", "spec": SmallWorldSpec(varphi=1.0)},
     "without FRE": {"flow_regime_encoder": False}, "phi_A with a 4x FFN": {"attention_ffn": 4}, "without SWIN (radius graph)": {"graph": "radius"},
 }
 
@@ -58,7 +58,9 @@ def test_masked_history_steps_change_nothing(scenes):
 @pytest.mark.parametrize("name", ABLATIONS)
 def test_every_parameter_gets_a_gradient(scenes, name):
     torch.manual_seed(0)
-    model = SWIFT(dataclasses.replace(TINY, **ABLATIONS[name]))
+    switches = dict(ABLATIONS[name])
+    spec = switches.pop("spec", SmallWorldSpec())
+    model = SWIFT(dataclasses.replace(TINY, **switches), spec)
     batch = Batch.from_data_list(scenes[:4])
     loss = model.loss(batch, model(batch))
     loss["total"].backward()

@@ -7,10 +7,12 @@ from torch_geometric.data import Batch
 from torch_geometric.utils import to_dense_batch
 
 from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
-from swift_pyg.nn import AdaptiveGraphLearner, edge_f1, interaction_loss
+from swift_pyg.losses import interaction_loss
+from swift_pyg.metrics import edge_f1
+from swift_pyg.nn import AdaptiveGraphLearner
 from swift_pyg.nn.fused import FusedPairLayer
 from swift_pyg.nn.graph_learner import pair_context, pair_layer
-from swift_pyg.smallworld.baselines import complete_edges
+from swift_pyg.edges import complete_edges
 from swift_pyg.sim import simulate
 from swift_pyg.smallworld import scene_distances, small_world_edges
 
@@ -21,12 +23,12 @@ def test_straight_through_edges_carry_gradients_to_the_mlp():
     torch.manual_seed(0)
     learner = AdaptiveGraphLearner(4, 16)
     h, pos = torch.randn(7, 4), torch.randn(7, 2) * 3
-    out = learner(h, pos, gamma=0.0)  # keep everything: E_le = all candidates
+    out = learner(h, pos, None, 0.5, 0.5, 0.0)  # keep everything: E_le = all candidates
     assert out.candidates.size(1) == 7 * 6 and torch.equal(out.edge_index, out.candidates)
     assert torch.allclose(out.edge_weight, torch.ones_like(out.edge_weight))  # hard in the forward pass
     out.edge_weight.sum().backward()
     assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in learner.head.parameters())
-    none = learner(h, pos, gamma=1.0)
+    none = learner(h, pos, None, 0.5, 0.5, 1.0)
     assert none.edge_index.size(1) == 0
 
 
@@ -154,7 +156,7 @@ def test_learns_to_reproduce_e_op_on_simulator_scenes():
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=1e-2, total_steps=600)
     losses = []
     for _ in range(600):
-        out = learner(h, pos, batch.batch)
+        out = learner(h, pos, batch.batch, 0.5, 0.5, 0.5)
         loss = interaction_loss(out.prob, out.candidates, target, batch.num_nodes)
         optimizer.zero_grad()
         loss.backward()

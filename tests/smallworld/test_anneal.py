@@ -3,8 +3,8 @@ import pytest
 import torch
 
 from swift_pyg import kernels
-from swift_pyg.smallworld import (AnnealSchedule, anneal, anneal_reference, exhaustive_optimum, information_cost,
-                                  to_edge_index)
+from swift_pyg.edges import to_edge_index
+from swift_pyg.smallworld import AnnealSchedule, anneal, anneal_reference, exhaustive_optimum, information_cost
 
 
 def random_scene(rng, n):
@@ -102,9 +102,9 @@ def test_theorem_1_bound_holds_empirically():
 def test_deterministic_under_a_seed():
     rng = np.random.default_rng(4)
     dist, valid = pad([random_scene(rng, n) for n in (4, 20, 35)])
-    a = anneal(dist, valid, generator=torch.Generator().manual_seed(5), schedule=AnnealSchedule(iterations=50))
-    b = anneal(dist, valid, generator=torch.Generator().manual_seed(5), schedule=AnnealSchedule(iterations=50))
-    c = anneal(dist, valid, generator=torch.Generator().manual_seed(6), schedule=AnnealSchedule(iterations=50))
+    a = anneal(dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(5), schedule=AnnealSchedule(iterations=50))
+    b = anneal(dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(5), schedule=AnnealSchedule(iterations=50))
+    c = anneal(dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(6), schedule=AnnealSchedule(iterations=50))
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
     assert not torch.equal(a[0], c[0])
 
@@ -129,17 +129,17 @@ def test_degenerate_scenes_give_defined_results():
     # One agent, coincident agents, and a scene of padding only (all agents masked).
     dist = torch.zeros(3, 4, 4)
     valid = torch.tensor([[True, False, False, False], [True] * 4, [False] * 4])
-    connected, cost = anneal(dist, valid, generator=torch.Generator().manual_seed(0))
+    connected, cost = anneal(dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(0))
     assert torch.isfinite(cost).all() and (cost == 0).all()
     assert not connected[0].any() and not connected[2].any()
     edges = to_edge_index(connected, valid, self_loops=True)
     assert edges.max() < 5 and (edges[:, edges[0] == 0] == 0).all()  # agent 0 of scene 0 only loops on itself
     with pytest.raises(ValueError, match="NaN"):
-        anneal(torch.full((1, 2, 2), float("nan")))
+        anneal(torch.full((1, 2, 2), float("nan")), None, 0.5, 0.5, 3.0)
     with pytest.raises(ValueError, match="first slots"):
-        anneal(torch.zeros(1, 3, 3), torch.tensor([[False, True, True]]))
+        anneal(torch.zeros(1, 3, 3), torch.tensor([[False, True, True]]), 0.5, 0.5, 3.0)
     with pytest.raises(ValueError, match=r"\[B, N, N\]"):
-        anneal(torch.zeros(3, 3))
+        anneal(torch.zeros(3, 3), None, 0.5, 0.5, 3.0)
     with pytest.raises(ValueError, match="eta"):
         AnnealSchedule(eta=1.5)
 
@@ -147,10 +147,10 @@ def test_degenerate_scenes_give_defined_results():
 def test_nearest_initialisation_and_per_scene_weights():
     rng = np.random.default_rng(5)
     dist, valid = pad([random_scene(rng, 8), random_scene(rng, 8)])
-    start, cost = anneal(dist, valid, schedule=AnnealSchedule(iterations=0, init="nearest"))
+    start, cost = anneal(dist, valid, 0.5, 0.5, 3.0, schedule=AnnealSchedule(iterations=0, init="nearest"))
     assert (start.sum(-1) == 1).all()
     assert torch.equal(start[0].double().argmax(-1), (dist[0] + torch.eye(8) * 1e9).argmin(-1))
-    connected, _ = anneal(dist, valid, torch.tensor([0.1, 0.9]), torch.tensor([0.9, 0.1]),
+    connected, _ = anneal(dist, valid, torch.tensor([0.1, 0.9]), torch.tensor([0.9, 0.1]), 3.0,
                           generator=torch.Generator().manual_seed(0))
     assert connected[0].sum() > connected[1].sum()  # cheap links, costly isolation -> more edges
 

@@ -42,7 +42,7 @@ def test_padding_and_per_scene_weights():
 
 def test_coincident_agents_have_defined_costs():
     dist = torch.zeros(1, 3, 3)
-    cost = information_cost(dist, torch.ones(1, 3, 3, dtype=torch.bool))
+    cost = information_cost(dist, torch.ones(1, 3, 3, dtype=torch.bool), 0.5, 0.5, 3.0)
     assert torch.isfinite(cost).all() and (cost == 0).all()
 
 

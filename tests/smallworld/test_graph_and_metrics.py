@@ -8,8 +8,8 @@ import torch
 from torch_geometric.data import Batch
 
 from swift_pyg.data import NGSIM, scene_to_data, write_ngsim_raw
-from swift_pyg.smallworld import SmallWorldGraph, small_world_edges
-from swift_pyg.smallworld.baselines import complete_edges, knn_edges, radius_edges
+from swift_pyg.smallworld import AnnealSchedule, SmallWorldGraph, small_world_edges
+from swift_pyg.edges import complete_edges, knn_edges, radius_edges
 from swift_pyg.smallworld.metrics import analytic_references, batch_graph_metrics, graph_metrics, to_networkx
 from swift_pyg.smallworld.report import graph_report
 
@@ -118,11 +118,14 @@ def test_transform_inside_a_pyg_dataset_is_cached_and_deterministic(tmp_path):
     # Scene by scene (its own seed) the transform gives valid edges of the same kind.
     single = transform(ds[0].clone())
     assert single.edge_index.size(0) == 2 and (single.edge_index[0] == single.edge_index[1]).sum() == single.num_nodes
-    assert "SmallWorldGraph(alpha=0.45" in repr(transform)
+    assert "SmallWorldSpec(alpha=0.45" in repr(transform) and "iterations=300" in repr(transform)
+    # Every field of the spec, the annealing schedule included, is part of the cache key.
+    shorter = SmallWorldGraph(schedule=AnnealSchedule(iterations=10), seed=1)
+    assert NGSIM(str(tmp_path), "train", pre_transform=shorter, log=False).processed_dir != ds.processed_dir
 
 
 def test_per_regime_weights_follow_the_scene_regime():
-    from swift_pyg.smallworld.graph import REGIME_ALPHA_BETA
+    from swift_pyg.smallworld import REGIME_ALPHA_BETA
     datas = [scene_to_data(make_scene(n=12, seed=s)) for s in range(3)]
     for regime, data in enumerate(datas):
         data.regime = torch.tensor([regime])
@@ -139,15 +142,12 @@ def test_per_regime_weights_follow_the_scene_regime():
     assert "per_regime=True" in repr(transform)
 
 
-def test_graph_report_writes_json_markdown_and_png(tmp_path, capsys):
+def test_graph_report_tables_per_group():
     datas = [scene_to_data(make_scene(n=n, seed=n)) for n in (1, 3, 5, 8, 12, 15, 20, 25)]
-    result = graph_report(datas, tmp_path, title="unit", batch_size=3, progress=False)
-    assert set(result["groups"]["overall"]) == {"E_op", "radius 15 m", "3-NN", "complete"}
-    assert result["groups"]["overall"]["complete"]["clustering_mean"] == pytest.approx(
+    report = graph_report(datas, title="unit", batch_size=3, progress=False)
+    overall = report.result["groups"]["overall"]
+    assert set(overall) == {"E_op", "radius 15 m", "3-NN", "complete"}
+    assert overall["complete"]["clustering_mean"] == pytest.approx(
         np.mean([1.0 if n >= 3 else 0.0 for n in (1, 3, 5, 8, 12, 15, 20, 25)]))
-    assert any(name.startswith("density") for name in result["groups"])
-    saved = json.loads((tmp_path / "graph_report.json").read_text())
-    assert saved["scenes"] == 8
-    assert "| overall | E_op |" in (tmp_path / "graph_report.md").read_text()
-    assert (tmp_path / "graph_report.png").stat().st_size > 0
-    assert "sigma median" in capsys.readouterr().out
+    assert any(name.startswith("density") for name in report.result["groups"])
+    assert len(report.metrics["E_op"]) == 8 and "| overall | E_op |" in report.table

@@ -2,12 +2,12 @@
 import pytest
 
 from swift_pyg.train import load_config
-from swift_pyg.train.data import make_dataset
+from swift_pyg.train.datasets import dataset_from_config
 
 
 def tiny_overrides(root, model: str = "swift") -> list[str]:
     hidden = ["model.config.hidden=8", "model.config.heads=2", "model.config.modes=2"] if model == "swift" else []
-    return [f"data.root={root}", "data.minutes=0.25", "data.window.stride_sec=2.0", "data.batch_size=8", "trainer.limit_train_batches=6",
+    return [f"data.root={root}", "data.options.minutes=0.25", "data.window.stride_sec=2.0", "data.batch_size=8", "trainer.limit_train_batches=6",
             "trainer.limit_val_batches=2", "trainer.progress_bar=false", "trainer.max_epochs=3",
             "trainer.patience=100", *hidden]
 
@@ -23,5 +23,5 @@ def tiny_config(root, model: str = "swift", extra=()) -> dict:
 def sim_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("sim")
     for split in ("train", "val", "test"):
-        make_dataset(tiny_config(root)["data"], split, log=False)
+        dataset_from_config(tiny_config(root), split, log=False)
     return root

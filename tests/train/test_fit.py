@@ -65,9 +65,9 @@ def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root,
     ddp_test = json.loads((ddp / "test.json").read_text())["test"]
     model, _ = load_model(ddp / "checkpoints/last.ckpt")
     from swift_pyg.train import evaluate
-    from swift_pyg.train.data import make_dataset
+    from swift_pyg.train.datasets import dataset_from_config
     config = tiny_config(sim_root, "lstm")
-    result = evaluate(model, make_dataset(config["data"], "test", log=False))
+    result = evaluate(model, dataset_from_config(config, "test", log=False))
     assert result["n_windows"] > 8
     for i, h in enumerate((1, 2, 3, 4, 5)):
         assert ddp_test[f"test_rmse_{h}s"] == pytest.approx(result["rmse"][i], rel=1e-4)

@@ -1,0 +1,148 @@
+"""The base of every dataset of recorded tracks: raw files in, scene graphs out, split, cached, reported."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os.path as osp
+from dataclasses import asdict
+from pathlib import Path
+
+from torch_geometric.data import InMemoryDataset
+from torch_geometric.transforms import Compose
+from tqdm.auto import tqdm
+
+from .scene import scene_to_data
+from .splits import SPLITS, split_by_vehicle
+from .windows import WindowConfig, WindowReport, cut_windows
+
+#: Version of the processed files: part of every cache key, raised whenever scenes, labels or E_op change.
+PROCESSED_VERSION = 2
+
+
+def apply_transform(transform, data_list: list) -> list:
+    """``transform`` on every scene, through ``apply_batched`` where a transform has it (e.g.
+    SmallWorldGraph: many scenes at once), also inside a PyG ``Compose``."""
+    if transform is None:
+        return data_list
+    if isinstance(transform, Compose):
+        for inner in transform.transforms:
+            data_list = apply_transform(inner, data_list)
+        return data_list
+    if hasattr(transform, "apply_batched"):
+        return transform.apply_batched(data_list)
+    return [transform(d) for d in data_list]
+
+
+class TrackRecordingDataset(InMemoryDataset):
+    r"""Recorded vehicle tracks as scene graphs: the pipeline every dataset of :mod:`swift_pyg.data` shares.
+
+    Every raw file of the raw folder is read by :meth:`read` (a subclass's format) into recordings
+    (:class:`~swift_pyg.data.tracks.Tracks`), resampled to ``config.hz`` and cut into scenes by
+    :func:`cut_windows`: one scene per target vehicle and t0, holding every vehicle within
+    ``config.neighbour_range`` along the road, in the target's frame at t0 (``data.origin``, ``data.theta``
+    map predictions back). Windows are split 70/10/20 by target vehicle with ``seed``. Processing is cached
+    in ``processed/<tag>/``, the tag changing with every setting, the pre-transform (its ``repr``), every
+    raw file and :data:`PROCESSED_VERSION`, and writes ``report.json`` (see :attr:`report`).
+
+    Args:
+        root: folder holding ``raw/`` and ``processed/``.
+        split: ``"train"``, ``"val"`` or ``"test"``.
+        raw_dir: read the raw files from this folder instead of ``root/raw`` (e.g. a read-only copy).
+        config: how scenes are cut (:class:`WindowConfig`).
+        fractions, seed: the split by vehicle.
+        transform, pre_transform, pre_filter, force_reload, log: as in PyG's ``InMemoryDataset``.
+
+    Subclasses set ``dataset_name``, ``raw_suffixes`` and :meth:`read` (or :meth:`split_scenes`).
+    """
+
+    dataset_name = "tracks"
+    raw_suffixes: tuple = ()
+
+    @staticmethod
+    def read(path: str) -> list:
+        """The recordings (:class:`~swift_pyg.data.tracks.Tracks`) of one raw file."""
+        raise NotImplementedError
+
+    def __init__(self, root: str, split: str = "train", raw_dir: str | None = None,
+                 config: WindowConfig = WindowConfig(), fractions=(0.7, 0.1, 0.2), seed: int = 0,
+                 transform=None, pre_transform=None, pre_filter=None, force_reload: bool = False,
+                 log: bool = True):
+        if split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        self.split, self.config, self.fractions, self.seed = split, config, tuple(fractions), seed
+        self._raw_dir = raw_dir
+        super().__init__(root, transform, pre_transform, pre_filter, log=log, force_reload=force_reload)
+        self.load(self.processed_paths[SPLITS.index(split)])
+        self.report = json.loads(Path(self.processed_paths[-1]).read_text())
+
+    @property
+    def raw_dir(self) -> str:
+        return self._raw_dir if self._raw_dir is not None else osp.join(self.root, "raw")
+
+    @property
+    def raw_file_names(self) -> list[str]:
+        folder = Path(self.raw_dir)
+        return sorted(p.name for p in folder.iterdir() if p.suffix in self.raw_suffixes) if folder.is_dir() else []
+
+    @property
+    def processed_dir(self) -> str:
+        settings = {"version": PROCESSED_VERSION, "config": asdict(self.config), "fractions": self.fractions,
+                    "seed": self.seed,
+                    "pre_transform": repr(self.pre_transform),
+                    "files": [(p, osp.getsize(p)) for p in self.raw_paths if osp.exists(p)]}
+        tag = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:10]
+        return osp.join(self.root, "processed", tag)
+
+    @property
+    def processed_file_names(self) -> list[str]:
+        return [f"{split}.pt" for split in SPLITS] + ["report.json"]
+
+    def download(self):
+        raise FileNotFoundError(f"{type(self).__name__}: no raw files ({', '.join(self.raw_suffixes)}) in "
+                                f"{self.raw_dir}; put the {self.dataset_name} files there or pass raw_dir=")
+
+    def cut(self, recordings) -> tuple[list, list, WindowReport, dict]:
+        """Scenes, target keys, report and per-recording counts of ``(tracks, targets)`` pairs (``targets``:
+        the windows to cut, or None for all; see :func:`cut_windows`)."""
+        scenes, keys, report, per_recording = [], [], WindowReport(), {}
+        for tracks, targets in recordings:
+            s, k, r = cut_windows(tracks, self.config, self.dataset_name, targets)
+            scenes += s
+            keys += k
+            report += r
+            per_recording[tracks.name] = {"vehicles": r.vehicles, "candidate_windows": r.candidate_windows,
+                                          "kept_windows": r.kept_windows, "agents": r.agents}
+        return scenes, keys, report, per_recording
+
+    def split_scenes(self) -> tuple[dict[str, list], WindowReport, dict]:
+        """The scenes of each split, the report and per-recording counts (here: every raw file, split by
+        target vehicle)."""
+        recordings = ((t, None) for path in tqdm(self.raw_paths, desc=f"{type(self).__name__}: reading",
+                                                 disable=not self.log) for t in self.read(path))
+        scenes, keys, report, per_recording = self.cut(recordings)
+        splits = split_by_vehicle(keys, self.fractions, self.seed)
+        return {name: [scenes[j] for j in idx] for name, idx in splits.items()}, report, per_recording
+
+    def process(self):
+        splits, report, per_recording = self.split_scenes()
+        summary = report.to_dict()
+        summary["per_recording"] = per_recording
+        summary["windows_per_split"] = {name: len(scenes) for name, scenes in splits.items()}
+        for i, name in enumerate(SPLITS):
+            data_list = [scene_to_data(scene) for scene in tqdm(
+                splits[name], desc=f"{type(self).__name__}: {name}", disable=not self.log)]
+            if self.pre_filter is not None:
+                kept = [d for d in data_list if self.pre_filter(d)]
+                summary.setdefault("pre_filter_dropped", {})[name] = len(data_list) - len(kept)
+                data_list = kept
+            data_list = apply_transform(self.pre_transform, data_list)
+            if not data_list:
+                raise RuntimeError(f"{type(self).__name__}: split {name!r} has no windows "
+                                   f"({report.summary()}); use more data or other fractions")
+            self.save(data_list, self.processed_paths[i])
+        Path(self.processed_paths[-1]).write_text(json.dumps(summary, indent=2))
+        if self.log:
+            print(f"{type(self).__name__}: {report.summary()}; per split {summary['windows_per_split']}")
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({len(self)}, split={self.split!r})"

@@ -1,0 +1,64 @@
+"""Every dataset by the name configurations, ``prepare``, ``train``, ``evaluate`` and ``report`` use."""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .commonroad import CommonRoad
+from .cslstm import CSLSTMMat
+from .highd import HighD
+from .ngsim import NGSIM
+from .nuscenes import NuScenes
+from .recording import TrackRecordingDataset
+from .simulated import SimulatedTraffic, regime_scenarios, sumo_regime_scenarios
+
+
+@dataclass(frozen=True)
+class DatasetKind:
+    """How one dataset is built: its class, whether it reads a folder of raw files, the keyword options it
+    takes (``data.options`` of a configuration) and a line of help."""
+
+    cls: type[TrackRecordingDataset]
+    help: str
+    needs_raw: bool = True
+    options: tuple[str, ...] = ()
+    scenarios: Callable | None = None  # simulated sources: (minutes, seed) -> scenarios
+
+
+DATASETS: dict[str, DatasetKind] = {
+    "ngsim": DatasetKind(NGSIM, "NGSIM trajectory .txt (US-101, I-80) or the data portal's .csv"),
+    "commonroad": DatasetKind(CommonRoad, "CommonRoad scenario .xml, lanelets as the map"),
+    "highd": DatasetKind(HighD, "highD XX_tracks.csv with its tracksMeta / recordingMeta, both directions"),
+    "mat": DatasetKind(CSLSTMMat, "CS-LSTM TrainSet/ValSet/TestSet.mat, their own splits", options=("units", "hz")),
+    "nuscenes": DatasetKind(NuScenes, "the nuScenes dataroot, prediction-challenge windows (extra nuscenes)",
+                            options=("version",)),
+    "sim": DatasetKind(SimulatedTraffic, "the built-in simulator's three regime scenarios", needs_raw=False,
+                       options=("minutes",), scenarios=regime_scenarios),
+    "sumo": DatasetKind(SimulatedTraffic, "SUMO runs the three regime scenarios (extra sumo)", needs_raw=False,
+                        options=("minutes",), scenarios=sumo_regime_scenarios),
+}
+
+
+def make_dataset(source: str, root: str, split: str, raw: str | None = None, options: dict | None = None,
+                 seed: int = 0, **kwargs) -> TrackRecordingDataset:
+    """The ``split`` of dataset ``source`` (a name of :data:`DATASETS`) in ``root``.
+
+    Args:
+        raw: the folder of raw files (datasets that read files).
+        options: the dataset's own keyword options (:attr:`DatasetKind.options`; the simulators' ``minutes``
+            per scenario, nuScenes' ``version``, the ``.mat`` files' ``units`` and ``hz``).
+        seed: split seed (and the simulators' scenario seed).
+        kwargs: the remaining arguments of :class:`~swift_pyg.data.recording.TrackRecordingDataset`
+            (``config``, ``pre_transform``, ``log``, ...).
+    """
+    if source not in DATASETS:
+        raise ValueError(f"unknown dataset {source!r}; one of {sorted(DATASETS)}")
+    kind, options = DATASETS[source], dict(options or {})
+    unknown = sorted(set(options) - set(kind.options))
+    if unknown:
+        raise ValueError(f"dataset {source!r} takes the options {list(kind.options)}, not {unknown}")
+    if kind.scenarios is not None:
+        return kind.cls(root, split, scenarios=kind.scenarios(**options, seed=seed), seed=seed, **kwargs)
+    if not raw:
+        raise ValueError(f"dataset {source!r} needs the folder of its raw files ({kind.help})")
+    return kind.cls(root, split, raw_dir=raw, seed=seed, **options, **kwargs)

@@ -1,0 +1,32 @@
+"""The datasets of a run configuration (no Lightning needed): ``prepare``, ``train``, ``evaluate``, ``predict``
+and ``report`` all read them through :func:`dataset_from_config`, so they share one cache."""
+from __future__ import annotations
+
+from torch_geometric.transforms import Compose
+
+from ..data import DATASETS, make_dataset
+from ..flow import FlowRegimeLabel
+from ..smallworld import SmallWorldGraph
+from .config import ConfigError, graph_spec, window_config
+
+
+def pre_transform(config: dict) -> Compose:
+    """Regime labels and E_op (the learner's target, built by the configuration's graph spec), cached once."""
+    return Compose([FlowRegimeLabel(), SmallWorldGraph(graph_spec(config))])
+
+
+def dataset_from_config(config: dict, split: str, log: bool = True):
+    """The ``split`` of the configuration's dataset (``data.source`` of :data:`swift_pyg.data.DATASETS`), with
+    the protocol's windows and the pre-transform of :func:`pre_transform`: the cache ``swift-pyg prepare``
+    builds and ``train``, ``evaluate``, ``predict`` and ``report`` read."""
+    data = config["data"]
+    if data["source"] not in DATASETS:
+        raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {sorted(DATASETS)}")
+    try:
+        return make_dataset(data["source"], data["root"], split, raw=data["raw"], options=data["options"],
+                            seed=config["seed"], config=window_config(config), pre_transform=pre_transform(config),
+                            log=log)
+    except ValueError as error:
+        if str(error).startswith(f"dataset {data['source']!r}"):  # the registry's: options or raw folder
+            raise ConfigError(f"config key 'data': {error}") from error
+        raise
