@@ -1,14 +1,16 @@
 # SWIFT on the built-in simulator's traffic (free, synchronized and congested scenarios).
 # swift-pyg train --config configs/sim.yaml --out runs/sim [key.sub=value ...]
 seed: 0
+protocol: highway           # 5 Hz, 3 s history, 5 s future, RMSE at 1-5 s; losses L_MSE + L_NLL
 data:
   source: sim
   root: data/sim
-  minutes: 10.0
-  window: {hz: 5.0, hist_sec: 3.0, fut_sec: 5.0, stride_sec: 1.0}
-  per_regime_graph: true
-  varphi: 3.0
+  options: {minutes: 10.0}  # simulated minutes per regime scenario
+  window: {stride_sec: 1.0}
   batch_size: 32
+graph:                      # the SmallWorldSpec of E_op, the learned graph's target
+  per_regime: true          # alpha, beta of each scene's regime (graph.regime_table)
+  varphi: 3.0               # the connection-cost exponent (the paper's varphi ablation)
 model:
   name: swift
   config:
@@ -21,12 +23,9 @@ model:
     static_encoder: true      # false: without SE
     dynamic_encoder: true     # false: without DE
     hybrid_decoder: true      # false: without the hybrid decoder
-    flow_regime_encoder: true # false: fixed alpha, beta, gamma (without FRE)
+    flow_regime_encoder: true # false: fixed alpha, beta (graph.alpha, graph.beta) and gamma (without FRE)
     graph: learned            # radius: without SWIN (SWIFT*)
-    e_op: precomputed         # or online (the annealer inside training, varphi below)
-    varphi: 3.0
-    protocol: ngsim           # highway losses: L_MSE + L_NLL
-    loss_weights: [1.0, 0.5, 0.5]
+    e_op: precomputed         # or online (the annealer inside training, with the graph spec)
 optim: {lr: 0.001, weight_decay: 0.01, warmup: 0.1}
 trainer:
   max_epochs: 30

@@ -73,7 +73,7 @@ def cmd_report(args):
         print(f"wrote {Path(args.out) / 'regime_report.json'}, .md and .png")
         return
     write_graph_report(dataset, args.out, graph_spec(config), title, max_scenes=args.max_scenes,
-                       radius=args.radius_graph, k=args.knn, seed=args.seed)
+                       radius=args.radius_graph, k=args.knn, seed=config["seed"])
     print(f"wrote {Path(args.out) / 'graph_report.json'}, .md and .png")
 
 
@@ -125,7 +125,8 @@ def _dataset_args(p, positional: str | None = None):
                        help=f"the dataset (default: the configuration's data.source); {names}")
     p.add_argument("--config", default=None, help="a run configuration (YAML) to start from")
     p.add_argument("--raw", default=None, help="folder of raw files (data.raw)")
-    p.add_argument("--root", default=None, help="dataset folder, the processed cache (data.root)")
+    roots = ("--root", "--out") if positional else ("--root",)  # prepare: its output is the dataset folder
+    p.add_argument(*roots, default=None, dest="root", help="dataset folder, the processed cache (data.root)")
     p.add_argument("--minutes", type=float, default=None, help="simulated minutes per scenario (sim, sumo)")
     p.add_argument("--seed", type=int, default=None, help="split (and simulation) seed")
     p.add_argument("overrides", nargs="*", help="key.sub=value pairs, e.g. protocol=nuscenes graph.varphi=2 "
@@ -210,7 +211,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    # Overrides may follow options, after an optional positional (prepare's kind, report's kind) took its
+    # chance to match them: argparse leaves those over, and they are the command's overrides.
+    args, extra = parser.parse_known_args(argv)
+    stray = [token for token in extra if token.startswith("-") or "=" not in token]
+    if stray or (extra and not hasattr(args, "overrides")):
+        parser.error(f"unrecognized arguments: {' '.join(stray or extra)}")
+    if extra:
+        args.overrides = [*args.overrides, *extra]
     if getattr(args, "raw", None) is not None and not Path(args.raw).is_dir():
         sys.exit(f"swift-pyg: error: --raw {args.raw}: no such folder")
     try:

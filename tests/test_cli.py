@@ -17,7 +17,7 @@ def test_simulate_writes_ngsim_files_summary_and_plot(tmp_path, capsys):
 
 def test_demo_trains_evaluates_and_reports(tmp_path, capsys):
     main(["demo", "--out", str(tmp_path), "--minutes", "0.25", "--swift-minutes", "0.1", "--lstm-minutes", "0.05",
-          "--epochs", "1", "--graph-scenes", "20", "--stride", "2"])
+          "--epochs", "1", "--graph-scenes", "20", "data.window.stride_sec=2"])
     metrics = json.loads((tmp_path / "metrics.json").read_text())["models"]
     assert set(metrics) == {"swift", "lstm", "constant_velocity"}
     cv = metrics["constant_velocity"]
@@ -37,14 +37,14 @@ def test_prepare_names_a_missing_folder(tmp_path):
 
 def test_report_graphs_on_simulated_traffic(tmp_path, capsys):
     main(["report", "graphs", "--data", "sim", "--root", str(tmp_path / "data"), "--minutes", "0.5",
-          "--out", str(tmp_path / "report"), "--max-scenes", "64", "--iterations", "50"])
+          "--out", str(tmp_path / "report"), "--max-scenes", "64", "graph.schedule.iterations=50"])
     result = json.loads((tmp_path / "report" / "graph_report.json").read_text())
-    assert result["scenes"] == 64 and result["settings"]["schedule"]["iterations"] == 50
+    assert result["scenes"] == 64 and result["settings"]["graph"]["schedule"]["iterations"] == 50
     assert "| overall | E_op |" in capsys.readouterr().out
 
 
 def test_report_needs_raw_files_for_ngsim(tmp_path):
-    with pytest.raises(SystemExit, match="needs --raw"):
+    with pytest.raises(SystemExit, match="needs the folder of its raw files"):
         main(["report", "graphs", "--data", "ngsim", "--root", str(tmp_path), "--out", str(tmp_path)])
 
 

@@ -2,26 +2,29 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .commonroad import CommonRoad
 from .cslstm import CSLSTMMat
 from .highd import HighD
 from .ngsim import NGSIM
-from .nuscenes import NuScenes
+from .nuscenes import NUSCENES_CONFIG, NuScenes
 from .recording import TrackRecordingDataset
 from .simulated import SimulatedTraffic, regime_scenarios, sumo_regime_scenarios
 
 
 @dataclass(frozen=True)
 class DatasetKind:
-    """How one dataset is built: its class, whether it reads a folder of raw files, the keyword options it
-    takes (``data.options`` of a configuration) and a line of help."""
+    """How one dataset is built: its class, a line of help, whether it reads a folder of raw files, the keyword
+    options it takes (``data.options`` of a configuration), its protocol (the configurations' default) and
+    its default window fields besides the protocol's."""
 
     cls: type[TrackRecordingDataset]
     help: str
     needs_raw: bool = True
     options: tuple[str, ...] = ()
+    protocol: str = "highway"
+    window: dict = field(default_factory=dict)
     scenarios: Callable | None = None  # simulated sources: (minutes, seed) -> scenarios
 
 
@@ -31,7 +34,8 @@ DATASETS: dict[str, DatasetKind] = {
     "highd": DatasetKind(HighD, "highD XX_tracks.csv with its tracksMeta / recordingMeta, both directions"),
     "mat": DatasetKind(CSLSTMMat, "CS-LSTM TrainSet/ValSet/TestSet.mat, their own splits", options=("units", "hz")),
     "nuscenes": DatasetKind(NuScenes, "the nuScenes dataroot, prediction-challenge windows (extra nuscenes)",
-                            options=("version",)),
+                            options=("version",), protocol="nuscenes",
+                            window={"neighbour_range": NUSCENES_CONFIG.neighbour_range}),
     "sim": DatasetKind(SimulatedTraffic, "the built-in simulator's three regime scenarios", needs_raw=False,
                        options=("minutes",), scenarios=regime_scenarios),
     "sumo": DatasetKind(SimulatedTraffic, "SUMO runs the three regime scenarios (extra sumo)", needs_raw=False,

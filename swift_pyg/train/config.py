@@ -28,7 +28,8 @@ PROTOCOL_WINDOW = ("hz", "hist_sec", "fut_sec")
 
 DEFAULTS: dict = {
     "seed": 0,
-    "protocol": "highway",        # or a mapping: {name: highway, fut_sec: 3, ...}
+    "protocol": None,             # None: the dataset's (highway; nuscenes for nuScenes), a name, or a mapping
+                                  # of a name and fields to change: {name: highway, fut_sec: 3}
     "data": {
         "source": "sim",          # a name of swift_pyg.data.DATASETS: sim, sumo, ngsim, commonroad, highd, mat, nuscenes
         "raw": None,              # folder of raw files (file sources)
@@ -100,9 +101,16 @@ def validate(config: dict) -> dict:
     _check_keys(config, DEFAULTS)
     window = {k: None for k in _field_names(WindowConfig) if k not in PROTOCOL_WINDOW}
     _check_keys(config["data"]["window"], window, "data.window.")
+    kind = _dataset_kind(config)
+    for key in config["data"]["options"]:
+        if key not in kind.options:
+            raise ConfigError(f"config key 'data.options.{key}': dataset {config['data']['source']!r} takes the "
+                              f"options {list(kind.options)}")
     for key, build in (("protocol", protocol), ("graph", graph_spec)):
         try:
             build(config)
+        except ConfigError:
+            raise
         except (ValueError, TypeError) as error:
             raise ConfigError(f"config key {key!r}: {error}") from error
     name = config["model"]["name"]
@@ -172,9 +180,17 @@ def max_time(minutes: float) -> str:
     return f"{seconds // 86400:02d}:{seconds % 86400 // 3600:02d}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
+def _dataset_kind(config: dict):
+    from ..data import DATASETS
+    source = config["data"]["source"]
+    if source not in DATASETS:
+        raise ConfigError(f"config key 'data.source': {source!r} is not one of {sorted(DATASETS)}")
+    return DATASETS[source]
+
+
 def protocol(config: dict) -> Protocol:
-    """The configuration's evaluation protocol."""
-    return resolve_protocol(config["protocol"])
+    """The configuration's evaluation protocol (``protocol``, else the dataset's)."""
+    return resolve_protocol(config["protocol"] or _dataset_kind(config).protocol)
 
 
 def graph_spec(config: dict) -> SmallWorldSpec:
@@ -185,7 +201,8 @@ def graph_spec(config: dict) -> SmallWorldSpec:
 def window_config(config: dict) -> WindowConfig:
     """How the configuration's scenes are cut: the protocol's rate, history and horizon, and ``data.window``."""
     p = protocol(config)
-    return WindowConfig(hz=p.hz, hist_sec=p.hist_sec, fut_sec=p.fut_sec, **config["data"]["window"])
+    cutting = {**_dataset_kind(config).window, **config["data"]["window"]}
+    return WindowConfig(hz=p.hz, hist_sec=p.hist_sec, fut_sec=p.fut_sec, **cutting)
 
 
 def upgrade_format1(config: dict) -> dict:

@@ -13,13 +13,15 @@ from lightning.pytorch.strategies import DDPStrategy
 
 from ..models.swift import upgrade_format1 as upgrade_swift_format1
 from ..protocol import resolve_protocol
+from .config import protocol as run_protocol
 from .config import upgrade_format1 as upgrade_config_format1
 from .data import TrajectoryDataModule
 from .module import FORMAT_VERSION, TrajectoryModule
 
 
 def build_module(config: dict) -> TrajectoryModule:
-    return TrajectoryModule(config["model"]["name"], config["model"]["config"], protocol=config["protocol"],
+    return TrajectoryModule(config["model"]["name"], config["model"]["config"],
+                            protocol=config["protocol"] or run_protocol(config).name,
                             graph=config["graph"], run_config=config, **config["optim"])
 
 

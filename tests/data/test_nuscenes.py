@@ -115,7 +115,7 @@ def test_prepare_from_the_command_line(tmp_path, capsys):
     from swift_pyg.cli import main
     write_fixture(tmp_path / "nuscenes")
     main(["prepare", "nuscenes", "--raw", str(tmp_path / "nuscenes"), "--out", str(tmp_path / "ds"),
-          "--version", "v1.0-mini"])
+          "data.options.version=v1.0-mini"])
     out = capsys.readouterr().out
     assert "train: 3 windows" in out and '"kept_windows": 9' in out
 

@@ -65,13 +65,14 @@ def test_flow_regime_label_in_a_dataset(tmp_path):
     assert batch.regime.shape == (2,) and batch.flow_stats.shape == (2, len(STAT_NAMES))
 
 
-def test_regime_report(tmp_path, capsys):
+def test_regime_report():
     scenes = [scene_to_data(s) for s in (platoon(60.0, 14.0), platoon(17.0, 8.0), platoon(7.0, 0.5), platoon(80.0, 20.0))]
     for d, loc in zip(scenes, "aabb", strict=True):
         d.location = loc
-    result = regime_report(scenes, tmp_path, title="unit", progress=False)
+    report = regime_report(scenes, title="unit", progress=False)
+    result = report.result
     overall = result["groups"]["overall"]
     assert (overall["free_share"], overall["synchronized_share"], overall["congested_share"]) == (0.5, 0.25, 0.25)
     assert result["groups"]["location a"]["scenes"] == 2
-    assert (tmp_path / "regime_report.png").stat().st_size > 0
-    assert "| overall | 4 | 50.00 %" in capsys.readouterr().out
+    assert report.stats.shape == (4, len(STAT_NAMES)) and report.regimes.tolist().count(0) == 2
+    assert "| overall | 4 | 50.00 %" in report.table
