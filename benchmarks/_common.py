@@ -1,8 +1,8 @@
 """Shared helpers for the benchmark scripts: arguments, a printed table and the JSON result file."""
+
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -14,8 +14,11 @@ REPO = Path(__file__).resolve().parents[1]
 # glibc returns the many ~MB temporaries of a training step to the OS and faults them back in (most of the
 # time then goes to the kernel); larger malloc thresholds keep them (jemalloc or tcmalloc via LD_PRELOAD do
 # the same job).
-MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(1 << 30), "MALLOC_TRIM_THRESHOLD_": str(1 << 30),
-              "MALLOC_TOP_PAD_": str(1 << 29)}
+MALLOC_ENV = {
+    "MALLOC_MMAP_THRESHOLD_": str(1 << 30),
+    "MALLOC_TRIM_THRESHOLD_": str(1 << 30),
+    "MALLOC_TOP_PAD_": str(1 << 29),
+}
 
 
 def with_malloc_settings():
@@ -40,6 +43,7 @@ def call_spans(fn, repeats: int) -> list[tuple[float, float]]:
 def threads(count: int):
     """Run the block with ``count`` intra-op threads, then restore the previous number."""
     import torch
+
     previous = torch.get_num_threads()
     torch.set_num_threads(count)
     try:
@@ -59,8 +63,11 @@ def ngsim_parser(description: str, root: str | None = str(REPO / "data" / "ngsim
     """:func:`parser` with ``--raw`` (NGSIM US-101 files, by default ``../shared/data``) and ``--root``."""
     p = parser(description)
     p.add_argument("--raw", default=str(REPO.parent / "shared" / "data" / "ngsim" / "us101"))
-    p.add_argument("--root", default=root, help="dataset cache folder (if not given: " +
-                   ("a temporary one)" if root is None else f"{root})"))
+    p.add_argument(
+        "--root",
+        default=root,
+        help="dataset cache folder (if not given: " + ("a temporary one)" if root is None else f"{root})"),
+    )
     return p
 
 
@@ -71,10 +78,10 @@ def table(rows: list[dict], columns: list[str]) -> str:
     return "\n".join([line(columns), line(["-" * w for w in widths])] + [line(row) for row in cells])
 
 
-def write(script: str, out: str, result: dict) -> Path:
-    folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{Path(script).stem}.json"
-    path.write_text(json.dumps(result, indent=2))
+def write(script: str, out: str, result: dict, markdown: str | None = None) -> Path:
+    """``<out>/<script>.json`` (and ``.md`` with a Markdown table) by the package's one report writer."""
+    from swift_pyg.report_io import write_report
+
+    path = write_report(out, Path(script).stem, result, markdown, Path(script).stem)
     print(f"wrote {path}")
     return path

@@ -5,21 +5,19 @@
 Writes baselines.json (dataset, split, n_windows, rmse: five floats in metres, and the variants) and
 baselines.png (RMSE over the horizon).
 """
+
 from __future__ import annotations
 
 import tempfile
 import time
 from pathlib import Path
 
-import matplotlib
+from swift_pyg.data import NGSIM
+from swift_pyg.models import ConstantVelocity
+from swift_pyg.train import evaluate
+from swift_pyg.viz.backend import pyplot
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from _common import ngsim_parser, table, write  # noqa: E402
-from swift_pyg.data import NGSIM  # noqa: E402
-from swift_pyg.models import ConstantVelocity  # noqa: E402
-from swift_pyg.train import evaluate  # noqa: E402
+from _common import ngsim_parser, table, write
 
 QUICK_FILE = "trajectories-0820am-0835am.txt"
 
@@ -38,19 +36,44 @@ def main():
         start = time.perf_counter()
         test = NGSIM(args.root or tmp, "test", raw_dir=str(raw), log=False)
         prepare_s = time.perf_counter() - start
-        variants = {"last velocity": ConstantVelocity(), "mean velocity, last 0.4 s": ConstantVelocity(velocity_steps=2),
-                    "mean velocity, last 1 s": ConstantVelocity(velocity_steps=5)}
+        variants = {
+            "last velocity": ConstantVelocity(),
+            "mean velocity, last 0.4 s": ConstantVelocity(velocity_steps=2),
+            "mean velocity, last 1 s": ConstantVelocity(velocity_steps=5),
+        }
         results = {name: evaluate(model, test) for name, model in variants.items()}
-    rows = [{"model": name, "windows": r["n_windows"], **{f"{h} s": f"{v:.2f}" for h, v in zip(r["horizons_s"], r["rmse"])},
-             "minADE": f"{r['min_ade']:.2f}", "minFDE": f"{r['min_fde']:.2f}"} for name, r in results.items()]
-    print(f"NGSIM US-101 ({raw}), test split, {test.report['kept_windows']} windows in all, prepared in {prepare_s:.1f} s")
+    rows = [
+        {
+            "model": name,
+            "windows": r["n_windows"],
+            **{f"{h} s": f"{v:.2f}" for h, v in zip(r["horizons_s"], r["rmse"])},
+            "minADE": f"{r['min_ade']:.2f}",
+            "minFDE": f"{r['min_fde']:.2f}",
+        }
+        for name, r in results.items()
+    ]
+    print(
+        f"NGSIM US-101 ({raw}), test split, {test.report['kept_windows']} windows in all, prepared in {prepare_s:.1f} s"
+    )
     print(table(rows, list(rows[0])))
     print("published constant-velocity RMSE on full NGSIM (CS-LSTM paper): 0.73 / 1.78 / 3.13 / 4.78 / 6.68 m")
     main_result = results["last velocity"]
-    path = write(__file__, args.out, {
-        "dataset": "ngsim-us101" + ("-quick" if args.quick else ""), "split": "test", "model": "constant velocity",
-        "n_windows": main_result["n_windows"], "rmse": main_result["rmse"], "horizons_s": main_result["horizons_s"],
-        "variants": results, "report": test.report, "prepare_seconds": prepare_s})
+    path = write(
+        __file__,
+        args.out,
+        {
+            "dataset": "ngsim-us101" + ("-quick" if args.quick else ""),
+            "split": "test",
+            "model": "constant velocity",
+            "n_windows": main_result["n_windows"],
+            "rmse": main_result["rmse"],
+            "horizons_s": main_result["horizons_s"],
+            "variants": results,
+            "report": test.report,
+            "prepare_seconds": prepare_s,
+        },
+    )
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for name, r in results.items():
         ax.plot(r["horizons_s"], r["rmse"], marker="o", label=name)

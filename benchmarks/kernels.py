@@ -16,6 +16,7 @@ At the shapes of a benchmarks/model.py batch (32 scenes x 30 agents):
 Forward (no autograd) and forward + backward, median and minimum of the repeats (this shared machine's
 timings vary by +-25 %; the minimum is the steadier figure for comparing versions). Writes kernels.json.
 """
+
 from __future__ import annotations
 
 import os
@@ -54,19 +55,27 @@ def pair_layer_inputs(agents: int, pairs_per_agent: int, generator: torch.Genera
     pairs = agents * pairs_per_agent
     i = torch.arange(agents).repeat_interleave(pairs_per_agent)
     j = torch.randint(0, agents, (pairs,), generator=generator)
-    return [random(generator, agents, 2 * CHANNELS), random(generator, agents, 2 * CHANNELS),
-            torch.randn(pairs, 6, generator=generator), random(generator, 2 * CHANNELS, 6), i, j,
-            torch.rand(pairs, 2, generator=generator).requires_grad_()]
+    return [
+        random(generator, agents, 2 * CHANNELS),
+        random(generator, agents, 2 * CHANNELS),
+        torch.randn(pairs, 6, generator=generator),
+        random(generator, 2 * CHANNELS, 6),
+        i,
+        j,
+        torch.rand(pairs, 2, generator=generator).requires_grad_(),
+    ]
 
 
 def without_kernels(fn):
     """``fn`` on PyTorch operations: run with :func:`swift_pyg.kernels.available` answering False."""
+
     def run(*inputs):
         available, kernels.available = kernels.available, lambda *_, **__: False
         try:
             return fn(*inputs)
         finally:
             kernels.available = available
+
     return run
 
 
@@ -97,16 +106,29 @@ def main():
     block = Mamba(CHANNELS, d_state=STATES, expand=1)
     g = torch.Generator().manual_seed(0)
     cases = []  # (kernel, shape, inputs, fused, PyTorch)
-    for length in ((16,) if args.quick else (16, 28)):
+    for length in (16,) if args.quick else (16, 28):
         inputs = scan_inputs(960, length, torch.Generator().manual_seed(length))
-        cases += [("scan", f"960 x {length}", inputs, lambda *a: FusedScan.apply(*a[:8], a[8], True, False),
-                   lambda *a: torch_selective_scan(*a[:8], mask=a[8], delta_softplus=True)),
-                  ("Mamba block", f"960 x {length}", inputs[:1], block.gated_scan, without_kernels(block.gated_scan))]
-    for keys in ((6,) if args.quick else (6, 16)):
+        cases += [
+            (
+                "scan",
+                f"960 x {length}",
+                inputs,
+                lambda *a: FusedScan.apply(*a[:8], a[8], True, False),
+                lambda *a: torch_selective_scan(*a[:8], mask=a[8], delta_softplus=True),
+            ),
+            ("Mamba block", f"960 x {length}", inputs[:1], block.gated_scan, without_kernels(block.gated_scan)),
+        ]
+    for keys in (6,) if args.quick else (6, 16):
         inputs = [random(g, 960, 6, CHANNELS), random(g, 960, keys, CHANNELS), random(g, 960, keys, CHANNELS)]
-        cases.append(("attention", f"960 x 6 on {keys}", inputs,
-                      lambda q, k, v: FusedAttention.apply(q, k, v, None, HEADS),
-                      lambda q, k, v: heads_attention(q, k, v, None, HEADS)))
+        cases.append(
+            (
+                "attention",
+                f"960 x 6 on {keys}",
+                inputs,
+                lambda q, k, v: FusedAttention.apply(q, k, v, None, HEADS),
+                lambda q, k, v: heads_attention(q, k, v, None, HEADS),
+            )
+        )
     cases.append(("pair layer", "27840 pairs", pair_layer_inputs(960, 29, g), FusedPairLayer.apply, torch_pair_layer))
     rows, result = [], {"threads": torch.get_num_threads()}
     for case, shape, inputs, fused, reference in cases:
@@ -117,8 +139,10 @@ def main():
             result[key] = {name: {"median_ms": m, "min_ms": low} for name, (m, low) in measured.items()}
             cells = {f"{name} ms (median / min)": f"{m:.1f} / {low:.1f}" for name, (m, low) in measured.items()}
             rows.append({"kernel": case, "shape": shape, "implementation": impl, **cells})
-    print(f"{CHANNELS} channels, {STATES} states, {HEADS} heads, {torch.get_num_threads()} threads"
-          f" (OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')})")
+    print(
+        f"{CHANNELS} channels, {STATES} states, {HEADS} heads, {torch.get_num_threads()} threads"
+        f" (OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')})"
+    )
     print(table(rows, list(rows[0])))
     write(__file__, args.out, result)
 

@@ -6,6 +6,7 @@ Same graphs for every layer: batches of 64 scenes of N agents on a 4-lane road, 
 its k nearest agents (k = 4; the "edges" rows vary k at N = 50). Goal (issue 5): each adjacency layer
 within 3x of GCNConv on the same edge set. Writes layers.json.
 """
+
 from __future__ import annotations
 
 import time
@@ -13,9 +14,10 @@ import time
 import torch
 from torch_geometric.nn import GCNConv
 
-from _common import parser, table, write
-from swift_pyg.nn import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv, InteractionReasoning
 from swift_pyg.edges import knn_edges
+from swift_pyg.nn import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv, InteractionReasoning
+
+from _common import parser, table, write
 
 CHANNELS = 64
 
@@ -37,16 +39,21 @@ def time_it(fn, repeats: int) -> float:
 
 
 def measure(x, edge_index, repeats):
-    layers = {"GCNConv": GCNConv(CHANNELS, CHANNELS), "DirectInteractionConv": DirectInteractionConv(CHANNELS, CHANNELS),
-              "CoInfluencedConv": CoInfluencedConv(CHANNELS, CHANNELS),
-              "CoInfluencingConv": CoInfluencingConv(CHANNELS, CHANNELS),
-              "InteractionReasoning (2 layers)": InteractionReasoning(CHANNELS, CHANNELS, CHANNELS, num_layers=2)}
+    layers = {
+        "GCNConv": GCNConv(CHANNELS, CHANNELS),
+        "DirectInteractionConv": DirectInteractionConv(CHANNELS, CHANNELS),
+        "CoInfluencedConv": CoInfluencedConv(CHANNELS, CHANNELS),
+        "CoInfluencingConv": CoInfluencingConv(CHANNELS, CHANNELS),
+        "InteractionReasoning (2 layers)": InteractionReasoning(CHANNELS, CHANNELS, CHANNELS, num_layers=2),
+    }
 
     def step(layer):
         def run():
             x.grad = None
             layer(x, edge_index).sum().backward()
+
         return run
+
     return {name: time_it(step(layer), repeats) for name, layer in layers.items()}
 
 
@@ -62,10 +69,27 @@ def main():
         ms = measure(x, edge_index, repeats=5 if n >= 200 else 10)
         gcn = ms["GCNConv"]
         for name, value in ms.items():
-            rows.append({"agents": n, "k": k, "edges": edge_index.size(1), "layer": name, "ms": value,
-                         "ratio_to_gcn": value / gcn})
-    shown = [{"N": r["agents"], "k": r["k"], "edges": r["edges"], "layer": r["layer"], "fwd+bwd ms": f"{r['ms']:.2f}",
-              "x GCNConv": f"{r['ratio_to_gcn']:.2f}"} for r in rows]
+            rows.append(
+                {
+                    "agents": n,
+                    "k": k,
+                    "edges": edge_index.size(1),
+                    "layer": name,
+                    "ms": value,
+                    "ratio_to_gcn": value / gcn,
+                }
+            )
+    shown = [
+        {
+            "N": r["agents"],
+            "k": r["k"],
+            "edges": r["edges"],
+            "layer": r["layer"],
+            "fwd+bwd ms": f"{r['ms']:.2f}",
+            "x GCNConv": f"{r['ratio_to_gcn']:.2f}",
+        }
+        for r in rows
+    ]
     print(f"batches of 64 scenes, {CHANNELS} channels, forward + backward, {torch.get_num_threads()} threads")
     print(table(shown, list(shown[0])))
     write(__file__, args.out, {"channels": CHANNELS, "rows": rows})

@@ -15,6 +15,7 @@ hours (the versions of one session) took 0.33-0.46 s per 32 x 30 step, classed q
 10.7-17.0 ms per inference (an earlier version: up to 0.72 s when the host was busiest). Goals (issue 6):
 train_step_s_32x30 <= 0.5 s and inference_ms_1x30 <= 20 ms. Writes model.json.
 """
+
 from __future__ import annotations
 
 import resource
@@ -39,8 +40,15 @@ def synthetic_scene(n: int, seed: int) -> Data:
     t = torch.arange(-15, 26, dtype=torch.float) * 0.2
     track = start[:, None] + velocity[:, None] * t[None, :, None]
     x = torch.cat((track[:, :16], velocity[:, None].expand(n, 16, 2)), -1)
-    data = Data(x=x, x_mask=torch.ones(n, 16, dtype=torch.bool), pos=track[:, 15], y=track[:, 16:],
-                y_mask=torch.ones(n, 25, dtype=torch.bool), target_mask=torch.arange(n) == 0, dt=0.2)
+    data = Data(
+        x=x,
+        x_mask=torch.ones(n, 16, dtype=torch.bool),
+        pos=track[:, 15],
+        y=track[:, 16:],
+        y_mask=torch.ones(n, 25, dtype=torch.bool),
+        target_mask=torch.arange(n) == 0,
+        dt=0.2,
+    )
     data.edge_index = small_world_edges(data, self_loops=False, generator=torch.Generator().manual_seed(seed))
     return data
 
@@ -80,7 +88,7 @@ def main():
     optimizer = torch.optim.AdamW(model.parameters(), lr=0.0, fused=True)
     n_params = sum(p.numel() for p in model.parameters())
     rows, result = [], {"n_params": n_params}
-    for n in ((30,) if args.quick else (10, 30, 100)):
+    for n in (30,) if args.quick else (10, 30, 100):
         batch = Batch.from_data_list([synthetic_scene(n, s) for s in range(32)])
 
         def forward():
@@ -102,10 +110,23 @@ def main():
         both = statistics.median(done - start for (start, _), done in zip(spans, backward_done[-repeats:]))
         with torch.no_grad():
             edges = model(batch).edge_index.size(1)
-        rows.append({"scenes x agents": f"32 x {n}", "E_le edges": edges, "forward ms": f"{fwd * 1000:.0f}",
-                     "forward + backward ms": f"{both * 1000:.0f}", "train step s": f"{step:.3f}"})
-        result.update({f"forward_ms_32x{n}": fwd * 1000, f"forward_backward_ms_32x{n}": both * 1000,
-                       f"train_step_s_32x{n}": step, f"learned_edges_32x{n}": edges})
+        rows.append(
+            {
+                "scenes x agents": f"32 x {n}",
+                "E_le edges": edges,
+                "forward ms": f"{fwd * 1000:.0f}",
+                "forward + backward ms": f"{both * 1000:.0f}",
+                "train step s": f"{step:.3f}",
+            }
+        )
+        result.update(
+            {
+                f"forward_ms_32x{n}": fwd * 1000,
+                f"forward_backward_ms_32x{n}": both * 1000,
+                f"train_step_s_32x{n}": step,
+                f"learned_edges_32x{n}": edges,
+            }
+        )
         if n == 30:  # one thread: steadier here than two, for comparing versions
             with threads(1):
                 result["train_step_s_32x30_1thread"] = median_time(train_step, 5)
@@ -115,6 +136,7 @@ def main():
     def infer():
         with torch.inference_mode():
             model(single)
+
     result["inference_ms_1x30"] = median_time(infer, 20) * 1000
     result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     result["probe_ms_before"], result["probe_ms_after"] = probe_before, machine_probe_ms()
@@ -123,16 +145,26 @@ def main():
     result["thread_speedup_32x30"] = speedup = result["train_step_s_32x30_1thread"] / result["train_step_s_32x30"]
     probes = (probe_before, result["probe_ms_after"])
     result["host_contended"] = contended = max(probes) > QUIET_PROBE_MS or speedup < QUIET_SPEEDUP
-    print(f"train step 32 x 30 on one thread: {result['train_step_s_32x30_1thread']:.3f} s, two-thread speed-up "
-          f"{speedup:.2f}")
-    print(f"inference, one scene of 30 agents: {result['inference_ms_1x30']:.1f} ms (median of 20); "
-          f"peak RSS {result['peak_rss_mb']:.0f} MB")
-    print(f"machine probe (machine_probe_ms, 0.9-1.0 ms when the host is quiet): {probes[0]:.2f} ms before, "
-          f"{probes[1]:.2f} ms after")
-    print(f"host {'CONTENDED: these timings do not represent this machine, run again' if contended else 'quiet'} "
-          f"(quiet: probes <= {QUIET_PROBE_MS} ms and two-thread speed-up >= {QUIET_SPEEDUP})")
-    print(f"goals: train_step_s_32x30 {result['train_step_s_32x30']:.3f} <= 0.5, "
-          f"inference_ms_1x30 {result['inference_ms_1x30']:.1f} <= 20")
+    print(
+        f"train step 32 x 30 on one thread: {result['train_step_s_32x30_1thread']:.3f} s, two-thread speed-up "
+        f"{speedup:.2f}"
+    )
+    print(
+        f"inference, one scene of 30 agents: {result['inference_ms_1x30']:.1f} ms (median of 20); "
+        f"peak RSS {result['peak_rss_mb']:.0f} MB"
+    )
+    print(
+        f"machine probe (machine_probe_ms, 0.9-1.0 ms when the host is quiet): {probes[0]:.2f} ms before, "
+        f"{probes[1]:.2f} ms after"
+    )
+    print(
+        f"host {'CONTENDED: these timings do not represent this machine, run again' if contended else 'quiet'} "
+        f"(quiet: probes <= {QUIET_PROBE_MS} ms and two-thread speed-up >= {QUIET_SPEEDUP})"
+    )
+    print(
+        f"goals: train_step_s_32x30 {result['train_step_s_32x30']:.3f} <= 0.5, "
+        f"inference_ms_1x30 {result['inference_ms_1x30']:.1f} <= 20"
+    )
     write(__file__, args.out, result)
 
 

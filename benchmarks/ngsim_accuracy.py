@@ -8,18 +8,20 @@ the test split (split by vehicle, 70/10/20). Writes ngsim_accuracy.json (models 
 constant_velocity} -> rmse, n_test_windows, train_minutes) and the runs under <out>/ngsim_runs.
 Goal (issue 7): SWIFT <= 0.6 x constant velocity at 5 s, and below the LSTM at every horizon from 2 s on.
 """
+
 from __future__ import annotations
 
 import shutil
 import time
 from pathlib import Path
 
-from _common import REPO, ngsim_parser, table, write
 from swift_pyg.train import evaluate, load_config, load_model, train
-from swift_pyg.train.config import max_time, validate
+from swift_pyg.train.config import max_time, protocol, validate
+from swift_pyg.train.datasets import dataset_from_config
 from swift_pyg.train.fit import best_checkpoint
-from swift_pyg.train.data import make_dataset
 from swift_pyg.train.models import build_model
+
+from _common import REPO, ngsim_parser, table, write
 
 
 def main():
@@ -34,10 +36,14 @@ def main():
     runs = Path(args.out) / "ngsim_runs"
     common = [f"data.raw={args.raw}", f"data.root={args.root}", "trainer.progress_bar=false"]
     results, minutes = {}, {}
-    for name, budget, epochs in (("swift", args.swift_minutes, args.swift_epochs),
-                                 ("lstm", args.lstm_minutes, args.lstm_epochs)):
-        config = load_config(REPO / "configs" / "ngsim.yaml", [
-            *common, f"trainer.max_epochs={epochs}", f"trainer.max_time={max_time(budget)}"])
+    for name, budget, epochs in (
+        ("swift", args.swift_minutes, args.swift_epochs),
+        ("lstm", args.lstm_minutes, args.lstm_epochs),
+    ):
+        config = load_config(
+            REPO / "configs" / "ngsim.yaml",
+            [*common, f"trainer.max_epochs={epochs}", f"trainer.max_time={max_time(budget)}"],
+        )
         if name == "lstm":
             config = validate({**config, "model": {"name": "lstm", "config": {"hidden": 64}}})
         shutil.rmtree(runs / name, ignore_errors=True)
@@ -45,18 +51,33 @@ def main():
         train(config, runs / name)
         minutes[name] = (time.perf_counter() - start) / 60
         model, _ = load_model(best_checkpoint(runs / name))
-        test = make_dataset(config["data"], "test", config["seed"], log=False)
+        test = dataset_from_config(config, "test", log=False)
         results[name] = evaluate(model, test, progress=True)
-    window = 1.0 / 5.0
-    results["constant_velocity"] = evaluate(build_model("constant_velocity", {}, 25, window), test)
-    rows = [{"model": name, **{f"RMSE {h} s": f"{v:.2f}" for h, v in zip(r["horizons_s"], r["rmse"])},
-             "train min": f"{minutes.get(name, 0):.1f}"} for name, r in results.items()]
+    results["constant_velocity"] = evaluate(build_model("constant_velocity", {}, protocol(config)), test)
+    rows = [
+        {
+            "model": name,
+            **{f"RMSE {h} s": f"{v:.2f}" for h, v in zip(r["horizons_s"], r["rmse"])},
+            "train min": f"{minutes.get(name, 0):.1f}",
+        }
+        for name, r in results.items()
+    ]
     print(table(rows, list(rows[0])))
     swift, lstm, cv = (results[k]["rmse"] for k in ("swift", "lstm", "constant_velocity"))
-    print(f"goal: SWIFT 5 s {swift[4]:.2f} <= 0.6 x CV {0.6 * cv[4]:.2f}: {swift[4] <= 0.6 * cv[4]}; "
-          f"SWIFT below LSTM from 2 s on: {all(s < m for s, m in zip(swift[1:], lstm[1:]))}")
-    write(__file__, args.out, {"models": results, "n_test_windows": results["constant_velocity"]["n_windows"],
-                               "train_minutes": minutes, "quick": args.quick})
+    print(
+        f"goal: SWIFT 5 s {swift[4]:.2f} <= 0.6 x CV {0.6 * cv[4]:.2f}: {swift[4] <= 0.6 * cv[4]}; "
+        f"SWIFT below LSTM from 2 s on: {all(s < m for s, m in zip(swift[1:], lstm[1:]))}"
+    )
+    write(
+        __file__,
+        args.out,
+        {
+            "models": results,
+            "n_test_windows": results["constant_velocity"]["n_windows"],
+            "train_minutes": minutes,
+            "quick": args.quick,
+        },
+    )
 
 
 if __name__ == "__main__":

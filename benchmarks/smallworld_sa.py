@@ -9,6 +9,7 @@ both on the scenes the reference ran. Goal (issue 3), 64 scenes of 50 agents on 
 batched <= 5 ms per scene, speed-up >= 50x, mean cost no worse than the reference's.
 Writes smallworld_sa.json (a list of rows, one per N) and smallworld_sa.png.
 """
+
 from __future__ import annotations
 
 import time
@@ -16,10 +17,11 @@ import time
 import numpy as np
 import torch
 
-from _common import parser, table, write
 from swift_pyg import kernels
 from swift_pyg.smallworld import AnnealSchedule, SmallWorldSpec, anneal, anneal_reference
 from swift_pyg.smallworld.distance import characteristic_length
+
+from _common import parser, table, write
 
 SPEC = SmallWorldSpec()  # the default cost weights and exponent
 
@@ -47,16 +49,20 @@ def main():
     rows = []
     for n in sizes:
         dist = highway_scenes(args.batch, n, seed=n)
-        anneal(dist[:2], None, SPEC.alpha, SPEC.beta, SPEC.varphi, AnnealSchedule(iterations=5))  # warm-up (and the kernels' build)
+        anneal(
+            dist[:2], None, SPEC.alpha, SPEC.beta, SPEC.varphi, AnnealSchedule(iterations=5)
+        )  # warm-up (and the kernels' build)
 
         def best_ms(repeats: int) -> tuple[float, torch.Tensor]:
             times = []
             for _ in range(repeats):  # best of a few: this machine's timings vary by ~10 %
                 start = time.perf_counter()
-                _, cost = anneal(dist, None, SPEC.alpha, SPEC.beta, SPEC.varphi, schedule,
-                                 torch.Generator().manual_seed(0))
+                _, cost = anneal(
+                    dist, None, SPEC.alpha, SPEC.beta, SPEC.varphi, schedule, torch.Generator().manual_seed(0)
+                )
                 times.append((time.perf_counter() - start) * 1000 / args.batch)
             return min(times), cost
+
         batched_ms, cost = best_ms(1 if n >= 100 else 3)
         fused = kernels.available(dist)
         kernels.available = lambda tensor: False  # the tensor loop (CUDA's path), for comparison
@@ -64,23 +70,46 @@ def main():
         kernels.available = available
         n_ref = 2 if args.quick else max(2, min(16, 1600 // n))
         start = time.perf_counter()
-        ref_costs = [anneal_reference(dist[s].double().numpy(), SPEC.alpha, SPEC.beta, SPEC.varphi, schedule,
-                                      np.random.default_rng(s))[1]
-                     for s in range(n_ref)]
+        ref_costs = [
+            anneal_reference(
+                dist[s].double().numpy(), SPEC.alpha, SPEC.beta, SPEC.varphi, schedule, np.random.default_rng(s)
+            )[1]
+            for s in range(n_ref)
+        ]
         reference_ms = (time.perf_counter() - start) * 1000 / n_ref
-        rows.append({"n_agents": n, "batched_ms_per_scene": batched_ms, "reference_ms_per_scene": reference_ms,
-                     "speedup": reference_ms / batched_ms, "fused_cpu_kernel": fused,
-                     "tensor_loop_ms_per_scene": tensor_ms, "cost_tensor_loop": float(tensor_cost.double().mean()),
-                     "cost_batched": float(cost[:n_ref].double().mean()), "cost_reference": float(np.mean(ref_costs)),
-                     "cost_batched_all_scenes": float(cost.double().mean()), "reference_scenes": n_ref,
-                     "batch_scenes": args.batch})
-    shown = [{"N": r["n_agents"], "batched ms/scene": f"{r['batched_ms_per_scene']:.2f}",
-              "tensor loop ms/scene": f"{r['tensor_loop_ms_per_scene']:.2f}",
-              "reference ms/scene": f"{r['reference_ms_per_scene']:.1f}", "speed-up": f"{r['speedup']:.0f}x",
-              "mean J batched": f"{r['cost_batched']:.3f}", "mean J reference": f"{r['cost_reference']:.3f}",
-              "ref scenes": r["reference_scenes"]} for r in rows]
-    print(f"schedule: T0 = {schedule.t0}, eta = {schedule.eta}, H = {schedule.iterations}; batches of {args.batch} "
-          f"scenes; {torch.get_num_threads()} threads")
+        rows.append(
+            {
+                "n_agents": n,
+                "batched_ms_per_scene": batched_ms,
+                "reference_ms_per_scene": reference_ms,
+                "speedup": reference_ms / batched_ms,
+                "fused_cpu_kernel": fused,
+                "tensor_loop_ms_per_scene": tensor_ms,
+                "cost_tensor_loop": float(tensor_cost.double().mean()),
+                "cost_batched": float(cost[:n_ref].double().mean()),
+                "cost_reference": float(np.mean(ref_costs)),
+                "cost_batched_all_scenes": float(cost.double().mean()),
+                "reference_scenes": n_ref,
+                "batch_scenes": args.batch,
+            }
+        )
+    shown = [
+        {
+            "N": r["n_agents"],
+            "batched ms/scene": f"{r['batched_ms_per_scene']:.2f}",
+            "tensor loop ms/scene": f"{r['tensor_loop_ms_per_scene']:.2f}",
+            "reference ms/scene": f"{r['reference_ms_per_scene']:.1f}",
+            "speed-up": f"{r['speedup']:.0f}x",
+            "mean J batched": f"{r['cost_batched']:.3f}",
+            "mean J reference": f"{r['cost_reference']:.3f}",
+            "ref scenes": r["reference_scenes"],
+        }
+        for r in rows
+    ]
+    print(
+        f"schedule: T0 = {schedule.t0}, eta = {schedule.eta}, H = {schedule.iterations}; batches of {args.batch} "
+        f"scenes; {torch.get_num_threads()} threads"
+    )
     print(table(shown, list(shown[0])))
     path = write(__file__, args.out, {"schedule": vars(schedule), "rows": rows})
     if len(rows) > 1:
@@ -94,7 +123,9 @@ def main():
         ax.loglog(ns, [r["batched_ms_per_scene"] for r in rows], "o-", label="batched (fused CPU chains)")
         ax.loglog(ns, [r["tensor_loop_ms_per_scene"] for r in rows], "^-", label="batched (tensor loop)")
         ax.loglog(ns, [r["reference_ms_per_scene"] for r in rows], "s-", label="per-agent reference")
-        ax.set(xlabel="agents per scene", ylabel="ms per scene", title="simulated annealing, H = %d" % schedule.iterations)
+        ax.set(
+            xlabel="agents per scene", ylabel="ms per scene", title=f"simulated annealing, H = {schedule.iterations}"
+        )
         ax.legend()
         fig.tight_layout()
         fig.savefig(path.with_suffix(".png"), dpi=110)

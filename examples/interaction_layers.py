@@ -6,6 +6,7 @@ DirectInteractionConv propagates along the edges (M_p), CoInfluencedConv between
 source (M_i = A diag(1/colsum) A^T) and CoInfluencingConv between nodes that share a target
 (M_t = A^T diag(1/rowsum) A); MultiRelationalConv fuses the three, as the paper's interaction reasoning.
 """
+
 import torch
 from torch_geometric.datasets import FakeDataset
 from torch_geometric.nn import GCNConv
@@ -21,5 +22,7 @@ for layer in (GCNConv(16, 32), DirectInteractionConv(16, 32), CoInfluencedConv(1
     print(f"{type(layer).__name__:>22}: {tuple(out.shape)}, mean |h| {out.abs().mean():.3f}")
 fused, channels = MultiRelationalConv(16, 32, fusion="attention")(graph.x, graph.edge_index, weight)
 fused.sum().backward()
-print(f"{'MultiRelationalConv':>22}: {tuple(fused.shape)} from channels {tuple(channels.shape)}; "
-      f"gradient reaches the edge weights: {bool(weight.grad.abs().sum() > 0)}")
+print(
+    f"{'MultiRelationalConv':>22}: {tuple(fused.shape)} from channels {tuple(channels.shape)}; "
+    f"gradient reaches the edge weights: {bool(weight.grad.abs().sum() > 0)}"
+)

@@ -6,11 +6,10 @@ Loads the model without Lightning's trainer (swift_pyg.train.load_model), takes 
 dataset the checkpoint was trained on, prints each target's modes with their probabilities (world frame)
 and writes the plot.
 """
+
 import argparse
 
-from swift_pyg.train import load_model
-from swift_pyg.train.commands import plot_scene, predict_scene
-from swift_pyg.train.data import make_dataset
+from swift_pyg.train import dataset_from_config, load_model, plot_scene, predict_scene
 
 parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 parser.add_argument("--checkpoint", required=True)
@@ -20,7 +19,7 @@ args = parser.parse_args()
 
 model, hparams = load_model(args.checkpoint)
 config = hparams["run_config"]
-scene = make_dataset(config["data"], "test", config["seed"], log=False)[args.index]
+scene = dataset_from_config(config, "test", log=False)[args.index]
 prediction, _ = predict_scene(model, scene)
 for agent in prediction["agents"]:
     if agent["target"]:

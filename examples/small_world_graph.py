@@ -6,12 +6,13 @@ Simulates a minute of synchronized traffic, cuts it into scenes, anneals the opt
 E_op of the busiest scene (Algorithm 1 of the paper) and compares its clustering, path length and the
 small-world coefficients with a radius graph and a k-nearest-neighbour graph on the same agents.
 """
+
 import torch
 
 from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
+from swift_pyg.edges import knn_edges, radius_edges
 from swift_pyg.sim import simulate
 from swift_pyg.smallworld import small_world_edges
-from swift_pyg.edges import knn_edges, radius_edges
 from swift_pyg.smallworld.metrics import graph_metrics
 
 scenes, _, report = simulation_scenes(simulate(regime_scenarios(minutes=1.0)["synchronized"]), WindowConfig())
@@ -25,5 +26,7 @@ graphs = {
 print(f"{'graph':>16} {'edges':>6} {'C':>6} {'L':>6} {'sigma':>6} {'omega':>6}")
 for name, edges in graphs.items():
     m = graph_metrics(edges, data.num_nodes, exact=True)
-    print(f"{name:>16} {edges.size(1):>6} {m['clustering']:>6.3f} {m['path_length']:>6.2f} "
-          f"{m['sigma']:>6.2f} {m['omega']:>6.2f}")
+    print(
+        f"{name:>16} {edges.size(1):>6} {m['clustering']:>6.3f} {m['path_length']:>6.2f} "
+        f"{m['sigma']:>6.2f} {m['omega']:>6.2f}"
+    )

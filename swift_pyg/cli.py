@@ -7,6 +7,7 @@ Parsing lives here; every command calls a workflow of the library (:mod:`swift_p
 ``key.sub=value`` overrides of a run configuration (:mod:`swift_pyg.train.config`), so that ``prepare``
 builds the cache that ``train``, ``evaluate`` and ``report`` read.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,12 +27,16 @@ SPLITS = ("train", "val", "test")
 def cmd_simulate(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    road = Road(length=args.length, lanes=args.lanes,
-                on_ramp=None if args.ramp_demand <= 0 else OnRamp(demand=args.ramp_demand),
-                lane_drop=None if args.lane_drop is None else LaneDrop(args.lane_drop))
+    road = Road(
+        length=args.length,
+        lanes=args.lanes,
+        on_ramp=None if args.ramp_demand <= 0 else OnRamp(demand=args.ramp_demand),
+        lane_drop=None if args.lane_drop is None else LaneDrop(args.lane_drop),
+    )
     for demand in args.demand:
-        config = SimConfig(road=road, demand=demand, minutes=args.minutes, car_following=args.car_following,
-                           seed=args.seed)
+        config = SimConfig(
+            road=road, demand=demand, minutes=args.minutes, car_following=args.car_following, seed=args.seed
+        )
         start = time.perf_counter()
         result = simulate(config, progress=True)
         name = out / f"sim-demand{demand:g}-seed{args.seed}"
@@ -39,21 +44,30 @@ def cmd_simulate(args):
         name.with_suffix(".json").write_text(json.dumps(result.summary, indent=2))
         plot_space_time(result.columns, name.with_suffix(".png"), title=f"{demand:g} veh/h, {args.car_following}")
         s = result.summary
-        print(f"{name.with_suffix('.txt')}: {s['vehicles_recorded']} vehicles, {s['vehicle_steps']} vehicle-steps, "
-              f"mean speed {s['mean_speed']:.1f} m/s, {s['still_queued']} still queued at the entrance "
-              f"({time.perf_counter() - start:.1f} s)")
+        print(
+            f"{name.with_suffix('.txt')}: {s['vehicles_recorded']} vehicles, {s['vehicle_steps']} vehicle-steps, "
+            f"mean speed {s['mean_speed']:.1f} m/s, {s['still_queued']} still queued at the entrance "
+            f"({time.perf_counter() - start:.1f} s)"
+        )
 
 
 def _data_config(args, source: str | None) -> dict:
     """The run configuration of a dataset command: ``--config``, then its flags, then the overrides."""
     from .train.config import load_config
-    flags = {"data.source": source, "data.raw": args.raw, "data.root": args.root, "seed": args.seed,
-             "data.options.minutes": getattr(args, "minutes", None)}
+
+    flags = {
+        "data.source": source,
+        "data.raw": args.raw,
+        "data.root": args.root,
+        "seed": args.seed,
+        "data.options.minutes": getattr(args, "minutes", None),
+    }
     return load_config(args.config, [*(f"{k}={v}" for k, v in flags.items() if v is not None), *args.overrides])
 
 
 def cmd_prepare(args):
     from .train.datasets import dataset_from_config
+
     config = _data_config(args, args.kind)
     for split in SPLITS:
         dataset = dataset_from_config(config, split)
@@ -65,6 +79,7 @@ def cmd_report(args):
     from .reports import write_graph_report, write_regime_report
     from .train.config import graph_spec
     from .train.datasets import dataset_from_config
+
     config = _data_config(args, args.data)
     dataset = dataset_from_config(config, args.split)
     title = f"{config['data']['source']} {args.split}"
@@ -72,8 +87,16 @@ def cmd_report(args):
         write_regime_report(dataset, args.out, title)
         print(f"wrote {Path(args.out) / 'regime_report.json'}, .md and .png")
         return
-    write_graph_report(dataset, args.out, graph_spec(config), title, max_scenes=args.max_scenes,
-                       radius=args.radius_graph, k=args.knn, seed=config["seed"])
+    write_graph_report(
+        dataset,
+        args.out,
+        graph_spec(config),
+        title,
+        max_scenes=args.max_scenes,
+        radius=args.radius_graph,
+        k=args.knn,
+        seed=config["seed"],
+    )
     print(f"wrote {Path(args.out) / 'graph_report.json'}, .md and .png")
 
 
@@ -85,52 +108,80 @@ def _flag_overrides(args) -> list[str]:
 def cmd_train(args):
     from .train.config import load_config
     from .train.fit import train
+
     config = load_config(args.config, _flag_overrides(args))
     start = time.perf_counter()
     summary = train(config, args.out, resume=args.resume)
-    print(f"trained {summary['epochs']} epochs ({summary['global_step']} steps) in "
-          f"{time.perf_counter() - start:.0f} s; checkpoint {summary['checkpoint']}")
+    print(
+        f"trained {summary['epochs']} epochs ({summary['global_step']} steps) in "
+        f"{time.perf_counter() - start:.0f} s; checkpoint {summary['checkpoint']}"
+    )
     print("test: " + ", ".join(f"{k.removeprefix('test_')} {v:.3f}" for k, v in summary["test"].items()))
 
 
 def cmd_evaluate(args):
     from .train.workflows import evaluate_checkpoint
+
     evaluate_checkpoint(args.checkpoint, args.config, args.overrides, args.split, args.out)
 
 
 def cmd_predict(args):
     from .train.workflows import model_or_constant_velocity, scene_of, write_prediction
+
     model, _, config = model_or_constant_velocity(args.checkpoint, args.config, args.overrides)
     write_prediction(model, scene_of(args.scene, config, args.split, args.index), args.out)
 
 
 def cmd_plot(args):
     from .train.workflows import model_or_constant_velocity, plot_scene, scene_of
+
     model, name, config = model_or_constant_velocity(args.checkpoint, args.config, args.overrides)
-    plot_scene(model, scene_of(args.scene, config, args.split, args.index), args.out,
-               title=f"{name}: {args.scene or f'{args.split} scene {args.index}'}")
+    plot_scene(
+        model,
+        scene_of(args.scene, config, args.split, args.index),
+        args.out,
+        title=f"{name}: {args.scene or f'{args.split} scene {args.index}'}",
+    )
     print(f"wrote {args.out}")
 
 
 def cmd_demo(args):
     from .train.demo import run_demo
-    run_demo(args.out, args.minutes, args.swift_minutes, args.lstm_minutes, args.epochs, args.graph_scenes,
-             args.seed, args.overrides)
+
+    run_demo(
+        args.out,
+        args.minutes,
+        args.swift_minutes,
+        args.lstm_minutes,
+        args.epochs,
+        args.graph_scenes,
+        args.seed,
+        args.overrides,
+    )
 
 
 def _dataset_args(p, positional: str | None = None):
     names = ", ".join(f"{name}: {kind.help}" for name, kind in DATASETS.items())
     if positional:
-        p.add_argument(positional, nargs="?", choices=sorted(DATASETS), default=None,
-                       help=f"the dataset (default: the configuration's data.source); {names}")
+        p.add_argument(
+            positional,
+            nargs="?",
+            choices=sorted(DATASETS),
+            default=None,
+            help=f"the dataset (default: the configuration's data.source); {names}",
+        )
     p.add_argument("--config", default=None, help="a run configuration (YAML) to start from")
     p.add_argument("--raw", default=None, help="folder of raw files (data.raw)")
     roots = ("--root", "--out") if positional else ("--root",)  # prepare: its output is the dataset folder
     p.add_argument(*roots, default=None, dest="root", help="dataset folder, the processed cache (data.root)")
     p.add_argument("--minutes", type=float, default=None, help="simulated minutes per scenario (sim, sumo)")
     p.add_argument("--seed", type=int, default=None, help="split (and simulation) seed")
-    p.add_argument("overrides", nargs="*", help="key.sub=value pairs, e.g. protocol=nuscenes graph.varphi=2 "
-                                                "data.window.neighbour_range=100 data.options.version=v1.0-mini")
+    p.add_argument(
+        "overrides",
+        nargs="*",
+        help="key.sub=value pairs, e.g. protocol=nuscenes graph.varphi=2 "
+        "data.window.neighbour_range=100 data.options.version=v1.0-mini",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -149,8 +200,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("prepare", help="build (and cache) a dataset with regime labels and E_op, the cache that "
-                                       "train / evaluate / report read, with a report of what was kept")
+    p = sub.add_parser(
+        "prepare",
+        help="build (and cache) a dataset with regime labels and E_op, the cache that "
+        "train / evaluate / report read, with a report of what was kept",
+    )
     _dataset_args(p, "kind")
     p.set_defaults(func=cmd_prepare)
 
@@ -172,21 +226,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("overrides", nargs="*", help="key.sub=value pairs (e.g. data.root=...)")
     p.set_defaults(func=cmd_evaluate)
 
-    for name, helptext in (("predict", "K trajectories with probabilities of every agent of a scene, as JSON"),
-                           ("plot", "PNG of a scene: history, ground truth, the K modes, the interaction graph")):
+    for name, helptext in (
+        ("predict", "K trajectories with probabilities of every agent of a scene, as JSON"),
+        ("plot", "PNG of a scene: history, ground truth, the K modes, the interaction graph"),
+    ):
         p = sub.add_parser(name, help=helptext)
         p.add_argument("--checkpoint", default=None, help="a training checkpoint (default: constant velocity)")
         p.add_argument("--config", default=None, help="without --checkpoint: the dataset's configuration")
         p.add_argument("--scene", default=None, help="scene file (.json of Scene fields, or a saved Data .pt)")
-        p.add_argument("--split", choices=SPLITS, default="test",
-                       help="without --scene: a scene of the checkpoint's (or --config's) dataset")
+        p.add_argument(
+            "--split",
+            choices=SPLITS,
+            default="test",
+            help="without --scene: a scene of the checkpoint's (or --config's) dataset",
+        )
         p.add_argument("--index", type=int, default=0)
         p.add_argument("--out", default=None if name == "predict" else "prediction.png")
         p.add_argument("overrides", nargs="*", help="key.sub=value pairs (e.g. data.source=commonroad data.raw=DIR)")
         p.set_defaults(func=cmd_predict if name == "predict" else cmd_plot)
 
-    p = sub.add_parser("report", help="reports over a dataset: 'graphs' (small-world metrics of E_op vs "
-                                      "baselines), 'regimes' (shares of the flow regimes)")
+    p = sub.add_parser(
+        "report",
+        help="reports over a dataset: 'graphs' (small-world metrics of E_op vs "
+        "baselines), 'regimes' (shares of the flow regimes)",
+    )
     p.add_argument("kind", choices=("graphs", "regimes"))
     p.add_argument("--data", choices=sorted(DATASETS), default=None, help="the dataset (data.source)")
     p.add_argument("--split", choices=SPLITS, default="test")

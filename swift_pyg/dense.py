@@ -5,6 +5,7 @@ the layout in less than half the operations (46 ATen calls against 109; 27 again
 here, which counts in single-scene inference), and :func:`scene_slots` lets several tensors of the same batch
 share one layout.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple

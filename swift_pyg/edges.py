@@ -5,6 +5,7 @@ Batched in torch (PyG's ``radius_graph`` / ``knn_graph`` need pyg-lib). Every ed
 convention: ``e_ij = 1`` (agent i is influenced by agent j) is the edge j -> i, ``edge_index[0] = j``
 (source), ``edge_index[1] = i`` (target). The baseline graphs contain no self-loops.
 """
+
 from __future__ import annotations
 
 import torch
@@ -80,4 +81,4 @@ def split_edge_index(edge_index: Tensor, batch: Tensor, num_graphs: int) -> list
     order = torch.argsort(graph, stable=True)
     edge_index, graph = edge_index[:, order], graph[order]
     bounds = torch.searchsorted(graph, torch.arange(num_graphs + 1, device=graph.device)).tolist()
-    return [edge_index[:, bounds[g]:bounds[g + 1]] - starts[g] for g in range(num_graphs)]
+    return [edge_index[:, bounds[g] : bounds[g + 1]] - starts[g] for g in range(num_graphs)]

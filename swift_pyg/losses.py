@@ -4,6 +4,7 @@ Predictions are ``pred [N, K, T, 2]`` (K modes), Laplace scales ``scale [N, K, T
 probabilities ``prob [N, K]``; ground truth ``y [N, T, 2]`` with ``y_mask [N, T]``. Pass the scored agents
 only (e.g. ``[data.target_mask]``); agents without any valid future step are left out.
 """
+
 from __future__ import annotations
 
 import torch
@@ -31,8 +32,8 @@ def laplace_nll(pred: Tensor, scale: Tensor, prob: Tensor, y: Tensor, y_mask: Te
     ade = _mode_ade(pred, y, y_mask)
     best = ade.argmin(-1)
     rows = torch.arange(pred.size(0), device=pred.device)
-    mu, y_hat = scale[rows, best], pred[rows, best]                      # [N, T, 2]
-    nll = (torch.log(2 * mu) + (y - y_hat).abs() / mu).sum(-1)          # [N, T]
+    mu, y_hat = scale[rows, best], pred[rows, best]  # [N, T, 2]
+    nll = (torch.log(2 * mu) + (y - y_hat).abs() / mu).sum(-1)  # [N, T]
     mask = y_mask.to(pred.dtype)
     regression = (nll * mask).sum(-1) / mask.sum(-1)
     soft_target = torch.softmax(-ade.detach(), -1)
@@ -57,8 +58,9 @@ def mse_loss(pred: Tensor, prob: Tensor, y: Tensor, y_mask: Tensor) -> Tensor:
     return (((best - y) ** 2).sum(-1) * mask).sum(-1).div(mask.sum(-1)).mean()
 
 
-def trajectory_loss(pred: Tensor, scale: Tensor, prob: Tensor, y: Tensor, y_mask: Tensor,
-                    protocol: str | Protocol, k: int | None = None) -> Tensor:
+def trajectory_loss(
+    pred: Tensor, scale: Tensor, prob: Tensor, y: Tensor, y_mask: Tensor, protocol: str | Protocol, k: int | None = None
+) -> Tensor:
     """:math:`L_a` of the protocol (:mod:`swift_pyg.protocol`): ``L_ADE + L_NLL`` for nuScenes, ``L_MSE + L_NLL``
     for the highway datasets."""
     nll = laplace_nll(pred, scale, prob, y, y_mask)

@@ -4,6 +4,7 @@ Every function takes the agents to score already selected (e.g. ``pred[data.targ
 ``*_sums`` forms return sums and counts so that callers (and torchmetrics wrappers) can reduce over
 batches and ranks exactly before dividing.
 """
+
 from __future__ import annotations
 
 import torch
@@ -50,8 +51,9 @@ def valid_agents(y_mask: Tensor) -> Tensor:
     return y_mask.any(-1)
 
 
-def ade_fde_sums(pred: Tensor, y: Tensor, y_mask: Tensor, prob: Tensor | None = None,
-                 k: int | None = None) -> tuple[Tensor, Tensor, Tensor]:
+def ade_fde_sums(
+    pred: Tensor, y: Tensor, y_mask: Tensor, prob: Tensor | None = None, k: int | None = None
+) -> tuple[Tensor, Tensor, Tensor]:
     """Sums of minADE_k and minFDE_k over agents with a valid future, and their count.
 
     ADE averages over each agent's valid steps; FDE is taken at its last valid step. The minimum is over

@@ -9,6 +9,7 @@ configurations (``protocol:``) and SWIFT's trajectory loss read. Two ship, as th
 * ``nuscenes``: 2 Hz, 2 s of history, 6 s of future, minADE_5, minADE_1 and minFDE_1; loss
   :math:`L_{ADE} + L_{NLL}`, weights (1.0, 0.3, 0.3).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -48,8 +49,9 @@ class Protocol:
         if self.loss not in TRAJECTORY_LOSSES:
             raise ValueError(f"Protocol.loss must be one of {TRAJECTORY_LOSSES}, got {self.loss!r}")
         if max(self.rmse_horizons, default=0) > self.fut_sec:
-            raise ValueError(f"Protocol {self.name!r}: RMSE horizons {self.rmse_horizons} beyond the future "
-                             f"({self.fut_sec} s)")
+            raise ValueError(
+                f"Protocol {self.name!r}: RMSE horizons {self.rmse_horizons} beyond the future ({self.fut_sec} s)"
+            )
 
     @property
     def hist_steps(self) -> int:
@@ -71,10 +73,28 @@ class Protocol:
         return dataclasses.replace(self, **changes)
 
 
-HIGHWAY = Protocol("highway", hz=5.0, hist_sec=3.0, fut_sec=5.0, rmse_horizons=(1, 2, 3, 4, 5), ade_k=(None,),
-                   fde_k=(None,), loss="mse", loss_weights=(1.0, 0.5, 0.5))
-NUSCENES = Protocol("nuscenes", hz=2.0, hist_sec=2.0, fut_sec=6.0, rmse_horizons=(), ade_k=(5, 1), fde_k=(1,),
-                    loss="ade", loss_weights=(1.0, 0.3, 0.3))
+HIGHWAY = Protocol(
+    "highway",
+    hz=5.0,
+    hist_sec=3.0,
+    fut_sec=5.0,
+    rmse_horizons=(1, 2, 3, 4, 5),
+    ade_k=(None,),
+    fde_k=(None,),
+    loss="mse",
+    loss_weights=(1.0, 0.5, 0.5),
+)
+NUSCENES = Protocol(
+    "nuscenes",
+    hz=2.0,
+    hist_sec=2.0,
+    fut_sec=6.0,
+    rmse_horizons=(),
+    ade_k=(5, 1),
+    fde_k=(1,),
+    loss="ade",
+    loss_weights=(1.0, 0.3, 0.3),
+)
 PROTOCOLS = {p.name: p for p in (HIGHWAY, NUSCENES)}
 #: Names of earlier releases (checkpoints and configurations of format 1 say ``ngsim``).
 _RENAMED = {"ngsim": "highway", "mocad": "highway"}
@@ -103,8 +123,10 @@ def resolve_protocol(value: str | dict | Protocol) -> Protocol:
     base = get_protocol(changes.pop("name"))
     unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(Protocol)} | {"loss"} & set(changes))
     if unknown:
-        raise ValueError(f"a protocol mapping cannot set {unknown}: it changes fields of Protocol other than name and "
-                         "loss (the loss comes with the name)")
+        raise ValueError(
+            f"a protocol mapping cannot set {unknown}: it changes fields of Protocol other than name and "
+            "loss (the loss comes with the name)"
+        )
     fut = changes.get("fut_sec", base.fut_sec)
     changes.setdefault("rmse_horizons", tuple(h for h in base.rmse_horizons if h <= fut))
     for key in ("rmse_horizons", "ade_k", "fde_k", "loss_weights"):

@@ -1,4 +1,5 @@
 """One writer for every report and benchmark: a result as JSON and its table as Markdown, side by side."""
+
 from __future__ import annotations
 
 import json

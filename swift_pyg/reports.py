@@ -1,6 +1,7 @@
 """The report workflows: a dataset in, the tables of :mod:`swift_pyg.smallworld.report` and
 :mod:`swift_pyg.flow.report` written by :func:`swift_pyg.report_io.write_report` and drawn by
 :mod:`swift_pyg.viz` (JSON, Markdown, PNG)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,8 +14,9 @@ from .smallworld.spec import SmallWorldSpec
 from .viz import plot_graph_metrics, plot_regimes
 
 
-def write_graph_report(dataset, out: str | Path, spec: SmallWorldSpec = SmallWorldSpec(), title: str = "",
-                       **options) -> dict:
+def write_graph_report(
+    dataset, out: str | Path, spec: SmallWorldSpec = SmallWorldSpec(), title: str = "", **options
+) -> dict:
     """``graph_report.json`` / ``.md`` / ``.png`` of :func:`~swift_pyg.smallworld.report.graph_report` (its
     ``options``: max_scenes, batch_size, radius, k, seed, progress) in ``out``."""
     report = graph_report(dataset, spec, title, **options)
@@ -24,8 +26,13 @@ def write_graph_report(dataset, out: str | Path, spec: SmallWorldSpec = SmallWor
     return report.result
 
 
-def write_regime_report(dataset, out: str | Path, title: str = "",
-                        model: OptimalVelocityModel = OptimalVelocityModel(), progress: bool = True) -> dict:
+def write_regime_report(
+    dataset,
+    out: str | Path,
+    title: str = "",
+    model: OptimalVelocityModel = OptimalVelocityModel(),
+    progress: bool = True,
+) -> dict:
     """``regime_report.json`` / ``.md`` / ``.png`` of :func:`~swift_pyg.flow.report.regime_report` in ``out``."""
     report = regime_report(dataset, title, model, progress=progress)
     band = report.result["unstable_spacing_m"]

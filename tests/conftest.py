@@ -1,4 +1,5 @@
 """Shared fixtures: synthetic NGSIM recordings and the real data beside the repository."""
+
 from pathlib import Path
 
 import numpy as np
@@ -42,8 +43,15 @@ def convoy_columns(n_vehicles=12, frames=150, speed=10.0, spacing=8.0, lanes=3, 
         x.append((i % lanes + 0.5) * 3.6 + lateral_speed * t)
         y.append(spacing * i + speed * t)
     cat = np.concatenate
-    return {"Vehicle_ID": cat(ids), "Frame_ID": cat(frame), "Local_X": cat(x), "Local_Y": cat(y),
-            "Lane_ID": cat(lane), "Global_Time": 1118846980000 + 100 * cat(frame), "v_Vel": np.full(len(cat(ids)), speed)}
+    return {
+        "Vehicle_ID": cat(ids),
+        "Frame_ID": cat(frame),
+        "Local_X": cat(x),
+        "Local_Y": cat(y),
+        "Lane_ID": cat(lane),
+        "Global_Time": 1118846980000 + 100 * cat(frame),
+        "v_Vel": np.full(len(cat(ids)), speed),
+    }
 
 
 @pytest.fixture

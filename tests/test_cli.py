@@ -6,8 +6,21 @@ from swift_pyg.cli import main
 
 
 def test_simulate_writes_ngsim_files_summary_and_plot(tmp_path, capsys):
-    main(["simulate", "--demand", "1000", "--minutes", "0.5", "--length", "800", "--ramp-demand", "0",
-          "--out", str(tmp_path)])
+    main(
+        [
+            "simulate",
+            "--demand",
+            "1000",
+            "--minutes",
+            "0.5",
+            "--length",
+            "800",
+            "--ramp-demand",
+            "0",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     stem = tmp_path / "sim-demand1000-seed0"
     assert stem.with_suffix(".txt").stat().st_size > 0 and stem.with_suffix(".png").stat().st_size > 0
     summary = json.loads(stem.with_suffix(".json").read_text())
@@ -16,8 +29,24 @@ def test_simulate_writes_ngsim_files_summary_and_plot(tmp_path, capsys):
 
 
 def test_demo_trains_evaluates_and_reports(tmp_path, capsys):
-    main(["demo", "--out", str(tmp_path), "--minutes", "0.25", "--swift-minutes", "0.1", "--lstm-minutes", "0.05",
-          "--epochs", "1", "--graph-scenes", "20", "data.window.stride_sec=2"])
+    main(
+        [
+            "demo",
+            "--out",
+            str(tmp_path),
+            "--minutes",
+            "0.25",
+            "--swift-minutes",
+            "0.1",
+            "--lstm-minutes",
+            "0.05",
+            "--epochs",
+            "1",
+            "--graph-scenes",
+            "20",
+            "data.window.stride_sec=2",
+        ]
+    )
     metrics = json.loads((tmp_path / "metrics.json").read_text())["models"]
     assert set(metrics) == {"swift", "lstm", "constant_velocity"}
     cv = metrics["constant_velocity"]
@@ -36,8 +65,23 @@ def test_prepare_names_a_missing_folder(tmp_path):
 
 
 def test_report_graphs_on_simulated_traffic(tmp_path, capsys):
-    main(["report", "graphs", "--data", "sim", "--root", str(tmp_path / "data"), "--minutes", "0.5",
-          "--out", str(tmp_path / "report"), "--max-scenes", "64", "graph.schedule.iterations=50"])
+    main(
+        [
+            "report",
+            "graphs",
+            "--data",
+            "sim",
+            "--root",
+            str(tmp_path / "data"),
+            "--minutes",
+            "0.5",
+            "--out",
+            str(tmp_path / "report"),
+            "--max-scenes",
+            "64",
+            "graph.schedule.iterations=50",
+        ]
+    )
     result = json.loads((tmp_path / "report" / "graph_report.json").read_text())
     assert result["scenes"] == 64 and result["settings"]["graph"]["schedule"]["iterations"] == 50
     assert "| overall | E_op |" in capsys.readouterr().out
@@ -49,8 +93,20 @@ def test_report_needs_raw_files_for_ngsim(tmp_path):
 
 
 def test_report_regimes_on_simulated_traffic(tmp_path, capsys):
-    main(["report", "regimes", "--data", "sim", "--root", str(tmp_path / "data"), "--minutes", "0.5",
-          "--out", str(tmp_path / "report")])
+    main(
+        [
+            "report",
+            "regimes",
+            "--data",
+            "sim",
+            "--root",
+            str(tmp_path / "data"),
+            "--minutes",
+            "0.5",
+            "--out",
+            str(tmp_path / "report"),
+        ]
+    )
     result = json.loads((tmp_path / "report" / "regime_report.json").read_text())
     shares = result["groups"]["overall"]
     assert shares["free_share"] + shares["synchronized_share"] + shares["congested_share"] == pytest.approx(1.0)

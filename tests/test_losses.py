@@ -3,17 +3,16 @@ import math
 import pytest
 import torch
 
+from swift_pyg.losses import ade_loss, laplace_nll, mse_loss, regime_loss, total_loss, trajectory_loss
 from swift_pyg.protocol import NUSCENES
-from swift_pyg.losses import (ade_loss, laplace_nll, mse_loss, regime_loss, total_loss,
-                              trajectory_loss)
 
 
 def two_modes():
     y = torch.zeros(1, 2, 2)
     y_mask = torch.ones(1, 2, dtype=torch.bool)
     pred = torch.zeros(1, 2, 2, 2)
-    pred[0, 0, :, 0] = 1.0   # mode 0: 1 m off at both steps
-    pred[0, 1, :, 0] = 3.0   # mode 1: 3 m off
+    pred[0, 0, :, 0] = 1.0  # mode 0: 1 m off at both steps
+    pred[0, 1, :, 0] = 3.0  # mode 1: 3 m off
     scale = torch.ones(1, 2, 2, 2)
     prob = torch.tensor([[0.25, 0.75]])
     return pred, scale, prob, y, y_mask
@@ -41,7 +40,8 @@ def test_ade_and_mse_by_hand_and_masks():
     none = torch.cat((y_mask, torch.zeros_like(y_mask)), 0)
     assert mse_loss(extra(pred), extra(prob), extra(y), none).item() == pytest.approx(9.0)
     assert laplace_nll(extra(pred), extra(scale), extra(prob), extra(y), none).item() == pytest.approx(
-        laplace_nll(pred, scale, prob, y, y_mask).item())
+        laplace_nll(pred, scale, prob, y, y_mask).item()
+    )
 
 
 def test_protocols_and_total():
@@ -51,7 +51,8 @@ def test_protocols_and_total():
     assert trajectory_loss(pred, scale, prob, y, y_mask, NUSCENES) == pytest.approx((nll + 1.0).item())
     la, lb, lc = NUSCENES.loss_weights
     assert total_loss(torch.tensor(2.0), torch.tensor(1.0), torch.tensor(4.0), (la, lb, lc)) == pytest.approx(
-        2.0 + 0.3 + 1.2)
+        2.0 + 0.3 + 1.2
+    )
     assert regime_loss(torch.zeros(2, 3), torch.tensor([0, 2])).item() == pytest.approx(math.log(3))
 
 

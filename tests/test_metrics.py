@@ -5,8 +5,17 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swift_pyg.metrics import (ade_fde_sums, displacement, horizon_indices, min_ade, min_fde, most_probable,
-                               rmse_per_step, squared_error_sums, top_k)
+from swift_pyg.metrics import (
+    ade_fde_sums,
+    displacement,
+    horizon_indices,
+    min_ade,
+    min_fde,
+    most_probable,
+    rmse_per_step,
+    squared_error_sums,
+    top_k,
+)
 
 
 def test_rmse_per_step_is_masked():
@@ -28,10 +37,10 @@ def test_min_ade_fde_over_modes_with_partial_futures():
     y = torch.zeros(2, 3, 2)
     y_mask = torch.tensor([[True, True, True], [True, True, False]])
     pred = torch.zeros(2, 2, 3, 2)
-    pred[0, 0, :, 0] = torch.tensor([1.0, 2.0, 3.0])   # ADE 2, FDE 3
-    pred[0, 1, :, 0] = torch.tensor([0.0, 0.0, 6.0])   # ADE 2, FDE 6
+    pred[0, 0, :, 0] = torch.tensor([1.0, 2.0, 3.0])  # ADE 2, FDE 3
+    pred[0, 1, :, 0] = torch.tensor([0.0, 0.0, 6.0])  # ADE 2, FDE 6
     pred[1, 0, :, 1] = torch.tensor([1.0, 1.0, 50.0])  # ADE 1, FDE 1 (step 3 masked)
-    pred[1, 1, :, 1] = torch.tensor([4.0, 4.0, 0.0])   # ADE 4, FDE 4
+    pred[1, 1, :, 1] = torch.tensor([4.0, 4.0, 0.0])  # ADE 4, FDE 4
     assert min_ade(pred, y, y_mask).item() == pytest.approx((2 + 1) / 2)
     assert min_fde(pred, y, y_mask).item() == pytest.approx((3 + 1) / 2)
     prob = torch.tensor([[0.1, 0.9], [0.2, 0.8]])
@@ -50,7 +59,7 @@ def test_min_over_modes_never_exceeds_any_single_mode(n, k, t, seed):
     mask = torch.ones(n, t, dtype=torch.bool)
     best = min_ade(pred, y, mask)
     for mode in range(k):
-        assert best <= min_ade(pred[:, mode:mode + 1], y, mask) + 1e-6
+        assert best <= min_ade(pred[:, mode : mode + 1], y, mask) + 1e-6
     assert displacement(pred, y).shape == (n, k, t)
     prob = torch.rand(n, k, generator=g)
     assert top_k(pred, prob, 1).shape == (n, 1, t, 2)

@@ -1,4 +1,5 @@
 """Scenes, their PyG ``Data`` form, datasets, splits and transforms."""
+
 from .commonroad import CommonRoad
 from .commonroad_io import CommonRoadFormatError, read_commonroad
 from .cslstm import CSLSTMMat
@@ -13,8 +14,7 @@ from .recording import TrackRecordingDataset
 from .registry import DATASETS, DatasetKind, make_dataset
 from .scene import Scene, SceneError, scene_to_data
 from .scene_io import load_scene_data, read_scene, scene_to_json
-from .simulated import (SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks,
-                        sumo_regime_scenarios)
+from .simulated import SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks, sumo_regime_scenarios
 from .splits import split_by_vehicle
 from .tracks import Tracks
 from .transforms import AgentFrame

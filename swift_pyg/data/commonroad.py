@@ -1,4 +1,6 @@
-"""The CommonRoad dataset: scenario XML files -> scenes with lanes, through the pipeline of :class:`~swift_pyg.data.recording.TrackRecordingDataset`."""
+"""The CommonRoad dataset: scenario XML files -> scenes with lanes, through the shared pipeline of
+:class:`~swift_pyg.data.recording.TrackRecordingDataset`."""
+
 from __future__ import annotations
 
 from .commonroad_io import read_commonroad
@@ -12,8 +14,8 @@ class CommonRoad(TrackRecordingDataset):
     obstacles are cut into scenes by :func:`~swift_pyg.data.windows.cut_windows` (neighbours within
     ``config.neighbour_range`` along the road's mean heading), with the file's velocities, and every scene
     carries the file's lanelet centerlines as ``lane_pos`` / ``lane_mask`` (moved to the target's frame).
-    Splits, caching and the report are those of :class:`~swift_pyg.data.recording.TrackRecordingDataset` (``report.json`` adds
-    ``velocities_from_positions``: observed steps whose state had no velocity).
+    Splits, caching and the report are those of :class:`~swift_pyg.data.recording.TrackRecordingDataset`
+    (``report.json`` adds ``velocities_from_positions``: observed steps whose state had no velocity).
 
     Args: as :class:`~swift_pyg.data.recording.TrackRecordingDataset` (``raw_dir``: the folder of scenario files).
     """

@@ -8,6 +8,7 @@ the dataset report. Lane centerlines are the midpoints of the left and right bou
 arc length to ``points`` points (fixed-length polylines for ``lane_pos``); the lanelets' successor and
 adjacency relations (:func:`read_lanelets`) become ``lane_edges`` for the map encoder's lane graph.
 """
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -97,11 +98,22 @@ def read_lanelets(root: ET.Element, path="", points: int = LANE_POINTS) -> list[
         left, right = (_points(b, path, where) for b in bounds)
         centre = (resample_polyline(left, points) + resample_polyline(right, points)) / 2
 
-        def refs(tag):
+        def refs(tag, element=element):
             return [int(e.get("ref")) for e in element.findall(tag)]
+
         adjacent = {tag: (refs(tag) or [None])[0] for tag in ("adjacentLeft", "adjacentRight")}
-        lanelets.append(Lanelet(int(element.get("id")), left, right, centre, refs("successor"), refs("predecessor"),
-                                adjacent["adjacentLeft"], adjacent["adjacentRight"]))
+        lanelets.append(
+            Lanelet(
+                int(element.get("id")),
+                left,
+                right,
+                centre,
+                refs("successor"),
+                refs("predecessor"),
+                adjacent["adjacentLeft"],
+                adjacent["adjacentRight"],
+            )
+        )
     return lanelets
 
 
@@ -126,8 +138,9 @@ def read_commonroad(path: str | Path, points: int = LANE_POINTS) -> Tracks:
             where = f"dynamicObstacle {oid}, time step {int(step)}"
             x, y = _number(state, "position/point/x", path, where), _number(state, "position/point/y", path, where)
             theta = _number(state, "orientation/exact", path, where)
-            speed = _number(state, "velocity/exact", path, where) if state.find("velocity/exact") is not None \
-                else np.nan
+            speed = (
+                _number(state, "velocity/exact", path, where) if state.find("velocity/exact") is not None else np.nan
+            )
             rows.append((int(oid), int(step), x, y, speed * np.cos(theta), speed * np.sin(theta), theta))
     if not rows:
         _fail(path, "has no dynamicObstacle with states")
@@ -135,9 +148,22 @@ def read_commonroad(path: str | Path, points: int = LANE_POINTS) -> Tracks:
     lanelets = read_lanelets(root, path, points)
     lanes = np.stack([lane.centerline for lane in lanelets]) if lanelets else None
     heading = float(np.arctan2(np.sin(theta).mean(), np.cos(theta).mean()))
-    return Tracks(path.stem, vid.astype(np.int64), frame.astype(np.int64), x, y, np.zeros(len(vid), np.int64),
-                  hz, str(path), road_heading=heading, location=root.get("benchmarkID") or path.stem,
-                  vx=vx, vy=vy, lanes=lanes, lane_edges=lane_relations(lanelets) if lanelets else None)
+    return Tracks(
+        path.stem,
+        vid.astype(np.int64),
+        frame.astype(np.int64),
+        x,
+        y,
+        np.zeros(len(vid), np.int64),
+        hz,
+        str(path),
+        road_heading=heading,
+        location=root.get("benchmarkID") or path.stem,
+        vx=vx,
+        vy=vy,
+        lanes=lanes,
+        lane_edges=lane_relations(lanelets) if lanelets else None,
+    )
 
 
 def lane_relations(lanelets: list[Lanelet]) -> np.ndarray:

@@ -1,4 +1,5 @@
 """The CS-LSTM ``.mat`` splits as a dataset: the published windows, our scenes."""
+
 from __future__ import annotations
 
 import os.path as osp
@@ -42,8 +43,9 @@ class CSLSTMMat(TrackRecordingDataset):
     def split_scenes(self):
         splits, report, per_recording = {}, WindowReport(), {}
         for name in SPLITS:
-            scenes, _, r, counts = self.cut(read_cslstm_mat(osp.join(self.raw_dir, MAT_FILES[name]), self.units,
-                                                            self.source_hz))
+            scenes, _, r, counts = self.cut(
+                read_cslstm_mat(osp.join(self.raw_dir, MAT_FILES[name]), self.units, self.source_hz)
+            )
             splits[name] = scenes
             report += r
             per_recording.update(counts)

@@ -4,6 +4,7 @@ A scene frame is given by ``origin`` and ``theta``: ``world = R(theta) @ local +
 agent's frame at t0 translates by its position and rotates by minus its heading, so models see
 translation- and rotation-invariant inputs; :func:`to_world` maps predictions back.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,6 @@
-"""The highD dataset: recordings (CSV triplets) -> scenes with lanes, through the pipeline of :class:`~swift_pyg.data.recording.TrackRecordingDataset`."""
+"""The highD dataset: recordings (CSV triplets) -> scenes with lanes, through the shared pipeline of
+:class:`~swift_pyg.data.recording.TrackRecordingDataset`."""
+
 from __future__ import annotations
 
 from .highd_io import read_highd

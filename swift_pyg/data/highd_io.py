@@ -8,6 +8,7 @@ recording by ``drivingDirection`` into two :class:`~swift_pyg.data.tracks.Tracks
 between consecutive lane markings of that side (``upperLaneMarkings`` / ``lowerLaneMarkings``, y of each
 marking), straight polylines over the recording's x range.
 """
+
 from __future__ import annotations
 
 import csv
@@ -29,8 +30,10 @@ class HighDFormatError(ValueError):
 
 def _read_csv(path: Path, required: tuple[str, ...]) -> dict[str, list[str]]:
     if not path.is_file():
-        raise HighDFormatError(f"{path}: missing (a highD recording is XX_tracks.csv, XX_tracksMeta.csv and "
-                               "XX_recordingMeta.csv side by side)")
+        raise HighDFormatError(
+            f"{path}: missing (a highD recording is XX_tracks.csv, XX_tracksMeta.csv and "
+            "XX_recordingMeta.csv side by side)"
+        )
     with open(path, newline="") as f:
         reader = csv.reader(f)
         header = next(reader, None)
@@ -54,7 +57,9 @@ def _numbers(path: Path, columns: dict, name: str) -> np.ndarray:
         values = np.asarray(columns[name], dtype=float)
     except ValueError:
         bad = next(i for i, v in enumerate(columns[name]) if not _is_number(v))
-        raise HighDFormatError(f"{path}, row {bad + 2}, column {name!r}: {columns[name][bad]!r} is not a number")
+        raise HighDFormatError(
+            f"{path}, row {bad + 2}, column {name!r}: {columns[name][bad]!r} is not a number"
+        ) from None
     if not np.isfinite(values).all():
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
         raise HighDFormatError(f"{path}, row {bad + 2}, column {name!r}: {values[bad]} is not finite")
@@ -80,19 +85,28 @@ def read_highd(tracks_path: str | Path, points: int = LANE_POINTS) -> list[Track
     """The two directions of one recording (give the path of its ``XX_tracks.csv``)."""
     tracks_path = Path(tracks_path)
     stem = tracks_path.name.removesuffix("_tracks.csv")
-    meta_path, recording_path = (tracks_path.with_name(f"{stem}_{kind}.csv") for kind in ("tracksMeta", "recordingMeta"))
+    meta_path, recording_path = (
+        tracks_path.with_name(f"{stem}_{kind}.csv") for kind in ("tracksMeta", "recordingMeta")
+    )
     rows = _read_csv(tracks_path, TRACK_COLUMNS)
     meta = _read_csv(meta_path, META_COLUMNS)
     recording = _read_csv(recording_path, RECORDING_COLUMNS)
     if not rows["id"]:
         raise HighDFormatError(f"{tracks_path}: no rows")
     values = {c: _numbers(tracks_path, rows, c) for c in TRACK_COLUMNS}
-    direction_of = dict(zip(_numbers(meta_path, meta, "id").astype(int),
-                            _numbers(meta_path, meta, "drivingDirection").astype(int), strict=True))
+    direction_of = dict(
+        zip(
+            _numbers(meta_path, meta, "id").astype(int),
+            _numbers(meta_path, meta, "drivingDirection").astype(int),
+            strict=True,
+        )
+    )
     vid = values["id"].astype(np.int64)
     unknown = sorted(set(vid.tolist()) - set(direction_of))
     if unknown:
-        raise HighDFormatError(f"{meta_path}: no drivingDirection for vehicle id(s) {unknown[:5]} of {tracks_path.name}")
+        raise HighDFormatError(
+            f"{meta_path}: no drivingDirection for vehicle id(s) {unknown[:5]} of {tracks_path.name}"
+        )
     hz = float(_numbers(recording_path, recording, "frameRate")[0])
     x = values["x"] + values["width"] / 2
     y = -(values["y"] + values["height"] / 2)
@@ -107,8 +121,21 @@ def read_highd(tracks_path: str | Path, points: int = LANE_POINTS) -> list[Track
         centres = (marks[1:] + marks[:-1]) / 2
         along = np.linspace(*(span[::-1] if code == 1 else span), points)
         lanes = np.stack([np.stack((along, np.full(points, c)), -1) for c in centres]) if len(centres) else None
-        out.append(Tracks(f"{stem}-{side}", vid[keep], values["frame"][keep].astype(np.int64), x[keep], y[keep],
-                          values["laneId"][keep].astype(np.int64), hz, str(tracks_path), road_heading=heading,
-                          location=f"highD {stem}", vx=values["xVelocity"][keep], vy=-values["yVelocity"][keep],
-                          lanes=lanes))
+        out.append(
+            Tracks(
+                f"{stem}-{side}",
+                vid[keep],
+                values["frame"][keep].astype(np.int64),
+                x[keep],
+                y[keep],
+                values["laneId"][keep].astype(np.int64),
+                hz,
+                str(tracks_path),
+                road_heading=heading,
+                location=f"highD {stem}",
+                vx=values["xVelocity"][keep],
+                vy=-values["yVelocity"][keep],
+                lanes=lanes,
+            )
+        )
     return out

@@ -10,6 +10,7 @@ Read with scipy, or with h5py for MATLAB v7.3 files (extra ``mat``). Positions a
 files are in feet, highD's in metres); local y runs along the road. The windows come from ``traj``; each
 window's neighbourhood is that of :func:`~swift_pyg.data.windows.cut_windows`.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -30,6 +31,7 @@ class MatFormatError(ValueError):
 def _load(path: Path) -> tuple[np.ndarray, list[list[np.ndarray]]]:
     """``traj`` and ``tracks`` as numpy: ``tracks[ds][vehicle]`` ``[rows, T]``."""
     import scipy.io
+
     try:
         content = scipy.io.loadmat(path)
     except NotImplementedError:  # MATLAB v7.3: HDF5
@@ -38,7 +40,9 @@ def _load(path: Path) -> tuple[np.ndarray, list[list[np.ndarray]]]:
         raise MatFormatError(f"{path}: not a readable .mat file ({type(error).__name__}: {error})") from error
     missing = [k for k in ("traj", "tracks") if k not in content]
     if missing:
-        raise MatFormatError(f"{path}: no variable(s) {missing} (has {sorted(k for k in content if not k.startswith('__'))})")
+        raise MatFormatError(
+            f"{path}: no variable(s) {missing} (has {sorted(k for k in content if not k.startswith('__'))})"
+        )
     cells = content["tracks"]
     return np.asarray(content["traj"], dtype=float), [[np.asarray(c, dtype=float) for c in row] for row in cells]
 
@@ -47,8 +51,9 @@ def _load_hdf5(path: Path):
     try:
         import h5py
     except ImportError as error:
-        raise MatFormatError(f"{path}: a MATLAB v7.3 file; reading it needs h5py (pip install "
-                             "'swift_pyg[mat]')") from error
+        raise MatFormatError(
+            f"{path}: a MATLAB v7.3 file; reading it needs h5py (pip install 'swift_pyg[mat]')"
+        ) from error
     with h5py.File(path, "r") as f:
         missing = [k for k in ("traj", "tracks") if k not in f]
         if missing:
@@ -59,8 +64,9 @@ def _load_hdf5(path: Path):
     return traj, tracks
 
 
-def read_cslstm_mat(path: str | Path, units: str = "feet", hz: float = 10.0,
-                    road_heading: float = np.pi / 2) -> list[tuple[Tracks, np.ndarray]]:
+def read_cslstm_mat(
+    path: str | Path, units: str = "feet", hz: float = 10.0, road_heading: float = np.pi / 2
+) -> list[tuple[Tracks, np.ndarray]]:
     """Per dataset id of the file: its :class:`~swift_pyg.data.tracks.Tracks` (metres) and the windows of
     ``traj`` as ``[W, 2]`` (vehicle id, frame)."""
     path = Path(path)
@@ -68,8 +74,9 @@ def read_cslstm_mat(path: str | Path, units: str = "feet", hz: float = 10.0,
         raise ValueError(f"units must be one of {sorted(UNITS)}, got {units!r}")
     traj, cells = _load(path)
     if traj.ndim != 2 or traj.shape[1] < 3:
-        raise MatFormatError(f"{path}: 'traj' is {traj.shape}; the CS-LSTM layout has >= 3 columns "
-                             "(dataset id, vehicle id, frame, ...)")
+        raise MatFormatError(
+            f"{path}: 'traj' is {traj.shape}; the CS-LSTM layout has >= 3 columns (dataset id, vehicle id, frame, ...)"
+        )
     if not np.isfinite(traj[:, :3]).all():
         row = int(np.flatnonzero(~np.isfinite(traj[:, :3]).all(1))[0])
         raise MatFormatError(f"{path}: 'traj' row {row + 1} has a non-finite dataset id, vehicle id or frame")
@@ -89,10 +96,18 @@ def read_cslstm_mat(path: str | Path, units: str = "feet", hz: float = 10.0,
             y.append(cell[2] * UNITS[units])
         if not vid:
             continue
-        tracks = Tracks(f"{path.stem}-{ds}", np.concatenate(vid).astype(np.int64),
-                        np.concatenate(frame).astype(np.int64), np.concatenate(x), np.concatenate(y),
-                        np.zeros(sum(len(v) for v in vid), np.int64), hz, str(path), road_heading=road_heading,
-                        location=f"{path.stem} dataset {ds}")
+        tracks = Tracks(
+            f"{path.stem}-{ds}",
+            np.concatenate(vid).astype(np.int64),
+            np.concatenate(frame).astype(np.int64),
+            np.concatenate(x),
+            np.concatenate(y),
+            np.zeros(sum(len(v) for v in vid), np.int64),
+            hz,
+            str(path),
+            road_heading=road_heading,
+            location=f"{path.stem} dataset {ds}",
+        )
         _check_speeds(path, tracks, units)
         windows = traj[traj[:, 0] == ds][:, 1:3].astype(np.int64)
         out.append((tracks, windows))
@@ -108,5 +123,7 @@ def _check_speeds(path: Path, tracks: Tracks, units: str) -> None:
     speed = np.hypot(np.diff(tracks.x), np.diff(tracks.y))[same] * tracks.hz
     median = float(np.median(speed))
     if median > MAX_PLAUSIBLE_SPEED:
-        raise MatFormatError(f"{path}: median speed {median:.0f} m/s with units={units!r}; wrong units flag? "
-                             f"(NGSIM's files are in feet, highD's in metres)")
+        raise MatFormatError(
+            f"{path}: median speed {median:.0f} m/s with units={units!r}; wrong units flag? "
+            f"(NGSIM's files are in feet, highD's in metres)"
+        )

@@ -1,4 +1,5 @@
 """The NGSIM dataset: raw trajectory files (US-101, I-80, or the data portal's CSV) -> scene graphs."""
+
 from __future__ import annotations
 
 from .ngsim_io import read_ngsim

@@ -10,6 +10,7 @@ Two layouts are read, both in feet and at 10 Hz:
 
 Errors name the file and line. Nothing is dropped: a row that cannot be read is an error.
 """
+
 from __future__ import annotations
 
 import csv
@@ -23,13 +24,53 @@ from .tracks import Tracks
 FEET = 0.3048
 NGSIM_HZ = 10.0
 
-RAW_COLUMNS = ("Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "Local_X", "Local_Y", "Global_X",
-               "Global_Y", "v_Length", "v_Width", "v_Class", "v_Vel", "v_Acc", "Lane_ID", "Preceding",
-               "Following", "Space_Headway", "Time_Headway")
-PORTAL_COLUMNS = ("Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "Local_X", "Local_Y", "Global_X",
-                  "Global_Y", "v_length", "v_Width", "v_Class", "v_Vel", "v_Acc", "Lane_ID", "O_Zone",
-                  "D_Zone", "Int_ID", "Section_ID", "Direction", "Movement", "Preceding", "Following",
-                  "Space_Headway", "Time_Headway", "Location")
+RAW_COLUMNS = (
+    "Vehicle_ID",
+    "Frame_ID",
+    "Total_Frames",
+    "Global_Time",
+    "Local_X",
+    "Local_Y",
+    "Global_X",
+    "Global_Y",
+    "v_Length",
+    "v_Width",
+    "v_Class",
+    "v_Vel",
+    "v_Acc",
+    "Lane_ID",
+    "Preceding",
+    "Following",
+    "Space_Headway",
+    "Time_Headway",
+)
+PORTAL_COLUMNS = (
+    "Vehicle_ID",
+    "Frame_ID",
+    "Total_Frames",
+    "Global_Time",
+    "Local_X",
+    "Local_Y",
+    "Global_X",
+    "Global_Y",
+    "v_length",
+    "v_Width",
+    "v_Class",
+    "v_Vel",
+    "v_Acc",
+    "Lane_ID",
+    "O_Zone",
+    "D_Zone",
+    "Int_ID",
+    "Section_ID",
+    "Direction",
+    "Movement",
+    "Preceding",
+    "Following",
+    "Space_Headway",
+    "Time_Headway",
+    "Location",
+)
 #: The columns the loader uses; each must be finite on every row.
 USED_COLUMNS = ("Vehicle_ID", "Frame_ID", "Global_Time", "Local_X", "Local_Y", "Lane_ID")
 
@@ -57,7 +98,8 @@ def read_ngsim(path: str | Path) -> list[Tracks]:
     raise NGSIMFormatError(
         f"{path}:{first + 1}: unknown layout: expected {len(RAW_COLUMNS)} whitespace-separated numbers "
         f"(raw NGSIM .txt) or a header row naming {len(PORTAL_COLUMNS)} columns (data portal CSV), "
-        f"got {head[:80]!r}")
+        f"got {head[:80]!r}"
+    )
 
 
 def _parse_numeric(path: Path, rows: list[list[str]], line_numbers: np.ndarray, names: tuple[str, ...]):
@@ -83,8 +125,10 @@ def _check_finite(path: Path, table: np.ndarray, names: tuple[str, ...], line_nu
     bad = ~np.isfinite(table)
     if bad.any():
         row, col = np.argwhere(bad)[0]
-        raise NGSIMFormatError(f"{path}:{line_numbers[row]}: column {names[col]} is {table[row, col]} "
-                               f"({int(bad.sum())} non-finite value(s) in the file)")
+        raise NGSIMFormatError(
+            f"{path}:{line_numbers[row]}: column {names[col]} is {table[row, col]} "
+            f"({int(bad.sum())} non-finite value(s) in the file)"
+        )
 
 
 def _check_rows(path: Path, vehicle: np.ndarray, frame: np.ndarray, lines: np.ndarray, ordered: bool):
@@ -98,16 +142,28 @@ def _check_rows(path: Path, vehicle: np.ndarray, frame: np.ndarray, lines: np.nd
         i = bad[0]
         kind = "duplicated" if f[i + 1] == f[i] else "negative frame gap:"
         a, b = sorted((ln[i], ln[i + 1]))
-        raise NGSIMFormatError(f"{path}:{b}: {kind} Frame_ID {int(f[i + 1])} of Vehicle_ID {int(v[i])} "
-                               f"after Frame_ID {int(f[i])} (line {a})")
+        raise NGSIMFormatError(
+            f"{path}:{b}: {kind} Frame_ID {int(f[i + 1])} of Vehicle_ID {int(v[i])} "
+            f"after Frame_ID {int(f[i])} (line {a})"
+        )
 
 
-def _tracks(name: str, path: Path, table: np.ndarray, names: tuple[str, ...], lines: np.ndarray,
-            location: str = "") -> Tracks:
+def _tracks(
+    name: str, path: Path, table: np.ndarray, names: tuple[str, ...], lines: np.ndarray, location: str = ""
+) -> Tracks:
     col = {n.lower(): table[:, i] for i, n in enumerate(names)}
-    return Tracks(name=name, vehicle_id=col["vehicle_id"].astype(np.int64), frame=col["frame_id"].astype(np.int64),
-                  x=col["local_x"] * FEET, y=col["local_y"] * FEET, lane=col["lane_id"].astype(np.int64),
-                  hz=NGSIM_HZ, source=str(path), line=lines, location=location)
+    return Tracks(
+        name=name,
+        vehicle_id=col["vehicle_id"].astype(np.int64),
+        frame=col["frame_id"].astype(np.int64),
+        x=col["local_x"] * FEET,
+        y=col["local_y"] * FEET,
+        lane=col["lane_id"].astype(np.int64),
+        hz=NGSIM_HZ,
+        source=str(path),
+        line=lines,
+        location=location,
+    )
 
 
 def _read_raw_txt(path: Path, text: str, lines: list[str]) -> Tracks:
@@ -130,8 +186,9 @@ def _read_portal_csv(path: Path, lines: list[str], header_index: int) -> list[Tr
     known = {c.lower(): c for c in PORTAL_COLUMNS}
     unknown = [h for h in header if h.lower() not in known]
     if unknown:
-        raise NGSIMFormatError(f"{path}:{header_index + 1}: unknown column(s) {unknown}; the portal layout "
-                               f"has {list(PORTAL_COLUMNS)}")
+        raise NGSIMFormatError(
+            f"{path}:{header_index + 1}: unknown column(s) {unknown}; the portal layout has {list(PORTAL_COLUMNS)}"
+        )
     missing = [c for c in USED_COLUMNS + ("Location",) if c.lower() not in {h.lower() for h in header}]
     if missing:
         raise NGSIMFormatError(f"{path}:{header_index + 1}: missing column(s) {missing}")
@@ -164,8 +221,7 @@ def write_ngsim_raw(path: str | Path, columns: dict[str, np.ndarray]):
     unknown = set(columns) - set(RAW_COLUMNS)
     if unknown:
         raise KeyError(f"unknown NGSIM column(s) {sorted(unknown)}")
-    lengths = {"Local_X", "Local_Y", "Global_X", "Global_Y", "v_Length", "v_Width", "v_Vel", "v_Acc",
-               "Space_Headway"}
+    lengths = {"Local_X", "Local_Y", "Global_X", "Global_Y", "v_Length", "v_Width", "v_Vel", "v_Acc", "Space_Headway"}
     table = np.zeros((n, len(RAW_COLUMNS)))
     order = np.lexsort((columns["Frame_ID"], columns["Vehicle_ID"]))  # vehicle blocks in time order
     for i, name in enumerate(RAW_COLUMNS):

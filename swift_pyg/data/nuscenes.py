@@ -9,6 +9,7 @@ connectors within ``config.neighbour_range`` of the target (``NuScenesMap.get_re
 discretized at 1 m, cut to that radius and resampled to ``LANE_POINTS`` points as ``lane_pos``; without
 it, the map-free setting (no ``lane_pos``).
 """
+
 from __future__ import annotations
 
 import os.path as osp
@@ -22,8 +23,10 @@ from .windows import WindowConfig, WindowReport, _velocities
 
 #: The prediction challenge's windows (:data:`swift_pyg.protocol.NUSCENES`), neighbours within 50 m.
 NUSCENES_CONFIG = WindowConfig.of("nuscenes", neighbour_range=50.0)
-SPLIT_NAMES = {"mini": {"train": "mini_train", "val": "mini_val", "test": "mini_val"},
-               "full": {"train": "train", "val": "train_val", "test": "val"}}
+SPLIT_NAMES = {
+    "mini": {"train": "mini_train", "val": "mini_val", "test": "mini_val"},
+    "full": {"train": "train", "val": "train_val", "test": "val"},
+}
 
 
 class NuScenes(TrackRecordingDataset):
@@ -40,19 +43,30 @@ class NuScenes(TrackRecordingDataset):
 
     dataset_name = "nuscenes"
 
-    def __init__(self, root: str, split: str = "train", raw_dir: str | None = None, version: str = "v1.0-trainval",
-                 config: WindowConfig = NUSCENES_CONFIG, **kwargs):
+    def __init__(
+        self,
+        root: str,
+        split: str = "train",
+        raw_dir: str | None = None,
+        version: str = "v1.0-trainval",
+        config: WindowConfig = NUSCENES_CONFIG,
+        **kwargs,
+    ):
         self.version = version
         super().__init__(root, split, raw_dir=raw_dir, config=config, **kwargs)
 
     @property
     def raw_file_names(self) -> list[str]:
-        return [osp.join(self.version, "sample_annotation.json"), osp.join("maps", "prediction",
-                                                                             "prediction_scenes.json")]
+        return [
+            osp.join(self.version, "sample_annotation.json"),
+            osp.join("maps", "prediction", "prediction_scenes.json"),
+        ]
 
     def download(self):
-        raise FileNotFoundError(f"NuScenes: {self.raw_dir} lacks {self.raw_file_names}: pass raw_dir= the nuScenes "
-                                "dataroot with the prediction challenge's maps/prediction/prediction_scenes.json")
+        raise FileNotFoundError(
+            f"NuScenes: {self.raw_dir} lacks {self.raw_file_names}: pass raw_dir= the nuScenes "
+            "dataroot with the prediction challenge's maps/prediction/prediction_scenes.json"
+        )
 
     def split_scenes(self):
         try:
@@ -60,8 +74,9 @@ class NuScenes(TrackRecordingDataset):
             from nuscenes.eval.prediction.splits import get_prediction_challenge_split
             from nuscenes.prediction import PredictHelper
         except ImportError as error:
-            raise ImportError("swift_pyg.data.NuScenes needs the nuScenes devkit: pip install "
-                              "'swift_pyg[nuscenes]'") from error
+            raise ImportError(
+                "swift_pyg.data.NuScenes needs the nuScenes devkit: pip install 'swift_pyg[nuscenes]'"
+            ) from error
         nusc = Devkit(self.version, self.raw_dir, verbose=False)
         helper = PredictHelper(nusc)
         self._maps = {}
@@ -77,13 +92,19 @@ class NuScenes(TrackRecordingDataset):
         c = self.config
         instance, sample = token.split("_")
         target = helper.get_sample_annotation(instance, sample)
-        agents = [a for a in helper.get_annotations_for_sample(sample)
-                  if a["category_name"].startswith("vehicle.") and a["instance_token"] != instance and
-                  np.hypot(*np.subtract(a["translation"][:2], target["translation"][:2])) <= c.neighbour_range]
+        agents = [
+            a
+            for a in helper.get_annotations_for_sample(sample)
+            if a["category_name"].startswith("vehicle.")
+            and a["instance_token"] != instance
+            and np.hypot(*np.subtract(a["translation"][:2], target["translation"][:2])) <= c.neighbour_range
+        ]
         agents = [target, *agents]
         h, t = c.hist_steps, c.fut_steps
+
         def stamp(token):  # microseconds
             return nusc.get("sample", token)["timestamp"]
+
         t0 = stamp(sample)
         x_pos, x_mask = np.zeros((len(agents), h + 1, 2)), np.zeros((len(agents), h + 1), bool)
         y, y_mask = np.zeros((len(agents), t, 2)), np.zeros((len(agents), t), bool)
@@ -107,16 +128,28 @@ class NuScenes(TrackRecordingDataset):
         location = nusc.get("log", scene_record["log_token"])["location"]
         ids = np.array([nusc.getind("instance", a["instance_token"]) for a in agents])
         lanes = self._lanes(location, np.asarray(target["translation"][:2]))
-        scene = Scene(x=np.concatenate((x_pos, velocity), -1), x_mask=x_mask, agent_ids=ids,
-                      target_mask=np.arange(len(agents)) == 0, y=y, y_mask=y_mask, dataset="nuscenes",
-                      location=location, scene_id=token, t0=t0 / 1e6, dt=1.0 / c.hz, lane_pos=lanes,
-                      lane_mask=None if lanes is None else np.ones(lanes.shape[:2], bool))
+        scene = Scene(
+            x=np.concatenate((x_pos, velocity), -1),
+            x_mask=x_mask,
+            agent_ids=ids,
+            target_mask=np.arange(len(agents)) == 0,
+            y=y,
+            y_mask=y_mask,
+            dataset="nuscenes",
+            location=location,
+            scene_id=token,
+            t0=t0 / 1e6,
+            dt=1.0 / c.hz,
+            lane_pos=lanes,
+            lane_mask=None if lanes is None else np.ones(lanes.shape[:2], bool),
+        )
         return scene.to_agent_frame(0)
 
     def _lanes(self, location: str, centre: np.ndarray) -> np.ndarray | None:
         """``[L, LANE_POINTS, 2]`` lane centerlines near ``centre`` (world frame), or None without the map."""
         if location not in self._maps:
             from nuscenes.map_expansion.map_api import NuScenesMap
+
             found = osp.exists(osp.join(self.raw_dir, "maps", "expansion", f"{location}.json"))
             self._maps[location] = NuScenesMap(self.raw_dir, location) if found else None
         nusc_map, radius = self._maps[location], self.config.neighbour_range

@@ -1,4 +1,5 @@
 """The base of every dataset of recorded tracks: raw files in, scene graphs out, split, cached, reported."""
+
 from __future__ import annotations
 
 import hashlib
@@ -63,10 +64,20 @@ class TrackRecordingDataset(InMemoryDataset):
         """The recordings (:class:`~swift_pyg.data.tracks.Tracks`) of one raw file."""
         raise NotImplementedError
 
-    def __init__(self, root: str, split: str = "train", raw_dir: str | None = None,
-                 config: WindowConfig = WindowConfig(), fractions=(0.7, 0.1, 0.2), seed: int = 0,
-                 transform=None, pre_transform=None, pre_filter=None, force_reload: bool = False,
-                 log: bool = True):
+    def __init__(
+        self,
+        root: str,
+        split: str = "train",
+        raw_dir: str | None = None,
+        config: WindowConfig = WindowConfig(),
+        fractions=(0.7, 0.1, 0.2),
+        seed: int = 0,
+        transform=None,
+        pre_transform=None,
+        pre_filter=None,
+        force_reload: bool = False,
+        log: bool = True,
+    ):
         if split not in SPLITS:
             raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
         self.split, self.config, self.fractions, self.seed = split, config, tuple(fractions), seed
@@ -86,10 +97,14 @@ class TrackRecordingDataset(InMemoryDataset):
 
     @property
     def processed_dir(self) -> str:
-        settings = {"version": PROCESSED_VERSION, "config": asdict(self.config), "fractions": self.fractions,
-                    "seed": self.seed,
-                    "pre_transform": repr(self.pre_transform),
-                    "files": [(p, osp.getsize(p)) for p in self.raw_paths if osp.exists(p)]}
+        settings = {
+            "version": PROCESSED_VERSION,
+            "config": asdict(self.config),
+            "fractions": self.fractions,
+            "seed": self.seed,
+            "pre_transform": repr(self.pre_transform),
+            "files": [(p, osp.getsize(p)) for p in self.raw_paths if osp.exists(p)],
+        }
         tag = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:10]
         return osp.join(self.root, "processed", tag)
 
@@ -98,8 +113,10 @@ class TrackRecordingDataset(InMemoryDataset):
         return [f"{split}.pt" for split in SPLITS] + ["report.json"]
 
     def download(self):
-        raise FileNotFoundError(f"{type(self).__name__}: no raw files ({', '.join(self.raw_suffixes)}) in "
-                                f"{self.raw_dir}; put the {self.dataset_name} files there or pass raw_dir=")
+        raise FileNotFoundError(
+            f"{type(self).__name__}: no raw files ({', '.join(self.raw_suffixes)}) in "
+            f"{self.raw_dir}; put the {self.dataset_name} files there or pass raw_dir="
+        )
 
     def cut(self, recordings) -> tuple[list, list, WindowReport, dict]:
         """Scenes, target keys, report and per-recording counts of ``(tracks, targets)`` pairs (``targets``:
@@ -110,15 +127,22 @@ class TrackRecordingDataset(InMemoryDataset):
             scenes += s
             keys += k
             report += r
-            per_recording[tracks.name] = {"vehicles": r.vehicles, "candidate_windows": r.candidate_windows,
-                                          "kept_windows": r.kept_windows, "agents": r.agents}
+            per_recording[tracks.name] = {
+                "vehicles": r.vehicles,
+                "candidate_windows": r.candidate_windows,
+                "kept_windows": r.kept_windows,
+                "agents": r.agents,
+            }
         return scenes, keys, report, per_recording
 
     def split_scenes(self) -> tuple[dict[str, list], WindowReport, dict]:
         """The scenes of each split, the report and per-recording counts (here: every raw file, split by
         target vehicle)."""
-        recordings = ((t, None) for path in tqdm(self.raw_paths, desc=f"{type(self).__name__}: reading",
-                                                 disable=not self.log) for t in self.read(path))
+        recordings = (
+            (t, None)
+            for path in tqdm(self.raw_paths, desc=f"{type(self).__name__}: reading", disable=not self.log)
+            for t in self.read(path)
+        )
         scenes, keys, report, per_recording = self.cut(recordings)
         splits = split_by_vehicle(keys, self.fractions, self.seed)
         return {name: [scenes[j] for j in idx] for name, idx in splits.items()}, report, per_recording
@@ -129,16 +153,20 @@ class TrackRecordingDataset(InMemoryDataset):
         summary["per_recording"] = per_recording
         summary["windows_per_split"] = {name: len(scenes) for name, scenes in splits.items()}
         for i, name in enumerate(SPLITS):
-            data_list = [scene_to_data(scene) for scene in tqdm(
-                splits[name], desc=f"{type(self).__name__}: {name}", disable=not self.log)]
+            data_list = [
+                scene_to_data(scene)
+                for scene in tqdm(splits[name], desc=f"{type(self).__name__}: {name}", disable=not self.log)
+            ]
             if self.pre_filter is not None:
                 kept = [d for d in data_list if self.pre_filter(d)]
                 summary.setdefault("pre_filter_dropped", {})[name] = len(data_list) - len(kept)
                 data_list = kept
             data_list = apply_transform(self.pre_transform, data_list)
             if not data_list:
-                raise RuntimeError(f"{type(self).__name__}: split {name!r} has no windows "
-                                   f"({report.summary()}); use more data or other fractions")
+                raise RuntimeError(
+                    f"{type(self).__name__}: split {name!r} has no windows "
+                    f"({report.summary()}); use more data or other fractions"
+                )
             self.save(data_list, self.processed_paths[i])
         Path(self.processed_paths[-1]).write_text(json.dumps(summary, indent=2))
         if self.log:

@@ -1,4 +1,5 @@
 """Every dataset by the name configurations, ``prepare``, ``train``, ``evaluate`` and ``report`` use."""
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -33,18 +34,33 @@ DATASETS: dict[str, DatasetKind] = {
     "commonroad": DatasetKind(CommonRoad, "CommonRoad scenario .xml, lanelets as the map"),
     "highd": DatasetKind(HighD, "highD XX_tracks.csv with its tracksMeta / recordingMeta, both directions"),
     "mat": DatasetKind(CSLSTMMat, "CS-LSTM TrainSet/ValSet/TestSet.mat, their own splits", options=("units", "hz")),
-    "nuscenes": DatasetKind(NuScenes, "the nuScenes dataroot, prediction-challenge windows (extra nuscenes)",
-                            options=("version",), protocol="nuscenes",
-                            window={"neighbour_range": NUSCENES_CONFIG.neighbour_range}),
-    "sim": DatasetKind(SimulatedTraffic, "the built-in simulator's three regime scenarios", needs_raw=False,
-                       options=("minutes",), scenarios=regime_scenarios),
-    "sumo": DatasetKind(SimulatedTraffic, "SUMO runs the three regime scenarios (extra sumo)", needs_raw=False,
-                        options=("minutes",), scenarios=sumo_regime_scenarios),
+    "nuscenes": DatasetKind(
+        NuScenes,
+        "the nuScenes dataroot, prediction-challenge windows (extra nuscenes)",
+        options=("version",),
+        protocol="nuscenes",
+        window={"neighbour_range": NUSCENES_CONFIG.neighbour_range},
+    ),
+    "sim": DatasetKind(
+        SimulatedTraffic,
+        "the built-in simulator's three regime scenarios",
+        needs_raw=False,
+        options=("minutes",),
+        scenarios=regime_scenarios,
+    ),
+    "sumo": DatasetKind(
+        SimulatedTraffic,
+        "SUMO runs the three regime scenarios (extra sumo)",
+        needs_raw=False,
+        options=("minutes",),
+        scenarios=sumo_regime_scenarios,
+    ),
 }
 
 
-def make_dataset(source: str, root: str, split: str, raw: str | None = None, options: dict | None = None,
-                 seed: int = 0, **kwargs) -> TrackRecordingDataset:
+def make_dataset(
+    source: str, root: str, split: str, raw: str | None = None, options: dict | None = None, seed: int = 0, **kwargs
+) -> TrackRecordingDataset:
     """The ``split`` of dataset ``source`` (a name of :data:`DATASETS`) in ``root``.
 
     Args:

@@ -5,6 +5,7 @@ t0, sampled every ``dt`` seconds. Missing steps are masked, never invented: mask
 zeros. Every agent is observed at t0 (the step that defines the scene), so ``pos`` is always known.
 Fields and shapes follow the data contract of DESIGN.md.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -130,7 +131,7 @@ class Scene:
         if not self.dt > 0:
             self._fail("dt", f"must be positive, got {self.dt}")
 
-    def to_agent_frame(self, agent: int | None = None, default_heading: float = 0.0) -> "Scene":
+    def to_agent_frame(self, agent: int | None = None, default_heading: float = 0.0) -> Scene:
         """This scene in the frame of ``agent`` (default: the first target) at t0.
 
         The new frame is centred on the agent's position at t0 and rotated so that its heading (from its

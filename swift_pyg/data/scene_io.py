@@ -4,6 +4,7 @@ JSON layout: the fields of :class:`Scene` as (nested) lists, world frame, e.g.
 ``{"x": [[[x, y, vx, vy], ...], ...], "x_mask": [[true, ...], ...], "agent_ids": [...],
 "target_mask": [...], "dt": 0.2}``; ``y``/``y_mask`` and the lane fields are optional.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,8 +25,11 @@ _BOOL = ("x_mask", "target_mask", "y_mask", "lane_mask")
 def scene_to_json(scene: Scene, path: str | Path) -> None:
     """Write ``scene`` as the JSON of the module docstring."""
     fields = {f.name: getattr(scene, f.name) for f in dataclasses.fields(scene)}
-    out = {k: (v.tolist() if isinstance(v, np.ndarray) else list(v) if isinstance(v, tuple) else v)
-           for k, v in fields.items() if v is not None}
+    out = {
+        k: (v.tolist() if isinstance(v, np.ndarray) else list(v) if isinstance(v, tuple) else v)
+        for k, v in fields.items()
+        if v is not None
+    }
     Path(path).write_text(json.dumps(out))
 
 

@@ -1,4 +1,5 @@
 """Scenes from the built-in simulator: directly, or as a dataset that writes NGSIM raw files first."""
+
 from __future__ import annotations
 
 import hashlib
@@ -11,8 +12,8 @@ from tqdm.auto import tqdm
 
 from ..sim import RECORD_HZ, SIMULATOR_VERSION, LaneDrop, OnRamp, Road, SimConfig, SimResult, simulate
 from ..sim.sumo import SumoConfig, run_sumo
-from .recording import TrackRecordingDataset
 from .ngsim_io import read_ngsim, write_ngsim_raw
+from .recording import TrackRecordingDataset
 from .tracks import Tracks
 from .windows import WindowConfig, cut_windows
 
@@ -35,18 +36,30 @@ def regime_scenarios(minutes: float = 5.0, seed: int = 0) -> dict[str, SimConfig
     """
     return {
         "free": SimConfig(road=Road(on_ramp=OnRamp(demand=300.0)), demand=1500.0, minutes=minutes, seed=seed),
-        "synchronized": SimConfig(road=Road(on_ramp=OnRamp(demand=700.0)), demand=4000.0, minutes=minutes,
-                                  seed=seed + 1),
-        "congested": SimConfig(road=Road(on_ramp=OnRamp(demand=900.0), lane_drop=LaneDrop(1500.0)),
-                               demand=4800.0, minutes=minutes, seed=seed + 2),
+        "synchronized": SimConfig(
+            road=Road(on_ramp=OnRamp(demand=700.0)), demand=4000.0, minutes=minutes, seed=seed + 1
+        ),
+        "congested": SimConfig(
+            road=Road(on_ramp=OnRamp(demand=900.0), lane_drop=LaneDrop(1500.0)),
+            demand=4800.0,
+            minutes=minutes,
+            seed=seed + 2,
+        ),
     }
 
 
 def simulation_tracks(result: SimResult, name: str = "sim") -> Tracks:
     """The recorded trajectories of a simulation as :class:`Tracks` (lateral x, longitudinal y)."""
     c = result.columns
-    return Tracks(name=name, vehicle_id=c["Vehicle_ID"].astype("int64"), frame=c["Frame_ID"].astype("int64"),
-                  x=c["Local_X"], y=c["Local_Y"], lane=c["Lane_ID"].astype("int64"), hz=RECORD_HZ)
+    return Tracks(
+        name=name,
+        vehicle_id=c["Vehicle_ID"].astype("int64"),
+        frame=c["Frame_ID"].astype("int64"),
+        x=c["Local_X"],
+        y=c["Local_Y"],
+        lane=c["Lane_ID"].astype("int64"),
+        hz=RECORD_HZ,
+    )
 
 
 def simulation_scenes(result: SimResult, config: WindowConfig = WindowConfig(), name: str = "sim"):
@@ -68,7 +81,8 @@ class SimulatedTraffic(TrackRecordingDataset):
         split: ``"train"``, ``"val"`` or ``"test"``.
         scenarios: name -> :class:`~swift_pyg.sim.SimConfig` (the built-in simulator) or
             :class:`~swift_pyg.sim.sumo.SumoConfig` (SUMO, extra ``sumo``); default :func:`regime_scenarios`.
-        **kwargs: the remaining arguments of :class:`~swift_pyg.data.recording.TrackRecordingDataset` (``config``, ``fractions``, ``seed``, ...).
+        **kwargs: the remaining arguments of :class:`~swift_pyg.data.recording.TrackRecordingDataset`
+            (``config``, ``fractions``, ``seed``, ...).
     """
 
     dataset_name = "sim"
@@ -78,8 +92,9 @@ class SimulatedTraffic(TrackRecordingDataset):
     def __init__(self, root: str, split: str = "train", scenarios: dict[str, SimConfig] | None = None, **kwargs):
         self.scenarios = regime_scenarios() if scenarios is None else scenarios
         runs = {k: [type(v).__name__, asdict(v)] for k, v in sorted(self.scenarios.items())}
-        tag = hashlib.sha1(json.dumps({"simulator": SIMULATOR_VERSION, "runs": runs}, sort_keys=True).encode())\
-            .hexdigest()[:10]
+        tag = hashlib.sha1(
+            json.dumps({"simulator": SIMULATOR_VERSION, "runs": runs}, sort_keys=True).encode()
+        ).hexdigest()[:10]
         super().__init__(root, split, raw_dir=osp.join(root, "raw", tag), **kwargs)
 
     @property

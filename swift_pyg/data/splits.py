@@ -1,4 +1,5 @@
 """Deterministic train / val / test splits by target vehicle, so no vehicle is a target in two splits."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,5 @@
 """Trajectories of one recording in long format: one row per (vehicle, frame)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -59,17 +60,33 @@ class Tracks:
     def num_vehicles(self) -> int:
         return len(np.unique(self.vehicle_id))
 
-    def resample(self, hz: float) -> "Tracks":
+    def resample(self, hz: float) -> Tracks:
         """Keep the frames on a ``hz`` grid aligned to the recording's first frame (10 Hz -> 5 Hz keeps
         every second frame). ``self.hz / hz`` must be a whole number."""
         step = self.hz / hz
         if abs(step - round(step)) > 1e-9 or step < 1:
-            raise ValueError(f"recording {self.name!r}: cannot resample {self.hz} Hz to {hz} Hz "
-                             "(the ratio must be a whole number >= 1)")
+            raise ValueError(
+                f"recording {self.name!r}: cannot resample {self.hz} Hz to {hz} Hz "
+                "(the ratio must be a whole number >= 1)"
+            )
         step = int(round(step))
         offset = self.frame - self.frame.min()
         keep = offset % step == 0
-        kept = {name: None if getattr(self, name) is None else getattr(self, name)[keep] for name in ("line", "vx", "vy")}
-        return Tracks(self.name, self.vehicle_id[keep], offset[keep] // step, self.x[keep], self.y[keep],
-                      self.lane[keep], hz, self.source, road_heading=self.road_heading, location=self.location,
-                      lanes=self.lanes, lane_edges=self.lane_edges, **kept)
+        kept = {
+            name: None if getattr(self, name) is None else getattr(self, name)[keep] for name in ("line", "vx", "vy")
+        }
+        return Tracks(
+            self.name,
+            self.vehicle_id[keep],
+            offset[keep] // step,
+            self.x[keep],
+            self.y[keep],
+            self.lane[keep],
+            hz,
+            self.source,
+            road_heading=self.road_heading,
+            location=self.location,
+            lanes=self.lanes,
+            lane_edges=self.lane_edges,
+            **kept,
+        )

@@ -1,4 +1,5 @@
 """PyG transforms on scene graphs."""
+
 from __future__ import annotations
 
 import torch
@@ -29,8 +30,11 @@ class AgentFrame(BaseTransform):
         agent = int(data.target_mask.nonzero()[0, 0]) if self.agent == "target" else int(self.agent)
         heading = heading_at_t0(data.x[agent, :, :2], data.x_mask[agent], self.default_heading)
         centre = data.x[agent, -1, :2].clone()
-        fields = {"pos_hist": (data.x[..., 0:2], "point"), "vel": (data.x[..., 2:4], "vector"),
-                  "pos": (data.pos, "point")}
+        fields = {
+            "pos_hist": (data.x[..., 0:2], "point"),
+            "vel": (data.x[..., 2:4], "vector"),
+            "pos": (data.pos, "point"),
+        }
         masks = {"pos_hist": data.x_mask, "vel": data.x_mask, "pos": torch.ones_like(data.pos[:, 0], dtype=torch.bool)}
         for name, mask in (("y", "y_mask"), ("lane_pos", "lane_mask")):
             if name in data:

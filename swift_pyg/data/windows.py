@@ -5,6 +5,7 @@ least ``min_future_sec`` of future, the scene holds every vehicle present at t0 
 ``neighbour_range`` metres along the road of the target (across all lanes). Steps where a vehicle is not
 observed are masked; each reason a candidate window is dropped is counted in a :class:`WindowReport`.
 """
+
 from __future__ import annotations
 
 from collections import Counter
@@ -91,22 +92,25 @@ class WindowReport:
     velocities_from_positions: int = 0  # observed steps whose source gave no velocity (differences used)
     agents: int = 0
 
-    def __iadd__(self, other: "WindowReport"):
+    def __iadd__(self, other: WindowReport):
         for f in fields(self):
             setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
         return self
 
     def to_dict(self) -> dict:
-        return {f.name: dict(getattr(self, f.name)) if f.name == "dropped" else getattr(self, f.name)
-                for f in fields(self)}
+        return {
+            f.name: dict(getattr(self, f.name)) if f.name == "dropped" else getattr(self, f.name) for f in fields(self)
+        }
 
     def summary(self) -> str:
         drops = ", ".join(f"{n} {reason}" for reason, n in sorted(self.dropped.items())) or "none"
-        return (f"{self.recordings} recording(s), {self.rows} rows ({self.rows_resampled} after resampling), "
-                f"{self.vehicles} vehicles: kept {self.kept_windows} of {self.candidate_windows} candidate "
-                f"windows (dropped: {drops}); {self.agents} agents, {self.single_agent_scenes} single-agent "
-                f"scene(s); masked {self.masked_history_steps} history and {self.masked_future_steps} future "
-                f"steps; {self.unknown_velocity_steps} observed history step(s) without a velocity (set to 0)")
+        return (
+            f"{self.recordings} recording(s), {self.rows} rows ({self.rows_resampled} after resampling), "
+            f"{self.vehicles} vehicles: kept {self.kept_windows} of {self.candidate_windows} candidate "
+            f"windows (dropped: {drops}); {self.agents} agents, {self.single_agent_scenes} single-agent "
+            f"scene(s); masked {self.masked_history_steps} history and {self.masked_future_steps} future "
+            f"steps; {self.unknown_velocity_steps} observed history step(s) without a velocity (set to 0)"
+        )
 
 
 def _dense(tracks: Tracks):
@@ -183,13 +187,17 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
         col = offset // step
         on_grid[on_grid] &= col[on_grid] < seen.shape[1]
         on_grid[on_grid] &= seen[row[on_grid], col[on_grid]]
-        report.dropped["listed window not observed on the %g Hz grid" % config.hz] = int((~on_grid).sum())
+        report.dropped[f"listed window not observed on the {config.hz:g} Hz grid"] = int((~on_grid).sum())
         target, t0 = row[on_grid], col[on_grid]
     report.candidate_windows = len(target)
     short_history = first[target] > t0 - hist
     short_future = ~short_history & (last[target] < t0 + config.min_future_steps)
-    report.dropped.update({"history shorter than %g s" % config.hist_sec: int(short_history.sum()),
-                           "future shorter than %g s" % (config.min_future_steps / config.hz): int(short_future.sum())})
+    report.dropped.update(
+        {
+            f"history shorter than {config.hist_sec:g} s": int(short_history.sum()),
+            f"future shorter than {config.min_future_steps / config.hz:g} s": int(short_future.sum()),
+        }
+    )
     keep = ~(short_history | short_future)
     target, t0 = target[keep], t0[keep]
     report.kept_windows = len(target)
@@ -239,12 +247,22 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
         a, b = bounds[w], bounds[w + 1]
         is_target = members[a:b] == target[w]
         vid, frame = int(vids[target[w]]), int(t0[w])
-        scene = Scene(x=x[a:b], x_mask=x_mask[a:b], agent_ids=vids[members[a:b]], target_mask=is_target,
-                      y=y_pos[a:b], y_mask=y_mask[a:b], lane_pos=tracks.lanes, dataset=dataset,
-                      lane_mask=None if tracks.lanes is None else np.ones(tracks.lanes.shape[:2], bool),
-                      lane_edges=tracks.lane_edges,
-                      location=tracks.location,
-                      scene_id=f"{tracks.name}/{vid}/{frame}", t0=frame / config.hz, dt=1.0 / config.hz)
+        scene = Scene(
+            x=x[a:b],
+            x_mask=x_mask[a:b],
+            agent_ids=vids[members[a:b]],
+            target_mask=is_target,
+            y=y_pos[a:b],
+            y_mask=y_mask[a:b],
+            lane_pos=tracks.lanes,
+            dataset=dataset,
+            lane_mask=None if tracks.lanes is None else np.ones(tracks.lanes.shape[:2], bool),
+            lane_edges=tracks.lane_edges,
+            location=tracks.location,
+            scene_id=f"{tracks.name}/{vid}/{frame}",
+            t0=frame / config.hz,
+            dt=1.0 / config.hz,
+        )
         scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_target)[0]), tracks.road_heading))
         keys.append((tracks.name, vid))
     return scenes, keys, report

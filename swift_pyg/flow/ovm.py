@@ -9,6 +9,7 @@ stable iff :math:`V'(s_0) < a/2`, and for long waves
 
 Every function accepts numpy arrays and torch tensors (and returns the same kind).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

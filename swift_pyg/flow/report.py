@@ -1,5 +1,6 @@
 """The regime report's table: shares of free / synchronized / congested scenes of a dataset, overall and per
 location (written by :mod:`swift_pyg.report_io`, drawn by :func:`swift_pyg.viz.plot_regimes`)."""
+
 from __future__ import annotations
 
 from collections import Counter
@@ -24,8 +25,13 @@ class RegimeReport(NamedTuple):
     table: str
 
 
-def regime_report(dataset, title: str = "", model: OptimalVelocityModel = OptimalVelocityModel(),
-                  batch_size: int = 512, progress: bool = True) -> RegimeReport:
+def regime_report(
+    dataset,
+    title: str = "",
+    model: OptimalVelocityModel = OptimalVelocityModel(),
+    batch_size: int = 512,
+    progress: bool = True,
+) -> RegimeReport:
     """Label every scene (:func:`classify_regime`) and count the regimes, overall and per location."""
     stats, regimes, locations = [], [], []
     for batch in tqdm(DataLoader(dataset, batch_size=batch_size), desc="regime report", disable=not progress):
@@ -37,13 +43,30 @@ def regime_report(dataset, title: str = "", model: OptimalVelocityModel = Optima
     groups = {"overall": list(range(len(regimes)))}
     for loc in sorted(set(locations)):
         groups[f"location {loc}"] = [i for i, name in enumerate(locations) if name == loc]
-    result = {"title": title, "scenes": len(regimes), "model": vars(model),
-              "unstable_spacing_m": list(model.unstable_band()), "groups": {}}
+    result = {
+        "title": title,
+        "scenes": len(regimes),
+        "model": vars(model),
+        "unstable_spacing_m": list(model.unstable_band()),
+        "groups": {},
+    }
     for name, idx in groups.items():
         counts = Counter(regimes[idx].tolist())
-        result["groups"][name] = {"scenes": len(idx), **{f"{r}_share": counts[i] / len(idx) for i, r in enumerate(REGIMES)},
-                                  "mean_speed": float(stats[idx, 0].mean()), "mean_spacing": float(stats[idx, 3].mean())}
+        result["groups"][name] = {
+            "scenes": len(idx),
+            **{f"{r}_share": counts[i] / len(idx) for i, r in enumerate(REGIMES)},
+            "mean_speed": float(stats[idx, 0].mean()),
+            "mean_spacing": float(stats[idx, 3].mean()),
+        }
     header = ["group", "scenes", "free", "synchronized", "congested", "mean speed (m/s)", "mean spacing (m)"]
-    rows = [[name, g["scenes"], *(f"{100 * g[f'{r}_share']:.2f} %" for r in REGIMES), f"{g['mean_speed']:.1f}",
-             f"{g['mean_spacing']:.1f}"] for name, g in result["groups"].items()]
+    rows = [
+        [
+            name,
+            g["scenes"],
+            *(f"{100 * g[f'{r}_share']:.2f} %" for r in REGIMES),
+            f"{g['mean_speed']:.1f}",
+            f"{g['mean_spacing']:.1f}",
+        ]
+        for name, g in result["groups"].items()
+    ]
     return RegimeReport(result, stats, regimes, markdown_table(header, rows))

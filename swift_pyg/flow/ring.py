@@ -3,6 +3,7 @@
 All rings (one per spacing) are integrated at once with classical Runge-Kutta (vectorized numpy); the
 amplitude of the excited Fourier mode is followed over time and its exponential growth rate fitted.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,8 +16,15 @@ def _accelerations(model: OptimalVelocityModel, x, v, ring_length):
     return model.a * (model.V(spacing) - v)
 
 
-def ring_road(model: OptimalVelocityModel, spacings, n_vehicles: int = 40, mode: int = 1, amplitude: float = 1e-3,
-              duration: float = 300.0, dt: float = 0.1) -> dict:
+def ring_road(
+    model: OptimalVelocityModel,
+    spacings,
+    n_vehicles: int = 40,
+    mode: int = 1,
+    amplitude: float = 1e-3,
+    duration: float = 300.0,
+    dt: float = 0.1,
+) -> dict:
     """Simulate OVM rings of ``n_vehicles`` at each homogeneous spacing and measure the mode's growth.
 
     Vehicle n starts at ``n s0 + amplitude cos(k n)`` with ``k = 2 pi mode / n_vehicles`` at speed V(s0).

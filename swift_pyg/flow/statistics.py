@@ -15,6 +15,7 @@ Scenes are in their target's frame (x along the road, y across it). Statistics, 
 
 Where no two agents share a lane the spacing is not observed; it is then ``max_spacing`` (open road).
 """
+
 from __future__ import annotations
 
 import torch
@@ -34,8 +35,14 @@ def _scatter_mean(values: Tensor, index: Tensor, size: int) -> tuple[Tensor, Ten
     return total / count.clamp(min=1), count
 
 
-def scene_statistics(x: Tensor, x_mask: Tensor, batch: Tensor | None = None, dt=0.2,
-                     lane_width: float = LANE_WIDTH, max_spacing: float = MAX_SPACING) -> Tensor:
+def scene_statistics(
+    x: Tensor,
+    x_mask: Tensor,
+    batch: Tensor | None = None,
+    dt=0.2,
+    lane_width: float = LANE_WIDTH,
+    max_spacing: float = MAX_SPACING,
+) -> Tensor:
     """F_s ``[B, len(STAT_NAMES)]`` of the scenes of a PyG batch (see the module docstring).
 
     ``dt`` is the step (s), a float or per scene ``[B]`` (``batch.dt``).
@@ -64,8 +71,19 @@ def scene_statistics(x: Tensor, x_mask: Tensor, batch: Tensor | None = None, dt=
     spacing = torch.where(pairs > 0, spacing.clamp(max=max_spacing), torch.full_like(spacing, max_spacing))
     first_of_lane = torch.cat((torch.ones(1, dtype=torch.bool, device=x.device), ~same))
     lanes = torch.bincount(batch[order][first_of_lane], minlength=b).to(x.dtype)
-    return torch.stack((mean_speed, speed_var.sqrt(), 1000.0 / spacing, spacing, spacing / mean_speed.clamp(min=0.1),
-                        accel_var.sqrt(), agents, lanes), -1)
+    return torch.stack(
+        (
+            mean_speed,
+            speed_var.sqrt(),
+            1000.0 / spacing,
+            spacing,
+            spacing / mean_speed.clamp(min=0.1),
+            accel_var.sqrt(),
+            agents,
+            lanes,
+        ),
+        -1,
+    )
 
 
 def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocityModel()) -> Tensor:

@@ -1,4 +1,5 @@
 """PyG transform storing each scene's flow statistics and regime label."""
+
 from __future__ import annotations
 
 from torch_geometric.data import Data

@@ -12,6 +12,7 @@ they cannot be built, or with ``SWIFT_PYG_CPU_KERNEL=0``, every caller stays on 
 The library is compiled with ``-ffast-math`` but not linked with it, so the process's floating-point mode
 (denormals) is left alone; the reassociation only reorders sums.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -23,9 +24,17 @@ from pathlib import Path
 
 import torch
 
-SOURCES = [Path(__file__).parent / "csrc" / name
-           for name in ("bindings.cpp", "selective_scan.cpp", "causal_conv.cpp", "pair_layer.cpp", "attention.cpp",
-                        "anneal.cpp")]
+SOURCES = [
+    Path(__file__).parent / "csrc" / name
+    for name in (
+        "bindings.cpp",
+        "selective_scan.cpp",
+        "causal_conv.cpp",
+        "pair_layer.cpp",
+        "attention.cpp",
+        "anneal.cpp",
+    )
+]
 
 
 def _cpu_tag() -> str:
@@ -46,18 +55,27 @@ def load():
         return None
     try:
         from torch.utils.cpp_extension import load as build
+
         machine = platform.machine()
         native = ["-march=native"] if machine in ("x86_64", "AMD64", "aarch64") else []
         if machine in ("x86_64", "AMD64"):  # 512-bit vectors where the CPU has them: the scan forward 20 % faster
             native.append("-mprefer-vector-width=512")
-        return build(f"swift_pyg_kernels_{_cpu_tag()}", [str(p) for p in SOURCES],
-                     extra_cflags=["-O3", "-ffast-math", "-fopenmp", *native], extra_ldflags=["-fopenmp"],
-                     verbose=False)
+        return build(
+            f"swift_pyg_kernels_{_cpu_tag()}",
+            [str(p) for p in SOURCES],
+            extra_cflags=["-O3", "-ffast-math", "-fopenmp", *native],
+            extra_ldflags=["-fopenmp"],
+            verbose=False,
+        )
     except Exception as error:  # noqa: BLE001 - no compiler, no ninja, a failed build: all mean "fall back"
         text = str(error).strip()
-        warnings.warn(f"swift_pyg: the fused CPU kernels could not be built ({type(error).__name__}: "
-                      f"{text.splitlines()[-1] if text else ''}); using PyTorch operations, which are several "
-                      "times slower on the CPU", RuntimeWarning, stacklevel=3)
+        warnings.warn(
+            f"swift_pyg: the fused CPU kernels could not be built ({type(error).__name__}: "
+            f"{text.splitlines()[-1] if text else ''}); using PyTorch operations, which are several "
+            "times slower on the CPU",
+            RuntimeWarning,
+            stacklevel=3,
+        )
         return None
 
 

@@ -1,4 +1,5 @@
 """Models assembled from :mod:`swift_pyg.nn`, and baselines."""
+
 from .baselines import ConstantVelocity, LSTMBaseline
 from .prediction import Prediction, modes
 from .swift import SWIFT, SWIFTConfig, SWIFTOutput

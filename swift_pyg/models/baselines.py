@@ -1,4 +1,5 @@
 """Baselines that need no training."""
+
 from __future__ import annotations
 
 import torch
@@ -57,8 +58,9 @@ class LSTMBaseline(nn.Module):
 
     Every agent's masked history is encoded by an LSTM; each agent's code is concatenated with the
     max-pool of the codes of its scene (the neighbourhood pooling) and decoded by an LSTM into T steps of
-    offsets and Laplace scales, accumulated on the constant-velocity extrapolation from t0 (as SWIFT's). One mode (``K = 1``), with the output
-    of :class:`~swift_pyg.models.SWIFT` so that the same losses, metrics and evaluation apply.
+    offsets and Laplace scales, accumulated on the constant-velocity extrapolation from t0 (as SWIFT's). One
+    mode (``K = 1``), with the output of :class:`~swift_pyg.models.SWIFT` so that the same losses, metrics
+    and evaluation apply.
 
     Args:
         features: history features per step; horizon: T; hidden: LSTM width.
@@ -78,15 +80,18 @@ class LSTMBaseline(nn.Module):
 
     def forward(self, data):
         x, mask = data.x, data.x_mask
-        batch = data.batch if getattr(data, "batch", None) is not None else torch.zeros(
-            x.size(0), dtype=torch.long, device=x.device)
+        batch = (
+            data.batch
+            if getattr(data, "batch", None) is not None
+            else torch.zeros(x.size(0), dtype=torch.long, device=x.device)
+        )
         steps = torch.relu(self.embed(history_features(x, mask)))
         _, (h, _) = self.encoder(steps)
-        code = h[-1]                                                   # [N, hidden]
-        pooled = scatter(code, batch, 0, reduce="max")[batch]          # the scene's neighbourhood
+        code = h[-1]  # [N, hidden]
+        pooled = scatter(code, batch, 0, reduce="max")[batch]  # the scene's neighbourhood
         context = torch.cat((code, pooled), -1).unsqueeze(1).expand(-1, self.horizon, -1)
         decoded, _ = self.decoder(context)
-        out = self.out(decoded)                                        # [N, T, 4]
+        out = self.out(decoded)  # [N, T, 4]
         trajectory, scale = offsets_and_scales(out, extrapolate(data.pos, x[:, -1, 2:4], data.dt, self.horizon, batch))
         return Prediction(trajectory.unsqueeze(1), scale.unsqueeze(1), x.new_ones(x.size(0), 1))
 

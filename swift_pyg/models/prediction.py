@@ -1,4 +1,5 @@
 """What every model of :mod:`swift_pyg.models` returns, read the same way by metrics, training and tools."""
+
 from __future__ import annotations
 
 from typing import NamedTuple

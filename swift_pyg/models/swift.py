@@ -1,4 +1,5 @@
 """SWIFT assembled from :mod:`swift_pyg.nn` (paper, Overall Framework and Trajectory Generation)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,10 +31,16 @@ from .prediction import extrapolate, history_features, offsets_and_scales
 
 GRAPHS = ("learned", "radius")
 #: Parameter names of checkpoint format 1 (the stages written inline in SWIFT) -> their modules now.
-FORMAT1_PREFIXES = {"static_attention.": "static_encoder.attention.", "static_mamba.": "static_encoder.mamba.",
-                    "dynamic_cross.": "dynamic_encoder.cross.", "dynamic_self.": "dynamic_encoder.self_attention.",
-                    "hybrid_cross.": "hybrid_decoder.cross.", "hybrid_concat.": "hybrid_decoder.concat.",
-                    "hybrid_self.": "hybrid_decoder.self_attention.", "hybrid_mamba.": "hybrid_decoder.mamba."}
+FORMAT1_PREFIXES = {
+    "static_attention.": "static_encoder.attention.",
+    "static_mamba.": "static_encoder.mamba.",
+    "dynamic_cross.": "dynamic_encoder.cross.",
+    "dynamic_self.": "dynamic_encoder.self_attention.",
+    "hybrid_cross.": "hybrid_decoder.cross.",
+    "hybrid_concat.": "hybrid_decoder.concat.",
+    "hybrid_self.": "hybrid_decoder.self_attention.",
+    "hybrid_mamba.": "hybrid_decoder.mamba.",
+}
 
 
 @dataclass(frozen=True)
@@ -102,8 +109,13 @@ class SWIFTConfig:
     loss_weights: tuple | None = None
 
     def __post_init__(self):
-        for field, choices in (("graph", GRAPHS), ("fusion", FUSIONS), ("decoder_fusion", DECODER_FUSIONS),
-                               ("e_op", ("precomputed", "online")), ("protocol", tuple(PROTOCOLS))):
+        for field, choices in (
+            ("graph", GRAPHS),
+            ("fusion", FUSIONS),
+            ("decoder_fusion", DECODER_FUSIONS),
+            ("e_op", ("precomputed", "online")),
+            ("protocol", tuple(PROTOCOLS)),
+        ):
             if getattr(self, field) not in choices:
                 raise ValueError(f"SWIFTConfig.{field} must be one of {choices}, got {getattr(self, field)!r}")
         if self.attention_ffn < 0:
@@ -115,12 +127,12 @@ class SWIFTConfig:
 class SWIFTOutput(NamedTuple):
     """Predictions for every agent (scene frame), and what the losses need."""
 
-    trajectory: Tensor      # [N, K, T, 2] positions
-    scale: Tensor           # [N, K, T, 2] Laplace scales
-    prob: Tensor            # [N, K] mode probabilities
+    trajectory: Tensor  # [N, K, T, 2] positions
+    scale: Tensor  # [N, K, T, 2] Laplace scales
+    prob: Tensor  # [N, K] mode probabilities
     regime_logits: Tensor | None  # [B, 3] (None without the Flow Regime Encoder)
-    params: Tensor          # [B, 3] alpha, beta, gamma
-    edge_index: Tensor      # E_le (or the radius graph)
+    params: Tensor  # [B, 3] alpha, beta, gamma
+    edge_index: Tensor  # E_le (or the radius graph)
     edge_prob: Tensor | None
     candidates: Tensor | None
 
@@ -164,8 +176,9 @@ class SWIFT(nn.Module):
         mamba = dict(d_state=c.mamba_state, expand=c.mamba_expand)
         self.history = BiMamba(d, **mamba)
         # With a radius graph (SWIFT*) alpha, beta, gamma steer nothing: only the regime logits remain.
-        self.regime_encoder = FlowRegimeEncoder(hidden=d, with_params=c.graph == "learned") \
-            if c.flow_regime_encoder else None
+        self.regime_encoder = (
+            FlowRegimeEncoder(hidden=d, with_params=c.graph == "learned") if c.flow_regime_encoder else None
+        )
         self.learner = AdaptiveGraphLearner(d, d) if c.graph == "learned" else None
         self.interaction = InteractionReasoning(d, d, d, c.interaction_layers, c.fusion, c.pairwise)
         # The static queries reach the output only through the hybrid decoder.
@@ -175,8 +188,9 @@ class SWIFT(nn.Module):
         self.static_encoder = StaticEncoder(d, **attention, **mamba) if static else None
         self.mode_queries = nn.Parameter(torch.randn(c.modes, d) * 0.1)
         self.dynamic_encoder = DynamicEncoder(d, **attention) if c.dynamic_encoder else None
-        self.hybrid_decoder = HybridDecoder(d, c.modes, c.decoder_fusion, **attention, **mamba) \
-            if c.hybrid_decoder else None
+        self.hybrid_decoder = (
+            HybridDecoder(d, c.modes, c.decoder_fusion, **attention, **mamba) if c.hybrid_decoder else None
+        )
         self.head = MLP([d, 2 * d, c.horizon * 4], norm=None)
         self.mode_logit = MLP([d, d, 1], norm=None)
 
@@ -191,12 +205,15 @@ class SWIFT(nn.Module):
 
     def forward(self, data) -> SWIFTOutput:
         c = self.config
-        batch = data.batch if getattr(data, "batch", None) is not None else torch.zeros(
-            data.num_nodes, dtype=torch.long, device=data.x.device)
+        batch = (
+            data.batch
+            if getattr(data, "batch", None) is not None
+            else torch.zeros(data.num_nodes, dtype=torch.long, device=data.x.device)
+        )
         x, x_mask = data.x, data.x_mask
         steps = self.embed(history_features(x, x_mask))
-        sequence = self.history(steps, x_mask)                               # [N, H, D]
-        v = sequence[:, -1]                                                  # t0 is always observed
+        sequence = self.history(steps, x_mask)  # [N, H, D]
+        v = sequence[:, -1]  # t0 is always observed
         params, logits = self.scene_parameters(data, batch)
         # Interaction graph: learned E_le (positions in the scenes' characteristic length, like E_op).
         if self.learner is not None:
@@ -206,23 +223,22 @@ class SWIFT(nn.Module):
         else:
             edge_index = radius_edges(data.pos, batch, c.radius)
             edge_weight, edge_prob, candidates = None, None, None
-        f_i = self.interaction(v, edge_index, edge_weight)                  # [N, D]
-        scene_f_i, scene_mask = dense_batch(f_i, batch)                     # [B, M, D], keys per scene
+        f_i = self.interaction(v, edge_index, edge_weight)  # [N, D]
+        scene_f_i, scene_mask = dense_batch(f_i, batch)  # [B, M, D], keys per scene
         q_s = sequence
         if self.static_encoder is not None:
             if self.map_encoder is not None:
-                road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch,
-                                        data.get("lane_edge_index"))
+                road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch, data.get("lane_edge_index"))
                 keys, key_mask = dense_batch(road, data.lane_pos_batch, batch_size=scene_f_i.size(0))
             else:
                 keys, key_mask = scene_f_i, scene_mask
             q_s = self.static_encoder(q_s, x_mask, keys, key_mask, batch)
-        q_d = self.mode_queries.unsqueeze(0) + f_i.unsqueeze(1)             # [N, K, D]: K mode queries per agent
+        q_d = self.mode_queries.unsqueeze(0) + f_i.unsqueeze(1)  # [N, K, D]: K mode queries per agent
         if self.dynamic_encoder is not None:
             q_d = self.dynamic_encoder(q_d, scene_f_i, scene_mask, batch)
-        modes = q_d if self.hybrid_decoder is None else self.hybrid_decoder(q_d, q_s, x_mask)   # F_m
+        modes = q_d if self.hybrid_decoder is None else self.hybrid_decoder(q_d, q_s, x_mask)  # F_m
         out = self.head(modes).view(-1, c.modes, c.horizon, 4)
-        prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, c.horizon, batch)   # constant velocity
+        prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, c.horizon, batch)  # constant velocity
         trajectory, scale = offsets_and_scales(out, prior.unsqueeze(1))
         prob = self.mode_logit(modes).squeeze(-1).softmax(-1)
         return SWIFTOutput(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)
@@ -235,26 +251,38 @@ class SWIFT(nn.Module):
         """
         c = self.config
         t = data.target_mask
-        terms = {"trajectory": trajectory_loss(out.trajectory[t], out.scale[t], out.prob[t], data.y[t],
-                                               data.y_mask[t], c.protocol, k=c.modes)}
+        terms = {
+            "trajectory": trajectory_loss(
+                out.trajectory[t], out.scale[t], out.prob[t], data.y[t], data.y_mask[t], c.protocol, k=c.modes
+            )
+        }
         zero = out.trajectory.new_zeros(())
         if out.regime_logits is not None:
-            batch = data.batch if getattr(data, "batch", None) is not None else torch.zeros_like(data.target_mask,
-                                                                                              dtype=torch.long)
-            labels = data.regime if "regime" in data else classify_regime(
-                scene_statistics(data.x, data.x_mask, batch, data.dt))
+            batch = (
+                data.batch
+                if getattr(data, "batch", None) is not None
+                else torch.zeros_like(data.target_mask, dtype=torch.long)
+            )
+            labels = (
+                data.regime
+                if "regime" in data
+                else classify_regime(scene_statistics(data.x, data.x_mask, batch, data.dt))
+            )
             terms["regime"] = regime_loss(out.regime_logits, labels)
         else:
             terms["regime"] = zero
         if out.edge_prob is not None:
             if c.e_op == "online":
-                target = small_world_edges(data, self.graph, alpha=out.params[:, 0].detach(),
-                                           beta=out.params[:, 1].detach())
+                target = small_world_edges(
+                    data, self.graph, alpha=out.params[:, 0].detach(), beta=out.params[:, 1].detach()
+                )
             elif "edge_index" in data:
                 target = data.edge_index
             else:
-                raise ValueError("SWIFT.loss: e_op='precomputed' needs data.edge_index (use the SmallWorldGraph "
-                                 "pre_transform) or set e_op='online'")
+                raise ValueError(
+                    "SWIFT.loss: e_op='precomputed' needs data.edge_index (use the SmallWorldGraph "
+                    "pre_transform) or set e_op='online'"
+                )
             terms["interaction"] = interaction_loss(out.edge_prob, out.candidates, target, data.num_nodes)
         else:
             terms["interaction"] = zero
@@ -267,5 +295,5 @@ def upgrade_format1(state_dict: dict) -> dict:
     out = {}
     for key, value in state_dict.items():
         old = next((p for p in FORMAT1_PREFIXES if key.startswith(p)), None)
-        out[FORMAT1_PREFIXES[old] + key[len(old):] if old else key] = value
+        out[FORMAT1_PREFIXES[old] + key[len(old) :] if old else key] = value
     return out

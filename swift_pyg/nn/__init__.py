@@ -1,6 +1,7 @@
 """Layers a user imports: interaction convolutions and reasoning, graph learner, flow regime encoder,
 attention with positional encoding, (bidirectional) Mamba, and the static / dynamic encoders and hybrid
 decoder of the paper's trajectory generation."""
+
 from .._deprecated import moved
 from .attention import AttentionBlock, positional_encoding
 from .conv import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv
@@ -11,11 +12,28 @@ from .mamba import BiMamba, Mamba, selective_scan, torch_selective_scan
 from .map_encoder import MapEncoder
 from .trajectory_stages import DynamicEncoder, HybridDecoder, StaticEncoder
 
-__all__ = ["AdaptiveGraphLearner", "AttentionBlock", "BiMamba", "CoInfluencedConv", "CoInfluencingConv",
-           "DirectInteractionConv", "DynamicEncoder", "FlowRegimeEncoder", "HybridDecoder", "InteractionReasoning",
-           "LearnedGraph", "Mamba", "MapEncoder", "MultiRelationalConv", "StaticEncoder", "positional_encoding",
-           "selective_scan", "torch_selective_scan"]
+__all__ = [
+    "AdaptiveGraphLearner",
+    "AttentionBlock",
+    "BiMamba",
+    "CoInfluencedConv",
+    "CoInfluencingConv",
+    "DirectInteractionConv",
+    "DynamicEncoder",
+    "FlowRegimeEncoder",
+    "HybridDecoder",
+    "InteractionReasoning",
+    "LearnedGraph",
+    "Mamba",
+    "MapEncoder",
+    "MultiRelationalConv",
+    "StaticEncoder",
+    "positional_encoding",
+    "selective_scan",
+    "torch_selective_scan",
+]
 
 # The losses and metrics live with the others (swift_pyg.losses, swift_pyg.metrics).
-__getattr__ = moved(__name__, {"interaction_loss": "swift_pyg.losses:interaction_loss",
-                               "edge_f1": "swift_pyg.metrics:edge_f1"})
+__getattr__ = moved(
+    __name__, {"interaction_loss": "swift_pyg.losses:interaction_loss", "edge_f1": "swift_pyg.metrics:edge_f1"}
+)

@@ -1,4 +1,5 @@
 """Multi-head attention with sinusoidal positional encoding, the paper's phi_A."""
+
 from __future__ import annotations
 
 import math
@@ -35,8 +36,9 @@ PE_STEPS = 64
 FUSED_QUERIES = 32
 
 
-def heads_attention(q: Tensor, k: Tensor, v: Tensor, padding: Tensor | None, heads: int,
-                    dropout: float = 0.0) -> Tensor:
+def heads_attention(
+    q: Tensor, k: Tensor, v: Tensor, padding: Tensor | None, heads: int, dropout: float = 0.0
+) -> Tensor:
     """Multi-head scaled dot-product attention of projected ``q [B, Lq, D]`` against ``k, v [B, Lk, D]``
     (``padding [B, Lk]``, True = ignore) by :func:`torch.nn.functional.scaled_dot_product_attention` on
     ``[B, heads, L, D / heads]`` views; returns ``[B, Lq, D]``."""
@@ -81,14 +83,26 @@ class AttentionBlock(nn.Module):
         - output: ``[N, Lq, D]``
     """
 
-    def __init__(self, d_model: int, heads: int = 4, dropout: float = 0.0, query_positional: bool = True,
-                 key_positional: bool = True, ffn: int = 4):
+    def __init__(
+        self,
+        d_model: int,
+        heads: int = 4,
+        dropout: float = 0.0,
+        query_positional: bool = True,
+        key_positional: bool = True,
+        ffn: int = 4,
+    ):
         super().__init__()
         self.query_positional, self.key_positional = query_positional, key_positional
         self.attention = nn.MultiheadAttention(d_model, heads, dropout=dropout, batch_first=True)
         self.norm1 = nn.LayerNorm(d_model)
-        self.ffn = nn.Sequential(nn.Linear(d_model, ffn * d_model), nn.GELU(), nn.Dropout(dropout),
-                                 nn.Linear(ffn * d_model, d_model)) if ffn else None
+        self.ffn = (
+            nn.Sequential(
+                nn.Linear(d_model, ffn * d_model), nn.GELU(), nn.Dropout(dropout), nn.Linear(ffn * d_model, d_model)
+            )
+            if ffn
+            else None
+        )
         self.norm2 = nn.LayerNorm(d_model) if ffn else None
         # PE computed once for sequences up to PE_STEPS (not saved: a function of d_model)
         self.register_buffer("pe", positional_encoding(PE_STEPS, d_model), persistent=False)
@@ -109,8 +123,10 @@ class AttentionBlock(nn.Module):
         ``[B, Lk, D]`` keys and values (``padding [B, Lk]``, True = ignore)."""
         mha, d = self.attention, query.size(-1)
         weight, bias = mha.in_proj_weight, mha.in_proj_bias
-        q, k, v = (F.linear(x, weight[part * d:(part + 1) * d], bias[part * d:(part + 1) * d])
-                   for part, x in enumerate((query, key, value)))
+        q, k, v = (
+            F.linear(x, weight[part * d : (part + 1) * d], bias[part * d : (part + 1) * d])
+            for part, x in enumerate((query, key, value))
+        )
         dropout = mha.dropout if self.training else 0.0
         trains = torch.is_grad_enabled() and q.requires_grad
         if trains and dropout == 0.0 and q.size(1) <= FUSED_QUERIES and kernels.available(q, reduced_precision=True):
@@ -119,8 +135,9 @@ class AttentionBlock(nn.Module):
             out = heads_attention(q, k, v, padding, mha.num_heads, dropout)
         return mha.out_proj(out)
 
-    def forward(self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None,
-                batch: Tensor | None = None) -> Tensor:
+    def forward(
+        self, query: Tensor, key: Tensor | None = None, key_mask: Tensor | None = None, batch: Tensor | None = None
+    ) -> Tensor:
         q = self.encoded(query) if self.query_positional else query
         if key is None:
             key, k = query, q

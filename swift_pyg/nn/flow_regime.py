@@ -1,4 +1,5 @@
 """The Flow Regime Encoder: scene statistics -> regime-weighted features -> (alpha, beta, gamma)."""
+
 from __future__ import annotations
 
 import torch
@@ -35,8 +36,13 @@ class FlowRegimeEncoder(nn.Module):
         - output: ``params [B, 3]`` (alpha, beta, gamma), ``logits [B, 3]``, ``weights [B, 3]`` (softmax)
     """
 
-    def __init__(self, in_features: int = len(STAT_NAMES), hidden: int = 64, feature_scales=FEATURE_SCALES,
-                 with_params: bool = True):
+    def __init__(
+        self,
+        in_features: int = len(STAT_NAMES),
+        hidden: int = 64,
+        feature_scales=FEATURE_SCALES,
+        with_params: bool = True,
+    ):
         super().__init__()
         scales = torch.as_tensor(feature_scales, dtype=torch.float)
         if scales.numel() != in_features:

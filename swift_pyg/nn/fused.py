@@ -8,6 +8,7 @@ float32 and the output returned in the input's dtype, as ``mamba_ssm`` does on C
 Every backward pass is marked once-differentiable: a double backward raises instead of returning a wrong
 result. ``benchmarks/kernels.py`` compares each function with its PyTorch operations.
 """
+
 from __future__ import annotations
 
 import torch
@@ -32,8 +33,20 @@ class FusedScan(torch.autograd.Function):
     """The selective scan (arguments of :func:`~swift_pyg.nn.mamba.selective_scan`)."""
 
     @staticmethod
-    def forward(ctx, u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor, z: Tensor | None,
-                delta_bias: Tensor | None, mask: Tensor | None, delta_softplus: bool, reverse: bool) -> Tensor:
+    def forward(
+        ctx,
+        u: Tensor,
+        delta: Tensor,
+        A: Tensor,
+        B: Tensor,
+        C: Tensor,
+        D: Tensor,
+        z: Tensor | None,
+        delta_bias: Tensor | None,
+        mask: Tensor | None,
+        delta_softplus: bool,
+        reverse: bool,
+    ) -> Tensor:
         out_dtype, dtype = u.dtype, compute_dtype(u)
         u, delta, A, B, C, D, z = as_kernel_inputs(dtype, u, delta, A, B, C, D, z)
         ctx.has_bias = delta_bias is not None
@@ -49,7 +62,8 @@ class FusedScan(torch.autograd.Function):
         u, delta, A, B, C, D, z, bias, steps = ctx.saved_tensors
         gB, gC, gz = torch.empty_like(B), torch.empty_like(C), None if z is None else torch.empty_like(z)
         gu, gdelta, gA, gD, gbias = kernels.load().selective_scan_backward(
-            u, delta, A, B, C, D, z, bias, steps, *ctx.options, grad.to(u.dtype).contiguous(), gB, gC, gz)
+            u, delta, A, B, C, D, z, bias, steps, *ctx.options, grad.to(u.dtype).contiguous(), gB, gC, gz
+        )
         return gu, gdelta, gA, gB, gC, gD, gz, gbias if ctx.has_bias else None, None, None, None
 
 
@@ -67,20 +81,33 @@ class FusedMambaInner(torch.autograd.Function):
 
     @staticmethod
     @torch.amp.custom_fwd(device_type="cpu", cast_inputs=torch.float32)
-    def forward(ctx, xz: Tensor, conv_weight: Tensor, conv_bias: Tensor, x_proj_weight: Tensor, dt_proj_weight: Tensor,
-                dt_proj_bias: Tensor, A: Tensor, D: Tensor, mask: Tensor | None, reverse: bool) -> Tensor:
+    def forward(
+        ctx,
+        xz: Tensor,
+        conv_weight: Tensor,
+        conv_bias: Tensor,
+        x_proj_weight: Tensor,
+        dt_proj_weight: Tensor,
+        dt_proj_bias: Tensor,
+        A: Tensor,
+        D: Tensor,
+        mask: Tensor | None,
+        reverse: bool,
+    ) -> Tensor:
         out_dtype = xz.dtype
-        inputs = as_kernel_inputs(compute_dtype(xz), xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight,
-                                  dt_proj_bias, A, D)
+        inputs = as_kernel_inputs(
+            compute_dtype(xz), xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight, dt_proj_bias, A, D
+        )
         xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight, dt_proj_bias, A, D = inputs
         E, R, N = xz.size(-1) // 2, dt_proj_weight.size(1), A.size(1)
         steps = torch.ones(xz.shape[:2], dtype=torch.uint8) if mask is None else mask.to(torch.uint8).contiguous()
         kernel = kernels.load()
         u = kernel.causal_conv_silu_forward(xz[..., :E], conv_weight, conv_bias, reverse)
-        x_dbl = F.linear(u, x_proj_weight)                                      # [Bt, L, R + 2N]
+        x_dbl = F.linear(u, x_proj_weight)  # [Bt, L, R + 2N]
         delta = F.linear(x_dbl[..., :R], dt_proj_weight)
-        y = kernel.selective_scan_forward(u, delta, A, x_dbl[..., R:R + N], x_dbl[..., R + N:], D, xz[..., E:],
-                                          dt_proj_bias, steps, True, reverse)
+        y = kernel.selective_scan_forward(
+            u, delta, A, x_dbl[..., R : R + N], x_dbl[..., R + N :], D, xz[..., E:], dt_proj_bias, steps, True, reverse
+        )
         ctx.reverse = reverse
         ctx.save_for_backward(*inputs, steps, u, x_dbl, delta)
         return y.to(out_dtype)
@@ -90,20 +117,36 @@ class FusedMambaInner(torch.autograd.Function):
     @once_differentiable
     def backward(ctx, grad: Tensor):
         xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight, dt_proj_bias, A, D, steps, u, x_dbl, delta = (
-            ctx.saved_tensors)
+            ctx.saved_tensors
+        )
         E, R, N = xz.size(-1) // 2, dt_proj_weight.size(1), A.size(1)
         kernel = kernels.load()
         gxz, g_dbl = torch.empty_like(xz), torch.empty_like(x_dbl)
         gu, gdelta, gA, gD, gbias = kernel.selective_scan_backward(
-            u, delta, A, x_dbl[..., R:R + N], x_dbl[..., R + N:], D, xz[..., E:], dt_proj_bias, steps, True,
-            ctx.reverse, grad.to(u.dtype).contiguous(), g_dbl[..., R:R + N], g_dbl[..., R + N:], gxz[..., E:])
+            u,
+            delta,
+            A,
+            x_dbl[..., R : R + N],
+            x_dbl[..., R + N :],
+            D,
+            xz[..., E:],
+            dt_proj_bias,
+            steps,
+            True,
+            ctx.reverse,
+            grad.to(u.dtype).contiguous(),
+            g_dbl[..., R : R + N],
+            g_dbl[..., R + N :],
+            gxz[..., E:],
+        )
         gdelta, g_dbl, x_dbl = gdelta.view(-1, E), g_dbl.view(-1, R + 2 * N), x_dbl.view(-1, R + 2 * N)
         g_dbl[:, :R] = gdelta @ dt_proj_weight
         g_dt_proj = gdelta.t() @ x_dbl[:, :R]
-        gu.view(-1, E).addmm_(g_dbl, x_proj_weight)                            # the scan's u and x_proj's input
+        gu.view(-1, E).addmm_(g_dbl, x_proj_weight)  # the scan's u and x_proj's input
         g_x_proj = g_dbl.t() @ u.view(-1, E)
-        g_conv_weight, g_conv_bias = kernel.causal_conv_silu_backward(xz[..., :E], conv_weight, conv_bias, ctx.reverse,
-                                                                      gu, gxz[..., :E])
+        g_conv_weight, g_conv_bias = kernel.causal_conv_silu_backward(
+            xz[..., :E], conv_weight, conv_bias, ctx.reverse, gu, gxz[..., :E]
+        )
         # in the compute dtype: autograd casts each gradient to its input's dtype
         return gxz, g_conv_weight, g_conv_bias, g_x_proj, g_dt_proj, gbias, gA, gD, None, None
 
@@ -113,8 +156,9 @@ class FusedPairLayer(torch.autograd.Function):
     source [N, C]``, ``geometry [P, F]``, ``weight [C, F]``, ``i, j [P]``, ``scale [P, K]``."""
 
     @staticmethod
-    def forward(ctx, target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor,
-                scale: Tensor) -> Tensor:
+    def forward(
+        ctx, target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor, scale: Tensor
+    ) -> Tensor:
         out_dtype, dtype = target.dtype, compute_dtype(target)
         inputs = as_kernel_inputs(dtype, target, source, geometry, weight) + [i.contiguous(), j.contiguous()]
         inputs += as_kernel_inputs(dtype, scale)
@@ -126,8 +170,9 @@ class FusedPairLayer(torch.autograd.Function):
     @once_differentiable
     def backward(ctx, grad: Tensor):
         inputs = ctx.saved_tensors
-        gt, gs, gg, gw, gscale = kernels.load().pair_layer_backward(*inputs, grad.to(inputs[0].dtype).contiguous(),
-                                                                    ctx.needs_input_grad[2])
+        gt, gs, gg, gw, gscale = kernels.load().pair_layer_backward(
+            *inputs, grad.to(inputs[0].dtype).contiguous(), ctx.needs_input_grad[2]
+        )
         gt, gs, gg, gw, gscale = (g.to(dtype) for g, dtype in zip((gt, gs, gg, gw, gscale), ctx.dtypes))
         return gt, gs, gg if ctx.needs_input_grad[2] else None, gw, None, None, gscale
 

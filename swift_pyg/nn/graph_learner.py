@@ -1,4 +1,5 @@
 """Adaptive graph learning: the learned interaction edges E_le, supervised by the optimized E_op."""
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -38,7 +39,8 @@ class AdaptiveGraphLearner(nn.Module):
     r"""The paper's adaptive graph learning:
 
     .. math::
-        \hat E_{le} = \sigma\Big(\phi_\mathrm{MLP}\big(\alpha\,\phi_\mathrm{local}(X) + \beta\,\phi_\mathrm{global}(X)\big)\Big),
+        \hat E_{le} = \sigma\Big(\phi_\mathrm{MLP}\big(\alpha\,\phi_\mathrm{local}(X)
+            + \beta\,\phi_\mathrm{global}(X)\big)\Big),
         \qquad E_{le} = \mathbb{1}[\hat E_{le} > \gamma]
 
     per candidate pair (j -> i) of a scene, binarised with a straight-through estimator.
@@ -87,11 +89,17 @@ class AdaptiveGraphLearner(nn.Module):
         h, d = self.hidden, self.target.in_features
         local, global_ = (2 * d + 4) ** -0.5, (3 * d + 2) ** -0.5
         with torch.no_grad():
-            for part, bound in ((self.target.weight[:h], local), (self.target.bias[:h], local),
-                                (self.source.weight[:h], local), (self.local_pair.weight, local),
-                                (self.target.weight[h:], global_), (self.target.bias[h:], global_),
-                                (self.source.weight[h:], global_), (self.scene.weight, global_),
-                                (self.global_pair.weight, global_)):
+            for part, bound in (
+                (self.target.weight[:h], local),
+                (self.target.bias[:h], local),
+                (self.source.weight[:h], local),
+                (self.local_pair.weight, local),
+                (self.target.weight[h:], global_),
+                (self.target.bias[h:], global_),
+                (self.source.weight[h:], global_),
+                (self.scene.weight, global_),
+                (self.global_pair.weight, global_),
+            ):
                 part.uniform_(-bound, bound)
         for module in (self.local_out, self.global_out, self.head):
             module.reset_parameters()
@@ -99,13 +107,13 @@ class AdaptiveGraphLearner(nn.Module):
     def forward(self, h: Tensor, pos: Tensor, batch: Tensor | None, alpha, beta, gamma) -> LearnedGraph:
         batch = torch.zeros(h.size(0), dtype=torch.long, device=h.device) if batch is None else batch
         # Candidates and their geometry from the scenes' dense positions and distances, computed once.
-        dense, dist, valid, pairs = dense_distances(pos, batch)                       # [B, M, M]
+        dense, dist, valid, pairs = dense_distances(pos, batch)  # [B, M, M]
         cand, (b, ti, sj) = edge_slots(pairs if self.radius is None else pairs & (dist <= self.radius), valid)
         j, i = cand
         d = dist[b, ti, sj].unsqueeze(-1)
         scene = self.scene(scatter(h, batch, 0, reduce="mean"))
         target = self.target(h) + F.pad(scene, (self.hidden, 0)).index_select(0, batch)
-        geometry = torch.cat((dense[b, sj] - dense[b, ti], d, d ** 3, pair_context(dist, valid)[b, ti, sj]), -1)
+        geometry = torch.cat((dense[b, sj] - dense[b, ti], d, d**3, pair_context(dist, valid)[b, ti, sj]), -1)
         scale = torch.stack((_per_edge(alpha, batch, i, h), _per_edge(beta, batch, i, h)), -1)
         pair_weight = torch.block_diag(self.local_pair.weight, self.global_pair.weight)
         # [alpha relu(local first layer), beta relu(global first layer)]: [P, 2 * hidden]
@@ -124,8 +132,9 @@ class AdaptiveGraphLearner(nn.Module):
         return LearnedGraph(cand[:, keep], straight_through[keep], cand, prob)
 
 
-def pair_layer(target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor,
-               scale: Tensor) -> Tensor:
+def pair_layer(
+    target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor, scale: Tensor
+) -> Tensor:
     r"""The first layer of the pair MLPs and its ReLU, each of the ``K`` groups of channels scaled per pair:
 
     .. math:: \mathrm{out}_p = \mathrm{ReLU}(T_{i_p} + S_{j_p} + W g_p) \odot [s_{p,1}, \dots, s_{p,K}]
@@ -140,8 +149,9 @@ def pair_layer(target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor,
     return torch_pair_layer(target, source, geometry, weight, i, j, scale)
 
 
-def torch_pair_layer(target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor,
-                     scale: Tensor) -> Tensor:
+def torch_pair_layer(
+    target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor, scale: Tensor
+) -> Tensor:
     """:func:`pair_layer` in PyTorch operations (any device)."""
     # index_select, not [i]: its backward is an index_add, measured 11x faster than indexing's here
     pre = target.index_select(0, i) + source.index_select(0, j) + geometry @ weight.t()

@@ -1,4 +1,5 @@
 """Interaction reasoning: the three interaction channels fused over L layers into interaction features F_i."""
+
 from __future__ import annotations
 
 import torch
@@ -26,8 +27,9 @@ class MultiRelationalConv(nn.Module):
         - output: fused features ``[N, out_channels]`` and the channels ``[N, C, out_channels]`` (C = 3 or 1)
     """
 
-    def __init__(self, in_channels: int, out_channels: int, fusion: str = "concat", pairwise: bool = False,
-                 cached: bool = False):
+    def __init__(
+        self, in_channels: int, out_channels: int, fusion: str = "concat", pairwise: bool = False, cached: bool = False
+    ):
         super().__init__()
         if fusion not in FUSIONS:
             raise ValueError(f"fusion must be one of {FUSIONS}, got {fusion!r}")
@@ -35,8 +37,11 @@ class MultiRelationalConv(nn.Module):
         kinds = (DirectInteractionConv,) if pairwise else (DirectInteractionConv, CoInfluencedConv, CoInfluencingConv)
         self.convs = nn.ModuleList(kind(in_channels, out_channels, cached=cached) for kind in kinds)
         self.fuse = nn.Linear(len(kinds) * out_channels, out_channels) if fusion == "concat" else None
-        self.score = nn.Sequential(nn.Linear(out_channels, out_channels), nn.Tanh(),
-                                   nn.Linear(out_channels, 1, bias=False)) if fusion == "attention" else None
+        self.score = (
+            nn.Sequential(nn.Linear(out_channels, out_channels), nn.Tanh(), nn.Linear(out_channels, 1, bias=False))
+            if fusion == "attention"
+            else None
+        )
         self.reset_parameters()
 
     def reset_parameters(self):
@@ -50,11 +55,13 @@ class MultiRelationalConv(nn.Module):
         edge_index, edge_weight = merge_duplicates(edge_index, edge_weight, num_nodes)
         return [conv.prepare(edge_index, edge_weight, num_nodes, merged=True) for conv in self.convs]
 
-    def forward(self, x: Tensor, edge_index: Tensor, edge_weight: OptTensor = None,
-                plans: list[tuple] | None = None) -> tuple[Tensor, Tensor]:
+    def forward(
+        self, x: Tensor, edge_index: Tensor, edge_weight: OptTensor = None, plans: list[tuple] | None = None
+    ) -> tuple[Tensor, Tensor]:
         plans = self.prepare(edge_index, edge_weight, x.size(0)) if plans is None else plans
-        channels = torch.stack([conv.forward_prepared(x, plan) for conv, plan in zip(self.convs, plans, strict=True)],
-                               1)
+        channels = torch.stack(
+            [conv.forward_prepared(x, plan) for conv, plan in zip(self.convs, plans, strict=True)], 1
+        )
         if self.fusion == "concat":
             fused = self.fuse(channels.flatten(1))
         elif self.fusion == "add":
@@ -65,8 +72,10 @@ class MultiRelationalConv(nn.Module):
         return fused, channels
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.convs[0].in_channels}, {self.convs[0].out_channels}, " \
-               f"fusion={self.fusion!r}, pairwise={self.pairwise})"
+        return (
+            f"{type(self).__name__}({self.convs[0].in_channels}, {self.convs[0].out_channels}, "
+            f"fusion={self.fusion!r}, pairwise={self.pairwise})"
+        )
 
 
 class InteractionReasoning(nn.Module):
@@ -88,16 +97,25 @@ class InteractionReasoning(nn.Module):
         - output: interaction features ``[N, out_channels]``
     """
 
-    def __init__(self, in_channels: int, hidden_channels: int, out_channels: int, num_layers: int = 2,
-                 fusion: str = "concat", pairwise: bool = False, dropout: float = 0.0):
+    def __init__(
+        self,
+        in_channels: int,
+        hidden_channels: int,
+        out_channels: int,
+        num_layers: int = 2,
+        fusion: str = "concat",
+        pairwise: bool = False,
+        dropout: float = 0.0,
+    ):
         super().__init__()
         if num_layers < 1:
             raise ValueError("num_layers must be at least 1")
         sizes = [in_channels] + [hidden_channels] * num_layers
         # The last layer's channels go to the decoder, so it needs no fusion parameters ("add").
         fusions = [fusion] * (num_layers - 1) + ["add"]
-        self.layers = nn.ModuleList(MultiRelationalConv(a, b, f, pairwise)
-                                    for a, b, f in zip(sizes[:-1], sizes[1:], fusions, strict=True))
+        self.layers = nn.ModuleList(
+            MultiRelationalConv(a, b, f, pairwise) for a, b, f in zip(sizes[:-1], sizes[1:], fusions, strict=True)
+        )
         channels = 1 if pairwise else 3
         self.decoder = MLP([channels * hidden_channels, hidden_channels, out_channels], norm=None)
         self.dropout = nn.Dropout(dropout)

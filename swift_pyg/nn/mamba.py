@@ -13,6 +13,7 @@ any output. Three implementations, picked by :func:`selective_scan`: ``mamba_ssm
 when that package is installed; on the CPU the fused kernels of :mod:`swift_pyg.nn.fused`; otherwise
 (and as the reference) PyTorch operations one step at a time (trajectories are short, 16-50 steps).
 """
+
 from __future__ import annotations
 
 import math
@@ -30,9 +31,19 @@ except Exception:  # noqa: BLE001 - any import failure means "not available"
     _cuda_scan = None
 
 
-def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor, z: Tensor | None = None,
-                   delta_bias: Tensor | None = None, mask: Tensor | None = None, delta_softplus: bool = False,
-                   reverse: bool = False) -> Tensor:
+def selective_scan(
+    u: Tensor,
+    delta: Tensor,
+    A: Tensor,
+    B: Tensor,
+    C: Tensor,
+    D: Tensor,
+    z: Tensor | None = None,
+    delta_bias: Tensor | None = None,
+    mask: Tensor | None = None,
+    delta_softplus: bool = False,
+    reverse: bool = False,
+) -> Tensor:
     """The recurrence of the module docstring, with the options of ``mamba_ssm``'s ``selective_scan_fn``:
     step sizes ``softplus(delta + delta_bias)`` (``delta_softplus``; else ``delta + delta_bias``), output
     gated by ``SiLU(z)``; a step ``mask`` (False: the state passes unchanged, the output is zero); and
@@ -45,8 +56,9 @@ def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D:
         return FusedScan.apply(u, delta, A, B, C, D, z, delta_bias, mask, delta_softplus, reverse)
     if reverse:  # the other implementations run forward in time
         flip = lambda v: None if v is None else v.flip(1)  # noqa: E731
-        return selective_scan(flip(u), flip(delta), A, flip(B), flip(C), D, flip(z), delta_bias, flip(mask),
-                              delta_softplus).flip(1)
+        return selective_scan(
+            flip(u), flip(delta), A, flip(B), flip(C), D, flip(z), delta_bias, flip(mask), delta_softplus
+        ).flip(1)
     if _cuda_scan is not None and u.is_cuda:
         if mask is not None:  # mamba_ssm has no mask: step sizes and inputs masked here
             u, delta = _step_inputs(u, delta, delta_bias, mask, delta_softplus)
@@ -57,8 +69,9 @@ def selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D:
     return torch_selective_scan(u, delta, A, B, C, D, z, delta_bias, mask, delta_softplus)
 
 
-def _step_inputs(u: Tensor, delta: Tensor, delta_bias: Tensor | None, mask: Tensor | None,
-                 delta_softplus: bool) -> tuple[Tensor, Tensor]:
+def _step_inputs(
+    u: Tensor, delta: Tensor, delta_bias: Tensor | None, mask: Tensor | None, delta_softplus: bool
+) -> tuple[Tensor, Tensor]:
     """``(u, delta)`` as the recurrence reads them: bias, softplus, and zero at masked steps."""
     if delta_bias is not None:
         delta = delta + delta_bias
@@ -70,12 +83,21 @@ def _step_inputs(u: Tensor, delta: Tensor, delta_bias: Tensor | None, mask: Tens
     return u, delta
 
 
-def torch_selective_scan(u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, D: Tensor,
-                         z: Tensor | None = None, delta_bias: Tensor | None = None, mask: Tensor | None = None,
-                         delta_softplus: bool = False) -> Tensor:
+def torch_selective_scan(
+    u: Tensor,
+    delta: Tensor,
+    A: Tensor,
+    B: Tensor,
+    C: Tensor,
+    D: Tensor,
+    z: Tensor | None = None,
+    delta_bias: Tensor | None = None,
+    mask: Tensor | None = None,
+    delta_softplus: bool = False,
+) -> Tensor:
     """:func:`selective_scan` in PyTorch operations, one step at a time (any device, double backward)."""
     u, delta = _step_inputs(u, delta, delta_bias, mask, delta_softplus)
-    h = u.new_zeros(u.size(0), u.size(2), A.size(1))                # [Bt, E, N], one step at a time
+    h = u.new_zeros(u.size(0), u.size(2), A.size(1))  # [Bt, E, N], one step at a time
     du = delta * u
     ys = []
     for t in range(u.size(1)):
@@ -132,10 +154,10 @@ class Mamba(nn.Module):
         ``Conv1d`` over time, and measured here 1.6x faster (forward + backward, 960 x 28 x 64) than its
         depthwise kernel."""
         width, length = self.conv.kernel_size[0], u.size(1)
-        padded, weight = F.pad(u, (0, 0, width - 1, 0)), self.conv.weight.squeeze(1)   # [E, width]
+        padded, weight = F.pad(u, (0, 0, width - 1, 0)), self.conv.weight.squeeze(1)  # [E, width]
         out = torch.addcmul(self.conv.bias, padded[:, :length], weight[:, 0])
         for k in range(1, width):
-            out = torch.addcmul(out, padded[:, k:k + length], weight[:, k])
+            out = torch.addcmul(out, padded[:, k : k + length], weight[:, k])
         return out
 
     def forward(self, x: Tensor, mask: Tensor | None = None) -> Tensor:
@@ -147,13 +169,34 @@ class Mamba(nn.Module):
         ``x`` that is already zero at masked steps."""
         xz, A = self.in_proj(x), -torch.exp(self.A_log.float())
         if kernels.available(xz, reduced_precision=True):
-            return FusedMambaInner.apply(xz, self.conv.weight.squeeze(1), self.conv.bias, self.x_proj.weight,
-                                         self.dt_proj.weight, self.dt_proj.bias, A, self.D, mask, self.reverse)
+            return FusedMambaInner.apply(
+                xz,
+                self.conv.weight.squeeze(1),
+                self.conv.bias,
+                self.x_proj.weight,
+                self.dt_proj.weight,
+                self.dt_proj.bias,
+                A,
+                self.D,
+                mask,
+                self.reverse,
+            )
         u, z = xz.chunk(2, -1)
         u = F.silu(self.causal_conv(u.flip(1)).flip(1) if self.reverse else self.causal_conv(u))
         dt, B, C = self.x_proj(u).split((self.dt_rank, self.d_state, self.d_state), -1)
-        return selective_scan(u, F.linear(dt, self.dt_proj.weight), A, B, C, self.D, z=z,
-                              delta_bias=self.dt_proj.bias, mask=mask, delta_softplus=True, reverse=self.reverse)
+        return selective_scan(
+            u,
+            F.linear(dt, self.dt_proj.weight),
+            A,
+            B,
+            C,
+            self.D,
+            z=z,
+            delta_bias=self.dt_proj.bias,
+            mask=mask,
+            delta_softplus=True,
+            reverse=self.reverse,
+        )
 
 
 class BiMamba(nn.Module):
@@ -161,7 +204,9 @@ class BiMamba(nn.Module):
     by a linear map of their concatenation, with a residual connection and layer norm (masked steps are
     transparent to both scans, wherever they are):
 
-    .. math:: \mathrm{LN}\big(x + W [\,\overrightarrow{\mathrm{M}}(x);\ \mathrm{flip}(\overleftarrow{\mathrm{M}}(\mathrm{flip}(x)))\,]\big)
+    .. math::
+        \mathrm{LN}\big(x + W [\,\overrightarrow{\mathrm{M}}(x);\
+            \mathrm{flip}(\overleftarrow{\mathrm{M}}(\mathrm{flip}(x)))\,]\big)
 
     Args:
         d_model, d_state, d_conv, expand: of :class:`Mamba`.
@@ -195,6 +240,7 @@ class BiMamba(nn.Module):
         # each direction instead of two (and none for the steps after `first`), and no concatenated copy.
         d = x.size(-1)
         merged = F.linear(ahead, self.merge.weight[:, :d] @ self.forward_block.out_proj.weight) + F.linear(
-            back, self.merge.weight[:, d:] @ self.backward_block.out_proj.weight, self.merge.bias)
+            back, self.merge.weight[:, d:] @ self.backward_block.out_proj.weight, self.merge.bias
+        )
         out = self.norm(x + merged)
         return out if mask is None else out * mask[:, :first].unsqueeze(-1)

@@ -1,4 +1,5 @@
 """Map encoder: lane centerline polylines -> road features F_r, with message passing over a lane graph."""
+
 from __future__ import annotations
 
 import torch
@@ -36,13 +37,15 @@ class MapEncoder(nn.Module):
             conv.reset_parameters()
             norm.reset_parameters()
 
-    def forward(self, lane_pos: Tensor, lane_mask: Tensor, lane_batch: Tensor, lane_edges: Tensor | None = None) -> Tensor:
+    def forward(
+        self, lane_pos: Tensor, lane_mask: Tensor, lane_batch: Tensor, lane_edges: Tensor | None = None
+    ) -> Tensor:
         direction = torch.zeros_like(lane_pos)  # to the next point of the lane, where both are valid
         both = lane_mask[:, 1:] & lane_mask[:, :-1]
         direction[:, :-1] = (lane_pos[:, 1:] - lane_pos[:, :-1]) * both.unsqueeze(-1)
-        feats = self.points(torch.cat((lane_pos, direction), -1))             # [L, P, hidden]
+        feats = self.points(torch.cat((lane_pos, direction), -1))  # [L, P, hidden]
         feats = feats.masked_fill(~lane_mask.unsqueeze(-1), float("-inf")).amax(1)
-        h = torch.nan_to_num(feats, neginf=0.0)                               # lanes without points -> 0
+        h = torch.nan_to_num(feats, neginf=0.0)  # lanes without points -> 0
         if lane_edges is None:
             count = lane_mask.sum(1, keepdim=True).clamp(min=1)
             centroid = (lane_pos * lane_mask.unsqueeze(-1)).sum(1) / count

@@ -1,10 +1,12 @@
-r"""The three stages of the paper's trajectory generation (its Trajectory Generation: Static Encoder, Dynamic Encoder, Hybrid Decoder, Eqs. hybrid1-hybrid3):
+r"""The three stages of the paper's Trajectory Generation (Static Encoder, Dynamic Encoder, Hybrid Decoder,
+Eqs. hybrid1-hybrid3):
 :class:`StaticEncoder`, :class:`DynamicEncoder` and :class:`HybridDecoder`, each usable on its own.
 
 They work on per-agent query sequences: ``[N, H, D]`` over the history steps (static queries) or ``[N, K, D]``
 over the K modes (dynamic and hybrid queries), with scene-level keys ``[B, M, D]`` (lanes, or the scene's
 agents) laid out by :func:`swift_pyg.dense.dense_batch` and ``batch [N]`` naming each agent's scene.
 """
+
 from __future__ import annotations
 
 import torch
@@ -98,8 +100,16 @@ class HybridDecoder(nn.Module):
         - output: mode features :math:`\mathcal{F}_m` ``[N, K, D]``
     """
 
-    def __init__(self, channels: int, modes: int, fusion: str = "attention", heads: int = 4, ffn: int = 0,
-                 d_state: int = 8, expand: int = 1):
+    def __init__(
+        self,
+        channels: int,
+        modes: int,
+        fusion: str = "attention",
+        heads: int = 4,
+        ffn: int = 0,
+        d_state: int = 8,
+        expand: int = 1,
+    ):
         super().__init__()
         if fusion not in DECODER_FUSIONS:
             raise ValueError(f"HybridDecoder fusion must be one of {DECODER_FUSIONS}, got {fusion!r}")

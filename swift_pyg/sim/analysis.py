@@ -1,4 +1,5 @@
 """Macroscopic views of a simulation: the space-time diagram of mean speed."""
+
 from __future__ import annotations
 
 import numpy as np

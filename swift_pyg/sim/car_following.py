@@ -3,6 +3,7 @@
 Both models read per-driver parameters from a dict of arrays indexed by the subject vehicles, so that
 heterogeneous drivers and the "what if" evaluations of lane changing share one code path.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -5,6 +5,7 @@ on the right (index ``lanes``) over ``[position, position + length]``; its vehic
 it ends. A lane drop closes the rightmost through lane from ``position`` on. Every lane is one interval
 ``[start, end]``; a lane that ends before the end of the road acts as a standing obstacle at its end.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

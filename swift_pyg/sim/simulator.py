@@ -9,13 +9,14 @@ Each step (``dt``, default 0.1 s = NGSIM's 10 Hz) acts on all vehicles at once w
    that pushes drivers out of a lane that ends (on-ramp, lane drop) and polite drivers beside the end of
    such a lane yielding to the merging car (cooperative merging); simultaneous changes into the same gap
    are resolved front first; a lane change moves the car laterally over ``lane_change_time``;
-4. ballistic update capped so that no vehicle overruns its leader's new position; inflow at the upstream end (and the on-ramp) as
-   Poisson arrivals of the demand, queued while there is no room; outflow at the downstream end.
+4. ballistic update capped so that no vehicle overruns its leader's new position; inflow at the upstream end
+   (and the on-ramp) as Poisson arrivals of the demand, queued while there is no room; outflow at the downstream end.
 
 Drivers are heterogeneous (desired speed, time gap, acceleration, politeness; a share of trucks). The run
 is seeded and deterministic. The result is in NGSIM's column layout (SI units), so
 :func:`swift_pyg.data.write_ngsim_raw` writes files the NGSIM loader reads unchanged.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
@@ -37,16 +38,16 @@ SIMULATOR_VERSION = 1
 class Drivers:
     """Distributions of driver and vehicle parameters (SI units)."""
 
-    v0: float = 30.0                  # mean desired speed (m/s); each driver scales it by N(1, v0_spread)
+    v0: float = 30.0  # mean desired speed (m/s); each driver scales it by N(1, v0_spread)
     v0_spread: float = 0.1
-    time_gap: tuple = (1.0, 1.8)      # IDM T (s), uniform
-    max_accel: tuple = (0.8, 1.5)     # IDM a (m/s^2), uniform
-    comfortable_decel: float = 2.0    # IDM b (m/s^2)
-    min_gap: float = 2.0              # IDM s0 (m)
-    kappa: tuple = (0.8, 1.2)         # OVM sensitivity a (1/s), uniform
-    ovm_s_c: float = 25.0             # OVM inflection spacing s_c (m)
-    ovm_width: float = 10.0           # OVM width w (m)
-    politeness: tuple = (0.0, 0.5)    # MOBIL p, uniform
+    time_gap: tuple = (1.0, 1.8)  # IDM T (s), uniform
+    max_accel: tuple = (0.8, 1.5)  # IDM a (m/s^2), uniform
+    comfortable_decel: float = 2.0  # IDM b (m/s^2)
+    min_gap: float = 2.0  # IDM s0 (m)
+    kappa: tuple = (0.8, 1.2)  # OVM sensitivity a (1/s), uniform
+    ovm_s_c: float = 25.0  # OVM inflection spacing s_c (m)
+    ovm_width: float = 10.0  # OVM width w (m)
+    politeness: tuple = (0.0, 0.5)  # MOBIL p, uniform
     truck_share: float = 0.08
     car_length: tuple = (4.0, 5.5)
     truck_length: float = 12.0
@@ -56,12 +57,18 @@ class Drivers:
         truck = rng.random(n) < self.truck_share
         v0 = np.where(truck, self.truck_v0, self.v0) * np.clip(rng.normal(1.0, self.v0_spread, n), 0.6, 1.4)
         return {
-            "v0": v0, "T": rng.uniform(*self.time_gap, n), "b": np.full(n, self.comfortable_decel),
-            "a": np.where(truck, 0.5, rng.uniform(*self.max_accel, n)), "s0": np.full(n, self.min_gap),
-            "kappa": rng.uniform(*self.kappa, n), "s_c": np.full(n, self.ovm_s_c),
-            "width": np.full(n, self.ovm_width), "politeness": rng.uniform(*self.politeness, n),
+            "v0": v0,
+            "T": rng.uniform(*self.time_gap, n),
+            "b": np.full(n, self.comfortable_decel),
+            "a": np.where(truck, 0.5, rng.uniform(*self.max_accel, n)),
+            "s0": np.full(n, self.min_gap),
+            "kappa": rng.uniform(*self.kappa, n),
+            "s_c": np.full(n, self.ovm_s_c),
+            "width": np.full(n, self.ovm_width),
+            "politeness": rng.uniform(*self.politeness, n),
             "length": np.where(truck, self.truck_length, rng.uniform(*self.car_length, n)),
-            "width_m": np.where(truck, 2.5, 1.8), "cls": np.where(truck, 3, 2),
+            "width_m": np.where(truck, 2.5, 1.8),
+            "cls": np.where(truck, 3, 2),
         }
 
 
@@ -76,13 +83,13 @@ class SimConfig:
     dt: float = 0.1
     car_following: str = "idm"
     drivers: Drivers = field(default_factory=Drivers)
-    lane_change_threshold: float = 0.2    # MOBIL a_thr (m/s^2)
-    safe_decel: float = 4.0               # MOBIL b_safe (m/s^2)
-    ending_lane_bias: float = 2.0         # incentive to leave a lane that ends ahead (m/s^2)
-    merge_zone: float = 200.0             # last metres of an ending lane where neighbours yield (m)
-    yield_politeness: float = 0.2         # drivers at least this polite yield to mergers
-    lane_change_time: float = 3.0         # lateral move duration (s)
-    lane_change_cooldown: float = 4.0     # minimum time between two lane changes of a driver (s)
+    lane_change_threshold: float = 0.2  # MOBIL a_thr (m/s^2)
+    safe_decel: float = 4.0  # MOBIL b_safe (m/s^2)
+    ending_lane_bias: float = 2.0  # incentive to leave a lane that ends ahead (m/s^2)
+    merge_zone: float = 200.0  # last metres of an ending lane where neighbours yield (m)
+    yield_politeness: float = 0.2  # drivers at least this polite yield to mergers
+    lane_change_time: float = 3.0  # lateral move duration (s)
+    lane_change_cooldown: float = 4.0  # minimum time between two lane changes of a driver (s)
     seed: int = 0
 
     def __post_init__(self):
@@ -157,8 +164,10 @@ class Simulator:
         i = np.searchsorted(self.sorted_key, lane * self.key_scale + pos, side="right")
         lead_ok = (i < n) & (self.sorted_lane[np.minimum(i, n - 1)] == lane)
         fol_ok = (i > 0) & (self.sorted_lane[np.maximum(i - 1, 0)] == lane)
-        return (np.where(lead_ok, self.order[np.minimum(i, n - 1)], -1),
-                np.where(fol_ok, self.order[np.maximum(i - 1, 0)], -1))
+        return (
+            np.where(lead_ok, self.order[np.minimum(i, n - 1)], -1),
+            np.where(fol_ok, self.order[np.maximum(i - 1, 0)], -1),
+        )
 
     def _own_neighbours(self):
         n = len(self.order)
@@ -198,7 +207,11 @@ class Simulator:
         ok = fol >= 0
         m, fol = merging[ok], fol[ok]
         a_yield = self._acc(fol, f.pos[m] - f.length[m] - f.pos[fol], f.v[m])
-        polite = (f.politeness[fol] >= cfg.yield_politeness) & (a_yield >= -cfg.safe_decel) & (f.pos[m] - f.length[m] > f.pos[fol])
+        polite = (
+            (f.politeness[fol] >= cfg.yield_politeness)
+            & (a_yield >= -cfg.safe_decel)
+            & (f.pos[m] - f.length[m] > f.pos[fol])
+        )
         acc = acc.copy()
         np.minimum.at(acc, fol[polite], a_yield[polite])
         return acc
@@ -237,8 +250,13 @@ class Simulator:
             a_o_old = np.where(has_o, acc[of], 0.0)
             safe = (gap_c > 0) & (~has_f | ((gap_f > 0) & (a_f_new >= -cfg.safe_decel)))
             leaving_ending = self.lane_end[f.lane[c]] < self.road.length
-            gain = (a_c - acc[c] + f.politeness[c] * (a_f_new - a_f_old + a_o_new - a_o_old)
-                    - cfg.lane_change_threshold + cfg.ending_lane_bias * leaving_ending)
+            gain = (
+                a_c
+                - acc[c]
+                + f.politeness[c] * (a_f_new - a_f_old + a_o_new - a_o_old)
+                - cfg.lane_change_threshold
+                + cfg.ending_lane_bias * leaving_ending
+            )
             better = safe & (gain > 0) & (gain > best_gain[c])
             best_gain[c[better]], best_lane[c[better]], best_acc[c[better]] = gain[better], tl[better], a_c[better]
         movers = np.flatnonzero(best_lane != f.lane)
@@ -261,7 +279,7 @@ class Simulator:
     def _inflow(self):
         cfg, road = self.config, self.road
         rates = np.zeros(road.num_lanes)
-        rates[:road.lanes] = cfg.demand / road.lanes / 3600.0
+        rates[: road.lanes] = cfg.demand / road.lanes / 3600.0
         if road.on_ramp is not None:
             rates[-1] = road.on_ramp.demand / 3600.0
         arrivals = self.rng.poisson(rates * cfg.dt)
@@ -274,7 +292,9 @@ class Simulator:
         entry = self.lane_start[lanes]
         v_entry = drivers["v0"].copy()
         if road.on_ramp is not None:
-            v_entry[lanes == road.num_lanes - 1] = np.minimum(v_entry[lanes == road.num_lanes - 1], road.on_ramp.entry_speed)
+            v_entry[lanes == road.num_lanes - 1] = np.minimum(
+                v_entry[lanes == road.num_lanes - 1], road.on_ramp.entry_speed
+            )
         gap, v_lead = np.full(len(lanes), INF), np.full(len(lanes), INF)
         if len(self.fleet):
             self._sort()
@@ -287,8 +307,15 @@ class Simulator:
         sel = np.flatnonzero(room)
         n = len(sel)
         new = {k: v[sel] for k, v in drivers.items()}
-        new.update(pos=entry[sel] + new["length"], lane=lanes[sel], v=v_entry[sel], acc=np.zeros(n),
-                   offset=np.zeros(n), cooldown=np.zeros(n), id=np.arange(self.next_id, self.next_id + n))
+        new.update(
+            pos=entry[sel] + new["length"],
+            lane=lanes[sel],
+            v=v_entry[sel],
+            acc=np.zeros(n),
+            offset=np.zeros(n),
+            cooldown=np.zeros(n),
+            id=np.arange(self.next_id, self.next_id + n),
+        )
         self.next_id += n
         self.queue[lanes[sel]] -= 1
         self.fleet.add(new)
@@ -343,12 +370,20 @@ class Simulator:
         lead = np.maximum(leader, 0)
         spacing = np.where(leader >= 0, f.pos[lead] - f.pos, 0.0)
         return {
-            "Vehicle_ID": f.id, "Frame_ID": np.full(len(f), frame), "Local_X": road.lane_centre(f.lane) + f.offset,
-            "Local_Y": f.pos.copy(), "v_Length": f.length, "v_Width": f.width_m, "v_Class": f.cls,
-            "v_Vel": f.v.copy(), "v_Acc": f.acc.copy(), "Lane_ID": f.lane + 1,
+            "Vehicle_ID": f.id,
+            "Frame_ID": np.full(len(f), frame),
+            "Local_X": road.lane_centre(f.lane) + f.offset,
+            "Local_Y": f.pos.copy(),
+            "v_Length": f.length,
+            "v_Width": f.width_m,
+            "v_Class": f.cls,
+            "v_Vel": f.v.copy(),
+            "v_Acc": f.acc.copy(),
+            "Lane_ID": f.lane + 1,
             "Preceding": np.where(leader >= 0, f.id[lead], 0),
             "Following": np.where(follower >= 0, f.id[np.maximum(follower, 0)], 0),
-            "Space_Headway": spacing, "Time_Headway": np.where(f.v > 0.1, spacing / np.maximum(f.v, 0.1), 9999.99),
+            "Space_Headway": spacing,
+            "Time_Headway": np.where(f.v > 0.1, spacing / np.maximum(f.v, 0.1), 9999.99),
         }
 
     def run(self, progress: bool = False) -> SimResult:
@@ -364,16 +399,23 @@ class Simulator:
                 self.fleet.keep(~out)
             if k >= warmup and (k - warmup) % cfg.record_every == 0 and len(self.fleet):
                 records.append(self._record((k - warmup) // cfg.record_every))
-        columns = {k: np.concatenate([r[k] for r in records]) if records else np.zeros(0) for k in
-                   (records[0] if records else {"Vehicle_ID": None, "Frame_ID": None})}
+        columns = {
+            k: np.concatenate([r[k] for r in records]) if records else np.zeros(0)
+            for k in (records[0] if records else {"Vehicle_ID": None, "Frame_ID": None})
+        }
         frames = columns["Frame_ID"]
         columns["Global_Time"] = frames * (1000.0 / RECORD_HZ)  # ms since the start, as NGSIM's epoch ms
         ids, counts = np.unique(columns["Vehicle_ID"], return_counts=True)
         columns["Total_Frames"] = counts[np.searchsorted(ids, columns["Vehicle_ID"])] if len(ids) else frames
         summary = {
-            "vehicle_steps": int(len(frames)), "vehicles_recorded": int(len(ids)), "steps": steps,
-            "arrived": self.arrived, "inserted": self.next_id - 1, "exited": exited,
-            "still_queued": int(self.queue.sum()), "lane_changes": changes,
+            "vehicle_steps": int(len(frames)),
+            "vehicles_recorded": int(len(ids)),
+            "steps": steps,
+            "arrived": self.arrived,
+            "inserted": self.next_id - 1,
+            "exited": exited,
+            "still_queued": int(self.queue.sum()),
+            "lane_changes": changes,
             "mean_speed": float(columns["v_Vel"].mean()) if len(frames) else float("nan"),
             "config": asdict(cfg),
         }

@@ -1,5 +1,6 @@
 """Small-world interaction graphs: the graph spec, information cost, batched simulated annealing (E_op),
 oracles, metrics and the graph report's tables."""
+
 from .._deprecated import moved
 from .anneal import AnnealSchedule, anneal
 from .cost import information_cost
@@ -8,11 +9,29 @@ from .graph import SmallWorldGraph, small_world_edges
 from .reference import agent_cost, anneal_reference, exhaustive_optimum
 from .spec import REGIME_ALPHA_BETA, SmallWorldSpec
 
-__all__ = ["REGIME_ALPHA_BETA", "AnnealSchedule", "SmallWorldGraph", "SmallWorldSpec", "agent_cost", "anneal",
-           "anneal_reference", "characteristic_length", "euclidean_t0", "exhaustive_optimum", "information_cost",
-           "mean_history", "scene_distances", "small_world_edges"]
+__all__ = [
+    "REGIME_ALPHA_BETA",
+    "AnnealSchedule",
+    "SmallWorldGraph",
+    "SmallWorldSpec",
+    "agent_cost",
+    "anneal",
+    "anneal_reference",
+    "characteristic_length",
+    "euclidean_t0",
+    "exhaustive_optimum",
+    "information_cost",
+    "mean_history",
+    "scene_distances",
+    "small_world_edges",
+]
 
 # Moved to the ground floor (swift_pyg.edges), so that swift_pyg.nn needs nothing from here.
-__getattr__ = moved(__name__, {"to_edge_index": "swift_pyg.edges:to_edge_index",
-                               "split_edge_index": "swift_pyg.edges:split_edge_index",
-                               "edge_slots": "swift_pyg.edges:edge_slots"})
+__getattr__ = moved(
+    __name__,
+    {
+        "to_edge_index": "swift_pyg.edges:to_edge_index",
+        "split_edge_index": "swift_pyg.edges:split_edge_index",
+        "edge_slots": "swift_pyg.edges:edge_slots",
+    },
+)

@@ -14,7 +14,8 @@ set. After an accepted move, that agent's state is rebuilt from its short member
 O(N |N(i)|).
 
 On the CPU the same chains run fused in :mod:`swift_pyg.kernels` (one thread-local state per agent, the
-same moves, costs and draws from the same generator), faster than the tensor loop (``benchmarks/smallworld_sa.py``), which serves
+same moves, costs and draws from the same generator), faster than the tensor loop
+(``benchmarks/smallworld_sa.py``), which serves
 CUDA and ``return_trace`` and is the reference of the tests (``SWIFT_PYG_CPU_KERNEL=0`` forces it).
 
 The schedule's defaults, where the paper gives none (:class:`AnnealSchedule`): :math:`T^0 = 1` (distances
@@ -22,6 +23,7 @@ are dimensionless, see :mod:`.distance`, so typical cost changes are of order 0.
 :math:`H = 300` (final temperature :math:`\approx 2 \cdot 10^{-3}`), and the empty initial set. The cost's
 weights and exponent come from :class:`~.spec.SmallWorldSpec`.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -43,7 +45,7 @@ class AnnealSchedule:
     t0: float = 1.0
     eta: float = 0.98
     iterations: int = 300
-    init: str = "empty"   # "empty" or "nearest" (the nearest other agent)
+    init: str = "empty"  # "empty" or "nearest" (the nearest other agent)
 
     def __post_init__(self):
         if not (self.t0 > 0 and 0 < self.eta <= 1 and self.iterations >= 0):
@@ -64,13 +66,20 @@ def _initial_members(dist: Tensor, valid: Tensor, init: str) -> Tensor:
     return members
 
 
-def _nearest_sources(rows: Tensor, order: Tensor, n_members: Tensor, self_index: Tensor, dist_cols: Tensor,
-                     scene_base: Tensor, blank: int):
+def _nearest_sources(
+    rows: Tensor,
+    order: Tensor,
+    n_members: Tensor,
+    self_index: Tensor,
+    dist_cols: Tensor,
+    scene_base: Tensor,
+    blank: int,
+):
     """Distance to the nearest and second-nearest source (members and the agent) of every w, the nearest
     source, and the isolation each source saves, for the given rows, from their compact member lists:
     O(len(rows) * (|N(i)| + 1) * N). ``dist_cols[blank]`` is a row of BIG (no second source)."""
     width = int(n_members[rows].max()) if len(rows) else 0
-    src = torch.cat((order[rows, :width], self_index[rows, None]), 1)            # [A, K + 1]
+    src = torch.cat((order[rows, :width], self_index[rows, None]), 1)  # [A, K + 1]
     used = torch.arange(width + 1, device=order.device) < n_members[rows, None]
     used[:, -1] = True
     lookup = torch.where(used, scene_base[rows, None] + src, blank)
@@ -83,9 +92,31 @@ def _nearest_sources(rows: Tensor, order: Tensor, n_members: Tensor, self_index:
     return near1, arg1.int(), near2, saving
 
 
-def _propose(u_member, u_candidate, u_accept, want_remove, want_add, n_members, n_candidates, order, near1, near2,
-             arg1, saving, dist_cols, connection, scene_base, conn, iso, cost, a, bt, temperature: float, blank: int,
-             n: int):
+def _propose(
+    u_member,
+    u_candidate,
+    u_accept,
+    want_remove,
+    want_add,
+    n_members,
+    n_candidates,
+    order,
+    near1,
+    near2,
+    arg1,
+    saving,
+    dist_cols,
+    connection,
+    scene_base,
+    conn,
+    iso,
+    cost,
+    a,
+    bt,
+    temperature: float,
+    blank: int,
+    n: int,
+):
     """One proposal per row and its Metropolis decision (see the module docstring); all rows at once.
 
     Counts are float tensors, which saves dtype conversions in this hot path."""
@@ -137,9 +168,16 @@ def _draws(iterations: int, rows: int, generator, device, dtype):
             yield tuple(t[k] for t in block)
 
 
-def anneal(dist: Tensor, valid: Tensor | None, alpha, beta, varphi: float,
-           schedule: AnnealSchedule = AnnealSchedule(), generator: torch.Generator | None = None,
-           return_trace: bool = False):
+def anneal(
+    dist: Tensor,
+    valid: Tensor | None,
+    alpha,
+    beta,
+    varphi: float,
+    schedule: AnnealSchedule = AnnealSchedule(),
+    generator: torch.Generator | None = None,
+    return_trace: bool = False,
+):
     """Run Algorithm 1 for all agents of all scenes.
 
     Args:
@@ -173,7 +211,7 @@ def anneal(dist: Tensor, valid: Tensor | None, alpha, beta, varphi: float,
     self_index = r % n
     dist_cols = dist.transpose(1, 2).reshape(rows, n)  # row (b, k) -> dist[b, :, k]
     row_valid = valid.reshape(rows)
-    n_valid = valid.sum(-1)[scene]                     # valid agents are the first slots of a dense batch
+    n_valid = valid.sum(-1)[scene]  # valid agents are the first slots of a dense batch
     if not (valid == (torch.arange(n, device=device) < valid.sum(-1, keepdim=True))).all():
         raise ValueError("valid must mark the first slots of each scene (as torch_geometric's to_dense_batch)")
     is_self = torch.zeros(rows, n, dtype=torch.bool, device=device)
@@ -200,34 +238,79 @@ def anneal(dist: Tensor, valid: Tensor | None, alpha, beta, varphi: float,
 
     temperatures = schedule.t0 * schedule.eta ** torch.arange(schedule.iterations, dtype=torch.float64)
     if kernels.available(dist) and not return_trace:  # the same chains, fused (swift_pyg.kernels)
-        draws = [torch.cat(parts).contiguous() for parts in zip(
-            *_draw_blocks(schedule.iterations, rows, generator, device, dtype), strict=True)] \
-            if schedule.iterations else [torch.empty(0, rows, dtype=t) for t in (dtype,) * 3 + (torch.bool,) * 2]
+        draws = (
+            [
+                torch.cat(parts).contiguous()
+                for parts in zip(*_draw_blocks(schedule.iterations, rows, generator, device, dtype), strict=True)
+            ]
+            if schedule.iterations
+            else [torch.empty(0, rows, dtype=t) for t in (dtype,) * 3 + (torch.bool,) * 2]
+        )
         order, n_members, n_candidates = order.contiguous(), n_members.contiguous(), n_candidates.contiguous()
-        kernels.load().anneal(dist_cols.contiguous(), connection.contiguous(), order, n_members, n_candidates,
-                              conn.contiguous(), iso.contiguous(), cost.contiguous(), a.contiguous(),
-                              bt.contiguous(), self_index, scene_base, temperatures, *draws, BIG)
+        kernels.load().anneal(
+            dist_cols.contiguous(),
+            connection.contiguous(),
+            order,
+            n_members,
+            n_candidates,
+            conn.contiguous(),
+            iso.contiguous(),
+            cost.contiguous(),
+            a.contiguous(),
+            bt.contiguous(),
+            self_index,
+            scene_base,
+            temperatures,
+            *draws,
+            BIG,
+        )
         schedule = AnnealSchedule(schedule.t0, schedule.eta, 0, schedule.init)  # nothing left for the loop
     for temperature, (u_member, u_candidate, u_accept, want_remove, want_add) in zip(
-            temperatures[:schedule.iterations].tolist(), _draws(schedule.iterations, rows, generator, device, dtype),
-            strict=True):
+        temperatures[: schedule.iterations].tolist(),
+        _draws(schedule.iterations, rows, generator, device, dtype),
+        strict=True,
+    ):
         accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new = _propose(
-            u_member, u_candidate, u_accept, want_remove, want_add, n_members, n_candidates, order, near1, near2,
-            arg1, saving, dist_cols, connection, scene_base, conn, iso, cost, a, bt, temperature, blank, n)
+            u_member,
+            u_candidate,
+            u_accept,
+            want_remove,
+            want_add,
+            n_members,
+            n_candidates,
+            order,
+            near1,
+            near2,
+            arg1,
+            saving,
+            dist_cols,
+            connection,
+            scene_base,
+            conn,
+            iso,
+            cost,
+            a,
+            bt,
+            temperature,
+            blank,
+            n,
+        )
         # Exchange two entries of order: add (k, first candidate), remove (j, last member), swap (j, k).
         pos_a = torch.where(remove, j_pos, k_pos)
         pos_b = torch.where(swap, k_pos, torch.where(add, n_members, n_members - 1).long())
         change = (accept & add).to(dtype) - (accept & remove).to(dtype)
         n_members, n_candidates = n_members + change, n_candidates - change
-        conn, iso, cost = (torch.where(accept, new, old) for new, old in ((conn_new, conn), (iso_new, iso),
-                                                                          (cost_new, cost)))
+        conn, iso, cost = (
+            torch.where(accept, new, old) for new, old in ((conn_new, conn), (iso_new, iso), (cost_new, cost))
+        )
         acc = accept.nonzero().squeeze(-1)
         if len(acc):
             pa, pb = pos_a[acc], pos_b[acc]
             va, vb = order[acc, pa], order[acc, pb]
             order[acc, pa], order[acc, pb] = vb, va
             near1[acc], arg1[acc], near2[acc], saving[acc] = _nearest_sources(
-                acc, order, n_members, self_index, dist_cols, scene_base, blank)
+                acc, order, n_members, self_index, dist_cols, scene_base, blank
+            )
         if return_trace:
             trace.append(cost.clone())
 

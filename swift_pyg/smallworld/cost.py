@@ -13,6 +13,7 @@ well defined: :math:`\mathcal{J} = \beta \sum_{w \ne i} \phi(w, i)`; connecting 
 :math:`\alpha\,\phi(i, j)^\varphi` and saves isolation for the agents closer to :math:`j` than to the rest.
 Distances must be dimensionless (see :mod:`.distance`); padded agents (``valid`` false) take no part.
 """
+
 from __future__ import annotations
 
 import torch
@@ -25,8 +26,9 @@ def _as_scene(value, like: Tensor) -> Tensor:
     return value.reshape(-1, 1) if value.ndim else value
 
 
-def information_cost(dist: Tensor, connected: Tensor, alpha, beta, varphi: float,
-                     valid: Tensor | None = None) -> Tensor:
+def information_cost(
+    dist: Tensor, connected: Tensor, alpha, beta, varphi: float, valid: Tensor | None = None
+) -> Tensor:
     """:math:`\\mathcal{J}(v_i)` of every agent of every scene at once.
 
     Args:

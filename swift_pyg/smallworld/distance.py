@@ -3,6 +3,7 @@
 Scenes are padded to ``[B, N]`` (``valid`` marks real agents). Distances are divided by a characteristic
 length so that the information-acquisition cost is dimensionless (see :func:`characteristic_length`).
 """
+
 from __future__ import annotations
 
 import torch
@@ -54,8 +55,9 @@ def characteristic_length(dist: Tensor, valid: Tensor, min_length: float = MIN_L
     return torch.nan_to_num(length, nan=min_length).clamp(min=min_length)
 
 
-def scene_distances(x: Tensor, x_mask: Tensor, batch: Tensor | None = None, distance: str = "t0",
-                    scale: str | float = "median_nn") -> tuple[Tensor, Tensor, Tensor]:
+def scene_distances(
+    x: Tensor, x_mask: Tensor, batch: Tensor | None = None, distance: str = "t0", scale: str | float = "median_nn"
+) -> tuple[Tensor, Tensor, Tensor]:
     """Dimensionless pairwise distances of the scenes of a PyG batch.
 
     Args:

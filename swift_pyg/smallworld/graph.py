@@ -1,4 +1,5 @@
 """E_op for PyG scenes: the annealer applied to ``Data`` / ``Batch`` objects, and the caching transform."""
+
 from __future__ import annotations
 
 import torch
@@ -16,8 +17,9 @@ def _spec(spec: SmallWorldSpec | None, fields: dict) -> SmallWorldSpec:
     return spec.replace(**fields) if fields else spec
 
 
-def small_world_edges(data, spec: SmallWorldSpec | None = None, generator: torch.Generator | None = None,
-                      alpha=None, beta=None, **fields) -> Tensor:
+def small_world_edges(
+    data, spec: SmallWorldSpec | None = None, generator: torch.Generator | None = None, alpha=None, beta=None, **fields
+) -> Tensor:
     """The optimized edge set E_op of every scene of a ``Data`` or ``Batch``, as ``edge_index``.
 
     Args:
@@ -64,7 +66,7 @@ class SmallWorldGraph(BaseTransform):
         """Add E_op to every scene of ``data_list``, annealing ``batch_size`` scenes at a time."""
         generator = torch.Generator().manual_seed(self.seed)
         for start in range(0, len(data_list), batch_size):
-            chunk = data_list[start:start + batch_size]
+            chunk = data_list[start : start + batch_size]
             batch = Batch.from_data_list(chunk)
             edges = small_world_edges(batch, self.spec, generator)
             for data, own in zip(chunk, split_edge_index(edges, batch.batch, len(chunk)), strict=True):

@@ -20,6 +20,7 @@ they need :math:`k > 1`, and :math:`\omega` needs :math:`k > 2`. ``exact=True`` 
 ``sigma`` / ``omega`` instead, which sample random and lattice graphs (minutes per graph).
 Undefined values are ``nan``.
 """
+
 from __future__ import annotations
 
 import math
@@ -70,10 +71,17 @@ def graph_metrics(edge_index, num_nodes: int, exact: bool = False, seed: int = 0
     out_deg = np.array([d for _, d in directed.out_degree()], dtype=float)
     in_deg = np.array([d for _, d in directed.in_degree()], dtype=float)
     degree = np.array([d for _, d in undirected.degree()], dtype=float)
-    result = {"nodes": num_nodes, "edges": directed.number_of_edges(), "undirected_edges": undirected.number_of_edges(),
-              "in_degree_mean": float(in_deg.mean()), "in_degree_max": float(in_deg.max()),
-              "out_degree_mean": float(out_deg.mean()), "out_degree_max": float(out_deg.max()),
-              "degree_mean": float(degree.mean()), "degree_std": float(degree.std())}
+    result = {
+        "nodes": num_nodes,
+        "edges": directed.number_of_edges(),
+        "undirected_edges": undirected.number_of_edges(),
+        "in_degree_mean": float(in_deg.mean()),
+        "in_degree_max": float(in_deg.max()),
+        "out_degree_mean": float(out_deg.mean()),
+        "out_degree_max": float(out_deg.max()),
+        "degree_mean": float(degree.mean()),
+        "degree_std": float(degree.std()),
+    }
     result["directed_clustering"] = nx.average_clustering(directed) if num_nodes else math.nan
     result["directed_path_length"], result["directed_scc_share"] = _path_length(directed)
     result["clustering"] = nx.average_clustering(undirected) if num_nodes else math.nan
@@ -103,5 +111,7 @@ def batch_graph_metrics(edge_index, batch, exact: bool = False) -> list[dict]:
     """:func:`graph_metrics` of every scene of a PyG batch (``batch`` assigns nodes to scenes)."""
     batch = torch.as_tensor(batch)
     counts = torch.bincount(batch).tolist()
-    return [graph_metrics(edges, n, exact)
-            for edges, n in zip(split_edge_index(edge_index, batch, len(counts)), counts, strict=True)]
+    return [
+        graph_metrics(edges, n, exact)
+        for edges, n in zip(split_edge_index(edge_index, batch, len(counts)), counts, strict=True)
+    ]

@@ -3,6 +3,7 @@
 Both take one scene's ``[N, N]`` dimensionless distances as numpy arrays and follow the cost of
 :mod:`.cost` (the agent is a source of its own information and not a term of the isolation sum).
 """
+
 from __future__ import annotations
 
 import itertools
@@ -23,8 +24,14 @@ def agent_cost(dist: np.ndarray, i: int, members, alpha: float, beta: float, var
     return float(alpha * connection + beta * dist[:, sources].min(1).sum())
 
 
-def anneal_reference(dist: np.ndarray, alpha: float, beta: float, varphi: float,
-                     schedule: AnnealSchedule = AnnealSchedule(), rng: np.random.Generator | None = None):
+def anneal_reference(
+    dist: np.ndarray,
+    alpha: float,
+    beta: float,
+    varphi: float,
+    schedule: AnnealSchedule = AnnealSchedule(),
+    rng: np.random.Generator | None = None,
+):
     """Algorithm 1 for every agent of one scene, one agent at a time and one proposal at a time.
 
     The moves and their probabilities are those of :func:`~.anneal.anneal` (add, remove or swap, uniform
@@ -46,8 +53,7 @@ def anneal_reference(dist: np.ndarray, alpha: float, beta: float, varphi: float,
         cost = agent_cost(dist, i, members, alpha, beta, varphi)
         temperature = schedule.t0
         for u_move, u_member, u_candidate, u_accept in rng.random((schedule.iterations, 4)):
-            moves = [m for m, ok in (("add", candidates), ("remove", members), ("swap", members and candidates))
-                     if ok]
+            moves = [m for m, ok in (("add", candidates), ("remove", members), ("swap", members and candidates)) if ok]
             if not moves:
                 break
             move = moves[int(u_move * len(moves))]
@@ -66,8 +72,7 @@ def anneal_reference(dist: np.ndarray, alpha: float, beta: float, varphi: float,
     return connected, costs
 
 
-def exhaustive_optimum(dist: np.ndarray, alpha: float, beta: float, varphi: float,
-                       max_agents: int = 12):
+def exhaustive_optimum(dist: np.ndarray, alpha: float, beta: float, varphi: float, max_agents: int = 12):
     """The exact optimum :math:`\\mathcal{J}^*` of every agent by enumerating all subsets of the others.
 
     Returns ``connected [N, N]`` (an optimal set per agent), ``J* [N]`` and, per agent, the sorted costs
@@ -83,8 +88,8 @@ def exhaustive_optimum(dist: np.ndarray, alpha: float, beta: float, varphi: floa
     all_costs = []
     for i in range(n):
         others = np.array([w for w in range(n) if w != i], dtype=np.int64)
-        d_others = dist[np.ix_(others, others)]                       # [w, j] among the others
-        to_i = dist[others, i]                                        # [w]
+        d_others = dist[np.ix_(others, others)]  # [w, j] among the others
+        to_i = dist[others, i]  # [w]
         via = np.where(subsets[:, None, :], d_others[None], np.inf).min(-1)  # [S, w]
         nearest = np.minimum(via, to_i[None])
         isolation = np.where(subsets, 0.0, nearest).sum(-1)

@@ -1,5 +1,6 @@
 """The graph report's tables: small-world metrics of E_op versus baseline graphs over the scenes of a dataset
 (written by :mod:`swift_pyg.report_io`, drawn by :func:`swift_pyg.viz.plot_graph_metrics`)."""
+
 from __future__ import annotations
 
 import math
@@ -32,8 +33,12 @@ class GraphReport(NamedTuple):
 def scene_graphs(batch, radius: float, k: int, generator, spec: SmallWorldSpec) -> dict:
     """E_op (``batch.edge_index`` where a transform cached it) and the baselines of a batch."""
     e_op = batch.edge_index if "edge_index" in batch else small_world_edges(batch, spec, generator)
-    return {"E_op": e_op, f"radius {radius:g} m": radius_edges(batch.pos, batch.batch, radius),
-            f"{k}-NN": knn_edges(batch.pos, batch.batch, k), "complete": complete_edges(batch.pos, batch.batch)}
+    return {
+        "E_op": e_op,
+        f"radius {radius:g} m": radius_edges(batch.pos, batch.batch, radius),
+        f"{k}-NN": knn_edges(batch.pos, batch.batch, k),
+        "complete": complete_edges(batch.pos, batch.batch),
+    }
 
 
 def _summarise(rows: list[dict]) -> dict:
@@ -64,9 +69,17 @@ def _groups(scenes: list[dict]) -> dict[str, list[int]]:
     return {name: idx for name, idx in groups.items() if idx}
 
 
-def graph_report(dataset, spec: SmallWorldSpec = SmallWorldSpec(), title: str = "", max_scenes: int | None = None,
-                 batch_size: int = 64, radius: float = 15.0, k: int = 3, seed: int = 0,
-                 progress: bool = True) -> GraphReport:
+def graph_report(
+    dataset,
+    spec: SmallWorldSpec = SmallWorldSpec(),
+    title: str = "",
+    max_scenes: int | None = None,
+    batch_size: int = 64,
+    radius: float = 15.0,
+    k: int = 3,
+    seed: int = 0,
+    progress: bool = True,
+) -> GraphReport:
     """The small-world metrics of E_op (cached on the scenes, else built by ``spec``) and of the radius,
     k-NN and complete graphs, overall, per density quartile and per regime."""
     subset = dataset if max_scenes is None else dataset[:max_scenes]
@@ -79,18 +92,43 @@ def graph_report(dataset, spec: SmallWorldSpec = SmallWorldSpec(), title: str = 
         for name, edge_index in scene_graphs(batch, radius, k, generator, spec).items():
             metrics.setdefault(name, []).extend(batch_graph_metrics(edge_index, batch.batch))
     groups = _groups(scenes)
-    result = {"title": title, "scenes": len(scenes),
-              "settings": {"radius_m": radius, "k": k, "seed": seed, "graph": spec.to_dict()},
-              "groups": {g: {name: _summarise([rows[i] for i in idx]) for name, rows in metrics.items()}
-                         for g, idx in groups.items()}}
+    result = {
+        "title": title,
+        "scenes": len(scenes),
+        "settings": {"radius_m": radius, "k": k, "seed": seed, "graph": spec.to_dict()},
+        "groups": {
+            g: {name: _summarise([rows[i] for i in idx]) for name, rows in metrics.items()} for g, idx in groups.items()
+        },
+    }
     return GraphReport(result, metrics, graph_table(result))
 
 
 def graph_table(result: dict) -> str:
     """The Markdown table of a graph report's ``result``."""
-    header = ["group", "graph", "scenes", "C", "L (LCC)", "LCC share", "degree", "sigma median (defined)",
-              "omega median"]
-    rows = [[group, name, s["scenes"], s["clustering_mean"], s["path_length_mean"], s["lcc_share_mean"],
-             s["degree_mean_mean"], f"{s['sigma_median']:.2f} ({s['sigma_defined']})", s["omega_median"]]
-            for group, graphs in result["groups"].items() for name, s in graphs.items()]
+    header = [
+        "group",
+        "graph",
+        "scenes",
+        "C",
+        "L (LCC)",
+        "LCC share",
+        "degree",
+        "sigma median (defined)",
+        "omega median",
+    ]
+    rows = [
+        [
+            group,
+            name,
+            s["scenes"],
+            s["clustering_mean"],
+            s["path_length_mean"],
+            s["lcc_share_mean"],
+            s["degree_mean_mean"],
+            f"{s['sigma_median']:.2f} ({s['sigma_defined']})",
+            s["omega_median"],
+        ]
+        for group, graphs in result["groups"].items()
+        for name, s in graphs.items()
+    ]
     return markdown_table(header, rows)

@@ -9,6 +9,7 @@ middle of the paper's optimal ranges (tab:flowadapt: free [0.4-0.5] / [0.5-0.6],
 [0.7-0.8] / [0.7-0.8], congested [0.8-0.9] / [0.4-0.5]); :math:`\varphi = 3` as in the paper;
 distances at t0 divided by each scene's median nearest-neighbour distance (see :mod:`.distance`).
 """
+
 from __future__ import annotations
 
 import dataclasses

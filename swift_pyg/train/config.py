@@ -9,6 +9,7 @@ E_op), ``model`` (``name`` and the keyword arguments of that model, for SWIFT ev
 key that does not exist is an error naming it, with the closest existing key; a key of an earlier
 release is an error naming the key that replaced it (:data:`MOVED`).
 """
+
 from __future__ import annotations
 
 import copy
@@ -28,14 +29,14 @@ PROTOCOL_WINDOW = ("hz", "hist_sec", "fut_sec")
 
 DEFAULTS: dict = {
     "seed": 0,
-    "protocol": None,             # None: the dataset's (highway; nuscenes for nuScenes), a name, or a mapping
-                                  # of a name and fields to change: {name: highway, fut_sec: 3}
+    "protocol": None,  # None: the dataset's (highway; nuscenes for nuScenes), a name, or a mapping
+    # of a name and fields to change: {name: highway, fut_sec: 3}
     "data": {
-        "source": "sim",          # a name of swift_pyg.data.DATASETS: sim, sumo, ngsim, commonroad, highd, mat, nuscenes
-        "raw": None,              # folder of raw files (file sources)
-        "root": "data/sim",       # dataset folder (processed cache)
-        "options": {},            # the dataset's own options: minutes (sim, sumo), version (nuscenes), units, hz (mat)
-        "window": {},             # WindowConfig fields other than the protocol's (stride_sec, neighbour_range, ...)
+        "source": "sim",  # a name of swift_pyg.data.DATASETS: sim, sumo, ngsim, commonroad, highd, mat, nuscenes
+        "raw": None,  # folder of raw files (file sources)
+        "root": "data/sim",  # dataset folder (processed cache)
+        "options": {},  # the dataset's own options: minutes (sim, sumo), version (nuscenes), units, hz (mat)
+        "window": {},  # WindowConfig fields other than the protocol's (stride_sec, neighbour_range, ...)
         "batch_size": 32,
         "num_workers": 0,
     },
@@ -45,14 +46,14 @@ DEFAULTS: dict = {
     "optim": {"lr": 1e-3, "weight_decay": 1e-2, "warmup": 0.1},
     "trainer": {
         "max_epochs": 30,
-        "max_time": None,          # "DD:HH:MM:SS"; training stops there (checkpointed, resumable)
+        "max_time": None,  # "DD:HH:MM:SS"; training stops there (checkpointed, resumable)
         "accelerator": "auto",
         "devices": 1,
         "num_nodes": 1,
         "gradient_clip_val": 1.0,
         # Lightning's precision: "bf16-mixed" trains under autocast (the fused CPU kernels then run in float32)
         "precision": "32-true",
-        "patience": 5,             # early stopping on val_loss
+        "patience": 5,  # early stopping on val_loss
         "limit_train_batches": None,
         "limit_val_batches": None,
         "checkpoint_every_n_steps": None,  # besides every epoch end
@@ -62,10 +63,16 @@ DEFAULTS: dict = {
 
 
 #: Keys of earlier releases and the keys that replaced them.
-MOVED = {"data.varphi": "graph.varphi", "data.per_regime_graph": "graph.per_regime",
-         "model.config.varphi": "graph.varphi", "model.config.alpha": "graph.alpha", "model.config.beta": "graph.beta",
-         "model.config.protocol": "protocol", "data.minutes": "data.options.minutes",
-         **{f"data.window.{key}": "protocol" for key in PROTOCOL_WINDOW}}
+MOVED = {
+    "data.varphi": "graph.varphi",
+    "data.per_regime_graph": "graph.per_regime",
+    "model.config.varphi": "graph.varphi",
+    "model.config.alpha": "graph.alpha",
+    "model.config.beta": "graph.beta",
+    "model.config.protocol": "protocol",
+    "data.minutes": "data.options.minutes",
+    **{f"data.window.{key}": "protocol" for key in PROTOCOL_WINDOW},
+}
 
 
 class ConfigError(ValueError):
@@ -104,8 +111,10 @@ def validate(config: dict) -> dict:
     kind = _dataset_kind(config)
     for key in config["data"]["options"]:
         if key not in kind.options:
-            raise ConfigError(f"config key 'data.options.{key}': dataset {config['data']['source']!r} takes the "
-                              f"options {list(kind.options)}")
+            raise ConfigError(
+                f"config key 'data.options.{key}': dataset {config['data']['source']!r} takes the "
+                f"options {list(kind.options)}"
+            )
     for key, build in (("protocol", protocol), ("graph", graph_spec)):
         try:
             build(config)
@@ -182,6 +191,7 @@ def max_time(minutes: float) -> str:
 
 def _dataset_kind(config: dict):
     from ..data import DATASETS
+
     source = config["data"]["source"]
     if source not in DATASETS:
         raise ConfigError(f"config key 'data.source': {source!r} is not one of {sorted(DATASETS)}")

@@ -1,10 +1,10 @@
 """The Lightning data module of a run's datasets."""
+
 from __future__ import annotations
 
 import lightning as L
 from torch.utils.data import DistributedSampler, Sampler
 from torch_geometric.loader import DataLoader
-from torch_geometric.transforms import Compose
 
 from .config import ConfigError
 from .datasets import dataset_from_config
@@ -58,14 +58,23 @@ class TrajectoryDataModule(L.LightningDataModule):
     def train_dataloader(self):
         rank, world = self._world()
         sampler = DistributedSampler(self.sets["train"], num_replicas=world, rank=rank, shuffle=True, seed=self.seed)
-        return DataLoader(self.sets["train"], batch_size=self._per_rank_batch(world), sampler=sampler,
-                          num_workers=self.data["num_workers"], persistent_workers=self.data["num_workers"] > 0)
+        return DataLoader(
+            self.sets["train"],
+            batch_size=self._per_rank_batch(world),
+            sampler=sampler,
+            num_workers=self.data["num_workers"],
+            persistent_workers=self.data["num_workers"] > 0,
+        )
 
     def _eval_loader(self, split: str):
         rank, world = self._world()
         dataset = self.sets[split]
-        return DataLoader(dataset, batch_size=2 * self._per_rank_batch(world),
-                          sampler=ShardSampler(len(dataset), rank, world), num_workers=self.data["num_workers"])
+        return DataLoader(
+            dataset,
+            batch_size=2 * self._per_rank_batch(world),
+            sampler=ShardSampler(len(dataset), rank, world),
+            num_workers=self.data["num_workers"],
+        )
 
     def val_dataloader(self):
         return self._eval_loader("val")

@@ -1,5 +1,6 @@
 """The datasets of a run configuration (no Lightning needed): ``prepare``, ``train``, ``evaluate``, ``predict``
 and ``report`` all read them through :func:`dataset_from_config`, so they share one cache."""
+
 from __future__ import annotations
 
 from torch_geometric.transforms import Compose
@@ -23,9 +24,17 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
     if data["source"] not in DATASETS:
         raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {sorted(DATASETS)}")
     try:
-        return make_dataset(data["source"], data["root"], split, raw=data["raw"], options=data["options"],
-                            seed=config["seed"], config=window_config(config), pre_transform=pre_transform(config),
-                            log=log)
+        return make_dataset(
+            data["source"],
+            data["root"],
+            split,
+            raw=data["raw"],
+            options=data["options"],
+            seed=config["seed"],
+            config=window_config(config),
+            pre_transform=pre_transform(config),
+            log=log,
+        )
     except ValueError as error:
         if str(error).startswith(f"dataset {data['source']!r}"):  # the registry's: options or raw folder
             raise ConfigError(f"config key 'data': {error}") from error

@@ -1,5 +1,6 @@
 """The main job on the built-in simulator's traffic: train SWIFT and the LSTM baseline, evaluate both against
 constant velocity (overall and per regime), and write the metrics table, the graph report and a plot."""
+
 from __future__ import annotations
 
 import time
@@ -13,8 +14,16 @@ from .models import build_model
 from .workflows import evaluation_table, plot_scene
 
 
-def run_demo(out: str | Path, minutes: float = 3.0, swift_minutes: float = 3.0, lstm_minutes: float = 1.0,
-             epochs: int = 8, graph_scenes: int = 300, seed: int = 0, overrides=()) -> dict:
+def run_demo(
+    out: str | Path,
+    minutes: float = 3.0,
+    swift_minutes: float = 3.0,
+    lstm_minutes: float = 1.0,
+    epochs: int = 8,
+    graph_scenes: int = 300,
+    seed: int = 0,
+    overrides=(),
+) -> dict:
     """Simulate ``minutes`` of each regime scenario, train SWIFT for ``swift_minutes`` and the LSTM for
     ``lstm_minutes`` (``epochs``: the span of the learning-rate schedule), and write into ``out``:
     ``metrics.md`` / ``metrics.json``, ``graphs/``, ``prediction.png`` and ``runs/`` (reused when present).
@@ -22,8 +31,13 @@ def run_demo(out: str | Path, minutes: float = 3.0, swift_minutes: float = 3.0, 
     start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    common = [f"data.root={out / 'data'}", f"data.options.minutes={minutes}", f"seed={seed}",
-              f"trainer.max_epochs={epochs}", *overrides]
+    common = [
+        f"data.root={out / 'data'}",
+        f"data.options.minutes={minutes}",
+        f"seed={seed}",
+        f"trainer.max_epochs={epochs}",
+        *overrides,
+    ]
     runs = {}
     for name, budget in (("swift", swift_minutes), ("lstm", lstm_minutes)):
         config = load_config(None, [*common, f"trainer.max_time={max_time(budget)}"])
@@ -40,10 +54,18 @@ def run_demo(out: str | Path, minutes: float = 3.0, swift_minutes: float = 3.0, 
     p = protocol(config)
     runs["constant_velocity"] = build_model("constant_velocity", {}, p)
     rows = evaluation_table(runs, test, p, out, title=f"simulated traffic, test split ({len(test)} windows)")
-    write_graph_report(test, out / "graphs", graph_spec(config), title="simulated traffic, test",
-                       max_scenes=graph_scenes, seed=seed, progress=False)
+    write_graph_report(
+        test,
+        out / "graphs",
+        graph_spec(config),
+        title="simulated traffic, test",
+        max_scenes=graph_scenes,
+        seed=seed,
+        progress=False,
+    )
     busiest = max(range(min(len(test), 500)), key=lambda i: int(test[i].num_nodes))
     plot_scene(runs["swift"], test[busiest], out / "prediction.png", title=f"SWIFT, test scene {busiest}")
-    print(f"wrote {out / 'metrics.md'}, {out / 'graphs'}, {out / 'prediction.png'} "
-          f"in {time.perf_counter() - start:.0f} s")
+    print(
+        f"wrote {out / 'metrics.md'}, {out / 'graphs'}, {out / 'prediction.png'} in {time.perf_counter() - start:.0f} s"
+    )
     return rows

@@ -1,5 +1,6 @@
 """Evaluation of any model of :mod:`swift_pyg.models` (see :func:`~swift_pyg.models.modes`) under a protocol,
 overall and per flow regime."""
+
 from __future__ import annotations
 
 import torch
@@ -37,15 +38,24 @@ class _Sums:
     def result(self) -> dict:
         p = self.protocol
         rmse = (self.squared / self.count).sqrt() if p.rmse_horizons else []
-        return {"n_windows": self.windows, "horizons_s": list(p.rmse_horizons),
-                "rmse": [float(rmse[i]) for i in p.rmse_indices()],
-                **{metric_name("min_ade", k): float(v / self.agents) for k, v in self.ade.items()},
-                **{metric_name("min_fde", k): float(v / self.agents) for k, v in self.fde.items()}}
+        return {
+            "n_windows": self.windows,
+            "horizons_s": list(p.rmse_horizons),
+            "rmse": [float(rmse[i]) for i in p.rmse_indices()],
+            **{metric_name("min_ade", k): float(v / self.agents) for k, v in self.ade.items()},
+            **{metric_name("min_fde", k): float(v / self.agents) for k, v in self.fde.items()},
+        }
 
 
 @torch.inference_mode()
-def evaluate(model, dataset, protocol: str | dict | Protocol = HIGHWAY, batch_size: int = 256,
-             device: str | torch.device | None = None, progress: bool = False) -> dict:
+def evaluate(
+    model,
+    dataset,
+    protocol: str | dict | Protocol = HIGHWAY,
+    batch_size: int = 256,
+    device: str | torch.device | None = None,
+    progress: bool = False,
+) -> dict:
     """Masked metrics of ``model`` over the target agents of ``dataset`` (a PyG dataset or list of ``Data``),
     as the protocol (:mod:`swift_pyg.protocol`) reports them.
 
@@ -62,8 +72,10 @@ def evaluate(model, dataset, protocol: str | dict | Protocol = HIGHWAY, batch_si
     for batch in tqdm(DataLoader(dataset, batch_size=batch_size), desc="evaluating", disable=not progress):
         batch = batch.to(device)
         if abs(float(batch.dt[0]) - protocol.dt) > 1e-6:
-            raise ValueError(f"evaluate: the scenes are sampled every {float(batch.dt[0]):g} s, the protocol "
-                             f"{protocol.name!r} every {protocol.dt:g} s")
+            raise ValueError(
+                f"evaluate: the scenes are sampled every {float(batch.dt[0]):g} s, the protocol "
+                f"{protocol.name!r} every {protocol.dt:g} s"
+            )
         pred, prob = modes(model(batch))
         t = batch.target_mask
         scored = (pred[t], prob[t], batch.y[t], batch.y_mask[t])

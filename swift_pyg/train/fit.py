@@ -1,4 +1,5 @@
 """Training runs: a configuration in, checkpoints, CSV logs and test metrics out."""
+
 from __future__ import annotations
 
 import json
@@ -20,9 +21,14 @@ from .module import FORMAT_VERSION, TrajectoryModule
 
 
 def build_module(config: dict) -> TrajectoryModule:
-    return TrajectoryModule(config["model"]["name"], config["model"]["config"],
-                            protocol=config["protocol"] or run_protocol(config).name,
-                            graph=config["graph"], run_config=config, **config["optim"])
+    return TrajectoryModule(
+        config["model"]["name"],
+        config["model"]["config"],
+        protocol=config["protocol"] or run_protocol(config).name,
+        graph=config["graph"],
+        run_config=config,
+        **config["optim"],
+    )
 
 
 def _strategy(trainer: dict, accelerator: str):
@@ -43,15 +49,28 @@ class _OneThreadPerRank(L.Callback):
 def build_trainer(config: dict, out: Path) -> L.Trainer:
     t = config["trainer"]
     return L.Trainer(
-        default_root_dir=str(out), max_epochs=t["max_epochs"], max_time=t["max_time"], accelerator=t["accelerator"],
-        devices=t["devices"], num_nodes=t["num_nodes"], strategy=_strategy(t, t["accelerator"]),
-        gradient_clip_val=t["gradient_clip_val"], precision=t["precision"], deterministic=True,
+        default_root_dir=str(out),
+        max_epochs=t["max_epochs"],
+        max_time=t["max_time"],
+        accelerator=t["accelerator"],
+        devices=t["devices"],
+        num_nodes=t["num_nodes"],
+        strategy=_strategy(t, t["accelerator"]),
+        gradient_clip_val=t["gradient_clip_val"],
+        precision=t["precision"],
+        deterministic=True,
         use_distributed_sampler=False,
-        limit_train_batches=t["limit_train_batches"], limit_val_batches=t["limit_val_batches"],
-        num_sanity_val_steps=0, enable_progress_bar=t["progress_bar"], logger=CSVLogger(str(out), name="logs"),
-        callbacks=[ModelCheckpoint(dirpath=str(out / "checkpoints"), filename="best", monitor="val_loss",
-                                   save_last=True),
-                   EarlyStopping(monitor="val_loss", patience=t["patience"]), _OneThreadPerRank()])
+        limit_train_batches=t["limit_train_batches"],
+        limit_val_batches=t["limit_val_batches"],
+        num_sanity_val_steps=0,
+        enable_progress_bar=t["progress_bar"],
+        logger=CSVLogger(str(out), name="logs"),
+        callbacks=[
+            ModelCheckpoint(dirpath=str(out / "checkpoints"), filename="best", monitor="val_loss", save_last=True),
+            EarlyStopping(monitor="val_loss", patience=t["patience"]),
+            _OneThreadPerRank(),
+        ],
+    )
 
 
 def train(config: dict, out: str | Path, resume: bool = False) -> dict:
@@ -77,8 +96,12 @@ def train(config: dict, out: str | Path, resume: bool = False) -> dict:
         (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if resume else None)
     results = trainer.test(module, datamodule=datamodule, ckpt_path=None, verbose=False)
-    summary = {"epochs": trainer.current_epoch, "global_step": trainer.global_step,
-               "checkpoint": str(last), "test": results[0] if results else {}}
+    summary = {
+        "epochs": trainer.current_epoch,
+        "global_step": trainer.global_step,
+        "checkpoint": str(last),
+        "test": results[0] if results else {},
+    }
     if trainer.is_global_zero:
         (out / "test.json").write_text(json.dumps(summary, indent=2))
     return summary
@@ -94,18 +117,26 @@ def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, di
     """Hyper-parameters and weights of a format-1 checkpoint in format 2: the graph spec and the protocol out of
     the model's configuration, SWIFT's stage modules renamed."""
     config = upgrade_config_format1(hparams["run_config"]) if hparams.get("run_config") else None
-    model_config = {k: v for k, v in (hparams["model_config"] or {}).items()
-                    if k not in ("alpha", "beta", "varphi", "protocol")}
+    model_config = {
+        k: v for k, v in (hparams["model_config"] or {}).items() if k not in ("alpha", "beta", "varphi", "protocol")
+    }
     if config is None:
         protocol, graph = "highway", None
     else:
         protocol, graph = config["protocol"], config["graph"]
-    upgraded = {**{k: v for k, v in hparams.items() if k not in ("horizon", "dt", "k")}, "model_config": model_config,
-                "protocol": protocol, "graph": graph, "run_config": config}
+    upgraded = {
+        **{k: v for k, v in hparams.items() if k not in ("horizon", "dt", "k")},
+        "model_config": model_config,
+        "protocol": protocol,
+        "graph": graph,
+        "run_config": config,
+    }
     module_protocol = resolve_protocol(protocol)
     if (module_protocol.fut_steps, module_protocol.dt) != (hparams["horizon"], hparams["dt"]):
-        raise ValueError(f"checkpoint {str(path)!r} (format 1) predicts {hparams['horizon']} steps of "
-                         f"{hparams['dt']} s, which its configuration's protocol {protocol!r} does not")
+        raise ValueError(
+            f"checkpoint {str(path)!r} (format 1) predicts {hparams['horizon']} steps of "
+            f"{hparams['dt']} s, which its configuration's protocol {protocol!r} does not"
+        )
     return upgraded, upgrade_swift_format1(weights) if hparams["model"] == "swift" else weights
 
 
@@ -129,8 +160,10 @@ def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu")
     if version == 1:
         h, weights = _upgrade_format1(path, h, weights)
     elif version != FORMAT_VERSION:
-        raise ValueError(f"checkpoint {str(path)!r} has format {version}; this swift_pyg reads formats 1 and "
-                         f"{FORMAT_VERSION}: update swift_pyg")
+        raise ValueError(
+            f"checkpoint {str(path)!r} has format {version}; this swift_pyg reads formats 1 and "
+            f"{FORMAT_VERSION}: update swift_pyg"
+        )
     module = TrajectoryModule(h["model"], h["model_config"], protocol=h["protocol"], graph=h["graph"])
     model = module.model
     try:

@@ -4,6 +4,7 @@ Each keeps sums and counts (``dist_reduce_fx="sum"``), so the value reduced over
 the value over all agents at once. ``update`` takes the scored agents only: ``pred [N, K, T, 2]``,
 ``prob [N, K]``, ``y [N, T, 2]``, ``y_mask [N, T]``.
 """
+
 from __future__ import annotations
 
 import torch
@@ -23,8 +24,10 @@ class HorizonRMSE(Metric):
         super().__init__(**kwargs)
         self.index = horizon_indices(horizons, hz)
         if max(self.index) >= steps:
-            raise ValueError(f"HorizonRMSE: horizon {max(horizons)} s needs {max(self.index) + 1} future steps "
-                             f"at {hz} Hz, the model predicts {steps}")
+            raise ValueError(
+                f"HorizonRMSE: horizon {max(horizons)} s needs {max(self.index) + 1} future steps "
+                f"at {hz} Hz, the model predicts {steps}"
+            )
         self.add_state("squared", torch.zeros(steps, dtype=torch.float64), dist_reduce_fx="sum")
         self.add_state("count", torch.zeros(steps, dtype=torch.float64), dist_reduce_fx="sum")
 
@@ -70,8 +73,9 @@ class MinFDE(_Displacement):
 def trajectory_metrics(protocol: Protocol) -> dict:
     """The metrics the protocol reports: ``rmse`` (at its horizons, if any), ``min_ade[_k]`` and ``min_fde[_k]``
     for each of its k (:func:`swift_pyg.protocol.metric_name`)."""
-    metrics = {"rmse": HorizonRMSE(protocol.fut_steps, protocol.rmse_horizons, protocol.hz)} \
-        if protocol.rmse_horizons else {}
+    metrics = (
+        {"rmse": HorizonRMSE(protocol.fut_steps, protocol.rmse_horizons, protocol.hz)} if protocol.rmse_horizons else {}
+    )
     metrics.update({metric_name("min_ade", k): MinADE(k) for k in protocol.ade_k})
     metrics.update({metric_name("min_fde", k): MinFDE(k) for k in protocol.fde_k})
     return metrics

@@ -1,4 +1,5 @@
 """The models a run can name (``model.name`` of a configuration) and how they are built."""
+
 from __future__ import annotations
 
 import dataclasses

@@ -1,4 +1,5 @@
 """The LightningModule around any model of :mod:`swift_pyg.models`."""
+
 from __future__ import annotations
 
 import math
@@ -37,15 +38,24 @@ class TrajectoryModule(L.LightningModule):
         lr, weight_decay, warmup: the optimizer and its schedule.
     """
 
-    def __init__(self, model: str = "swift", model_config: dict | None = None, protocol: str | dict = "highway",
-                 graph: dict | None = None, lr: float = 1e-3, weight_decay: float = 1e-2, warmup: float = 0.1,
-                 run_config: dict | None = None):
+    def __init__(
+        self,
+        model: str = "swift",
+        model_config: dict | None = None,
+        protocol: str | dict = "highway",
+        graph: dict | None = None,
+        lr: float = 1e-3,
+        weight_decay: float = 1e-2,
+        warmup: float = 0.1,
+        run_config: dict | None = None,
+    ):
         super().__init__()
         self.save_hyperparameters()
         self.protocol = resolve_protocol(protocol)
         self.model = build_model(model, model_config or {}, self.protocol, SmallWorldSpec.from_dict(graph))
-        self.metrics = torch.nn.ModuleDict({split: torch.nn.ModuleDict(trajectory_metrics(self.protocol))
-                                            for split in ("val", "test")})
+        self.metrics = torch.nn.ModuleDict(
+            {split: torch.nn.ModuleDict(trajectory_metrics(self.protocol)) for split in ("val", "test")}
+        )
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["swift_pyg_format"] = FORMAT_VERSION
@@ -56,9 +66,14 @@ class TrajectoryModule(L.LightningModule):
     def _losses(self, batch, stage: str) -> tuple[dict[str, Tensor], object]:
         out = self.model(batch)
         losses = self.model.loss(batch, out)
-        self.log_dict({f"{stage}_{name}" if name != "total" else f"{stage}_loss": value
-                       for name, value in losses.items()}, batch_size=batch.num_graphs, sync_dist=stage != "train",
-                      prog_bar=stage == "train", on_step=stage == "train", on_epoch=True)
+        self.log_dict(
+            {f"{stage}_{name}" if name != "total" else f"{stage}_loss": value for name, value in losses.items()},
+            batch_size=batch.num_graphs,
+            sync_dist=stage != "train",
+            prog_bar=stage == "train",
+            on_step=stage == "train",
+            on_epoch=True,
+        )
         return losses, out
 
     def training_step(self, batch, batch_idx):
@@ -106,5 +121,6 @@ class TrajectoryModule(L.LightningModule):
             if step < warm:
                 return (step + 1) / warm
             return 0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * min(1.0, (step - warm) / max(1, total - warm))))
+
         schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}

@@ -1,6 +1,7 @@
 """The workflows behind ``swift-pyg train / evaluate / predict / plot``: checkpoints and configurations in,
 tables, JSON and plots out. They raise (``ConfigError``, ``ValueError``, ``FileNotFoundError``) where the
 command line prints an error; nothing here parses arguments or exits."""
+
 from __future__ import annotations
 
 import json
@@ -19,11 +20,13 @@ from .evaluate import evaluate
 from .models import build_model
 
 
-def checkpoint_model(checkpoint: str | Path, config_path: str | None = None,
-                     overrides=()) -> tuple[torch.nn.Module, dict, dict | None]:
+def checkpoint_model(
+    checkpoint: str | Path, config_path: str | None = None, overrides=()
+) -> tuple[torch.nn.Module, dict, dict | None]:
     """Model, hyper-parameters and run configuration of a checkpoint: the configuration it was trained with,
     or ``config_path`` (which must agree with it on the model), with the overrides applied."""
     from .fit import load_model
+
     model, hparams = load_model(checkpoint)
     config = hparams.get("run_config")
     if config is not None and not config_path:
@@ -31,17 +34,23 @@ def checkpoint_model(checkpoint: str | Path, config_path: str | None = None,
     if config_path:
         given = load_config(config_path, overrides)
         if config is not None and given["model"] != config["model"]:
-            diff = sorted(k for k in set(given["model"]["config"]) | set(config["model"]["config"])
-                          if given["model"]["config"].get(k) != config["model"]["config"].get(k))
-            raise ValueError(f"checkpoint {checkpoint} was trained with another model configuration than "
-                             f"{config_path} (model.name {config['model']['name']!r} vs {given['model']['name']!r}; "
-                             f"differing model.config keys: {diff})")
+            diff = sorted(
+                k
+                for k in set(given["model"]["config"]) | set(config["model"]["config"])
+                if given["model"]["config"].get(k) != config["model"]["config"].get(k)
+            )
+            raise ValueError(
+                f"checkpoint {checkpoint} was trained with another model configuration than "
+                f"{config_path} (model.name {config['model']['name']!r} vs {given['model']['name']!r}; "
+                f"differing model.config keys: {diff})"
+            )
         config = given
     return model, hparams, config
 
 
-def model_or_constant_velocity(checkpoint: str | None, config_path: str | None = None,
-                               overrides=()) -> tuple[torch.nn.Module, str, dict]:
+def model_or_constant_velocity(
+    checkpoint: str | None, config_path: str | None = None, overrides=()
+) -> tuple[torch.nn.Module, str, dict]:
     """The model of ``checkpoint`` (its name, run configuration), or constant velocity on ``config_path``'s
     protocol without one."""
     if checkpoint:
@@ -55,8 +64,11 @@ def metrics_markdown(rows: dict[str, dict], protocol: Protocol) -> str:
     """One line per model and group (all, then each regime) of :func:`~.evaluate.evaluate` results."""
     names = [metric_name("min_ade", k) for k in protocol.ade_k] + [metric_name("min_fde", k) for k in protocol.fde_k]
     header = ["model", "group", "windows", *(f"RMSE {h} s" for h in protocol.rmse_horizons), *names]
-    lines = [[name, group, g["n_windows"], *g["rmse"], *(g[n] for n in names)]
-             for name, r in rows.items() for group, g in [("all", r), *r.get("per_regime", {}).items()]]
+    lines = [
+        [name, group, g["n_windows"], *g["rmse"], *(g[n] for n in names)]
+        for name, r in rows.items()
+        for group, g in [("all", r), *r.get("per_regime", {}).items()]
+    ]
     return markdown_table(header, lines)
 
 
@@ -71,23 +83,31 @@ def evaluation_table(models: dict, dataset, protocol: Protocol, out: Path | None
     return rows
 
 
-def evaluate_checkpoint(checkpoint: str, config_path: str | None = None, overrides=(), split: str = "test",
-                        out: str | None = None) -> dict:
+def evaluate_checkpoint(
+    checkpoint: str, config_path: str | None = None, overrides=(), split: str = "test", out: str | None = None
+) -> dict:
     """A checkpoint and constant velocity on a split of its dataset (or ``config_path``'s)."""
     from .datasets import dataset_from_config
+
     model, hparams, config = checkpoint_model(checkpoint, config_path, overrides)
     if config is None:
         raise ValueError(f"checkpoint {checkpoint} carries no run configuration; pass --config")
     dataset = dataset_from_config(config, split)
     p = run_protocol(config)
     baseline = build_model("constant_velocity", {}, p)
-    return evaluation_table({hparams["model"]: model, "constant_velocity": baseline}, dataset, p,
-                            Path(out) if out else None, f"{config['data']['source']} {split}")
+    return evaluation_table(
+        {hparams["model"]: model, "constant_velocity": baseline},
+        dataset,
+        p,
+        Path(out) if out else None,
+        f"{config['data']['source']} {split}",
+    )
 
 
 def scene_of(scene: str | None, config: dict, split: str = "test", index: int = 0):
     """A scene file (``.json`` of Scene fields or a saved ``Data``), else scene ``index`` of the split."""
     from .datasets import dataset_from_config
+
     if scene:
         return load_scene_data(scene)
     dataset = dataset_from_config(config, split, log=False)
@@ -106,9 +126,17 @@ def predict_scene(model, data) -> tuple[dict, object]:
     theta = batch.theta if "theta" in batch else torch.zeros(1)
     world = to_world(trajectory, origin.view(1, 1, 1, 2), theta.view(1, 1, 1))
     ids = batch.agent_id.tolist() if "agent_id" in batch else list(range(batch.num_nodes))
-    agents = [{"agent_id": int(ids[n]), "target": bool(batch.target_mask[n]),
-               "modes": [{"probability": float(prob[n, k]), "trajectory": world[n, k].tolist()}
-                         for k in prob[n].argsort(descending=True).tolist()]} for n in range(batch.num_nodes)]
+    agents = [
+        {
+            "agent_id": int(ids[n]),
+            "target": bool(batch.target_mask[n]),
+            "modes": [
+                {"probability": float(prob[n, k]), "trajectory": world[n, k].tolist()}
+                for k in prob[n].argsort(descending=True).tolist()
+            ],
+        }
+        for n in range(batch.num_nodes)
+    ]
     return {"frame": "world", "dt": float(batch.dt.view(-1)[0]), "agents": agents}, out
 
 
@@ -127,12 +155,21 @@ def write_prediction(model, data, out: str | None) -> dict:
 def plot_scene(model, data, path: str | Path, title: str = "") -> None:
     """PNG of one scene in its own frame: history, ground truth, the K modes, the interaction graph."""
     from ..viz import plot_prediction
+
     _, out = predict_scene(model, data)
     trajectory, prob = modes(out)
     edges = out.edge_index if isinstance(out, SWIFTOutput) else data.get("edge_index")
-    plot_prediction(path, data.x[..., :2].numpy(), data.x_mask.numpy(), trajectory.numpy(), prob.numpy(),
-                    data.target_mask.numpy(), data.get("y").numpy() if "y" in data else None,
-                    data.y_mask.numpy() if "y_mask" in data else None,
-                    None if edges is None else edges.numpy(),
-                    data.lane_pos.numpy() if "lane_pos" in data else None,
-                    data.lane_mask.numpy() if "lane_mask" in data else None, title)
+    plot_prediction(
+        path,
+        data.x[..., :2].numpy(),
+        data.x_mask.numpy(),
+        trajectory.numpy(),
+        prob.numpy(),
+        data.target_mask.numpy(),
+        data.get("y").numpy() if "y" in data else None,
+        data.y_mask.numpy() if "y_mask" in data else None,
+        None if edges is None else edges.numpy(),
+        data.lane_pos.numpy() if "lane_pos" in data else None,
+        data.lane_mask.numpy() if "lane_mask" in data else None,
+        title,
+    )

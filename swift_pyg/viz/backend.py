@@ -1,4 +1,5 @@
 """The one matplotlib set-up of the package: the non-interactive Agg backend, imported on first use."""
+
 from __future__ import annotations
 
 

@@ -1,4 +1,5 @@
 """One scene's prediction as a PNG: history, ground truth, the K modes and the interaction graph."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,10 +9,20 @@ import numpy as np
 from .backend import pyplot
 
 
-def plot_prediction(path: str | Path, history: np.ndarray, history_mask: np.ndarray, trajectory: np.ndarray,
-                    prob: np.ndarray, target: np.ndarray, future: np.ndarray | None = None,
-                    future_mask: np.ndarray | None = None, edge_index: np.ndarray | None = None,
-                    lanes: np.ndarray | None = None, lane_mask: np.ndarray | None = None, title: str = "") -> None:
+def plot_prediction(
+    path: str | Path,
+    history: np.ndarray,
+    history_mask: np.ndarray,
+    trajectory: np.ndarray,
+    prob: np.ndarray,
+    target: np.ndarray,
+    future: np.ndarray | None = None,
+    future_mask: np.ndarray | None = None,
+    edge_index: np.ndarray | None = None,
+    lanes: np.ndarray | None = None,
+    lane_mask: np.ndarray | None = None,
+    title: str = "",
+) -> None:
     """Write the plot of one scene (all arrays of that scene, in one frame).
 
     ``history [N, H, 2]`` with ``history_mask [N, H]``; ``trajectory [N, K, T, 2]`` and ``prob [N, K]``
@@ -28,8 +39,13 @@ def plot_prediction(path: str | Path, history: np.ndarray, history_mask: np.ndar
     if edge_index is not None and edge_index.size:
         for j, i in edge_index.T:
             if i != j:
-                ax.annotate("", xy=pos[i], xytext=pos[j], zorder=1,
-                            arrowprops=dict(arrowstyle="->", color="tab:purple", alpha=0.35, lw=0.8))
+                ax.annotate(
+                    "",
+                    xy=pos[i],
+                    xytext=pos[j],
+                    zorder=1,
+                    arrowprops=dict(arrowstyle="->", color="tab:purple", alpha=0.35, lw=0.8),
+                )
     for n in range(history.shape[0]):
         h = history[n][history_mask[n]]
         ax.plot(h[:, 0], h[:, 1], color="tab:blue" if target[n] else "0.4", lw=1.5, zorder=2)
@@ -40,8 +56,14 @@ def plot_prediction(path: str | Path, history: np.ndarray, history_mask: np.ndar
     colors = plt.cm.autumn(np.linspace(0, 0.8, trajectory.shape[1]))
     for n in np.flatnonzero(target):
         for k in np.argsort(-prob[n]):
-            ax.plot(trajectory[n, k, :, 0], trajectory[n, k, :, 1], color=colors[k], zorder=4,
-                    lw=0.8 + 4 * float(prob[n, k]), label=f"mode {k}: p={prob[n, k]:.2f}" if n == target.argmax() else None)
+            ax.plot(
+                trajectory[n, k, :, 0],
+                trajectory[n, k, :, 1],
+                color=colors[k],
+                zorder=4,
+                lw=0.8 + 4 * float(prob[n, k]),
+                label=f"mode {k}: p={prob[n, k]:.2f}" if n == target.argmax() else None,
+            )
     ax.plot([], [], color="black", ls="--", label="ground truth")
     ax.plot([], [], color="tab:blue", label="history (target)")
     ax.plot([], [], color="tab:purple", alpha=0.5, label="interaction edge")

@@ -1,4 +1,5 @@
 """The figures of the graph and regime reports."""
+
 from __future__ import annotations
 
 from pathlib import Path

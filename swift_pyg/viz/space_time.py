@@ -1,4 +1,5 @@
 """Space-time diagram of a simulation run."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,8 +13,14 @@ def plot_space_time(columns: dict, path: str | Path, title: str = "", cell_m: fl
     speed, _ = space_time_speed(columns, cell_m, cell_s)
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    image = ax.imshow(speed, origin="lower", aspect="auto", cmap="RdYlGn", vmin=0,
-                      extent=(0, speed.shape[1] * cell_m, 0, speed.shape[0] * cell_s))
+    image = ax.imshow(
+        speed,
+        origin="lower",
+        aspect="auto",
+        cmap="RdYlGn",
+        vmin=0,
+        extent=(0, speed.shape[1] * cell_m, 0, speed.shape[0] * cell_s),
+    )
     ax.set(xlabel="position along the road (m)", ylabel="time (s)", title=title or "mean speed")
     fig.colorbar(image, ax=ax, label="m/s")
     fig.tight_layout()

@@ -1,4 +1,5 @@
 """CommonRoad scenarios: the real US-101 files beside the repository, the map, and bad input."""
+
 import numpy as np
 import pytest
 
@@ -25,11 +26,16 @@ SCENARIO = """<?xml version="1.0" ?>
 def obstacle(oid, x0, speed, steps=81, drop_velocity_at=None):
     def state(t, tag):
         velocity = "" if t == drop_velocity_at else f"<velocity><exact>{speed}</exact></velocity>"
-        return (f"<{tag}><position><point><x>{x0 + speed * t / 10}</x><y>1.75</y></point></position>"
-                f"<orientation><exact>0.0</exact></orientation><time><exact>{t}</exact></time>{velocity}</{tag}>")
+        return (
+            f"<{tag}><position><point><x>{x0 + speed * t / 10}</x><y>1.75</y></point></position>"
+            f"<orientation><exact>0.0</exact></orientation><time><exact>{t}</exact></time>{velocity}</{tag}>"
+        )
+
     states = "".join(state(t, "state") for t in range(1, steps))
-    return (f'<dynamicObstacle id="{oid}"><type>car</type>{state(0, "initialState")}'
-            f"<trajectory>{states}</trajectory></dynamicObstacle>")
+    return (
+        f'<dynamicObstacle id="{oid}"><type>car</type>{state(0, "initialState")}'
+        f"<trajectory>{states}</trajectory></dynamicObstacle>"
+    )
 
 
 def write(tmp_path, text, name="scenario.xml"):
@@ -39,8 +45,9 @@ def write(tmp_path, text, name="scenario.xml"):
 
 
 def test_a_scenario_becomes_tracks_scenes_and_lanes(tmp_path):
-    path = write(tmp_path, SCENARIO.format(obstacles=obstacle(7, 0.0, 10.0, drop_velocity_at=20) +
-                                          obstacle(8, 15.0, 12.0)))
+    path = write(
+        tmp_path, SCENARIO.format(obstacles=obstacle(7, 0.0, 10.0, drop_velocity_at=20) + obstacle(8, 15.0, 12.0))
+    )
     tracks = read_commonroad(path)
     assert tracks.hz == 10.0 and tracks.num_vehicles == 2 and tracks.lanes.shape == (1, 20, 2)
     assert np.isnan(tracks.vx).sum() == 1 and abs(tracks.road_heading) < 1e-9
@@ -58,24 +65,35 @@ def test_a_scenario_becomes_tracks_scenes_and_lanes(tmp_path):
 
 def test_centerlines_lie_between_the_bounds(tmp_path):
     import xml.etree.ElementTree as ET
+
     lane = read_lanelets(ET.fromstring(SCENARIO.format(obstacles="")))[0]
     assert lane.successors == [2] and lane.adjacent_left == 3 and lane.adjacent_right is None
     left, right = resample_polyline(lane.left, 20), resample_polyline(lane.right, 20)
     assert np.allclose(lane.centerline, (left + right) / 2)
     assert ((lane.centerline[:, 1] < left[:, 1]) & (lane.centerline[:, 1] > right[:, 1])).all()
-    assert np.allclose(np.linalg.norm(np.diff(lane.centerline, axis=0), axis=1),
-                       np.linalg.norm(np.diff(lane.centerline, axis=0), axis=1).mean(), rtol=0.02)
+    assert np.allclose(
+        np.linalg.norm(np.diff(lane.centerline, axis=0), axis=1),
+        np.linalg.norm(np.diff(lane.centerline, axis=0), axis=1).mean(),
+        rtol=0.02,
+    )
 
 
-@pytest.mark.parametrize("text, message", [
-    (SCENARIO.format(obstacles=obstacle(1, 0, 10))[:-400], "not well-formed XML at line"),
-    (SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace('timeStepSize="0.1"', ""), "timeStepSize"),
-    (SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace("<x>0.0</x>", "<x>nan</x>", 1), "is nan"),
-    (SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace("<orientation><exact>0.0</exact></orientation>", "", 1),
-     "dynamicObstacle 1, time step 0 has no <orientation><exact>"),
-    (SCENARIO.format(obstacles=""), "no dynamicObstacle"),
-    ("<scenario/>", "not <commonRoad>"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (SCENARIO.format(obstacles=obstacle(1, 0, 10))[:-400], "not well-formed XML at line"),
+        (SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace('timeStepSize="0.1"', ""), "timeStepSize"),
+        (SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace("<x>0.0</x>", "<x>nan</x>", 1), "is nan"),
+        (
+            SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace(
+                "<orientation><exact>0.0</exact></orientation>", "", 1
+            ),
+            "dynamicObstacle 1, time step 0 has no <orientation><exact>",
+        ),
+        (SCENARIO.format(obstacles=""), "no dynamicObstacle"),
+        ("<scenario/>", "not <commonRoad>"),
+    ],
+)
 def test_bad_files_are_named_with_the_problem(tmp_path, text, message):
     path = write(tmp_path, text)
     with pytest.raises(CommonRoadFormatError, match=message) as error:
@@ -100,26 +118,50 @@ def test_the_us101_scenarios(tmp_path):
 
     from swift_pyg.models import SWIFT, SWIFTConfig
     from swift_pyg.smallworld import SmallWorldGraph
+
     lanes = data.lane_pos.size(0)
     assert data.lane_edge_index.size(1) > 0 and data.lane_edge_index.max() < lanes
     pair = Batch.from_data_list([data, sets["test"][1]], follow_batch=["lane_pos"])
-    second = pair.lane_edge_index[:, data.lane_edge_index.size(1):]
+    second = pair.lane_edge_index[:, data.lane_edge_index.size(1) :]
     assert second.min() >= lanes and pair.lane_edge_index.max() < pair.lane_pos.size(0)
-    batch = next(iter(DataLoader([SmallWorldGraph(self_loops=False)(d) for d in sets["test"][:4]], batch_size=4,
-                                 follow_batch=["lane_pos"])))
+    batch = next(
+        iter(
+            DataLoader(
+                [SmallWorldGraph(self_loops=False)(d) for d in sets["test"][:4]],
+                batch_size=4,
+                follow_batch=["lane_pos"],
+            )
+        )
+    )
     model = SWIFT(SWIFTConfig(hidden=16, heads=2, modes=2, use_map=True))
     assert model.loss(batch, model(batch))["total"].isfinite()
 
 
 def test_prepare_and_plot_from_the_command_line(tmp_path, capsys):
     from swift_pyg.cli import main
+
     raw = tmp_path / "raw"
     raw.mkdir()
     for i in range(4):
-        write(raw, SCENARIO.format(obstacles="".join(obstacle(10 * i + k, 20.0 * k, 10.0 + k) for k in range(3))),
-              f"scenario-{i}.xml")
+        write(
+            raw,
+            SCENARIO.format(obstacles="".join(obstacle(10 * i + k, 20.0 * k, 10.0 + k) for k in range(3))),
+            f"scenario-{i}.xml",
+        )
     main(["prepare", "commonroad", "--raw", str(raw), "--out", str(tmp_path / "root")])
     assert '"per_recording"' in capsys.readouterr().out
-    main(["plot", "--index", "0", "--split", "train", "--out", str(tmp_path / "scene.png"), "data.source=commonroad",
-          f"data.raw={raw}", f"data.root={tmp_path / 'root2'}"])
+    main(
+        [
+            "plot",
+            "--index",
+            "0",
+            "--split",
+            "train",
+            "--out",
+            str(tmp_path / "scene.png"),
+            "data.source=commonroad",
+            f"data.raw={raw}",
+            f"data.root={tmp_path / 'root2'}",
+        ]
+    )
     assert (tmp_path / "scene.png").stat().st_size > 10_000

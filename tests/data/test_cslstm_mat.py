@@ -1,4 +1,5 @@
 """The CS-LSTM .mat layout: small TrainSet / ValSet / TestSet files written with scipy."""
+
 import numpy as np
 import pytest
 import scipy.io
@@ -25,7 +26,7 @@ def write_set(path, n_vehicles=6, frames=150, speed_ft=49.2, first_frame=100):
 
 def test_the_listed_windows_become_scenes_in_metres(tmp_path):
     listed = write_set(tmp_path / "TestSet.mat")
-    (tracks, windows), = read_cslstm_mat(tmp_path / "TestSet.mat")
+    ((tracks, windows),) = read_cslstm_mat(tmp_path / "TestSet.mat")
     assert tracks.num_vehicles == 6 and len(windows) == listed and tracks.hz == 10.0
     assert np.allclose(tracks.x[tracks.vehicle_id == 2][0], 18.0 * FT)
     scenes, _, report = cut_windows(tracks, WindowConfig(), targets=windows)
@@ -43,8 +44,9 @@ def test_the_listed_windows_become_scenes_in_metres(tmp_path):
 def test_the_dataset_keeps_the_files_splits(tmp_path):
     raw = tmp_path / "raw"
     raw.mkdir()
-    counts = {name: write_set(raw / f"{name}Set.mat", n_vehicles=n) for name, n in
-              (("Train", 8), ("Val", 4), ("Test", 5))}
+    counts = {
+        name: write_set(raw / f"{name}Set.mat", n_vehicles=n) for name, n in (("Train", 8), ("Val", 4), ("Test", 5))
+    }
     sets = {s: CSLSTMMat(str(tmp_path), s, raw_dir=str(raw), log=False) for s in ("train", "val", "test")}
     assert [len(sets[s]) for s in ("train", "val", "test")] == [counts["Train"], counts["Val"], counts["Test"]]
     assert sets["test"].report["kept_windows"] == sum(counts.values())
@@ -71,7 +73,7 @@ def write_v73(path, n_vehicles=4, frames=120):
     h5py = pytest.importorskip("h5py", reason="h5py is not installed (pip install 'swift_pyg[mat]')")
     traj = []
     with h5py.File(path, "w", userblock_size=512) as f:
-        refs = np.empty((n_vehicles, 1), dtype=h5py.ref_dtype)      # MATLAB's {1, n} cell, transposed
+        refs = np.empty((n_vehicles, 1), dtype=h5py.ref_dtype)  # MATLAB's {1, n} cell, transposed
         for v in range(n_vehicles):
             frame = np.arange(1, frames + 1)
             track = np.stack((frame, np.full(frames, 6.0 + 12 * v), 40.0 * v + 49.2 * (frame - 1) / 10))
@@ -87,6 +89,6 @@ def write_v73(path, n_vehicles=4, frames=120):
 
 def test_matlab_v73_files_are_read_with_h5py(tmp_path):
     listed = write_v73(tmp_path / "TestSet.mat")
-    (tracks, windows), = read_cslstm_mat(tmp_path / "TestSet.mat")
+    ((tracks, windows),) = read_cslstm_mat(tmp_path / "TestSet.mat")
     assert tracks.num_vehicles == 4 and len(windows) == listed
     assert np.allclose(tracks.y[tracks.vehicle_id == 2][:2], [40.0 * FT, 44.92 * FT])

@@ -1,4 +1,5 @@
 """highD: a small recording written in the exact column layout of the official CSV triplet."""
+
 import csv
 
 import numpy as np
@@ -6,13 +7,19 @@ import pytest
 
 from swift_pyg.data import HighD, HighDFormatError, WindowConfig, cut_windows, read_highd
 
-TRACKS = ("frame,id,x,y,width,height,xVelocity,yVelocity,xAcceleration,yAcceleration,frontSightDistance,"
-          "backSightDistance,dhw,thw,ttc,precedingXVelocity,precedingId,followingId,leftPrecedingId,"
-          "leftAlongsideId,leftFollowingId,rightPrecedingId,rightAlongsideId,rightFollowingId,laneId").split(",")
-META = ("id,width,height,initialFrame,finalFrame,numFrames,class,drivingDirection,traveledDistance,minXVelocity,"
-        "maxXVelocity,meanXVelocity,minDHW,minTHW,minTTC,numLaneChanges").split(",")
-RECORDING = ("id,frameRate,locationId,speedLimit,month,weekDay,startTime,duration,totalDrivenDistance,"
-             "totalDrivenTime,numVehicles,numCars,numTrucks,upperLaneMarkings,lowerLaneMarkings").split(",")
+TRACKS = (
+    "frame,id,x,y,width,height,xVelocity,yVelocity,xAcceleration,yAcceleration,frontSightDistance,"
+    "backSightDistance,dhw,thw,ttc,precedingXVelocity,precedingId,followingId,leftPrecedingId,"
+    "leftAlongsideId,leftFollowingId,rightPrecedingId,rightAlongsideId,rightFollowingId,laneId"
+).split(",")
+META = (
+    "id,width,height,initialFrame,finalFrame,numFrames,class,drivingDirection,traveledDistance,minXVelocity,"
+    "maxXVelocity,meanXVelocity,minDHW,minTHW,minTTC,numLaneChanges"
+).split(",")
+RECORDING = (
+    "id,frameRate,locationId,speedLimit,month,weekDay,startTime,duration,totalDrivenDistance,"
+    "totalDrivenTime,numVehicles,numCars,numTrucks,upperLaneMarkings,lowerLaneMarkings"
+).split(",")
 UPPER, LOWER = "8.5;12.3;16.1", "21.0;24.8;28.6"
 
 
@@ -23,7 +30,7 @@ def write_recording(folder, stem="01", frames=250):
         w = csv.writer(f)
         w.writerow(TRACKS)
         for frame in range(1, frames + 1):
-            for vid, direction, x0, yc, vx in cars:
+            for vid, _direction, x0, yc, vx in cars:
                 x = x0 + vx * (frame - 1) / 25
                 lane = 2 if yc < 13 else 3 if yc < 17 else 5 if yc < 25 else 6
                 w.writerow([frame, vid, round(x - 2.25, 3), round(yc - 0.95, 3), 4.5, 1.9, vx, 0.0] + [0] * 16 + [lane])
@@ -49,7 +56,7 @@ def test_a_recording_becomes_two_directions_with_lanes(tmp_path):
     assert report.kept_windows > 0 and report.velocities_from_positions == 0
     scene = scenes[0]
     t = int(np.flatnonzero(scene.target_mask)[0])
-    assert scene.x[t, -1, 2] == pytest.approx(30.0 if scene.agent_ids[t] == 1 else 28.0)   # +x in its own frame
+    assert scene.x[t, -1, 2] == pytest.approx(30.0 if scene.agent_ids[t] == 1 else 28.0)  # +x in its own frame
     # upper direction: in the target's frame it drives along +x as well
     scenes, _, _ = cut_windows(upper, WindowConfig())
     t = int(np.flatnonzero(scenes[0].target_mask)[0])
@@ -61,23 +68,36 @@ def test_the_dataset_reads_a_folder_of_recordings(tmp_path):
     raw.mkdir()
     write_recording(raw, "01")
     write_recording(raw, "02")
-    sets = {s: HighD(str(tmp_path), s, raw_dir=str(raw), log=False, fractions=(0.5, 0.25, 0.25)) for s in
-            ("train", "val", "test")}
+    sets = {
+        s: HighD(str(tmp_path), s, raw_dir=str(raw), log=False, fractions=(0.5, 0.25, 0.25))
+        for s in ("train", "val", "test")
+    }
     report = sets["train"].report
-    assert report["recordings"] == 4 and set(report["per_recording"]) == {"01-upper", "01-lower", "02-upper",
-                                                                           "02-lower"}
+    assert report["recordings"] == 4 and set(report["per_recording"]) == {
+        "01-upper",
+        "01-lower",
+        "02-upper",
+        "02-lower",
+    }
     assert sum(len(s) for s in sets.values()) == report["kept_windows"]
     assert sets["train"][0].lane_pos.shape[1:] == (20, 2)
 
 
-@pytest.mark.parametrize("breaks, message", [
-    (lambda p: p.with_name("01_tracksMeta.csv").unlink(), "01_tracksMeta.csv: missing"),
-    (lambda p: p.write_text(p.read_text().replace("xVelocity", "xSpeed", 1)), r"missing columns \['xVelocity'\]"),
-    (lambda p: p.write_text(p.read_text().replace("\n2,1,", "\n2,1,oops,", 1)), "row 6: 26 fields"),
-    (lambda p: p.write_text(p.read_text().replace(",30.0,0.0,", ",nan,0.0,", 1)), "column 'xVelocity': nan"),
-    (lambda p: p.with_name("01_recordingMeta.csv").write_text(
-        p.with_name("01_recordingMeta.csv").read_text().replace(UPPER, "8.5;x")), "upperLaneMarkings"),
-])
+@pytest.mark.parametrize(
+    "breaks, message",
+    [
+        (lambda p: p.with_name("01_tracksMeta.csv").unlink(), "01_tracksMeta.csv: missing"),
+        (lambda p: p.write_text(p.read_text().replace("xVelocity", "xSpeed", 1)), r"missing columns \['xVelocity'\]"),
+        (lambda p: p.write_text(p.read_text().replace("\n2,1,", "\n2,1,oops,", 1)), "row 6: 26 fields"),
+        (lambda p: p.write_text(p.read_text().replace(",30.0,0.0,", ",nan,0.0,", 1)), "column 'xVelocity': nan"),
+        (
+            lambda p: p.with_name("01_recordingMeta.csv").write_text(
+                p.with_name("01_recordingMeta.csv").read_text().replace(UPPER, "8.5;x")
+            ),
+            "upperLaneMarkings",
+        ),
+    ],
+)
 def test_bad_files_name_the_file_row_and_column(tmp_path, breaks, message):
     path = write_recording(tmp_path)
     breaks(path)

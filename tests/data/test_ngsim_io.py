@@ -28,10 +28,16 @@ def write_portal_csv(path, recordings):
         for location, cols in recordings:
             for i in np.random.default_rng(0).permutation(len(cols["Vehicle_ID"])):  # the portal is unordered
                 row = {c: 0 for c in PORTAL_COLUMNS}
-                row.update(Vehicle_ID=int(cols["Vehicle_ID"][i]), Frame_ID=int(cols["Frame_ID"][i]),
-                           Global_Time=int(cols["Global_Time"][i]), Local_X=cols["Local_X"][i] / FEET,
-                           Local_Y=cols["Local_Y"][i] / FEET, Lane_ID=int(cols["Lane_ID"][i]), Location=location,
-                           O_Zone="")
+                row.update(
+                    Vehicle_ID=int(cols["Vehicle_ID"][i]),
+                    Frame_ID=int(cols["Frame_ID"][i]),
+                    Global_Time=int(cols["Global_Time"][i]),
+                    Local_X=cols["Local_X"][i] / FEET,
+                    Local_Y=cols["Local_Y"][i] / FEET,
+                    Lane_ID=int(cols["Lane_ID"][i]),
+                    Location=location,
+                    O_Zone="",
+                )
                 w.writerow([row[c] for c in PORTAL_COLUMNS])
 
 
@@ -67,14 +73,23 @@ def write_rows(path, rows):
     return path
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda rows: rows[1].pop(), r":2: expected 18 columns, found 17"),
-    (lambda rows: rows[2].__setitem__(5, "abc"), r":3: column Local_Y: 'abc' is not a number"),
-    (lambda rows: rows[1].__setitem__(4, "nan"), r":2: column Local_X is nan"),
-    (lambda rows: rows[0].__setitem__(5, "inf"), r":1: column Local_Y is inf"),
-    (lambda rows: rows[2].__setitem__(1, rows[1][1]), r":3: duplicated Frame_ID 2 of Vehicle_ID 1 after Frame_ID 2 \(line 2\)"),
-    (lambda rows: rows[2].__setitem__(1, "0"), r":3: negative frame gap: Frame_ID 0 of Vehicle_ID 1 after Frame_ID 2"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda rows: rows[1].pop(), r":2: expected 18 columns, found 17"),
+        (lambda rows: rows[2].__setitem__(5, "abc"), r":3: column Local_Y: 'abc' is not a number"),
+        (lambda rows: rows[1].__setitem__(4, "nan"), r":2: column Local_X is nan"),
+        (lambda rows: rows[0].__setitem__(5, "inf"), r":1: column Local_Y is inf"),
+        (
+            lambda rows: rows[2].__setitem__(1, rows[1][1]),
+            r":3: duplicated Frame_ID 2 of Vehicle_ID 1 after Frame_ID 2 \(line 2\)",
+        ),
+        (
+            lambda rows: rows[2].__setitem__(1, "0"),
+            r":3: negative frame gap: Frame_ID 0 of Vehicle_ID 1 after Frame_ID 2",
+        ),
+    ],
+)
 def test_bad_raw_rows_name_file_line_and_field(tmp_path, edit, message):
     rows = raw_lines()
     edit(rows)

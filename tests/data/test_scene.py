@@ -13,9 +13,16 @@ def make_scene(n=3, h=16, t=25, seed=0, **changes):
     rng = np.random.default_rng(seed)
     pos = np.cumsum(rng.normal(size=(n, h, 2)), 1) + rng.normal(scale=20, size=(n, 1, 2))
     vel = rng.normal(size=(n, h, 2))
-    fields = dict(x=np.concatenate((pos, vel), -1), x_mask=np.ones((n, h), bool), agent_ids=np.arange(n) + 10,
-                  target_mask=np.arange(n) == 0, y=rng.normal(size=(n, t, 2)), y_mask=np.ones((n, t), bool),
-                  scene_id="s", dataset="test")
+    fields = dict(
+        x=np.concatenate((pos, vel), -1),
+        x_mask=np.ones((n, h), bool),
+        agent_ids=np.arange(n) + 10,
+        target_mask=np.arange(n) == 0,
+        y=rng.normal(size=(n, t, 2)),
+        y_mask=np.ones((n, t), bool),
+        scene_id="s",
+        dataset="test",
+    )
     fields.update(changes)
     return Scene(**fields)
 
@@ -44,17 +51,29 @@ def test_batches_scenes_of_different_sizes_without_custom_collate():
     assert torch.equal(loaded.x, batch.x) and loaded.target_mask.sum() == 3
 
 
-@pytest.mark.parametrize("change, field", [
-    (dict(x=np.zeros((0, 16, 4)), x_mask=np.zeros((0, 16), bool), agent_ids=np.zeros(0), target_mask=np.zeros(0, bool),
-          y=np.zeros((0, 25, 2)), y_mask=np.zeros((0, 25), bool)), "x"),
-    (dict(x=np.zeros((3, 16, 3))), "x"),
-    (dict(x_mask=np.ones((3, 15), bool)), "x_mask"),
-    (dict(x_mask=np.ones((3, 16))), "x_mask"),
-    (dict(target_mask=np.zeros(3, bool)), "target_mask"),
-    (dict(agent_ids=np.array([1, 1, 2])), "agent_ids"),
-    (dict(y_mask=None), "y_mask"),
-    (dict(dt=0.0), "dt"),
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        (
+            dict(
+                x=np.zeros((0, 16, 4)),
+                x_mask=np.zeros((0, 16), bool),
+                agent_ids=np.zeros(0),
+                target_mask=np.zeros(0, bool),
+                y=np.zeros((0, 25, 2)),
+                y_mask=np.zeros((0, 25), bool),
+            ),
+            "x",
+        ),
+        (dict(x=np.zeros((3, 16, 3))), "x"),
+        (dict(x_mask=np.ones((3, 15), bool)), "x_mask"),
+        (dict(x_mask=np.ones((3, 16))), "x_mask"),
+        (dict(target_mask=np.zeros(3, bool)), "target_mask"),
+        (dict(agent_ids=np.array([1, 1, 2])), "agent_ids"),
+        (dict(y_mask=None), "y_mask"),
+        (dict(dt=0.0), "dt"),
+    ],
+)
 def test_invalid_scenes_name_the_field(change, field):
     with pytest.raises(SceneError, match=f"field '{field}'"):
         make_scene(**change)

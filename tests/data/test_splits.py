@@ -17,7 +17,9 @@ def test_no_vehicle_in_two_splits_and_order_independent(keys, seed):
             assert owners.setdefault(keys[i], name) == name
     perm = np.random.default_rng(seed).permutation(len(keys))
     shuffled = split_by_vehicle([keys[i] for i in perm], seed=seed)
-    assert {n: sorted(perm[i] for i in idx) for n, idx in shuffled.items()} == {n: sorted(idx) for n, idx in splits.items()}
+    assert {n: sorted(perm[i] for i in idx) for n, idx in shuffled.items()} == {
+        n: sorted(idx) for n, idx in splits.items()
+    }
 
 
 def test_fractions_are_by_vehicle_and_seeded():

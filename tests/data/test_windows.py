@@ -10,8 +10,15 @@ def convoy_tracks(drop_rows=(), **kwargs):
     cols = convoy_columns(**kwargs)
     keep = np.ones(len(cols["Vehicle_ID"]), bool)
     keep[list(drop_rows)] = False
-    return Tracks("convoy", cols["Vehicle_ID"][keep], cols["Frame_ID"][keep], cols["Local_X"][keep],
-                  cols["Local_Y"][keep], cols["Lane_ID"][keep], hz=10.0)
+    return Tracks(
+        "convoy",
+        cols["Vehicle_ID"][keep],
+        cols["Frame_ID"][keep],
+        cols["Local_X"][keep],
+        cols["Local_Y"][keep],
+        cols["Lane_ID"][keep],
+        hz=10.0,
+    )
 
 
 def reference_windows(tracks: Tracks, config: WindowConfig):
@@ -21,7 +28,11 @@ def reference_windows(tracks: Tracks, config: WindowConfig):
     for v in np.unique(t.vehicle_id):
         frames = t.frame[t.vehicle_id == v]
         for t0 in frames:
-            if t0 % config.stride or frames.min() > t0 - config.hist_steps or frames.max() < t0 + config.min_future_steps:
+            if (
+                t0 % config.stride
+                or frames.min() > t0 - config.hist_steps
+                or frames.max() < t0 + config.min_future_steps
+            ):
                 continue
             y0 = t.y[(t.vehicle_id == v) & (t.frame == t0)][0]
             present = t.frame == t0
@@ -30,8 +41,14 @@ def reference_windows(tracks: Tracks, config: WindowConfig):
     return out
 
 
-@pytest.mark.parametrize("config", [WindowConfig(), WindowConfig(stride_sec=0.2, neighbour_range=12.0),
-                                    WindowConfig(min_future_sec=1.0, hist_sec=2.0)])
+@pytest.mark.parametrize(
+    "config",
+    [
+        WindowConfig(),
+        WindowConfig(stride_sec=0.2, neighbour_range=12.0),
+        WindowConfig(min_future_sec=1.0, hist_sec=2.0),
+    ],
+)
 def test_windows_match_the_definition(config):
     tracks = convoy_tracks(drop_rows=range(40, 60))  # a gap in vehicle 1's track
     scenes, keys, report = cut_windows(tracks, config)
@@ -68,7 +85,8 @@ def test_scenes_are_in_the_target_frame_with_velocities_from_the_past_only():
         assert np.allclose(s.to_world(s.y[s.target_mask][0])[:, 0], s.to_world(target[:, :2])[-1, 0])
     # A vehicle seen only at t0 has no velocity from its past: 0, and counted.
     assert report.unknown_velocity_steps == sum(
-        int(((s.x_mask.sum(1) == 1) & (s.x[:, -1, 2:4] == 0).all(1)).sum()) for s in scenes)
+        int(((s.x_mask.sum(1) == 1) & (s.x[:, -1, 2:4] == 0).all(1)).sum()) for s in scenes
+    )
 
 
 def test_single_agent_scenes_are_kept_and_counted():
@@ -87,8 +105,8 @@ def test_nothing_to_cut_reports_why():
 
 def test_invalid_configs():
     with pytest.raises(ValueError, match="whole number of steps"):
-        WindowConfig(hist_sec=0.3).hist_steps
+        _ = WindowConfig(hist_sec=0.3).hist_steps
     with pytest.raises(ValueError, match="min_future_sec"):
-        WindowConfig(min_future_sec=6.0).min_future_steps
+        _ = WindowConfig(min_future_sec=6.0).min_future_steps
     with pytest.raises(ValueError, match="cannot resample 10.0 Hz to 3.0 Hz"):
         convoy_tracks().resample(3.0)

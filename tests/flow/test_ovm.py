@@ -17,7 +17,9 @@ def test_v_and_its_derivative(model):
     assert np.all(np.diff(model.V(s)) >= 0) and np.all(np.diff(model.V(s[s < 60])) > 0)
     assert model.V(1e4) == pytest.approx(model.free_speed)
     st_ = torch.tensor(s)
-    assert torch.allclose(model.V(st_), torch.from_numpy(model.V(s))) and torch.allclose(model.dV(st_), torch.from_numpy(model.dV(s)))
+    assert torch.allclose(model.V(st_), torch.from_numpy(model.V(s))) and torch.allclose(
+        model.dV(st_), torch.from_numpy(model.dV(s))
+    )
     assert model.dV(model.peak_spacing) == pytest.approx(model.dV(s).max(), rel=1e-3)
 
 

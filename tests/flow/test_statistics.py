@@ -16,10 +16,15 @@ def platoon(spacing: float, speed: float, lanes: int = 3, per_lane: int = 6, acc
     n = len(pos)
     t = np.arange(-h + 1, 1) * 0.2
     speeds = speed + accel * t
-    track = pos[:, None, :] + np.stack((speed * t + 0.5 * accel * t ** 2, 0 * t), -1)[None]
+    track = pos[:, None, :] + np.stack((speed * t + 0.5 * accel * t**2, 0 * t), -1)[None]
     vel = np.stack((np.broadcast_to(speeds, (n, h)), np.zeros((n, h))), -1)
-    return Scene(x=np.concatenate((track, vel), -1), x_mask=np.ones((n, h), bool), agent_ids=np.arange(n),
-                 target_mask=np.arange(n) == 0, dt=0.2)
+    return Scene(
+        x=np.concatenate((track, vel), -1),
+        x_mask=np.ones((n, h), bool),
+        agent_ids=np.arange(n),
+        target_mask=np.arange(n) == 0,
+        dt=0.2,
+    )
 
 
 def stats_of(*scenes):
@@ -66,7 +71,9 @@ def test_flow_regime_label_in_a_dataset(tmp_path):
 
 
 def test_regime_report():
-    scenes = [scene_to_data(s) for s in (platoon(60.0, 14.0), platoon(17.0, 8.0), platoon(7.0, 0.5), platoon(80.0, 20.0))]
+    scenes = [
+        scene_to_data(s) for s in (platoon(60.0, 14.0), platoon(17.0, 8.0), platoon(7.0, 0.5), platoon(80.0, 20.0))
+    ]
     for d, loc in zip(scenes, "aabb", strict=True):
         d.location = loc
     report = regime_report(scenes, title="unit", progress=False)

@@ -1,4 +1,5 @@
 """SWIFT after its stages became modules computes what the inline version of checkpoint format 1 computed."""
+
 from pathlib import Path
 
 import torch

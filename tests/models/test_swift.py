@@ -14,12 +14,19 @@ from ..conftest import kernel_or_not, use_kernels
 
 TINY = SWIFTConfig(hidden=16, heads=2, modes=3, horizon=25, interaction_layers=2)
 ABLATIONS = {
-    "full": {}, "without IR": {"pairwise": True}, "without SE": {"static_encoder": False},
-    "without DE": {"dynamic_encoder": False}, "without hybrid decoder": {"hybrid_decoder": False},
-    "fusion add": {"fusion": "add"}, "fusion attention": {"fusion": "attention"},
-    "decoder fusion add": {"decoder_fusion": "add"}, "decoder fusion concat": {"decoder_fusion": "concat"},
+    "full": {},
+    "without IR": {"pairwise": True},
+    "without SE": {"static_encoder": False},
+    "without DE": {"dynamic_encoder": False},
+    "without hybrid decoder": {"hybrid_decoder": False},
+    "fusion add": {"fusion": "add"},
+    "fusion attention": {"fusion": "attention"},
+    "decoder fusion add": {"decoder_fusion": "add"},
+    "decoder fusion concat": {"decoder_fusion": "concat"},
     "online E_op, varphi 1": {"e_op": "online", "spec": SmallWorldSpec(varphi=1.0)},
-    "without FRE": {"flow_regime_encoder": False}, "phi_A with a 4x FFN": {"attention_ffn": 4}, "without SWIN (radius graph)": {"graph": "radius"},
+    "without FRE": {"flow_regime_encoder": False},
+    "phi_A with a 4x FFN": {"attention_ffn": 4},
+    "without SWIN (radius graph)": {"graph": "radius"},
 }
 
 
@@ -123,6 +130,7 @@ def test_a_batch_of_single_agent_scenes_has_finite_losses(kernel, monkeypatch):
     """No pairs at all: the fused kernels and the PyTorch operations (as on CUDA) both handle them."""
     use_kernels(kernel, monkeypatch)
     from tests.data.test_scene import make_scene
+
     datas = [SmallWorldGraph(self_loops=False)(scene_to_data(make_scene(n=1, seed=s))) for s in range(3)]
     batch = Batch.from_data_list(datas)
     model = SWIFT(TINY)

@@ -28,7 +28,8 @@ def test_gradients_reach_every_parameter():
 def test_regime_loss_ignores_unlabelled_scenes():
     logits = torch.tensor([[5.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     assert regime_loss(logits, torch.tensor([0, -1])) == pytest.approx(
-        torch.nn.functional.cross_entropy(logits[:1], torch.tensor([0])).item())
+        torch.nn.functional.cross_entropy(logits[:1], torch.tensor([0])).item()
+    )
 
 
 def test_reset_and_bad_scales():

@@ -7,12 +7,12 @@ from torch_geometric.data import Batch
 from torch_geometric.utils import to_dense_batch
 
 from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
+from swift_pyg.edges import complete_edges
 from swift_pyg.losses import interaction_loss
 from swift_pyg.metrics import edge_f1
 from swift_pyg.nn import AdaptiveGraphLearner
 from swift_pyg.nn.fused import FusedPairLayer
 from swift_pyg.nn.graph_learner import pair_context, pair_layer
-from swift_pyg.edges import complete_edges
 from swift_pyg.sim import simulate
 from swift_pyg.smallworld import scene_distances, small_world_edges
 
@@ -48,17 +48,22 @@ def test_first_layers_are_linear_layers_over_the_concatenated_pair_features(kern
     mean = torch.stack([h[batch == b].mean(0) for b in (0, 1)])[batch[i]]
     k = learner.hidden
     w_local = torch.cat((learner.target.weight[:k], learner.source.weight[:k], learner.local_pair.weight), 1)
-    w_global = torch.cat((learner.target.weight[k:], learner.source.weight[k:], learner.scene.weight,
-                          learner.global_pair.weight), 1)
-    local = torch.relu(torch.cat((h[i], h[j], rel, d, d ** 3), -1) @ w_local.T + learner.target.bias[:k])
-    global_ = torch.relu(torch.cat((h[i], h[j], mean, context_of_pairs(pos, batch, out.candidates)), -1) @ w_global.T
-                         + learner.target.bias[k:])
+    w_global = torch.cat(
+        (learner.target.weight[k:], learner.source.weight[k:], learner.scene.weight, learner.global_pair.weight), 1
+    )
+    local = torch.relu(torch.cat((h[i], h[j], rel, d, d**3), -1) @ w_local.T + learner.target.bias[:k])
+    global_ = torch.relu(
+        torch.cat((h[i], h[j], mean, context_of_pairs(pos, batch, out.candidates)), -1) @ w_global.T
+        + learner.target.bias[k:]
+    )
     logit = learner.head(0.3 * learner.local_out(local) + 0.7 * learner.global_out(global_)).squeeze(-1)
     assert torch.allclose(out.prob, torch.sigmoid(logit), atol=1e-6)
     weights = torch.randn(out.prob.shape)
     params = list(learner.parameters())
-    for a, b in zip(torch.autograd.grad((out.prob * weights).sum(), params),
-                    torch.autograd.grad((torch.sigmoid(logit) * weights).sum(), params)):
+    for a, b in zip(
+        torch.autograd.grad((out.prob * weights).sum(), params),
+        torch.autograd.grad((torch.sigmoid(logit) * weights).sum(), params),
+    ):
         assert torch.allclose(a, b, atol=1e-6)
 
 
@@ -72,8 +77,10 @@ def context_of_pairs(pos, batch, pairs):
 
 def pair_layer_inputs(dtype=torch.float64, agents=6, pairs=20, channels=8, features=3, groups=2, seed=0):
     g = torch.Generator().manual_seed(seed)
-    tensors = [torch.randn(*shape, generator=g, dtype=dtype) for shape in
-               ((agents, channels), (agents, channels), (pairs, features), (channels, features))]
+    tensors = [
+        torch.randn(*shape, generator=g, dtype=dtype)
+        for shape in ((agents, channels), (agents, channels), (pairs, features), (channels, features))
+    ]
     i, j = torch.randint(0, agents, (2, pairs), generator=g)  # repeated indices: the backward must add them up
     return tensors[:4] + [i, j, torch.rand(pairs, groups, generator=g, dtype=dtype)]
 
@@ -90,8 +97,9 @@ def test_fused_pair_layer_equals_its_pytorch_operations(monkeypatch):
     by_hand = torch.relu(target[i] + source[j] + geometry @ weight.T) * scale.repeat_interleave(4, 1)
     assert torch.allclose(reference, by_hand, atol=1e-12) and torch.allclose(fused, by_hand, atol=1e-12)
     grad = torch.randn_like(fused)
-    for a, b in zip(torch.autograd.grad(fused, differentiable, grad),
-                    torch.autograd.grad(reference, differentiable, grad)):
+    for a, b in zip(
+        torch.autograd.grad(fused, differentiable, grad), torch.autograd.grad(reference, differentiable, grad)
+    ):
         assert torch.allclose(a, b, atol=1e-12)
 
 
@@ -108,14 +116,20 @@ def test_per_scene_parameters_and_radius_candidates():
     learner = AdaptiveGraphLearner(2, 8, radius=2.0)
     pos = torch.tensor([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0], [0.0, 0.0], [0.5, 0.0]])
     batch = torch.tensor([0, 0, 0, 1, 1])
-    out = learner(torch.randn(5, 2), pos, batch, alpha=torch.tensor([0.2, 0.8]), beta=torch.tensor([0.9, 0.1]),
-                  gamma=torch.tensor([0.0, 1.0]))
+    out = learner(
+        torch.randn(5, 2),
+        pos,
+        batch,
+        alpha=torch.tensor([0.2, 0.8]),
+        beta=torch.tensor([0.9, 0.1]),
+        gamma=torch.tensor([0.0, 1.0]),
+    )
     assert sorted(map(tuple, out.candidates.t().tolist())) == [(0, 1), (1, 0), (3, 4), (4, 3)]
     assert sorted(map(tuple, out.edge_index.t().tolist())) == [(0, 1), (1, 0)]  # gamma 1 drops scene 1
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.integers(1, 6), min_size=1, max_size=4), st.integers(0, 2 ** 16))
+@given(st.lists(st.integers(1, 6), min_size=1, max_size=4), st.integers(0, 2**16))
 def test_pair_context_is_its_definition_per_pair(sizes, seed):
     """Scenes of different sizes (padding in the dense layout) against the definition, pair by pair."""
     pos = torch.randn(sum(sizes), 2, generator=torch.Generator().manual_seed(seed), dtype=torch.float64) * 5
@@ -147,8 +161,11 @@ def test_learns_to_reproduce_e_op_on_simulator_scenes():
     target = small_world_edges(batch, self_loops=False, generator=torch.Generator().manual_seed(0))
     _, _, length = scene_distances(batch.x, batch.x_mask, batch.batch)
     scale = length[batch.batch, None]
-    nearest = (torch.cdist(batch.pos, batch.pos) + 1e9 * (batch.batch[:, None] != batch.batch[None])
-               + 1e9 * torch.eye(batch.num_nodes)).amin(1, keepdim=True)
+    nearest = (
+        torch.cdist(batch.pos, batch.pos)
+        + 1e9 * (batch.batch[:, None] != batch.batch[None])
+        + 1e9 * torch.eye(batch.num_nodes)
+    ).amin(1, keepdim=True)
     h = torch.cat((batch.x[:, -1, 2:4] / 10, nearest.clamp(max=100.0) / scale), -1)
     pos = batch.pos / scale  # the units E_op was built in
     learner = AdaptiveGraphLearner(3, 64)

@@ -1,8 +1,7 @@
 import math
 
-import torch
-
 import pytest
+import torch
 
 from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan, torch_selective_scan
 from swift_pyg.nn.attention import FUSED_QUERIES
@@ -63,8 +62,11 @@ def test_scan_options_are_the_plain_scan_of_prepared_inputs():
 
 
 @requires_kernel
-@pytest.mark.parametrize("options, reverse", [(False, False), (True, False), (True, True)],
-                         ids=["plain", "z, bias, mask, softplus", "all, reverse"])
+@pytest.mark.parametrize(
+    "options, reverse",
+    [(False, False), (True, False), (True, True)],
+    ids=["plain", "z, bias, mask, softplus", "all, reverse"],
+)
 def test_fused_scan_gradients(options, reverse):
     def extra(dtype, shape):
         if not options:
@@ -86,8 +88,9 @@ def test_fused_scan_gradients(options, reverse):
     reference = torch_selective_scan(*flipped)
     reference = reference.flip(1) if reverse else reference
     assert torch.allclose(fused, reference, atol=1e-5)
-    for a, b in zip(torch.autograd.grad(fused, differentiable, grad),
-                    torch.autograd.grad(reference, differentiable, grad)):
+    for a, b in zip(
+        torch.autograd.grad(fused, differentiable, grad), torch.autograd.grad(reference, differentiable, grad)
+    ):
         assert torch.allclose(a, b, rtol=1e-4, atol=1e-4)
 
 
@@ -108,10 +111,19 @@ def test_fused_mamba_inner_is_the_block_of_separate_operations(reverse, monkeypa
     mask = torch.ones(3, 9, dtype=torch.bool)
     mask[0, 2:4] = False
     mask[2, 0] = False
-    weights = (block.conv.weight.squeeze(1), block.conv.bias, block.x_proj.weight, block.dt_proj.weight,
-               block.dt_proj.bias, -torch.exp(block.A_log), block.D)
-    assert torch.autograd.gradcheck(lambda xz, *w: FusedMambaInner.apply(xz, *w, mask, reverse),
-                                    (block.in_proj(x).detach().requires_grad_(), *weights))
+    weights = (
+        block.conv.weight.squeeze(1),
+        block.conv.bias,
+        block.x_proj.weight,
+        block.dt_proj.weight,
+        block.dt_proj.bias,
+        -torch.exp(block.A_log),
+        block.D,
+    )
+    assert torch.autograd.gradcheck(
+        lambda xz, *w: FusedMambaInner.apply(xz, *w, mask, reverse),
+        (block.in_proj(x).detach().requires_grad_(), *weights),
+    )
     grad = torch.randn(3, 9, 12, dtype=torch.float64)
     used = [x] + [p for name, p in block.named_parameters() if not name.startswith("out_proj")]
     results = []
@@ -208,7 +220,7 @@ def test_bimamba_is_the_merge_of_its_blocks_outputs():
 def test_keys_shared_per_scene_equal_keys_per_query_row(ffn):
     torch.manual_seed(0)
     block = AttentionBlock(8, heads=2, key_positional=False, ffn=ffn).eval()
-    batch = torch.tensor([0, 0, 0, 1, 2, 2])                       # scene 1 has no valid key
+    batch = torch.tensor([0, 0, 0, 1, 2, 2])  # scene 1 has no valid key
     query, keys = torch.randn(6, 5, 8), torch.randn(3, 4, 8)
     key_mask = torch.tensor([[True, True, False, True], [False] * 4, [True, False, False, False]])
     shared = block(query, keys, key_mask, batch)
@@ -239,17 +251,19 @@ def test_attend_is_multihead_attention(same_key_value, queries, kernel, monkeypa
 @requires_kernel
 def test_fused_attention_gradients_and_masks():
     g = torch.Generator().manual_seed(0)
-    query, key, value = (torch.randn(3, n, 8, generator=g, dtype=torch.float64, requires_grad=True)
-                         for n in (4, 19, 19))
+    query, key, value = (
+        torch.randn(3, n, 8, generator=g, dtype=torch.float64, requires_grad=True) for n in (4, 19, 19)
+    )
     keep = torch.rand(3, 19, generator=g) > 0.3  # 19 keys: the kernel pads them to 32
-    keep[1] = False                              # a batch row with no key gets zeros
+    keep[1] = False  # a batch row with no key gets zeros
     assert torch.autograd.gradcheck(FusedAttention.apply, (query, key, value, keep, 2))
     out = FusedAttention.apply(query, key, value, keep, 2)
     split = lambda t: t.view(3, t.size(1), 2, 4).transpose(1, 2)  # noqa: E731
     mask = keep.clone()
     mask[1] = True  # any keys: the reference row is zeroed below
-    reference = torch.nn.functional.scaled_dot_product_attention(split(query), split(key), split(value),
-                                                                  attn_mask=mask[:, None, None, :])
+    reference = torch.nn.functional.scaled_dot_product_attention(
+        split(query), split(key), split(value), attn_mask=mask[:, None, None, :]
+    )
     reference = reference.transpose(1, 2).reshape(3, 4, 8) * keep.any(1)[:, None, None]
     assert torch.allclose(out, reference, atol=1e-12) and (out[1] == 0).all()
     half = FusedAttention.apply(*(t.detach().bfloat16() for t in (query, key, value)), keep, 2)
@@ -258,6 +272,7 @@ def test_fused_attention_gradients_and_masks():
 
 def test_precomputed_positional_encodings():
     from swift_pyg.nn.attention import PE_STEPS
+
     block = AttentionBlock(8, heads=2)
     for length in (5, PE_STEPS, PE_STEPS + 3):
         x = torch.randn(2, length, 8)

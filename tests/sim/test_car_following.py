@@ -26,7 +26,9 @@ def test_optimal_velocity_limits_and_ovm_relaxation():
     assert np.all(np.diff(optimal_velocity(np.linspace(0, 200, 50), 30.0, 25.0, 10.0)) > 0)
     p = params(kappa=0.5)
     gap = np.array([40.0])
-    assert ovm(np.array([5.0]), gap, np.array([0.0]), p)[0] == pytest.approx(0.5 * (optimal_velocity(40.0, 30, 25, 10) - 5.0))
+    assert ovm(np.array([5.0]), gap, np.array([0.0]), p)[0] == pytest.approx(
+        0.5 * (optimal_velocity(40.0, 30, 25, 10) - 5.0)
+    )
 
 
 def test_acceleration_selects_drivers_and_caps_braking():

@@ -80,7 +80,8 @@ def test_same_seed_same_output_other_seed_differs():
     assert all(np.array_equal(a.columns[k], b.columns[k]) for k in a.columns)
     c = simulate(config, seed=8)
     assert len(c.columns["Frame_ID"]) != len(a.columns["Frame_ID"]) or not np.array_equal(
-        c.columns["Local_Y"], a.columns["Local_Y"])
+        c.columns["Local_Y"], a.columns["Local_Y"]
+    )
 
 
 def test_ovm_runs_free_and_jams():

@@ -19,8 +19,8 @@ def pad(scenes):
     dist = torch.zeros(len(scenes), n, n, dtype=torch.float64)
     valid = torch.zeros(len(scenes), n, dtype=torch.bool)
     for b, d in enumerate(scenes):
-        dist[b, :len(d), :len(d)] = torch.from_numpy(d)
-        valid[b, :len(d)] = True
+        dist[b, : len(d), : len(d)] = torch.from_numpy(d)
+        valid[b, : len(d)] = True
     return dist, valid
 
 
@@ -28,8 +28,16 @@ def test_incremental_costs_equal_recomputed_costs_along_the_run():
     rng = np.random.default_rng(0)
     dist, valid = pad([random_scene(rng, n) for n in (1, 2, 5, 9, 30)])
     for step in (0, 1, 7, 40):
-        connected, final, trace = anneal(dist, valid, 0.4, 0.7, 3.0, AnnealSchedule(iterations=step),
-                                         torch.Generator().manual_seed(3), return_trace=True)
+        connected, final, trace = anneal(
+            dist,
+            valid,
+            0.4,
+            0.7,
+            3.0,
+            AnnealSchedule(iterations=step),
+            torch.Generator().manual_seed(3),
+            return_trace=True,
+        )
         assert torch.allclose(trace[-1][valid], final[valid], rtol=1e-12, atol=1e-9)
         assert torch.allclose(final, information_cost(dist, connected, 0.4, 0.7, 3.0, valid))
         assert not connected[~valid].any() and not connected.transpose(1, 2)[~valid].any()
@@ -42,8 +50,13 @@ def test_reaches_the_exhaustive_optimum_for_95_percent_of_agents():
     dist, valid = pad(scenes)
     for alpha, beta in ((0.45, 0.55), (0.75, 0.75), (0.85, 0.45)):  # the paper's regimes
         _, cost = anneal(dist, valid, alpha, beta, 3.0, generator=torch.Generator().manual_seed(0))
-        gaps = np.concatenate([(cost[b, :len(d)].numpy() - best) / best for b, d in enumerate(scenes)
-                               for best in [exhaustive_optimum(d, alpha, beta, 3.0)[1]]])
+        gaps = np.concatenate(
+            [
+                (cost[b, : len(d)].numpy() - best) / best
+                for b, d in enumerate(scenes)
+                for best in [exhaustive_optimum(d, alpha, beta, 3.0)[1]]
+            ]
+        )
         assert (gaps <= 0.01).mean() >= 0.95, (alpha, beta, (gaps <= 0.01).mean())
         assert gaps.min() >= -1e-9  # nothing beats the optimum
 
@@ -55,8 +68,9 @@ def test_matches_the_per_agent_reference_in_distribution():
     runs = 400
     dist = torch.from_numpy(d)[None].repeat(runs, 1, 1)
     _, batched = anneal(dist, None, 0.5, 0.5, 3.0, schedule, torch.Generator().manual_seed(0))
-    reference = np.stack([anneal_reference(d, 0.5, 0.5, 3.0, schedule, np.random.default_rng(s))[1]
-                          for s in range(runs)])
+    reference = np.stack(
+        [anneal_reference(d, 0.5, 0.5, 3.0, schedule, np.random.default_rng(s))[1] for s in range(runs)]
+    )
     batched = batched.numpy()
     for i in range(6):
         a, b = batched[:, i], reference[:, i]
@@ -87,8 +101,15 @@ def test_theorem_1_bound_holds_empirically():
 
     # At a fixed temperature the chain settles into its stationary distribution.
     for temperature in (0.1, 0.2):
-        _, cost = anneal(dist, None, 0.5, 0.5, 3.0, AnnealSchedule(t0=temperature, eta=1.0, iterations=400),
-                         torch.Generator().manual_seed(1))
+        _, cost = anneal(
+            dist,
+            None,
+            0.5,
+            0.5,
+            3.0,
+            AnnealSchedule(t0=temperature, eta=1.0, iterations=400),
+            torch.Generator().manual_seed(1),
+        )
         for eps in (0.3, 0.6, 1.0):
             check(cost.numpy(), temperature, eps)
     # Along the default schedule, at iteration k with T_k = eta^k T0.
@@ -96,15 +117,21 @@ def test_theorem_1_bound_holds_empirically():
     _, _, trace = anneal(dist, None, 0.5, 0.5, 3.0, schedule, torch.Generator().manual_seed(2), return_trace=True)
     for k in (100, 150, 200, 300):
         for eps in (0.1, 0.5):
-            check(trace[k].numpy(), schedule.t0 * schedule.eta ** k, eps)
+            check(trace[k].numpy(), schedule.t0 * schedule.eta**k, eps)
 
 
 def test_deterministic_under_a_seed():
     rng = np.random.default_rng(4)
     dist, valid = pad([random_scene(rng, n) for n in (4, 20, 35)])
-    a = anneal(dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(5), schedule=AnnealSchedule(iterations=50))
-    b = anneal(dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(5), schedule=AnnealSchedule(iterations=50))
-    c = anneal(dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(6), schedule=AnnealSchedule(iterations=50))
+    a = anneal(
+        dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(5), schedule=AnnealSchedule(iterations=50)
+    )
+    b = anneal(
+        dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(5), schedule=AnnealSchedule(iterations=50)
+    )
+    c = anneal(
+        dist, valid, 0.5, 0.5, 3.0, generator=torch.Generator().manual_seed(6), schedule=AnnealSchedule(iterations=50)
+    )
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
     assert not torch.equal(a[0], c[0])
 
@@ -150,15 +177,16 @@ def test_nearest_initialisation_and_per_scene_weights():
     start, cost = anneal(dist, valid, 0.5, 0.5, 3.0, schedule=AnnealSchedule(iterations=0, init="nearest"))
     assert (start.sum(-1) == 1).all()
     assert torch.equal(start[0].double().argmax(-1), (dist[0] + torch.eye(8) * 1e9).argmin(-1))
-    connected, _ = anneal(dist, valid, torch.tensor([0.1, 0.9]), torch.tensor([0.9, 0.1]), 3.0,
-                          generator=torch.Generator().manual_seed(0))
+    connected, _ = anneal(
+        dist, valid, torch.tensor([0.1, 0.9]), torch.tensor([0.9, 0.1]), 3.0, generator=torch.Generator().manual_seed(0)
+    )
     assert connected[0].sum() > connected[1].sum()  # cheap links, costly isolation -> more edges
 
 
 def test_edge_index_convention_in_batch_numbering():
     connected = torch.zeros(2, 3, 3, dtype=torch.bool)
-    connected[0, 0, 1] = True   # scene 0: agent 0 is influenced by agent 1
-    connected[1, 1, 0] = True   # scene 1 (two agents): agent 1 influenced by agent 0
+    connected[0, 0, 1] = True  # scene 0: agent 0 is influenced by agent 1
+    connected[1, 1, 0] = True  # scene 1 (two agents): agent 1 influenced by agent 0
     valid = torch.tensor([[True, True, True], [True, True, False]])
     edges = to_edge_index(connected, valid)
     assert edges.tolist() == [[1, 3], [0, 4]]  # source j -> target i, scene 1 starts at node 3

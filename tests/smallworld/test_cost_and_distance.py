@@ -4,8 +4,13 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swift_pyg.smallworld import (agent_cost, characteristic_length, exhaustive_optimum, information_cost,
-                                  scene_distances)
+from swift_pyg.smallworld import (
+    agent_cost,
+    characteristic_length,
+    exhaustive_optimum,
+    information_cost,
+    scene_distances,
+)
 
 
 def line_scene(xs):
@@ -65,8 +70,12 @@ def test_the_optimum_is_neither_empty_nor_complete_over_the_papers_ranges():
     degrees = {}
     for alpha in np.round(np.arange(0.1, 1.0, 0.2), 1):  # the paper's grid-search range [0.1, 0.9]
         for beta in np.round(np.arange(0.1, 1.0, 0.2), 1):
-            density = np.array([exhaustive_optimum(normalised(pos), alpha, beta, 3.0)[0].sum()
-                                / (len(pos) * (len(pos) - 1)) for pos in scenes])  # edge density of E_op
+            density = np.array(
+                [
+                    exhaustive_optimum(normalised(pos), alpha, beta, 3.0)[0].sum() / (len(pos) * (len(pos) - 1))
+                    for pos in scenes
+                ]
+            )  # edge density of E_op
             degrees[(alpha, beta)] = density.mean()
             assert 0 < density.mean() and density.max() < 1, (alpha, beta)
             if 0.4 <= alpha <= 0.9 and 0.4 <= beta <= 0.8:  # the paper's optimal ranges (Table flowadapt)
@@ -104,7 +113,9 @@ def test_history_distance_averages_jointly_observed_steps(n, h, seed):
             assert dist[0, i, j] == pytest.approx(float(expected), rel=1e-4, abs=1e-4)
     t0, _, _ = scene_distances(x, mask, scale=1.0)
     assert torch.allclose(t0[0], torch.cdist(x[:, -1, :2], x[:, -1, :2]), atol=1e-4)
-    lateral = scene_distances(x, mask, scale=1.0, distance=lambda px, m: (px[:, :, -1, None, 1] - px[:, None, :, -1, 1]).abs())
+    lateral = scene_distances(
+        x, mask, scale=1.0, distance=lambda px, m: (px[:, :, -1, None, 1] - px[:, None, :, -1, 1]).abs()
+    )
     assert torch.allclose(lateral[0][0], (x[:, -1, None, 1] - x[None, :, -1, 1]).abs(), atol=1e-5)
 
 

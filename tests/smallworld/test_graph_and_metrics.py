@@ -1,4 +1,3 @@
-import json
 import math
 
 import networkx as nx
@@ -8,8 +7,8 @@ import torch
 from torch_geometric.data import Batch
 
 from swift_pyg.data import NGSIM, scene_to_data, write_ngsim_raw
-from swift_pyg.smallworld import AnnealSchedule, SmallWorldGraph, small_world_edges
 from swift_pyg.edges import complete_edges, knn_edges, radius_edges
+from swift_pyg.smallworld import AnnealSchedule, SmallWorldGraph, small_world_edges
 from swift_pyg.smallworld.metrics import analytic_references, batch_graph_metrics, graph_metrics, to_networkx
 from swift_pyg.smallworld.report import graph_report
 
@@ -38,7 +37,9 @@ def test_directed_and_undirected_views_of_a_directed_graph():
     edges = torch.tensor([[1, 2, 3, 4], [0, 1, 2, 4]])
     m = graph_metrics(edges, 5)
     assert m["edges"] == 3 and m["in_degree_max"] == 1
-    assert m["lcc_share"] == pytest.approx(4 / 5) and m["path_length"] == pytest.approx(nx.average_shortest_path_length(nx.path_graph(4)))
+    assert m["lcc_share"] == pytest.approx(4 / 5) and m["path_length"] == pytest.approx(
+        nx.average_shortest_path_length(nx.path_graph(4))
+    )
     assert m["directed_scc_share"] == pytest.approx(1 / 5) and math.isnan(m["directed_path_length"])
     assert m["sigma"] == 0.0 and math.isnan(m["omega"])  # the chain has no clustering; omega needs k > 2
     assert to_networkx(edges, 5).has_edge(1, 0)
@@ -93,6 +94,7 @@ def test_baseline_graphs_against_brute_force():
     def nearest(i, j):
         same = [w for w in range(17) if batch[w] == batch[i] and w != i]
         return j in sorted(same, key=lambda w: float(dist[i, w]))[:3]
+
     assert knn == brute_force(pos, batch, nearest)
 
 
@@ -111,8 +113,9 @@ def test_transform_inside_a_pyg_dataset_is_cached_and_deterministic(tmp_path):
     write_ngsim_raw(tmp_path / "raw" / "convoy.txt", convoy_columns(n_vehicles=30, frames=160, spacing=5.0))
     transform = SmallWorldGraph(seed=1)
     ds = NGSIM(str(tmp_path), "train", pre_transform=transform, log=False)
-    assert all(d.edge_index.max() < d.num_nodes and (d.edge_index[0] == d.edge_index[1]).sum() == d.num_nodes
-               for d in ds)
+    assert all(
+        d.edge_index.max() < d.num_nodes and (d.edge_index[0] == d.edge_index[1]).sum() == d.num_nodes for d in ds
+    )
     again = NGSIM(str(tmp_path), "train", pre_transform=transform, force_reload=True, log=False)
     assert all(torch.equal(a.edge_index, b.edge_index) for a, b in zip(ds, again, strict=True))
     # Scene by scene (its own seed) the transform gives valid edges of the same kind.
@@ -126,6 +129,7 @@ def test_transform_inside_a_pyg_dataset_is_cached_and_deterministic(tmp_path):
 
 def test_per_regime_weights_follow_the_scene_regime():
     from swift_pyg.smallworld import REGIME_ALPHA_BETA
+
     datas = [scene_to_data(make_scene(n=12, seed=s)) for s in range(3)]
     for regime, data in enumerate(datas):
         data.regime = torch.tensor([regime])
@@ -133,8 +137,9 @@ def test_per_regime_weights_follow_the_scene_regime():
     batched = transform.apply_batched([d.clone() for d in datas])
     for regime, (data, got) in enumerate(zip(datas, batched, strict=True)):
         alpha, beta = REGIME_ALPHA_BETA[regime]
-        expected = small_world_edges(data, alpha=alpha, beta=beta, self_loops=False,
-                                     generator=torch.Generator().manual_seed(3))
+        expected = small_world_edges(
+            data, alpha=alpha, beta=beta, self_loops=False, generator=torch.Generator().manual_seed(3)
+        )
         assert transform(data.clone()).edge_index.equal(expected)
         assert got.edge_index.size(0) == 2
     with pytest.raises(ValueError, match="FlowRegimeLabel"):
@@ -148,6 +153,7 @@ def test_graph_report_tables_per_group():
     overall = report.result["groups"]["overall"]
     assert set(overall) == {"E_op", "radius 15 m", "3-NN", "complete"}
     assert overall["complete"]["clustering_mean"] == pytest.approx(
-        np.mean([1.0 if n >= 3 else 0.0 for n in (1, 3, 5, 8, 12, 15, 20, 25)]))
+        np.mean([1.0 if n >= 3 else 0.0 for n in (1, 3, 5, 8, 12, 15, 20, 25)])
+    )
     assert any(name.startswith("density") for name in report.result["groups"])
     assert len(report.metrics["E_op"]) == 8 and "| overall | E_op |" in report.table

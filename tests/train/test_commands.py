@@ -1,4 +1,5 @@
 """swift-pyg train / evaluate / predict / plot end to end on a tiny simulated dataset, and their errors."""
+
 import json
 
 import pytest
@@ -19,7 +20,9 @@ def run(sim_root, tmp_path_factory):
 def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     assert (run / "config.yaml").is_file() and (run / "logs").is_dir()
     checkpoint = str(run / "checkpoints" / "last.ckpt")
-    main(["evaluate", "--checkpoint", checkpoint, "--out", str(tmp_path / "eval"), "trainer.max_epochs=7"])  # overrides apply to the checkpoint's own configuration
+    main(
+        ["evaluate", "--checkpoint", checkpoint, "--out", str(tmp_path / "eval"), "trainer.max_epochs=7"]
+    )  # overrides apply to the checkpoint's own configuration
     with pytest.raises(SystemExit, match="trainer.max_epoch"):
         main(["evaluate", "--checkpoint", checkpoint, "trainer.max_epoch=7"])
     metrics = json.loads((tmp_path / "eval" / "metrics.json").read_text())["models"]
@@ -34,6 +37,7 @@ def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     assert modes[0]["probability"] >= modes[1]["probability"]
 
     from tests.data.test_scene import make_scene
+
     scene_file = tmp_path / "scene.json"
     scene_to_json(make_scene(n=4, seed=1), scene_file)
     main(["predict", "--checkpoint", checkpoint, "--scene", str(scene_file), "--out", str(tmp_path / "p2.json")])

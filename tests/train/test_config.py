@@ -7,24 +7,28 @@ from swift_pyg.train.config import DEFAULTS, parse_override
 def test_defaults_files_and_overrides(tmp_path):
     assert load_config()["model"]["name"] == "swift" and load_config()["trainer"] == DEFAULTS["trainer"]
     for name in ("sim", "ngsim", "nuscenes"):
-        config = load_config(f"configs/{name}.yaml", ["trainer.max_epochs=2", "model.config.pairwise=true",
-                                                      "optim.lr=3e-4"])
+        config = load_config(
+            f"configs/{name}.yaml", ["trainer.max_epochs=2", "model.config.pairwise=true", "optim.lr=3e-4"]
+        )
         assert config["data"]["source"] == name and config["trainer"]["max_epochs"] == 2
         assert config["model"]["config"]["pairwise"] is True and config["optim"]["lr"] == 3e-4
     assert parse_override("a.b=[1, 2]") == {"a": {"b": [1, 2]}}
 
 
-@pytest.mark.parametrize("override, message", [
-    ("trainer.max_epoch=2", "trainer.max_epochs"),
-    ("model.config.hiden=8", "model.config.hidden"),
-    ("data.window.stride=2", "data.window.stride_sec"),
-    ("graph.varfi=2", "graph.varphi"),
-    ("graph.schedule.iteration=5", "graph.schedule.iterations"),
-    ("protocol=motorway", "unknown protocol 'motorway'"),
-    ("data.options.minute=1", "'data.options.minute': dataset 'sim' takes the options"),
-    ("model.name=transformer", "unknown model"),
-    ("optim", "key.sub=value"),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("trainer.max_epoch=2", "trainer.max_epochs"),
+        ("model.config.hiden=8", "model.config.hidden"),
+        ("data.window.stride=2", "data.window.stride_sec"),
+        ("graph.varfi=2", "graph.varphi"),
+        ("graph.schedule.iteration=5", "graph.schedule.iterations"),
+        ("protocol=motorway", "unknown protocol 'motorway'"),
+        ("data.options.minute=1", "'data.options.minute': dataset 'sim' takes the options"),
+        ("model.name=transformer", "unknown model"),
+        ("optim", "key.sub=value"),
+    ],
+)
 def test_a_key_that_does_not_exist_is_named(override, message):
     with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
         load_config("configs/sim.yaml", [override])
@@ -44,15 +48,23 @@ def test_bad_files(tmp_path):
 
 def test_max_time_formats_a_budget_for_the_trainer():
     from swift_pyg.train.config import max_time
+
     assert max_time(0.1) == "00:00:00:06" and max_time(90) == "00:01:30:00" and max_time(1500) == "01:01:00:00"
 
 
-@pytest.mark.parametrize("old, new", [
-    ("data.varphi=2", "graph.varphi"), ("data.per_regime_graph=false", "graph.per_regime"),
-    ("model.config.varphi=2", "graph.varphi"), ("model.config.alpha=0.3", "graph.alpha"),
-    ("model.config.protocol=nuscenes", "protocol"), ("data.minutes=2", "data.options.minutes"),
-    ("data.window.hz=10", "protocol"), ("data.window.fut_sec=3", "protocol"),
-])
+@pytest.mark.parametrize(
+    "old, new",
+    [
+        ("data.varphi=2", "graph.varphi"),
+        ("data.per_regime_graph=false", "graph.per_regime"),
+        ("model.config.varphi=2", "graph.varphi"),
+        ("model.config.alpha=0.3", "graph.alpha"),
+        ("model.config.protocol=nuscenes", "protocol"),
+        ("data.minutes=2", "data.options.minutes"),
+        ("data.window.hz=10", "protocol"),
+        ("data.window.fut_sec=3", "protocol"),
+    ],
+)
 def test_an_old_key_names_the_key_that_replaced_it(old, new):
     with pytest.raises(ConfigError, match=f"{old.split('=')[0]}' was replaced by '{new}'".replace(".", r"\.")):
         load_config("configs/sim.yaml", [old])
@@ -60,8 +72,10 @@ def test_an_old_key_names_the_key_that_replaced_it(old, new):
 
 def test_the_protocol_and_graph_sections():
     from swift_pyg.train.config import graph_spec, protocol, window_config
-    config = load_config("configs/sim.yaml", ["graph.varphi=2", "graph.schedule.iterations=40",
-                                              "protocol={name: highway, fut_sec: 3}"])
+
+    config = load_config(
+        "configs/sim.yaml", ["graph.varphi=2", "graph.schedule.iterations=40", "protocol={name: highway, fut_sec: 3}"]
+    )
     spec = graph_spec(config)
     assert spec.varphi == 2 and spec.schedule.iterations == 40 and spec.per_regime
     assert protocol(config).rmse_horizons == (1, 2, 3) and window_config(config).fut_steps == 15

@@ -1,4 +1,5 @@
 """Training runs: determinism, resume after a kill, DDP on two CPU processes."""
+
 import json
 import os
 import subprocess
@@ -37,8 +38,9 @@ def test_resume_after_a_kill_ends_with_the_weights_of_an_uninterrupted_run(sim_r
 
     # The same run in a subprocess, killed (SIGKILL) as soon as its first epoch-end checkpoint exists.
     killed = tmp_path / "killed"
-    process = cli("train", "--out", str(killed), *tiny_overrides(sim_root), stdout=subprocess.DEVNULL,
-                  stderr=subprocess.DEVNULL)
+    process = cli(
+        "train", "--out", str(killed), *tiny_overrides(sim_root), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     last = killed / "checkpoints" / "last.ckpt"
     while not last.exists() and process.poll() is None:
         time.sleep(0.02)
@@ -52,8 +54,13 @@ def test_resume_after_a_kill_ends_with_the_weights_of_an_uninterrupted_run(sim_r
 
 
 def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root, tmp_path):
-    overrides = [*tiny_overrides(sim_root, "lstm"), "model.name=lstm", "model.config.hidden=8",
-                 "trainer.max_epochs=2", "data.batch_size=8"]
+    overrides = [
+        *tiny_overrides(sim_root, "lstm"),
+        "model.name=lstm",
+        "model.config.hidden=8",
+        "trainer.max_epochs=2",
+        "data.batch_size=8",
+    ]
     # model.config keys of SWIFT do not apply to the LSTM: build its section from scratch
     overrides = [o for o in overrides if not o.startswith("model.config.") or o == "model.config.hidden=8"]
     single = tmp_path / "single"
@@ -66,6 +73,7 @@ def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root,
     model, _ = load_model(ddp / "checkpoints/last.ckpt")
     from swift_pyg.train import evaluate
     from swift_pyg.train.datasets import dataset_from_config
+
     config = tiny_config(sim_root, "lstm")
     result = evaluate(model, dataset_from_config(config, "test", log=False))
     assert result["n_windows"] > 8
@@ -75,8 +83,9 @@ def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root,
 
 
 def test_mixed_precision_training(sim_root, tmp_path):
-    result = train(tiny_config(sim_root, extra=["trainer.precision=bf16-mixed", "trainer.max_epochs=1"]),
-                   tmp_path / "bf16")
+    result = train(
+        tiny_config(sim_root, extra=["trainer.precision=bf16-mixed", "trainer.max_epochs=1"]), tmp_path / "bf16"
+    )
     assert result["epochs"] == 1
     assert all(torch.isfinite(torch.as_tensor(v)).all() for v in result["test"].values())
     state = weights(tmp_path / "bf16" / "checkpoints" / "last.ckpt")

@@ -22,6 +22,7 @@ def test_metrics_accumulated_over_batches_equal_the_functional_metrics_at_once()
 def test_each_protocol_reports_its_metrics():
     from swift_pyg.protocol import HIGHWAY, NUSCENES
     from swift_pyg.train.metrics import trajectory_metrics
+
     assert set(trajectory_metrics(HIGHWAY)) == {"rmse", "min_ade", "min_fde"}
     nusc = trajectory_metrics(NUSCENES)
     assert set(nusc) == {"min_ade_5", "min_ade_1", "min_fde_1"} and nusc["min_ade_5"].k == 5

@@ -11,6 +11,7 @@ All three are symmetric. The sparse builders return ``(index, weight)`` of the n
 ``index[0] = j`` (column, message source) and ``index[1] = i`` (row, receiver); the dense builders work on
 ``[B, N, N]`` padded adjacency. :func:`normalize` gives :math:`D^{-1/2} M D^{-1/2}`.
 """
+
 from __future__ import annotations
 
 import torch
@@ -32,13 +33,16 @@ def _pairs_by_group(group: Tensor, num_groups: int) -> tuple[Tensor, Tensor]:
     start = torch.cumsum(counts, 0) - counts
     size = counts[grouped]
     left = torch.repeat_interleave(torch.arange(group.numel(), device=group.device), size)
-    offset = torch.arange(left.numel(), device=group.device) - torch.repeat_interleave(torch.cumsum(size, 0) - size, size)
+    offset = torch.arange(left.numel(), device=group.device) - torch.repeat_interleave(
+        torch.cumsum(size, 0) - size, size
+    )
     right = start[grouped[left]] + offset
     return order[left], order[right]
 
 
-def merge_duplicates(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int,
-                     merged: bool = False) -> tuple[Tensor, Tensor]:
+def merge_duplicates(
+    edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, merged: bool = False
+) -> tuple[Tensor, Tensor]:
     """``(edge_index, weight)`` sorted, duplicate edges merged by their largest weight (1 without weights): the
     edges every adjacency builds on. ``merged``: they come from this function already (returned as given); the
     builders and the convolutions' plans take it too."""
@@ -57,8 +61,9 @@ def direct_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: 
     return index, 1 - keep
 
 
-def _second_order(edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, via_sources: bool,
-                  merged: bool = False):
+def _second_order(
+    edge_index: Tensor, edge_weight: Tensor | None, num_nodes: int, via_sources: bool, merged: bool = False
+):
     """Pairs of edges that share an agent k (their source, or their target), weighted
     ``e e' / (sum of k's edge weights)``, summed per (i, j)."""
     edge_index, w = merge_duplicates(edge_index, edge_weight, num_nodes, merged)
@@ -97,8 +102,11 @@ def dense_adjacencies(adj: Tensor) -> dict[str, Tensor]:
     direct = adj + adj.transpose(-1, -2) - adj * adj.transpose(-1, -2)
     eye = torch.eye(adj.size(-1), dtype=torch.bool, device=adj.device)
     direct = torch.where(eye, torch.diagonal(adj, dim1=-2, dim2=-1).unsqueeze(-1).expand_as(adj), direct)
-    return {"direct": direct, "co_influenced": (adj * inv_col) @ adj.transpose(-1, -2),
-            "co_influencing": adj.transpose(-1, -2) @ (adj * inv_row)}
+    return {
+        "direct": direct,
+        "co_influenced": (adj * inv_col) @ adj.transpose(-1, -2),
+        "co_influencing": adj.transpose(-1, -2) @ (adj * inv_row),
+    }
 
 
 def dense_normalize(m: Tensor) -> Tensor:

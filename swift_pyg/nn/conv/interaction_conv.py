@@ -1,4 +1,5 @@
 """The three directed-interaction graph convolutions of SWIFT (paper, Interaction Reasoning)."""
+
 from __future__ import annotations
 
 import torch
@@ -80,8 +81,8 @@ class _InteractionConv(MessagePassing):
 
 
 class _SecondOrderConv(_InteractionConv):
-    r"""Second-order layers, factorised: with :math:`A[i, j] = e_{ij}`, :math:`M_i = A \Lambda^{-1} A^	op`
-    (:math:`\Lambda` the column sums) and :math:`M_t = A^	op \Lambda'^{-1} A` (row sums), so
+    r"""Second-order layers, factorised: with :math:`A[i, j] = e_{ij}`, :math:`M_i = A \Lambda^{-1} A^\top`
+    (:math:`\Lambda` the column sums) and :math:`M_t = A^\top \Lambda'^{-1} A` (row sums), so
     :math:`D^{-1/2} M D^{-1/2} X W` is two sparse propagations over the E edges (out and back through the
     shared agent k) instead of one over the up to :math:`\sum_k \deg(k)^2` entries of M. The degrees of
     M are the in- (:math:`M_i`) or out-weights (:math:`M_t`) of the nodes."""
@@ -92,8 +93,8 @@ class _SecondOrderConv(_InteractionConv):
         edge_index, w = merge_duplicates(edge_index, edge_weight, num_nodes, merged)
         source, target = edge_index
         shared, other = (source, target) if self.via_sources else (target, source)
-        degree = scatter(w, other, 0, num_nodes, reduce="sum")     # D of M
-        fan = scatter(w, shared, 0, num_nodes, reduce="sum")       # sum_p e_pk (M_i) or e_kp (M_t)
+        degree = scatter(w, other, 0, num_nodes, reduce="sum")  # D of M
+        fan = scatter(w, shared, 0, num_nodes, reduce="sum")  # sum_p e_pk (M_i) or e_kp (M_t)
         inv_sqrt = degree.pow(-0.5).masked_fill(degree <= 0, 0.0)
         inv_fan = fan.reciprocal().masked_fill(fan <= 0, 0.0)
         to_shared = torch.stack((other, shared))  # messages from i (or j) to the shared agent k

@@ -2,8 +2,13 @@ import pytest
 import torch
 from torch_geometric.data import Batch, Data
 
-from swift_pyg.nn.conv import (CoInfluencedConv, CoInfluencingConv, DirectInteractionConv, dense_adjacencies,
-                               dense_normalize)
+from swift_pyg.nn.conv import (
+    CoInfluencedConv,
+    CoInfluencingConv,
+    DirectInteractionConv,
+    dense_adjacencies,
+    dense_normalize,
+)
 
 LAYERS = {"direct": DirectInteractionConv, "co_influenced": CoInfluencedConv, "co_influencing": CoInfluencingConv}
 
@@ -11,7 +16,9 @@ LAYERS = {"direct": DirectInteractionConv, "co_influenced": CoInfluencedConv, "c
 def random_graph(n=9, p=0.3, seed=0, loops=True, isolated=(7,)):
     """A random directed weighted graph: A[i, j] = e_ij (i influenced by j), as edge_index j -> i."""
     g = torch.Generator().manual_seed(seed)
-    a = (torch.rand(n, n, generator=g) < p).double() * torch.rand(n, n, generator=g, dtype=torch.float64).clamp(min=0.05)
+    a = (torch.rand(n, n, generator=g) < p).double() * torch.rand(n, n, generator=g, dtype=torch.float64).clamp(
+        min=0.05
+    )
     if not loops:
         a.fill_diagonal_(0)
     for v in isolated:
@@ -100,7 +107,7 @@ def test_edge_weight_gradients(name):
 def test_self_loops_unweighted_edges_and_repr():
     edge_index = torch.tensor([[0, 1, 2, 2], [0, 0, 0, 1]])  # 0 <- 0 (loop), 0 <- 1, 0 <- 2, 1 <- 2
     x = torch.randn(4, 3)
-    for name, kind in LAYERS.items():
+    for kind in LAYERS.values():
         layer = kind(3, 2)
         out = layer(x, edge_index)
         assert out.shape == (4, 2) and torch.isfinite(out).all()
