@@ -1,9 +1,8 @@
 """Dense ``[B, M, ...]`` layouts of the scenes of a PyG batch (``M``: agents of the largest scene).
 
 :func:`dense_batch` returns what ``torch_geometric.utils.to_dense_batch`` returns with zero fill; it builds
-the layout in less than half the operations (46 ATen calls against 109; 27 against 66 us for a small batch
-here, which counts in single-scene inference), and :func:`scene_slots` lets several tensors of the same batch
-share one layout.
+the layout in less than half the operations (which counts in single-scene inference), and :func:`scene_slots`
+lets several tensors of the same batch share one layout.
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
-"""Shared fixtures: synthetic NGSIM recordings and the real data beside the repository."""
+"""Shared fixtures: synthetic NGSIM recordings, the real data beside the repository, the fused kernels."""
 
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -12,14 +14,36 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
 NGSIM_US101 = SHARED_DATA / "ngsim" / "us101"
 
-requires_kernel = pytest.mark.skipif(load_kernel() is None, reason="the fused CPU kernels could not be built here")
+
+def kernels_or_skip():
+    """Skip where the fused CPU kernels cannot be built (no C++ compiler, or ``SWIFT_PYG_CPU_KERNEL=0``); fail
+    where a compiler is present and the build failed, so that a broken build never passes as skipped tests."""
+    if load_kernel() is not None:
+        return
+    if os.environ.get("SWIFT_PYG_CPU_KERNEL", "1") == "0":
+        pytest.skip("the fused CPU kernels are disabled (SWIFT_PYG_CPU_KERNEL=0)")
+    compiler = os.environ.get("CXX", "c++")
+    if shutil.which(compiler) or shutil.which("g++"):
+        pytest.fail(
+            f"a C++ compiler ({compiler}) is present but the fused CPU kernels failed to build (see the "
+            "RuntimeWarning of swift_pyg.kernels.load)"
+        )
+    pytest.skip("no C++ compiler here: the fused CPU kernels cannot be built")
+
+
+@pytest.fixture
+def kernels_built():
+    kernels_or_skip()
+
+
+requires_kernel = pytest.mark.usefixtures("kernels_built")
 kernel_or_not = pytest.mark.parametrize("kernel", [True, False], ids=["fused kernels", "PyTorch"])
 
 
 def use_kernels(kernel: bool, monkeypatch):
-    """Run a test with the fused CPU kernels (skipped where they cannot be built) or with PyTorch operations."""
-    if kernel and load_kernel() is None:
-        pytest.skip("the fused CPU kernels could not be built here")
+    """Run a test with the fused CPU kernels (see :func:`kernels_or_skip`) or with PyTorch operations."""
+    if kernel:
+        kernels_or_skip()
     monkeypatch.setattr("swift_pyg.kernels.available", lambda tensor, reduced_precision=False: kernel)
 
 

@@ -5,7 +5,7 @@
 
 PyTorch runs each as many small passes over memory; a kernel keeps each sequence's (agent's, pair's)
 state in cache and does one pass. They are built with :func:`torch.utils.cpp_extension.load` (g++ and
-ninja; about 40 s once, then cached in ``TORCH_EXTENSIONS_DIR``) for this machine's instruction set. Where
+ninja; once, then cached in ``TORCH_EXTENSIONS_DIR``) for this machine's instruction set. Where
 they cannot be built, or with ``SWIFT_PYG_CPU_KERNEL=0``, every caller stays on its PyTorch operations
 (with one warning saying why), which also serve CUDA and remain the reference in the tests.
 
@@ -58,7 +58,7 @@ def load():
 
         machine = platform.machine()
         native = ["-march=native"] if machine in ("x86_64", "AMD64", "aarch64") else []
-        if machine in ("x86_64", "AMD64"):  # 512-bit vectors where the CPU has them: the scan forward 20 % faster
+        if machine in ("x86_64", "AMD64"):  # 512-bit vectors where the CPU has them (a faster scan)
             native.append("-mprefer-vector-width=512")
         return build(
             f"swift_pyg_kernels_{_cpu_tag()}",

@@ -50,5 +50,5 @@ def offsets_and_scales(out: Tensor, prior: Tensor) -> tuple[Tensor, Tensor]:
     """Positions and Laplace scales from a decoder's per-step output ``out [..., T, 4]`` (offsets, raw
     scales): ``prior`` (the constant-velocity positions, broadcast to ``[..., T, 2]``) plus the accumulated
     offsets, and ``softplus(raw) + 1e-3``."""
-    # contiguous first: softplus over the strided slice ran 10x slower here (3.2 against 0.3 ms at 32 x 30 x 6)
+    # contiguous first: softplus over the strided slice is several times slower
     return prior + out[..., :2].cumsum(-2), torch.nn.functional.softplus(out[..., 2:].contiguous()) + 1e-3

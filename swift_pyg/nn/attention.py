@@ -27,12 +27,9 @@ def positional_encoding(length: int, d_model: int, device=None, dtype=torch.floa
 #: Sequence length up to which :class:`AttentionBlock` keeps its positional encodings precomputed.
 PE_STEPS = 64
 #: Queries per batch row up to which :class:`AttentionBlock` trains with the fused CPU kernel
-#: (:class:`~swift_pyg.nn.fused.FusedAttention`). Its gain is in the backward pass: measured here
-#: (``benchmarks/kernels.py``, forward + backward) 5.0 against 8.7 ms for 960 x 6 queries on 6 keys and 7.5
-#: against 10.6 ms on 16 keys, but the forward pass alone is no faster than PyTorch's flash attention (2.6
-#: against 2.2 ms; 3.3 against 3.5 ms in another run), and longer query blocks are slower in both (32 x 480
-#: queries on 30 keys: 27 against 13 ms forward + backward). So flash attention serves inference and long
-#: query blocks.
+#: (:class:`~swift_pyg.nn.fused.FusedAttention`). Its gain is in the backward pass; the forward pass alone
+#: is no faster than PyTorch's flash attention, and longer query blocks are slower in both
+#: (``benchmarks/kernels.py`` compares them). So flash attention serves inference and long query blocks.
 FUSED_QUERIES = 32
 
 
@@ -68,8 +65,7 @@ class AttentionBlock(nn.Module):
 
     The attention is ``nn.MultiheadAttention``'s (its parameters, initialisation and state-dict keys), computed
     by :func:`heads_attention` on views of the projections: the module's own batch-first path transposes and
-    copies its inputs and outputs (measured here, forward + backward of the hybrid decoder's self-attention
-    over 960 x 6 queries: 13.1 against 15.4 ms). Training on the CPU with short query blocks (up to
+    copies its inputs and outputs, which costs time on the CPU. Training on the CPU with short query blocks (up to
     :data:`FUSED_QUERIES`) uses the fused kernel instead.
 
     Args:

@@ -153,7 +153,7 @@ def torch_pair_layer(
     target: Tensor, source: Tensor, geometry: Tensor, weight: Tensor, i: Tensor, j: Tensor, scale: Tensor
 ) -> Tensor:
     """:func:`pair_layer` in PyTorch operations (any device)."""
-    # index_select, not [i]: its backward is an index_add, measured 11x faster than indexing's here
+    # index_select, not [i]: its backward is an index_add, much faster than indexing's on the CPU
     pre = target.index_select(0, i) + source.index_select(0, j) + geometry @ weight.t()
     groups = scale.size(1)  # sizes spelt out: with no pairs (single-agent scenes) -1 would be ambiguous
     return (F.relu(pre).view(pre.size(0), groups, pre.size(1) // groups) * scale.unsqueeze(-1)).view_as(pre)

@@ -151,8 +151,7 @@ class Mamba(nn.Module):
 
     def causal_conv(self, u: Tensor) -> Tensor:
         """``self.conv`` as a sum of shifted copies, ``[B, L, E] -> [B, L, E]``: the same result as
-        ``Conv1d`` over time, and measured here 1.6x faster (forward + backward, 960 x 28 x 64) than its
-        depthwise kernel."""
+        ``Conv1d`` over time, and faster than its depthwise kernel on the CPU (``benchmarks/kernels.py``)."""
         width, length = self.conv.kernel_size[0], u.size(1)
         padded, weight = F.pad(u, (0, 0, width - 1, 0)), self.conv.weight.squeeze(1)  # [E, width]
         out = torch.addcmul(self.conv.bias, padded[:, :length], weight[:, 0])

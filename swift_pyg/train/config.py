@@ -223,10 +223,14 @@ def upgrade_format1(config: dict) -> dict:
     for key in ("alpha", "beta"):
         if key in model:
             graph[key] = model.pop(key)
-    graph["varphi"] = model.pop("varphi", graph["varphi"])
+    # Format 1 had two: data.varphi built the cached E_op, model.config.varphi the online one.
+    model_varphi = model.pop("varphi", graph["varphi"])
+    if model.get("e_op") == "online":
+        graph["varphi"] = model_varphi
     name = {"ngsim": "highway", "mocad": "highway"}.get(model.pop("protocol", "ngsim"), "nuscenes")
-    window = data.get("window", {})
-    changed = {k: window.pop(k) for k in PROTOCOL_WINDOW if k in window}
+    window, base = data.get("window", {}), resolve_protocol(name)
+    given = {k: window.pop(k) for k in PROTOCOL_WINDOW if k in window}
+    changed = {k: v for k, v in given.items() if v != getattr(base, k)}
     config["protocol"] = {"name": name, **changed} if changed else name
     if "minutes" in data:
         data["options"] = {"minutes": data.pop("minutes")} if data["source"] in ("sim", "sumo") else {}

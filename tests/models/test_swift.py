@@ -137,3 +137,57 @@ def test_a_batch_of_single_agent_scenes_has_finite_losses(kernel, monkeypatch):
     losses = model.loss(batch, model(batch))
     assert all(torch.isfinite(v) for v in losses.values()) and losses["interaction"] == 0
     losses["total"].backward()
+
+
+def test_the_pytorch_path_equals_the_kernels_on_multi_agent_scenes(scenes, monkeypatch):
+    """The path CUDA users get (no fused kernels), end to end: outputs, loss and every gradient."""
+    batch = Batch.from_data_list(scenes[:4])
+    assert batch.num_nodes > 2 * batch.num_graphs  # several agents per scene
+    results = {}
+    for kernel in (True, False):
+        use_kernels(kernel, monkeypatch)
+        torch.manual_seed(0)
+        model = SWIFT(TINY)
+        out = model(batch)
+        loss = model.loss(batch, out)["total"]
+        loss.backward()
+        grads = {n: p.grad.clone() for n, p in model.named_parameters()}
+        results[kernel] = (out.trajectory.detach(), out.edge_index, loss.detach(), grads)
+    (traj_k, edges_k, loss_k, grads_k), (traj_t, edges_t, loss_t, grads_t) = results[True], results[False]
+    assert edges_k.size(1) > 0 and torch.equal(edges_k, edges_t)
+    torch.testing.assert_close(traj_k, traj_t, rtol=1e-4, atol=1e-4)
+    torch.testing.assert_close(loss_k, loss_t, rtol=1e-4, atol=1e-4)
+    for name, grad in grads_k.items():
+        torch.testing.assert_close(grad, grads_t[name], rtol=1e-3, atol=1e-5, msg=name)
+
+
+def test_double_backward_through_the_kernels_is_an_error(scenes, monkeypatch):
+    use_kernels(True, monkeypatch)
+    torch.manual_seed(0)
+    model = SWIFT(TINY)
+    batch = Batch.from_data_list(scenes[:2])
+    loss = model.loss(batch, model(batch))["total"]
+    grads = torch.autograd.grad(loss, list(model.parameters()), create_graph=True, allow_unused=True)
+    second = sum(g.pow(2).sum() for g in grads if g is not None and g.requires_grad)
+    with pytest.raises(RuntimeError, match="once_differentiable|twice"):
+        second.backward()
+
+
+def test_the_model_reads_its_length_scale_from_the_graph_spec(scenes):
+    """A spec with another distance and scale gives the learned graph the length E_op was built in."""
+    spec = SmallWorldSpec(distance="history", scale=7.5)
+    model = SWIFT(TINY, spec).eval()
+    batch = Batch.from_data_list(scenes[:3])
+    seen = {}
+    model.learner.register_forward_pre_hook(lambda module, args: seen.update(pos=args[1]))
+    with torch.no_grad():
+        model(batch)
+    _, _, length = spec.distances(batch.x, batch.x_mask, batch.batch)
+    assert torch.allclose(length, torch.full_like(length, 7.5))
+    torch.testing.assert_close(seen["pos"], batch.pos / 7.5)
+    default = SWIFT(TINY).eval()
+    default.learner.register_forward_pre_hook(lambda module, args: seen.update(pos=args[1]))
+    with torch.no_grad():
+        default(batch)
+    _, _, median = SmallWorldSpec().distances(batch.x, batch.x_mask, batch.batch)
+    torch.testing.assert_close(seen["pos"], batch.pos / median[batch.batch, None])

@@ -6,6 +6,8 @@ from swift_pyg import kernels
 from swift_pyg.edges import to_edge_index
 from swift_pyg.smallworld import AnnealSchedule, anneal, anneal_reference, exhaustive_optimum, information_cost
 
+from ..conftest import requires_kernel
+
 
 def random_scene(rng, n):
     pos = rng.uniform(0, 1, (n, 2)) * [50, 11]
@@ -136,7 +138,7 @@ def test_deterministic_under_a_seed():
     assert not torch.equal(a[0], c[0])
 
 
-@pytest.mark.skipif(kernels.load() is None, reason="the fused CPU kernels could not be built here")
+@requires_kernel
 @pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
 def test_fused_cpu_chains_equal_the_tensor_loop(monkeypatch, dtype):
     rng = np.random.default_rng(7)
