@@ -112,3 +112,18 @@ def test_report_regimes_on_simulated_traffic(tmp_path, capsys):
     assert shares["free_share"] + shares["synchronized_share"] + shares["congested_share"] == pytest.approx(1.0)
     assert {"location free", "location synchronized", "location congested"} <= set(result["groups"])
     assert "| overall |" in capsys.readouterr().out
+
+
+def test_prepare_builds_the_cache_that_training_reads(tmp_path, capsys):
+    from swift_pyg.train.datasets import dataset_from_config
+
+    from .train.conftest import tiny_config
+
+    root = tmp_path / "data"
+    main(["prepare", "sim", "--root", str(root), "--minutes", "0.25", "data.window.stride_sec=2.0"])
+    assert "train:" in capsys.readouterr().out
+    files = sorted((root / "processed").rglob("*.pt"))
+    stamps = [p.stat().st_mtime_ns for p in files]
+    dataset = dataset_from_config(tiny_config(root), "train", log=False)  # the training tests' configuration
+    assert [p.stat().st_mtime_ns for p in files] == stamps and len(list((root / "processed").iterdir())) == 1
+    assert "edge_index" in dataset[0] and "regime" in dataset[0]

@@ -12,7 +12,7 @@ from .ngsim_io import NGSIMFormatError, read_ngsim, write_ngsim_raw
 from .nuscenes import NuScenes
 from .recording import TrackRecordingDataset
 from .registry import DATASETS, DatasetKind, make_dataset
-from .scene import Scene, SceneError, scene_to_data
+from .scene import FOLLOW_BATCH, Scene, SceneError, scene_to_data
 from .scene_io import load_scene_data, read_scene, scene_to_json
 from .simulated import SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks, sumo_regime_scenarios
 from .splits import split_by_vehicle
@@ -22,6 +22,7 @@ from .windows import WindowConfig, WindowReport, cut_windows
 
 __all__ = [
     "DATASETS",
+    "FOLLOW_BATCH",
     "AgentFrame",
     "CSLSTMMat",
     "CommonRoad",

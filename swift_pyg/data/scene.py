@@ -19,6 +19,9 @@ from .frame import compose_frame, heading_at_t0, move_to_frame, to_world
 
 #: Names of the per-step history features; datasets may append more after these four.
 BASE_FEATURES = ("x", "y", "vx", "vy")
+#: Fields whose rows need their own batch vector when scenes are batched (``DataLoader(..., follow_batch=...)``):
+#: the lanes, ``lane_pos_batch``.
+FOLLOW_BATCH = ["lane_pos"]
 
 
 class SceneError(ValueError):

@@ -203,6 +203,17 @@ class SWIFT(nn.Module):
         params, logits, _ = self.regime_encoder(scene_statistics(data.x, data.x_mask, batch, data.dt))
         return (fixed.expand(logits.size(0), 3) if params is None else params), logits
 
+    @staticmethod
+    def lane_batch(data) -> Tensor:
+        """The scene of each lane: ``lane_pos_batch``, or zeros for one unbatched scene."""
+        if "lane_pos_batch" in data:
+            return data.lane_pos_batch
+        if getattr(data, "batch", None) is None:
+            return torch.zeros(data.lane_pos.size(0), dtype=torch.long, device=data.lane_pos.device)
+        raise ValueError(
+            "SWIFT(use_map=True) needs lane_pos_batch: batch the scenes with follow_batch=swift_pyg.data.FOLLOW_BATCH"
+        )
+
     def forward(self, data) -> SWIFTOutput:
         c = self.config
         batch = (
@@ -228,8 +239,9 @@ class SWIFT(nn.Module):
         q_s = sequence
         if self.static_encoder is not None:
             if self.map_encoder is not None:
-                road = self.map_encoder(data.lane_pos, data.lane_mask, data.lane_pos_batch, data.get("lane_edge_index"))
-                keys, key_mask = dense_batch(road, data.lane_pos_batch, batch_size=scene_f_i.size(0))
+                lane_batch = self.lane_batch(data)
+                road = self.map_encoder(data.lane_pos, data.lane_mask, lane_batch, data.get("lane_edge_index"))
+                keys, key_mask = dense_batch(road, lane_batch, batch_size=scene_f_i.size(0))
             else:
                 keys, key_mask = scene_f_i, scene_mask
             q_s = self.static_encoder(q_s, x_mask, keys, key_mask, batch)

@@ -6,6 +6,7 @@ import lightning as L
 from torch.utils.data import DistributedSampler, Sampler
 from torch_geometric.loader import DataLoader
 
+from ..data import FOLLOW_BATCH
 from .config import ConfigError
 from .datasets import dataset_from_config
 
@@ -62,6 +63,7 @@ class TrajectoryDataModule(L.LightningDataModule):
             self.sets["train"],
             batch_size=self._per_rank_batch(world),
             sampler=sampler,
+            follow_batch=FOLLOW_BATCH,
             num_workers=self.data["num_workers"],
             persistent_workers=self.data["num_workers"] > 0,
         )
@@ -73,6 +75,7 @@ class TrajectoryDataModule(L.LightningDataModule):
             dataset,
             batch_size=2 * self._per_rank_batch(world),
             sampler=ShardSampler(len(dataset), rank, world),
+            follow_batch=FOLLOW_BATCH,
             num_workers=self.data["num_workers"],
         )
 

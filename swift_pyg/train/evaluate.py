@@ -8,6 +8,7 @@ from torch import Tensor
 from torch_geometric.loader import DataLoader
 from tqdm.auto import tqdm
 
+from ..data import FOLLOW_BATCH
 from ..flow.statistics import REGIMES
 from ..metrics import ade_fde_sums, most_probable, squared_error_sums
 from ..models.prediction import modes
@@ -69,7 +70,9 @@ def evaluate(
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     model = model.to(device).eval()
     overall, groups = _Sums(protocol), {}
-    for batch in tqdm(DataLoader(dataset, batch_size=batch_size), desc="evaluating", disable=not progress):
+    for batch in tqdm(
+        DataLoader(dataset, batch_size=batch_size, follow_batch=FOLLOW_BATCH), desc="evaluating", disable=not progress
+    ):
         batch = batch.to(device)
         if abs(float(batch.dt[0]) - protocol.dt) > 1e-6:
             raise ValueError(

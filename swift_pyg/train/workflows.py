@@ -10,7 +10,7 @@ from pathlib import Path
 import torch
 from torch_geometric.data import Batch
 
-from ..data import load_scene_data, to_world
+from ..data import FOLLOW_BATCH, load_scene_data, to_world
 from ..models import SWIFTOutput, modes
 from ..protocol import Protocol, metric_name
 from ..report_io import markdown_table, write_report
@@ -118,7 +118,7 @@ def scene_of(scene: str | None, config: dict, split: str = "test", index: int = 
 
 def predict_scene(model, data) -> tuple[dict, object]:
     """The K trajectories (world frame) and probabilities of every agent of ``data``, as a JSON-ready dict."""
-    batch = Batch.from_data_list([data])
+    batch = Batch.from_data_list([data], follow_batch=FOLLOW_BATCH)
     with torch.inference_mode():
         out = model(batch)
     trajectory, prob = modes(out)

@@ -232,3 +232,31 @@ def test_prepare_from_the_command_line(tmp_path, capsys):
 def test_a_missing_dataroot_is_named(tmp_path):
     with pytest.raises(FileNotFoundError, match="prediction_scenes.json"):
         NuScenes(str(tmp_path / "ds"), "train", raw_dir=str(tmp_path / "missing"), version="v1.0-mini", log=False)
+
+
+def test_trains_from_a_configuration(tmp_path):
+    """configs/nuscenes.yaml on the devkit fixture: the nuScenes protocol (2 Hz, 6 s, minADE_5 / minADE_1 /
+    minFDE_1, L_ADE + L_NLL) and the map expansion's lanes through the registry, a short run."""
+    from swift_pyg.train import load_config, load_model, train
+
+    write_fixture(tmp_path / "nuscenes")
+    write_map(tmp_path / "nuscenes")
+    config = load_config(
+        "configs/nuscenes.yaml",
+        [
+            f"data.raw={tmp_path / 'nuscenes'}",
+            f"data.root={tmp_path / 'ds'}",
+            "data.options.version=v1.0-mini",
+            "data.batch_size=2",
+            "model.config.hidden=8",
+            "model.config.heads=2",
+            "model.config.modes=2",
+            "trainer.max_epochs=1",
+            "trainer.progress_bar=false",
+        ],
+    )
+    summary = train(config, tmp_path / "run")
+    assert summary["epochs"] == 1 and {"test_min_ade_5", "test_min_ade_1", "test_min_fde_1"} <= set(summary["test"])
+    model, hparams = load_model(tmp_path / "run" / "checkpoints" / "last.ckpt")
+    assert hparams["protocol"] == "nuscenes" and model.config.protocol == "nuscenes"
+    assert model.config.horizon == 12 and model.map_encoder is not None

@@ -20,6 +20,11 @@ def run(sim_root, tmp_path_factory):
 def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     assert (run / "config.yaml").is_file() and (run / "logs").is_dir()
     checkpoint = str(run / "checkpoints" / "last.ckpt")
+    from swift_pyg.train import load_model
+    from swift_pyg.train.config import graph_spec
+
+    model, hparams = load_model(checkpoint)  # the graph spec travels in the checkpoint
+    assert model.graph == graph_spec(hparams["run_config"]) and model.graph.per_regime
     main(
         ["evaluate", "--checkpoint", checkpoint, "--out", str(tmp_path / "eval"), "trainer.max_epochs=7"]
     )  # overrides apply to the checkpoint's own configuration
