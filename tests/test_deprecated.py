@@ -25,7 +25,7 @@ def test_a_moved_name_warns_and_is_the_new_one(module, name, target):
     with pytest.warns(DeprecationWarning, match=f"moved to {target.__module__}.{name}"):
         assert getattr(importlib.import_module(module), name) is target
     with pytest.raises(AttributeError):
-        getattr(importlib.import_module(module), "no_such_name")
+        _ = importlib.import_module(module).no_such_name
 
 
 def test_the_old_protocol_name():
