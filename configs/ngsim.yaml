@@ -9,7 +9,7 @@ data:
   root: data/ngsim
   window: {stride_sec: 1.0}
   batch_size: 32
-graph: {per_regime: true, varphi: 3.0}
+graph: {per_regime: true}   # the SmallWorldSpec of E_op; e.g. graph.varphi=2 (the varphi ablation)
 model:
   name: swift
   config:

@@ -10,7 +10,7 @@ data:
   batch_size: 32
 graph:                      # the SmallWorldSpec of E_op, the learned graph's target
   per_regime: true          # alpha, beta of each scene's regime (graph.regime_table)
-  varphi: 3.0               # the connection-cost exponent (the paper's varphi ablation)
+  # varphi, distance, scale, schedule {t0, eta, iterations, init}, self_loops: SmallWorldSpec's defaults
 model:
   name: swift
   config:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from .data import DATASETS, write_ngsim_raw
 from .data.scene import SceneError
+from .edges import RADIUS_M
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .viz import plot_space_time
 
@@ -255,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", choices=SPLITS, default="test")
     p.add_argument("--out", required=True)
     p.add_argument("--max-scenes", type=int, default=None)
-    p.add_argument("--radius-graph", type=float, default=15.0, help="radius of the baseline radius graph (m)")
+    p.add_argument("--radius-graph", type=float, default=RADIUS_M, help="radius of the baseline radius graph (m)")
     p.add_argument("--knn", type=int, default=3, help="k of the baseline k-NN graph")
     _dataset_args(p)
     p.set_defaults(func=cmd_report)

@@ -30,7 +30,11 @@ def dense_distances(pos: Tensor, batch: Tensor | None = None) -> tuple[Tensor, T
     return dense, dist, valid, valid[:, :, None] & valid[:, None, :] & ~eye
 
 
-def radius_edges(pos: Tensor, batch: Tensor | None = None, r: float = 15.0) -> Tensor:
+#: Default radius (m) of the radius graph: the baseline of the graph report and of SWIFT without SWIN.
+RADIUS_M = 15.0
+
+
+def radius_edges(pos: Tensor, batch: Tensor | None = None, r: float = RADIUS_M) -> Tensor:
     """Every pair of agents of a scene closer than ``r`` metres, both directions."""
     _, dist, valid, pair = dense_distances(pos, batch)
     return to_edge_index(pair & (dist <= r), valid)

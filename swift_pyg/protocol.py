@@ -39,11 +39,11 @@ class Protocol:
     hz: float
     hist_sec: float
     fut_sec: float
-    rmse_horizons: tuple = ()
-    ade_k: tuple = (None,)
-    fde_k: tuple = (None,)
-    loss: str = "mse"
-    loss_weights: tuple = (1.0, 0.5, 0.5)
+    rmse_horizons: tuple
+    ade_k: tuple
+    fde_k: tuple
+    loss: str
+    loss_weights: tuple
 
     def __post_init__(self):
         if self.loss not in TRAJECTORY_LOSSES:

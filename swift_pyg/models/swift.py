@@ -10,7 +10,7 @@ from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
 from ..dense import dense_batch
-from ..edges import radius_edges
+from ..edges import RADIUS_M, radius_edges
 from ..flow import classify_regime, scene_statistics
 from ..losses import interaction_loss, regime_loss, total_loss, trajectory_loss
 from ..nn import (
@@ -100,7 +100,7 @@ class SWIFTConfig:
     flow_regime_encoder: bool = True
     gamma: float = 0.5
     graph: str = "learned"
-    radius: float = 15.0
+    radius: float = RADIUS_M
     mamba_state: int = 8
     mamba_expand: int = 1
     use_map: bool = False

@@ -11,7 +11,7 @@ import torch
 from torch_geometric.loader import DataLoader
 from tqdm.auto import tqdm
 
-from ..edges import complete_edges, knn_edges, radius_edges
+from ..edges import RADIUS_M, complete_edges, knn_edges, radius_edges
 from ..flow.statistics import REGIMES
 from ..report_io import markdown_table
 from .graph import small_world_edges
@@ -75,7 +75,7 @@ def graph_report(
     title: str = "",
     max_scenes: int | None = None,
     batch_size: int = 64,
-    radius: float = 15.0,
+    radius: float = RADIUS_M,
     k: int = 3,
     seed: int = 0,
     progress: bool = True,

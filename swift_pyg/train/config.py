@@ -219,7 +219,9 @@ def upgrade_format1(config: dict) -> dict:
     """A run configuration saved by checkpoint format 1, in today's keys (see :data:`MOVED`)."""
     config = copy.deepcopy(config)
     data, model = config["data"], config["model"]["config"]
-    graph = {**DEFAULTS["graph"], "per_regime": data.pop("per_regime_graph", True), "varphi": data.pop("varphi", 3.0)}
+    graph = dict(DEFAULTS["graph"])
+    graph["per_regime"] = data.pop("per_regime_graph", graph["per_regime"])
+    graph["varphi"] = data.pop("varphi", graph["varphi"])
     for key in ("alpha", "beta"):
         if key in model:
             graph[key] = model.pop(key)
