@@ -64,24 +64,14 @@ def test_prepare_names_a_missing_folder(tmp_path):
         main(["prepare", "--raw", str(tmp_path / "nope"), "--root", str(tmp_path)])
 
 
+def report_on_simulated_traffic(kind: str, tmp_path, *extra: str):
+    out = tmp_path / "report"
+    data = ["--data", "sim", "--root", str(tmp_path / "data"), "--minutes", "0.5"]
+    main(["report", kind, *data, "--out", str(out), *extra])
+
+
 def test_report_graphs_on_simulated_traffic(tmp_path, capsys):
-    main(
-        [
-            "report",
-            "graphs",
-            "--data",
-            "sim",
-            "--root",
-            str(tmp_path / "data"),
-            "--minutes",
-            "0.5",
-            "--out",
-            str(tmp_path / "report"),
-            "--max-scenes",
-            "64",
-            "graph.schedule.iterations=50",
-        ]
-    )
+    report_on_simulated_traffic("graphs", tmp_path, "--max-scenes", "64", "graph.schedule.iterations=50")
     result = json.loads((tmp_path / "report" / "graph_report.json").read_text())
     assert result["scenes"] == 64 and result["settings"]["graph"]["schedule"]["iterations"] == 50
     assert "| overall | E_op |" in capsys.readouterr().out
@@ -93,20 +83,7 @@ def test_report_needs_raw_files_for_ngsim(tmp_path):
 
 
 def test_report_regimes_on_simulated_traffic(tmp_path, capsys):
-    main(
-        [
-            "report",
-            "regimes",
-            "--data",
-            "sim",
-            "--root",
-            str(tmp_path / "data"),
-            "--minutes",
-            "0.5",
-            "--out",
-            str(tmp_path / "report"),
-        ]
-    )
+    report_on_simulated_traffic("regimes", tmp_path)
     result = json.loads((tmp_path / "report" / "regime_report.json").read_text())
     shares = result["groups"]["overall"]
     assert shares["free_share"] + shares["synchronized_share"] + shares["congested_share"] == pytest.approx(1.0)
