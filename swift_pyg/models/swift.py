@@ -8,6 +8,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
+from torch_geometric.utils import add_self_loops
 
 from ..dense import dense_batch
 from ..edges import RADIUS_M, radius_edges
@@ -66,6 +67,8 @@ class SWIFTConfig:
         flow_regime_encoder: False uses fixed weights ("without FRE"): the graph spec's alpha, beta and
             ``gamma``.
         gamma: the learned graph's threshold without the Flow Regime Encoder.
+        self_loops: every agent's :math:`e_{ii} = 1` in the interaction graph (E_le or the radius graph), the
+            paper's edge rule; it enters all three adjacencies (see :mod:`swift_pyg.nn.conv`).
         graph: ``learned`` (SWIN: the adaptive graph learner) or ``radius`` (a radius graph of
             ``radius`` metres, the paper's SWIFT* without SWIN).
         mamba_state, mamba_expand: state size and inner expansion of the BiMamba blocks.
@@ -99,6 +102,7 @@ class SWIFTConfig:
     hybrid_decoder: bool = True
     flow_regime_encoder: bool = True
     gamma: float = 0.5
+    self_loops: bool = True
     graph: str = "learned"
     radius: float = RADIUS_M
     mamba_state: int = 8
@@ -174,12 +178,13 @@ class SWIFT(nn.Module):
         d = c.hidden
         self.embed = MLP([c.features + 1, d, d], norm=None)
         mamba = dict(d_state=c.mamba_state, expand=c.mamba_expand)
-        self.history = BiMamba(d, **mamba)
+        # Without the hybrid decoder only t0 of the history is read, where a backward scan has seen t0 alone.
+        self.history = BiMamba(d, **mamba, directions=2 if c.hybrid_decoder else 1)
         # With a radius graph (SWIFT*) alpha, beta, gamma steer nothing: only the regime logits remain.
         self.regime_encoder = (
             FlowRegimeEncoder(hidden=d, with_params=c.graph == "learned") if c.flow_regime_encoder else None
         )
-        self.learner = AdaptiveGraphLearner(d, d) if c.graph == "learned" else None
+        self.learner = AdaptiveGraphLearner(d, d, self_loops=c.self_loops) if c.graph == "learned" else None
         self.interaction = InteractionReasoning(d, d, d, c.interaction_layers, c.fusion, c.pairwise)
         # The static queries reach the output only through the hybrid decoder.
         static = c.static_encoder and c.hybrid_decoder
@@ -233,6 +238,8 @@ class SWIFT(nn.Module):
             edge_index, edge_weight, candidates, edge_prob = graph
         else:
             edge_index = radius_edges(data.pos, batch, c.radius)
+            if c.self_loops:
+                edge_index = add_self_loops(edge_index, num_nodes=data.num_nodes)[0]
             edge_weight, edge_prob, candidates = None, None, None
         f_i = self.interaction(v, edge_index, edge_weight)  # [N, D]
         scene_f_i, scene_mask = dense_batch(f_i, batch)  # [B, M, D], keys per scene
@@ -302,10 +309,13 @@ class SWIFT(nn.Module):
         return terms
 
 
-def upgrade_format1(state_dict: dict) -> dict:
-    """A SWIFT state dict of checkpoint format 1 with its parameters renamed to the stage modules."""
+def upgrade_format1(state_dict: dict, config: SWIFTConfig) -> dict:
+    """A SWIFT state dict of checkpoint format 1 with its parameters renamed to the stage modules; where the
+    Flow Regime Encoder had no decoder (``graph="radius"``), its regime encoders keep their confidence row."""
     out = {}
     for key, value in state_dict.items():
         old = next((p for p in FORMAT1_PREFIXES if key.startswith(p)), None)
-        out[FORMAT1_PREFIXES[old] + key[len(old) :] if old else key] = value
+        key = FORMAT1_PREFIXES[old] + key[len(old) :] if old else key
+        unused_h = config.graph != "learned" and key.startswith("regime_encoder.regime_encoders.") and ".lins.1." in key
+        out[key] = value[-1:] if unused_h else value
     return out

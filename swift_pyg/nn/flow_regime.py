@@ -48,7 +48,9 @@ class FlowRegimeEncoder(nn.Module):
         if scales.numel() != in_features:
             raise ValueError(f"feature_scales has {scales.numel()} entries for {in_features} features")
         self.register_buffer("feature_scales", scales)
-        self.regime_encoders = nn.ModuleList(MLP([in_features, hidden, hidden + 1], norm=None) for _ in range(3))
+        # Each encoder's last output is its confidence w_r; without the decoder h_r is not needed (nor built).
+        out = hidden + 1 if with_params else 1
+        self.regime_encoders = nn.ModuleList(MLP([in_features, hidden, out], norm=None) for _ in range(3))
         self.decoder = MLP([hidden, hidden, 3], norm=None) if with_params else None
         self.reset_parameters()
 
@@ -58,7 +60,7 @@ class FlowRegimeEncoder(nn.Module):
 
     def forward(self, stats: Tensor) -> tuple[Tensor | None, Tensor, Tensor]:
         z = stats / self.feature_scales
-        out = torch.stack([encoder(z) for encoder in self.regime_encoders], 1)  # [B, 3, hidden + 1]
+        out = torch.stack([encoder(z) for encoder in self.regime_encoders], 1)  # [B, 3, hidden + 1] (or [B, 3, 1])
         h, logits = out[..., :-1], out[..., -1]
         weights = logits.softmax(-1)
         if self.decoder is None:

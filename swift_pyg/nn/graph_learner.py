@@ -16,10 +16,11 @@ from .fused import FusedPairLayer
 
 
 class LearnedGraph(NamedTuple):
-    """Output of :class:`AdaptiveGraphLearner`.
+    r"""Output of :class:`AdaptiveGraphLearner`.
 
     ``edge_index``/``edge_weight``: E_le, the candidates kept at threshold gamma, with straight-through
-    weights (1 in the forward pass, the gradient of the probability in the backward pass);
+    weights (1 in the forward pass; in the backward pass the gradient of
+    :math:`\sigma((\hat p - \gamma) / \tau)`, which reaches both the probability and gamma);
     ``candidates``/``prob``: every candidate pair and its probability.
     """
 
@@ -43,7 +44,14 @@ class AdaptiveGraphLearner(nn.Module):
             + \beta\,\phi_\mathrm{global}(X)\big)\Big),
         \qquad E_{le} = \mathbb{1}[\hat E_{le} > \gamma]
 
-    per candidate pair (j -> i) of a scene, binarised with a straight-through estimator.
+    per candidate pair (j -> i) of a scene (the paper's adaptive graph learning, with gamma from eq.
+    fre-encoders), binarised with a straight-through estimator whose backward pass is that of
+    :math:`\sigma((\hat E_{le} - \gamma) / \tau)`: the kept edges weigh exactly 1, and the trajectory loss
+    reaches the probabilities and the threshold gamma (so the Flow Regime Encoder learns regime-adaptive
+    sparsity). Dropped candidates pass no message. With ``self_loops`` E_le also holds every agent's
+    :math:`e_{ii} = 1` (the paper's edge rule: each agent is a source of its own information), with weight 1
+    and no gradient, so an agent without a learned edge still reads its own features; the candidates, and
+    their probabilities, are the pairs i != j.
     :math:`\phi_\mathrm{local}` sees the two agents' embeddings and their relative position at t0 (the
     connection cue); :math:`\phi_\mathrm{global}` sees the two embeddings, the scene's mean embedding, how
     much closer the other agents are to j than to i, :math:`\frac{1}{N}\sum_w \max(0, d(w, i) - d(w, j))`
@@ -63,15 +71,21 @@ class AdaptiveGraphLearner(nn.Module):
         in_channels: size of the agent embeddings.
         hidden_channels: width of the encoders.
         radius: candidates within this distance (m); ``None``: all pairs of a scene.
+        self_loops: add :math:`e_{ii} = 1` to E_le.
+        tau: temperature of the threshold's surrogate gradient: the edges whose probability lies within a few
+            tau of gamma carry most of it (:math:`\sigma'(m) / \tau` peaks at :math:`1 / (4 \tau)`).
 
     Shapes:
         - input: embeddings ``[N, in_channels]``, ``pos [N, 2]``, ``batch [N]`` (optional)
         - output: :class:`LearnedGraph`
     """
 
-    def __init__(self, in_channels: int, hidden_channels: int = 64, radius: float | None = None):
+    def __init__(self, in_channels: int, hidden_channels: int = 64, radius: float | None = None,
+                 self_loops: bool = True, tau: float = 0.1):  # fmt: skip
         super().__init__()
-        self.radius, self.hidden = radius, hidden_channels
+        if not tau > 0:
+            raise ValueError(f"AdaptiveGraphLearner: tau must be positive, got {tau}")
+        self.radius, self.hidden, self.self_loops, self.tau = radius, hidden_channels, self_loops, tau
         # First layers, by input: the target agent i and the source j (local | global halves), the scene
         # mean (global), the pair geometry (local: rel, d, d^3; global: pair_context).
         self.target = nn.Linear(in_channels, 2 * hidden_channels)
@@ -126,10 +140,15 @@ class AdaptiveGraphLearner(nn.Module):
         bias = torch.stack((w1 @ self.local_out.bias, w1 @ self.global_out.bias), 1)
         hidden = F.relu(torch.addmm(torch.addmm(b1, scale, bias.t()), scaled, composed.t()))
         prob = torch.sigmoid(self.head.lins[1](hidden).squeeze(-1))
-        hard = (prob > _per_edge(gamma, batch, i, h)).to(prob.dtype)
-        straight_through = hard + prob - prob.detach()
-        keep = hard > 0
-        return LearnedGraph(cand[:, keep], straight_through[keep], cand, prob)
+        margin = (prob - _per_edge(gamma, batch, i, h)) / self.tau
+        keep = margin > 0
+        soft = torch.sigmoid(margin[keep])
+        edge_index, edge_weight = cand[:, keep], 1.0 + soft - soft.detach()
+        if self.self_loops:
+            loops = torch.arange(h.size(0), device=h.device)
+            edge_index = torch.cat((edge_index, torch.stack((loops, loops))), 1)
+            edge_weight = torch.cat((edge_weight, edge_weight.new_ones(h.size(0))))
+        return LearnedGraph(edge_index, edge_weight, cand, prob)
 
 
 def pair_layer(

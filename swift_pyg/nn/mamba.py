@@ -209,22 +209,28 @@ class BiMamba(nn.Module):
 
     Args:
         d_model, d_state, d_conv, expand: of :class:`Mamba`.
+        directions: 2, or 1 for the forward scan alone (:math:`\mathrm{LN}(x + W \overrightarrow{\mathrm{M}}(x))`),
+            for a caller that reads only the last step: there the backward scan has seen that step alone,
+            and its state matrix would get no gradient.
 
     Shapes:
         - input: ``x [B, L, D]``, ``mask [B, L]`` bool (optional; False = missing step)
         - output: ``[B, L, D]`` (``[B, first, D]`` with ``first``)
     """
 
-    def __init__(self, d_model: int, d_state: int = 16, d_conv: int = 4, expand: int = 2):
+    def __init__(self, d_model: int, d_state: int = 16, d_conv: int = 4, expand: int = 2, directions: int = 2):
         super().__init__()
+        if directions not in (1, 2):
+            raise ValueError(f"BiMamba: directions must be 1 or 2, got {directions}")
         self.forward_block = Mamba(d_model, d_state, d_conv, expand)
-        self.backward_block = Mamba(d_model, d_state, d_conv, expand, reverse=True)
-        self.merge = nn.Linear(2 * d_model, d_model)
+        self.backward_block = Mamba(d_model, d_state, d_conv, expand, reverse=True) if directions == 2 else None
+        self.merge = nn.Linear(directions * d_model, d_model)
         self.norm = nn.LayerNorm(d_model)
 
     def reset_parameters(self):
         for module in (self.forward_block, self.backward_block, self.merge, self.norm):
-            module.reset_parameters()
+            if module is not None:
+                module.reset_parameters()
 
     def forward(self, x: Tensor, mask: Tensor | None = None, first: int | None = None) -> Tensor:
         """``first``: compute only the first ``first`` output steps (the same values as the full output's);
@@ -232,8 +238,12 @@ class BiMamba(nn.Module):
         first = x.size(1) if first is None else first
         inputs = x if mask is None else x * mask.unsqueeze(-1)  # masked once for both directions
         ahead = self.forward_block.gated_scan(inputs[:, :first], None if mask is None else mask[:, :first])
-        back = self.backward_block.gated_scan(inputs, mask)[:, :first]
         x = x[:, :first]
+        if self.backward_block is None:
+            merged = F.linear(ahead, self.merge.weight @ self.forward_block.out_proj.weight, self.merge.bias)
+            out = self.norm(x + merged)
+            return out if mask is None else out * mask[:, :first].unsqueeze(-1)
+        back = self.backward_block.gated_scan(inputs, mask)[:, :first]
         # W [out_f(ahead); out_b(back)] as two products with the composed maps W_f out_f and W_b out_b: the
         # same function and gradients as the blocks' outputs merged, with one product over the sequence for
         # each direction instead of two (and none for the steps after `first`), and no concatenated copy.

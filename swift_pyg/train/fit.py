@@ -120,6 +120,8 @@ def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, di
     model_config = {
         k: v for k, v in (hparams["model_config"] or {}).items() if k not in ("alpha", "beta", "varphi", "protocol")
     }
+    if hparams["model"] == "swift":
+        model_config.setdefault("self_loops", False)  # format 1 had no e_ii in the interaction graph
     if config is None:
         protocol, graph = "highway", None
     else:
@@ -137,7 +139,10 @@ def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, di
             f"checkpoint {str(path)!r} (format 1) predicts {hparams['horizon']} steps of "
             f"{hparams['dt']} s, which its configuration's protocol {protocol!r} does not"
         )
-    return upgraded, upgrade_swift_format1(weights) if hparams["model"] == "swift" else weights
+    if hparams["model"] != "swift":
+        return upgraded, weights
+    swift = TrajectoryModule(upgraded["model"], model_config, protocol=protocol, graph=graph).model
+    return upgraded, upgrade_swift_format1(weights, swift.config)
 
 
 def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:

@@ -14,9 +14,9 @@ FIXTURE = Path(__file__).parent / "fixtures" / "swift_format1.pt"
 def fixture_model_and_batch():
     saved = torch.load(FIXTURE, weights_only=False)
     config = {k: v for k, v in saved["config"].items() if k not in ("alpha", "beta", "varphi")}
-    config["protocol"] = "highway"
+    config["protocol"], config["self_loops"] = "highway", False  # format 1: no e_ii in E_le
     model = SWIFT(SWIFTConfig(**config)).eval()
-    model.load_state_dict(upgrade_format1(saved["state_dict"]))
+    model.load_state_dict(upgrade_format1(saved["state_dict"], model.config))
     batch = Batch(**saved["batch"])
     return model, batch, saved["expected"]
 

@@ -3,6 +3,7 @@ import dataclasses
 import pytest
 import torch
 from torch_geometric.data import Batch
+from torch_geometric.nn import MLP
 
 from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
 from swift_pyg.metrics import min_ade
@@ -69,10 +70,48 @@ def test_every_parameter_gets_a_gradient(scenes, name):
     spec = switches.pop("spec", SmallWorldSpec())
     model = SWIFT(dataclasses.replace(TINY, **switches), spec)
     batch = Batch.from_data_list(scenes[:4])
-    loss = model.loss(batch, model(batch))
-    loss["total"].backward()
+    out = model(batch)
+    model.loss(batch, out)["total"].backward()
     missing = [n for n, p in model.named_parameters() if p.grad is None or not torch.isfinite(p.grad).all()]
     assert not missing, missing
+    zero = [n for n, p in model.named_parameters() if not (p.grad != 0).any() and n not in SOFTMAX_INVARIANT]
+    assert not zero, f"gradients zero by construction: {zero}"
+    # The last layer of every MLP has no activation after it: each of its output rows must learn; gamma (row 2
+    # of the Flow Regime Encoder's decoder) through the kept learned edges, if this batch keeps any.
+    last = {f"{name}.lins.{len(m.lins) - 1}" for name, m in model.named_modules() if isinstance(m, MLP)}
+    kept = out.edge_prob is not None and bool((out.edge_index[0] != out.edge_index[1]).any())
+    gamma_row = (
+        set() if kept else {"regime_encoder.decoder.lins.1.weight row 2", "regime_encoder.decoder.lins.1.bias row 2"}
+    )
+    rows = [f"{name} row {row}" for name, p in model.named_parameters() if name.rpartition(".")[0] in last
+            and name not in SOFTMAX_INVARIANT for row in zero_gradient_rows(p)]  # fmt: skip
+    rows = [r for r in rows if r not in gamma_row]
+    assert not rows, f"output rows without a gradient: {rows}"
+
+
+#: A bias that a softmax cancels (one bias shared by the K mode logits): its gradient is zero, legitimately.
+#: Attention key biases (a softmax over the keys cancels them) and dead ReLU rows of hidden layers get zero or
+#: tiny gradients too; the checks below are per tensor for those and per row only for output layers.
+SOFTMAX_INVARIANT = ("mode_logit.lins.1.bias",)
+
+
+def zero_gradient_rows(p) -> list[int]:
+    """Rows (first axis) of a parameter whose gradient is exactly zero."""
+    return (p.grad.reshape(p.size(0), -1) == 0).all(-1).nonzero().flatten().tolist()
+
+
+def test_the_threshold_gamma_is_trained(scenes):
+    """Eq. fre-encoders: the trajectory loss reaches gamma and the gamma row of the encoder's last layer."""
+    torch.manual_seed(0)
+    model = SWIFT(TINY)
+    batch = Batch.from_data_list(scenes[:4])
+    out = model(batch)
+    assert out.edge_index.size(1) > 0
+    out.params.retain_grad()
+    model.loss(batch, out)["trajectory"].backward()
+    assert (out.params.grad[:, 2] != 0).any()
+    last = model.regime_encoder.decoder.lins[-1]
+    assert (last.weight.grad[2] != 0).any() and last.bias.grad[2] != 0
 
 
 def test_overfits_a_small_batch(scenes):

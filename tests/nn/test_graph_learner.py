@@ -10,7 +10,7 @@ from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simula
 from swift_pyg.edges import complete_edges
 from swift_pyg.losses import interaction_loss
 from swift_pyg.metrics import edge_f1
-from swift_pyg.nn import AdaptiveGraphLearner
+from swift_pyg.nn import AdaptiveGraphLearner, InteractionReasoning
 from swift_pyg.nn.fused import FusedPairLayer
 from swift_pyg.nn.graph_learner import pair_context, pair_layer
 from swift_pyg.sim import simulate
@@ -23,13 +23,49 @@ def test_straight_through_edges_carry_gradients_to_the_mlp():
     torch.manual_seed(0)
     learner = AdaptiveGraphLearner(4, 16)
     h, pos = torch.randn(7, 4), torch.randn(7, 2) * 3
-    out = learner(h, pos, None, 0.5, 0.5, 0.0)  # keep everything: E_le = all candidates
-    assert out.candidates.size(1) == 7 * 6 and torch.equal(out.edge_index, out.candidates)
+    out = learner(h, pos, None, 0.5, 0.5, 0.0)  # keep everything: E_le = all candidates and the self-loops
+    loops = torch.arange(7).repeat(2, 1)
+    assert out.candidates.size(1) == 7 * 6 and torch.equal(out.edge_index, torch.cat((out.candidates, loops), 1))
     assert torch.allclose(out.edge_weight, torch.ones_like(out.edge_weight))  # hard in the forward pass
     out.edge_weight.sum().backward()
     assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in learner.head.parameters())
     none = learner(h, pos, None, 0.5, 0.5, 1.0)
-    assert none.edge_index.size(1) == 0
+    assert torch.equal(none.edge_index, loops)  # e_ii = 1 stays
+
+
+def test_the_threshold_gets_a_gradient_through_the_kept_edges_only():
+    """The surrogate sigma((p - gamma) / tau) of the backward pass reaches gamma (zero under the straight-through
+    estimator on p alone); dropped candidates carry nothing."""
+    torch.manual_seed(0)
+    learner = AdaptiveGraphLearner(4, 16, self_loops=False, tau=0.1)
+    h, pos, batch = torch.randn(8, 4), torch.randn(8, 2) * 3, torch.tensor([0] * 4 + [1] * 4)
+    threshold = float(learner(h, pos, batch, 0.5, 0.5, 0.0).prob.median())  # keeps about half
+    gamma = torch.full((2,), threshold, requires_grad=True)
+    out = learner(h, pos, batch, 0.5, 0.5, gamma)
+    kept = out.prob > threshold
+    assert 0 < kept.sum() < kept.numel() and out.edge_index.size(1) == kept.sum()
+    out.edge_weight.sum().backward()
+    scene = batch[out.candidates[1][kept]]
+    margin = (out.prob[kept] - threshold) / 0.1
+    expected = -(torch.sigmoid(margin) * (1 - torch.sigmoid(margin)) / 0.1)
+    assert torch.allclose(gamma.grad, torch.zeros(2).index_add_(0, scene, expected.detach()), atol=1e-6)
+    assert (gamma.grad != 0).all()
+
+
+def test_an_isolated_agent_reads_its_own_history():
+    """e_ii = 1 in E_le: with no learned edge, F_i still depends on the agent's own features (biases only before)."""
+    torch.manual_seed(0)
+    learner, reasoning = AdaptiveGraphLearner(4, 8), InteractionReasoning(4, 8, 8)
+    h, pos = torch.randn(5, 4), torch.randn(5, 2) * 3
+    f_i = []
+    for x in (h, h + torch.tensor([1.0, 0, 0, 0])):
+        graph = learner(x, pos, None, 0.5, 0.5, 1.0)  # gamma 1 keeps no candidate
+        f_i.append(reasoning(x, graph.edge_index, graph.edge_weight))
+    assert not torch.allclose(f_i[0], f_i[1])
+    assert torch.allclose(f_i[0], reasoning(h, torch.arange(5).repeat(2, 1)))  # each agent alone with itself
+    without = AdaptiveGraphLearner(4, 8, self_loops=False)
+    bias_only = [reasoning(x, without(x, pos, None, 0.5, 0.5, 1.0).edge_index) for x in (h, h + 1)]
+    assert torch.allclose(bias_only[0], bias_only[1])  # the departure this fixes
 
 
 @kernel_or_not
@@ -125,7 +161,8 @@ def test_per_scene_parameters_and_radius_candidates():
         gamma=torch.tensor([0.0, 1.0]),
     )
     assert sorted(map(tuple, out.candidates.t().tolist())) == [(0, 1), (1, 0), (3, 4), (4, 3)]
-    assert sorted(map(tuple, out.edge_index.t().tolist())) == [(0, 1), (1, 0)]  # gamma 1 drops scene 1
+    learned = out.edge_index[:, out.edge_index[0] != out.edge_index[1]]
+    assert sorted(map(tuple, learned.t().tolist())) == [(0, 1), (1, 0)]  # gamma 1 drops scene 1
 
 
 @settings(max_examples=25, deadline=None)

@@ -148,6 +148,12 @@ class CoInfluencedConv(_SecondOrderConv):
     (:math:`\mathbf{M}_i = \mathbf{A} \Lambda^{-1} \mathbf{A}^\top`, never materialised);
     :meth:`normalized_adjacency` gives the explicit matrix.
 
+    Self-loops: the sum runs over every k, so with the paper's :math:`e_{ii} = 1` in ``edge_index`` (SWIFT's
+    E_le) the terms k = i and k = j bring in the first-order proximities
+    :math:`e_{ji} / \sum_p e_{pi}` and :math:`e_{ij} / \sum_p e_{pj}`, and every
+    agent keeps a share of its own features, as DGCN adds self-loops before its second-order proximities.
+    No loop is added where ``edge_index`` has none.
+
     Args:
         in_channels: size of each input feature.
         out_channels: size of each output feature.
@@ -175,6 +181,12 @@ class CoInfluencingConv(_SecondOrderConv):
     the second-order in-degree proximity of Tong et al.'s DGCN (2020) (shared "children" k), normalised by
     how many agents influence k. Computed sparsely as two propagations over the edges
     (:math:`\mathbf{M}_t = \mathbf{A}^\top \Lambda'^{-1} \mathbf{A}`).
+
+    Self-loops: the sum runs over every k, so with the paper's :math:`e_{ii} = 1` in ``edge_index`` (SWIFT's
+    E_le) the terms k = i and k = j bring in the first-order proximities
+    :math:`e_{ij} / \sum_p e_{ip}` and :math:`e_{ji} / \sum_p e_{jp}`, and every
+    agent keeps a share of its own features, as DGCN adds self-loops before its second-order proximities.
+    No loop is added where ``edge_index`` has none.
 
     Args:
         in_channels: size of each input feature.

@@ -134,3 +134,14 @@ def test_torch_compile_matches_eager():
     x = torch.randn(9, 5)
     compiled = torch.compile(layer)
     assert torch.allclose(compiled(x, edge_index, weight.float()), layer(x, edge_index, weight.float()), atol=1e-5)
+
+
+def test_self_loops_enter_the_second_order_matrices_as_the_papers_sums_say():
+    """With e_ii = 1 the sums over k include k = i and k = j: agent 0, influenced by agent 1 alone, is then
+    co-influenced with it (k = 1: e_01 e_11 / (e_01 + e_11) = 1/2), and every agent keeps its own features."""
+    a = torch.tensor([[1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])  # e_01 = 1 and the three loops
+    m = dense_adjacencies(a[None])
+    assert m["co_influenced"][0, 0, 1] == 0.5 and m["co_influencing"][0, 0, 1] == 0.5
+    assert (torch.diagonal(m["co_influenced"][0]) > 0).all() and (torch.diagonal(m["co_influencing"][0]) > 0).all()
+    without = dense_adjacencies((a - torch.eye(3))[None])
+    assert without["co_influenced"][0, 0, 1] == 0 and without["co_influenced"][0, 2, 2] == 0
