@@ -32,7 +32,8 @@ class OptimalVelocityModel:
     :math:`V_1 = 6.75` m/s, :math:`V_2 = 7.91` m/s, :math:`C_1 = 0.13` m⁻¹, :math:`C_2 = 1.57`,
     :math:`l = 5` m, and the sensitivity :math:`a = 0.85` s⁻¹ they report for the OVM. With these,
     :math:`V' \le V_2 C_1 = 1.03` s⁻¹ peaks at :math:`s^* = l + C_2 / C_1 \approx 17` m, and the flow is
-    unstable for spacings of about 12-25 m. :meth:`highway` gives a calibration with a highway free speed.
+    unstable for spacings between 9.3 and 24.8 m (:meth:`unstable_band`). :meth:`highway` gives a calibration
+    with a highway free speed.
     """
 
     v1: float = 6.75

@@ -2,6 +2,15 @@
 
 from .baselines import ConstantVelocity, LSTMBaseline
 from .prediction import Prediction, modes
-from .swift import SWIFT, SWIFTConfig, SWIFTOutput
+from .swift import PAPER_VARIANTS, SWIFT, SWIFTConfig, SWIFTOutput
 
-__all__ = ["SWIFT", "ConstantVelocity", "LSTMBaseline", "Prediction", "SWIFTConfig", "SWIFTOutput", "modes"]
+__all__ = [
+    "PAPER_VARIANTS",
+    "SWIFT",
+    "ConstantVelocity",
+    "LSTMBaseline",
+    "Prediction",
+    "SWIFTConfig",
+    "SWIFTOutput",
+    "modes",
+]

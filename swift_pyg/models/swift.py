@@ -31,6 +31,13 @@ from ..smallworld import SmallWorldSpec, small_world_edges
 from .prediction import extrapolate, history_features, offsets_and_scales
 
 GRAPHS = ("learned", "radius")
+#: The paper's SWIFT* (``SWIFTConfig(**PAPER_VARIANTS[name])``): in its global-interaction case study without SWIN
+#: and the Flow Regime Encoder; in its regime case study (Fig. case2) without the Flow Regime Encoder only, "a
+#: static interaction graph that does not respond to macroscopic traffic states".
+PAPER_VARIANTS = {
+    "swift_star_global": {"graph": "radius", "flow_regime_encoder": False},
+    "swift_star_regime": {"flow_regime_encoder": False},
+}
 #: Parameter names of checkpoint format 1 (the stages written inline in SWIFT) -> their modules now.
 FORMAT1_PREFIXES = {
     "static_attention.": "static_encoder.attention.",
@@ -58,6 +65,8 @@ class SWIFTConfig:
             ablation: ``attention`` (Eq. hybrid1, :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`), ``concat``
             (:math:`Q_h = W [Q_d; q_s]`) or ``add`` (:math:`Q_h = Q_d + q_s`), with :math:`q_s` the static
             query at t0 (Q_s is a sequence over the history, Q_d one query per mode).
+        decoder_positional: positional encodings in the hybrid decoder's attention (over the modes and the
+            history steps); the paper's eqs. hybrid1 and hybrid2 have none (checkpoints of format 1 did).
         fusion: ``concat`` / ``add`` / ``attention``: how interaction reasoning merges its three channels,
             f_Theta(H_p, H_i, H_t) (the paper leaves f_Theta open).
         pairwise: direct interactions only ("without IR").
@@ -70,7 +79,7 @@ class SWIFTConfig:
         self_loops: every agent's :math:`e_{ii} = 1` in the interaction graph (E_le or the radius graph), the
             paper's edge rule; it enters all three adjacencies (see :mod:`swift_pyg.nn.conv`).
         graph: ``learned`` (SWIN: the adaptive graph learner) or ``radius`` (a radius graph of
-            ``radius`` metres, the paper's SWIFT* without SWIN).
+            ``radius`` metres: without SWIN). The paper's two SWIFT* variants are :data:`PAPER_VARIANTS`.
         mamba_state, mamba_expand: state size and inner expansion of the BiMamba blocks.
         use_map: encode lanes (``lane_pos``) with :class:`MapEncoder` as the road features; False is the
             paper's map-free setting (NGSIM, MoCAD), where F_i takes their place.
@@ -96,6 +105,7 @@ class SWIFTConfig:
     interaction_layers: int = 2
     fusion: str = "concat"
     decoder_fusion: str = "attention"
+    decoder_positional: bool = False
     pairwise: bool = False
     static_encoder: bool = True
     dynamic_encoder: bool = True
@@ -180,7 +190,7 @@ class SWIFT(nn.Module):
         mamba = dict(d_state=c.mamba_state, expand=c.mamba_expand)
         # Without the hybrid decoder only t0 of the history is read, where a backward scan has seen t0 alone.
         self.history = BiMamba(d, **mamba, directions=2 if c.hybrid_decoder else 1)
-        # With a radius graph (SWIFT*) alpha, beta, gamma steer nothing: only the regime logits remain.
+        # With a radius graph alpha, beta, gamma steer nothing: only the regime logits remain.
         self.regime_encoder = (
             FlowRegimeEncoder(hidden=d, with_params=c.graph == "learned") if c.flow_regime_encoder else None
         )
@@ -194,7 +204,9 @@ class SWIFT(nn.Module):
         self.mode_queries = nn.Parameter(torch.randn(c.modes, d) * 0.1)
         self.dynamic_encoder = DynamicEncoder(d, **attention) if c.dynamic_encoder else None
         self.hybrid_decoder = (
-            HybridDecoder(d, c.modes, c.decoder_fusion, **attention, **mamba) if c.hybrid_decoder else None
+            HybridDecoder(d, c.modes, c.decoder_fusion, **attention, **mamba, positional=c.decoder_positional)
+            if c.hybrid_decoder
+            else None
         )
         self.head = MLP([d, 2 * d, c.horizon * 4], norm=None)
         self.mode_logit = MLP([d, d, 1], norm=None)

@@ -7,10 +7,11 @@ from .cost import information_cost
 from .distance import characteristic_length, euclidean_t0, mean_history, scene_distances
 from .graph import SmallWorldGraph, small_world_edges
 from .reference import agent_cost, anneal_reference, exhaustive_optimum
-from .spec import REGIME_ALPHA_BETA, SmallWorldSpec
+from .spec import NEUTRAL_REGIME_TABLE, PAPER_REGIME_TABLE, SmallWorldSpec, read_regime_table, write_regime_table
 
 __all__ = [
-    "REGIME_ALPHA_BETA",
+    "NEUTRAL_REGIME_TABLE",
+    "PAPER_REGIME_TABLE",
     "AnnealSchedule",
     "SmallWorldGraph",
     "SmallWorldSpec",
@@ -22,8 +23,10 @@ __all__ = [
     "exhaustive_optimum",
     "information_cost",
     "mean_history",
+    "read_regime_table",
     "scene_distances",
     "small_world_edges",
+    "write_regime_table",
 ]
 
 # Moved to the ground floor (swift_pyg.edges), so that swift_pyg.nn needs nothing from here.

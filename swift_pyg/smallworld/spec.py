@@ -4,16 +4,20 @@ The dataset pre-transform (:class:`~.graph.SmallWorldGraph`), SWIFT's online E_o
 learned graph, the graph report, the configurations' ``graph:`` section and the command line all take their
 values from here, and a checkpoint carries the spec it was trained with.
 
-Defaults where the paper is silent: the weights of free flow, the regime of most highway scenes, are the
-middle of the paper's optimal ranges (tab:flowadapt: free [0.4-0.5] / [0.5-0.6], synchronized
-[0.7-0.8] / [0.7-0.8], congested [0.8-0.9] / [0.4-0.5]); :math:`\varphi = 3` as in the paper;
-distances at t0 divided by each scene's median nearest-neighbour distance (see :mod:`.distance`).
+Defaults: neutral weights, alpha = beta = 0.5 in every regime (:data:`NEUTRAL_REGIME_TABLE`). The paper's
+table of optimal ranges per regime (tab:flowadapt) is an output of its grid search on its data, not an input:
+the per-regime table comes from a file the package's own grid search writes (:func:`write_regime_table`,
+``SmallWorldSpec(regime_table="table.json")``); the paper's midpoints are kept as
+:data:`PAPER_REGIME_TABLE` for comparison. :math:`\varphi = 3` as in the paper; distances at t0 divided by
+each scene's median nearest-neighbour distance (see :mod:`.distance`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import torch
 from torch import Tensor
@@ -21,8 +25,30 @@ from torch import Tensor
 from .anneal import AnnealSchedule
 from .distance import DISTANCES, scene_distances
 
-#: (alpha, beta) per flow regime (free, synchronized, congested): the midpoints of tab:flowadapt.
-REGIME_ALPHA_BETA = ((0.45, 0.55), (0.75, 0.75), (0.85, 0.45))
+#: (alpha, beta) per flow regime (free, synchronized, congested): the default, neutral in every regime.
+NEUTRAL_REGIME_TABLE = ((0.5, 0.5), (0.5, 0.5), (0.5, 0.5))
+#: The midpoints of the paper's published optimal ranges (tab:flowadapt: free [0.4-0.5] / [0.5-0.6],
+#: synchronized [0.7-0.8] / [0.7-0.8], congested [0.8-0.9] / [0.4-0.5]), for comparison only.
+PAPER_REGIME_TABLE = ((0.45, 0.55), (0.75, 0.75), (0.85, 0.45))
+REGIMES = ("free", "synchronized", "congested")
+
+
+def write_regime_table(path: str | Path, table, source: str) -> Path:
+    """Write a per-regime (alpha, beta) table as JSON (``regime_table``, ``regimes``, ``source``: how it was
+    obtained), the file ``SmallWorldSpec(regime_table=path)`` reads."""
+    path = Path(path)
+    rows = [[float(a), float(b)] for a, b in table]
+    path.write_text(json.dumps({"regime_table": rows, "regimes": list(REGIMES), "source": source}, indent=2))
+    return path
+
+
+def read_regime_table(path: str | Path) -> tuple:
+    """The table of a file of :func:`write_regime_table`; errors name the file."""
+    try:
+        values = json.loads(Path(path).read_text())["regime_table"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{path}: not a regime table file ({type(error).__name__}: {error})") from error
+    return tuple(tuple(row) for row in values)
 
 
 @dataclass(frozen=True)
@@ -30,21 +56,21 @@ class SmallWorldSpec:
     """How E_op is built.
 
     Args:
-        alpha, beta: weights of the connection and isolation costs (default: free flow,
-            ``regime_table[0]``).
+        alpha, beta: weights of the connection and isolation costs.
         per_regime: take alpha, beta from each scene's ``regime`` by ``regime_table`` (put
             :class:`~swift_pyg.flow.FlowRegimeLabel` first) instead of ``alpha``, ``beta``.
-        regime_table: (alpha, beta) of the free, synchronized and congested regimes.
+        regime_table: (alpha, beta) of the free, synchronized and congested regimes, or the path of a file of
+            :func:`write_regime_table` (its values, not the path, then make the spec and its cache key).
         varphi: the connection-cost exponent.
         distance, scale: see :func:`~.distance.scene_distances` (``scale``: ``"median_nn"`` or metres).
         schedule: the annealing schedule (T0, eta, H, initial set), :class:`~.anneal.AnnealSchedule`.
         self_loops: add i -> i to E_op (the paper's ``e_ii = 1``).
     """
 
-    alpha: float = REGIME_ALPHA_BETA[0][0]
-    beta: float = REGIME_ALPHA_BETA[0][1]
+    alpha: float = 0.5
+    beta: float = 0.5
     per_regime: bool = False
-    regime_table: tuple = REGIME_ALPHA_BETA
+    regime_table: tuple | str = NEUTRAL_REGIME_TABLE
     varphi: float = 3.0
     distance: str = "t0"
     scale: str | float = "median_nn"
@@ -54,7 +80,10 @@ class SmallWorldSpec:
     def __post_init__(self):
         if isinstance(self.schedule, dict):
             object.__setattr__(self, "schedule", AnnealSchedule(**self.schedule))
-        object.__setattr__(self, "regime_table", tuple(tuple(float(v) for v in row) for row in self.regime_table))
+        table = (
+            read_regime_table(self.regime_table) if isinstance(self.regime_table, (str, Path)) else self.regime_table
+        )
+        object.__setattr__(self, "regime_table", tuple(tuple(float(v) for v in row) for row in table))
         if len(self.regime_table) != 3 or any(len(row) != 2 for row in self.regime_table):
             raise ValueError(f"SmallWorldSpec.regime_table needs (alpha, beta) for 3 regimes, got {self.regime_table}")
         if self.distance not in DISTANCES:

@@ -67,3 +67,9 @@ def test_ring_road_grows_or_decays_as_theorem_2_says():
     s = np.array([20.0, 40.0, 70.0])
     r = ring_road(highway, s, n_vehicles=40, mode=3, duration=120.0)
     assert np.allclose(r["growth"], highway.growth_rate(r["k"], s), rtol=0.05, atol=2e-4)
+
+
+def test_the_documented_unstable_band_is_the_computed_one():
+    low, high = OptimalVelocityModel().unstable_band()
+    assert (round(low, 1), round(high, 1)) == (9.3, 24.8)
+    assert "between 9.3 and 24.8 m" in " ".join(OptimalVelocityModel.__doc__.split())

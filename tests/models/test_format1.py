@@ -14,7 +14,8 @@ FIXTURE = Path(__file__).parent / "fixtures" / "swift_format1.pt"
 def fixture_model_and_batch():
     saved = torch.load(FIXTURE, weights_only=False)
     config = {k: v for k, v in saved["config"].items() if k not in ("alpha", "beta", "varphi")}
-    config["protocol"], config["self_loops"] = "highway", False  # format 1: no e_ii in E_le
+    # format 1: no e_ii in E_le, PE in the hybrid decoder
+    config.update(protocol="highway", self_loops=False, decoder_positional=True)
     model = SWIFT(SWIFTConfig(**config)).eval()
     model.load_state_dict(upgrade_format1(saved["state_dict"], model.config))
     batch = Batch(**saved["batch"])

@@ -230,3 +230,12 @@ def test_the_model_reads_its_length_scale_from_the_graph_spec(scenes):
         default(batch)
     _, _, median = SmallWorldSpec().distances(batch.x, batch.x_mask, batch.batch)
     torch.testing.assert_close(seen["pos"], batch.pos / median[batch.batch, None])
+
+
+def test_the_papers_two_swift_star_variants():
+    from swift_pyg.models import PAPER_VARIANTS, SWIFT, SWIFTConfig
+
+    global_ = SWIFT(SWIFTConfig(hidden=8, heads=2, modes=2, **PAPER_VARIANTS["swift_star_global"]))
+    regime = SWIFT(SWIFTConfig(hidden=8, heads=2, modes=2, **PAPER_VARIANTS["swift_star_regime"]))
+    assert global_.learner is None and global_.regime_encoder is None  # without SWIN and the FRE
+    assert regime.learner is not None and regime.regime_encoder is None  # without the FRE only

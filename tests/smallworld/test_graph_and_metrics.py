@@ -121,22 +121,21 @@ def test_transform_inside_a_pyg_dataset_is_cached_and_deterministic(tmp_path):
     # Scene by scene (its own seed) the transform gives valid edges of the same kind.
     single = transform(ds[0].clone())
     assert single.edge_index.size(0) == 2 and (single.edge_index[0] == single.edge_index[1]).sum() == single.num_nodes
-    assert "SmallWorldSpec(alpha=0.45" in repr(transform) and "iterations=300" in repr(transform)
+    assert "SmallWorldSpec(alpha=0.5" in repr(transform) and "iterations=300" in repr(transform)
     # Every field of the spec, the annealing schedule included, is part of the cache key.
     shorter = SmallWorldGraph(schedule=AnnealSchedule(iterations=10), seed=1)
     assert NGSIM(str(tmp_path), "train", pre_transform=shorter, log=False).processed_dir != ds.processed_dir
 
 
 def test_per_regime_weights_follow_the_scene_regime():
-    from swift_pyg.smallworld import REGIME_ALPHA_BETA
-
     datas = [scene_to_data(make_scene(n=12, seed=s)) for s in range(3)]
     for regime, data in enumerate(datas):
         data.regime = torch.tensor([regime])
-    transform = SmallWorldGraph(per_regime=True, self_loops=False, seed=3)
+    table = ((0.2, 0.9), (0.5, 0.5), (0.9, 0.3))
+    transform = SmallWorldGraph(per_regime=True, regime_table=table, self_loops=False, seed=3)
     batched = transform.apply_batched([d.clone() for d in datas])
     for regime, (data, got) in enumerate(zip(datas, batched, strict=True)):
-        alpha, beta = REGIME_ALPHA_BETA[regime]
+        alpha, beta = table[regime]
         expected = small_world_edges(
             data, alpha=alpha, beta=beta, self_loops=False, generator=torch.Generator().manual_seed(3)
         )
@@ -157,3 +156,19 @@ def test_graph_report_tables_per_group():
     )
     assert any(name.startswith("density") for name in report.result["groups"])
     assert len(report.metrics["E_op"]) == 8 and "| overall | E_op |" in report.table
+
+
+def test_the_default_regime_table_is_neutral_and_a_table_comes_from_a_file(tmp_path):
+    """Issue 17.4: E_op's weights are not the paper's grid-search results; a table is read from the file the
+    package's grid search writes, its values (not its path) in the spec and the cache key."""
+    from swift_pyg.smallworld import NEUTRAL_REGIME_TABLE, PAPER_REGIME_TABLE, SmallWorldSpec, write_regime_table
+
+    spec = SmallWorldSpec()
+    assert spec.regime_table == NEUTRAL_REGIME_TABLE != PAPER_REGIME_TABLE and (spec.alpha, spec.beta) == (0.5, 0.5)
+    path = write_regime_table(tmp_path / "table.json", [(0.3, 0.7), (0.6, 0.6), (0.8, 0.4)], source="unit test")
+    from_file = SmallWorldSpec(per_regime=True, regime_table=str(path))
+    assert from_file.regime_table == ((0.3, 0.7), (0.6, 0.6), (0.8, 0.4)) and "0.8, 0.4" in repr(from_file)
+    assert SmallWorldSpec.from_dict(from_file.to_dict()) == from_file
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(ValueError, match="bad.json: not a regime table file"):
+        SmallWorldSpec(regime_table=str(tmp_path / "bad.json"))

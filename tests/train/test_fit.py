@@ -90,3 +90,16 @@ def test_mixed_precision_training(sim_root, tmp_path):
     assert all(torch.isfinite(torch.as_tensor(v)).all() for v in result["test"].values())
     state = weights(tmp_path / "bf16" / "checkpoints" / "last.ckpt")
     assert all(t.dtype == torch.float32 for t in state.values() if t.is_floating_point())
+
+
+def test_online_e_op_trains_end_to_end(sim_root, tmp_path):
+    """The paper's pipeline (E_op before training) is the default; the online path, the encoder's alpha, beta into
+    the annealer at every step, trains from a configuration too, with the run's graph spec."""
+    config = tiny_config(sim_root, extra=["model.config.e_op=online", "graph.schedule.iterations=30",
+                                          "trainer.max_epochs=1"])  # fmt: skip
+    result = train(config, tmp_path / "online")
+    assert result["epochs"] == 1 and all(torch.isfinite(torch.as_tensor(v)).all() for v in result["test"].values())
+    metrics = (tmp_path / "online" / "logs" / "version_0" / "metrics.csv").read_text()
+    assert "train_interaction" in metrics
+    model, hparams = load_model(tmp_path / "online" / "checkpoints" / "last.ckpt")
+    assert model.config.e_op == "online" and model.graph.schedule.iterations == 30
