@@ -17,7 +17,7 @@ from .splits import SPLITS, split_by_vehicle
 from .windows import WindowConfig, WindowReport, cut_windows
 
 #: Version of the processed files: part of every cache key, raised whenever scenes, labels or E_op change.
-PROCESSED_VERSION = 2
+PROCESSED_VERSION = 3
 
 
 def apply_transform(transform, data_list: list) -> list:

@@ -47,6 +47,9 @@ class Scene:
         dt: sampling interval (s).
         origin, theta: the scene frame: world = R(theta) @ local + origin. Zero for a world-frame scene.
         feature_names: names of the F history features.
+        window_length, lane_count: the length of road (m) the scene's window covers and the road's lanes
+            there, where known: the density of Definitions 2-4 is counted from them
+            (:func:`swift_pyg.flow.scene_statistics`).
     """
 
     x: np.ndarray
@@ -66,6 +69,8 @@ class Scene:
     origin: np.ndarray = field(default_factory=lambda: np.zeros(2))
     theta: float = 0.0
     feature_names: tuple[str, ...] = BASE_FEATURES
+    window_length: float | None = None
+    lane_count: int | None = None
 
     def __post_init__(self):
         self.validate()
@@ -178,7 +183,8 @@ def scene_to_data(scene: Scene) -> Data:
 
     Per-agent fields are node-level (``x``, ``x_mask``, ``y``, ``y_mask``, ``pos``, ``target_mask``,
     ``agent_id``); ``lane_pos``/``lane_mask`` are stacked along their first dimension by ``Batch``;
-    ``origin`` ``[1, 2]``, ``theta`` ``[1]`` and ``t0`` ``[1]`` are per scene; strings stay attributes;
+    ``origin`` ``[1, 2]``, ``theta`` ``[1]``, ``t0`` ``[1]`` and, where known, ``window_length`` ``[1]`` and
+    ``lane_count`` ``[1]`` are per scene; strings stay attributes;
     ``lane_edges`` become ``lane_edge_index``, offset by the lanes of the scenes before it in a batch.
     """
     data = SceneData(
@@ -203,4 +209,7 @@ def scene_to_data(scene: Scene) -> Data:
         data.lane_mask = torch.from_numpy(scene.lane_mask)
     if scene.lane_edges is not None:
         data.lane_edge_index = torch.from_numpy(scene.lane_edges.astype(np.int64))
+    if scene.window_length is not None and scene.lane_count is not None:
+        data.window_length = torch.tensor([scene.window_length], dtype=torch.float)
+        data.lane_count = torch.tensor([scene.lane_count], dtype=torch.float)
     return data

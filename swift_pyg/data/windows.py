@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..flow.statistics import LANE_WIDTH
 from ..protocol import HIGHWAY, Protocol, get_protocol
 from .scene import Scene
 from .tracks import Tracks
@@ -156,6 +157,19 @@ def _velocities(pos, mask, dt):
     return vel, fill & ~fill_from_next
 
 
+def _lanes_per_frame(tracks: Tracks, pos: np.ndarray, seen: np.ndarray, vids: np.ndarray, heading: np.ndarray):
+    """The road's lanes at every frame ``[F]``: the distinct lane ids of all vehicles observed then, or, for
+    vehicles without one (id 0), the distinct lateral bins of :data:`LANE_WIDTH` across the road."""
+    lane = np.zeros(seen.shape, np.int64)
+    lane[np.searchsorted(vids, tracks.vehicle_id), tracks.frame] = tracks.lane
+    v, f = np.nonzero(seen)
+    normal = np.array([-heading[1], heading[0]])
+    lateral_bin = np.floor(pos[v, f] @ normal / LANE_WIDTH).astype(np.int64)
+    key = np.where(lane[v, f] > 0, lane[v, f], 1_000_000 + lateral_bin - lateral_bin.min(initial=0))
+    frames_keys = np.unique(np.stack((f, key), 1), axis=0)
+    return np.bincount(frames_keys[:, 0], minlength=seen.shape[1])
+
+
 def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets: np.ndarray | None = None):
     """All scenes of one recording, each in the frame of its target at t0 (``location`` from the tracks).
 
@@ -241,6 +255,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     report.single_agent_scenes = int((counts == 1).sum())
     report.agents = int(counts.sum())
 
+    lanes = _lanes_per_frame(tracks, pos, seen, vids, heading)[t0]
     scenes, keys = [], []
     bounds = np.concatenate(([0], np.cumsum(counts)))
     for w in range(len(target)):
@@ -262,6 +277,8 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
             scene_id=f"{tracks.name}/{vid}/{frame}",
             t0=frame / config.hz,
             dt=1.0 / config.hz,
+            window_length=2 * config.neighbour_range,
+            lane_count=int(lanes[w]),
         )
         scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_target)[0]), tracks.road_heading))
         keys.append((tracks.name, vid))

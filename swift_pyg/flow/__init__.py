@@ -2,7 +2,7 @@
 
 from .ovm import OptimalVelocityModel
 from .ring import ring_road
-from .statistics import REGIMES, STAT_NAMES, classify_regime, scene_statistics
+from .statistics import REGIMES, STAT_NAMES, classify_regime, data_statistics, scene_statistics
 from .transforms import FlowRegimeLabel
 
 __all__ = [
@@ -11,6 +11,7 @@ __all__ = [
     "REGIMES",
     "STAT_NAMES",
     "classify_regime",
+    "data_statistics",
     "ring_road",
     "scene_statistics",
 ]

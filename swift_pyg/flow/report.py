@@ -13,7 +13,7 @@ from tqdm.auto import tqdm
 
 from ..report_io import markdown_table
 from .ovm import OptimalVelocityModel
-from .statistics import REGIMES, classify_regime, scene_statistics
+from .statistics import REGIMES, classify_regime, data_statistics
 
 
 class RegimeReport(NamedTuple):
@@ -35,7 +35,7 @@ def regime_report(
     """Label every scene (:func:`classify_regime`) and count the regimes, overall and per location."""
     stats, regimes, locations = [], [], []
     for batch in tqdm(DataLoader(dataset, batch_size=batch_size), desc="regime report", disable=not progress):
-        s = scene_statistics(batch.x, batch.x_mask, batch.batch, batch.dt)
+        s = data_statistics(batch)
         stats.append(s)
         regimes.append(classify_regime(s, model))
         locations += list(batch.location)

@@ -5,15 +5,18 @@ Scenes are in their target's frame (x along the road, y across it). Statistics, 
 =================  =======  ==================================================================
 ``mean_speed``     m/s      mean speed of the agents at t0
 ``speed_std``      m/s      standard deviation of those speeds
-``density``        veh/km   per lane, ``1000 / mean_spacing``
-``mean_spacing``   m        mean front-to-front distance between consecutive agents of a lane
+``density``        veh/km   per lane: agents / (lanes x window length), Definitions 2-4's k
+``mean_spacing``   m        ``s0 = 1 / k`` (``1000 / density``)
 ``time_headway``   s        ``mean_spacing / mean_speed``
 ``accel_std``      m/s²     standard deviation of the longitudinal acceleration at t0
 ``agents``         -        agents in the scene
-``lanes``          -        occupied lanes (lateral position / ``lane_width``, rounded)
+``lanes``          -        the road's lanes at the scene
 =================  =======  ==================================================================
 
-Where no two agents share a lane the spacing is not observed; it is then ``max_spacing`` (open road).
+The density is counted: the scene's agents over its window's lane-kilometres (``window_length`` and
+``lane_count``, which the datasets store on each scene). A scene without them (a hand-made one) falls back to
+the mean gap between consecutive agents of a lane (lanes from the lateral position / ``lane_width``), and to
+``max_spacing`` (open road) where no two agents share a lane.
 """
 
 from __future__ import annotations
@@ -42,10 +45,14 @@ def scene_statistics(
     dt=0.2,
     lane_width: float = LANE_WIDTH,
     max_spacing: float = MAX_SPACING,
+    window_length: Tensor | None = None,
+    lane_count: Tensor | None = None,
 ) -> Tensor:
     """F_s ``[B, len(STAT_NAMES)]`` of the scenes of a PyG batch (see the module docstring).
 
-    ``dt`` is the step (s), a float or per scene ``[B]`` (``batch.dt``).
+    ``dt`` is the step (s), a float or per scene ``[B]`` (``batch.dt``); ``window_length`` (m) and
+    ``lane_count`` ``[B]``: each scene's window, for the counted density (:func:`data_statistics` reads them
+    from a batch).
     """
     if x.size(0) == 0:
         raise ValueError("scene_statistics: no agents")
@@ -71,6 +78,10 @@ def scene_statistics(
     spacing = torch.where(pairs > 0, spacing.clamp(max=max_spacing), torch.full_like(spacing, max_spacing))
     first_of_lane = torch.cat((torch.ones(1, dtype=torch.bool, device=x.device), ~same))
     lanes = torch.bincount(batch[order][first_of_lane], minlength=b).to(x.dtype)
+    if window_length is not None and lane_count is not None:  # Definitions 2-4: s0 = 1 / k, k counted
+        lanes = lane_count.to(x.dtype).view(b).clamp(min=1)
+        density = agents / (lanes * window_length.to(x.dtype).view(b) / 1000.0)
+        spacing = (1000.0 / density).clamp(max=max_spacing)
     return torch.stack(
         (
             mean_speed,
@@ -101,3 +112,9 @@ def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocity
     unstable = ~model.is_stable(s0)
     free = s0 > model.peak_spacing
     return torch.where(unstable, 1, torch.where(free, 0, 2)).long()
+
+
+def data_statistics(data, lane_width: float = LANE_WIDTH) -> Tensor:
+    """:func:`scene_statistics` of a ``Data`` or ``Batch`` of scenes, with their windows where they carry them."""
+    return scene_statistics(data.x, data.x_mask, getattr(data, "batch", None), data.dt, lane_width,
+                            window_length=data.get("window_length"), lane_count=data.get("lane_count"))  # fmt: skip

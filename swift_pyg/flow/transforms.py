@@ -6,7 +6,7 @@ from torch_geometric.data import Data
 from torch_geometric.transforms import BaseTransform
 
 from .ovm import OptimalVelocityModel
-from .statistics import LANE_WIDTH, classify_regime, scene_statistics
+from .statistics import LANE_WIDTH, classify_regime, data_statistics
 
 
 class FlowRegimeLabel(BaseTransform):
@@ -22,7 +22,7 @@ class FlowRegimeLabel(BaseTransform):
         self.model, self.lane_width = model, lane_width
 
     def forward(self, data: Data) -> Data:
-        stats = scene_statistics(data.x, data.x_mask, None, data.dt, self.lane_width)
+        stats = data_statistics(data, self.lane_width)
         data.flow_stats = stats
         data.regime = classify_regime(stats, self.model)
         return data

@@ -12,7 +12,7 @@ from torch_geometric.utils import add_self_loops
 
 from ..dense import dense_batch
 from ..edges import RADIUS_M, radius_edges
-from ..flow import classify_regime, scene_statistics
+from ..flow import classify_regime, data_statistics
 from ..losses import interaction_loss, regime_loss, total_loss, trajectory_loss
 from ..nn import (
     AdaptiveGraphLearner,
@@ -217,7 +217,7 @@ class SWIFT(nn.Module):
         fixed = torch.tensor([self.graph.alpha, self.graph.beta, self.config.gamma], device=data.x.device)
         if self.regime_encoder is None:
             return fixed.expand(int(batch.max()) + 1, 3), None
-        params, logits, _ = self.regime_encoder(scene_statistics(data.x, data.x_mask, batch, data.dt))
+        params, logits, _ = self.regime_encoder(data_statistics(data))
         return (fixed.expand(logits.size(0), 3) if params is None else params), logits
 
     @staticmethod
@@ -289,16 +289,7 @@ class SWIFT(nn.Module):
         }
         zero = out.trajectory.new_zeros(())
         if out.regime_logits is not None:
-            batch = (
-                data.batch
-                if getattr(data, "batch", None) is not None
-                else torch.zeros_like(data.target_mask, dtype=torch.long)
-            )
-            labels = (
-                data.regime
-                if "regime" in data
-                else classify_regime(scene_statistics(data.x, data.x_mask, batch, data.dt))
-            )
+            labels = data.regime if "regime" in data else classify_regime(data_statistics(data))
             terms["regime"] = regime_loss(out.regime_logits, labels)
         else:
             terms["regime"] = zero

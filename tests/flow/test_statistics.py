@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import torch
 from torch_geometric.data import Batch
 
 from swift_pyg.data import NGSIM, Scene, scene_to_data, write_ngsim_raw
@@ -62,10 +63,13 @@ def test_flow_regime_label_in_a_dataset(tmp_path):
     (tmp_path / "raw").mkdir()
     write_ngsim_raw(tmp_path / "raw" / "convoy.txt", convoy_columns(n_vehicles=30, frames=160, spacing=5.0, lanes=1))
     ds = NGSIM(str(tmp_path), "train", pre_transform=FlowRegimeLabel(), log=False)
-    d = ds[0]
+    d = max(ds, key=lambda data: data.num_nodes)  # a window inside the convoy
     assert d.regime.shape == (1,) and d.flow_stats.shape == (1, len(STAT_NAMES))
-    # 30 vehicles 5 m apart in one lane (resampled scene spacing 5 m): congested.
-    assert d.regime.item() == 2 and d.flow_stats[0, STAT_NAMES.index("mean_spacing")] == pytest.approx(5.0, abs=0.05)
+    # 30 vehicles 5 m apart in one lane: the density counted over the window (agents per lane-km) gives s0 = 5 m
+    # up to the window's ends: congested.
+    assert d.lane_count.item() == 1 and d.window_length.item() == pytest.approx(2 * 90 * 0.3048)
+    s0 = d.flow_stats[0, STAT_NAMES.index("mean_spacing")]
+    assert d.regime.item() == 2 and s0 == pytest.approx(d.window_length.item() / d.num_nodes) and 4.5 < s0 < 5.5
     batch = Batch.from_data_list([ds[0], ds[1]])
     assert batch.regime.shape == (2,) and batch.flow_stats.shape == (2, len(STAT_NAMES))
 
@@ -83,3 +87,24 @@ def test_regime_report():
     assert result["groups"]["location a"]["scenes"] == 2
     assert report.stats.shape == (4, len(STAT_NAMES)) and report.regimes.tolist().count(0) == 2
     assert "| overall | 4 | 50.00 %" in report.table
+
+
+def test_the_density_is_counted_over_the_window_not_from_same_lane_gaps():
+    """Definitions 2-4 classify by s0 = 1 / k with k the density: three agents on three lanes of a 3-lane,
+    60 m window have k = 3 / (3 x 0.06 km) and s0 = 60 m (the same-lane gap rule had none and said 200 m)."""
+    x = torch.zeros(3, 2, 4)
+    x[:, :, 1] = torch.tensor([0.0, 3.7, 7.4])[:, None]  # one agent per lane
+    x[:, :, 2] = 20.0
+    mask = torch.ones(3, 2, dtype=torch.bool)
+    counted = scene_statistics(x, mask, window_length=torch.tensor([60.0]), lane_count=torch.tensor([3.0]))
+    assert counted[0, STAT_NAMES.index("mean_spacing")] == pytest.approx(60.0)
+    assert counted[0, STAT_NAMES.index("density")] == pytest.approx(1000 / 60.0)
+    assert counted[0, STAT_NAMES.index("lanes")] == 3
+    assert scene_statistics(x, mask)[0, STAT_NAMES.index("mean_spacing")] == 200.0  # the fallback without a window
+
+
+def test_windows_count_the_roads_lanes(tmp_path):
+    (tmp_path / "raw").mkdir()
+    write_ngsim_raw(tmp_path / "raw" / "convoy.txt", convoy_columns(n_vehicles=30, frames=160, spacing=5.0, lanes=3))
+    ds = NGSIM(str(tmp_path), "train", log=False)
+    assert {int(d.lane_count) for d in ds} <= {1, 2, 3} and max(int(d.lane_count) for d in ds) == 3
