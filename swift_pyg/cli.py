@@ -77,15 +77,17 @@ def cmd_prepare(args):
 
 
 def cmd_report(args):
+    from .flow.report import PUBLISHED_SHARES
     from .reports import write_graph_report, write_regime_report
-    from .train.config import graph_spec
+    from .train.config import graph_spec, regime_model
     from .train.datasets import dataset_from_config
 
     config = _data_config(args, args.data)
     dataset = dataset_from_config(config, args.split)
     title = f"{config['data']['source']} {args.split}"
     if args.kind == "regimes":
-        write_regime_report(dataset, args.out, title)
+        source = config["data"]["source"]
+        write_regime_report(dataset, args.out, title, regime_model(config), published=PUBLISHED_SHARES.get(source))
         print(f"wrote {Path(args.out) / 'regime_report.json'}, .md and .png")
         return
     write_graph_report(

@@ -32,11 +32,14 @@ def write_regime_report(
     title: str = "",
     model: OptimalVelocityModel = OptimalVelocityModel(),
     progress: bool = True,
+    published: tuple | None = None,
 ) -> dict:
-    """``regime_report.json`` / ``.md`` / ``.png`` of :func:`~swift_pyg.flow.report.regime_report` in ``out``."""
-    report = regime_report(dataset, title, model, progress=progress)
+    """``regime_report.json`` / ``.md`` / ``.png`` of :func:`~swift_pyg.flow.report.regime_report` in ``out``
+    (``model``: the calibration that labels the regimes, printed with its unstable band)."""
+    report = regime_report(dataset, title, model, progress=progress, published=published)
     band = report.result["unstable_spacing_m"]
-    print(f"unstable (synchronized) for spacings {band[0]:.1f}-{band[1]:.1f} m (V'(s) >= a/2, a = {model.a})")
+    print(f"calibration: {model}")
+    print(f"unstable (synchronized) for spacings {band[0]:.1f}-{band[1]:.1f} m (V'(s) >= a/2, a = {model.a:g})")
     print(report.table)
     write_report(out, "regime_report", report.result, report.table, f"Regime report: {title}" if title else "")
     plot_regimes(report.stats.numpy(), report.regimes.numpy(), Path(out) / "regime_report.png", title)

@@ -166,7 +166,27 @@ def _tracks(
     )
 
 
-def _read_raw_txt(path: Path, text: str, lines: list[str]) -> Tracks:
+#: The car-following columns of the raw layout: spacing to the leader (0: none), speed, acceleration (feet).
+CAR_FOLLOWING_COLUMNS = ("Space_Headway", "v_Vel", "v_Acc")
+
+
+def read_car_following(path: str | Path) -> dict[str, np.ndarray]:
+    """The car-following observations of a raw NGSIM ``.txt`` (the simulator writes them too): ``spacing``
+    (front to front, m), ``speed`` (m/s) and ``acceleration`` (m/s²) of every row with a leader
+    (``Space_Headway > 0``), for :meth:`swift_pyg.flow.OptimalVelocityModel.fit`; ``rows`` counts all rows."""
+    path = Path(path)
+    text = path.read_text()
+    lines = text.splitlines()
+    numbers, table = _raw_table(path, text, lines)
+    used = [RAW_COLUMNS.index(c) for c in CAR_FOLLOWING_COLUMNS]
+    _check_finite(path, table[:, used], CAR_FOLLOWING_COLUMNS, numbers)
+    spacing, speed, accel = (table[:, i] * FEET for i in used)
+    lead = spacing > 0
+    return {"spacing": spacing[lead], "speed": speed[lead], "acceleration": accel[lead], "rows": len(table)}
+
+
+def _raw_table(path: Path, text: str, lines: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Line numbers and the ``[R, 18]`` table of a raw NGSIM ``.txt``."""
     numbers = np.array([i + 1 for i, line in enumerate(lines) if line.strip()])
     try:  # numpy's C parser; on any problem the slow path below names the line
         table = np.loadtxt(io.StringIO(text), dtype=np.float64, ndmin=2)
@@ -174,6 +194,11 @@ def _read_raw_txt(path: Path, text: str, lines: list[str]) -> Tracks:
             raise ValueError
     except ValueError:
         table = _parse_numeric(path, [lines[i - 1].split() for i in numbers], numbers, RAW_COLUMNS)
+    return numbers, table
+
+
+def _read_raw_txt(path: Path, text: str, lines: list[str]) -> Tracks:
+    numbers, table = _raw_table(path, text, lines)
     used = [RAW_COLUMNS.index(c) for c in USED_COLUMNS]
     _check_finite(path, table[:, used], USED_COLUMNS, numbers)
     _check_rows(path, table[:, 0], table[:, 1], numbers, ordered=True)

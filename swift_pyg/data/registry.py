@@ -26,6 +26,7 @@ class DatasetKind:
     options: tuple[str, ...] = ()
     protocol: str = "highway"
     window: dict = field(default_factory=dict)
+    calibration: str = "highway"  # the OVM that labels its regimes (swift_pyg.flow.OptimalVelocityModel.named)
     scenarios: Callable | None = None  # simulated sources: (minutes, seed) -> scenarios
 
 
@@ -39,6 +40,7 @@ DATASETS: dict[str, DatasetKind] = {
         "the nuScenes dataroot, prediction-challenge windows (extra nuscenes)",
         options=("version",),
         protocol="nuscenes",
+        calibration="helbing_tilch",
         window={"neighbour_range": NUSCENES_CONFIG.neighbour_range},
     ),
     "sim": DatasetKind(

@@ -12,7 +12,10 @@ Every function accepts numpy arrays and torch tensors (and returns the same kind
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -51,6 +54,64 @@ class OptimalVelocityModel:
         c2 = c1 * (peak_spacing - 5.0)
         half = free_speed / (1.0 + np.tanh(c2))  # V1 = V2 so that V(inf) = V1 + V2 = free speed
         return cls(v1=half * np.tanh(c2), v2=half, c1=c1, c2=c2, length=5.0, a=a)
+
+    @classmethod
+    def fit(cls, spacing, speed, acceleration, length: float = 5.0, max_samples: int = 50_000,
+            seed: int = 0) -> OptimalVelocityModel:  # fmt: skip
+        r"""Least-squares calibration of :math:`a` and :math:`V` to car-following observations,
+        :math:`\ddot x = a\,(V(s) - \dot x)` (spacing ``s`` front to front in m, speed in m/s, acceleration in
+        m/s²; 1-D arrays of one length, NaN-free).
+
+        For fixed :math:`C_1, C_2` the model is linear in :math:`(a V_1, a V_2, a)` and solved exactly; the
+        two are found on a grid, refined twice around the best cell. :math:`l` stays ``length``: only
+        :math:`C_1 l + C_2` is identifiable with :math:`C_2`. Up to ``max_samples`` observations are used
+        (a seeded subsample)."""
+        s, v, acc = (np.asarray(t, dtype=np.float64).ravel() for t in (spacing, speed, acceleration))
+        if not (len(s) == len(v) == len(acc)) or len(s) < 10:
+            raise ValueError(f"OptimalVelocityModel.fit needs >= 10 observations of equal length, got "
+                             f"{len(s)}, {len(v)}, {len(acc)}")  # fmt: skip
+        if not (np.isfinite(s).all() and np.isfinite(v).all() and np.isfinite(acc).all()):
+            raise ValueError("OptimalVelocityModel.fit: the observations hold NaN or inf")
+        if len(s) > max_samples:
+            keep = np.random.default_rng(seed).choice(len(s), max_samples, replace=False)
+            s, v, acc = s[keep], v[keep], acc[keep]
+
+        def solve(c1: np.ndarray, c2: np.ndarray):
+            """Residual and coefficients (a V1, a V2, a) for every pair of the grids ``c1 [G]``, ``c2 [G]``."""
+            t = np.tanh(c1[:, None] * (s - length)[None] - c2[:, None])  # [G, n]
+            X = np.stack((np.ones_like(t), t, -np.broadcast_to(v, t.shape)), -1)  # [G, n, 3]
+            gram, moment = np.einsum("gni,gnj->gij", X, X), np.einsum("gni,n->gi", X, acc)
+            coef = np.linalg.solve(gram + 1e-9 * np.eye(3), moment[..., None])[..., 0]  # [G, 3]
+            return ((np.einsum("gni,gi->gn", X, coef) - acc) ** 2).mean(-1), coef
+
+        c1_axis, c2_axis = np.geomspace(0.01, 1.0, 30), np.linspace(-3.0, 8.0, 34)
+        for _ in range(3):
+            c1, c2 = (g.ravel() for g in np.meshgrid(c1_axis, c2_axis, indexing="ij"))
+            best = min((solve(c1[i : i + 64], c2[i : i + 64]) + (i,) for i in range(0, len(c1), 64)),
+                       key=lambda r: r[0].min())  # fmt: skip
+            k = best[2] + int(best[0].argmin())
+            coef = best[1][int(best[0].argmin())]
+            step1, step2 = np.log(c1_axis[1] / c1_axis[0]), c2_axis[1] - c2_axis[0]
+            c1_axis = c1[k] * np.exp(np.linspace(-step1, step1, 9))
+            c2_axis = c2[k] + np.linspace(-step2, step2, 9)
+        a = coef[2]
+        return cls(v1=coef[0] / a, v2=coef[1] / a, c1=float(c1[k]), c2=float(c2[k]), length=length, a=float(a))
+
+    @classmethod
+    def named(cls, calibration: str | dict | OptimalVelocityModel) -> OptimalVelocityModel:
+        """A calibration by name (``helbing_tilch``: the defaults, urban; ``highway``: :meth:`highway`), a mapping
+        of the fields (e.g. a fit's), or the path of a JSON file of them."""
+        if isinstance(calibration, cls):
+            return calibration
+        if isinstance(calibration, dict):
+            return cls(**calibration)
+        if calibration in CALIBRATIONS:
+            return CALIBRATIONS[calibration]()
+        path = Path(calibration)
+        if path.suffix == ".json" and path.is_file():
+            return cls(**json.loads(path.read_text()))
+        raise ValueError(f"unknown OVM calibration {calibration!r}: one of {sorted(CALIBRATIONS)}, a mapping of "
+                         f"{[f.name for f in dataclasses.fields(cls)]} or a .json file of them")  # fmt: skip
 
     @property
     def free_speed(self) -> float:
@@ -98,3 +159,7 @@ class OptimalVelocityModel:
             return float("nan"), float("nan")
         half_width = np.arccosh(1 / np.sqrt(ratio)) / self.c1
         return self.peak_spacing - half_width, self.peak_spacing + half_width
+
+
+#: The calibrations a configuration can name (``regimes.ovm``).
+CALIBRATIONS = {"helbing_tilch": OptimalVelocityModel, "highway": OptimalVelocityModel.highway}

@@ -15,6 +15,9 @@ from ..report_io import markdown_table
 from .ovm import OptimalVelocityModel
 from .statistics import REGIMES, classify_regime, data_statistics
 
+#: The paper's published regime shares (free, synchronized, congested, in %), by dataset: for comparison only.
+PUBLISHED_SHARES = {"ngsim": (90.48, 3.98, 5.54)}
+
 
 class RegimeReport(NamedTuple):
     """``result`` (JSON-ready), the scene statistics ``stats [S, F]``, their ``regimes [S]`` and the ``table``."""
@@ -31,8 +34,11 @@ def regime_report(
     model: OptimalVelocityModel = OptimalVelocityModel(),
     batch_size: int = 512,
     progress: bool = True,
+    published: tuple | None = None,
 ) -> RegimeReport:
-    """Label every scene (:func:`classify_regime`) and count the regimes, overall and per location."""
+    """Label every scene (:func:`classify_regime` with ``model``'s calibration) and count the regimes, overall and
+    per location; ``published`` (free, synchronized, congested shares in %, e.g. :data:`PUBLISHED_SHARES`) adds
+    a row labelled as published, for comparison."""
     stats, regimes, locations = [], [], []
     for batch in tqdm(DataLoader(dataset, batch_size=batch_size), desc="regime report", disable=not progress):
         s = data_statistics(batch)
@@ -69,4 +75,7 @@ def regime_report(
         ]
         for name, g in result["groups"].items()
     ]
+    if published is not None:
+        result["published_shares_percent"] = list(published)
+        rows.append(["published (the paper)", "", *(f"{p:.2f} %" for p in published), "", ""])
     return RegimeReport(result, stats, regimes, markdown_table(header, rows))

@@ -40,6 +40,9 @@ DEFAULTS: dict = {
         "batch_size": 32,
         "num_workers": 0,
     },
+    # The OVM whose stability labels the regimes (Definitions 2-4): None, the dataset's calibration; a name of
+    # swift_pyg.flow.ovm.CALIBRATIONS, a mapping of OptimalVelocityModel's fields, or a .json file of them.
+    "regimes": {"ovm": None},
     # The SmallWorldSpec of E_op; training labels every scene's regime first, so E_op takes its weights.
     "graph": {**SmallWorldSpec().to_dict(), "per_regime": True},
     "model": {"name": "swift", "config": {}},
@@ -115,7 +118,7 @@ def validate(config: dict) -> dict:
                 f"config key 'data.options.{key}': dataset {config['data']['source']!r} takes the "
                 f"options {list(kind.options)}"
             )
-    for key, build in (("protocol", protocol), ("graph", graph_spec)):
+    for key, build in (("protocol", protocol), ("graph", graph_spec), ("regimes.ovm", regime_model)):
         try:
             build(config)
         except ConfigError:
@@ -201,6 +204,13 @@ def _dataset_kind(config: dict):
 def protocol(config: dict) -> Protocol:
     """The configuration's evaluation protocol (``protocol``, else the dataset's)."""
     return resolve_protocol(config["protocol"] or _dataset_kind(config).protocol)
+
+
+def regime_model(config: dict):
+    """The OVM calibration that labels the configuration's regimes."""
+    from ..flow import OptimalVelocityModel
+
+    return OptimalVelocityModel.named(config["regimes"]["ovm"] or _dataset_kind(config).calibration)
 
 
 def graph_spec(config: dict) -> SmallWorldSpec:

@@ -8,12 +8,13 @@ from torch_geometric.transforms import Compose
 from ..data import DATASETS, make_dataset
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
-from .config import ConfigError, graph_spec, window_config
+from .config import ConfigError, graph_spec, regime_model, window_config
 
 
 def pre_transform(config: dict) -> Compose:
-    """Regime labels and E_op (the learner's target, built by the configuration's graph spec), cached once."""
-    return Compose([FlowRegimeLabel(), SmallWorldGraph(graph_spec(config))])
+    """Regime labels (the configuration's OVM calibration) and E_op (the learner's target, built by the
+    configuration's graph spec), cached once; both are in the cache key."""
+    return Compose([FlowRegimeLabel(regime_model(config)), SmallWorldGraph(graph_spec(config))])
 
 
 def dataset_from_config(config: dict, split: str, log: bool = True):

@@ -73,3 +73,30 @@ def test_the_documented_unstable_band_is_the_computed_one():
     low, high = OptimalVelocityModel().unstable_band()
     assert (round(low, 1), round(high, 1)) == (9.3, 24.8)
     assert "between 9.3 and 24.8 m" in " ".join(OptimalVelocityModel.__doc__.split())
+
+
+@pytest.mark.parametrize("true", [OptimalVelocityModel(), OptimalVelocityModel.highway()], ids=["urban", "highway"])
+def test_fit_recovers_the_sensitivity_and_the_optimal_velocity(true):
+    """On car-following data of the model itself (noisy accelerations), a within 5 % and V within 5 % of the
+    free speed over the observed spacings."""
+    rng = np.random.default_rng(0)
+    s, v = rng.uniform(8, 90, 20_000), rng.uniform(0, 32, 20_000)
+    fit = OptimalVelocityModel.fit(s, v, true.a * (true.V(s) - v) + rng.normal(0, 0.2, 20_000))
+    grid = np.linspace(8, 90, 200)
+    assert abs(fit.a / true.a - 1) < 0.05
+    assert np.abs(fit.V(grid) - true.V(grid)).max() < 0.05 * true.free_speed
+    with pytest.raises(ValueError, match="NaN"):
+        OptimalVelocityModel.fit(np.full(20, np.nan), v[:20], v[:20])
+
+
+def test_named_calibrations(tmp_path):
+    import json
+
+    assert OptimalVelocityModel.named("helbing_tilch") == OptimalVelocityModel()
+    assert OptimalVelocityModel.named("highway") == OptimalVelocityModel.highway()
+    (tmp_path / "fit.json").write_text(
+        json.dumps({"v1": 1.0, "v2": 2.0, "c1": 0.1, "c2": 1.0, "length": 5.0, "a": 0.5})
+    )
+    assert OptimalVelocityModel.named(str(tmp_path / "fit.json")).a == 0.5
+    with pytest.raises(ValueError, match="unknown OVM calibration 'urban'"):
+        OptimalVelocityModel.named("urban")

@@ -84,3 +84,17 @@ def test_the_protocol_and_graph_sections():
     # Without a protocol, the dataset's: nuScenes windows at 2 Hz with neighbours within 50 m.
     default = load_config(None, ["data.source=nuscenes"])
     assert protocol(default).name == "nuscenes" and window_config(default).neighbour_range == 50.0
+
+
+def test_each_dataset_labels_its_regimes_with_its_own_calibration():
+    from swift_pyg.flow import OptimalVelocityModel
+    from swift_pyg.train.config import regime_model
+    from swift_pyg.train.datasets import pre_transform
+
+    assert regime_model(load_config("configs/ngsim.yaml")) == OptimalVelocityModel.highway()
+    assert regime_model(load_config(None, ["data.source=nuscenes"])) == OptimalVelocityModel()
+    chosen = load_config("configs/sim.yaml", ["regimes.ovm=helbing_tilch"])
+    assert regime_model(chosen) == OptimalVelocityModel()
+    assert repr(pre_transform(chosen)) != repr(pre_transform(load_config("configs/sim.yaml")))  # the cache key
+    with pytest.raises(ConfigError, match="regimes.ovm"):
+        load_config("configs/sim.yaml", ["regimes.ovm=urban"])
