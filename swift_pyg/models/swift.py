@@ -76,6 +76,9 @@ class SWIFTConfig:
         flow_regime_encoder: False uses fixed weights ("without FRE"): the graph spec's alpha, beta and
             ``gamma``.
         gamma: the learned graph's threshold without the Flow Regime Encoder.
+        candidates: the learned graph's candidate pairs: each agent's this many nearest agents of its scene
+            (``None``: all pairs). E_op links near agents (the connection cost grows as distance^varphi), so
+            few of its edges lie beyond; large scenes then cost N k pairs, not N².
         self_loops: every agent's :math:`e_{ii} = 1` in the interaction graph (E_le or the radius graph), the
             paper's edge rule; it enters all three adjacencies (see :mod:`swift_pyg.nn.conv`).
         graph: ``learned`` (SWIN: the adaptive graph learner) or ``radius`` (a radius graph of
@@ -113,6 +116,7 @@ class SWIFTConfig:
     flow_regime_encoder: bool = True
     gamma: float = 0.5
     self_loops: bool = True
+    candidates: int | None = 16
     graph: str = "learned"
     radius: float = RADIUS_M
     mamba_state: int = 8
@@ -194,7 +198,11 @@ class SWIFT(nn.Module):
         self.regime_encoder = (
             FlowRegimeEncoder(hidden=d, with_params=c.graph == "learned") if c.flow_regime_encoder else None
         )
-        self.learner = AdaptiveGraphLearner(d, d, self_loops=c.self_loops) if c.graph == "learned" else None
+        self.learner = (
+            AdaptiveGraphLearner(d, d, max_candidates=c.candidates, self_loops=c.self_loops)
+            if c.graph == "learned"
+            else None
+        )
         self.interaction = InteractionReasoning(d, d, d, c.interaction_layers, c.fusion, c.pairwise)
         # The static queries reach the output only through the hybrid decoder.
         static = c.static_encoder and c.hybrid_decoder

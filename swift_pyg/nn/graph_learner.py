@@ -71,6 +71,8 @@ class AdaptiveGraphLearner(nn.Module):
         in_channels: size of the agent embeddings.
         hidden_channels: width of the encoders.
         radius: candidates within this distance (m); ``None``: all pairs of a scene.
+        max_candidates: candidates only among each agent's this many nearest agents (``None``: all), so that
+            the pairs grow as N k, not N², in large scenes.
         self_loops: add :math:`e_{ii} = 1` to E_le.
         tau: temperature of the threshold's surrogate gradient: the edges whose probability lies within a few
             tau of gamma carry most of it (:math:`\sigma'(m) / \tau` peaks at :math:`1 / (4 \tau)`).
@@ -81,11 +83,14 @@ class AdaptiveGraphLearner(nn.Module):
     """
 
     def __init__(self, in_channels: int, hidden_channels: int = 64, radius: float | None = None,
-                 self_loops: bool = True, tau: float = 0.1):  # fmt: skip
+                 max_candidates: int | None = None, self_loops: bool = True, tau: float = 0.1):  # fmt: skip
         super().__init__()
         if not tau > 0:
             raise ValueError(f"AdaptiveGraphLearner: tau must be positive, got {tau}")
+        if max_candidates is not None and max_candidates < 1:
+            raise ValueError(f"AdaptiveGraphLearner: max_candidates must be >= 1 or None, got {max_candidates}")
         self.radius, self.hidden, self.self_loops, self.tau = radius, hidden_channels, self_loops, tau
+        self.max_candidates = max_candidates
         # First layers, by input: the target agent i and the source j (local | global halves), the scene
         # mean (global), the pair geometry (local: rel, d, d^3; global: pair_context).
         self.target = nn.Linear(in_channels, 2 * hidden_channels)
@@ -118,16 +123,27 @@ class AdaptiveGraphLearner(nn.Module):
         for module in (self.local_out, self.global_out, self.head):
             module.reset_parameters()
 
+    def candidate_pairs(self, dist: Tensor, pairs: Tensor) -> Tensor:
+        """``[B, M, M]`` mask of the candidate pairs ``[b, i, j]``: two agents of a scene, within ``radius``, and j
+        among the ``max_candidates`` nearest of i."""
+        if self.radius is not None:
+            pairs = pairs & (dist <= self.radius)
+        k = self.max_candidates
+        if k is None or k >= dist.size(-1) - 1:
+            return pairs
+        nearest = dist.masked_fill(~pairs, float("inf")).topk(k, dim=-1, largest=False).indices
+        return pairs & torch.zeros_like(pairs).scatter_(-1, nearest, True)
+
     def forward(self, h: Tensor, pos: Tensor, batch: Tensor | None, alpha, beta, gamma) -> LearnedGraph:
         batch = torch.zeros(h.size(0), dtype=torch.long, device=h.device) if batch is None else batch
         # Candidates and their geometry from the scenes' dense positions and distances, computed once.
         dense, dist, valid, pairs = dense_distances(pos, batch)  # [B, M, M]
-        cand, (b, ti, sj) = edge_slots(pairs if self.radius is None else pairs & (dist <= self.radius), valid)
+        cand, (b, ti, sj) = edge_slots(self.candidate_pairs(dist, pairs), valid)
         j, i = cand
         d = dist[b, ti, sj].unsqueeze(-1)
         scene = self.scene(scatter(h, batch, 0, reduce="mean"))
         target = self.target(h) + F.pad(scene, (self.hidden, 0)).index_select(0, batch)
-        geometry = torch.cat((dense[b, sj] - dense[b, ti], d, d**3, pair_context(dist, valid)[b, ti, sj]), -1)
+        geometry = torch.cat((dense[b, sj] - dense[b, ti], d, d**3, pair_context(dist, valid, b, ti, sj)), -1)
         scale = torch.stack((_per_edge(alpha, batch, i, h), _per_edge(beta, batch, i, h)), -1)
         pair_weight = torch.block_diag(self.local_pair.weight, self.global_pair.weight)
         # [alpha relu(local first layer), beta relu(global first layer)]: [P, 2 * hidden]
@@ -178,14 +194,14 @@ def torch_pair_layer(
     return (F.relu(pre).view(pre.size(0), groups, pre.size(1) // groups) * scale.unsqueeze(-1)).view_as(pre)
 
 
-def pair_context(dist: Tensor, valid: Tensor) -> Tensor:
-    """Scene context of every pair (j -> i) of each scene, ``[B, M, M, 2]`` at ``[b, i, j]``, from the distances
+def pair_context(dist: Tensor, valid: Tensor, b: Tensor, i: Tensor, j: Tensor) -> Tensor:
+    """Scene context ``[P, 2]`` of the pairs (j -> i) at dense slots ``(b, i, j)``, from the distances
     ``dist [B, M, M]`` of the padded scenes (``valid [B, M]``): the mean over the scene's agents w of
     ``max(0, d(w, i) - d(w, j))`` (how much closer the others are to j than to i), and the rank of j among
-    i's neighbours by distance (0: nearest); computed with ``[B, M, M, M]`` broadcasts."""
-    keep = valid.to(dist.dtype)
-    gain = ((dist.unsqueeze(-1) - dist.unsqueeze(-2)).clamp_(min=0) * keep[:, :, None, None]).sum(1)
-    gain = gain / keep.sum(1).clamp(min=1)[:, None, None]
-    # rank[b, i, j]: how many valid w are closer to i than j is, less i itself (distance 0)
-    rank = ((dist.unsqueeze(-2) < dist.unsqueeze(-1)) & valid[:, None, None, :]).sum(-1) - 1
+    i's neighbours by distance (0: nearest); ``[P, M]`` work, never ``[B, M, M, M]``."""
+    keep = valid[b]  # [P, M] the scene's agents w
+    to_i, to_j = dist[b, i], dist[b, j]  # [P, M] d(i, w), d(j, w) (symmetric)
+    gain = ((to_i - to_j).clamp_(min=0) * keep).sum(-1) / keep.sum(-1).clamp(min=1)
+    # how many valid w are closer to i than j is, less i itself (distance 0)
+    rank = ((to_i < dist[b, i, j].unsqueeze(-1)) & keep).sum(-1) - 1
     return torch.stack((gain, rank.to(dist.dtype)), -1)

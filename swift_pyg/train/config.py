@@ -243,6 +243,7 @@ def upgrade_format1(config: dict) -> dict:
     if config["model"]["name"] == "swift":
         model.setdefault("self_loops", False)  # format 1 had no e_ii in the interaction graph
         model.setdefault("decoder_positional", True)  # and PE in the hybrid decoder
+        model.setdefault("candidates", None)  # and every pair a candidate
     window, base = data.get("window", {}), resolve_protocol(name)
     given = {k: window.pop(k) for k in PROTOCOL_WINDOW if k in window}
     changed = {k: v for k, v in given.items() if v != getattr(base, k)}

@@ -123,6 +123,7 @@ def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, di
     if hparams["model"] == "swift":
         model_config.setdefault("self_loops", False)  # format 1 had no e_ii in the interaction graph
         model_config.setdefault("decoder_positional", True)  # and PE in the hybrid decoder
+        model_config.setdefault("candidates", None)  # and every pair a candidate
     if config is None:
         protocol, graph = "highway", None
     else:

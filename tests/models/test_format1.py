@@ -15,7 +15,7 @@ def fixture_model_and_batch():
     saved = torch.load(FIXTURE, weights_only=False)
     config = {k: v for k, v in saved["config"].items() if k not in ("alpha", "beta", "varphi")}
     # format 1: no e_ii in E_le, PE in the hybrid decoder
-    config.update(protocol="highway", self_loops=False, decoder_positional=True)
+    config.update(protocol="highway", self_loops=False, decoder_positional=True, candidates=None)
     model = SWIFT(SWIFTConfig(**config)).eval()
     model.load_state_dict(upgrade_format1(saved["state_dict"], model.config))
     batch = Batch(**saved["batch"])

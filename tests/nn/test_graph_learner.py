@@ -108,7 +108,7 @@ def context_of_pairs(pos, batch, pairs):
     dense, valid = to_dense_batch(pos, batch)
     slot = torch.arange(batch.numel()) - torch.searchsorted(batch, batch)  # position within its scene
     j, i = pairs
-    return pair_context(torch.cdist(dense, dense), valid)[batch[i], slot[i], slot[j]]
+    return pair_context(torch.cdist(dense, dense), valid, batch[i], slot[i], slot[j])
 
 
 def pair_layer_inputs(dtype=torch.float64, agents=6, pairs=20, channels=8, features=3, groups=2, seed=0):
@@ -219,3 +219,21 @@ def test_learns_to_reproduce_e_op_on_simulator_scenes():
         losses.append(loss.item())
     assert losses[-1] < 0.3 * losses[0]
     assert edge_f1(out.edge_index, target, batch.num_nodes) > 0.9
+
+
+def test_candidates_among_the_nearest_agents():
+    """max_candidates: the pairs grow as N k, each agent's k nearest of its scene; the probabilities of those
+    pairs are the ones of the uncapped learner."""
+    torch.manual_seed(0)
+    h, pos, batch = torch.randn(30, 4), torch.randn(30, 2) * 10, torch.tensor([0] * 20 + [1] * 10)
+    full, capped = AdaptiveGraphLearner(4, 8), AdaptiveGraphLearner(4, 8, max_candidates=5)
+    capped.load_state_dict(full.state_dict())
+    out_full, out = full(h, pos, batch, 0.5, 0.5, 0.5), capped(h, pos, batch, 0.5, 0.5, 0.5)
+    assert out.candidates.size(1) == 30 * 5 and (torch.bincount(out.candidates[1], minlength=30) == 5).all()
+    j, i = out.candidates
+    dist = torch.cdist(pos, pos).masked_fill(batch[:, None] != batch[None], float("inf")).fill_diagonal_(float("inf"))
+    assert (dist[i, j] <= dist.topk(5, largest=False).values[i, -1] + 1e-6).all()
+    key = out_full.candidates[0] * 30 + out_full.candidates[1]
+    lookup = dict(zip(key.tolist(), out_full.prob.tolist()))
+    expected = torch.tensor([lookup[int(a) * 30 + int(b)] for a, b in out.candidates.t()])
+    assert torch.allclose(out.prob, expected, atol=1e-6)
