@@ -47,9 +47,9 @@ class Scene:
         dt: sampling interval (s).
         origin, theta: the scene frame: world = R(theta) @ local + origin. Zero for a world-frame scene.
         feature_names: names of the F history features.
-        window_length, lane_count: the length of road (m) the scene's window covers and the road's lanes
-            there, where known: the density of Definitions 2-4 is counted from them
-            (:func:`swift_pyg.flow.scene_statistics`).
+        window_length, lane_count, window_agents: the length of road (m) the scene's window covers, the
+            road's lanes there and the agents in the window (more than the scene's where it was capped), where
+            known: the density of Definitions 2-4 is counted from them (:func:`swift_pyg.flow.scene_statistics`).
     """
 
     x: np.ndarray
@@ -71,6 +71,7 @@ class Scene:
     feature_names: tuple[str, ...] = BASE_FEATURES
     window_length: float | None = None
     lane_count: int | None = None
+    window_agents: int | None = None
 
     def __post_init__(self):
         self.validate()
@@ -212,4 +213,6 @@ def scene_to_data(scene: Scene) -> Data:
     if scene.window_length is not None and scene.lane_count is not None:
         data.window_length = torch.tensor([scene.window_length], dtype=torch.float)
         data.lane_count = torch.tensor([scene.lane_count], dtype=torch.float)
+        agents = scene.num_agents if scene.window_agents is None else scene.window_agents
+        data.window_agents = torch.tensor([agents], dtype=torch.float)
     return data

@@ -33,7 +33,12 @@ class WindowConfig:
         min_future_sec: the target's track must reach this far past t0; later steps are masked.
             ``None`` means the full ``fut_sec``.
         stride_sec: spacing of t0 on the recording's time grid (0.2 s at 5 Hz = every frame).
-        neighbour_range: longitudinal half-width of the neighbourhood (m).
+        neighbour_range: longitudinal half-width of the neighbourhood (m): the scene's extent along the road.
+            The classic NGSIM +-90 ft holds 2-9 agents, too few for a small world; about 100 m holds 20-30
+            in dense traffic (``swift-pyg report graphs`` shows the difference).
+        lateral_range: half-width across the road (m) from the target; ``None``: every lane.
+        max_agents: keep the target and its nearest others up to this many agents (``None``: all); the agents
+            left out are counted in the report, and the density still counts every agent of the window.
     """
 
     hz: float = HIGHWAY.hz
@@ -42,6 +47,8 @@ class WindowConfig:
     min_future_sec: float | None = None
     stride_sec: float = 1.0
     neighbour_range: float = NGSIM_NEIGHBOUR_RANGE
+    lateral_range: float | None = None
+    max_agents: int | None = None
 
     @classmethod
     def of(cls, protocol: str | Protocol, **cutting) -> WindowConfig:
@@ -92,6 +99,7 @@ class WindowReport:
     unknown_velocity_steps: int = 0
     velocities_from_positions: int = 0  # observed steps whose source gave no velocity (differences used)
     agents: int = 0
+    agents_beyond_cap: int = 0  # in the window but left out by max_agents
 
     def __iadd__(self, other: WindowReport):
         for f in fields(self):
@@ -155,6 +163,25 @@ def _velocities(pos, mask, dt):
     vel = np.where(known[..., None], back, 0.0)
     vel[:, :-1][fill_from_next[:, :-1]] = back[:, 1:][fill_from_next[:, :-1]]
     return vel, fill & ~fill_from_next
+
+
+def _extent(config: WindowConfig, pos, target, t0, window_of, members, heading):
+    """The members of each window within ``config.lateral_range`` of the target, the nearest up to
+    ``config.max_agents`` (the target first): the window's agent count (before the cap), the kept
+    ``window_of`` / ``members`` (still grouped by window) and how many the cap left out."""
+    offset = pos[members, t0[window_of]] - pos[target[window_of], t0[window_of]]
+    if config.lateral_range is not None:
+        inside = np.abs(offset @ np.array([-heading[1], heading[0]])) <= config.lateral_range
+        window_of, members, offset = window_of[inside], members[inside], offset[inside]
+    window_agents = np.bincount(window_of, minlength=len(target))
+    if config.max_agents is None:
+        return window_agents, window_of, members, 0
+    is_target = members == target[window_of]
+    order = np.lexsort((np.hypot(*offset.T), ~is_target, window_of))  # by window, target first, then distance
+    window_of, members = window_of[order], members[order]
+    rank = np.arange(len(members)) - np.searchsorted(window_of, window_of)
+    keep = rank < config.max_agents
+    return window_agents, window_of[keep], members[keep], int((~keep).sum())
 
 
 def _lanes_per_frame(tracks: Tracks, pos: np.ndarray, seen: np.ndarray, vids: np.ndarray, heading: np.ndarray):
@@ -234,6 +261,9 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     counts = hi - lo
     window_of = np.repeat(np.arange(len(target)), counts)
     members = obs_v[np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + np.repeat(lo, counts)]
+    window_agents, window_of, members, report.agents_beyond_cap = _extent(config, pos, target, t0, window_of, members,
+                                                                          heading)  # fmt: skip
+    counts = np.bincount(window_of, minlength=len(target))
 
     # Histories and futures of every (window, member) at once.
     member_t0 = t0[window_of]
@@ -279,6 +309,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
             dt=1.0 / config.hz,
             window_length=2 * config.neighbour_range,
             lane_count=int(lanes[w]),
+            window_agents=int(window_agents[w]),
         )
         scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_target)[0]), tracks.road_heading))
         keys.append((tracks.name, vid))

@@ -47,6 +47,7 @@ def scene_statistics(
     max_spacing: float = MAX_SPACING,
     window_length: Tensor | None = None,
     lane_count: Tensor | None = None,
+    window_agents: Tensor | None = None,
 ) -> Tensor:
     """F_s ``[B, len(STAT_NAMES)]`` of the scenes of a PyG batch (see the module docstring).
 
@@ -80,7 +81,8 @@ def scene_statistics(
     lanes = torch.bincount(batch[order][first_of_lane], minlength=b).to(x.dtype)
     if window_length is not None and lane_count is not None:  # Definitions 2-4: s0 = 1 / k, k counted
         lanes = lane_count.to(x.dtype).view(b).clamp(min=1)
-        density = agents / (lanes * window_length.to(x.dtype).view(b) / 1000.0)
+        counted = agents if window_agents is None else window_agents.to(x.dtype).view(b)
+        density = counted / (lanes * window_length.to(x.dtype).view(b) / 1000.0)
         spacing = (1000.0 / density).clamp(max=max_spacing)
     return torch.stack(
         (
@@ -117,4 +119,5 @@ def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocity
 def data_statistics(data, lane_width: float = LANE_WIDTH) -> Tensor:
     """:func:`scene_statistics` of a ``Data`` or ``Batch`` of scenes, with their windows where they carry them."""
     return scene_statistics(data.x, data.x_mask, getattr(data, "batch", None), data.dt, lane_width,
-                            window_length=data.get("window_length"), lane_count=data.get("lane_count"))  # fmt: skip
+                            window_length=data.get("window_length"), lane_count=data.get("lane_count"),
+                            window_agents=data.get("window_agents"))  # fmt: skip

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from swift_pyg.data import Tracks, WindowConfig, cut_windows
+from swift_pyg.data import Tracks, WindowConfig, cut_windows, read_ngsim, scene_to_data, write_ngsim_raw
 
 from ..conftest import convoy_columns
 
@@ -110,3 +110,24 @@ def test_invalid_configs():
         _ = WindowConfig(min_future_sec=6.0).min_future_steps
     with pytest.raises(ValueError, match="cannot resample 10.0 Hz to 3.0 Hz"):
         convoy_tracks().resample(3.0)
+
+
+def test_the_scene_extent_lateral_range_and_agent_cap(tmp_path):
+    """The scene's extent is a choice: along the road (neighbour_range), across it (lateral_range) and a cap on
+    agents (the target and its nearest; the rest counted, and still in the density)."""
+    import torch
+
+    from swift_pyg.flow import STAT_NAMES, data_statistics
+
+    write_ngsim_raw(tmp_path / "c.txt", convoy_columns(n_vehicles=40, frames=160, spacing=4.0, lanes=3))
+    tracks = read_ngsim(tmp_path / "c.txt")[0]
+    wide, _, _ = cut_windows(tracks, WindowConfig(neighbour_range=40.0))
+    one_lane, _, _ = cut_windows(tracks, WindowConfig(neighbour_range=40.0, lateral_range=1.0))
+    capped, _, report = cut_windows(tracks, WindowConfig(neighbour_range=40.0, max_agents=5))
+    assert max(s.num_agents for s in wide) > 5 and all(s.num_agents <= 5 for s in capped)
+    assert all(np.abs(s.x[:, -1, 1]).max() <= 1.0 + 1e-6 for s in one_lane)
+    assert report.agents_beyond_cap == sum(s.num_agents for s in wide) - sum(s.num_agents for s in capped)
+    for full, cap in zip(wide, capped, strict=True):
+        assert cap.target_mask[0] and cap.window_agents == full.num_agents  # the target first, the count kept
+        d_full, d_cap = (data_statistics(scene_to_data(s)) for s in (full, cap))
+        assert torch.allclose(d_full[0, STAT_NAMES.index("density")], d_cap[0, STAT_NAMES.index("density")])
