@@ -53,8 +53,13 @@ def _summarise(rows: list[dict]) -> dict:
     return out
 
 
+#: Scenes of at least this many agents get groups of their own: a graph of a few nodes cannot be a small world.
+LARGE_SCENES = (10, 30)
+
+
 def _groups(scenes: list[dict]) -> dict[str, list[int]]:
-    """Scene indices per group: overall, per density quartile (agents per scene window), per regime."""
+    """Scene indices per group: overall, per density quartile (agents per scene window), scenes of at least
+    :data:`LARGE_SCENES` agents, per regime."""
     agents = np.array([s["agents"] for s in scenes])
     groups = {"overall": list(range(len(scenes)))}
     edges = np.unique(np.quantile(agents, [0, 0.25, 0.5, 0.75, 1.0]))
@@ -62,6 +67,8 @@ def _groups(scenes: list[dict]) -> dict[str, list[int]]:
         last = q == len(edges) - 2
         members = np.flatnonzero((agents >= lo) & ((agents <= hi) if last else (agents < hi)))
         groups[f"density {lo:g}-{hi:g} agents"] = members.tolist()
+    for size in LARGE_SCENES:
+        groups[f">= {size} agents"] = np.flatnonzero(agents >= size).tolist()
     for r, name in enumerate(REGIMES):
         members = [i for i, s in enumerate(scenes) if s.get("regime") == r]
         if members:

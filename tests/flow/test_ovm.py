@@ -100,3 +100,25 @@ def test_named_calibrations(tmp_path):
     assert OptimalVelocityModel.named(str(tmp_path / "fit.json")).a == 0.5
     with pytest.raises(ValueError, match="unknown OVM calibration 'urban'"):
         OptimalVelocityModel.named("urban")
+
+
+def test_fit_recovers_the_simulators_ovm():
+    """A homogeneous OVM run of the simulator (one lane, identical drivers), converted to this parameterisation
+    (gap = spacing - car length): a within 5 %, V within 5 % of the free speed. Rows at the braking limit are
+    censored (the model asked for more) and left out."""
+    from swift_pyg.sim import Road, SimConfig, simulate
+    from swift_pyg.sim.car_following import MAX_DECELERATION
+    from swift_pyg.sim.simulator import Drivers
+
+    d = Drivers(v0_spread=0.0, kappa=(1.0, 1.0), truck_share=0.0, car_length=(4.5, 4.5), politeness=(0.0, 0.0))
+    run = simulate(SimConfig(road=Road(length=1500.0, lanes=1), demand=1800.0, minutes=3.0, car_following="ovm",
+                             drivers=d, seed=0))  # fmt: skip
+    s, v, acc = (run.columns[k] for k in ("Space_Headway", "v_Vel", "v_Acc"))
+    used = (s > 0) & (s < 150) & (acc > -MAX_DECELERATION + 1e-6)
+    fit = OptimalVelocityModel.fit(s[used], v[used], acc[used])
+    w, s_c, length = d.ovm_width, d.ovm_s_c, 4.5
+    v2 = d.v0 / (1 + np.tanh(s_c / w))
+    true = OptimalVelocityModel(v1=v2 * np.tanh(s_c / w), v2=v2, c1=1 / w, c2=(length + s_c - 5.0) / w, a=1.0)
+    grid = np.linspace(np.percentile(s[used], 1), np.percentile(s[used], 99), 100)
+    assert abs(fit.a - 1.0) < 0.05
+    assert np.abs(fit.V(grid) - true.V(grid)).max() < 0.05 * true.free_speed
