@@ -59,7 +59,7 @@ LARGE_SCENES = (10, 30)
 
 def _groups(scenes: list[dict]) -> dict[str, list[int]]:
     """Scene indices per group: overall, per density quartile (agents per scene window), scenes of at least
-    :data:`LARGE_SCENES` agents, per regime."""
+    :data:`LARGE_SCENES` agents, per regime, per location (recording, or the simulator's scenario)."""
     agents = np.array([s["agents"] for s in scenes])
     groups = {"overall": list(range(len(scenes)))}
     edges = np.unique(np.quantile(agents, [0, 0.25, 0.5, 0.75, 1.0]))
@@ -73,6 +73,8 @@ def _groups(scenes: list[dict]) -> dict[str, list[int]]:
         members = [i for i, s in enumerate(scenes) if s.get("regime") == r]
         if members:
             groups[f"regime {name}"] = members
+    for location in sorted({s["location"] for s in scenes if s.get("location")}):
+        groups[f"location {location}"] = [i for i, s in enumerate(scenes) if s.get("location") == location]
     return {name: idx for name, idx in groups.items() if idx}
 
 
@@ -89,13 +91,18 @@ def graph_report(
 ) -> GraphReport:
     """The small-world metrics of E_op (cached on the scenes, else built by ``spec``) and of the radius,
     k-NN and complete graphs, overall, per density quartile and per regime."""
-    subset = dataset if max_scenes is None else dataset[:max_scenes]
+    if max_scenes is None or len(dataset) <= max_scenes:
+        subset = dataset
+    else:  # evenly spread over the dataset (its recordings and scenarios), deterministic
+        subset = [dataset[int(i)] for i in torch.linspace(0, len(dataset) - 1, max_scenes).round().long()]
     generator = torch.Generator().manual_seed(seed)
     scenes, metrics = [], {}
     for batch in tqdm(DataLoader(subset, batch_size=batch_size), desc="graph report", disable=not progress):
         counts = torch.bincount(batch.batch, minlength=batch.num_graphs).tolist()
         regimes = batch.regime.tolist() if "regime" in batch else [None] * batch.num_graphs
-        scenes += [{"agents": c, "regime": r} for c, r in zip(counts, regimes, strict=True)]
+        locations = list(batch.location) if "location" in batch else [None] * batch.num_graphs
+        scenes += [{"agents": c, "regime": r, "location": loc}
+                   for c, r, loc in zip(counts, regimes, locations, strict=True)]  # fmt: skip
         for name, edge_index in scene_graphs(batch, radius, k, generator, spec).items():
             metrics.setdefault(name, []).extend(batch_graph_metrics(edge_index, batch.batch))
     groups = _groups(scenes)
