@@ -184,6 +184,23 @@ def _extent(config: WindowConfig, pos, target, t0, window_of, members, heading):
     return window_agents, window_of[keep], members[keep], int((~keep).sum())
 
 
+def _map_lanes(centerlines: np.ndarray, heading: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The lanes across the road at each of ``points [W, 2]``: the lane centerlines ``[L, P, 2]`` that cover the
+    point's position along the road, their lateral positions there clustered by half a :data:`LANE_WIDTH`."""
+    normal = np.array([-heading[1], heading[0]])
+    at = points @ heading
+    lateral = np.full((len(points), len(centerlines)), np.nan)
+    for k, line in enumerate(centerlines):  # a loop over the map's lanes, each vectorized over the windows
+        along, across = line @ heading, line @ normal
+        order = np.argsort(along)
+        covers = (at >= along.min()) & (at <= along.max())
+        lateral[covers, k] = np.interp(at[covers], along[order], across[order])
+    lateral = np.sort(lateral, 1)  # NaN last
+    known = np.isfinite(lateral)
+    new_lane = np.diff(lateral, axis=1) > LANE_WIDTH / 2
+    return known[:, 0].astype(np.int64) + (new_lane & known[:, 1:]).sum(1)
+
+
 def _lanes_per_frame(tracks: Tracks, pos: np.ndarray, seen: np.ndarray, vids: np.ndarray, heading: np.ndarray):
     """The road's lanes at every frame ``[F]``: the distinct lane ids of all vehicles observed then, or, for
     vehicles without one (id 0), the distinct lateral bins of :data:`LANE_WIDTH` across the road."""
@@ -286,6 +303,9 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     report.agents = int(counts.sum())
 
     lanes = _lanes_per_frame(tracks, pos, seen, vids, heading)[t0]
+    if tracks.lanes is not None:  # the map's lanes across the road at the target, where the map covers it
+        mapped = _map_lanes(tracks.lanes, heading, pos[target, t0])
+        lanes = np.where(mapped > 0, mapped, lanes)
     scenes, keys = [], []
     bounds = np.concatenate(([0], np.cumsum(counts)))
     for w in range(len(target)):

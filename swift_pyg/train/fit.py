@@ -176,5 +176,8 @@ def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu")
     try:
         model.load_state_dict(weights)
     except RuntimeError as error:
-        raise ValueError(f"checkpoint {str(path)!r} does not fit the model it names ({h['model']}): {error}") from error
+        upgrade = f" (format {version}, upgraded to {FORMAT_VERSION})" if version != FORMAT_VERSION else ""
+        raise ValueError(
+            f"checkpoint {str(path)!r}{upgrade} does not fit the model it names ({h['model']}): {error}"
+        ) from error
     return model.eval(), h

@@ -165,3 +165,12 @@ def test_prepare_and_plot_from_the_command_line(tmp_path, capsys):
         ]
     )
     assert (tmp_path / "scene.png").stat().st_size > 10_000
+
+
+def test_the_road_lanes_come_from_the_map():
+    """Part of the counted density (Definitions 2-4): on the US-101 scenes the lanelet map gives the five main
+    lanes and, where it runs, the auxiliary lane, at every window's target."""
+    raw = require(US101)
+    tracks = read_commonroad(sorted(raw.glob("*.xml"))[0])
+    scenes, _, _ = cut_windows(tracks, WindowConfig(neighbour_range=100.0))
+    assert {s.lane_count for s in scenes} <= {5, 6} and all(s.window_length == 200.0 for s in scenes)
