@@ -9,7 +9,7 @@ from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simula
 from swift_pyg.metrics import min_ade
 from swift_pyg.models import SWIFT, SWIFTConfig
 from swift_pyg.sim import simulate
-from swift_pyg.smallworld import SmallWorldGraph, SmallWorldSpec
+from swift_pyg.smallworld import SmallWorldGraph, SmallWorldSpec, small_world_edges
 
 from ..conftest import kernel_or_not, use_kernels
 
@@ -239,3 +239,17 @@ def test_the_papers_two_swift_star_variants():
     regime = SWIFT(SWIFTConfig(hidden=8, heads=2, modes=2, **PAPER_VARIANTS["swift_star_regime"]))
     assert global_.learner is None and global_.regime_encoder is None  # without SWIN and the FRE
     assert regime.learner is not None and regime.regime_encoder is None  # without the FRE only
+
+
+def test_e_op_lies_within_the_learners_candidates():
+    """SWIFTConfig.candidates = 16 nearest: on dense simulated 100 m scenes every E_op edge links an agent to one
+    of its 16 nearest (so L_c loses nothing to the cap)."""
+    result = simulate(regime_scenarios(minutes=1.5)["congested"])
+    found, _, _ = simulation_scenes(result, WindowConfig(neighbour_range=100.0, stride_sec=2.0))
+    batch = Batch.from_data_list([scene_to_data(s) for s in found[:: max(1, len(found) // 64)][:64]])
+    assert batch.num_nodes / batch.num_graphs > 16  # scenes larger than the cap
+    j, i = small_world_edges(batch, self_loops=False, generator=torch.Generator().manual_seed(0))
+    dist = torch.cdist(batch.pos, batch.pos)
+    dist = dist.masked_fill(batch.batch[:, None] != batch.batch[None], float("inf")).fill_diagonal_(float("inf"))
+    rank = (dist[i] < dist[i, j, None]).sum(-1)
+    assert (rank < SWIFTConfig().candidates).float().mean() >= 0.99
