@@ -173,7 +173,7 @@ def _dataset_args(p, positional: str | None = None):
             default=None,
             help=f"the dataset (default: the configuration's data.source); {names}",
         )
-    p.add_argument("--config", default=None, help="a run configuration (YAML) to start from")
+    p.add_argument("--config", action="append", default=None, help="run configuration(s) (YAML) to start from")
     p.add_argument("--raw", default=None, help="folder of raw files (data.raw)")
     roots = ("--root", "--out") if positional else ("--root",)  # prepare: its output is the dataset folder
     p.add_argument(*roots, default=None, dest="root", help="dataset folder, the processed cache (data.root)")
@@ -212,7 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_prepare)
 
     p = sub.add_parser("train", help="train a model from a YAML configuration (Lightning; CPU or CUDA, DDP)")
-    p.add_argument("--config", default=None, help="YAML file (configs/*.yaml)")
+    p.add_argument("--config", action="append", default=None,
+                   help="YAML file(s), merged in order (configs/*.yaml, then configs/models/*.yaml)")  # fmt: skip
     p.add_argument("--out", required=True, help="run folder: checkpoints, CSV logs, config.yaml, test.json")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     p.add_argument("--devices", type=int, default=None, help="processes (DDP) or GPUs; trainer.devices")
@@ -223,7 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("evaluate", help="metrics of a checkpoint (and constant velocity), overall and per regime")
     p.add_argument("--checkpoint", required=True)
-    p.add_argument("--config", default=None, help="default: the configuration saved in the checkpoint")
+    p.add_argument("--config", action="append", default=None,
+                   help="default: the configuration saved in the checkpoint")  # fmt: skip
     p.add_argument("--split", choices=SPLITS, default="test")
     p.add_argument("--out", default=None, help="folder for metrics.json / metrics.md")
     p.add_argument("overrides", nargs="*", help="key.sub=value pairs (e.g. data.root=...)")
@@ -235,7 +237,8 @@ def build_parser() -> argparse.ArgumentParser:
     ):
         p = sub.add_parser(name, help=helptext)
         p.add_argument("--checkpoint", default=None, help="a training checkpoint (default: constant velocity)")
-        p.add_argument("--config", default=None, help="without --checkpoint: the dataset's configuration")
+        p.add_argument("--config", action="append", default=None,
+                       help="without --checkpoint: the dataset's configuration(s)")  # fmt: skip
         p.add_argument("--scene", default=None, help="scene file (.json of Scene fields, or a saved Data .pt)")
         p.add_argument(
             "--split",

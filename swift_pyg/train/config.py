@@ -95,6 +95,15 @@ def _check_keys(config: dict, reference: dict, prefix: str = "") -> None:
             _check_keys(value, reference[key], name + ".")
 
 
+def _layer(base: dict, update: dict) -> dict:
+    """``update`` over ``base``; a ``model.name`` other than the base's starts that model's ``model.config``
+    afresh (the arguments of one model are not the next one's)."""
+    name = update.get("model", {}).get("name") if isinstance(update.get("model"), dict) else None
+    if name is not None and name != base["model"]["name"]:
+        base = {**base, "model": {"name": name, "config": {}}}
+    return _merge(base, update)
+
+
 def _merge(base: dict, update: dict) -> dict:
     out = copy.deepcopy(base)
     for key, value in update.items():
@@ -159,21 +168,22 @@ def _scalar(text: str):
     return value
 
 
-def load_config(path: str | Path | None = None, overrides=()) -> dict:
-    """DEFAULTS, then the YAML file at ``path`` (if any), then each override; validated."""
+def load_config(path: str | Path | list | tuple | None = None, overrides=()) -> dict:
+    """DEFAULTS, then the YAML file(s) at ``path`` in order (e.g. a dataset's configuration, then a model's of
+    ``configs/models/``), then each override; validated."""
     config = copy.deepcopy(DEFAULTS)
-    if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"config file {str(path)!r} does not exist")
+    paths = [] if path is None else [path] if isinstance(path, (str, Path)) else list(path)
+    for file in map(Path, paths):
+        if not file.is_file():
+            raise ConfigError(f"config file {str(file)!r} does not exist")
         try:
-            loaded = yaml.safe_load(path.read_text()) or {}
+            loaded = yaml.safe_load(file.read_text()) or {}
         except yaml.YAMLError as error:
-            raise ConfigError(f"config file {str(path)!r} is not valid YAML: {error}") from error
+            raise ConfigError(f"config file {str(file)!r} is not valid YAML: {error}") from error
         if not isinstance(loaded, dict):
-            raise ConfigError(f"config file {str(path)!r} must hold a mapping of sections")
+            raise ConfigError(f"config file {str(file)!r} must hold a mapping of sections")
         _check_keys(loaded, DEFAULTS)
-        config = _merge(config, loaded)
+        config = _layer(config, loaded)
     return apply_overrides(config, overrides)
 
 
@@ -182,7 +192,7 @@ def apply_overrides(config: dict, overrides=()) -> dict:
     for text in overrides:
         update = parse_override(text)
         _check_keys(update, DEFAULTS)
-        config = _merge(config, update)
+        config = _layer(config, update)
     return validate(config)
 
 

@@ -98,3 +98,14 @@ def test_each_dataset_labels_its_regimes_with_its_own_calibration():
     assert repr(pre_transform(chosen)) != repr(pre_transform(load_config("configs/sim.yaml")))  # the cache key
     with pytest.raises(ConfigError, match="regimes.ovm"):
         load_config("configs/sim.yaml", ["regimes.ovm=urban"])
+
+
+def test_a_model_configuration_layers_over_a_dataset_configuration():
+    """configs/models/*.yaml over a dataset's configuration, or model.name=...: the new model's arguments start
+    afresh (SWIFT's keys of the dataset file no longer make the LSTM fail)."""
+    layered = load_config(["configs/ngsim.yaml", "configs/models/lstm.yaml"])
+    assert layered["model"] == {"name": "lstm", "config": {"hidden": 64}} and layered["data"]["source"] == "ngsim"
+    overridden = load_config("configs/sim.yaml", ["model.name=lstm", "model.config.hidden=32"])
+    assert overridden["model"] == {"name": "lstm", "config": {"hidden": 32}}
+    cv = load_config(["configs/sim.yaml", "configs/models/constant_velocity.yaml"])
+    assert cv["model"] == {"name": "constant_velocity", "config": {}}
