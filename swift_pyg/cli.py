@@ -18,11 +18,10 @@ from pathlib import Path
 
 from .data import DATASETS, write_ngsim_raw
 from .data.scene import SceneError
+from .data.splits import READ_SPLITS, SPLITS
 from .edges import RADIUS_M
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .viz import plot_space_time
-
-SPLITS = ("train", "val", "test")
 
 
 def cmd_simulate(args):
@@ -226,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint", required=True)
     p.add_argument("--config", action="append", default=None,
                    help="default: the configuration saved in the checkpoint")  # fmt: skip
-    p.add_argument("--split", choices=SPLITS, default="test")
+    p.add_argument("--split", choices=READ_SPLITS, default="test")
     p.add_argument("--out", default=None, help="folder for metrics.json / metrics.md")
     p.add_argument("overrides", nargs="*", help="key.sub=value pairs (e.g. data.root=...)")
     p.set_defaults(func=cmd_evaluate)
@@ -242,7 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--scene", default=None, help="scene file (.json of Scene fields, or a saved Data .pt)")
         p.add_argument(
             "--split",
-            choices=SPLITS,
+            choices=READ_SPLITS,
             default="test",
             help="without --scene: a scene of the checkpoint's (or --config's) dataset",
         )
@@ -258,7 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("kind", choices=("graphs", "regimes"))
     p.add_argument("--data", choices=sorted(DATASETS), default=None, help="the dataset (data.source)")
-    p.add_argument("--split", choices=SPLITS, default="test")
+    p.add_argument("--split", choices=READ_SPLITS, default="test")
     p.add_argument("--out", required=True)
     p.add_argument("--max-scenes", type=int, default=None)
     p.add_argument("--radius-graph", type=float, default=RADIUS_M, help="radius of the baseline radius graph (m)")

@@ -13,7 +13,7 @@ from torch_geometric.transforms import Compose
 from tqdm.auto import tqdm
 
 from .scene import scene_to_data
-from .splits import SPLITS, split_by_vehicle
+from .splits import ALL, READ_SPLITS, SPLITS, split_by_vehicle
 from .windows import WindowConfig, WindowReport, cut_windows
 
 #: Version of the processed files: part of every cache key, raised whenever scenes, labels or E_op change.
@@ -47,7 +47,7 @@ class TrackRecordingDataset(InMemoryDataset):
 
     Args:
         root: folder holding ``raw/`` and ``processed/``.
-        split: ``"train"``, ``"val"`` or ``"test"``.
+        split: ``"train"``, ``"val"``, ``"test"``, or ``"all"`` (every window, for evaluating on another set).
         raw_dir: read the raw files from this folder instead of ``root/raw`` (e.g. a read-only copy).
         config: how scenes are cut (:class:`WindowConfig`).
         fractions, seed: the split by vehicle.
@@ -78,12 +78,21 @@ class TrackRecordingDataset(InMemoryDataset):
         force_reload: bool = False,
         log: bool = True,
     ):
-        if split not in SPLITS:
-            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        if split not in READ_SPLITS:
+            raise ValueError(f"split must be one of {READ_SPLITS}, got {split!r}")
         self.split, self.config, self.fractions, self.seed = split, config, tuple(fractions), seed
         self._raw_dir = raw_dir
         super().__init__(root, transform, pre_transform, pre_filter, log=log, force_reload=force_reload)
-        self.load(self.processed_paths[SPLITS.index(split)])
+        if split == ALL:  # every window, in split order: a set to evaluate on as a whole
+            windows = []
+            for path in self.processed_paths[: len(SPLITS)]:
+                self.load(path)
+                self._data_list = None
+                windows += [self.get(k) for k in range(len(self))]
+            self.data, self.slices = self.collate(windows)
+            self._data_list = None
+        else:
+            self.load(self.processed_paths[SPLITS.index(split)])
         self.report = json.loads(Path(self.processed_paths[-1]).read_text())
 
     @property

@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 SPLITS = ("train", "val", "test")
+#: The splits a dataset can be read as: its three, or ``all`` of its windows (for evaluating on another set).
+ALL = "all"
+READ_SPLITS = (*SPLITS, ALL)
 
 
 def split_by_vehicle(keys: list[tuple], fractions=(0.7, 0.1, 0.2), seed: int = 0) -> dict[str, np.ndarray]:

@@ -71,3 +71,14 @@ def test_real_us101(tmp_path):
     assert 0 < float(speeds.median()) < 35
     agents = np.array([t.num_nodes for t in test[:500]])
     assert agents.max() > 3 and agents.min() >= 1
+
+
+def test_all_windows_as_one_split(convoy_file):
+    """split="all": every window of the folder (train, val and test in order), e.g. to evaluate on another set."""
+    root = convoy_file.parent.parent
+    parts = [NGSIM(str(root), split, log=False) for split in ("train", "val", "test")]
+    everything = NGSIM(str(root), "all", log=False)
+    assert len(everything) == sum(len(p) for p in parts)
+    assert [d.scene_id for d in everything] == [d.scene_id for p in parts for d in p]
+    with pytest.raises(ValueError, match="split must be one of"):
+        NGSIM(str(root), "everything", log=False)

@@ -33,6 +33,9 @@ def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     metrics = json.loads((tmp_path / "eval" / "metrics.json").read_text())["models"]
     assert set(metrics) == {"swift", "constant_velocity"} and len(metrics["swift"]["rmse"]) == 5
     assert "| swift | all |" in (tmp_path / "eval" / "metrics.md").read_text()
+    main(["evaluate", "--checkpoint", checkpoint, "--split", "all", "--out", str(tmp_path / "all")])
+    everything = json.loads((tmp_path / "all" / "metrics.json").read_text())["models"]["swift"]["n_windows"]
+    assert everything > metrics["swift"]["n_windows"]  # every window of the folder, for cross-set evaluation
 
     main(["predict", "--checkpoint", checkpoint, "--index", "2", "--out", str(tmp_path / "pred.json")])
     pred = json.loads((tmp_path / "pred.json").read_text())
