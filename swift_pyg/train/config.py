@@ -97,10 +97,12 @@ def _check_keys(config: dict, reference: dict, prefix: str = "") -> None:
 
 def _layer(base: dict, update: dict) -> dict:
     """``update`` over ``base``; a ``model.name`` other than the base's starts that model's ``model.config``
-    afresh (the arguments of one model are not the next one's)."""
-    name = update.get("model", {}).get("name") if isinstance(update.get("model"), dict) else None
-    if name is not None and name != base["model"]["name"]:
-        base = {**base, "model": {"name": name, "config": {}}}
+    afresh, and a ``data.source`` other than the base's its ``data.options`` (the arguments of one model or
+    dataset are not the next one's)."""
+    for section, key, arguments in (("model", "name", "config"), ("data", "source", "options")):
+        value = update.get(section, {}).get(key) if isinstance(update.get(section), dict) else None
+        if value is not None and value != base[section][key]:
+            base = {**base, section: {**base[section], key: value, arguments: {}}}
     return _merge(base, update)
 
 

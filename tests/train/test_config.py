@@ -109,3 +109,8 @@ def test_a_model_configuration_layers_over_a_dataset_configuration():
     assert overridden["model"] == {"name": "lstm", "config": {"hidden": 32}}
     cv = load_config(["configs/sim.yaml", "configs/models/constant_velocity.yaml"])
     assert cv["model"] == {"name": "constant_velocity", "config": {}}
+
+
+def test_another_dataset_starts_its_options_afresh():
+    config = load_config("configs/sim.yaml", ["data.source=commonroad", "data.raw=somewhere"])
+    assert config["data"]["options"] == {} and config["data"]["window"] == {"stride_sec": 1.0}
