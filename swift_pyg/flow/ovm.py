@@ -56,16 +56,17 @@ class OptimalVelocityModel:
         return cls(v1=half * np.tanh(c2), v2=half, c1=c1, c2=c2, length=5.0, a=a)
 
     @classmethod
-    def fit(cls, spacing, speed, acceleration, length: float = 5.0, max_samples: int = 50_000,
+    def fit(cls, spacing, speed, acceleration, length: float = 5.0, a_bounds=(0.05, 5.0), max_samples: int = 50_000,
             seed: int = 0) -> OptimalVelocityModel:  # fmt: skip
         r"""Least-squares calibration of :math:`a` and :math:`V` to car-following observations,
         :math:`\ddot x = a\,(V(s) - \dot x)` (spacing ``s`` front to front in m, speed in m/s, acceleration in
         m/s²; 1-D arrays of one length, NaN-free).
 
         For fixed :math:`C_1, C_2` the model is linear in :math:`(a V_1, a V_2, a)` and solved exactly; the
-        two are found on a grid, refined twice around the best cell. :math:`l` stays ``length``: only
-        :math:`C_1 l + C_2` is identifiable with :math:`C_2`. Up to ``max_samples`` observations are used
-        (a seeded subsample)."""
+        two are found on a grid, refined twice around the best cell; a sensitivity outside ``a_bounds`` (1/s)
+        is held at the bound and V refitted for it (on real data an unbounded fit can drift to a ~ 0).
+        :math:`l` stays ``length``: only :math:`C_1 l + C_2` is identifiable with :math:`C_2`. Up to
+        ``max_samples`` observations are used (a seeded subsample)."""
         s, v, acc = (np.asarray(t, dtype=np.float64).ravel() for t in (spacing, speed, acceleration))
         if not (len(s) == len(v) == len(acc)) or len(s) < 10:
             raise ValueError(f"OptimalVelocityModel.fit needs >= 10 observations of equal length, got "
@@ -82,6 +83,15 @@ class OptimalVelocityModel:
             X = np.stack((np.ones_like(t), t, -np.broadcast_to(v, t.shape)), -1)  # [G, n, 3]
             gram, moment = np.einsum("gni,gnj->gij", X, X), np.einsum("gni,n->gi", X, acc)
             coef = np.linalg.solve(gram + 1e-9 * np.eye(3), moment[..., None])[..., 0]  # [G, 3]
+            # Where the sensitivity leaves a_bounds: a at the bound, V1, V2 by least squares for that a.
+            a = np.clip(coef[:, 2], *a_bounds)
+            out = a != coef[:, 2]
+            if out.any():
+                target = acc[None] + a[out, None] * v[None]  # a (V1 + V2 t) = acc + a v
+                Z = X[out, :, :2] * a[out, None, None]
+                zz, zy = np.einsum("gni,gnj->gij", Z, Z), np.einsum("gni,gn->gi", Z, target)
+                coef[out, :2] = np.linalg.solve(zz + 1e-9 * np.eye(2), zy[..., None])[..., 0] * a[out, None]
+                coef[out, 2] = a[out]
             return ((np.einsum("gni,gi->gn", X, coef) - acc) ** 2).mean(-1), coef
 
         c1_axis, c2_axis = np.geomspace(0.01, 1.0, 30), np.linspace(-3.0, 8.0, 34)

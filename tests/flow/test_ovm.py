@@ -122,3 +122,12 @@ def test_fit_recovers_the_simulators_ovm():
     grid = np.linspace(np.percentile(s[used], 1), np.percentile(s[used], 99), 100)
     assert abs(fit.a - 1.0) < 0.05
     assert np.abs(fit.V(grid) - true.V(grid)).max() < 0.05 * true.free_speed
+
+
+def test_fit_holds_the_sensitivity_within_its_bounds():
+    """Accelerations that V(s) - v hardly explains drive an unbounded fit to a ~ 0; the bounded one stops at the
+    bound and fits V for it."""
+    rng = np.random.default_rng(1)
+    s, v = rng.uniform(8, 90, 5_000), rng.uniform(0, 32, 5_000)
+    fit = OptimalVelocityModel.fit(s, v, rng.normal(0, 0.5, 5_000), a_bounds=(0.2, 5.0))
+    assert fit.a == pytest.approx(0.2)
