@@ -53,16 +53,12 @@ class TrackRecordingDataset(InMemoryDataset):
         fractions, seed: the split by vehicle.
         transform, pre_transform, pre_filter, force_reload, log: as in PyG's ``InMemoryDataset``.
 
-    Subclasses set ``dataset_name``, ``raw_suffixes`` and :meth:`read` (or :meth:`split_scenes`).
+    Subclasses set ``dataset_name``, ``raw_suffixes`` and a static ``read(path) -> list[Tracks]`` (the
+    recordings of one raw file), or override :meth:`split_scenes`.
     """
 
     dataset_name = "tracks"
     raw_suffixes: tuple = ()
-
-    @staticmethod
-    def read(path: str) -> list:
-        """The recordings (:class:`~swift_pyg.data.tracks.Tracks`) of one raw file."""
-        raise NotImplementedError
 
     def __init__(
         self,
@@ -80,6 +76,8 @@ class TrackRecordingDataset(InMemoryDataset):
     ):
         if split not in READ_SPLITS:
             raise ValueError(f"split must be one of {READ_SPLITS}, got {split!r}")
+        if not hasattr(self, "read") and type(self).split_scenes is TrackRecordingDataset.split_scenes:
+            raise TypeError(f"{type(self).__name__}: a TrackRecordingDataset needs read(path) or split_scenes()")
         self.split, self.config, self.fractions, self.seed = split, config, tuple(fractions), seed
         self._raw_dir = raw_dir
         super().__init__(root, transform, pre_transform, pre_filter, log=log, force_reload=force_reload)

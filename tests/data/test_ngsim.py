@@ -82,3 +82,10 @@ def test_all_windows_as_one_split(convoy_file):
     assert [d.scene_id for d in everything] == [d.scene_id for p in parts for d in p]
     with pytest.raises(ValueError, match="split must be one of"):
         NGSIM(str(root), "everything", log=False)
+
+
+def test_the_base_dataset_needs_a_reader(tmp_path):
+    from swift_pyg.data import TrackRecordingDataset
+
+    with pytest.raises(TypeError, match="needs read"):
+        TrackRecordingDataset(str(tmp_path), "train", log=False)
