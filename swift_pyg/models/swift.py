@@ -320,13 +320,18 @@ class SWIFT(nn.Module):
         return terms
 
 
-def upgrade_format1(state_dict: dict, config: SWIFTConfig) -> dict:
+#: What SWIFT of checkpoint format 1 computed, as today's SWIFTConfig fields: no e_ii in the interaction graph,
+#: positional encodings in the hybrid decoder, every pair a candidate.
+FORMAT1_FIELDS = {"self_loops": False, "decoder_positional": True, "candidates": None}
+
+
+def upgrade_format1(state_dict: dict, graph: str) -> dict:
     """A SWIFT state dict of checkpoint format 1 with its parameters renamed to the stage modules; where the
     Flow Regime Encoder had no decoder (``graph="radius"``), its regime encoders keep their confidence row."""
     out = {}
     for key, value in state_dict.items():
         old = next((p for p in FORMAT1_PREFIXES if key.startswith(p)), None)
         key = FORMAT1_PREFIXES[old] + key[len(old) :] if old else key
-        unused_h = config.graph != "learned" and key.startswith("regime_encoder.regime_encoders.") and ".lins.1." in key
+        unused_h = graph != "learned" and key.startswith("regime_encoder.regime_encoders.") and ".lins.1." in key
         out[key] = value[-1:] if unused_h else value
     return out

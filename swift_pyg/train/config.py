@@ -20,6 +20,7 @@ from pathlib import Path
 import yaml
 
 from ..data.windows import WindowConfig
+from ..models.swift import FORMAT1_FIELDS
 from ..protocol import Protocol, resolve_protocol
 from ..smallworld import SmallWorldSpec
 from .models import MODEL_ARGUMENTS
@@ -253,9 +254,8 @@ def upgrade_format1(config: dict) -> dict:
         graph["varphi"] = model_varphi
     name = {"ngsim": "highway", "mocad": "highway"}.get(model.pop("protocol", "ngsim"), "nuscenes")
     if config["model"]["name"] == "swift":
-        model.setdefault("self_loops", False)  # format 1 had no e_ii in the interaction graph
-        model.setdefault("decoder_positional", True)  # and PE in the hybrid decoder
-        model.setdefault("candidates", None)  # and every pair a candidate
+        for key, value in FORMAT1_FIELDS.items():  # what format 1 computed
+            model.setdefault(key, value)
     window, base = data.get("window", {}), resolve_protocol(name)
     given = {k: window.pop(k) for k in PROTOCOL_WINDOW if k in window}
     changed = {k: v for k, v in given.items() if v != getattr(base, k)}

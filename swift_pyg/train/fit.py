@@ -12,6 +12,7 @@ from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.strategies import DDPStrategy
 
+from ..models.swift import FORMAT1_FIELDS, SWIFTConfig
 from ..models.swift import upgrade_format1 as upgrade_swift_format1
 from ..protocol import resolve_protocol
 from .config import protocol as run_protocol
@@ -121,9 +122,8 @@ def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, di
         k: v for k, v in (hparams["model_config"] or {}).items() if k not in ("alpha", "beta", "varphi", "protocol")
     }
     if hparams["model"] == "swift":
-        model_config.setdefault("self_loops", False)  # format 1 had no e_ii in the interaction graph
-        model_config.setdefault("decoder_positional", True)  # and PE in the hybrid decoder
-        model_config.setdefault("candidates", None)  # and every pair a candidate
+        for key, value in FORMAT1_FIELDS.items():  # what format 1 computed
+            model_config.setdefault(key, value)
     if config is None:
         protocol, graph = "highway", None
     else:
@@ -143,8 +143,7 @@ def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, di
         )
     if hparams["model"] != "swift":
         return upgraded, weights
-    swift = TrajectoryModule(upgraded["model"], model_config, protocol=protocol, graph=graph).model
-    return upgraded, upgrade_swift_format1(weights, swift.config)
+    return upgraded, upgrade_swift_format1(weights, model_config.get("graph", SWIFTConfig.graph))
 
 
 def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:

@@ -6,7 +6,7 @@ import torch
 from torch_geometric.data import Batch
 
 from swift_pyg.models import SWIFT, SWIFTConfig
-from swift_pyg.models.swift import upgrade_format1
+from swift_pyg.models.swift import FORMAT1_FIELDS, upgrade_format1
 
 FIXTURE = Path(__file__).parent / "fixtures" / "swift_format1.pt"
 
@@ -15,9 +15,9 @@ def fixture_model_and_batch():
     saved = torch.load(FIXTURE, weights_only=False)
     config = {k: v for k, v in saved["config"].items() if k not in ("alpha", "beta", "varphi")}
     # format 1: no e_ii in E_le, PE in the hybrid decoder
-    config.update(protocol="highway", self_loops=False, decoder_positional=True, candidates=None)
+    config.update(protocol="highway", **FORMAT1_FIELDS)
     model = SWIFT(SWIFTConfig(**config)).eval()
-    model.load_state_dict(upgrade_format1(saved["state_dict"], model.config))
+    model.load_state_dict(upgrade_format1(saved["state_dict"], model.config.graph))
     batch = Batch(**saved["batch"])
     return model, batch, saved["expected"]
 
