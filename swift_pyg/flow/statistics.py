@@ -38,6 +38,20 @@ def _scatter_mean(values: Tensor, index: Tensor, size: int) -> tuple[Tensor, Ten
     return total / count.clamp(min=1), count
 
 
+def _lane_gaps(x: Tensor, batch: Tensor, b: int, lane_width: float, max_spacing: float) -> tuple[Tensor, Tensor]:
+    """The fallback without a window: mean gap between consecutive agents of a lane (lanes from the lateral
+    position), ``max_spacing`` where no two share one; and the occupied lanes, per scene."""
+    lane = torch.round(x[:, -1, 1] / lane_width).long()
+    lane_key = batch * 100_000 + lane - lane.min()
+    order = torch.argsort(lane_key.double() * 1e7 + x[:, -1, 0].double(), stable=True)
+    key_sorted, along = lane_key[order], x[order, -1, 0]
+    same = key_sorted[1:] == key_sorted[:-1]
+    spacing, pairs = _scatter_mean((along[1:] - along[:-1])[same], batch[order][1:][same], b)
+    spacing = torch.where(pairs > 0, spacing.clamp(max=max_spacing), torch.full_like(spacing, max_spacing))
+    first_of_lane = torch.cat((torch.ones(1, dtype=torch.bool, device=x.device), ~same))
+    return spacing, torch.bincount(batch[order][first_of_lane], minlength=b).to(x.dtype)
+
+
 def scene_statistics(
     x: Tensor,
     x_mask: Tensor,
@@ -51,9 +65,9 @@ def scene_statistics(
 ) -> Tensor:
     """F_s ``[B, len(STAT_NAMES)]`` of the scenes of a PyG batch (see the module docstring).
 
-    ``dt`` is the step (s), a float or per scene ``[B]`` (``batch.dt``); ``window_length`` (m) and
-    ``lane_count`` ``[B]``: each scene's window, for the counted density (:func:`data_statistics` reads them
-    from a batch).
+    ``dt`` is the step (s), a float or per scene ``[B]`` (``batch.dt``); ``window_length`` (m), ``lane_count``
+    and ``window_agents`` (agents in the window, when the scene was capped) ``[B]``: each scene's window, for the
+    counted density (:func:`data_statistics` reads them from a batch).
     """
     if x.size(0) == 0:
         raise ValueError("scene_statistics: no agents")
@@ -68,22 +82,12 @@ def scene_statistics(
     accel = (x[:, -1, 2] - x[:, -2, 2]) / dt[batch] if x.size(1) > 1 else torch.zeros_like(speed)
     accel_mean, accel_count = _scatter_mean(accel[known], batch[known], b)
     accel_var, _ = _scatter_mean((accel[known] - accel_mean[batch[known]]) ** 2, batch[known], b)
-    # Spacing: consecutive agents of a lane, ordered along the road.
-    lane = torch.round(x[:, -1, 1] / lane_width).long()
-    lane_key = batch * 100_000 + lane - lane.min()
-    order = torch.argsort(lane_key.double() * 1e7 + x[:, -1, 0].double(), stable=True)
-    key_sorted, along = lane_key[order], x[order, -1, 0]
-    same = key_sorted[1:] == key_sorted[:-1]
-    gaps = (along[1:] - along[:-1])[same]
-    spacing, pairs = _scatter_mean(gaps, batch[order][1:][same], b)
-    spacing = torch.where(pairs > 0, spacing.clamp(max=max_spacing), torch.full_like(spacing, max_spacing))
-    first_of_lane = torch.cat((torch.ones(1, dtype=torch.bool, device=x.device), ~same))
-    lanes = torch.bincount(batch[order][first_of_lane], minlength=b).to(x.dtype)
     if window_length is not None and lane_count is not None:  # Definitions 2-4: s0 = 1 / k, k counted
         lanes = lane_count.to(x.dtype).view(b).clamp(min=1)
         counted = agents if window_agents is None else window_agents.to(x.dtype).view(b)
-        density = counted / (lanes * window_length.to(x.dtype).view(b) / 1000.0)
-        spacing = (1000.0 / density).clamp(max=max_spacing)
+        spacing = (lanes * window_length.to(x.dtype).view(b) / counted).clamp(max=max_spacing)
+    else:
+        spacing, lanes = _lane_gaps(x, batch, b, lane_width, max_spacing)
     return torch.stack(
         (
             mean_speed,
