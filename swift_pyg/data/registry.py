@@ -14,6 +14,11 @@ from .recording import TrackRecordingDataset
 from .simulated import SimulatedTraffic, regime_scenarios, sumo_regime_scenarios
 
 
+class DatasetRequestError(ValueError):
+    """A request :func:`make_dataset` cannot serve: an unknown name, options the dataset does not take, no raw
+    folder."""
+
+
 @dataclass(frozen=True)
 class DatasetKind:
     """How one dataset is built: its class, a line of help, whether it reads a folder of raw files, the keyword
@@ -74,13 +79,13 @@ def make_dataset(
             (``config``, ``pre_transform``, ``log``, ...).
     """
     if source not in DATASETS:
-        raise ValueError(f"unknown dataset {source!r}; one of {sorted(DATASETS)}")
+        raise DatasetRequestError(f"unknown dataset {source!r}; one of {sorted(DATASETS)}")
     kind, options = DATASETS[source], dict(options or {})
     unknown = sorted(set(options) - set(kind.options))
     if unknown:
-        raise ValueError(f"dataset {source!r} takes the options {list(kind.options)}, not {unknown}")
+        raise DatasetRequestError(f"dataset {source!r} takes the options {list(kind.options)}, not {unknown}")
     if kind.scenarios is not None:
         return kind.cls(root, split, scenarios=kind.scenarios(**options, seed=seed), seed=seed, **kwargs)
     if not raw:
-        raise ValueError(f"dataset {source!r} needs the folder of its raw files ({kind.help})")
+        raise DatasetRequestError(f"dataset {source!r} needs the folder of its raw files ({kind.help})")
     return kind.cls(root, split, raw_dir=raw, seed=seed, **options, **kwargs)

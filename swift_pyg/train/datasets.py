@@ -6,6 +6,7 @@ from __future__ import annotations
 from torch_geometric.transforms import Compose
 
 from ..data import DATASETS, make_dataset
+from ..data.registry import DatasetRequestError
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
 from .config import ConfigError, graph_spec, regime_model, window_config
@@ -36,7 +37,5 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
             pre_transform=pre_transform(config),
             log=log,
         )
-    except ValueError as error:
-        if str(error).startswith(f"dataset {data['source']!r}"):  # the registry's: options or raw folder
-            raise ConfigError(f"config key 'data': {error}") from error
-        raise
+    except DatasetRequestError as error:
+        raise ConfigError(f"config key 'data': {error}") from error
