@@ -13,7 +13,7 @@ from torch_geometric.transforms import Compose
 from tqdm.auto import tqdm
 
 from .scene import scene_to_data
-from .splits import ALL, READ_SPLITS, SPLITS, split_by_vehicle
+from .splits import ALL, READ_SPLITS, SPLITS, split_by_vehicle, split_scored_agents
 from .windows import WindowConfig, WindowReport, cut_windows
 
 #: Version of the processed files: part of every cache key, raised whenever scenes, labels or E_op change.
@@ -41,7 +41,8 @@ class TrackRecordingDataset(InMemoryDataset):
     (:class:`~swift_pyg.data.tracks.Tracks`), resampled to ``config.hz`` and cut into scenes by
     :func:`cut_windows`: one scene per target vehicle and t0, holding every vehicle within
     ``config.neighbour_range`` along the road, in the target's frame at t0 (``data.origin``, ``data.theta``
-    map predictions back). Windows are split 70/10/20 by target vehicle with ``seed``. Processing is cached
+    map predictions back), or with ``config.scenes="per_segment"`` one scene per road segment and t0 scoring
+    every window in it. Windows are split 70/10/20 by target (scored) vehicle with ``seed``. Processing is cached
     in ``processed/<tag>/``, the tag changing with every setting, the pre-transform (its ``repr``), every
     raw file and :data:`PROCESSED_VERSION`, and writes ``report.json`` (see :attr:`report`).
 
@@ -151,6 +152,8 @@ class TrackRecordingDataset(InMemoryDataset):
             for t in self.read(path)
         )
         scenes, keys, report, per_recording = self.cut(recordings)
+        if self.config.per_segment:
+            return split_scored_agents(scenes, keys, self.fractions, self.seed), report, per_recording
         splits = split_by_vehicle(keys, self.fractions, self.seed)
         return {name: [scenes[j] for j in idx] for name, idx in splits.items()}, report, per_recording
 
@@ -159,6 +162,7 @@ class TrackRecordingDataset(InMemoryDataset):
         summary = report.to_dict()
         summary["per_recording"] = per_recording
         summary["windows_per_split"] = {name: len(scenes) for name, scenes in splits.items()}
+        summary["scored_per_split"] = {name: int(sum(s.target_mask.sum() for s in v)) for name, v in splits.items()}
         for i, name in enumerate(SPLITS):
             data_list = [
                 scene_to_data(scene)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 SPLITS = ("train", "val", "test")
@@ -27,3 +29,25 @@ def split_by_vehicle(keys: list[tuple], fractions=(0.7, 0.1, 0.2), seed: int = 0
         split_of_key[part] = i
     split_of_window = split_of_key[inverse]
     return {name: np.flatnonzero(split_of_window == i) for i, name in enumerate(SPLITS)}
+
+
+def split_scored_agents(scenes: list, keys: list[list[tuple]], fractions=(0.7, 0.1, 0.2), seed: int = 0) -> dict:
+    """Scenes that score several agents (``keys``: per scene, the key of each scored agent in the order of its
+    ``target_mask``) split by those agents' vehicles as :func:`split_by_vehicle` splits targets: each split
+    keeps the scenes scoring one of its vehicles, with ``target_mask`` narrowed to them (the others stay as
+    context), so no vehicle is scored in two splits. Returns the scenes of each split."""
+    flat = [key for scene_keys in keys for key in scene_keys]
+    split_of = np.empty(len(flat), dtype=np.int64)
+    for i, idx in enumerate(split_by_vehicle(flat, fractions, seed).values()):
+        split_of[idx] = i
+    bounds = np.cumsum([0] + [len(k) for k in keys])
+    splits = {name: [] for name in SPLITS}
+    for scene, a, b in zip(scenes, bounds[:-1], bounds[1:]):
+        scored = np.flatnonzero(scene.target_mask)
+        for i, name in enumerate(SPLITS):
+            mine = scored[split_of[a:b] == i]
+            if len(mine):
+                mask = np.zeros_like(scene.target_mask)
+                mask[mine] = True
+                splits[name].append(dataclasses.replace(scene, target_mask=mask))
+    return splits

@@ -1,9 +1,13 @@
 """Cutting scenes (windows) out of a recording's tracks, for all targets and t0 at once.
 
-For every target vehicle and every t0 on a stride grid where the target has ``hist_sec`` of history and at
-least ``min_future_sec`` of future, the scene holds every vehicle present at t0 within
-``neighbour_range`` metres along the road of the target (across all lanes). Steps where a vehicle is not
-observed are masked; each reason a candidate window is dropped is counted in a :class:`WindowReport`.
+A window is a vehicle at a t0 on a stride grid where it has ``hist_sec`` of history and at least
+``min_future_sec`` of future. With ``scenes="per_target"`` each window is a scene of its own, holding every
+vehicle present at t0 within ``neighbour_range`` metres along the road of the target (across all lanes), the
+target scored. With ``scenes="per_segment"`` the road is cut into segments of ``neighbour_range`` metres and
+each segment and t0 is one scene, centred on the window nearest the segment's middle, holding every vehicle
+within ``neighbour_range`` of it, every window of the segment scored: the same scored windows in about
+``window agents / 2`` times fewer scenes. Steps where a vehicle is not observed are masked; each reason a
+candidate window is dropped is counted in a :class:`WindowReport`.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ from .scene import Scene
 from .tracks import Tracks
 
 NGSIM_NEIGHBOUR_RANGE = 90 * 0.3048  # the classic +-90 ft NGSIM neighbourhood, in metres
+#: How windows become scenes (see the module's docstring).
+SCENE_MODES = ("per_target", "per_segment")
 
 
 @dataclass(frozen=True)
@@ -39,6 +45,9 @@ class WindowConfig:
         lateral_range: half-width across the road (m) from the target; ``None``: every lane.
         max_agents: keep the target and its nearest others up to this many agents (``None``: all); the agents
             left out are counted in the report, and the density still counts every agent of the window.
+        scenes: ``"per_target"`` (a scene per window, its target scored) or ``"per_segment"`` (a scene per road
+            segment of ``neighbour_range`` and t0, every window in it scored; needs every lane and every agent,
+            so no ``lateral_range`` or ``max_agents``).
     """
 
     hz: float = HIGHWAY.hz
@@ -49,6 +58,20 @@ class WindowConfig:
     neighbour_range: float = NGSIM_NEIGHBOUR_RANGE
     lateral_range: float | None = None
     max_agents: int | None = None
+    scenes: str = "per_target"
+
+    def __post_init__(self):
+        if self.scenes not in SCENE_MODES:
+            raise ValueError(f"scenes must be one of {SCENE_MODES}, got {self.scenes!r}")
+        if self.per_segment and (self.lateral_range is not None or self.max_agents is not None):
+            raise ValueError(
+                "scenes='per_segment' scores every window of a segment, so it needs every lane and every agent: "
+                f"lateral_range and max_agents must be None, got {self.lateral_range} and {self.max_agents}"
+            )
+
+    @property
+    def per_segment(self) -> bool:
+        return self.scenes == "per_segment"
 
     @classmethod
     def of(cls, protocol: str | Protocol, **cutting) -> WindowConfig:
@@ -100,6 +123,7 @@ class WindowReport:
     velocities_from_positions: int = 0  # observed steps whose source gave no velocity (differences used)
     agents: int = 0
     agents_beyond_cap: int = 0  # in the window but left out by max_agents
+    scenes: int = 0  # the kept windows' scenes (fewer than the windows per segment)
 
     def __iadd__(self, other: WindowReport):
         for f in fields(self):
@@ -113,12 +137,15 @@ class WindowReport:
 
     def summary(self) -> str:
         drops = ", ".join(f"{n} {reason}" for reason, n in sorted(self.dropped.items())) or "none"
-        return (
-            f"{self.recordings} recording(s), {self.rows} rows ({self.rows_resampled} after resampling), "
-            f"{self.vehicles} vehicles: kept {self.kept_windows} of {self.candidate_windows} candidate "
-            f"windows (dropped: {drops}); {self.agents} agents, {self.single_agent_scenes} single-agent "
-            f"scene(s); masked {self.masked_history_steps} history and {self.masked_future_steps} future "
-            f"steps; {self.unknown_velocity_steps} observed history step(s) without a velocity (set to 0)"
+        return " ".join(
+            (
+                f"{self.recordings} recording(s), {self.rows} rows ({self.rows_resampled} after resampling),",
+                f"{self.vehicles} vehicles: kept {self.kept_windows} of {self.candidate_windows} candidate",
+                f"windows (dropped: {drops}) in {self.scenes} scenes; {self.agents} agents,",
+                f"{self.single_agent_scenes} single-agent scene(s); masked {self.masked_history_steps} history",
+                f"and {self.masked_future_steps} future steps; {self.unknown_velocity_steps} observed history",
+                "step(s) without a velocity (set to 0)",
+            )
         )
 
 
@@ -222,8 +249,10 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     listed frames off the ``config.hz`` grid are dropped and counted.
 
     Returns ``(scenes, target_keys, report)``; ``target_keys`` holds ``(recording, vehicle_id)`` of each
-    scene's target (for splits by vehicle).
+    scene's target (for splits by vehicle), per segment the list of those of its scored agents.
     """
+    if targets is not None and config.per_segment:
+        raise ValueError("cut_windows: listed targets make a scene each; scenes='per_segment' cannot take them")
     raw_rows = len(tracks)
     first_frame, step = int(tracks.frame.min()), int(round(tracks.hz / config.hz))
     tracks = tracks.resample(config.hz)
@@ -268,6 +297,13 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     heading = np.array([np.cos(tracks.road_heading), np.sin(tracks.road_heading)])
     obs_v, obs_f = np.nonzero(seen)
     along = pos[obs_v, obs_f] @ heading
+    scored_in = None
+    if config.per_segment:  # scenes centred on one window per segment and t0; scored_in: [vehicle, frame] -> scene
+        centre, scene_of = _segment_scenes(t0, pos[target, t0] @ heading - along.min(), config.neighbour_range)
+        scored_in = np.full(seen.shape, -1)
+        scored_in[target, t0] = scene_of
+        target, t0 = target[centre], t0[centre]
+    report.scenes = len(target)
     span = float(np.ptp(along)) + 2 * config.neighbour_range + 1.0
     key = obs_f * span + (along - along.min())
     order = np.argsort(key, kind="stable")
@@ -306,17 +342,18 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     if tracks.lanes is not None:  # the map's lanes across the road at the target, where the map covers it
         mapped = _map_lanes(tracks.lanes, heading, pos[target, t0])
         lanes = np.where(mapped > 0, mapped, lanes)
+    is_centre = members == target[window_of]
+    scored = is_centre if scored_in is None else scored_in[members, t0[window_of]] == window_of
     scenes, keys = [], []
     bounds = np.concatenate(([0], np.cumsum(counts)))
     for w in range(len(target)):
         a, b = bounds[w], bounds[w + 1]
-        is_target = members[a:b] == target[w]
         vid, frame = int(vids[target[w]]), int(t0[w])
         scene = Scene(
             x=x[a:b],
             x_mask=x_mask[a:b],
             agent_ids=vids[members[a:b]],
-            target_mask=is_target,
+            target_mask=scored[a:b],
             y=y_pos[a:b],
             y_mask=y_mask[a:b],
             lane_pos=tracks.lanes,
@@ -331,6 +368,22 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
             lane_count=int(lanes[w]),
             window_agents=int(window_agents[w]),
         )
-        scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_target)[0]), tracks.road_heading))
-        keys.append((tracks.name, vid))
+        scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_centre[a:b])[0]), tracks.road_heading))
+        if scored_in is None:
+            keys.append((tracks.name, vid))
+        else:
+            keys.append([(tracks.name, int(v)) for v in vids[members[a:b][scored[a:b]]]])
     return scenes, keys, report
+
+
+def _segment_scenes(t0: np.ndarray, along: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Group windows (their t0 and position ``along`` the road) by t0 and road segment of ``length``: the
+    window nearest each segment's middle (the scene's centre, so every window of the segment lies within
+    ``length`` of it) and the scene of every window."""
+    segment = np.floor(along / length).astype(np.int64)
+    _, scene_of = np.unique(np.stack((t0, segment), 1), axis=0, return_inverse=True)
+    scene_of = scene_of.reshape(-1)
+    off_middle = np.abs(along - (segment + 0.5) * length)
+    order = np.lexsort((off_middle, scene_of))
+    first = np.searchsorted(scene_of[order], np.arange(scene_of.max() + 1))
+    return order[first], scene_of

@@ -1,6 +1,6 @@
 """Models assembled from :mod:`swift_pyg.nn`, and baselines."""
 
-from .baselines import ConstantVelocity, LSTMBaseline
+from .baselines import ConstantVelocity, LSTMBaseline, MLPBaseline
 from .prediction import Prediction, modes
 from .swift import PAPER_VARIANTS, SWIFT, SWIFTConfig, SWIFTOutput
 
@@ -9,6 +9,7 @@ __all__ = [
     "SWIFT",
     "ConstantVelocity",
     "LSTMBaseline",
+    "MLPBaseline",
     "Prediction",
     "SWIFTConfig",
     "SWIFTOutput",

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import logging
+import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import lightning as L
@@ -47,7 +50,49 @@ class _OneThreadPerRank(L.Callback):
             torch.set_num_threads(1)
 
 
-def build_trainer(config: dict, out: Path) -> L.Trainer:
+class WallClock(L.Callback):
+    """Logs ``minutes``, the run's training time so far (validation included, the time before a resume too), at
+    every validation: the learning curve against time."""
+
+    def __init__(self):
+        self.before, self.start = 0.0, None
+
+    def on_train_start(self, trainer, pl_module):
+        self.start = time.perf_counter()
+
+    def on_train_end(self, trainer, pl_module):
+        self.before, self.start = 60 * self.minutes(), None
+
+    def minutes(self) -> float:
+        return (self.before + (time.perf_counter() - self.start if self.start is not None else 0.0)) / 60
+
+    def on_validation_epoch_end(self, trainer, pl_module):
+        if not trainer.sanity_checking:
+            pl_module.log("minutes", self.minutes(), sync_dist=False)
+
+    def state_dict(self) -> dict:
+        return {"minutes": self.minutes()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.before = 60 * state["minutes"]
+
+
+@contextmanager
+def _lightning_quiet(quiet: bool):
+    """Lightning's start-up messages (devices, tips) at warning level while ``quiet``."""
+    loggers = [logging.getLogger(name) for name in ("lightning.pytorch", "lightning.fabric")]
+    levels = [logger.level for logger in loggers]
+    if quiet:
+        for logger in loggers:
+            logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
+
+
+def build_trainer(config: dict, out: Path, quiet: bool = False) -> L.Trainer:
     t = config["trainer"]
     return L.Trainer(
         default_root_dir=str(out),
@@ -65,22 +110,25 @@ def build_trainer(config: dict, out: Path) -> L.Trainer:
         limit_val_batches=t["limit_val_batches"],
         num_sanity_val_steps=0,
         enable_progress_bar=t["progress_bar"],
+        enable_model_summary=not quiet,
         logger=CSVLogger(str(out), name="logs"),
         callbacks=[
             ModelCheckpoint(dirpath=str(out / "checkpoints"), filename="best", monitor="val_loss", save_last=True),
             EarlyStopping(monitor="val_loss", patience=t["patience"]),
+            WallClock(),
             _OneThreadPerRank(),
         ],
     )
 
 
-def train(config: dict, out: str | Path, resume: bool = False) -> dict:
+def train(config: dict, out: str | Path, resume: bool = False, quiet: bool = False) -> dict:
     """Train the configured model (``config`` from :func:`~.config.load_config`) into ``out``.
 
     ``out`` receives ``config.yaml``, ``checkpoints/last.ckpt`` (every epoch end: model, optimizer,
     scheduler, loops, callbacks, hyper-parameters) and ``best.ckpt``, ``logs/`` (CSV) and ``test.json``.
     ``resume`` continues from ``checkpoints/last.ckpt``: epoch-end checkpoints and per-epoch data order
-    make the resumed run end with the weights of an uninterrupted one, wherever it was killed.
+    make the resumed run end with the weights of an uninterrupted one, wherever it was killed. ``quiet``:
+    progress bars only, without Lightning's start-up messages and model summary.
     """
     out = Path(out)
     last = out / "checkpoints" / "last.ckpt"
@@ -91,14 +139,16 @@ def train(config: dict, out: str | Path, resume: bool = False) -> dict:
     L.seed_everything(config["seed"], workers=True, verbose=False)
     datamodule = TrajectoryDataModule(config)
     module = build_module(config)
-    trainer = build_trainer(config, out)
-    if trainer.is_global_zero:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
-    trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if resume else None)
-    results = trainer.test(module, datamodule=datamodule, ckpt_path=None, verbose=False)
+    with _lightning_quiet(quiet):
+        trainer = build_trainer(config, out, quiet)
+        if trainer.is_global_zero:
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+        trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if resume else None)
+        results = trainer.test(module, datamodule=datamodule, ckpt_path=None, verbose=False)
     summary = {
         "epochs": trainer.current_epoch,
+        "minutes": next(c for c in trainer.callbacks if isinstance(c, WallClock)).minutes(),
         "global_step": trainer.global_step,
         "checkpoint": str(last),
         "test": results[0] if results else {},

@@ -7,7 +7,7 @@ import inspect
 
 from torch import nn
 
-from ..models import SWIFT, ConstantVelocity, LSTMBaseline, SWIFTConfig
+from ..models import SWIFT, ConstantVelocity, LSTMBaseline, MLPBaseline, SWIFTConfig
 from ..protocol import Protocol
 from ..smallworld import SmallWorldSpec
 
@@ -22,6 +22,7 @@ def _init_arguments(cls) -> dict:
 MODEL_ARGUMENTS = {
     "swift": {f.name: None for f in dataclasses.fields(SWIFTConfig) if f.name not in FROM_PROTOCOL},
     "lstm": _init_arguments(LSTMBaseline),
+    "mlp": _init_arguments(MLPBaseline),
     "constant_velocity": _init_arguments(ConstantVelocity),
 }
 
@@ -37,6 +38,9 @@ def build_model(name: str, config: dict, protocol: Protocol, graph: SmallWorldSp
         return SWIFT(SWIFTConfig(**config, protocol=protocol.name), SmallWorldSpec() if graph is None else graph)
     if name == "lstm":
         return LSTMBaseline(**config)
+    if name == "mlp":
+        config.setdefault("history", protocol.hist_steps + 1)
+        return MLPBaseline(**config)
     if name == "constant_velocity":
         config.setdefault("dt", protocol.dt)
         return ConstantVelocity(**config)

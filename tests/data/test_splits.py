@@ -30,3 +30,22 @@ def test_fractions_are_by_vehicle_and_seeded():
     assert not np.array_equal(splits["test"], split_by_vehicle(keys, seed=2)["test"])
     with pytest.raises(ValueError, match="fractions"):
         split_by_vehicle(keys, fractions=(0.5, 0.5, 0.5))
+
+
+def test_scenes_scoring_several_agents_split_by_the_scored_vehicles(tmp_path):
+    from swift_pyg.data import WindowConfig, cut_windows, read_ngsim, write_ngsim_raw
+    from swift_pyg.data.splits import split_scored_agents
+
+    from ..conftest import convoy_columns
+
+    write_ngsim_raw(tmp_path / "c.txt", convoy_columns(n_vehicles=40, frames=160, spacing=4.0, lanes=3))
+    tracks = read_ngsim(tmp_path / "c.txt")[0]
+    per_target, target_keys, _ = cut_windows(tracks, WindowConfig(neighbour_range=30.0))
+    scenes, keys, _ = cut_windows(tracks, WindowConfig(neighbour_range=30.0, scenes="per_segment"))
+    by_target = split_by_vehicle(target_keys, seed=3)
+    splits = split_scored_agents(scenes, keys, seed=3)
+    for name, idx in by_target.items():  # the same vehicles scored in each split, at the same t0
+        expected = sorted((target_keys[i][1], per_target[i].t0) for i in idx)
+        got = sorted((int(v), s.t0) for s in splits[name] for v in s.agent_ids[s.target_mask])
+        assert got == expected
+    assert all(s.target_mask.any() for v in splits.values() for s in v)

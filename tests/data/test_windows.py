@@ -131,3 +131,32 @@ def test_the_scene_extent_lateral_range_and_agent_cap(tmp_path):
         assert cap.target_mask[0] and cap.window_agents == full.num_agents  # the target first, the count kept
         d_full, d_cap = (data_statistics(scene_to_data(s)) for s in (full, cap))
         assert torch.allclose(d_full[0, STAT_NAMES.index("density")], d_cap[0, STAT_NAMES.index("density")])
+
+
+@pytest.mark.parametrize("neighbour_range", [12.0, 40.0])
+def test_per_segment_scenes_score_every_window_once(tmp_path, neighbour_range):
+    """A scene per road segment and t0 scores the very windows of one scene per target, each once, within
+    neighbour_range of the scene's centre, in fewer scenes."""
+    write_ngsim_raw(tmp_path / "c.txt", convoy_columns(n_vehicles=40, frames=160, spacing=4.0, lanes=3))
+    tracks = read_ngsim(tmp_path / "c.txt")[0]
+    per_target, target_keys, _ = cut_windows(tracks, WindowConfig(neighbour_range=neighbour_range))
+    config = WindowConfig(neighbour_range=neighbour_range, scenes="per_segment")
+    scenes, keys, report = cut_windows(tracks, config)
+    expected = sorted((k[1], round(s.t0 * config.hz)) for s, k in zip(per_target, target_keys))
+    got = sorted((int(v), round(s.t0 * config.hz)) for s in scenes for v in s.agent_ids[s.target_mask])
+    assert got == expected and report.kept_windows == len(expected)
+    assert report.scenes == len(scenes) < len(per_target) / 2
+    for s, k in zip(scenes, keys):
+        assert [key[1] for key in k] == s.agent_ids[s.target_mask].tolist()
+        assert np.abs(s.x[s.target_mask, -1, 0]).max() <= neighbour_range + 1e-6  # the frame: the centre's
+        centre = np.flatnonzero(np.all(np.abs(s.x[:, -1, :2]) < 1e-9, 1))
+        assert len(centre) == 1 and s.target_mask[centre[0]]
+
+
+def test_per_segment_scenes_need_every_lane_and_agent():
+    with pytest.raises(ValueError, match="lateral_range and max_agents"):
+        WindowConfig(scenes="per_segment", max_agents=10)
+    with pytest.raises(ValueError, match="scenes must be one of"):
+        WindowConfig(scenes="per_lane")
+    with pytest.raises(ValueError, match="listed targets"):
+        cut_windows(convoy_tracks(), WindowConfig(scenes="per_segment"), targets=np.array([[1, 40]]))

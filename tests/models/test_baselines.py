@@ -1,8 +1,10 @@
+import pytest
 import torch
 from torch_geometric.data import Batch
 
 from swift_pyg.data import scene_to_data
-from swift_pyg.models import ConstantVelocity
+from swift_pyg.models import ConstantVelocity, LSTMBaseline, MLPBaseline
+from swift_pyg.models.baselines import nearest_states
 
 from ..data.test_scene import make_scene
 
@@ -33,16 +35,20 @@ def test_mean_velocity_over_history_steps():
     assert "velocity_steps=5" in repr(ConstantVelocity(velocity_steps=5))
 
 
-def test_lstm_baseline_shapes_overfit_and_permutation():
+@pytest.mark.parametrize(
+    "make_model",
+    [lambda: LSTMBaseline(hidden=32), lambda: MLPBaseline(hidden=64), lambda: MLPBaseline(neighbours=4, hidden=64)],
+    ids=["lstm", "mlp", "mlp_neighbours"],
+)
+def test_trained_baselines_shapes_overfit_and_permutation(make_model):
     from swift_pyg.metrics import min_ade
-    from swift_pyg.models import LSTMBaseline
 
     torch.manual_seed(0)
     datas = [straight_line_data((3.0, -1.0)), straight_line_data((10.0, 0.5))]
     for d in datas:
         d.target_mask = torch.ones(1, dtype=torch.bool)
     batch = Batch.from_data_list(datas)
-    model = LSTMBaseline(hidden=32)
+    model = make_model()
     traj, scale, prob = model(batch)
     assert traj.shape == (2, 1, 25, 2) and scale.shape == (2, 1, 25, 2) and (scale > 0).all()
     assert torch.equal(prob, torch.ones(2, 1))
@@ -54,7 +60,7 @@ def test_lstm_baseline_shapes_overfit_and_permutation():
         loss.backward()
         optimizer.step()
     end = min_ade(model(batch)[0].detach(), batch.y, batch.y_mask).item()
-    assert end < start / 10, (start, end)
+    assert end < min(start / 3, 0.1), (start, end)  # the constant-velocity prior starts them close
     # One scene of two agents, swapped: the predictions swap.
     scene = scene_to_data(make_scene(n=3, seed=5))
     swapped = scene.clone()
@@ -63,3 +69,27 @@ def test_lstm_baseline_shapes_overfit_and_permutation():
         swapped[key] = scene[key][perm]
     with torch.no_grad():
         assert torch.allclose(model(swapped)[0], model(scene)[0][perm], atol=1e-5)
+
+
+def test_nearest_states_are_relative_ordered_and_padded():
+    state = torch.tensor([[0.0, 0, 10, 0], [5, 0, 12, 0], [-2, 0, 9, 0], [100, 0, 0, 0]])
+    batch = torch.tensor([0, 0, 0, 1])  # the last agent alone in its scene
+    near = nearest_states(state, batch, k=3)
+    assert near.shape == (4, 3, 5)
+    assert torch.equal(near[0, 0], torch.tensor([-2.0, 0, -1, 0, 1]))  # the nearest first
+    assert torch.equal(near[0, 1], torch.tensor([5.0, 0, 2, 0, 1]))
+    assert torch.equal(near[0, 2], torch.zeros(5))  # the scene has two others
+    assert torch.equal(near[3], torch.zeros(3, 5))  # no one else in its scene
+
+
+def test_only_the_mlp_with_neighbours_sees_them():
+    scene = scene_to_data(make_scene(n=3, seed=5))
+    moved = scene.clone()
+    moved.x = scene.x.clone()
+    moved.x[2, -1, :2] += 3.0  # agent 2 moves at t0: agent 0's input changes only through its neighbours
+    torch.manual_seed(0)
+    for neighbours, changes in ((0, False), (2, True)):
+        model = MLPBaseline(neighbours=neighbours, hidden=32).eval()
+        with torch.no_grad():
+            a, b = model(scene).trajectory[0], model(moved).trajectory[0]
+        assert (not torch.allclose(a, b)) == changes

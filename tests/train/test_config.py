@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import pytest
 
 from swift_pyg.train import ConfigError, load_config
@@ -109,6 +111,21 @@ def test_a_model_configuration_layers_over_a_dataset_configuration():
     assert overridden["model"] == {"name": "lstm", "config": {"hidden": 32}}
     cv = load_config(["configs/sim.yaml", "configs/models/constant_velocity.yaml"])
     assert cv["model"] == {"name": "constant_velocity", "config": {}}
+
+
+@pytest.mark.parametrize("model_file", sorted(str(p) for p in Path("configs/models").glob("*.yaml")))
+@pytest.mark.parametrize("dataset_file", ["configs/sim.yaml", "configs/ngsim.yaml"])
+def test_every_model_configuration_builds_its_model_over_every_dataset(dataset_file, model_file):
+    from swift_pyg.train.fit import build_module
+
+    config = load_config([dataset_file, model_file])
+    module = build_module(config)
+    classes = {"swift": "SWIFT", "lstm": "LSTMBaseline", "mlp": "MLPBaseline", "constant_velocity": "ConstantVelocity"}
+    assert type(module.model).__name__ == classes[config["model"]["name"]]
+    if config["model"]["name"] == "swift":  # an ablation changes only its own switch of the dataset file's SWIFT
+        base = load_config(dataset_file)["model"]["config"]
+        changed = {k for k, v in config["model"]["config"].items() if base.get(k) != v}
+        assert len(changed) == 1
 
 
 def test_another_dataset_starts_its_options_afresh():
