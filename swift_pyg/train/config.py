@@ -47,7 +47,7 @@ DEFAULTS: dict = {
     # The SmallWorldSpec of E_op; training labels every scene's regime first, so E_op takes its weights.
     "graph": {**SmallWorldSpec().to_dict(), "per_regime": True},
     "model": {"name": "swift", "config": {}},
-    "optim": {"lr": 1e-3, "weight_decay": 1e-2, "warmup": 0.1},
+    "optim": {"lr": 1e-3, "weight_decay": 1e-2, "warmup": 0.1, "schedule": "cosine"},  # or "plateau"
     "trainer": {
         "max_epochs": 30,
         "max_time": None,  # "DD:HH:MM:SS"; training stops there (checkpointed, resumable)

@@ -19,12 +19,39 @@ from .models import build_model
 FORMAT_VERSION = 2
 
 
+#: Learning-rate schedules of ``optim.schedule`` (see :class:`TrajectoryModule`).
+SCHEDULES = ("cosine", "plateau")
+
+
+class WarmupPlateau:
+    """Learning-rate factor of the ``plateau`` schedule: linear warm-up over ``warm`` steps, then halved each
+    time the validation loss has not improved for ``patience`` validations, down to ``floor``. A callable
+    object, so ``LambdaLR`` keeps its state in the checkpoint (resumed runs continue it)."""
+
+    def __init__(self, warm: int, patience: int = 2, factor: float = 0.5, floor: float = 0.01):
+        self.warm, self.patience, self.factor, self.floor = warm, patience, factor, floor
+        self.scale, self.best, self.bad = 1.0, math.inf, 0
+
+    def __call__(self, step: int) -> float:
+        return min(1.0, (step + 1) / self.warm) * self.scale
+
+    def observe(self, loss: float) -> None:
+        if loss < self.best:
+            self.best, self.bad = loss, 0
+            return
+        self.bad += 1
+        if self.bad >= self.patience:
+            self.scale, self.bad = max(self.floor, self.scale * self.factor), 0
+
+
 class TrajectoryModule(L.LightningModule):
     """Trains and evaluates ``model`` (a name of :data:`~swift_pyg.train.models.MODEL_ARGUMENTS`).
 
     The loss is the model's own (``model.loss(batch, out)["total"]``, for SWIFT the paper's
     lambda_a L_a + lambda_b L_b + lambda_c L_c); AdamW, learning rate warmed up linearly over ``warmup``
-    of the steps, then cosine decay to 1 %. Validation and test report ``loss`` and the protocol's metrics
+    of the steps, then (``schedule="cosine"``) cosine decay to 1 % at ``max_epochs``, or (``"plateau"``, for
+    runs stopped early or by a wall-clock cap, where the end is not known) halved whenever the validation loss
+    has not improved for two epochs (:class:`WarmupPlateau`; warm-up over ``warmup`` of the first epoch). Validation and test report ``loss`` and the protocol's metrics
     (RMSE at its horizons, minADE_k / minFDE_k), reduced over ranks by :mod:`.metrics`.
     Every argument is saved in the checkpoint's hyper-parameters (with :data:`FORMAT_VERSION`), so
     :func:`~swift_pyg.train.load_model` rebuilds the model without this class's trainer; ``run_config`` (the
@@ -35,7 +62,7 @@ class TrajectoryModule(L.LightningModule):
         model, model_config: a name of :data:`~swift_pyg.train.models.MODEL_ARGUMENTS` and its arguments.
         protocol: a protocol name or mapping (:func:`swift_pyg.protocol.resolve_protocol`).
         graph: the :class:`~swift_pyg.smallworld.SmallWorldSpec` fields of E_op (SWIFT), as a dict.
-        lr, weight_decay, warmup: the optimizer and its schedule.
+        lr, weight_decay, warmup, schedule: the optimizer and its schedule (one of :data:`SCHEDULES`).
     """
 
     def __init__(
@@ -48,8 +75,11 @@ class TrajectoryModule(L.LightningModule):
         weight_decay: float = 1e-2,
         warmup: float = 0.1,
         run_config: dict | None = None,
+        schedule: str = "cosine",
     ):
         super().__init__()
+        if schedule not in SCHEDULES:
+            raise ValueError(f"optim.schedule must be one of {SCHEDULES}, got {schedule!r}")
         self.save_hyperparameters()
         self.protocol = resolve_protocol(protocol)
         self.model = build_model(model, model_config or {}, self.protocol, SmallWorldSpec.from_dict(graph))
@@ -105,6 +135,12 @@ class TrajectoryModule(L.LightningModule):
     def on_validation_epoch_end(self):
         self._log_metrics("val")
 
+    def on_validation_end(self):
+        fitting = self.trainer.state.fn == "fit" and not self.trainer.sanity_checking
+        schedule = self.lr_schedulers() if fitting and self.hparams.schedule == "plateau" else None
+        if schedule is not None and "val_loss" in self.trainer.callback_metrics:
+            schedule.lr_lambdas[0].observe(float(self.trainer.callback_metrics["val_loss"]))
+
     def on_test_epoch_end(self):
         self._log_metrics("test")
 
@@ -115,6 +151,10 @@ class TrajectoryModule(L.LightningModule):
         fused = not str(self.trainer.precision).endswith("-mixed")
         optimizer = torch.optim.AdamW(self.parameters(), lr=h.lr, weight_decay=h.weight_decay, fused=fused)
         total = max(1, int(self.trainer.estimated_stepping_batches))
+        if h.schedule == "plateau":
+            per_epoch = max(1, total // max(1, self.trainer.max_epochs or 1))
+            schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, WarmupPlateau(max(1, int(h.warmup * per_epoch))))
+            return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
         warm = max(1, int(h.warmup * total))
 
         def factor(step: int) -> float:  # linear warm-up, then cosine decay to 1 % of lr

@@ -1,0 +1,361 @@
+"""Accuracy on dense traffic, trained to convergence: SWIFT against fair baselines and its own ablations.
+
+    python benchmarks/accuracy.py [--data sim|us101] [--models swift,lstm,...] [--seeds 0,1] [--quick]
+        [--max-minutes 30] [--max-epochs 60] [--patience 6] [--out DIR]
+
+Every selected model is trained on one fixed dataset (``--data``, see :data:`DATA`) under the same rules:
+early stopping on the validation loss (``--patience`` epochs), one epoch cap and one wall-clock cap, the
+``plateau`` learning-rate schedule (halved when the validation loss stalls); the checkpoint of the lowest
+validation loss is evaluated on the test split (RMSE at 1..5 s of the most probable mode, minADE and minFDE
+over the modes, overall and per flow regime) and on every window of the CommonRoad US-101 scenes in
+``--commonroad`` (cut as the training data is). Models (:data:`MODELS`): constant velocity, the LSTM
+baseline, an MLP on the history alone and one with the 8 nearest neighbours, SWIFT, and SWIFT without SWIN,
+without the Flow Regime Encoder and without interaction reasoning (pairwise).
+
+Each run lives in ``<out>/accuracy/<data>/<model>/seed<k>/`` (config, checkpoints, CSV logs, ``result.json``):
+a finished run is skipped, an interrupted one resumes from its last epoch, so the table is built over several
+sittings. The table covers every finished run in the folder: mean and spread (half the range) over seeds,
+written as ``accuracy_<data>.json`` / ``.md`` with the learning curves (validation RMSE at 5 s against epochs
+and against training minutes) in ``accuracy_<data>.png``, and the minutes SWIFT needs to reach the LSTM's
+best validation RMSE at 5 s. ``--quick`` runs the same code on a small dataset in a few minutes.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from pathlib import Path
+
+from swift_pyg.protocol import HIGHWAY
+from swift_pyg.report_io import markdown_table
+from swift_pyg.train import evaluate, load_config, load_model
+from swift_pyg.train.config import max_time, protocol
+from swift_pyg.train.datasets import dataset_from_config
+from swift_pyg.train.fit import best_checkpoint, train
+from swift_pyg.train.models import build_model
+from swift_pyg.viz.backend import pyplot
+
+from _common import REPO, parser, write
+
+SHARED = REPO.parent / "shared" / "data"
+
+#: The datasets: a configuration file and the overrides that fix the benchmark's data, full and ``--quick``.
+DATA = {
+    # dense simulated traffic, every vehicle present: 100 m scenes (the mechanisms issue's choice, where E_op is
+    # small-world-like), one scene per road segment and t0 scoring every window in it
+    "sim": {
+        "config": "configs/sim.yaml",
+        "overrides": [
+            "data.options.minutes=4",
+            "data.window.neighbour_range=100",
+            "data.window.scenes=per_segment",
+            "data.window.stride_sec=1.0",
+        ],
+        "quick": ["data.options.minutes=0.5", "data.window.stride_sec=2.0"],
+    },
+    # the US-101 file on hand (2.45 agents per scene), its own 70/10/20 split by vehicle, +-90 ft scenes
+    "us101": {
+        "config": "configs/ngsim.yaml",
+        "overrides": [f"data.raw={SHARED / 'ngsim' / 'us101'}"],
+        "quick": ["data.window.stride_sec=4.0"],
+    },
+}
+
+#: The models: their configuration file over the dataset's (``None``: the dataset file's SWIFT) and seeds.
+MODELS = {
+    "constant_velocity": ("configs/models/constant_velocity.yaml", (0,)),
+    "lstm": ("configs/models/lstm.yaml", (0, 1)),
+    "mlp_history": ("configs/models/mlp.yaml", (0,)),
+    "mlp_neighbours": ("configs/models/mlp_neighbours.yaml", (0,)),
+    "swift": (None, (0, 1)),
+    "swift_without_swin": ("configs/models/swift_without_swin.yaml", (0,)),
+    "swift_without_fre": ("configs/models/swift_without_fre.yaml", (0,)),
+    "swift_pairwise": ("configs/models/swift_pairwise.yaml", (0,)),
+}
+
+QUICK_MODEL = ["model.config.hidden=16", "model.config.modes=2", "model.config.heads=2"]  # SWIFT at --quick
+AT_5S = HIGHWAY.rmse_horizons.index(5.0)
+
+
+def run_config(data: str, model: str, seed: int, args) -> dict:
+    spec = DATA[data]
+    model_file, _ = MODELS[model]
+    files = [REPO / spec["config"]] + ([REPO / model_file] if model_file else [])
+    caps = [
+        f"trainer.max_epochs={2 if args.quick else args.max_epochs}",
+        f"trainer.max_time={max_time(1.0 if args.quick else args.max_minutes)}",
+        f"trainer.patience={args.patience}",
+        "trainer.progress_bar=true",
+        "optim.schedule=plateau",
+    ]
+    quick = spec["quick"] + (QUICK_MODEL if model.startswith("swift") else []) if args.quick else []
+    root = Path(args.out) / "accuracy" / data / "dataset"
+    return load_config(files, [*spec["overrides"], *quick, *caps, f"data.root={root}", f"seed={seed}"])
+
+
+def commonroad_set(config: dict, args):
+    """Every window of the CommonRoad US-101 scenes, cut as the training data is (None without the folder)."""
+    if not Path(args.commonroad).is_dir():
+        return None
+    cross = load_config(
+        None,
+        [
+            "data.source=commonroad",
+            f"data.raw={args.commonroad}",
+            f"data.root={Path(config['data']['root']).parent / 'commonroad'}",
+            *(f"data.window.{k}={v}" for k, v in config["data"]["window"].items()),
+        ],
+    )
+    return dataset_from_config(cross, "all", log=False)
+
+
+def learning_curve(run: Path) -> list[dict]:
+    """Validation RMSE at 5 s per epoch with the training minutes so far, from the run's CSV logs (a resumed
+    run continues in a new log version; the last row of an epoch wins)."""
+    rows = {}
+    for path in sorted((run / "logs").glob("version_*/metrics.csv"), key=lambda p: int(p.parent.name[8:])):
+        with open(path) as f:
+            for row in csv.DictReader(f):
+                if row.get("val_rmse_5s") and row.get("minutes"):
+                    rows[int(row["epoch"])] = {
+                        "epoch": int(row["epoch"]) + 1,
+                        "minutes": float(row["minutes"]),
+                        "val_rmse_5s": float(row["val_rmse_5s"]),
+                        "val_loss": float(row["val_loss"]),
+                    }
+    return [rows[k] for k in sorted(rows)]
+
+
+def run_one(data: str, model: str, seed: int, args) -> dict:
+    """Train (or resume, or skip) one run and evaluate its best checkpoint; returns its ``result.json``."""
+    run = Path(args.out) / "accuracy" / data / model / f"seed{seed}"
+    done = run / "result.json"
+    if done.is_file():
+        print(f"{model} seed {seed}: finished, skipped ({done})")
+        return json.loads(done.read_text())
+    config = run_config(data, model, seed, args)
+    p = protocol(config)
+    start = time.perf_counter()
+    if model == "constant_velocity":
+        net, summary, curve = build_model("constant_velocity", {}, p), {"epochs": 0, "minutes": 0.0}, []
+    else:
+        if not (run / "test.json").is_file():
+            resume = (run / "checkpoints" / "last.ckpt").is_file()
+            print(f"{model} seed {seed}: {'resuming' if resume else 'training'} in {run}")
+            train(config, run, resume=resume, quiet=True)
+        net, summary = load_model(best_checkpoint(run))[0], json.loads((run / "test.json").read_text())
+        curve = learning_curve(run)
+    test = dataset_from_config(config, "test", log=False)
+    result = {
+        "model": model,
+        "seed": seed,
+        "epochs": summary["epochs"],
+        "minutes": summary["minutes"],
+        "curve": curve,
+        "test": evaluate(net, test, p),
+    }
+    cross = commonroad_set(config, args)
+    if cross is not None:
+        result["commonroad"] = evaluate(net, cross, p)
+    result["evaluation_seconds"] = time.perf_counter() - start
+    done.parent.mkdir(parents=True, exist_ok=True)
+    done.write_text(json.dumps(result, indent=2))
+    return result
+
+
+def finished_runs(folder: Path) -> dict[str, list[dict]]:
+    runs = {}
+    for model in MODELS:
+        for path in sorted((folder / model).glob("seed*/result.json")):
+            runs.setdefault(model, []).append(json.loads(path.read_text()))
+    return runs
+
+
+def mean_spread(values: list[float]) -> tuple[float, float]:
+    return sum(values) / len(values), (max(values) - min(values)) / 2
+
+
+def _cell(values: list[float]) -> str:
+    mean, spread = mean_spread(values)
+    return f"{mean:.2f}" + (f" ± {spread:.2f}" if len(values) > 1 else "")
+
+
+def summarise(runs: dict[str, list[dict]]) -> dict:
+    """Per model: seeds, epochs, minutes, and the mean and spread of every metric (test, per regime, CommonRoad)."""
+    table = {}
+    for model, results in runs.items():
+        entry = {
+            "seeds": [r["seed"] for r in results],
+            "epochs": [r["epochs"] for r in results],
+            "minutes": [r["minutes"] for r in results],
+        }
+        for where in ("test", "commonroad"):
+            if all(where in r for r in results):
+                groups = {"overall": [r[where] for r in results]}
+                for regime in results[0][where].get("per_regime", {}):
+                    if all(regime in r[where].get("per_regime", {}) for r in results):
+                        groups[regime] = [r[where]["per_regime"][regime] for r in results]
+                entry[where] = {
+                    group: {
+                        "n_windows": metrics[0]["n_windows"],
+                        "rmse": [mean_spread([m["rmse"][i] for m in metrics]) for i in range(len(metrics[0]["rmse"]))],
+                        "min_ade": mean_spread([m["min_ade"] for m in metrics]),
+                        "min_fde": mean_spread([m["min_fde"] for m in metrics]),
+                    }
+                    for group, metrics in groups.items()
+                }
+        table[model] = entry
+    return table
+
+
+def time_to_accuracy(runs: dict[str, list[dict]]) -> dict | None:
+    """The training minutes at which each SWIFT run's validation RMSE at 5 s first reaches the LSTM's best
+    (mean over the LSTM's seeds); None for a run that never does."""
+    if not runs.get("swift") or not runs.get("lstm"):
+        return None
+    target = sum(min(c["val_rmse_5s"] for c in r["curve"]) for r in runs["lstm"]) / len(runs["lstm"])
+    reached = {}
+    for r in runs["swift"]:
+        hits = [c["minutes"] for c in r["curve"] if c["val_rmse_5s"] <= target]
+        reached[f"seed{r['seed']}"] = hits[0] if hits else None
+    return {"lstm_best_val_rmse_5s": target, "swift_minutes": reached}
+
+
+def ratios(table: dict) -> dict:
+    """SWIFT's test RMSE at 5 s over the LSTM's and constant velocity's, overall and per regime."""
+    out = {}
+    swift = table.get("swift", {}).get("test", {})
+    for other in ("lstm", "constant_velocity"):
+        theirs = table.get(other, {}).get("test", {})
+        out[other] = {g: swift[g]["rmse"][AT_5S][0] / theirs[g]["rmse"][AT_5S][0] for g in swift if g in theirs}
+    return out
+
+
+def markdown(data: str, table: dict, runs: dict, ratio: dict, tta: dict | None) -> str:
+    horizons = [f"{h:g} s" for h in HIGHWAY.rmse_horizons]
+    rows = []
+    for model, e in table.items():
+        t = e["test"]["overall"]
+        rows.append(
+            [model, len(e["seeds"]), _cell(e["epochs"]), _cell(e["minutes"])]
+            + [_cell(_seed_values(runs[model], "test", "overall", i)) for i in range(len(horizons))]
+            + [f"{t['min_ade'][0]:.2f}", f"{t['min_fde'][0]:.2f}"]
+        )
+    parts = [
+        f"Test split of `{data}`, RMSE (m) of the most probable mode, mean ± half the range over seeds.",
+        markdown_table(["model", "seeds", "epochs", "minutes", *horizons, "minADE", "minFDE"], rows),
+    ]
+    groups = sorted({g for e in table.values() for g in e["test"]} - {"overall"})
+    if groups:
+        windows = {g: e["test"][g]["n_windows"] for e in table.values() for g in e["test"]}
+        header = ["model"] + [f"{g} ({windows[g]})" for g in groups]
+        regime_rows = [
+            [model] + [_cell(_seed_values(runs[model], "test", g, AT_5S)) if g in e["test"] else "–" for g in groups]
+            for model, e in table.items()
+        ]
+        parts += ["RMSE at 5 s per flow regime (test windows in brackets).", markdown_table(header, regime_rows)]
+    if any("commonroad" in e for e in table.values()):
+        cr_rows = [
+            [model] + [_cell(_seed_values(runs[model], "commonroad", "overall", i)) for i in range(len(horizons))]
+            for model, e in table.items()
+            if "commonroad" in e
+        ]
+        parts += ["Every window of the CommonRoad US-101 scenes (cut as the training data).",
+                  markdown_table(["model", *horizons], cr_rows)]  # fmt: skip
+    if ratio.get("lstm"):
+        lines = [f"- SWIFT / {o} at 5 s: " + ", ".join(f"{g} {v:.3f}" for g, v in r.items()) for o, r in ratio.items()]
+        parts.append("\n".join(lines))
+    if tta is not None:
+        reached = ", ".join(f"{k}: {'never' if v is None else f'{v:.1f} min'}" for k, v in tta["swift_minutes"].items())
+        parts.append(f"- Time to accuracy: SWIFT reaches the LSTM's best validation RMSE at 5 s "
+                     f"({tta['lstm_best_val_rmse_5s']:.2f} m) after {reached} of training.")  # fmt: skip
+    return "\n\n".join(parts)
+
+
+def _seed_values(results: list[dict], where: str, group: str, horizon: int) -> list[float]:
+    values = []
+    for r in results:
+        metrics = r[where] if group == "overall" else r[where]["per_regime"].get(group)
+        if metrics is not None:
+            values.append(metrics["rmse"][horizon])
+    return values
+
+
+def plot_curves(runs: dict[str, list[dict]], path: Path, title: str) -> None:
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+    for model, results in runs.items():
+        for r in results:
+            if not r["curve"]:
+                continue
+            epochs = [c["epoch"] for c in r["curve"]]
+            minutes = [c["minutes"] for c in r["curve"]]
+            rmse = [c["val_rmse_5s"] for c in r["curve"]]
+            label = f"{model} (seed {r['seed']})"
+            line = axes[0].plot(epochs, rmse, marker=".", label=label)[0]
+            axes[1].plot(minutes, rmse, marker=".", color=line.get_color())
+    if "constant_velocity" in runs:
+        cv = runs["constant_velocity"][0]["test"]["rmse"][AT_5S]
+        for ax in axes:
+            ax.axhline(cv, color="grey", linestyle="--", label="constant velocity (test)")
+    axes[0].set(xlabel="epoch", ylabel="validation RMSE at 5 s (m)", title=title)
+    axes[1].set(xlabel="training minutes (2-core CPU)")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main():
+    p = parser(__doc__)
+    p.add_argument("--data", choices=sorted(DATA), default="sim")
+    p.add_argument("--models", default=",".join(MODELS), help=f"comma-separated, of {', '.join(MODELS)}")
+    p.add_argument(
+        "--seeds", default=None, help="comma-separated seeds for every selected model (default: each model's)"
+    )
+    p.add_argument("--max-minutes", type=float, default=30.0, help="wall-clock cap per run")
+    p.add_argument("--max-epochs", type=int, default=60, help="epoch cap per run")
+    p.add_argument("--patience", type=int, default=6, help="early stopping: validations without improvement")
+    p.add_argument(
+        "--commonroad", default=str(SHARED / "commonroad" / "US101"), help="CommonRoad scenes to evaluate on"
+    )
+    p.add_argument("--table-only", action="store_true", help="train nothing: the table of the finished runs")
+    args = p.parse_args()
+    models = [m.strip() for m in args.models.split(",") if m.strip()]
+    unknown = sorted(set(models) - set(MODELS))
+    if unknown:
+        p.error(f"unknown models {unknown}; choose from {', '.join(MODELS)}")
+    if args.quick:
+        args.out = str(Path(args.out) / "quick")
+    if not args.table_only:
+        for model in models:
+            seeds = MODELS[model][1] if args.seeds is None else [int(s) for s in args.seeds.split(",")]
+            for seed in seeds:
+                run_one(args.data, model, seed, args)
+    folder = Path(args.out) / "accuracy" / args.data
+    runs = finished_runs(folder)
+    if not runs:
+        p.error(f"no finished runs in {folder}")
+    table, tta = summarise(runs), time_to_accuracy(runs)
+    ratio = ratios(table)
+    text = markdown(args.data, table, runs, ratio, tta)
+    print(text)
+    plot_curves(runs, Path(args.out) / f"accuracy_{args.data}.png", f"accuracy benchmark, {args.data}")
+    config = run_config(args.data, "swift", 0, args)
+    result = {
+        "data": args.data,
+        "data_config": {"file": DATA[args.data]["config"], "data": config["data"], "protocol": config["protocol"]},
+        "caps": {"max_minutes": args.max_minutes, "max_epochs": args.max_epochs, "patience": args.patience},
+        "quick": args.quick,
+        "table": table,
+        "ratios_at_5s": ratio,
+        "time_to_accuracy": tta,
+        "runs": runs,
+    }
+    write(f"accuracy_{args.data}.py", args.out, result, text)
+    print(f"wrote {Path(args.out) / f'accuracy_{args.data}.png'}")
+
+
+if __name__ == "__main__":
+    main()
