@@ -47,10 +47,10 @@ DATA = {
     "sim": {
         "config": "configs/sim.yaml",
         "overrides": [
-            "data.options.minutes=4",
+            "data.options.minutes=8",
             "data.window.neighbour_range=100",
             "data.window.scenes=per_segment",
-            "data.window.stride_sec=1.0",
+            "data.window.stride_sec=2.0",
         ],
         "quick": ["data.options.minutes=0.5", "data.window.stride_sec=2.0"],
     },
