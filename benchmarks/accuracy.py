@@ -52,7 +52,7 @@ DATA = {
             "data.window.scenes=per_segment",
             "data.window.stride_sec=2.0",
         ],
-        "quick": ["data.options.minutes=0.5", "data.window.stride_sec=2.0"],
+        "quick": ["data.options.minutes=0.5"],
     },
     # the US-101 file on hand (2.45 agents per scene), its own 70/10/20 split by vehicle, +-90 ft scenes
     "us101": {

@@ -15,12 +15,13 @@ from .viz import plot_graph_metrics, plot_regimes
 
 
 def write_graph_report(
-    dataset, out: str | Path, spec: SmallWorldSpec = SmallWorldSpec(), title: str = "", **options
+    dataset, out: str | Path, spec: SmallWorldSpec = SmallWorldSpec(), title: str = "", echo: bool = True, **options
 ) -> dict:
     """``graph_report.json`` / ``.md`` / ``.png`` of :func:`~swift_pyg.smallworld.report.graph_report` (its
-    ``options``: max_scenes, batch_size, radius, k, seed, progress) in ``out``."""
+    ``options``: max_scenes, batch_size, radius, k, seed, progress) in ``out``; ``echo`` prints the table."""
     report = graph_report(dataset, spec, title, **options)
-    print(report.table)
+    if echo:
+        print(report.table)
     write_report(out, "graph_report", report.result, report.table, f"Graph report: {title}" if title else "")
     plot_graph_metrics(report.metrics, Path(out) / "graph_report.png", title)
     return report.result

@@ -48,7 +48,7 @@ def run_demo(
             print(f"{name}: reusing the run in {run}")
         else:
             print(f"training {name} for at most {budget:g} min")
-            train(config, run)
+            train(config, run, quiet=True)
         runs[name] = load_model(best_checkpoint(run))[0]
     test = dataset_from_config(config, "test", log=False)
     p = protocol(config)
@@ -62,6 +62,7 @@ def run_demo(
         max_scenes=graph_scenes,
         seed=seed,
         progress=False,
+        echo=False,
     )
     busiest = max(range(min(len(test), 500)), key=lambda i: int(test[i].num_nodes))
     plot_scene(runs["swift"], test[busiest], out / "prediction.png", title=f"SWIFT, test scene {busiest}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -79,17 +80,19 @@ class WallClock(L.Callback):
 
 @contextmanager
 def _lightning_quiet(quiet: bool):
-    """Lightning's start-up messages (devices, tips) at warning level while ``quiet``."""
+    """While ``quiet``: Lightning's start-up messages (devices, tips) at warning level, its warnings ignored."""
     loggers = [logging.getLogger(name) for name in ("lightning.pytorch", "lightning.fabric")]
     levels = [logger.level for logger in loggers]
-    if quiet:
-        for logger in loggers:
-            logger.setLevel(logging.WARNING)
-    try:
-        yield
-    finally:
-        for logger, level in zip(loggers, levels):
-            logger.setLevel(level)
+    with warnings.catch_warnings():
+        if quiet:
+            warnings.filterwarnings("ignore", module="lightning")
+            for logger in loggers:
+                logger.setLevel(logging.WARNING)
+        try:
+            yield
+        finally:
+            for logger, level in zip(loggers, levels):
+                logger.setLevel(level)
 
 
 def build_trainer(config: dict, out: Path, quiet: bool = False) -> L.Trainer:

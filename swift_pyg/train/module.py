@@ -51,8 +51,9 @@ class TrajectoryModule(L.LightningModule):
     lambda_a L_a + lambda_b L_b + lambda_c L_c); AdamW, learning rate warmed up linearly over ``warmup``
     of the steps, then (``schedule="cosine"``) cosine decay to 1 % at ``max_epochs``, or (``"plateau"``, for
     runs stopped early or by a wall-clock cap, where the end is not known) halved whenever the validation loss
-    has not improved for two epochs (:class:`WarmupPlateau`; warm-up over ``warmup`` of the first epoch). Validation and test report ``loss`` and the protocol's metrics
-    (RMSE at its horizons, minADE_k / minFDE_k), reduced over ranks by :mod:`.metrics`.
+    has not improved for two epochs (:class:`WarmupPlateau`; warm-up over ``warmup`` of the first epoch).
+    Validation and test report ``loss`` and the protocol's metrics (RMSE at its horizons, minADE_k /
+    minFDE_k), reduced over ranks by :mod:`.metrics`.
     Every argument is saved in the checkpoint's hyper-parameters (with :data:`FORMAT_VERSION`), so
     :func:`~swift_pyg.train.load_model` rebuilds the model without this class's trainer; ``run_config`` (the
     whole run configuration, unused here) travels with it, so tools know the dataset a checkpoint was

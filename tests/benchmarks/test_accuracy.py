@@ -1,0 +1,49 @@
+"""benchmarks/accuracy.py --quick end to end: trains, evaluates, skips finished runs, writes the table."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SCRIPT = REPO / "benchmarks" / "accuracy.py"
+
+
+def run(*args) -> str:
+    done = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done.stdout
+
+
+@pytest.mark.skipif(not (REPO.parent / "shared" / "data" / "commonroad").is_dir(), reason="needs ../shared/data")
+def test_quick_run_trains_evaluates_resumes_and_tabulates(tmp_path):
+    models = "constant_velocity,mlp_neighbours,swift"
+    first = run("--quick", "--models", models, "--seeds", "0", "--out", str(tmp_path))
+    out = tmp_path / "quick"
+    result = json.loads((out / "accuracy_sim.json").read_text())
+    assert set(result["table"]) == set(models.split(","))
+    for model in models.split(","):
+        run_result = json.loads((out / "accuracy" / "sim" / model / "seed0" / "result.json").read_text())
+        assert len(run_result["test"]["rmse"]) == 5 and run_result["test"]["n_windows"] > 0
+        assert run_result["commonroad"]["n_windows"] > 0 and "per_regime" in run_result["test"]
+        if model != "constant_velocity":  # trained under the caps, with its learning curve
+            assert 1 <= run_result["epochs"] <= 2 and len(run_result["curve"]) == run_result["epochs"]
+            assert all(c["minutes"] > 0 and c["val_rmse_5s"] > 0 for c in run_result["curve"])
+    assert "| swift | 1 |" in first and "SWIFT / constant_velocity at 5 s" in first
+    assert (out / "accuracy_sim.md").is_file() and (out / "accuracy_sim.png").stat().st_size > 10_000
+    again = run("--quick", "--models", "swift", "--seeds", "0", "--out", str(tmp_path))
+    assert "swift seed 0: finished, skipped" in again
+    table_only = run("--quick", "--table-only", "--out", str(tmp_path))
+    assert "| mlp_neighbours | 1 |" in table_only
+
+
+def test_unknown_models_are_an_error(tmp_path):
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick", "--models", "transformer", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
+    assert done.returncode == 2 and "unknown models ['transformer']" in done.stderr
