@@ -26,6 +26,7 @@ import csv
 import json
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.report_io import markdown_table
@@ -62,16 +63,29 @@ DATA = {
     },
 }
 
-#: The models: their configuration file over the dataset's (``None``: the dataset file's SWIFT) and seeds.
+
+class Model(NamedTuple):
+    """A row of the table: its model configuration file over the dataset's (``None``: the dataset file's SWIFT),
+    further overrides (training changes measured as rows of their own) and default seeds."""
+
+    file: str | None
+    overrides: tuple = ()
+    seeds: tuple = (0,)
+
+
 MODELS = {
-    "constant_velocity": ("configs/models/constant_velocity.yaml", (0,)),
-    "lstm": ("configs/models/lstm.yaml", (0, 1)),
-    "mlp_history": ("configs/models/mlp.yaml", (0,)),
-    "mlp_neighbours": ("configs/models/mlp_neighbours.yaml", (0,)),
-    "swift": (None, (0, 1)),
-    "swift_without_swin": ("configs/models/swift_without_swin.yaml", (0,)),
-    "swift_without_fre": ("configs/models/swift_without_fre.yaml", (0,)),
-    "swift_pairwise": ("configs/models/swift_pairwise.yaml", (0,)),
+    "constant_velocity": Model("configs/models/constant_velocity.yaml"),
+    "lstm": Model("configs/models/lstm.yaml", seeds=(0, 1)),
+    "mlp_history": Model("configs/models/mlp.yaml"),
+    "mlp_neighbours": Model("configs/models/mlp_neighbours.yaml"),
+    "swift": Model(None, seeds=(0, 1)),
+    "swift_without_swin": Model("configs/models/swift_without_swin.yaml"),
+    "swift_without_fre": Model("configs/models/swift_without_fre.yaml"),
+    "swift_pairwise": Model("configs/models/swift_pairwise.yaml"),
+    # training choices, each measured against "swift": one mode (K = 1, RMSE's mode is the only one), and one
+    # scene per target (the same scored windows, each centred in its own scene, several times the scenes)
+    "swift_one_mode": Model(None, ("model.config.modes=1",)),
+    "swift_per_target": Model(None, ("data.window.scenes=per_target",)),
 }
 
 QUICK_MODEL = ["model.config.hidden=16", "model.config.modes=2", "model.config.heads=2"]  # SWIFT at --quick
@@ -80,8 +94,8 @@ AT_5S = HIGHWAY.rmse_horizons.index(5.0)
 
 def run_config(data: str, model: str, seed: int, args) -> dict:
     spec = DATA[data]
-    model_file, _ = MODELS[model]
-    files = [REPO / spec["config"]] + ([REPO / model_file] if model_file else [])
+    entry = MODELS[model]
+    files = [REPO / spec["config"]] + ([REPO / entry.file] if entry.file else [])
     caps = [
         f"trainer.max_epochs={2 if args.quick else args.max_epochs}",
         f"trainer.max_time={max_time(1.0 if args.quick else args.max_minutes)}",
@@ -91,7 +105,8 @@ def run_config(data: str, model: str, seed: int, args) -> dict:
     ]
     quick = spec["quick"] + (QUICK_MODEL if model.startswith("swift") else []) if args.quick else []
     root = Path(args.out) / "accuracy" / data / "dataset"
-    return load_config(files, [*spec["overrides"], *quick, *caps, f"data.root={root}", f"seed={seed}"])
+    overrides = [*spec["overrides"], *quick, *entry.overrides, *caps, f"data.root={root}", f"seed={seed}"]
+    return load_config(files, overrides)
 
 
 def commonroad_set(config: dict, args):
@@ -330,7 +345,7 @@ def main():
         args.out = str(Path(args.out) / "quick")
     if not args.table_only:
         for model in models:
-            seeds = MODELS[model][1] if args.seeds is None else [int(s) for s in args.seeds.split(",")]
+            seeds = MODELS[model].seeds if args.seeds is None else [int(s) for s in args.seeds.split(",")]
             for seed in seeds:
                 run_one(args.data, model, seed, args)
     folder = Path(args.out) / "accuracy" / args.data
