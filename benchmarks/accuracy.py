@@ -90,6 +90,7 @@ MODELS = {
 
 QUICK_MODEL = ["model.config.hidden=16", "model.config.modes=2", "model.config.heads=2"]  # SWIFT at --quick
 AT_5S = HIGHWAY.rmse_horizons.index(5.0)
+DATA_SEED = 0  # one dataset (simulation, split) for every run; the run's seed sets the training only
 
 
 def run_config(data: str, model: str, seed: int, args) -> dict:
@@ -105,7 +106,8 @@ def run_config(data: str, model: str, seed: int, args) -> dict:
     ]
     quick = spec["quick"] + (QUICK_MODEL if model.startswith("swift") else []) if args.quick else []
     root = Path(args.out) / "accuracy" / data / "dataset"
-    overrides = [*spec["overrides"], *quick, *entry.overrides, *caps, f"data.root={root}", f"seed={seed}"]
+    data = [f"data.root={root}", f"data.seed={DATA_SEED}"]
+    overrides = [*spec["overrides"], *quick, *entry.overrides, *caps, *data, f"seed={seed}"]
     return load_config(files, overrides)
 
 

@@ -40,6 +40,7 @@ DEFAULTS: dict = {
         "window": {},  # WindowConfig fields other than the protocol's (stride_sec, neighbour_range, ...)
         "batch_size": 32,
         "num_workers": 0,
+        "seed": None,  # the data's seed (split by vehicle, simulated scenarios); None: the run's seed
     },
     # The OVM whose stability labels the regimes (Definitions 2-4): None, the dataset's calibration; a name of
     # swift_pyg.flow.ovm.CALIBRATIONS, a mapping of OptimalVelocityModel's fields, or a .json file of them.
@@ -229,6 +230,11 @@ def regime_model(config: dict):
 def graph_spec(config: dict) -> SmallWorldSpec:
     """The configuration's small-world graph spec."""
     return SmallWorldSpec.from_dict(config["graph"])
+
+
+def data_seed(config: dict) -> int:
+    """The seed of the configuration's data (its split and simulated scenarios): ``data.seed``, else ``seed``."""
+    return config["seed"] if config["data"]["seed"] is None else config["data"]["seed"]
 
 
 def window_config(config: dict) -> WindowConfig:

@@ -9,7 +9,7 @@ from ..data import DATASETS, make_dataset
 from ..data.registry import DatasetRequestError
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
-from .config import ConfigError, graph_spec, regime_model, window_config
+from .config import ConfigError, data_seed, graph_spec, regime_model, window_config
 
 
 def pre_transform(config: dict) -> Compose:
@@ -32,7 +32,7 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
             split,
             raw=data["raw"],
             options=data["options"],
-            seed=config["seed"],
+            seed=data_seed(config),
             config=window_config(config),
             pre_transform=pre_transform(config),
             log=log,

@@ -131,3 +131,10 @@ def test_every_model_configuration_builds_its_model_over_every_dataset(dataset_f
 def test_another_dataset_starts_its_options_afresh():
     config = load_config("configs/sim.yaml", ["data.source=commonroad", "data.raw=somewhere"])
     assert config["data"]["options"] == {} and config["data"]["window"] == {"stride_sec": 1.0}
+
+
+def test_the_data_seed_is_the_runs_unless_set():
+    from swift_pyg.train.config import data_seed
+
+    assert data_seed(load_config(None, ["seed=3"])) == 3
+    assert data_seed(load_config(None, ["seed=3", "data.seed=0"])) == 0  # one dataset for runs of several seeds
