@@ -43,16 +43,11 @@ SHARED = REPO.parent / "shared" / "data"
 
 #: The datasets: a configuration file and the overrides that fix the benchmark's data, full and ``--quick``.
 DATA = {
-    # dense simulated traffic, every vehicle present: 100 m scenes (the mechanisms issue's choice, where E_op is
-    # small-world-like), one scene per road segment and t0 scoring every window in it
+    # dense simulated traffic, every vehicle present, in the simulator's scenes (swift_pyg.data.registry's
+    # SIMULATED_WINDOW: 100 m, one scene per road segment and t0 scoring every window in it)
     "sim": {
         "config": "configs/sim.yaml",
-        "overrides": [
-            "data.options.minutes=8",
-            "data.window.neighbour_range=100",
-            "data.window.scenes=per_segment",
-            "data.window.stride_sec=2.0",
-        ],
+        "overrides": ["data.options.minutes=8", "data.window.stride_sec=2.0"],
         "quick": ["data.options.minutes=0.5"],
     },
     # the US-101 file on hand (2.45 agents per scene), its own 70/10/20 split by vehicle, +-90 ft scenes

@@ -35,6 +35,10 @@ class DatasetKind:
     scenarios: Callable | None = None  # simulated sources: (minutes, seed) -> scenarios
 
 
+#: The window of simulated traffic, where every vehicle is present: scenes of 100 m along the road (where E_op
+#: is small-world-like in dense traffic), one per road segment and t0 with every window in it scored.
+SIMULATED_WINDOW = {"neighbour_range": 100.0, "scenes": "per_segment"}
+
 DATASETS: dict[str, DatasetKind] = {
     "ngsim": DatasetKind(NGSIM, "NGSIM trajectory .txt (US-101, I-80) or the data portal's .csv"),
     "commonroad": DatasetKind(CommonRoad, "CommonRoad scenario .xml, lanelets as the map"),
@@ -53,6 +57,7 @@ DATASETS: dict[str, DatasetKind] = {
         "the built-in simulator's three regime scenarios",
         needs_raw=False,
         options=("minutes",),
+        window=SIMULATED_WINDOW,
         scenarios=regime_scenarios,
     ),
     "sumo": DatasetKind(
@@ -60,6 +65,7 @@ DATASETS: dict[str, DatasetKind] = {
         "SUMO runs the three regime scenarios (extra sumo)",
         needs_raw=False,
         options=("minutes",),
+        window=SIMULATED_WINDOW,
         scenarios=sumo_regime_scenarios,
     ),
 }

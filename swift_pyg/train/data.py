@@ -31,7 +31,9 @@ class TrajectoryDataModule(L.LightningDataModule):
     ``data.batch_size`` is the global batch: each of the trainer's ``world_size`` processes takes
     ``batch_size / world_size`` scenes. Training order is a permutation seeded by ``(seed, epoch)``
     (``DistributedSampler``), so a run resumed from an epoch-end checkpoint sees the same batches as an
-    uninterrupted one, and a DDP run the same global batches as a single process.
+    uninterrupted one, and a DDP run the same global batches as a single process (each process's loss is the
+    mean over its own scored agents, so with scenes scoring several agents, ``per_segment``, the processes'
+    means are averaged as equals).
     """
 
     def __init__(self, config: dict):

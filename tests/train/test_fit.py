@@ -60,6 +60,9 @@ def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root,
         "model.config.hidden=8",
         "trainer.max_epochs=2",
         "data.batch_size=8",
+        # one scored agent per scene: each rank's mean loss then weighs as much as in one process (with several
+        # per scene, ranks scoring different numbers of agents are averaged as equals, as DDP does)
+        "data.window.scenes=per_target",
     ]
     # model.config keys of SWIFT do not apply to the LSTM: build its section from scratch
     overrides = [o for o in overrides if not o.startswith("model.config.") or o == "model.config.hidden=8"]
@@ -74,7 +77,7 @@ def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root,
     from swift_pyg.train import evaluate
     from swift_pyg.train.datasets import dataset_from_config
 
-    config = tiny_config(sim_root, "lstm")
+    config = tiny_config(sim_root, "lstm", extra=["data.window.scenes=per_target"])
     result = evaluate(model, dataset_from_config(config, "test", log=False))
     assert result["n_windows"] > 8
     for i, h in enumerate((1, 2, 3, 4, 5)):
