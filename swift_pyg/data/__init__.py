@@ -17,13 +17,14 @@ from .scene_io import load_scene_data, read_scene, scene_to_json
 from .simulated import SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks, sumo_regime_scenarios
 from .splits import split_by_vehicle
 from .tracks import Tracks
-from .transforms import AgentFrame
+from .transforms import AgentFrame, NoisyHistory
 from .windows import WindowConfig, WindowReport, cut_windows
 
 __all__ = [
     "DATASETS",
     "FOLLOW_BATCH",
     "AgentFrame",
+    "NoisyHistory",
     "CSLSTMMat",
     "CommonRoad",
     "CommonRoadFormatError",

@@ -19,7 +19,7 @@ import numpy as np
 from .commonroad_io import LANE_POINTS, resample_polyline
 from .recording import TrackRecordingDataset
 from .scene import Scene
-from .windows import WindowConfig, WindowReport, _velocities
+from .windows import WindowConfig, WindowReport, history_velocities
 
 #: The prediction challenge's windows (:data:`swift_pyg.protocol.NUSCENES`), neighbours within 50 m.
 NUSCENES_CONFIG = WindowConfig.of("nuscenes", neighbour_range=50.0)
@@ -118,7 +118,7 @@ class NuScenes(TrackRecordingDataset):
                 k = int(round((stamp(future["sample_token"]) - t0) / 1e6 * c.hz)) - 1
                 if 0 <= k < t:
                     y[n, k], y_mask[n, k] = future["translation"][:2], True
-        velocity, unknown = _velocities(x_pos, x_mask, 1.0 / c.hz)
+        velocity, unknown = history_velocities(x_pos, x_mask, 1.0 / c.hz)
         report.unknown_velocity_steps += int(unknown.sum())
         report.masked_history_steps += int((~x_mask).sum())
         report.masked_future_steps += int((~y_mask).sum())

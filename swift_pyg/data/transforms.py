@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import zlib
+
 import torch
 from torch_geometric.data import Data
 from torch_geometric.transforms import BaseTransform
 
 from .frame import compose_frame, heading_at_t0, move_to_frame
+from .windows import history_velocities
 
 
 class AgentFrame(BaseTransform):
@@ -49,3 +52,55 @@ class AgentFrame(BaseTransform):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(agent={self.agent!r})"
+
+
+class NoisyHistory(BaseTransform):
+    r"""A noisy sensor's view of a scene: Gaussian noise on every observed history position, the velocities and
+    the scene frame derived again from the corrupted positions, the future left clean (the paper's
+    ``tab:robustness``, where models trained on clean data are evaluated on noisy observations).
+
+    .. math::
+        \tilde{\mathbf{p}}_i^t = \mathbf{p}_i^t + \boldsymbol{\epsilon}_i^t, \qquad
+        \boldsymbol{\epsilon}_i^t \sim \mathcal{N}\big(\mathbf{0}, (\rho\, u)^2 \mathbf{I}_2\big),
+        \qquad t \le t_0,
+
+    with :math:`\rho` the paper's noise level, whose unit the paper leaves open: here it counts units of ``unit``
+    metres (default 0.1 m, so :math:`\rho = 3` and :math:`6` are 0.3 m and 0.6 m of standard deviation per
+    coordinate). The velocities become backward differences of the corrupted positions within the history (as
+    the loaders derive them where a source gives none), and the scene moves into the frame of its centre agent
+    (the one at the origin at t0) from that agent's corrupted position and heading (:class:`AgentFrame`); the
+    future moves with it but is not corrupted, so the errors are those against the clean future. The noise of
+    a scene is drawn from ``seed`` and its ``scene_id``: every model sees the same corruption, in any order.
+    Use it as a ``transform`` of an evaluation set, not as a ``pre_transform``.
+
+    Args:
+        rho: noise level :math:`\rho` (0: the scene unchanged).
+        unit: metres per unit of ``rho``.
+        seed: seed of the noise.
+    """
+
+    def __init__(self, rho: float, unit: float = 0.1, seed: int = 0):
+        if rho < 0 or unit <= 0:
+            raise ValueError(f"NoisyHistory: rho must be >= 0 and unit > 0, got rho={rho}, unit={unit}")
+        self.rho, self.unit, self.seed = rho, unit, seed
+
+    @property
+    def sigma(self) -> float:
+        """The standard deviation of the noise per coordinate (m)."""
+        return self.rho * self.unit
+
+    def forward(self, data: Data) -> Data:
+        if self.rho == 0:
+            return data
+        generator = torch.Generator().manual_seed(zlib.crc32(f"{self.seed}/{data.scene_id}".encode()))
+        mask = data.x_mask
+        noise = torch.randn(data.x[..., :2].shape, generator=generator, dtype=data.x.dtype) * self.sigma
+        positions = torch.where(mask.unsqueeze(-1), data.x[..., :2] + noise, data.x[..., :2])
+        velocities, _ = history_velocities(positions.numpy(), mask.numpy(), float(torch.as_tensor(data.dt).view(-1)[0]))
+        centre = int(data.x[:, -1, :2].norm(dim=-1).masked_fill(~mask[:, -1], float("inf")).argmin())
+        data.x = torch.cat((positions, torch.from_numpy(velocities).to(data.x.dtype), data.x[..., 4:]), -1)
+        data.pos = positions[:, -1].clone()
+        return AgentFrame(centre)(data)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(rho={self.rho}, unit={self.unit}, seed={self.seed})"

@@ -172,7 +172,7 @@ def _gather(grid, rows, cols):
     return np.where(inside.reshape(mask_shape), values, np.zeros((), values.dtype))
 
 
-def _velocities(pos, mask, dt):
+def history_velocities(pos, mask, dt):
     """Backward differences of ``[A, H, 2]`` positions within the history (never using the future).
 
     The first observed step of a segment takes the velocity of the step after it (still history);
@@ -324,7 +324,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     fut_cols = member_t0[:, None] + np.arange(1, fut + 1)
     x_pos, x_mask = _gather(pos, members, hist_cols), _gather(seen, members, hist_cols)
     y_pos, y_mask = _gather(pos, members, fut_cols), _gather(seen, members, fut_cols)
-    velocity, unknown = _velocities(x_pos, x_mask, 1.0 / config.hz)
+    velocity, unknown = history_velocities(x_pos, x_mask, 1.0 / config.hz)
     if given_velocity is not None:  # the source's velocities, differences only where a state lacks one
         given = _gather(np.nan_to_num(given_velocity, nan=np.inf), members, hist_cols)
         has = np.isfinite(given).all(-1) & x_mask
