@@ -25,13 +25,14 @@ from __future__ import annotations
 import csv
 import json
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import NamedTuple
 
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.report_io import markdown_table
 from swift_pyg.train import evaluate, load_config, load_model
-from swift_pyg.train.config import max_time, protocol
+from swift_pyg.train.config import PROTOCOL_WINDOW, max_time, protocol, window_config
 from swift_pyg.train.datasets import dataset_from_config
 from swift_pyg.train.fit import best_checkpoint, train
 from swift_pyg.train.models import build_model
@@ -110,15 +111,9 @@ def commonroad_set(config: dict, args):
     """Every window of the CommonRoad US-101 scenes, cut as the training data is (None without the folder)."""
     if not Path(args.commonroad).is_dir():
         return None
-    cross = load_config(
-        None,
-        [
-            "data.source=commonroad",
-            f"data.raw={args.commonroad}",
-            f"data.root={Path(config['data']['root']).parent / 'commonroad'}",
-            *(f"data.window.{k}={v}" for k, v in config["data"]["window"].items()),
-        ],
-    )
+    root = Path(config["data"]["root"]).parent / "commonroad"
+    cross = load_config(None, ["data.source=commonroad", f"data.raw={args.commonroad}", f"data.root={root}"])
+    cross["data"]["window"] = {k: v for k, v in asdict(window_config(config)).items() if k not in PROTOCOL_WINDOW}
     return dataset_from_config(cross, "all", log=False)
 
 
@@ -143,7 +138,7 @@ def run_one(data: str, model: str, seed: int, args) -> dict:
     """Train (or resume, or skip) one run and evaluate its best checkpoint; returns its ``result.json``."""
     run = Path(args.out) / "accuracy" / data / model / f"seed{seed}"
     done = run / "result.json"
-    if done.is_file():
+    if done.is_file() and not args.reevaluate:
         print(f"{model} seed {seed}: finished, skipped ({done})")
         return json.loads(done.read_text())
     config = run_config(data, model, seed, args)
@@ -333,6 +328,7 @@ def main():
         "--commonroad", default=str(SHARED / "commonroad" / "US101"), help="CommonRoad scenes to evaluate on"
     )
     p.add_argument("--table-only", action="store_true", help="train nothing: the table of the finished runs")
+    p.add_argument("--reevaluate", action="store_true", help="evaluate finished runs again (their best checkpoint)")
     args = p.parse_args()
     models = [m.strip() for m in args.models.split(",") if m.strip()]
     unknown = sorted(set(models) - set(MODELS))
