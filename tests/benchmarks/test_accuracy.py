@@ -35,6 +35,8 @@ def test_quick_run_trains_evaluates_resumes_and_tabulates(tmp_path):
     assert (out / "accuracy_sim.md").is_file() and (out / "accuracy_sim.png").stat().st_size > 10_000
     again = run("--quick", "--models", "swift", "--seeds", "0", "--out", str(tmp_path))
     assert "swift seed 0: finished, skipped" in again
+    reevaluated = run("--quick", "--models", "mlp_neighbours", "--seeds", "0", "--reevaluate", "--out", str(tmp_path))
+    assert "finished, skipped" not in reevaluated and "seed 0: training" not in reevaluated  # evaluated only
     table_only = run("--quick", "--table-only", "--out", str(tmp_path))
     assert "| mlp_neighbours | 1 |" in table_only
 
