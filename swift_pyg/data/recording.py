@@ -13,7 +13,7 @@ from torch_geometric.transforms import Compose
 from tqdm.auto import tqdm
 
 from .scene import scene_to_data
-from .splits import ALL, READ_SPLITS, SPLITS, split_by_vehicle, split_scored_agents
+from .splits import ALL, READ_SPLITS, SPLITS, keep_vehicles, split_by_vehicle, split_scored_agents
 from .windows import WindowConfig, WindowReport, cut_windows
 
 #: Version of the processed files: part of every cache key, raised whenever scenes, labels or E_op change.
@@ -52,6 +52,8 @@ class TrackRecordingDataset(InMemoryDataset):
         raw_dir: read the raw files from this folder instead of ``root/raw`` (e.g. a read-only copy).
         config: how scenes are cut (:class:`WindowConfig`).
         fractions, seed: the split by vehicle.
+        train_fraction: train on this seeded fraction of the training split's vehicles only (:func:`keep_vehicles`:
+            nested across fractions, the same every epoch); validation and test stay whole.
         transform, pre_transform, pre_filter, force_reload, log: as in PyG's ``InMemoryDataset``.
 
     Subclasses set ``dataset_name``, ``raw_suffixes`` and a static ``read(path) -> list[Tracks]`` (the
@@ -69,6 +71,7 @@ class TrackRecordingDataset(InMemoryDataset):
         config: WindowConfig = WindowConfig(),
         fractions=(0.7, 0.1, 0.2),
         seed: int = 0,
+        train_fraction: float = 1.0,
         transform=None,
         pre_transform=None,
         pre_filter=None,
@@ -79,7 +82,10 @@ class TrackRecordingDataset(InMemoryDataset):
             raise ValueError(f"split must be one of {READ_SPLITS}, got {split!r}")
         if not hasattr(self, "read") and type(self).split_scenes is TrackRecordingDataset.split_scenes:
             raise TypeError(f"{type(self).__name__}: a TrackRecordingDataset needs read(path) or split_scenes()")
+        if not 0 < train_fraction <= 1:
+            raise ValueError(f"train_fraction must lie in (0, 1], got {train_fraction}")
         self.split, self.config, self.fractions, self.seed = split, config, tuple(fractions), seed
+        self.train_fraction = float(train_fraction)
         self._raw_dir = raw_dir
         super().__init__(root, transform, pre_transform, pre_filter, log=log, force_reload=force_reload)
         if split == ALL:  # every window, in split order: a set to evaluate on as a whole
@@ -113,6 +119,8 @@ class TrackRecordingDataset(InMemoryDataset):
             "pre_transform": repr(self.pre_transform),
             "files": [(p, osp.getsize(p)) for p in self.raw_paths if osp.exists(p)],
         }
+        if self.train_fraction < 1:  # only then, so the caches of whole training splits keep their tags
+            settings["train_fraction"] = self.train_fraction
         tag = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:10]
         return osp.join(self.root, "processed", tag)
 
@@ -160,6 +168,8 @@ class TrackRecordingDataset(InMemoryDataset):
     def process(self):
         splits, report, per_recording = self.split_scenes()
         summary = report.to_dict()
+        if self.train_fraction < 1:
+            splits["train"], summary["train_fraction"] = keep_vehicles(splits["train"], self.train_fraction, self.seed)
         summary["per_recording"] = per_recording
         summary["windows_per_split"] = {name: len(scenes) for name, scenes in splits.items()}
         summary["scored_per_split"] = {name: int(sum(s.target_mask.sum() for s in v)) for name, v in splits.items()}

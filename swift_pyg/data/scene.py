@@ -43,6 +43,8 @@ class Scene:
         lane_edges: ``[2, E]`` optional relations between those lanes (lane j -> lane i, e.g. successors and
             neighbours), for the map encoder's lane graph.
         dataset, location, scene_id: where the scene comes from.
+        recording: the recording within the dataset (agent ids are unique within one): with ``agent_ids`` the
+            key of a vehicle, e.g. for a training subset by vehicle.
         t0: time of the scene's last history step in the source recording (s).
         dt: sampling interval (s).
         origin, theta: the scene frame: world = R(theta) @ local + origin. Zero for a world-frame scene.
@@ -64,6 +66,7 @@ class Scene:
     dataset: str = ""
     location: str = ""
     scene_id: str = ""
+    recording: str = ""
     t0: float = 0.0
     dt: float = 0.2
     origin: np.ndarray = field(default_factory=lambda: np.zeros(2))
@@ -139,6 +142,10 @@ class Scene:
             self._fail("agent_ids", "holds duplicates")
         if not self.dt > 0:
             self._fail("dt", f"must be positive, got {self.dt}")
+
+    def vehicle_keys(self) -> list[tuple[str, int]]:
+        """``(recording, agent id)`` of every scored agent (``target_mask``), in order."""
+        return [(self.recording, int(v)) for v in self.agent_ids[self.target_mask]]
 
     def to_agent_frame(self, agent: int | None = None, default_heading: float = 0.0) -> Scene:
         """This scene in the frame of ``agent`` (default: the first target) at t0.

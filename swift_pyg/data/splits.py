@@ -51,3 +51,27 @@ def split_scored_agents(scenes: list, keys: list[list[tuple]], fractions=(0.7, 0
                 mask[mine] = True
                 splits[name].append(dataclasses.replace(scene, target_mask=mask))
     return splits
+
+
+def keep_vehicles(scenes: list, fraction: float, seed: int = 0) -> tuple[list, dict]:
+    """A seeded ``fraction`` of the scenes' scored vehicles (:meth:`~swift_pyg.data.Scene.vehicle_keys`): the
+    distinct keys sorted, shuffled by ``seed`` and the first ``round(fraction * n)`` kept, so the subsets of one
+    seed are nested (the 30 % one lies inside the 60 % one). Each scene keeps its other agents as context, its
+    ``target_mask`` narrowed to the kept vehicles; scenes left without a scored agent are dropped. Returns the
+    scenes and the counts of vehicles and scenes kept."""
+    if not 0 < fraction <= 1:
+        raise ValueError(f"the training fraction must lie in (0, 1], got {fraction}")
+    keys = sorted({repr(k) for scene in scenes for k in scene.vehicle_keys()})
+    order = np.random.default_rng(seed).permutation(len(keys))
+    kept = {keys[i] for i in order[: int(round(fraction * len(keys)))]}
+    out = []
+    for scene in scenes:
+        scored = np.flatnonzero(scene.target_mask)
+        mine = [i for i, key in zip(scored, scene.vehicle_keys()) if repr(key) in kept]
+        if mine:
+            mask = np.zeros_like(scene.target_mask)
+            mask[mine] = True
+            out.append(dataclasses.replace(scene, target_mask=mask))
+    counts = {"fraction": fraction, "vehicles": len(kept), "of_vehicles": len(keys), "scenes": len(out),
+              "of_scenes": len(scenes)}  # fmt: skip
+    return out, counts

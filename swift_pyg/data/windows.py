@@ -362,6 +362,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
             lane_edges=tracks.lane_edges,
             location=tracks.location,
             scene_id=f"{tracks.name}/{vid}/{frame}",
+            recording=tracks.name,
             t0=frame / config.hz,
             dt=1.0 / config.hz,
             window_length=2 * config.neighbour_range,

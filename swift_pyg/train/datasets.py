@@ -33,6 +33,7 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
             raw=data["raw"],
             options=data["options"],
             seed=data_seed(config),
+            train_fraction=data["train_fraction"],
             config=window_config(config),
             pre_transform=pre_transform(config),
             log=log,
