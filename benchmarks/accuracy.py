@@ -239,7 +239,22 @@ def ratios(table: dict) -> dict:
     return out
 
 
-def markdown(data: str, table: dict, runs: dict, ratio: dict, tta: dict | None) -> str:
+def against_swift(table: dict) -> dict:
+    """Every other SWIFT row (ablations, training choices) against full SWIFT at 5 s on the test split: its RMSE,
+    the difference and whether it exceeds SWIFT's seed-to-seed spread (half the range)."""
+    if "swift" not in table:
+        return {}
+    mean, spread = table["swift"]["test"]["overall"]["rmse"][AT_5S]
+    out = {}
+    for model, e in table.items():
+        if model.startswith("swift_"):
+            value = e["test"]["overall"]["rmse"][AT_5S][0]
+            out[model] = {"rmse_5s": value, "swift": mean, "swift_spread": spread, "worse_by": value - mean,
+                          "beyond_spread": value - mean > spread}  # fmt: skip
+    return out
+
+
+def markdown(data: str, table: dict, runs: dict, ratio: dict, tta: dict | None, versus: dict) -> str:
     horizons = [f"{h:g} s" for h in HIGHWAY.rmse_horizons]
     rows = []
     for model, e in table.items():
@@ -272,6 +287,15 @@ def markdown(data: str, table: dict, runs: dict, ratio: dict, tta: dict | None) 
                   markdown_table(["model", *horizons], cr_rows)]  # fmt: skip
     if ratio.get("lstm"):
         lines = [f"- SWIFT / {o} at 5 s: " + ", ".join(f"{g} {v:.3f}" for g, v in r.items()) for o, r in ratio.items()]
+        parts.append("\n".join(lines))
+    if versus:
+        seeds = len(table["swift"]["seeds"])
+        lines = [
+            f"- {m}: {v['rmse_5s']:.2f} m at 5 s, {v['worse_by']:+.2f} m against SWIFT's {v['swift']:.2f} "
+            + (f"(spread ± {v['swift_spread']:.2f} over {seeds} seeds: " if seeds > 1 else "(one SWIFT seed: ")
+            + ("worse beyond the spread)" if v["beyond_spread"] else "not worse beyond the spread)")
+            for m, v in versus.items()
+        ]
         parts.append("\n".join(lines))
     if tta is not None:
         reached = ", ".join(f"{k}: {'never' if v is None else f'{v:.1f} min'}" for k, v in tta["swift_minutes"].items())
@@ -346,8 +370,8 @@ def main():
     if not runs:
         p.error(f"no finished runs in {folder}")
     table, tta = summarise(runs), time_to_accuracy(runs)
-    ratio = ratios(table)
-    text = markdown(args.data, table, runs, ratio, tta)
+    ratio, versus = ratios(table), against_swift(table)
+    text = markdown(args.data, table, runs, ratio, tta, versus)
     print(text)
     plot_curves(runs, Path(args.out) / f"accuracy_{args.data}.png", f"accuracy benchmark, {args.data}")
     config = run_config(args.data, "swift", 0, args)
@@ -359,6 +383,7 @@ def main():
         "table": table,
         "ratios_at_5s": ratio,
         "time_to_accuracy": tta,
+        "against_swift": versus,
         "runs": runs,
     }
     write(f"accuracy_{args.data}.py", args.out, result, text)
