@@ -143,7 +143,6 @@ def run_one(data: str, model: str, seed: int, args) -> dict:
         return json.loads(done.read_text())
     config = run_config(data, model, seed, args)
     p = protocol(config)
-    start = time.perf_counter()
     if model == "constant_velocity":
         net, summary, curve = build_model("constant_velocity", {}, p), {"epochs": 0, "minutes": 0.0}, []
     else:
@@ -153,6 +152,7 @@ def run_one(data: str, model: str, seed: int, args) -> dict:
             train(config, run, resume=resume, quiet=True)
         net, summary = load_model(best_checkpoint(run))[0], json.loads((run / "test.json").read_text())
         curve = learning_curve(run)
+    start = time.perf_counter()
     test = dataset_from_config(config, "test", log=False)
     result = {
         "model": model,
