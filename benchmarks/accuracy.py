@@ -285,8 +285,8 @@ def markdown(data: str, table: dict, runs: dict, ratio: dict, tta: dict | None, 
         ]
         parts += ["Every window of the CommonRoad US-101 scenes (cut as the training data).",
                   markdown_table(["model", *horizons], cr_rows)]  # fmt: skip
-    if ratio.get("lstm"):
-        lines = [f"- SWIFT / {o} at 5 s: " + ", ".join(f"{g} {v:.3f}" for g, v in r.items()) for o, r in ratio.items()]
+    lines = [f"- SWIFT / {o} at 5 s: " + ", ".join(f"{g} {v:.3f}" for g, v in r.items()) for o, r in ratio.items() if r]
+    if lines:
         parts.append("\n".join(lines))
     if versus:
         seeds = len(table["swift"]["seeds"])
