@@ -47,10 +47,15 @@ def split_scored_agents(scenes: list, keys: list[list[tuple]], fractions=(0.7, 0
         for i, name in enumerate(SPLITS):
             mine = scored[split_of[a:b] == i]
             if len(mine):
-                mask = np.zeros_like(scene.target_mask)
-                mask[mine] = True
-                splits[name].append(dataclasses.replace(scene, target_mask=mask))
+                splits[name].append(_scoring_only(scene, mine))
     return splits
+
+
+def _scoring_only(scene, agents):
+    """``scene`` with ``target_mask`` narrowed to ``agents`` (indices); the others stay as context."""
+    mask = np.zeros_like(scene.target_mask)
+    mask[agents] = True
+    return dataclasses.replace(scene, target_mask=mask)
 
 
 def keep_vehicles(scenes: list, fraction: float, seed: int = 0) -> tuple[list, dict]:
@@ -69,9 +74,7 @@ def keep_vehicles(scenes: list, fraction: float, seed: int = 0) -> tuple[list, d
         scored = np.flatnonzero(scene.target_mask)
         mine = [i for i, key in zip(scored, scene.vehicle_keys()) if repr(key) in kept]
         if mine:
-            mask = np.zeros_like(scene.target_mask)
-            mask[mine] = True
-            out.append(dataclasses.replace(scene, target_mask=mask))
+            out.append(_scoring_only(scene, mine))
     counts = {"fraction": fraction, "vehicles": len(kept), "of_vehicles": len(keys), "scenes": len(out),
               "of_scenes": len(scenes)}  # fmt: skip
     return out, counts
