@@ -183,9 +183,13 @@ def mean_spread(values: list[float]) -> tuple[float, float]:
     return sum(values) / len(values), (max(values) - min(values)) / 2
 
 
+def _stat(mean_and_spread: tuple[float, float], seeds: int) -> str:
+    mean, spread = mean_and_spread
+    return f"{mean:.2f}" + (f" ± {spread:.2f}" if seeds > 1 else "")
+
+
 def _cell(values: list[float]) -> str:
-    mean, spread = mean_spread(values)
-    return f"{mean:.2f}" + (f" ± {spread:.2f}" if len(values) > 1 else "")
+    return _stat(mean_spread(values), len(values))
 
 
 def summarise(runs: dict[str, list[dict]]) -> dict:
@@ -254,14 +258,14 @@ def against_swift(table: dict) -> dict:
     return out
 
 
-def markdown(data: str, table: dict, runs: dict, ratio: dict, tta: dict | None, versus: dict) -> str:
+def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict) -> str:
     horizons = [f"{h:g} s" for h in HIGHWAY.rmse_horizons]
     rows = []
     for model, e in table.items():
         t = e["test"]["overall"]
         rows.append(
             [model, len(e["seeds"]), _cell(e["epochs"]), _cell(e["minutes"])]
-            + [_cell(_seed_values(runs[model], "test", "overall", i)) for i in range(len(horizons))]
+            + [_stat(t["rmse"][i], len(e["seeds"])) for i in range(len(horizons))]
             + [f"{t['min_ade'][0]:.2f}", f"{t['min_fde'][0]:.2f}"]
         )
     parts = [
@@ -273,13 +277,13 @@ def markdown(data: str, table: dict, runs: dict, ratio: dict, tta: dict | None, 
         windows = {g: e["test"][g]["n_windows"] for e in table.values() for g in e["test"]}
         header = ["model"] + [f"{g} ({windows[g]})" for g in groups]
         regime_rows = [
-            [model] + [_cell(_seed_values(runs[model], "test", g, AT_5S)) if g in e["test"] else "–" for g in groups]
+            [model] + [_stat(e["test"][g]["rmse"][AT_5S], len(e["seeds"])) if g in e["test"] else "–" for g in groups]
             for model, e in table.items()
         ]
         parts += ["RMSE at 5 s per flow regime (test windows in brackets).", markdown_table(header, regime_rows)]
     if any("commonroad" in e for e in table.values()):
         cr_rows = [
-            [model] + [_cell(_seed_values(runs[model], "commonroad", "overall", i)) for i in range(len(horizons))]
+            [model] + [_stat(e["commonroad"]["overall"]["rmse"][i], len(e["seeds"])) for i in range(len(horizons))]
             for model, e in table.items()
             if "commonroad" in e
         ]
@@ -302,15 +306,6 @@ def markdown(data: str, table: dict, runs: dict, ratio: dict, tta: dict | None, 
         parts.append(f"- Time to accuracy: SWIFT reaches the LSTM's best validation RMSE at 5 s "
                      f"({tta['lstm_best_val_rmse_5s']:.2f} m) after {reached} of training.")  # fmt: skip
     return "\n\n".join(parts)
-
-
-def _seed_values(results: list[dict], where: str, group: str, horizon: int) -> list[float]:
-    values = []
-    for r in results:
-        metrics = r[where] if group == "overall" else r[where]["per_regime"].get(group)
-        if metrics is not None:
-            values.append(metrics["rmse"][horizon])
-    return values
 
 
 def plot_curves(runs: dict[str, list[dict]], path: Path, title: str) -> None:
@@ -371,7 +366,7 @@ def main():
         p.error(f"no finished runs in {folder}")
     table, tta = summarise(runs), time_to_accuracy(runs)
     ratio, versus = ratios(table), against_swift(table)
-    text = markdown(args.data, table, runs, ratio, tta, versus)
+    text = markdown(args.data, table, ratio, tta, versus)
     print(text)
     plot_curves(runs, Path(args.out) / f"accuracy_{args.data}.png", f"accuracy benchmark, {args.data}")
     config = run_config(args.data, "swift", 0, args)
