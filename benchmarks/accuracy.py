@@ -22,20 +22,17 @@ best validation RMSE at 5 s. ``--quick`` runs the same code on a small dataset i
 
 from __future__ import annotations
 
-import csv
 import json
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import NamedTuple
 
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.report_io import markdown_table
-from swift_pyg.train import evaluate, load_config, load_model
-from swift_pyg.train.config import PROTOCOL_WINDOW, max_time, protocol, window_config
-from swift_pyg.train.datasets import dataset_from_config
-from swift_pyg.train.fit import best_checkpoint, train
-from swift_pyg.train.models import build_model
+from swift_pyg.train import evaluate, load_config
+from swift_pyg.train.config import protocol
+from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run, mean_spread
 from swift_pyg.viz.backend import pyplot
 
 from _common import REPO, parser, write
@@ -49,7 +46,7 @@ DATA = {
     "sim": {
         "config": "configs/sim.yaml",
         "overrides": ["data.options.minutes=8", "data.window.stride_sec=2.0"],
-        "quick": ["data.options.minutes=0.5"],
+        "quick": list(QUICK_SIM),
     },
     # the US-101 file on hand (2.45 agents per scene), its own 70/10/20 split by vehicle, +-90 ft scenes
     "us101": {
@@ -84,7 +81,6 @@ MODELS = {
     "swift_per_target": Model(None, ("data.window.scenes=per_target",)),
 }
 
-QUICK_MODEL = ["model.config.hidden=16", "model.config.modes=2", "model.config.heads=2"]  # SWIFT at --quick
 AT_5S = HIGHWAY.rmse_horizons.index(5.0)
 DATA_SEED = 0  # one dataset (simulation, split) for every run; the run's seed sets the training only
 
@@ -93,17 +89,11 @@ def run_config(data: str, model: str, seed: int, args) -> dict:
     spec = DATA[data]
     entry = MODELS[model]
     files = [REPO / spec["config"]] + ([REPO / entry.file] if entry.file else [])
-    caps = [
-        f"trainer.max_epochs={2 if args.quick else args.max_epochs}",
-        f"trainer.max_time={max_time(1.0 if args.quick else args.max_minutes)}",
-        f"trainer.patience={args.patience}",
-        "trainer.progress_bar=true",
-        "optim.schedule=plateau",
-    ]
-    quick = spec["quick"] + (QUICK_MODEL if model.startswith("swift") else []) if args.quick else []
+    limits = caps(1.0, 2, args.patience) if args.quick else caps(args.max_minutes, args.max_epochs, args.patience)
+    quick = spec["quick"] + (list(QUICK_SWIFT) if model.startswith("swift") else []) if args.quick else []
     root = Path(args.out) / "accuracy" / data / "dataset"
     data = [f"data.root={root}", f"data.seed={DATA_SEED}"]
-    overrides = [*spec["overrides"], *quick, *entry.overrides, *caps, *data, f"seed={seed}"]
+    overrides = [*spec["overrides"], *quick, *entry.overrides, *limits, *data, f"seed={seed}"]
     return load_config(files, overrides)
 
 
@@ -112,26 +102,8 @@ def commonroad_set(config: dict, args):
     if not Path(args.commonroad).is_dir():
         return None
     root = Path(config["data"]["root"]).parent / "commonroad"
-    cross = load_config(None, ["data.source=commonroad", f"data.raw={args.commonroad}", f"data.root={root}"])
-    cross["data"]["window"] = {k: v for k, v in asdict(window_config(config)).items() if k not in PROTOCOL_WINDOW}
-    return dataset_from_config(cross, "all", log=False)
-
-
-def learning_curve(run: Path) -> list[dict]:
-    """Validation RMSE at 5 s per epoch with the training minutes so far, from the run's CSV logs (a resumed
-    run continues in a new log version; the last row of an epoch wins)."""
-    rows = {}
-    for path in sorted((run / "logs").glob("version_*/metrics.csv"), key=lambda p: int(p.parent.name[8:])):
-        with open(path) as f:
-            for row in csv.DictReader(f):
-                if row.get("val_rmse_5s") and row.get("minutes"):
-                    rows[int(row["epoch"])] = {
-                        "epoch": int(row["epoch"]) + 1,
-                        "minutes": float(row["minutes"]),
-                        "val_rmse_5s": float(row["val_rmse_5s"]),
-                        "val_loss": float(row["val_loss"]),
-                    }
-    return [rows[k] for k in sorted(rows)]
+    other = load_config(None, ["data.source=commonroad", f"data.raw={args.commonroad}", f"data.root={root}"])
+    return transfer_dataset(config, other)
 
 
 def run_one(data: str, model: str, seed: int, args) -> dict:
@@ -143,15 +115,7 @@ def run_one(data: str, model: str, seed: int, args) -> dict:
         return json.loads(done.read_text())
     config = run_config(data, model, seed, args)
     p = protocol(config)
-    if model == "constant_velocity":
-        net, summary, curve = build_model("constant_velocity", {}, p), {"epochs": 0, "minutes": 0.0}, []
-    else:
-        if not (run / "test.json").is_file():
-            resume = (run / "checkpoints" / "last.ckpt").is_file()
-            print(f"{model} seed {seed}: {'resuming' if resume else 'training'} in {run}")
-            train(config, run, resume=resume, quiet=True)
-        net, summary = load_model(best_checkpoint(run))[0], json.loads((run / "test.json").read_text())
-        curve = learning_curve(run)
+    net, summary, curve = fit_run(config, run, f"{model} seed {seed}")
     start = time.perf_counter()
     test = dataset_from_config(config, "test", log=False)
     result = {
@@ -177,10 +141,6 @@ def finished_runs(folder: Path) -> dict[str, list[dict]]:
         for path in sorted((folder / model).glob("seed*/result.json")):
             runs.setdefault(model, []).append(json.loads(path.read_text()))
     return runs
-
-
-def mean_spread(values: list[float]) -> tuple[float, float]:
-    return sum(values) / len(values), (max(values) - min(values)) / 2
 
 
 def _stat(mean_and_spread: tuple[float, float], seeds: int) -> str:

@@ -1,11 +1,11 @@
 """The ``swift-pyg`` command line: ``simulate``, ``prepare``, ``train``, ``evaluate``, ``predict``, ``plot``,
-``report``, ``demo``.
+``report``, ``experiment``, ``demo``.
 
 Parsing lives here; every command calls a workflow of the library (:mod:`swift_pyg.train.workflows`,
-:mod:`swift_pyg.train.demo`, :mod:`swift_pyg.reports`), and the errors those raise are printed as
-``swift-pyg: error: ...`` with exit status 1. Commands that read a dataset take ``--config`` and
-``key.sub=value`` overrides of a run configuration (:mod:`swift_pyg.train.config`), so that ``prepare``
-builds the cache that ``train``, ``evaluate`` and ``report`` read.
+:mod:`swift_pyg.train.demo`, :mod:`swift_pyg.reports`, :mod:`swift_pyg.experiments`), and the errors those
+raise are printed as ``swift-pyg: error: ...`` with exit status 1. Commands that read a dataset take
+``--config`` and ``key.sub=value`` overrides of a run configuration (:mod:`swift_pyg.train.config`), so that
+``prepare`` builds the cache that ``train``, ``evaluate`` and ``report`` read.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from .data import DATASETS, write_ngsim_raw
 from .data.scene import SceneError
 from .data.splits import READ_SPLITS, SPLITS
 from .edges import RADIUS_M
+from .experiments import EXPERIMENTS
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
 from .viz import plot_space_time
 
@@ -135,9 +136,23 @@ def cmd_predict(args):
 
 
 def cmd_plot(args):
-    from .train.workflows import model_or_constant_velocity, plot_scene, scene_of
+    from .train.workflows import model_or_constant_velocity, plot_by_regime, plot_scene, scene_of
 
-    model, name, config = model_or_constant_velocity(args.checkpoint, args.config, args.overrides)
+    checkpoints = args.checkpoint or [None]
+    if args.per_regime:
+        from .train.datasets import dataset_from_config
+
+        loaded = [model_or_constant_velocity(c, args.config, args.overrides) for c in checkpoints]
+        names = [Path(c).parent.parent.name if c else name for c, (_, name, _) in zip(checkpoints, loaded)]
+        if len(set(names)) < len(names):
+            names = [f"{i}: {n}" for i, n in enumerate(names)]
+        dataset = dataset_from_config(loaded[0][2], args.split, log=False)
+        chosen = plot_by_regime({n: m for n, (m, _, _) in zip(names, loaded)}, dataset, args.out)
+        print(f"wrote {args.out}: {', '.join(f'{r} scene {i}' for r, i in chosen.items())}")
+        return
+    if len(checkpoints) > 1:
+        raise ValueError("several --checkpoint: side by side with --per-regime")
+    model, name, config = model_or_constant_velocity(checkpoints[0], args.config, args.overrides)
     plot_scene(
         model,
         scene_of(args.scene, config, args.split, args.index),
@@ -160,6 +175,42 @@ def cmd_demo(args):
         args.seed,
         args.overrides,
     )
+
+
+def _locations(specs: list[str] | None) -> dict | None:
+    """``NAME=KEY=VALUE`` options (repeated per override) -> name -> overrides."""
+    if not specs:
+        return None
+    out: dict = {}
+    for spec in specs:
+        name, _, override = spec.partition("=")
+        if not name or "=" not in override:
+            raise ValueError(f"--location {spec!r}: expected NAME=KEY=VALUE, e.g. i80=data.raw=/data/ngsim/i80")
+        out.setdefault(name, []).append(override)
+    return out
+
+
+def cmd_experiment(args):
+    from .experiments.runner import Plan, describe, run_experiment
+
+    plan = Plan(
+        args.config or ["configs/sim.yaml"],
+        args.overrides,
+        args.out,
+        _locations(args.location),
+        args.models_dir,
+        args.max_minutes,
+        args.max_epochs,
+        args.patience,
+        args.quick,
+    )
+    cells = None if args.cells is None else [int(i) for i in args.cells.split(",")]
+    if args.plan:
+        print("\n".join(describe(args.name, plan, cells)))
+        return
+    grid = dict(step=args.step, threshold=args.threshold, max_per_regime=args.max_scenes, tolerance=args.tolerance)
+    run_experiment(args.name, plan, cells, **(grid if args.name == "flowadapt" else {}))
+    print(Path(args.out, f"{args.name}.md").read_text())
 
 
 def _dataset_args(p, positional: str | None = None):
@@ -235,7 +286,14 @@ def build_parser() -> argparse.ArgumentParser:
         ("plot", "PNG of a scene: history, ground truth, the K modes, the interaction graph"),
     ):
         p = sub.add_parser(name, help=helptext)
-        p.add_argument("--checkpoint", default=None, help="a training checkpoint (default: constant velocity)")
+        if name == "predict":
+            p.add_argument("--checkpoint", default=None, help="a training checkpoint (default: constant velocity)")
+        else:
+            p.add_argument("--checkpoint", action="append", default=None,
+                           help="a training checkpoint (default: constant velocity); several side by side "
+                           "with --per-regime (SWIFT against SWIFT*)")  # fmt: skip
+            p.add_argument("--per-regime", action="store_true",
+                           help="a scene of each flow regime (the busiest) per row, models side by side")  # fmt: skip
         p.add_argument("--config", action="append", default=None,
                        help="without --checkpoint: the dataset's configuration(s)")  # fmt: skip
         p.add_argument("--scene", default=None, help="scene file (.json of Scene fields, or a saved Data .pt)")
@@ -264,6 +322,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--knn", type=int, default=3, help="k of the baseline k-NN graph")
     _dataset_args(p)
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser(
+        "experiment",
+        help="a table of the paper's experiments: train its cells (resumable, each under the same caps), "
+        "evaluate them, write the table beside the published one",
+    )
+    p.add_argument("name", choices=sorted(EXPERIMENTS))
+    p.add_argument("--config", action="append", default=None,
+                   help="the dataset's configuration(s) (default configs/sim.yaml)")  # fmt: skip
+    p.add_argument("--out", default="runs/experiments", help="runs, datasets and tables (shared by experiments)")
+    p.add_argument("--models-dir", default="configs/models", help="the model files cells name")
+    p.add_argument("--location", action="append", default=None, metavar="NAME=KEY=VALUE",
+                   help="cross_location: an override of a location, repeated per override "
+                   "(default: the simulator's on_ramp and lane_drop layouts)")  # fmt: skip
+    p.add_argument("--cells", default=None, help="comma-separated indices of the cells to run (see --plan)")
+    p.add_argument("--plan", action="store_true", help="list the cells and their run folders; train nothing")
+    p.add_argument("--quick", action="store_true", help="a small SWIFT, two one-minute epochs, little simulated data")
+    p.add_argument("--max-minutes", type=float, default=30.0, help="wall-clock cap per run")
+    p.add_argument("--max-epochs", type=int, default=60, help="epoch cap per run")
+    p.add_argument("--patience", type=int, default=6, help="early stopping: validations without improvement")
+    p.add_argument("--step", type=float, default=0.2, help="flowadapt: grid step over [0.1, 0.9] (the paper: 0.1)")
+    p.add_argument("--threshold", type=float, default=0.6, help="flowadapt: regime confidence of the scenes")
+    p.add_argument("--max-scenes", type=int, default=300, help="flowadapt: confident scenes per regime at most")
+    p.add_argument("--tolerance", type=float, default=0.01, help="flowadapt: relative error of the optimal ranges")
+    p.add_argument("overrides", nargs="*", help="key.sub=value pairs of every run (e.g. data.options.minutes=8)")
+    p.set_defaults(func=cmd_experiment)
 
     p = sub.add_parser("demo", help="the main job on the built-in simulator's traffic: train, evaluate, report")
     p.add_argument("--out", default="demo_output")

@@ -12,7 +12,7 @@ LAYERS = {
     **dict.fromkeys(("data", "sim", "flow", "smallworld", "losses"), 1),
     "nn": 2,
     "models": 3,
-    **dict.fromkeys(("train", "viz", "reports", "cli"), 4),
+    **dict.fromkeys(("train", "viz", "reports", "experiments", "cli"), 4),
 }
 #: Imports forbidden although the layers would allow them: what nn and smallworld share lives on the ground.
 FORBIDDEN = {("nn", "smallworld")}

@@ -17,35 +17,63 @@ from .recording import TrackRecordingDataset
 from .tracks import Tracks
 from .windows import WindowConfig, cut_windows
 
+#: Upstream and on-ramp demand (veh/h) of each regime's scenario.
+REGIME_DEMAND = {"free": (1500.0, 300.0), "synchronized": (4000.0, 700.0), "congested": (4800.0, 900.0)}
 
-def sumo_regime_scenarios(minutes: float = 5.0, seed: int = 0) -> dict[str, SumoConfig]:
-    """The default traffic of :func:`regime_scenarios`, simulated by SUMO (:mod:`swift_pyg.sim.sumo`)."""
-    return {
-        "free": SumoConfig(demand=1500.0, ramp_demand=300.0, minutes=minutes, seed=seed),
-        "synchronized": SumoConfig(demand=4000.0, ramp_demand=700.0, minutes=minutes, seed=seed + 1),
-        "congested": SumoConfig(demand=4800.0, ramp_demand=900.0, lane_drop=1500.0, minutes=minutes, seed=seed + 2),
-    }
+#: Road layouts, the simulated "locations" (cross-location experiments): the bottlenecks of each regime's road.
+#: ``mixed`` is the default traffic (an on-ramp everywhere, a lane drop under the congested demand); the others
+#: put every regime's demand on one road: with the on-ramp, with a lane drop at 1.5 km and no ramp (the ramp's
+#: demand enters upstream), or a plain road (the same). Which regimes a layout's traffic reaches is measured by
+#: the regime labels, not assumed.
+ROAD_LAYOUTS = {
+    "mixed": {"free": ("ramp",), "synchronized": ("ramp",), "congested": ("ramp", "drop")},
+    "on_ramp": dict.fromkeys(REGIME_DEMAND, ("ramp",)),
+    "lane_drop": dict.fromkeys(REGIME_DEMAND, ("drop",)),
+    "plain": dict.fromkeys(REGIME_DEMAND, ()),
+}
 
 
-def regime_scenarios(minutes: float = 5.0, seed: int = 0) -> dict[str, SimConfig]:
-    """The default traffic: one run per flow regime on a 2 km, 3-lane road with an on-ramp.
+def _layout(layout: str, regime: str) -> tuple[float, float, bool, bool]:
+    """Upstream demand, ramp demand, whether the road has the ramp and whether it has the lane drop."""
+    if layout not in ROAD_LAYOUTS:
+        raise ValueError(f"unknown road layout {layout!r}; one of {sorted(ROAD_LAYOUTS)}")
+    demand, ramp = REGIME_DEMAND[regime]
+    parts = ROAD_LAYOUTS[layout][regime]
+    has_ramp = "ramp" in parts
+    return (demand if has_ramp else demand + ramp), ramp, has_ramp, "drop" in parts
+
+
+def regime_scenarios(minutes: float = 5.0, seed: int = 0, layout: str = "mixed") -> dict[str, SimConfig]:
+    """The default traffic: one run per flow regime on a 2 km, 3-lane road (:data:`ROAD_LAYOUTS`).
 
     * ``free``: 1500 veh/h upstream, 300 veh/h on the ramp, far below capacity;
     * ``synchronized``: 4000 + 700 veh/h, near the capacity of the merge;
-    * ``congested``: 4800 + 900 veh/h and a lane drop at 1.5 km, a queue with stop-and-go waves.
+    * ``congested``: 4800 + 900 veh/h and, in the ``mixed`` layout, a lane drop at 1.5 km: a queue with
+      stop-and-go waves.
+
+    Without an on-ramp the ramp's demand enters upstream, so every layout carries the same flow.
     """
-    return {
-        "free": SimConfig(road=Road(on_ramp=OnRamp(demand=300.0)), demand=1500.0, minutes=minutes, seed=seed),
-        "synchronized": SimConfig(
-            road=Road(on_ramp=OnRamp(demand=700.0)), demand=4000.0, minutes=minutes, seed=seed + 1
-        ),
-        "congested": SimConfig(
-            road=Road(on_ramp=OnRamp(demand=900.0), lane_drop=LaneDrop(1500.0)),
-            demand=4800.0,
+    scenarios = {}
+    for offset, regime in enumerate(REGIME_DEMAND):
+        demand, ramp, has_ramp, has_drop = _layout(layout, regime)
+        road = Road(on_ramp=OnRamp(demand=ramp) if has_ramp else None, lane_drop=LaneDrop(1500.0) if has_drop else None)
+        scenarios[regime] = SimConfig(road=road, demand=demand, minutes=minutes, seed=seed + offset)
+    return scenarios
+
+
+def sumo_regime_scenarios(minutes: float = 5.0, seed: int = 0, layout: str = "mixed") -> dict[str, SumoConfig]:
+    """The traffic of :func:`regime_scenarios`, simulated by SUMO (:mod:`swift_pyg.sim.sumo`)."""
+    scenarios = {}
+    for offset, regime in enumerate(REGIME_DEMAND):
+        demand, ramp, has_ramp, has_drop = _layout(layout, regime)
+        scenarios[regime] = SumoConfig(
+            demand=demand,
+            ramp_demand=ramp if has_ramp else 0.0,
+            lane_drop=1500.0 if has_drop else None,
             minutes=minutes,
-            seed=seed + 2,
-        ),
-    }
+            seed=seed + offset,
+        )
+    return scenarios
 
 
 def simulation_tracks(result: SimResult, name: str = "sim") -> Tracks:

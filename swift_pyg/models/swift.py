@@ -221,11 +221,15 @@ class SWIFT(nn.Module):
 
     def scene_parameters(self, data, batch: Tensor) -> tuple[Tensor, Tensor | None]:
         """``(alpha, beta, gamma) [B, 3]`` and regime logits ``[B, 3]`` of each scene (the fixed values and
-        no logits without the Flow Regime Encoder)."""
+        no logits without the Flow Regime Encoder). Scenes that carry ``graph_params`` (``[1, 3]`` each) use
+        those values instead of the encoder's: the alpha / beta / gamma grid of ``tab:flowadapt``."""
         fixed = torch.tensor([self.graph.alpha, self.graph.beta, self.config.gamma], device=data.x.device)
+        given = data.get("graph_params")
         if self.regime_encoder is None:
-            return fixed.expand(int(batch.max()) + 1, 3), None
+            return (fixed.expand(int(batch.max()) + 1, 3) if given is None else given), None
         params, logits, _ = self.regime_encoder(data_statistics(data))
+        if given is not None:
+            return given, logits
         return (fixed.expand(logits.size(0), 3) if params is None else params), logits
 
     @staticmethod

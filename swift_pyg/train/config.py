@@ -2,12 +2,13 @@
 
 A configuration has these sections (see :data:`DEFAULTS` and ``configs/*.yaml``): ``protocol`` (a name of
 :data:`swift_pyg.protocol.PROTOCOLS`, or a mapping of ``name`` and fields to change: rate, history,
-horizon, reported metrics, loss weights), ``data`` (which dataset of :data:`swift_pyg.data.DATASETS`, its
-options, how scenes are cut, batch size), ``graph`` (the :class:`~swift_pyg.smallworld.SmallWorldSpec` of
-E_op), ``model`` (``name`` and the keyword arguments of that model, for SWIFT every field of
-:class:`~swift_pyg.models.SWIFTConfig`, so every ablation switch), ``optim``, ``trainer`` and ``seed``. A
-key that does not exist is an error naming it, with the closest existing key; a key of an earlier
-release is an error naming the key that replaced it (:data:`MOVED`).
+horizon, reported metrics, loss weights; a mapping without ``name``, such as the override
+``protocol.loss_weights=[1.0,0.1,0.1]``, changes the protocol in force), ``data`` (which dataset of
+:data:`swift_pyg.data.DATASETS`, its options, how scenes are cut, batch size), ``graph`` (the
+:class:`~swift_pyg.smallworld.SmallWorldSpec` of E_op), ``model`` (``name`` and the keyword arguments of that
+model, for SWIFT every field of :class:`~swift_pyg.models.SWIFTConfig`, so every ablation switch), ``optim``,
+``trainer`` and ``seed``. A key that does not exist is an error naming it, with the closest existing key; a key
+of an earlier release is an error naming the key that replaced it (:data:`MOVED`).
 """
 
 from __future__ import annotations
@@ -33,10 +34,10 @@ DEFAULTS: dict = {
     "protocol": None,  # None: the dataset's (highway; nuscenes for nuScenes), a name, or a mapping
     # of a name and fields to change: {name: highway, fut_sec: 3}
     "data": {
-        "source": "sim",  # a name of swift_pyg.data.DATASETS: sim, sumo, ngsim, commonroad, highd, mat, nuscenes
+        "source": "sim",  # a name of swift_pyg.data.DATASETS (sim, sumo, ngsim, commonroad, highd, interaction, ...)
         "raw": None,  # folder of raw files (file sources)
         "root": "data/sim",  # dataset folder (processed cache)
-        "options": {},  # the dataset's own options: minutes (sim, sumo), version (nuscenes), units, hz (mat)
+        "options": {},  # the dataset's own options: minutes, layout (sim, sumo), version (nuscenes), units, hz (mat)
         "window": {},  # WindowConfig fields other than the protocol's (stride_sec, neighbour_range, ...)
         "batch_size": 32,
         "num_workers": 0,
@@ -106,6 +107,10 @@ def _layer(base: dict, update: dict) -> dict:
         value = update.get(section, {}).get(key) if isinstance(update.get(section), dict) else None
         if value is not None and value != base[section][key]:
             base = {**base, section: {**base[section], key: value, arguments: {}}}
+    changes = update.get("protocol")
+    if isinstance(changes, dict) and "name" not in changes and not isinstance(base["protocol"], dict):
+        # fields of the protocol in force (``protocol.loss_weights=[1, 0.1, 0.1]``): the name stays
+        base = {**base, "protocol": {"name": base["protocol"] or _dataset_kind(base).protocol}}
     return _merge(base, update)
 
 

@@ -3,13 +3,24 @@ and ``report`` all read them through :func:`dataset_from_config`, so they share 
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 from torch_geometric.transforms import Compose
 
 from ..data import DATASETS, make_dataset
 from ..data.registry import DatasetRequestError
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
-from .config import ConfigError, data_seed, graph_spec, regime_model, window_config
+from .config import (
+    PROTOCOL_WINDOW,
+    ConfigError,
+    data_seed,
+    graph_spec,
+    protocol,
+    regime_model,
+    validate,
+    window_config,
+)
 
 
 def pre_transform(config: dict) -> Compose:
@@ -40,3 +51,16 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
         )
     except DatasetRequestError as error:
         raise ConfigError(f"config key 'data': {error}") from error
+
+
+def transfer_dataset(config: dict, other: dict, split: str = "all", log: bool = False):
+    """The ``split`` of the dataset of configuration ``other``, cut and labelled as ``config``'s data is, for
+    cross-set evaluation of a model trained on ``config``: its protocol, scene extent, regime calibration and
+    E_op spec (``other`` gives the source, raw folder, options and cache root). The default split ``"all"``
+    holds every window."""
+    other = {**other, "data": dict(other["data"])}
+    other["protocol"] = config["protocol"] or protocol(config).name
+    other["data"]["window"] = {k: v for k, v in asdict(window_config(config)).items() if k not in PROTOCOL_WINDOW}
+    other["regimes"] = {"ovm": config["regimes"]["ovm"] or DATASETS[config["data"]["source"]].calibration}
+    other["graph"] = config["graph"]
+    return dataset_from_config(validate(other), split, log=log)

@@ -11,6 +11,7 @@ import torch
 from torch_geometric.data import Batch
 
 from ..data import FOLLOW_BATCH, load_scene_data, to_world
+from ..flow.statistics import REGIMES
 from ..models import SWIFTOutput, modes
 from ..protocol import Protocol, metric_name
 from ..report_io import markdown_table, write_report
@@ -152,15 +153,12 @@ def write_prediction(model, data, out: str | None) -> dict:
     return result
 
 
-def plot_scene(model, data, path: str | Path, title: str = "") -> None:
-    """PNG of one scene in its own frame: history, ground truth, the K modes, the interaction graph."""
-    from ..viz import plot_prediction
-
+def prediction_panel(model, data, title: str = "") -> dict:
+    """One scene's prediction by ``model`` as a panel of :func:`~swift_pyg.viz.plot_predictions`."""
     _, out = predict_scene(model, data)
     trajectory, prob = modes(out)
     edges = out.edge_index if isinstance(out, SWIFTOutput) else data.get("edge_index")
-    plot_prediction(
-        path,
+    arrays = (
         data.x[..., :2].numpy(),
         data.x_mask.numpy(),
         trajectory.numpy(),
@@ -171,5 +169,40 @@ def plot_scene(model, data, path: str | Path, title: str = "") -> None:
         None if edges is None else edges.numpy(),
         data.lane_pos.numpy() if "lane_pos" in data else None,
         data.lane_mask.numpy() if "lane_mask" in data else None,
-        title,
     )
+    return {"arrays": arrays, "title": title}
+
+
+def plot_scene(model, data, path: str | Path, title: str = "") -> None:
+    """PNG of one scene in its own frame: history, ground truth, the K modes, the interaction graph."""
+    from ..viz import plot_predictions
+
+    plot_predictions(path, [[prediction_panel(model, data, title)]], panel_size=(12, 4.5))
+
+
+def regime_scenes(dataset, max_scenes: int = 500) -> dict[str, int]:
+    """Per flow regime, the index of the scene with the most scored agents among the regime's first
+    ``max_scenes`` scenes of ``dataset`` (regimes without scenes are left out)."""
+    found: dict[str, list[tuple[int, int]]] = {}
+    for i in range(len(dataset)):
+        data = dataset[i]
+        if "regime" not in data:
+            raise ValueError("a plot per regime needs scenes with regime labels (FlowRegimeLabel)")
+        name = REGIMES[int(data.regime.view(-1)[0])]
+        if len(found.setdefault(name, [])) < max_scenes:
+            found[name].append((int(data.target_mask.sum()), i))
+    return {name: max(found[name], key=lambda t: (t[0], -t[1]))[1] for name in REGIMES if name in found}
+
+
+def plot_by_regime(models: dict, dataset, path: str | Path, max_scenes: int = 500) -> dict[str, int]:
+    """PNG comparing ``models`` (name -> model) side by side on one scene of each flow regime (rows), the
+    regime-wise qualitative comparison of the paper (SWIFT against SWIFT*); returns the scenes' indices."""
+    from ..viz import plot_predictions
+
+    chosen = regime_scenes(dataset, max_scenes)
+    panels = [
+        [prediction_panel(model, dataset[i], f"{name}: {regime}, scene {i}") for name, model in models.items()]
+        for regime, i in chosen.items()
+    ]
+    plot_predictions(path, panels)
+    return chosen

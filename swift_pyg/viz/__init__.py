@@ -1,7 +1,14 @@
 """Plots (matplotlib, written as PNG)."""
 
-from .prediction import plot_prediction
+from .prediction import draw_prediction, plot_prediction, plot_predictions
 from .reports import plot_graph_metrics, plot_regimes
 from .space_time import plot_space_time
 
-__all__ = ["plot_graph_metrics", "plot_prediction", "plot_regimes", "plot_space_time"]
+__all__ = [
+    "draw_prediction",
+    "plot_graph_metrics",
+    "plot_prediction",
+    "plot_predictions",
+    "plot_regimes",
+    "plot_space_time",
+]

@@ -1,4 +1,5 @@
-"""One scene's prediction as a PNG: history, ground truth, the K modes and the interaction graph."""
+"""Predictions as PNGs: one scene (history, ground truth, the K modes, the interaction graph), or a grid of
+such panels (models side by side, one scene per row)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,8 @@ import numpy as np
 from .backend import pyplot
 
 
-def plot_prediction(
-    path: str | Path,
+def draw_prediction(
+    ax,
     history: np.ndarray,
     history_mask: np.ndarray,
     trajectory: np.ndarray,
@@ -23,7 +24,7 @@ def plot_prediction(
     lane_mask: np.ndarray | None = None,
     title: str = "",
 ) -> None:
-    """Write the plot of one scene (all arrays of that scene, in one frame).
+    """Draw one scene on the matplotlib axes ``ax`` (all arrays of that scene, in one frame).
 
     ``history [N, H, 2]`` with ``history_mask [N, H]``; ``trajectory [N, K, T, 2]`` and ``prob [N, K]``
     (the modes of the ``target [N]`` agents are drawn, their line width by probability); ``future [N, T, 2]``
@@ -31,7 +32,6 @@ def plot_prediction(
     ``lanes [L, P, 2]`` centerlines.
     """
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(12, 4.5))
     if lanes is not None:
         for lane, mask in zip(lanes, lane_mask if lane_mask is not None else np.ones(lanes.shape[:2], bool)):
             ax.plot(lane[mask, 0], lane[mask, 1], color="0.85", lw=6, solid_capstyle="round", zorder=0)
@@ -72,6 +72,26 @@ def plot_prediction(
     ax.set_ylabel("y (m)")
     ax.set_title(title)
     ax.legend(loc="upper left", fontsize=7, ncol=2)
+
+
+def plot_prediction(path: str | Path, *arrays, **options) -> None:
+    """Write the plot of one scene: the arguments of :func:`draw_prediction` after ``ax``."""
+    plot_predictions(path, [[{"arrays": arrays, **options}]], panel_size=(12, 4.5))
+
+
+def plot_predictions(path: str | Path, panels: list[list[dict]], panel_size: tuple = (8, 3.6)) -> None:
+    """Write a grid of scene panels: ``panels[row][column]`` holds ``arrays`` (the positional arguments of
+    :func:`draw_prediction` after ``ax``) and its keyword arguments."""
+    plt = pyplot()
+    rows, cols = len(panels), max(len(r) for r in panels)
+    fig, axes = plt.subplots(rows, cols, figsize=(panel_size[0] * cols, panel_size[1] * rows), squeeze=False)
+    for r, row in enumerate(panels):
+        for c in range(cols):
+            if c < len(row):
+                panel = dict(row[c])
+                draw_prediction(axes[r][c], *panel.pop("arrays"), **panel)
+            else:
+                axes[r][c].axis("off")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

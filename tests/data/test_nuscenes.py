@@ -260,3 +260,14 @@ def test_trains_from_a_configuration(tmp_path):
     model, hparams = load_model(tmp_path / "run" / "checkpoints" / "last.ckpt")
     assert hparams["protocol"] == "nuscenes" and model.config.protocol == "nuscenes"
     assert model.config.horizon == 12 and model.map_encoder is not None
+    # the map path through evaluate, predict and plot (their loaders batch lane_pos with its own batch vector)
+    from swift_pyg.cli import main
+
+    checkpoint = str(tmp_path / "run" / "checkpoints" / "last.ckpt")
+    main(["evaluate", "--checkpoint", checkpoint, "--out", str(tmp_path / "eval")])
+    metrics = json.loads((tmp_path / "eval" / "metrics.json").read_text())["models"]["swift"]
+    assert {"min_ade_5", "min_ade_1", "min_fde_1"} <= set(metrics) and not metrics["rmse"]
+    main(["predict", "--checkpoint", checkpoint, "--out", str(tmp_path / "pred.json")])
+    assert len(json.loads((tmp_path / "pred.json").read_text())["agents"][0]["modes"][0]["trajectory"]) == 12
+    main(["plot", "--checkpoint", checkpoint, "--out", str(tmp_path / "scene.png")])
+    assert (tmp_path / "scene.png").stat().st_size > 10_000

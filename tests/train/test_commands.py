@@ -54,6 +54,27 @@ def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     assert (tmp_path / "scene.png").stat().st_size > 10_000
 
 
+def test_plot_per_regime_puts_models_side_by_side(run, tmp_path, capsys):
+    """The paper's regime-wise comparison: one scene of each regime per row, the checkpoints (SWIFT, SWIFT*)
+    and constant velocity side by side."""
+    checkpoint = str(run / "checkpoints" / "last.ckpt")
+    out = tmp_path / "regimes.png"
+    main(["plot", "--checkpoint", checkpoint, "--checkpoint", checkpoint, "--per-regime", "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert "scene" in printed and out.stat().st_size > 20_000
+    from swift_pyg.train import load_model
+    from swift_pyg.train.datasets import dataset_from_config
+    from swift_pyg.train.workflows import regime_scenes
+
+    dataset = dataset_from_config(load_model(checkpoint)[1]["run_config"], "test", log=False)
+    chosen = regime_scenes(dataset)
+    assert chosen and all(
+        int(dataset[i].regime) == ["free", "synchronized", "congested"].index(r) for r, i in chosen.items()
+    )
+    with pytest.raises(SystemExit, match="several --checkpoint"):
+        main(["plot", "--checkpoint", checkpoint, "--checkpoint", checkpoint, "--out", str(out)])
+
+
 def test_clear_errors(run, sim_root, tmp_path):
     with pytest.raises(SystemExit, match="trainer.max_epochs"):
         main(["train", "--out", str(tmp_path / "x"), "trainer.max_epoch=1"])

@@ -138,3 +138,14 @@ def test_the_data_seed_is_the_runs_unless_set():
 
     assert data_seed(load_config(None, ["seed=3"])) == 3
     assert data_seed(load_config(None, ["seed=3", "data.seed=0"])) == 0  # one dataset for runs of several seeds
+
+
+def test_a_protocol_field_changes_the_protocol_in_force():
+    from swift_pyg.train.config import protocol
+
+    config = load_config("configs/sim.yaml", ["protocol.loss_weights=[1.0,0.1,0.1]"])
+    assert protocol(config).name == "highway" and protocol(config).loss_weights == (1.0, 0.1, 0.1)
+    nuscenes = load_config("configs/nuscenes.yaml", ["protocol.loss_weights=[1.0,0.1,0.1]"])
+    assert protocol(nuscenes).name == "nuscenes" and protocol(nuscenes).ade_k == (5, 1)
+    mapping = load_config(None, ["protocol={name: highway, fut_sec: 3}", "protocol.loss_weights=[1.0,0.1,0.1]"])
+    assert protocol(mapping).fut_sec == 3 and protocol(mapping).loss_weights == (1.0, 0.1, 0.1)

@@ -1,0 +1,247 @@
+"""Running an experiment of :data:`~.tables.EXPERIMENTS`: train every cell's run (resumable, shared between
+cells and experiments that train the same configuration), evaluate it as the cell says, write the table.
+
+Layout under ``out``: ``runs/<model>-<key>/`` one training run per distinct configuration (the key hashes the
+whole configuration, so a changed cap or override is a new run), with its evaluations in ``eval/<name>.json``;
+``data/<location>/`` the datasets; ``<experiment>.json`` / ``.md`` the table with the published one beside it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from torch_geometric.transforms import Compose
+
+from ..data import NoisyHistory
+from ..report_io import markdown_table, write_report
+from ..train import evaluate
+from ..train.config import apply_overrides, graph_spec, load_config, protocol
+from ..train.datasets import dataset_from_config, transfer_dataset
+from ..train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run
+from .tables import DEFAULT_LOCATIONS, EXPERIMENTS, Cell, Experiment
+
+
+class Plan:
+    """What an experiment trains and evaluates, given the dataset configuration and the settings of a sitting.
+
+    Args:
+        files: the dataset's configuration file(s) (e.g. ``configs/sim.yaml``).
+        overrides: overrides of every run (the dataset's size, a seed, ...).
+        out: the experiments' folder.
+        locations: name -> overrides of each location (``cross_location``); default :data:`DEFAULT_LOCATIONS`.
+        models_dir: the folder of the model files cells name (``configs/models``).
+        max_minutes, max_epochs, patience: the caps of every run (:func:`~swift_pyg.train.runs.caps`).
+        quick: a few minutes of everything: a small SWIFT, two epochs of one minute, less simulated data.
+    """
+
+    def __init__(
+        self,
+        files,
+        overrides=(),
+        out: str | Path = "runs/experiments",
+        locations: dict | None = None,
+        models_dir: str | Path = "configs/models",
+        max_minutes: float = 30.0,
+        max_epochs: int = 60,
+        patience: int = 6,
+        quick: bool = False,
+    ):
+        self.files = [files] if isinstance(files, (str, Path)) else list(files)
+        self.overrides, self.out, self.quick = list(overrides), Path(out), quick
+        self.locations = {k: list(v) for k, v in (DEFAULT_LOCATIONS if locations is None else locations).items()}
+        self.models_dir = Path(models_dir)
+        self.limits = caps(1.0, 2, patience) if quick else caps(max_minutes, max_epochs, patience)
+
+    def config(self, cell: Cell) -> dict:
+        """The training configuration of ``cell``."""
+        for location in (cell.location, cell.test_location):
+            if location is not None and location not in self.locations:
+                raise ValueError(f"unknown location {location!r}; given: {sorted(self.locations)}")
+        files = list(self.files)
+        if cell.model is not None:
+            path = self.models_dir / f"{cell.model}.yaml"
+            if not path.is_file():
+                raise FileNotFoundError(f"model file {path} not found (--models-dir: the folder of configs/models)")
+            files.append(path)
+        config = load_config(files)
+        quick = []  # first, so that the sitting's overrides win over them
+        if self.quick:
+            quick += QUICK_SIM if config["data"]["source"] in ("sim", "sumo") else ()
+            quick += QUICK_SWIFT if config["model"]["name"] == "swift" else ()
+        extra = self.locations[cell.location] if cell.location is not None else []
+        root = self.out / "data" / (cell.location or "base")
+        return apply_overrides(
+            config, [*quick, *self.overrides, *extra, *cell.train, *self.limits, f"data.root={root}"]
+        )
+
+    def run_folder(self, config: dict) -> Path:
+        """One folder per distinct configuration: the protocol and graph spec resolved (a regime table file by its
+        values) and whole numbers as integers, so that a spelled-out default (``graph.varphi=3``, the default
+        loss weights) names the same run and a rewritten table file another."""
+        key = _canonical({**config, "protocol": asdict(protocol(config)), "graph": graph_spec(config).to_dict()})
+        digest = hashlib.sha1(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:10]
+        return self.out / "runs" / f"{config['model']['name']}-{digest}"
+
+
+def _canonical(value):
+    if isinstance(value, dict):
+        return {k: _canonical(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    return int(value) if isinstance(value, float) and value.is_integer() else value
+
+
+def evaluation_name(cell: Cell) -> str:
+    where = "test" if cell.test_location is None else f"all-{cell.test_location}"
+    return where + (f"-rho{cell.noise:g}" if cell.noise else "")
+
+
+def _with_noise(dataset, rho: float):
+    if rho:
+        noise = NoisyHistory(rho)
+        dataset.transform = noise if dataset.transform is None else Compose([dataset.transform, noise])
+    return dataset
+
+
+def run_cell(plan: Plan, cell: Cell, log=print) -> dict:
+    """Train (or resume, or reuse) ``cell``'s run and evaluate it as the cell says; the cell's result."""
+    config = plan.config(cell)
+    run = plan.run_folder(config)
+    model, summary, curve = fit_run(config, run, f"{' / '.join(cell.row)}", log)
+    path = run / "eval" / f"{evaluation_name(cell)}.json"
+    if path.is_file():
+        metrics = json.loads(path.read_text())
+    else:
+        start = time.perf_counter()
+        if cell.test_location is None:
+            dataset = dataset_from_config(config, "test", log=False)
+        else:
+            dataset = transfer_dataset(config, plan.config(Cell((), location=cell.test_location)))
+        metrics = evaluate(model, _with_noise(dataset, cell.noise), protocol(config))
+        metrics["evaluation_seconds"] = time.perf_counter() - start
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(metrics, indent=2))
+    return {
+        "row": list(cell.row),
+        "run": str(run),
+        "epochs": summary["epochs"],
+        "minutes": summary["minutes"],
+        "curve": curve,
+        "metrics": metrics,
+    }
+
+
+def metric_columns(metrics: dict) -> list[tuple[str, object]]:
+    """``(column, value)`` of a cell's overall metrics: RMSE at each horizon, then minADE / minFDE (each k)."""
+    out = [(f"{h:g} s", v) for h, v in zip(metrics["horizons_s"], metrics["rmse"])]
+    return out + [(k, v) for k, v in metrics.items() if k.startswith(("min_ade", "min_fde"))]
+
+
+def relative_changes(experiment: Experiment, results: list[dict]) -> list[list]:
+    """Each row's change (%) in every metric against the row that differs only in the reference column."""
+    if experiment.relative_to is None:
+        return []
+    column, reference = experiment.relative_to
+    at = experiment.columns.index(column)
+    base = {tuple(r["row"][:at] + r["row"][at + 1 :]): r for r in results if r["row"][at] == reference}
+    rows = []
+    for r in results:
+        ref = base.get(tuple(r["row"][:at] + r["row"][at + 1 :]))
+        if r["row"][at] != reference and ref is not None:
+            pairs = zip(metric_columns(r["metrics"]), metric_columns(ref["metrics"]))
+            rows.append(r["row"] + [f"{100 * (v / w - 1):+.1f} %" for (_, v), (_, w) in pairs])
+    return rows
+
+
+def results_table(columns, results: list[dict]) -> str:
+    """The Markdown table of cells' results: the key columns, epochs, minutes and the overall metrics."""
+    names = [name for name, _ in metric_columns(results[0]["metrics"])]
+    rows = [
+        r["row"] + [r["epochs"], f"{r['minutes']:.1f}"] + [v for _, v in metric_columns(r["metrics"])] for r in results
+    ]
+    return markdown_table([*columns, "epochs", "minutes", *names], rows)
+
+
+def published_tables(experiment: Experiment) -> list[str]:
+    """The experiment's published tables as Markdown, each with its label and dataset."""
+    parts = []
+    for table in experiment.published:
+        parts += [
+            f"Published ({table.label}, the paper's {table.dataset}, its baselines; not measured here).",
+            markdown_table(list(table.columns), [list(row) for row in table.rows]),
+        ]
+    return parts
+
+
+def markdown(experiment: Experiment, results: list[dict], description: str) -> str:
+    parts = [
+        f"{experiment.title}. Measured: {description}; RMSE (m) of the most probable mode at each horizon, "
+        "minADE / minFDE (m) over the modes.",
+        results_table(experiment.columns, results),
+    ]
+    changes = relative_changes(experiment, results)
+    if changes:
+        column, reference = experiment.relative_to
+        names = [name for name, _ in metric_columns(results[0]["metrics"])]
+        parts += [f"Change against {column} = {reference}.", markdown_table([*experiment.columns, *names], changes)]
+    return "\n\n".join(parts + published_tables(experiment))
+
+
+def select_cells(name: str, plan: Plan, cells: list[int] | None = None) -> list[tuple[int, Cell]]:
+    """The cells of experiment ``name`` with their indices: all, or those at the indices ``cells``."""
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}; one of {sorted(EXPERIMENTS)}")
+    every = list(enumerate(EXPERIMENTS[name].cells(plan)))
+    if cells is None:
+        return every
+    bad = [i for i in cells if not 0 <= i < len(every)]
+    if bad:
+        raise ValueError(f"{name} has cells 0..{len(every) - 1}, not {bad}")
+    return [every[i] for i in cells]
+
+
+def describe(name: str, plan: Plan, cells: list[int] | None = None) -> list[str]:
+    """One line per cell: its index, row, run folder and whether the run is still to train."""
+    lines = []
+    for i, cell in select_cells(name, plan, cells):
+        try:
+            config = plan.config(cell)
+        except (ValueError, FileNotFoundError) as error:  # flowadapt's grid table, before the grid
+            lines.append(f"{i}: {' / '.join(cell.row)}: not yet configured ({error})")
+            continue
+        run = plan.run_folder(config)
+        done = (run / "test.json").is_file() or config["model"]["name"] == "constant_velocity"
+        lines.append(f"{i}: {' / '.join(cell.row)}: {run} ({'trained' if done else 'to train'})")
+    return lines
+
+
+def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=print, **grid) -> dict:
+    """Run the experiment ``name`` (all its cells, or those at the indices ``cells``) and write
+    ``<out>/<name>.json`` and ``.md``; returns the JSON's content. ``flowadapt`` runs its grid first
+    (:func:`~.flowadapt.run_flowadapt`, with the options ``grid``) and all its cells."""
+    if name == "flowadapt":
+        from .flowadapt import run_flowadapt
+
+        return run_flowadapt(plan, log=log, **grid)
+    chosen = [cell for _, cell in select_cells(name, plan, cells)]
+    experiment = EXPERIMENTS[name]
+    results = [run_cell(plan, cell, log) for cell in chosen]
+    description = ", ".join(map(str, plan.files)) + (" " + " ".join(plan.overrides) if plan.overrides else "")
+    text = markdown(experiment, results, description)
+    result = {
+        "experiment": name,
+        "labels": experiment.labels,
+        "title": experiment.title,
+        "columns": list(experiment.columns),
+        "data": {"files": list(map(str, plan.files)), "overrides": plan.overrides, "locations": plan.locations},
+        "caps": plan.limits,
+        "quick": plan.quick,
+        "cells": results,
+        "published": [asdict(p) for p in experiment.published],
+    }
+    write_report(plan.out, name, result, text, experiment.title)
+    return result

@@ -1,0 +1,72 @@
+"""Runs trained to convergence under caps, resumed where interrupted and skipped where finished: the machinery
+of the experiments (:mod:`swift_pyg.experiments`) and of the accuracy benchmark.
+
+A run is a folder (:func:`~.fit.train`'s layout). It is finished when it holds ``test.json``; an interrupted
+one resumes from ``checkpoints/last.ckpt``. Its evaluations are kept beside it, so a table over many runs is
+built over several sittings and rebuilt without training.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from .config import max_time, protocol
+from .fit import best_checkpoint, load_model, train
+from .models import build_model
+
+#: A small SWIFT for ``--quick`` runs (the same code on a few minutes of data).
+QUICK_SWIFT = ("model.config.hidden=16", "model.config.modes=2", "model.config.heads=2")
+#: The simulators' data at ``--quick``: half a simulated minute per regime.
+QUICK_SIM = ("data.options.minutes=0.5",)
+
+
+def caps(max_minutes: float, max_epochs: int, patience: int) -> list[str]:
+    """The overrides every run of a table shares: early stopping on ``val_loss`` after ``patience`` validations
+    without improvement, an epoch cap, a wall-clock cap and the ``plateau`` schedule (it needs no known end)."""
+    return [
+        f"trainer.max_epochs={max_epochs}",
+        f"trainer.max_time={max_time(max_minutes)}",
+        f"trainer.patience={patience}",
+        "optim.schedule=plateau",
+    ]
+
+
+def learning_curve(run: str | Path) -> list[dict]:
+    """Validation RMSE at 5 s and loss per epoch with the training minutes so far, from the run's CSV logs (a
+    resumed run continues in a new log version; the last row of an epoch wins)."""
+    rows = {}
+    logs = Path(run) / "logs"
+    for path in sorted(logs.glob("version_*/metrics.csv"), key=lambda p: int(p.parent.name[8:])):
+        with open(path) as f:
+            for row in csv.DictReader(f):
+                if row.get("val_rmse_5s") and row.get("minutes"):
+                    rows[int(row["epoch"])] = {
+                        "epoch": int(row["epoch"]) + 1,
+                        "minutes": float(row["minutes"]),
+                        "val_rmse_5s": float(row["val_rmse_5s"]),
+                        "val_loss": float(row["val_loss"]),
+                    }
+    return [rows[k] for k in sorted(rows)]
+
+
+def fit_run(config: dict, run: str | Path, name: str = "", log=print):
+    """Train ``config`` into the folder ``run`` unless it is finished (resuming an interrupted run), and return
+    ``(model, summary, curve)``: the model of the best checkpoint, the run's ``test.json`` (epochs, minutes,
+    test metrics) and its :func:`learning_curve`. A model without parameters (constant velocity) is not
+    trained: zero epochs and minutes."""
+    run = Path(run)
+    if config["model"]["name"] == "constant_velocity":
+        return build_model("constant_velocity", {}, protocol(config)), {"epochs": 0, "minutes": 0.0}, []
+    if not (run / "test.json").is_file():
+        resume = (run / "checkpoints" / "last.ckpt").is_file()
+        log(f"{name or run.name}: {'resuming' if resume else 'training'} in {run}")
+        train(config, run, resume=resume, quiet=True)
+    model = load_model(best_checkpoint(run))[0]
+    return model, json.loads((run / "test.json").read_text()), learning_curve(run)
+
+
+def mean_spread(values: list[float]) -> tuple[float, float]:
+    """Mean and spread (half the range) of a metric over seeds."""
+    return sum(values) / len(values), (max(values) - min(values)) / 2

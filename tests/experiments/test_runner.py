@@ -1,0 +1,87 @@
+"""Every paper experiment end to end on a little simulated traffic (``swift-pyg experiment NAME --quick``):
+trains its cells, evaluates them as they say, writes the table beside the published one, reuses finished runs."""
+
+import json
+
+import pytest
+
+from swift_pyg.cli import main
+
+TINY = [
+    "data.options.minutes=0.25",
+    "data.window.stride_sec=2.0",
+    "data.batch_size=8",
+    "trainer.limit_train_batches=4",
+    "trainer.limit_val_batches=2",
+    "trainer.progress_bar=false",
+]
+
+#: Cells of each experiment that cover its code paths (all of them would train about twenty models).
+CELLS = {
+    "robustness": "0,3,5",  # SWIFT clean and at rho 3, constant velocity at rho 3
+    "sample_efficiency": "0,1",  # SWIFT on all and on 60 % of the training vehicles
+    "cross_location": "0,2",  # SWIFT and constant velocity, on-ramp -> lane drop
+    "components": "3",  # without interaction reasoning
+    "fusion": "0",
+    "structural_priors": "4",  # without FRE and SWIN, noise 3
+    "loss_weights": "1",
+    "connection_cost": "0",  # varphi = 1: another E_op
+    "flowadapt": None,
+}
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    return tmp_path_factory.mktemp("experiments")
+
+
+def experiment(name, out, *extra) -> str:
+    cells = ["--cells", CELLS[name]] if CELLS[name] else []
+    main(["experiment", name, "--quick", "--out", str(out), *cells, *extra, *TINY])
+    return (out / f"{name}.md").read_text()
+
+
+@pytest.mark.parametrize("name", list(CELLS))
+def test_runs_end_to_end(name, out, capsys):
+    extra = ["--step", "0.4", "--max-scenes", "6", "--threshold", "0.0"] if name == "flowadapt" else []
+    text = experiment(name, out, *extra)
+    result = json.loads((out / f"{name}.json").read_text())
+    assert result["quick"] and all(label in text for label in result["labels"])
+    for cell in result["cells"]:
+        assert cell["metrics"]["n_windows"] > 0 and len(cell["metrics"]["rmse"]) == 5
+        if not cell["run"].split("/")[-1].startswith("constant_velocity"):
+            assert 1 <= cell["epochs"] <= 2 and cell["curve"]
+    printed = capsys.readouterr().out
+    assert "| epochs | minutes | 1 s |" in printed and "Published (tab:" in printed
+
+
+def test_noise_changes_the_inputs_not_the_truth(out):
+    cells = json.loads((out / "robustness.json").read_text())["cells"]
+    clean, noisy = cells[0]["metrics"], cells[1]["metrics"]
+    assert cells[0]["run"] == cells[1]["run"]  # one model, two evaluations
+    assert clean["n_windows"] == noisy["n_windows"] and clean["rmse"] != noisy["rmse"]
+    assert "Change against noise rho = 0." in (out / "robustness.md").read_text()
+
+
+def test_cross_location_evaluates_every_window_of_the_other_layout(out):
+    cells = json.loads((out / "cross_location.json").read_text())["cells"]
+    assert cells[0]["row"] == ["on_ramp -> lane_drop", "SWIFT"]
+    assert cells[0]["metrics"]["n_windows"] == cells[1]["metrics"]["n_windows"]
+    assert (out / "data" / "on_ramp").is_dir() and (out / "data" / "lane_drop").is_dir()
+
+
+def test_flowadapt_writes_its_grid_and_table(out):
+    grid = json.loads((out / "flowadapt" / "regime_grid.json").read_text())
+    assert grid["values"] == [0.1, 0.5, 0.9] and sum(grid["scenes"].values()) > 0
+    table = json.loads((out / "flowadapt" / "regime_table.json").read_text())
+    assert len(table["regime_table"]) == 3 and "step 0.4" in table["source"]
+    assert (out / "flowadapt" / "regime_grid.png").stat().st_size > 5_000
+    cells = json.loads((out / "flowadapt.json").read_text())["cells"]
+    assert [c["row"][0] for c in cells] == ["default table", "grid table", "paper's table"]
+    assert len({c["run"] for c in cells}) == 3  # three E_op tables, three trainings
+
+
+def test_finished_cells_are_reused(out, capsys):
+    experiment("fusion", out)
+    printed = capsys.readouterr().out
+    assert "training in" not in printed and "| Add |" in printed

@@ -1,0 +1,103 @@
+"""The paper's tables as cells: every cell is a valid configuration, the switches are the paper's, cells that
+train the same configuration share one run, the published tables are whole."""
+
+import pytest
+
+from swift_pyg.experiments import EXPERIMENTS
+from swift_pyg.experiments.runner import Plan, describe, relative_changes, select_cells
+from swift_pyg.experiments.tables import COMPONENT_ROWS, STRUCTURE_ROWS
+
+
+@pytest.fixture
+def plan(tmp_path):
+    return Plan("configs/sim.yaml", out=tmp_path)
+
+
+@pytest.mark.parametrize("name", [n for n in EXPERIMENTS if n != "flowadapt"])
+def test_every_cell_is_a_valid_configuration(plan, name):
+    for _, cell in select_cells(name, plan):
+        config = plan.config(cell)
+        assert config["trainer"]["max_time"] == "00:00:30:00" and config["optim"]["schedule"] == "plateau"
+        assert config["data"]["root"].startswith(str(plan.out / "data"))
+
+
+@pytest.mark.parametrize("name", sorted(EXPERIMENTS))
+def test_published_rows_fill_their_columns(name):
+    for table in EXPERIMENTS[name].published:
+        assert table.label.startswith("tab:") and all(len(row) == len(table.columns) for row in table.rows)
+    assert len(EXPERIMENTS[name].cells(Plan("configs/sim.yaml"))[0].row) == len(EXPERIMENTS[name].columns)
+
+
+def test_switches_are_the_papers(plan):
+    components = [plan.config(c)["model"]["config"] for _, c in select_cells("components", plan)]
+    for on, model in zip(COMPONENT_ROWS, components):
+        ir, se, de, hd = on
+        assert model["pairwise"] is (not ir) and model["static_encoder"] is se
+        assert model["dynamic_encoder"] is de and model["hybrid_decoder"] is hd
+    for (fre, swin, percent, rho), (_, cell) in zip(STRUCTURE_ROWS, select_cells("structural_priors", plan)):
+        config = plan.config(cell)
+        assert config["model"]["config"]["flow_regime_encoder"] is fre
+        assert config["model"]["config"]["graph"] == ("learned" if swin else "radius")
+        assert config["data"]["train_fraction"] == percent / 100 and cell.noise == rho
+    weights = [plan.config(c)["protocol"]["loss_weights"] for _, c in select_cells("loss_weights", plan)]
+    assert weights == [[1.0, 0.1, 0.1], [0.5, 0.5, 0.5], [1.0, 0.5, 0.5]]
+    assert [plan.config(c)["graph"]["varphi"] for _, c in select_cells("connection_cost", plan)] == [1, 2, 3]
+    fusion = [plan.config(c)["model"]["config"]["decoder_fusion"] for _, c in select_cells("fusion", plan)]
+    assert fusion == ["add", "concat", "attention"]
+
+
+def test_one_run_per_distinct_configuration(plan):
+    """Full SWIFT is one run wherever a table holds it: the components' full row, the attention fusion, the
+    default loss weights spelled out, varphi = 3, noise-free and full-data rows."""
+    full = {
+        "components": 4,
+        "fusion": 2,
+        "loss_weights": 2,
+        "connection_cost": 2,
+        "robustness": 0,
+        "sample_efficiency": 0,
+        "structural_priors": 6,
+    }
+    folders = {name: plan.run_folder(plan.config(select_cells(name, plan, [i])[0][1])) for name, i in full.items()}
+    assert len(set(folders.values())) == 1
+    noisy = [plan.run_folder(plan.config(c)) for _, c in select_cells("robustness", plan) if c.model is None]
+    assert len(set(noisy)) == 1 and len(noisy) == 3  # one model, evaluated at three noise levels
+    lstm = plan.run_folder(plan.config(select_cells("robustness", plan, [1])[0][1]))
+    assert lstm.name.startswith("lstm-") and lstm != folders["fusion"]
+
+
+def test_cross_location_trains_on_one_layout_and_tests_on_the_other(plan):
+    cells = [c for _, c in select_cells("cross_location", plan)]
+    assert {(c.location, c.test_location) for c in cells} == {("on_ramp", "lane_drop"), ("lane_drop", "on_ramp")}
+    config = plan.config(cells[0])
+    assert config["data"]["options"]["layout"] == "on_ramp" and config["data"]["root"].endswith("on_ramp")
+    with pytest.raises(ValueError, match="at least two locations"):
+        select_cells("cross_location", Plan("configs/sim.yaml", locations={"a": ["data.options.layout=plain"]}))
+
+
+def test_bad_selections_are_named(plan):
+    with pytest.raises(ValueError, match="unknown experiment 'nope'"):
+        select_cells("nope", plan)
+    with pytest.raises(ValueError, match=r"fusion has cells 0\.\.2, not \[7\]"):
+        select_cells("fusion", plan, [7])
+    with pytest.raises(FileNotFoundError, match="model file"):
+        Plan("configs/sim.yaml", models_dir=plan.out).config(select_cells("robustness", plan, [1])[0][1])
+
+
+def test_the_plan_lists_cells_and_what_is_left(plan):
+    lines = describe("flowadapt", plan)
+    assert lines[0].startswith("0: default table: ") and lines[0].endswith("(to train)")
+    assert "not yet configured" in lines[1]  # the grid's table does not exist before the grid
+    assert "(trained)" in describe("robustness", plan, [2])[0]  # constant velocity has nothing to train
+
+
+def test_relative_changes_pair_rows_by_the_other_columns():
+    def result(rho, model, rmse):
+        metrics = {"horizons_s": [1.0, 5.0], "rmse": rmse, "min_ade": 1.0, "min_fde": 2.0}
+        return {"row": [rho, model], "metrics": metrics}
+
+    results = [result("0", "A", [1.0, 2.0]), result("0", "B", [2.0, 4.0]), result("6", "A", [1.5, 3.0])]
+    assert relative_changes(EXPERIMENTS["robustness"], results) == [
+        ["6", "A", "+50.0 %", "+50.0 %", "+0.0 %", "+0.0 %"]
+    ]
+    assert relative_changes(EXPERIMENTS["fusion"], results) == []
