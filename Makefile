@@ -20,10 +20,11 @@ $(STAMP): setup.cfg pyproject.toml
 demo: $(STAMP)
 	$(BIN)/swift-pyg demo --out $(DEMO_OUT)
 
-# The tests also run SUMO (extra sumo, ~530 MB) and the nuScenes devkit, which the demo does not need;
+# The tests also run SUMO (extra sumo, ~530 MB), the nuScenes devkit and Lanelet2 (extra interaction), which the
+# demo does not need;
 # ruff (extra test) lints and checks the formatting first.
 $(TEST_STAMP): $(STAMP)
-	$(BIN)/pip install --quiet -e '.[sumo,nuscenes]'
+	$(BIN)/pip install --quiet -e '.[sumo,nuscenes,interaction]'
 	touch $(TEST_STAMP)
 
 test: $(TEST_STAMP)

@@ -1,13 +1,19 @@
 """Evaluation protocols: sampling, history, horizon, the reported metrics, and the trajectory loss they select.
 
 One :class:`Protocol` is what the datasets' windows, the metrics, the Lightning module, ``evaluate``, the
-configurations (``protocol:``) and SWIFT's trajectory loss read. Two ship, as the paper uses them:
+configurations (``protocol:``) and SWIFT's trajectory loss read. Two ship as the paper uses them:
 
 * ``highway`` (NGSIM, highD, MoCAD-style data): 5 Hz, 3 s of history, 5 s of future, RMSE of the most
   probable mode at 1..5 s, minADE / minFDE over all K modes; loss :math:`L_{MSE} + L_{NLL}`, weights
   (1.0, 0.5, 0.5).
 * ``nuscenes``: 2 Hz, 2 s of history, 6 s of future, minADE_5, minADE_1 and minFDE_1; loss
   :math:`L_{ADE} + L_{NLL}`, weights (1.0, 0.3, 0.3).
+
+A third follows the INTERACTION dataset's prediction challenge (not used in the paper):
+
+* ``interaction``: 10 Hz, 1 s of history, 3 s of future, RMSE of the most probable mode at 1..3 s, minADE /
+  minFDE over all K modes (K = 6 by default, the challenge's); loss :math:`L_{ADE} + L_{NLL}`, weights
+  (1.0, 0.3, 0.3).
 """
 
 from __future__ import annotations
@@ -95,7 +101,18 @@ NUSCENES = Protocol(
     loss="ade",
     loss_weights=(1.0, 0.3, 0.3),
 )
-PROTOCOLS = {p.name: p for p in (HIGHWAY, NUSCENES)}
+INTERACTION = Protocol(
+    "interaction",
+    hz=10.0,
+    hist_sec=1.0,
+    fut_sec=3.0,
+    rmse_horizons=(1, 2, 3),
+    ade_k=(None,),
+    fde_k=(None,),
+    loss="ade",
+    loss_weights=(1.0, 0.3, 0.3),
+)
+PROTOCOLS = {p.name: p for p in (HIGHWAY, NUSCENES, INTERACTION)}
 #: Names of earlier releases (checkpoints and configurations of format 1 say ``ngsim``).
 _RENAMED = {"ngsim": "highway", "mocad": "highway"}
 

@@ -6,6 +6,8 @@ from .cslstm import CSLSTMMat
 from .frame import to_world
 from .highd import HighD
 from .highd_io import HighDFormatError, read_highd
+from .interaction import Interaction
+from .interaction_io import InteractionFormatError, read_interaction_tracks, read_lanelet2_map
 from .mat_io import MatFormatError, read_cslstm_mat
 from .ngsim import NGSIM
 from .ngsim_io import NGSIMFormatError, read_ngsim, write_ngsim_raw
@@ -14,7 +16,14 @@ from .recording import TrackRecordingDataset
 from .registry import DATASETS, DatasetKind, make_dataset
 from .scene import FOLLOW_BATCH, Scene, SceneError, scene_to_data
 from .scene_io import load_scene_data, read_scene, scene_to_json
-from .simulated import SimulatedTraffic, regime_scenarios, simulation_scenes, simulation_tracks, sumo_regime_scenarios
+from .simulated import (
+    ROAD_LAYOUTS,
+    SimulatedTraffic,
+    regime_scenarios,
+    simulation_scenes,
+    simulation_tracks,
+    sumo_regime_scenarios,
+)
 from .splits import split_by_vehicle
 from .tracks import Tracks
 from .transforms import AgentFrame, NoisyHistory
@@ -31,6 +40,8 @@ __all__ = [
     "DatasetKind",
     "HighD",
     "HighDFormatError",
+    "Interaction",
+    "InteractionFormatError",
     "MatFormatError",
     "NGSIM",
     "NGSIMFormatError",
@@ -48,9 +59,12 @@ __all__ = [
     "read_commonroad",
     "read_cslstm_mat",
     "read_highd",
+    "read_interaction_tracks",
+    "read_lanelet2_map",
     "read_ngsim",
     "read_scene",
     "regime_scenarios",
+    "ROAD_LAYOUTS",
     "scene_to_data",
     "scene_to_json",
     "simulation_scenes",

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from .commonroad import CommonRoad
 from .cslstm import CSLSTMMat
 from .highd import HighD
+from .interaction import Interaction
 from .ngsim import NGSIM
 from .nuscenes import NUSCENES_CONFIG, NuScenes
 from .recording import TrackRecordingDataset
@@ -39,6 +40,10 @@ class DatasetKind:
 #: is small-world-like in dense traffic), one per road segment and t0 with every window in it scored.
 SIMULATED_WINDOW = {"neighbour_range": 100.0, "scenes": "per_segment"}
 
+#: The window of the INTERACTION recordings: roundabouts and intersections have no road axis, so a scene is
+#: every agent within 50 m of its target.
+INTERACTION_WINDOW = {"neighbourhood": "radius", "neighbour_range": 50.0}
+
 DATASETS: dict[str, DatasetKind] = {
     "ngsim": DatasetKind(NGSIM, "NGSIM trajectory .txt (US-101, I-80) or the data portal's .csv"),
     "commonroad": DatasetKind(CommonRoad, "CommonRoad scenario .xml, lanelets as the map"),
@@ -52,11 +57,17 @@ DATASETS: dict[str, DatasetKind] = {
         calibration="helbing_tilch",
         window={"neighbour_range": NUSCENES_CONFIG.neighbour_range},
     ),
+    "interaction": DatasetKind(
+        Interaction,
+        "INTERACTION recorded_trackfiles/<scenario>/vehicle_tracks_NNN.csv with maps/<scenario>.osm (Lanelet2)",
+        protocol="interaction",
+        window=INTERACTION_WINDOW,
+    ),
     "sim": DatasetKind(
         SimulatedTraffic,
         "the built-in simulator's three regime scenarios",
         needs_raw=False,
-        options=("minutes",),
+        options=("minutes", "layout"),
         window=SIMULATED_WINDOW,
         scenarios=regime_scenarios,
     ),
@@ -64,7 +75,7 @@ DATASETS: dict[str, DatasetKind] = {
         SimulatedTraffic,
         "SUMO runs the three regime scenarios (extra sumo)",
         needs_raw=False,
-        options=("minutes",),
+        options=("minutes", "layout"),
         window=SIMULATED_WINDOW,
         scenarios=sumo_regime_scenarios,
     ),
@@ -79,7 +90,8 @@ def make_dataset(
     Args:
         raw: the folder of raw files (datasets that read files).
         options: the dataset's own keyword options (:attr:`DatasetKind.options`; the simulators' ``minutes``
-            per scenario, nuScenes' ``version``, the ``.mat`` files' ``units`` and ``hz``).
+            per scenario and road ``layout`` (:data:`~swift_pyg.data.simulated.ROAD_LAYOUTS`), nuScenes'
+            ``version``, the ``.mat`` files' ``units`` and ``hz``).
         seed: split seed (and the simulators' scenario seed).
         kwargs: the remaining arguments of :class:`~swift_pyg.data.recording.TrackRecordingDataset`
             (``config``, ``pre_transform``, ``log``, ...).

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,6 +27,8 @@ class Tracks:
             then scenes take velocities from position differences.
         lanes: ``[L, P, 2]`` lane centerlines of the recording's map (world frame), or None;
             ``lane_edges`` ``[2, E]`` relations between them (lane j -> lane i), or None.
+        read_report: what the reader left out or found while reading (reason -> count), for the dataset's
+            report.
     """
 
     name: str
@@ -44,6 +46,7 @@ class Tracks:
     vy: np.ndarray | None = None
     lanes: np.ndarray | None = None
     lane_edges: np.ndarray | None = None
+    read_report: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.location = self.location or self.name
@@ -88,5 +91,6 @@ class Tracks:
             location=self.location,
             lanes=self.lanes,
             lane_edges=self.lane_edges,
+            read_report=self.read_report,
             **kept,
         )

@@ -25,6 +25,10 @@ from .tracks import Tracks
 NGSIM_NEIGHBOUR_RANGE = 90 * 0.3048  # the classic +-90 ft NGSIM neighbourhood, in metres
 #: How windows become scenes (see the module's docstring).
 SCENE_MODES = ("per_target", "per_segment")
+#: What a scene's neighbourhood is: a stretch of road (``neighbour_range`` along the road's heading, every lane)
+#: or a disc (``neighbour_range`` around the target, for scenes without a longitudinal axis: roundabouts,
+#: intersections).
+NEIGHBOURHOODS = ("road", "radius")
 
 
 @dataclass(frozen=True)
@@ -48,6 +52,8 @@ class WindowConfig:
         scenes: ``"per_target"`` (a scene per window, its target scored) or ``"per_segment"`` (a scene per road
             segment of ``neighbour_range`` and t0, every window in it scored; needs every lane and every agent,
             so no ``lateral_range`` or ``max_agents``).
+        neighbourhood: ``"road"`` (``neighbour_range`` along the road) or ``"radius"`` (within
+            ``neighbour_range`` of the target, :data:`NEIGHBOURHOODS`; one scene per target).
     """
 
     hz: float = HIGHWAY.hz
@@ -59,10 +65,15 @@ class WindowConfig:
     lateral_range: float | None = None
     max_agents: int | None = None
     scenes: str = "per_target"
+    neighbourhood: str = "road"
 
     def __post_init__(self):
         if self.scenes not in SCENE_MODES:
             raise ValueError(f"scenes must be one of {SCENE_MODES}, got {self.scenes!r}")
+        if self.neighbourhood not in NEIGHBOURHOODS:
+            raise ValueError(f"neighbourhood must be one of {NEIGHBOURHOODS}, got {self.neighbourhood!r}")
+        if self.per_segment and self.neighbourhood == "radius":
+            raise ValueError("scenes='per_segment' cuts the road into segments; neighbourhood='radius' has no road")
         if self.per_segment and (self.lateral_range is not None or self.max_agents is not None):
             raise ValueError(
                 "scenes='per_segment' scores every window of a segment, so it needs every lane and every agent: "
@@ -116,6 +127,7 @@ class WindowReport:
     candidate_windows: int = 0
     kept_windows: int = 0
     dropped: Counter = field(default_factory=Counter)
+    read: Counter = field(default_factory=Counter)  # what the readers left out or found (Tracks.read_report)
     masked_history_steps: int = 0
     masked_future_steps: int = 0
     single_agent_scenes: int = 0
@@ -132,11 +144,15 @@ class WindowReport:
 
     def to_dict(self) -> dict:
         return {
-            f.name: dict(getattr(self, f.name)) if f.name == "dropped" else getattr(self, f.name) for f in fields(self)
+            f.name: dict(getattr(self, f.name)) if f.name in ("dropped", "read") else getattr(self, f.name)
+            for f in fields(self)
         }
 
     def summary(self) -> str:
         drops = ", ".join(f"{n} {reason}" for reason, n in sorted(self.dropped.items())) or "none"
+        read = (
+            "; reading: " + ", ".join(f"{n} {reason}" for reason, n in sorted(self.read.items())) if self.read else ""
+        )
         return " ".join(
             (
                 f"{self.recordings} recording(s), {self.rows} rows ({self.rows_resampled} after resampling),",
@@ -144,7 +160,7 @@ class WindowReport:
                 f"windows (dropped: {drops}) in {self.scenes} scenes; {self.agents} agents,",
                 f"{self.single_agent_scenes} single-agent scene(s); masked {self.masked_history_steps} history",
                 f"and {self.masked_future_steps} future steps; {self.unknown_velocity_steps} observed history",
-                "step(s) without a velocity (set to 0)",
+                "step(s) without a velocity (set to 0)" + read,
             )
         )
 
@@ -193,10 +209,13 @@ def history_velocities(pos, mask, dt):
 
 
 def _extent(config: WindowConfig, pos, target, t0, window_of, members, heading):
-    """The members of each window within ``config.lateral_range`` of the target, the nearest up to
+    """The members of each window within the radius or ``config.lateral_range`` of the target, the nearest up to
     ``config.max_agents`` (the target first): the window's agent count (before the cap), the kept
     ``window_of`` / ``members`` (still grouped by window) and how many the cap left out."""
     offset = pos[members, t0[window_of]] - pos[target[window_of], t0[window_of]]
+    if config.neighbourhood == "radius":  # the road window holds the disc: keep the members inside it
+        inside = np.hypot(*offset.T) <= config.neighbour_range
+        window_of, members, offset = window_of[inside], members[inside], offset[inside]
     if config.lateral_range is not None:
         inside = np.abs(offset @ np.array([-heading[1], heading[0]])) <= config.lateral_range
         window_of, members, offset = window_of[inside], members[inside], offset[inside]
@@ -257,6 +276,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     first_frame, step = int(tracks.frame.min()), int(round(tracks.hz / config.hz))
     tracks = tracks.resample(config.hz)
     report = WindowReport(recordings=1, rows=raw_rows, rows_resampled=len(tracks), vehicles=tracks.num_vehicles)
+    report.read.update(tracks.read_report)
     vids, pos, seen, given_velocity = _dense(tracks)
     hist, fut, stride = config.hist_steps, config.fut_steps, config.stride
     frame_ids = np.arange(seen.shape[1])

@@ -160,3 +160,22 @@ def test_per_segment_scenes_need_every_lane_and_agent():
         WindowConfig(scenes="per_lane")
     with pytest.raises(ValueError, match="listed targets"):
         cut_windows(convoy_tracks(), WindowConfig(scenes="per_segment"), targets=np.array([[1, 40]]))
+
+
+def test_a_radius_neighbourhood_is_a_disc_around_the_target(tmp_path):
+    """neighbourhood='radius' keeps the agents of the road window within neighbour_range of the target (in the
+    plane), for scenes without a road axis; the road window itself is a superset."""
+    write_ngsim_raw(tmp_path / "c.txt", convoy_columns(n_vehicles=40, frames=160, spacing=4.0, lanes=3))
+    tracks = read_ngsim(tmp_path / "c.txt")[0]
+    road, road_keys, _ = cut_windows(tracks, WindowConfig(neighbour_range=6.0))
+    disc, disc_keys, _ = cut_windows(tracks, WindowConfig(neighbour_range=6.0, neighbourhood="radius"))
+    assert [k for k in road_keys] == [k for k in disc_keys]  # the same windows
+    assert sum(s.num_agents for s in disc) < sum(s.num_agents for s in road)
+    for r, d in zip(road, disc, strict=True):
+        assert set(d.agent_ids) <= set(r.agent_ids)
+        distance = np.hypot(r.x[:, -1, 0], r.x[:, -1, 1])  # in the target's frame, the target at the origin
+        assert sorted(d.agent_ids.tolist()) == sorted(r.agent_ids[distance <= 6.0 + 1e-6].tolist())
+    with pytest.raises(ValueError, match="neighbourhood must be one of"):
+        WindowConfig(neighbourhood="square")
+    with pytest.raises(ValueError, match="no road"):
+        WindowConfig(neighbourhood="radius", scenes="per_segment")
