@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 from pathlib import Path
 
 import numpy as np
@@ -253,4 +254,7 @@ def write_ngsim_raw(path: str | Path, columns: dict[str, np.ndarray]):
         if name in columns:
             table[:, i] = np.asarray(columns[name], dtype=np.float64)[order] / (FEET if name in lengths else 1.0)
     fmt = ["%d"] * 4 + ["%.3f"] * 4 + ["%.1f"] * 2 + ["%d"] + ["%.2f"] * 2 + ["%d"] * 3 + ["%.2f"] * 2
-    np.savetxt(path, table, fmt=fmt, delimiter=" ")
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")  # the file appears whole or not at all: a writer killed
+    np.savetxt(partial, table, fmt=fmt, delimiter=" ")  # mid-way leaves no truncated file to be read as data
+    os.replace(partial, path)

@@ -134,5 +134,6 @@ class SimulatedTraffic(TrackRecordingDataset):
         for name in tqdm(sorted(self.scenarios), desc="SimulatedTraffic: simulating", disable=not self.log):
             scenario = self.scenarios[name]
             result = run_sumo(scenario) if isinstance(scenario, SumoConfig) else simulate(scenario)
-            write_ngsim_raw(osp.join(self.raw_dir, f"{name}.txt"), result.columns)
+            # the summary first: the .txt (written whole or not at all) is what marks a scenario as simulated
             Path(self.raw_dir, f"{name}.json").write_text(json.dumps(result.summary, indent=2))
+            write_ngsim_raw(osp.join(self.raw_dir, f"{name}.txt"), result.columns)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
+import time
 import warnings
 from functools import lru_cache
 from pathlib import Path
@@ -48,20 +49,45 @@ def _cpu_tag() -> str:
     return hashlib.sha1(flags.encode()).hexdigest()[:10]
 
 
+#: A build lock older than this (seconds) was left by a build that was killed: the build takes about a minute.
+STALE_LOCK_SECONDS = 15 * 60
+
+
+def clear_stale_lock(folder: str | Path, max_age: float = STALE_LOCK_SECONDS) -> bool:
+    """Remove the ``lock`` file of a build folder when it is older than ``max_age`` seconds (with a warning
+    naming it): PyTorch's builder waits for that file forever, so a build killed mid-way would hang every
+    later process. Returns whether a lock was removed."""
+    lock = Path(folder) / "lock"
+    try:
+        age = time.time() - lock.stat().st_mtime
+    except OSError:
+        return False
+    if age < max_age:
+        return False
+    lock.unlink(missing_ok=True)
+    warnings.warn(
+        f"swift_pyg: removed the stale build lock {lock} ({age / 60:.0f} min old)", RuntimeWarning, stacklevel=2
+    )
+    return True
+
+
 @lru_cache(maxsize=1)
 def load():
     """The compiled extension module, or None (with one warning) where it cannot be used."""
     if os.environ.get("SWIFT_PYG_CPU_KERNEL", "1") == "0":
         return None
     try:
+        from torch.utils.cpp_extension import _get_build_directory
         from torch.utils.cpp_extension import load as build
 
+        name = f"swift_pyg_kernels_{_cpu_tag()}"
+        clear_stale_lock(_get_build_directory(name, verbose=False))
         machine = platform.machine()
         native = ["-march=native"] if machine in ("x86_64", "AMD64", "aarch64") else []
         if machine in ("x86_64", "AMD64"):  # 512-bit vectors where the CPU has them (a faster scan)
             native.append("-mprefer-vector-width=512")
         return build(
-            f"swift_pyg_kernels_{_cpu_tag()}",
+            name,
             [str(p) for p in SOURCES],
             extra_cflags=["-O3", "-ffast-math", "-fopenmp", *native],
             extra_ldflags=["-fopenmp"],

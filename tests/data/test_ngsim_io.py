@@ -139,3 +139,20 @@ def test_reads_real_us101():
     assert len(tracks) == 10811
     assert 0 < tracks.x.max() < 30 and tracks.y.max() == pytest.approx(640, abs=10)  # metres: 2100 ft section
     assert set(np.unique(tracks.lane)) <= set(range(1, 9))
+
+
+def test_a_writer_killed_mid_way_leaves_no_truncated_file(tmp_path, monkeypatch):
+    """Raw files appear whole or not at all: a simulation killed while writing must not leave a shorter file
+    that the datasets would then read as complete (it happened: a killed run's synchronized.txt was 65 %)."""
+    from swift_pyg.data import ngsim_io
+
+    def killed(path, table, **kwargs):
+        with open(path, "w") as f:
+            f.write("1 1 2 3\n")  # part of the rows, then the process dies
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ngsim_io.np, "savetxt", killed)
+    columns = {"Vehicle_ID": np.array([1]), "Frame_ID": np.array([1])}
+    with pytest.raises(KeyboardInterrupt):
+        ngsim_io.write_ngsim_raw(tmp_path / "run.txt", columns)
+    assert not (tmp_path / "run.txt").exists()

@@ -1,3 +1,8 @@
+import os
+import time
+
+import pytest
+
 from swift_pyg import kernels
 
 from ..conftest import kernels_or_skip
@@ -12,8 +17,6 @@ def test_the_kernels_build_wherever_a_compiler_is_present():
 
 
 def test_a_failed_build_with_a_compiler_present_fails(monkeypatch):
-    import pytest
-
     from .. import conftest
 
     monkeypatch.setattr(conftest, "load_kernel", lambda: None)
@@ -24,3 +27,16 @@ def test_a_failed_build_with_a_compiler_present_fails(monkeypatch):
     monkeypatch.setattr(conftest.shutil, "which", lambda name: None)
     with pytest.raises(pytest.skip.Exception, match="no C\\+\\+ compiler"):
         conftest.kernels_or_skip()
+
+
+def test_a_lock_left_by_a_killed_build_is_removed(tmp_path):
+    """PyTorch's builder waits for its lock file forever; one older than any build is removed, a fresh one kept."""
+    assert not kernels.clear_stale_lock(tmp_path)
+    lock = tmp_path / "lock"
+    lock.touch()
+    assert not kernels.clear_stale_lock(tmp_path) and lock.exists()  # a build may be running
+    old = time.time() - kernels.STALE_LOCK_SECONDS - 60
+    os.utime(lock, (old, old))
+    with pytest.warns(RuntimeWarning, match="stale build lock"):
+        assert kernels.clear_stale_lock(tmp_path)
+    assert not lock.exists()
