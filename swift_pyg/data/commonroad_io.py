@@ -74,17 +74,25 @@ def _points(bound, path, where: str) -> np.ndarray:
     return np.asarray(points)
 
 
-def _parse(path) -> ET.Element:
+def parse_xml(path, root_tag: str, error: type[ValueError]) -> ET.Element:
+    """The root element of an XML file, which must be ``<root_tag>``; a corrupt, unreadable or other file raises
+    ``error`` naming the file (and the line and column of a parse error)."""
     try:
         root = ET.parse(path).getroot()
-    except ET.ParseError as error:
-        line, column = error.position
-        _fail(path, f"not well-formed XML at line {line}, column {column} (truncated or corrupt file?)")
-    except OSError as error:
-        _fail(path, f"cannot be read ({error})")
-    if root.tag != "commonRoad":
-        _fail(path, f"root element is <{root.tag}>, not <commonRoad>")
+    except ET.ParseError as problem:
+        line, column = problem.position
+        raise error(
+            f"{path}: not well-formed XML at line {line}, column {column} (truncated or corrupt file?)"
+        ) from problem
+    except OSError as problem:
+        raise error(f"{path}: cannot be read ({problem})") from problem
+    if root.tag != root_tag:
+        raise error(f"{path}: root element is <{root.tag}>, not <{root_tag}>")
     return root
+
+
+def _parse(path) -> ET.Element:
+    return parse_xml(path, "commonRoad", CommonRoadFormatError)
 
 
 def read_lanelets(root: ET.Element, path="", points: int = LANE_POINTS) -> list[Lanelet]:

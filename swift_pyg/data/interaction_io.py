@@ -25,12 +25,11 @@ from __future__ import annotations
 
 import csv
 import math
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from .commonroad_io import LANE_POINTS, Lanelet, lane_relations, resample_polyline
+from .commonroad_io import LANE_POINTS, Lanelet, lane_relations, parse_xml, resample_polyline
 from .tracks import Tracks
 
 TRACK_COLUMNS = ("track_id", "frame_id", "timestamp_ms", "agent_type", "x", "y", "vx", "vy", "psi_rad", "length",
@@ -209,25 +208,12 @@ def read_interaction_tracks(path: str | Path, map_path: str | Path | None = None
     )
 
 
-def _parse_osm(path) -> ET.Element:
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as error:
-        line, column = error.position
-        _fail(path, f"not well-formed XML at line {line}, column {column} (truncated or corrupt file?)")
-    except OSError as error:
-        _fail(path, f"cannot be read ({error})")
-    if root.tag != "osm":
-        _fail(path, f"root element is <{root.tag}>, not <osm>")
-    return root
-
-
 def read_lanelet2_map(
     path: str | Path, origin: tuple[float, float] = MAP_ORIGIN, points: int = LANE_POINTS
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The lanelets of a Lanelet2 OSM map: centerlines ``[L, points, 2]`` (metres in the frame of ``origin``)
     and ``lane_edges [2, E]`` (successors and neighbours), or ``(None, None)`` for a map without lanelets."""
-    root = _parse_osm(path)
+    root = parse_xml(path, "osm", InteractionFormatError)
     ids, coords = [], []
     for node in root.findall("node"):
         try:
