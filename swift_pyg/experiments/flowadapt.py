@@ -87,13 +87,11 @@ def grid_errors(model, scenes: list, values: list[float], protocol="highway", pr
     protocol = resolve_protocol(protocol)
     errors = {r: np.full((len(values),) * 3, np.nan) for r in REGIMES}
     points = list(itertools.product(range(len(values)), repeat=3))
+    fixed_scenes = [data.clone() for data in scenes]  # copies once; each point only sets their parameters
     for a, b, g in tqdm(points, desc="alpha/beta/gamma grid", disable=not progress):
         fixed = torch.tensor([[values[a], values[b], values[g]]])
-        fixed_scenes = []
-        for data in scenes:
-            data = data.clone()
+        for data in fixed_scenes:
             data.graph_params = fixed
-            fixed_scenes.append(data)
         metrics = evaluate(model, fixed_scenes, protocol)
         for regime, m in metrics.get("per_regime", {}).items():
             errors[regime][a, b, g] = _error(m)

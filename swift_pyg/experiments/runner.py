@@ -21,7 +21,7 @@ from ..report_io import markdown_table, write_report
 from ..train import evaluate
 from ..train.config import apply_overrides, graph_spec, load_config, protocol
 from ..train.datasets import dataset_from_config, transfer_dataset
-from ..train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run
+from ..train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run, is_finished
 from .tables import DEFAULT_LOCATIONS, EXPERIMENTS, Cell, Experiment
 
 
@@ -214,8 +214,7 @@ def describe(name: str, plan: Plan, cells: list[int] | None = None) -> list[str]
             lines.append(f"{i}: {' / '.join(cell.row)}: not yet configured ({error})")
             continue
         run = plan.run_folder(config)
-        done = (run / "test.json").is_file() or config["model"]["name"] == "constant_velocity"
-        lines.append(f"{i}: {' / '.join(cell.row)}: {run} ({'trained' if done else 'to train'})")
+        lines.append(f"{i}: {' / '.join(cell.row)}: {run} ({'trained' if is_finished(config, run) else 'to train'})")
     return lines
 
 

@@ -22,6 +22,7 @@ NOISE_LEVELS = (0.0, 3.0, 6.0)
 
 #: The reduced training fraction of ``tab:sample_efficiency`` and ``tab:struct_setting_summary``.
 REDUCED_FRACTION = 0.6
+_REDUCED_PERCENT = round(100 * REDUCED_FRACTION)
 
 #: The locations of ``cross_location`` on the simulator, when none are given: two road layouts.
 DEFAULT_LOCATIONS = {"on_ramp": ("data.options.layout=on_ramp",), "lane_drop": ("data.options.layout=lane_drop",)}
@@ -105,7 +106,7 @@ def _robustness(plan) -> list[Cell]:
 
 def _sample_efficiency(plan) -> list[Cell]:
     fraction = f"data.train_fraction={REDUCED_FRACTION}"
-    percent = f"{100 * REDUCED_FRACTION:g}"
+    percent = str(_REDUCED_PERCENT)
     return [
         cell
         for name, model in (("SWIFT", None), ("LSTM", "lstm"))
@@ -154,9 +155,9 @@ def _fusion(plan) -> list[Cell]:
 
 #: The rows of ``tab:struct_setting_summary``: FRE on, SWIN on, training percent, noise rho.
 STRUCTURE_ROWS = (
-    (False, False, 60, 0.0),
-    (False, True, 60, 0.0),
-    (True, True, 60, 0.0),
+    (False, False, _REDUCED_PERCENT, 0.0),
+    (False, True, _REDUCED_PERCENT, 0.0),
+    (True, True, _REDUCED_PERCENT, 0.0),
     (False, False, 100, 6.0),
     (False, False, 100, 3.0),
     (True, True, 100, 6.0),

@@ -51,6 +51,11 @@ def learning_curve(run: str | Path) -> list[dict]:
     return [rows[k] for k in sorted(rows)]
 
 
+def is_finished(config: dict, run: str | Path) -> bool:
+    """Whether ``run`` needs no (more) training: it holds ``test.json``, or the model has no parameters."""
+    return config["model"]["name"] == "constant_velocity" or (Path(run) / "test.json").is_file()
+
+
 def fit_run(config: dict, run: str | Path, name: str = "", log=print):
     """Train ``config`` into the folder ``run`` unless it is finished (resuming an interrupted run), and return
     ``(model, summary, curve)``: the model of the best checkpoint, the run's ``test.json`` (epochs, minutes,
@@ -59,7 +64,7 @@ def fit_run(config: dict, run: str | Path, name: str = "", log=print):
     run = Path(run)
     if config["model"]["name"] == "constant_velocity":
         return build_model("constant_velocity", {}, protocol(config)), {"epochs": 0, "minutes": 0.0}, []
-    if not (run / "test.json").is_file():
+    if not is_finished(config, run):
         resume = (run / "checkpoints" / "last.ckpt").is_file()
         log(f"{name or run.name}: {'resuming' if resume else 'training'} in {run}")
         train(config, run, resume=resume, quiet=True)

@@ -175,9 +175,10 @@ def prediction_panel(model, data, title: str = "") -> dict:
 
 def plot_scene(model, data, path: str | Path, title: str = "") -> None:
     """PNG of one scene in its own frame: history, ground truth, the K modes, the interaction graph."""
-    from ..viz import plot_predictions
+    from ..viz import plot_prediction
 
-    plot_predictions(path, [[prediction_panel(model, data, title)]], panel_size=(12, 4.5))
+    panel = prediction_panel(model, data, title)
+    plot_prediction(path, *panel["arrays"], title=panel["title"])
 
 
 def regime_scenes(dataset, max_scenes: int = 500) -> dict[str, int]:
