@@ -22,6 +22,7 @@ from .data.splits import READ_SPLITS, SPLITS
 from .edges import RADIUS_M
 from .experiments import EXPERIMENTS
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
+from .sim.calibration import CALIBRATIONS, load_calibration
 from .viz import plot_space_time
 
 
@@ -34,22 +35,44 @@ def cmd_simulate(args):
         on_ramp=None if args.ramp_demand <= 0 else OnRamp(demand=args.ramp_demand),
         lane_drop=None if args.lane_drop is None else LaneDrop(args.lane_drop),
     )
+    fitted = None if args.calibration is None else load_calibration(args.calibration)
     for demand in args.demand:
-        config = SimConfig(
-            road=road, demand=demand, minutes=args.minutes, car_following=args.car_following, seed=args.seed
-        )
+        config = SimConfig(road=road, demand=demand, minutes=args.minutes, car_following=args.car_following or "idm",
+                           seed=args.seed)  # fmt: skip
+        if fitted is not None:
+            config = fitted.apply(config, args.car_following)
         start = time.perf_counter()
         result = simulate(config, progress=True)
         name = out / f"sim-demand{demand:g}-seed{args.seed}"
         write_ngsim_raw(name.with_suffix(".txt"), result.columns)
         name.with_suffix(".json").write_text(json.dumps(result.summary, indent=2))
-        plot_space_time(result.columns, name.with_suffix(".png"), title=f"{demand:g} veh/h, {args.car_following}")
+        plot_space_time(result.columns, name.with_suffix(".png"), title=f"{demand:g} veh/h, {config.car_following}")
         s = result.summary
         print(
             f"{name.with_suffix('.txt')}: {s['vehicles_recorded']} vehicles, {s['vehicle_steps']} vehicle-steps, "
             f"mean speed {s['mean_speed']:.1f} m/s, {s['still_queued']} still queued at the entrance "
             f"({time.perf_counter() - start:.1f} s)"
         )
+
+
+def cmd_calibrate(args):
+    from .data.calibration import calibrate
+
+    ngsim = sorted(Path(args.ngsim).glob("*.txt")) if args.ngsim else []
+    commonroad = sorted(Path(args.commonroad).glob("*.xml")) if args.commonroad else []
+    if not ngsim:
+        raise SystemExit(f"swift-pyg calibrate: no raw NGSIM .txt files in {args.ngsim!r}")
+    flags = {"ngsim": args.ngsim, "commonroad": args.commonroad, "model": args.model, "smooth": args.smooth,
+             "min-rows": args.min_rows, "minutes": args.minutes, "out": args.out}  # fmt: skip
+    command = "swift-pyg calibrate " + " ".join(f"--{k} {v}" for k, v in flags.items() if v is not None)
+    fitted = calibrate(ngsim, commonroad, args.model, args.smooth, args.min_rows, args.minutes, command=command)
+    fitted.save(args.out)
+    fit = fitted.source["fit"]
+    print(f"{args.out}: {args.model} fitted to {fit['vehicles']} vehicles ({fit['rows']} observations, median "
+          f"acceleration RMSE {fit['rmse_median']:.2f} m/s^2); MOBIL threshold {fitted.lane_change_threshold:.3f} "
+          f"m/s^2 for {fitted.source['lane_changes']['per_vehicle_km']:.2f} lane changes per vehicle-km")  # fmt: skip
+    for name, (p10, p50, p90) in fit["percentiles_10_50_90"].items():
+        print(f"  {name:6s} 10% {p10:7.3f}   median {p50:7.3f}   90% {p90:7.3f}")
 
 
 def _data_config(args, source: str | None) -> dict:
@@ -249,9 +272,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--length", type=float, default=2000.0, help="road length (m)")
     p.add_argument("--ramp-demand", type=float, default=600.0, help="on-ramp inflow (veh/h); 0: no ramp")
     p.add_argument("--lane-drop", type=float, default=None, help="position of a lane drop (m)")
-    p.add_argument("--car-following", choices=("idm", "ovm"), default="idm")
+    p.add_argument("--car-following", choices=("idm", "ovm"), default=None, help="default: idm, or the calibration's")
+    p.add_argument(
+        "--calibration",
+        default=None,
+        help=f"drivers fitted to real data: {', '.join(sorted(CALIBRATIONS))} (shipped) or a swift-pyg calibrate file",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser(
+        "calibrate", help="fit the simulator's drivers (car-following, lane changes) to real trajectories"
+    )
+    p.add_argument("--ngsim", required=True, help="folder of raw NGSIM .txt files")
+    p.add_argument("--commonroad", default=None, help="folder of CommonRoad scenario .xml files (complete scenes)")
+    p.add_argument("--model", choices=("idm", "ovm"), default="idm")
+    p.add_argument("--smooth", type=float, default=1.0, help="seconds over which speeds are averaged")
+    p.add_argument("--min-rows", type=int, default=50, help="observations a vehicle needs to be fitted")
+    p.add_argument("--minutes", type=float, default=3.0, help="simulated minutes per lane-change threshold tried")
+    p.add_argument("--out", required=True, help="the calibration file to write (JSON)")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser(
         "prepare",

@@ -167,23 +167,28 @@ def _tracks(
     )
 
 
-#: The car-following columns of the raw layout: spacing to the leader (0: none), speed, acceleration (feet).
-CAR_FOLLOWING_COLUMNS = ("Space_Headway", "v_Vel", "v_Acc")
+#: Columns of the raw layout in feet (or feet per second, per second squared); the rest are ids, counts, ms and s.
+FEET_COLUMNS = ("Local_X", "Local_Y", "Global_X", "Global_Y", "v_Length", "v_Width", "v_Vel", "v_Acc", "Space_Headway")
+
+
+def read_ngsim_columns(path: str | Path) -> dict[str, np.ndarray]:
+    """Every column of a raw NGSIM ``.txt`` (the simulator writes them too) in SI units (m, m/s, m/s²), by
+    the names of :data:`RAW_COLUMNS`; errors name the file and line."""
+    path = Path(path)
+    text = path.read_text()
+    numbers, table = _raw_table(path, text, text.splitlines())
+    _check_finite(path, table, RAW_COLUMNS, numbers)
+    return {name: table[:, i] * (FEET if name in FEET_COLUMNS else 1.0) for i, name in enumerate(RAW_COLUMNS)}
 
 
 def read_car_following(path: str | Path) -> dict[str, np.ndarray]:
-    """The car-following observations of a raw NGSIM ``.txt`` (the simulator writes them too): ``spacing``
-    (front to front, m), ``speed`` (m/s) and ``acceleration`` (m/s²) of every row with a leader
-    (``Space_Headway > 0``), for :meth:`swift_pyg.flow.OptimalVelocityModel.fit`; ``rows`` counts all rows."""
-    path = Path(path)
-    text = path.read_text()
-    lines = text.splitlines()
-    numbers, table = _raw_table(path, text, lines)
-    used = [RAW_COLUMNS.index(c) for c in CAR_FOLLOWING_COLUMNS]
-    _check_finite(path, table[:, used], CAR_FOLLOWING_COLUMNS, numbers)
-    spacing, speed, accel = (table[:, i] * FEET for i in used)
-    lead = spacing > 0
-    return {"spacing": spacing[lead], "speed": speed[lead], "acceleration": accel[lead], "rows": len(table)}
+    """The car-following observations of a raw NGSIM ``.txt``: ``spacing`` (front to front, m), ``speed``
+    (m/s) and ``acceleration`` (m/s², the file's v_Acc) of every row with a leader (``Space_Headway > 0``),
+    for :meth:`swift_pyg.flow.OptimalVelocityModel.fit`; ``rows`` counts all rows."""
+    c = read_ngsim_columns(path)
+    lead = c["Space_Headway"] > 0
+    return {"spacing": c["Space_Headway"][lead], "speed": c["v_Vel"][lead], "acceleration": c["v_Acc"][lead],
+            "rows": len(lead)}  # fmt: skip
 
 
 def _raw_table(path: Path, text: str, lines: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -247,12 +252,11 @@ def write_ngsim_raw(path: str | Path, columns: dict[str, np.ndarray]):
     unknown = set(columns) - set(RAW_COLUMNS)
     if unknown:
         raise KeyError(f"unknown NGSIM column(s) {sorted(unknown)}")
-    lengths = {"Local_X", "Local_Y", "Global_X", "Global_Y", "v_Length", "v_Width", "v_Vel", "v_Acc", "Space_Headway"}
     table = np.zeros((n, len(RAW_COLUMNS)))
     order = np.lexsort((columns["Frame_ID"], columns["Vehicle_ID"]))  # vehicle blocks in time order
     for i, name in enumerate(RAW_COLUMNS):
         if name in columns:
-            table[:, i] = np.asarray(columns[name], dtype=np.float64)[order] / (FEET if name in lengths else 1.0)
+            table[:, i] = np.asarray(columns[name], dtype=np.float64)[order] / (FEET if name in FEET_COLUMNS else 1.0)
     fmt = ["%d"] * 4 + ["%.3f"] * 4 + ["%.1f"] * 2 + ["%d"] + ["%.2f"] * 2 + ["%d"] * 3 + ["%.2f"] * 2
     path = Path(path)
     partial = path.with_name(path.name + ".partial")  # the file appears whole or not at all: a writer killed

@@ -67,7 +67,7 @@ DATASETS: dict[str, DatasetKind] = {
         SimulatedTraffic,
         "the built-in simulator's three regime scenarios",
         needs_raw=False,
-        options=("minutes", "layout"),
+        options=("minutes", "layout", "calibration"),
         window=SIMULATED_WINDOW,
         scenarios=regime_scenarios,
     ),
@@ -90,7 +90,8 @@ def make_dataset(
     Args:
         raw: the folder of raw files (datasets that read files).
         options: the dataset's own keyword options (:attr:`DatasetKind.options`; the simulators' ``minutes``
-            per scenario and road ``layout`` (:data:`~swift_pyg.data.simulated.ROAD_LAYOUTS`), nuScenes'
+            per scenario and road ``layout`` (:data:`~swift_pyg.data.simulated.ROAD_LAYOUTS`), the built-in
+            simulator's driver ``calibration`` (:func:`~swift_pyg.data.simulated.regime_scenarios`), nuScenes'
             ``version``, the ``.mat`` files' ``units`` and ``hz``).
         seed: split seed (and the simulators' scenario seed).
         kwargs: the remaining arguments of :class:`~swift_pyg.data.recording.TrackRecordingDataset`

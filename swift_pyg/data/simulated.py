@@ -11,6 +11,7 @@ from pathlib import Path
 from tqdm.auto import tqdm
 
 from ..sim import RECORD_HZ, SIMULATOR_VERSION, LaneDrop, OnRamp, Road, SimConfig, SimResult, simulate
+from ..sim.calibration import load_calibration
 from ..sim.sumo import SumoConfig, run_sumo
 from .ngsim_io import read_ngsim, write_ngsim_raw
 from .recording import TrackRecordingDataset
@@ -43,7 +44,9 @@ def _layout(layout: str, regime: str) -> tuple[float, float, bool, bool]:
     return (demand if has_ramp else demand + ramp), ramp, has_ramp, "drop" in parts
 
 
-def regime_scenarios(minutes: float = 5.0, seed: int = 0, layout: str = "mixed") -> dict[str, SimConfig]:
+def regime_scenarios(
+    minutes: float = 5.0, seed: int = 0, layout: str = "mixed", calibration: str | None = None
+) -> dict[str, SimConfig]:
     """The default traffic: one run per flow regime on a 2 km, 3-lane road (:data:`ROAD_LAYOUTS`).
 
     * ``free``: 1500 veh/h upstream, 300 veh/h on the ramp, far below capacity;
@@ -52,12 +55,17 @@ def regime_scenarios(minutes: float = 5.0, seed: int = 0, layout: str = "mixed")
       stop-and-go waves.
 
     Without an on-ramp the ramp's demand enters upstream, so every layout carries the same flow.
+    ``calibration`` (a name of :data:`~swift_pyg.sim.calibration.CALIBRATIONS` or a calibration file) gives
+    the drivers, car-following model and lane-change threshold fitted to real data; ``None``: the
+    uncalibrated drivers of :class:`~swift_pyg.sim.Drivers`.
     """
+    fitted = None if calibration is None else load_calibration(calibration)
     scenarios = {}
     for offset, regime in enumerate(REGIME_DEMAND):
         demand, ramp, has_ramp, has_drop = _layout(layout, regime)
         road = Road(on_ramp=OnRamp(demand=ramp) if has_ramp else None, lane_drop=LaneDrop(1500.0) if has_drop else None)
-        scenarios[regime] = SimConfig(road=road, demand=demand, minutes=minutes, seed=seed + offset)
+        config = SimConfig(road=road, demand=demand, minutes=minutes, seed=seed + offset)
+        scenarios[regime] = config if fitted is None else fitted.apply(config)
     return scenarios
 
 

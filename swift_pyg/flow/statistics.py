@@ -21,6 +21,7 @@ the mean gap between consecutive agents of a lane (lanes from the lateral positi
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -103,8 +104,8 @@ def scene_statistics(
     )
 
 
-def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocityModel()) -> Tensor:
-    """Regime per scene from its statistics (Definitions 2-4), with ``s0 = 1 / k`` the mean spacing:
+def regime_of_spacing(s0, model: OptimalVelocityModel = OptimalVelocityModel()):
+    """Regime of a mean spacing ``s0`` (m; a tensor or numpy array), Definitions 2-4:
 
     * synchronized (1): linearly unstable, ``V'(s0) >= a/2`` (Definition 2);
     * free (0): stable on the large-spacing side of the V' hump (``s0`` above the peak of V', where
@@ -114,10 +115,13 @@ def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocity
     The thresholds are those of ``model`` (its V and sensitivity ``a``); see
     :meth:`OptimalVelocityModel.unstable_band`.
     """
-    s0 = stats[..., STAT_NAMES.index("mean_spacing")]
-    unstable = ~model.is_stable(s0)
-    free = s0 > model.peak_spacing
-    return torch.where(unstable, 1, torch.where(free, 0, 2)).long()
+    xp = torch if isinstance(s0, Tensor) else np
+    return xp.where(~model.is_stable(s0), 1, xp.where(s0 > model.peak_spacing, 0, 2))
+
+
+def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocityModel()) -> Tensor:
+    """Regime per scene from its statistics: :func:`regime_of_spacing` of ``s0 = 1 / k``, the mean spacing."""
+    return regime_of_spacing(stats[..., STAT_NAMES.index("mean_spacing")], model).long()
 
 
 def data_statistics(data, lane_width: float = LANE_WIDTH) -> Tensor:

@@ -1,14 +1,27 @@
 """Car-following models, vectorized over vehicles: accelerations from speed, gap and leader speed.
 
 Both models read per-driver parameters from a dict of arrays indexed by the subject vehicles, so that
-heterogeneous drivers and the "what if" evaluations of lane changing share one code path.
+heterogeneous drivers and the "what if" evaluations of lane changing share one code path. :func:`idm`,
+:func:`optimal_velocity` and :func:`ovm` take numpy arrays or torch tensors (and return the same kind): the
+simulator steps with numpy, the calibration (:mod:`.calibration`) fits them with torch.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 MAX_DECELERATION = 9.0  # m/s^2, physical braking limit applied to every model
+#: The per-driver parameters of each model, in the order the calibration stores them.
+PARAMETERS = {"idm": ("v0", "T", "a", "b", "s0"), "ovm": ("v0", "kappa", "s_c", "width")}
+
+
+def _lib(x):
+    return torch if isinstance(x, torch.Tensor) else np
+
+
+def _at_least(x, low: float):
+    return x.clamp(min=low) if isinstance(x, torch.Tensor) else np.maximum(x, low)
 
 
 def idm(v, gap, v_lead, p):
@@ -21,8 +34,9 @@ def idm(v, gap, v_lead, p):
     with gap s, approach rate :math:`\Delta v = v - v_\text{lead}` and per-driver ``p`` keys
     ``v0, T, a, b, s0``.
     """
-    s_star = p["s0"] + np.maximum(0.0, v * p["T"] + v * (v - v_lead) / (2.0 * np.sqrt(p["a"] * p["b"])))
-    return p["a"] * (1.0 - (v / p["v0"]) ** 4 - (s_star / np.maximum(gap, 0.1)) ** 2)
+    xp = _lib(v)
+    s_star = p["s0"] + _at_least(v * p["T"] + v * (v - v_lead) / (2.0 * xp.sqrt(p["a"] * p["b"])), 0.0)
+    return p["a"] * (1.0 - (v / p["v0"]) ** 4 - (s_star / _at_least(gap, 0.1)) ** 2)
 
 
 def optimal_velocity(gap, v0, s_c, width):
@@ -30,7 +44,8 @@ def optimal_velocity(gap, v0, s_c, width):
 
     .. math:: V(s) = v_0 \, \frac{\tanh((s - s_c)/w) + \tanh(s_c / w)}{1 + \tanh(s_c / w)}.
     """
-    return v0 * (np.tanh((gap - s_c) / width) + np.tanh(s_c / width)) / (1.0 + np.tanh(s_c / width))
+    xp = _lib(gap)
+    return v0 * (xp.tanh((gap - s_c) / width) + xp.tanh(s_c / width)) / (1.0 + xp.tanh(s_c / width))
 
 
 def ovm(v, gap, v_lead, p):

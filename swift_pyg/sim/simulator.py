@@ -108,11 +108,14 @@ class SimConfig:
 
 @dataclass
 class SimResult:
-    """Recorded trajectories in NGSIM's columns (SI units, ``Frame_ID`` at :data:`RECORD_HZ`) and a summary."""
+    """Recorded trajectories in NGSIM's columns (SI units, ``Frame_ID`` at :data:`RECORD_HZ`), a summary and
+    ``drivers``: every inserted vehicle's parameters (:meth:`Drivers.sample`'s keys and ``id``, its
+    ``Vehicle_ID``), the ground truth of a calibration."""
 
     columns: dict
     summary: dict
     config: SimConfig
+    drivers: dict = field(default_factory=dict)
 
 
 class _Fleet:
@@ -149,6 +152,7 @@ class Simulator:
         self.next_id = 1
         self.queue = np.zeros(self.road.num_lanes, dtype=np.int64)
         self.arrived = 0
+        self.inserted = []  # the parameters of every inserted vehicle, for SimResult.drivers
         self.key_scale = self.road.length + 1000.0
 
     # -- neighbours ---------------------------------------------------------------------------------
@@ -317,6 +321,7 @@ class Simulator:
             id=np.arange(self.next_id, self.next_id + n),
         )
         self.next_id += n
+        self.inserted.append({k: new[k] for k in (*drivers, "id")})
         self.queue[lanes[sel]] -= 1
         self.fleet.add(new)
 
@@ -419,7 +424,8 @@ class Simulator:
             "mean_speed": float(columns["v_Vel"].mean()) if len(frames) else float("nan"),
             "config": asdict(cfg),
         }
-        return SimResult(columns, summary, cfg)
+        drivers = {k: np.concatenate([d[k] for d in self.inserted]) for k in self.inserted[0]} if self.inserted else {}
+        return SimResult(columns, summary, cfg, drivers)
 
 
 def simulate(config: SimConfig | None = None, progress: bool = False, **overrides) -> SimResult:

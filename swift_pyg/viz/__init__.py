@@ -1,6 +1,7 @@
 """Plots (matplotlib, written as PNG)."""
 
 from .prediction import draw_prediction, plot_prediction, plot_predictions
+from .realism import plot_realism
 from .reports import plot_graph_metrics, plot_regimes
 from .space_time import plot_space_time
 
@@ -9,6 +10,7 @@ __all__ = [
     "plot_graph_metrics",
     "plot_prediction",
     "plot_predictions",
+    "plot_realism",
     "plot_regimes",
     "plot_space_time",
 ]

@@ -1,0 +1,83 @@
+"""Realism report: the simulator's traffic, uncalibrated and calibrated, against real US-101 trajectories.
+
+    python benchmarks/realism.py [--quick] [--raw DIR] [--calibration us101|FILE] [--minutes M] [--out DIR]
+
+The real side is the raw NGSIM files of ``--raw`` (../shared/data/ngsim/us101 by default); each simulated side
+is the default traffic (:func:`swift_pyg.data.regime_scenarios`, three regimes, ``--minutes`` each, seed 0),
+once with the uncalibrated drivers and once with ``--calibration``. Every quantity of
+:func:`swift_pyg.sim.realism.trajectory_quantities` is taken the same way on all sides (positions smoothed
+over 1 s before each difference). Prints, per regime (of each row's spacing) and overall, the
+Kolmogorov-Smirnov distance of each distribution to the real one for both simulators, the RMS difference of
+the speed-density diagrams and the relative difference of the lane-change rates, with the issue's goal
+(calibrated at most half the uncalibrated distance); writes realism.json and realism.png.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from swift_pyg.data import regime_scenarios
+from swift_pyg.data.ngsim_io import read_ngsim_columns
+from swift_pyg.sim import simulate
+from swift_pyg.sim.realism import QUANTITIES, concat_quantities, realism, trajectory_quantities
+from swift_pyg.viz import plot_realism
+
+from _common import ngsim_parser, table, write
+
+
+def simulated_quantities(minutes: float, calibration: str | None) -> dict:
+    return concat_quantities(
+        [
+            trajectory_quantities(simulate(c).columns)
+            for c in regime_scenarios(minutes, calibration=calibration).values()
+        ]
+    )
+
+
+def main():
+    p = ngsim_parser(__doc__, root=None)
+    p.add_argument("--calibration", default="us101", help="a shipped calibration's name or a calibration file")
+    p.add_argument("--minutes", type=float, default=8.0, help="simulated minutes per regime")
+    args = p.parse_args()
+    minutes = 1.0 if args.quick else args.minutes
+    start = time.perf_counter()
+    files = sorted(Path(args.raw).glob("*.txt"))
+    sets = {"real (US-101)": concat_quantities([trajectory_quantities(read_ngsim_columns(f)) for f in files])}
+    sets["simulator"] = simulated_quantities(minutes, None)
+    sets["calibrated"] = simulated_quantities(minutes, args.calibration)
+    real = sets["real (US-101)"]
+    before, after = realism(real, sets["simulator"]), realism(real, sets["calibrated"])
+    rows = []
+    for group in before["ks"]:
+        for name in QUANTITIES:
+            b, a = before["ks"][group][name], after["ks"][group][name]
+            rows.append({"group": group, "distance": f"KS {name}", "simulator": f"{b:.3f}", "calibrated": f"{a:.3f}",
+                         "ratio": f"{a / b:.2f}" if b else "", "goal <= 0.5": "yes" if a <= 0.5 * b else "no",
+                         "rows real/sim/cal": f"{before['rows'][group]['real']}/{before['rows'][group]['simulated']}/"
+                                              f"{after['rows'][group]['simulated']}"})  # fmt: skip
+        b, a = before["lane_changes"][group]["relative_difference"], after["lane_changes"][group]["relative_difference"]
+        rows.append({"group": group, "distance": "lane changes /veh-km (rel.)", "simulator": f"{b:.3f}",
+                     "calibrated": f"{a:.3f}", "ratio": f"{a / b:.2f}" if b else "",
+                     "goal <= 0.5": "yes" if a <= 0.5 * b else "no",
+                     "rows real/sim/cal": f"{before['lane_changes'][group]['real']:.2f}/"
+                                          f"{before['lane_changes'][group]['simulated']:.2f}/"
+                                          f"{after['lane_changes'][group]['simulated']:.2f}"})  # fmt: skip
+    b, a = before["fundamental_diagram"]["rms_speed_difference"], after["fundamental_diagram"]["rms_speed_difference"]
+    rows.append({"group": "overall", "distance": "speed-density RMS (m/s)", "simulator": f"{b:.2f}",
+                 "calibrated": f"{a:.2f}", "ratio": f"{a / b:.2f}", "goal <= 0.5": "yes" if a <= 0.5 * b else "no",
+                 "rows real/sim/cal": f"bins {before['fundamental_diagram']['bins_compared']}/"
+                                      f"{after['fundamental_diagram']['bins_compared']}"})  # fmt: skip
+    text = table(rows, list(rows[0]))
+    print(text)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_realism(sets, out / "realism.png", title=f"US-101 against the simulator ({minutes:g} min per regime)")
+    result = {"real_files": [f.name for f in files], "calibration": args.calibration, "simulated_minutes": minutes,
+              "simulator": before, "calibrated": after, "quick": args.quick,
+              "minutes": (time.perf_counter() - start) / 60}  # fmt: skip
+    write(__file__, args.out, result, "```\n" + text + "\n```")
+
+
+if __name__ == "__main__":
+    main()

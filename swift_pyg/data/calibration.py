@@ -1,0 +1,166 @@
+"""Fitting the simulator's drivers to real trajectories (:mod:`swift_pyg.sim.calibration`) from the files on
+disk: raw NGSIM ``.txt`` files and CommonRoad scenarios; ``swift-pyg calibrate`` runs :func:`calibrate`.
+
+The NGSIM US-101 extract names no leader (``Preceding`` is 0) but keeps each vehicle's real
+``Space_Headway``: a leader of the file is used where its distance ahead matches it, which gives its speed
+(IDM needs it). The CommonRoad scenes hold every vehicle, so leaders are found from the positions: the
+nearest vehicle ahead within half a lane of the follower's heading line.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from ..sim import SimConfig, simulate
+from ..sim.calibration import (
+    LEADER_LENGTH,
+    Calibration,
+    FollowingObservations,
+    fit_car_following,
+    following_observations,
+    lane_change_rate,
+)
+from .commonroad_io import read_commonroad
+from .ngsim_io import read_ngsim_columns
+from .tracks import Tracks
+
+LANE_WIDTH = 12 * 0.3048  # m, US-101's lanes
+#: MOBIL thresholds (m/s²) simulated to find the one that gives the real lane-change rate.
+THRESHOLDS = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+
+
+def commonroad_columns(tracks: Tracks, lane_width: float = LANE_WIDTH, vehicle_length: float = LEADER_LENGTH) -> dict:
+    """NGSIM-like columns (SI) of a CommonRoad scene: ``Local_Y`` along the road heading, ``Lane_ID`` the
+    lanelet whose centerline passes nearest (1-based; a lanelet's successor counts as another lane, so the
+    row before each such step is left out of the observations as a lane change), ``v_Vel`` the speed, and per row the nearest vehicle ahead
+    whose centre lies within half a lane of the follower's heading line as ``Preceding``, with the distance
+    between their centres as ``Space_Headway`` (front to front for vehicles of equal length; the scene files
+    give no lengths, so ``v_Length`` is ``vehicle_length``). Rows without a velocity have NaN speeds."""
+    along = tracks.x * np.cos(tracks.road_heading) + tracks.y * np.sin(tracks.road_heading)
+    speed = np.hypot(tracks.vx, tracks.vy)
+    heading = np.where(speed > 0.5, np.arctan2(tracks.vy, tracks.vx), tracks.road_heading)
+    frames, inverse = np.unique(tracks.frame, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")
+    counts = np.bincount(inverse, minlength=len(frames))
+    slot = np.arange(len(order)) - np.repeat(np.cumsum(counts) - counts, counts)
+    F, N = len(frames), int(counts.max())
+    grid = np.full((F, N), -1)
+    grid[inverse[order], slot] = order
+    valid = grid >= 0
+    g = np.maximum(grid, 0)
+    dx, dy = tracks.x[g][:, None, :] - tracks.x[g][:, :, None], tracks.y[g][:, None, :] - tracks.y[g][:, :, None]
+    h = heading[g][:, :, None]
+    ahead = dx * np.cos(h) + dy * np.sin(h)  # [F, follower, other]
+    side = -dx * np.sin(h) + dy * np.cos(h)
+    ok = valid[:, :, None] & valid[:, None, :] & (ahead > 0) & (np.abs(side) < lane_width / 2)
+    dist = np.where(ok, ahead, np.inf)
+    nearest = dist.argmin(-1)
+    found = np.isfinite(dist.min(-1)) & valid
+    preceding = np.zeros(len(tracks), np.int64)
+    spacing = np.zeros(len(tracks))
+    rows = grid[found]
+    preceding[rows] = tracks.vehicle_id[grid[found.nonzero()[0], nearest[found]]]
+    spacing[rows] = dist.min(-1)[found]
+    return {
+        "Vehicle_ID": tracks.vehicle_id,
+        "Frame_ID": tracks.frame,
+        "Local_Y": along,
+        "Lane_ID": _nearest_lane(tracks) + 1,
+        "v_Vel": speed,
+        "v_Length": np.full(len(tracks), vehicle_length),
+        "Preceding": preceding,
+        "Space_Headway": spacing,
+    }
+
+
+def _nearest_lane(tracks: Tracks) -> np.ndarray:
+    """Index of the lane centerline (of ``tracks.lanes``) nearest to each row; 0 everywhere without a map."""
+    if tracks.lanes is None:
+        return np.zeros(len(tracks), np.int64)
+    points = tracks.lanes.reshape(-1, 2)
+    owner = np.repeat(np.arange(len(tracks.lanes)), tracks.lanes.shape[1])
+    nearest = np.empty(len(tracks), np.int64)
+    for start in range(0, len(tracks), 4096):  # [chunk, L * P] distances at a time
+        xy = np.stack((tracks.x[start : start + 4096], tracks.y[start : start + 4096]), -1)
+        nearest[start : start + 4096] = owner[((xy[:, None] - points[None]) ** 2).sum(-1).argmin(1)]
+    return nearest
+
+
+def _merge(parts: list[FollowingObservations]) -> FollowingObservations:
+    """One set of observations from several files, vehicle ids made unique per file."""
+    offset = np.cumsum([0] + [int(p.vehicle.max()) + 1 if len(p) else 0 for p in parts[:-1]])
+    report = {}
+    for p in parts:
+        for k, v in p.report.items():
+            report[k] = report.get(k, 0) + v
+    return FollowingObservations(
+        np.concatenate([p.vehicle + o for p, o in zip(parts, offset)]),
+        *(np.concatenate([getattr(p, k) for p in parts]) for k in ("speed", "gap", "leader_speed", "acceleration")),
+        report=report,
+    )
+
+
+def _md5(path: Path) -> str:
+    return hashlib.md5(path.read_bytes()).hexdigest()
+
+
+def threshold_for_rate(
+    rate: float, drivers, model: str, minutes: float = 3.0, demand: float = 3000.0, seed: int = 0, progress=False
+) -> tuple[float, list[dict]]:
+    """The MOBIL threshold whose simulated lane changes per vehicle-km (:func:`lane_change_rate`, the default
+    road at ``demand``) match ``rate``: simulated at :data:`THRESHOLDS`, interpolated in log-log."""
+    measured = []
+    for threshold in tqdm(THRESHOLDS, desc="lane-change threshold", disable=not progress):
+        config = SimConfig(demand=demand, minutes=minutes, car_following=model, drivers=drivers, seed=seed,
+                           lane_change_threshold=threshold)  # fmt: skip
+        measured.append({"threshold": threshold, **lane_change_rate(simulate(config).columns)})
+    r = np.array([m["per_vehicle_km"] for m in measured])
+    order = np.argsort(r)
+    value = np.exp(np.interp(np.log(rate), np.log(r[order]), np.log(np.asarray(THRESHOLDS)[order])))
+    return float(value), measured
+
+
+def calibrate(
+    ngsim: list[str | Path],
+    commonroad: list[str | Path] = (),
+    model: str = "idm",
+    smooth_s: float = 1.0,
+    min_rows: int = 50,
+    minutes: float = 3.0,
+    command: str = "",
+    progress: bool = True,
+) -> Calibration:
+    """Fit per-vehicle ``model`` parameters to raw NGSIM files and CommonRoad scenes (speeds smoothed over
+    ``smooth_s`` s on both), and the MOBIL threshold to the NGSIM files' lane-change rate."""
+    ngsim, commonroad = [Path(p) for p in ngsim], [Path(p) for p in commonroad]
+    if not ngsim:
+        raise ValueError("calibrate needs at least one raw NGSIM file (the lane-change rate comes from them)")
+    columns, parts, files = [], [], []
+    for path in tqdm(ngsim + commonroad, desc="reading", disable=not progress):
+        c = read_ngsim_columns(path) if path in ngsim else commonroad_columns(read_commonroad(path))
+        obs = following_observations(c, smooth_s=smooth_s)
+        if path in ngsim:
+            columns.append(c)
+        parts.append(obs)
+        files.append({"file": path.name, "md5": _md5(path), "rows": len(c["Vehicle_ID"]), "observations": len(obs)})
+    obs = _merge(parts)
+    fit = fit_car_following(obs, model, min_rows=min_rows)
+    rates = [lane_change_rate(c) for c in columns]
+    changes, km = sum(r["lane_changes"] for r in rates), sum(r["vehicle_km"] for r in rates)
+    calibration = Calibration(
+        model, {model: {"names": list(fit.names), "samples": fit.params.round(4).tolist()}}, 0.0, {}
+    )
+    threshold, measured = threshold_for_rate(changes / km, calibration.drivers(), model, minutes, progress=progress)
+    source = {
+        "command": command,
+        "files": files,
+        "smooth_s": smooth_s,
+        "observations": obs.report,
+        "fit": fit.summary(),
+        "lane_changes": {"changes": changes, "vehicle_km": km, "per_vehicle_km": changes / km, "simulated": measured},
+    }
+    return Calibration(model, calibration.fits, round(threshold, 4), source)
