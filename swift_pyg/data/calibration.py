@@ -34,12 +34,13 @@ THRESHOLDS = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
 
 
 def commonroad_columns(tracks: Tracks, lane_width: float = LANE_WIDTH, vehicle_length: float = LEADER_LENGTH) -> dict:
-    """NGSIM-like columns (SI) of a CommonRoad scene: ``Local_Y`` along the road heading, ``Lane_ID`` the
-    lanelet whose centerline passes nearest (1-based; a lanelet's successor counts as another lane, so the
-    row before each such step is left out of the observations as a lane change), ``v_Vel`` the speed, and per row the nearest vehicle ahead
-    whose centre lies within half a lane of the follower's heading line as ``Preceding``, with the distance
-    between their centres as ``Space_Headway`` (front to front for vehicles of equal length; the scene files
-    give no lengths, so ``v_Length`` is ``vehicle_length``). Rows without a velocity have NaN speeds."""
+    """NGSIM-like columns (SI) of a CommonRoad scene: ``Local_Y`` along the road heading; ``Lane_ID`` the
+    lanelet whose centerline passes nearest (1-based; a lanelet's successor counts as another lane, so the row
+    before each such step is left out of the observations as a lane change); ``v_Vel`` the speed; per row the
+    nearest vehicle ahead whose centre lies within half a lane of the follower's heading line as ``Preceding``,
+    with the distance between their centres as ``Space_Headway`` (front to front for vehicles of equal length;
+    the scene files give no lengths, so ``v_Length`` is ``vehicle_length``). Rows without a velocity have NaN
+    speeds."""
     along = tracks.x * np.cos(tracks.road_heading) + tracks.y * np.sin(tracks.road_heading)
     speed = np.hypot(tracks.vx, tracks.vy)
     heading = np.where(speed > 0.5, np.arctan2(tracks.vy, tracks.vx), tracks.road_heading)
