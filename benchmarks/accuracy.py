@@ -45,7 +45,8 @@ DATA = {
     # SIMULATED_WINDOW: 100 m, one scene per road segment and t0 scoring every window in it)
     "sim": {
         "config": "configs/sim.yaml",
-        "overrides": ["data.options.minutes=8", "data.window.stride_sec=2.0"],
+        # the uncalibrated drivers, whatever configs/sim.yaml's default: the table's runs share one dataset
+        "overrides": ["data.options.minutes=8", "data.window.stride_sec=2.0", "data.options.calibration=null"],
         "quick": list(QUICK_SIM),
     },
     # the US-101 file on hand (2.45 agents per scene), its own 70/10/20 split by vehicle, +-90 ft scenes
