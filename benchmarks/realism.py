@@ -26,26 +26,24 @@ from swift_pyg.viz import plot_realism
 from _common import ngsim_parser, table, write
 
 
-def simulated_quantities(minutes: float, calibration: str | None) -> dict:
-    return concat_quantities(
-        [
-            trajectory_quantities(simulate(c).columns)
-            for c in regime_scenarios(minutes, calibration=calibration).values()
-        ]
-    )
+def simulated_quantities(minutes: float, calibration: str | None, smooth: float) -> dict:
+    scenarios = regime_scenarios(minutes, calibration=calibration).values()
+    return concat_quantities([trajectory_quantities(simulate(c).columns, smooth_s=smooth) for c in scenarios])
 
 
 def main():
     p = ngsim_parser(__doc__, root=None)
     p.add_argument("--calibration", default="us101", help="a shipped calibration's name or a calibration file")
     p.add_argument("--minutes", type=float, default=8.0, help="simulated minutes per regime")
+    p.add_argument("--smooth", type=float, default=1.0, help="seconds of the moving average before each difference")
     args = p.parse_args()
     minutes = 1.0 if args.quick else args.minutes
     start = time.perf_counter()
     files = sorted(Path(args.raw).glob("*.txt"))
-    sets = {"real (US-101)": concat_quantities([trajectory_quantities(read_ngsim_columns(f)) for f in files])}
-    sets["simulator"] = simulated_quantities(minutes, None)
-    sets["calibrated"] = simulated_quantities(minutes, args.calibration)
+    real = [trajectory_quantities(read_ngsim_columns(f), smooth_s=args.smooth) for f in files]
+    sets = {"real (US-101)": concat_quantities(real)}
+    sets["simulator"] = simulated_quantities(minutes, None, args.smooth)
+    sets["calibrated"] = simulated_quantities(minutes, args.calibration, args.smooth)
     real = sets["real (US-101)"]
     before, after = realism(real, sets["simulator"]), realism(real, sets["calibrated"])
     rows = []
@@ -72,8 +70,10 @@ def main():
     print(text)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    plot_realism(sets, out / "realism.png", title=f"US-101 against the simulator ({minutes:g} min per regime)")
+    title = f"US-101 against the simulator ({minutes:g} min per regime, {args.smooth:g} s smoothing)"
+    plot_realism(sets, out / "realism.png", title=title)
     result = {"real_files": [f.name for f in files], "calibration": args.calibration, "simulated_minutes": minutes,
+              "smooth_s": args.smooth,
               "simulator": before, "calibrated": after, "quick": args.quick,
               "minutes": (time.perf_counter() - start) / 60}  # fmt: skip
     write(__file__, args.out, result, "```\n" + text + "\n```")

@@ -9,13 +9,14 @@ nearest vehicle ahead within half a lane of the follower's heading line.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from ..sim import SimConfig, simulate
+from ..sim import simulate
 from ..sim.calibration import (
     LEADER_LENGTH,
     Calibration,
@@ -26,6 +27,7 @@ from ..sim.calibration import (
 )
 from .commonroad_io import read_commonroad
 from .ngsim_io import read_ngsim_columns
+from .simulated import regime_scenarios
 from .tracks import Tracks
 
 LANE_WIDTH = 12 * 0.3048  # m, US-101's lanes
@@ -109,16 +111,19 @@ def _md5(path: Path) -> str:
     return hashlib.md5(path.read_bytes()).hexdigest()
 
 
-def threshold_for_rate(
-    rate: float, drivers, model: str, minutes: float = 3.0, demand: float = 3000.0, seed: int = 0, progress=False
-) -> tuple[float, list[dict]]:
-    """The MOBIL threshold whose simulated lane changes per vehicle-km (:func:`lane_change_rate`, the default
-    road at ``demand``) match ``rate``: simulated at :data:`THRESHOLDS`, interpolated in log-log."""
+def threshold_for_rate(rate: float, calibration: Calibration, minutes: float = 3.0, seed: int = 0, progress=False):
+    """The MOBIL threshold whose simulated lane changes per vehicle-km (:func:`lane_change_rate`, pooled over the
+    default traffic of :func:`~.simulated.regime_scenarios` with ``calibration``'s drivers) match ``rate``:
+    simulated at :data:`THRESHOLDS`, interpolated in log-log. Returns it and the rates measured."""
     measured = []
+    scenarios = regime_scenarios(minutes, seed, calibration=calibration).values()
     for threshold in tqdm(THRESHOLDS, desc="lane-change threshold", disable=not progress):
-        config = SimConfig(demand=demand, minutes=minutes, car_following=model, drivers=drivers, seed=seed,
-                           lane_change_threshold=threshold)  # fmt: skip
-        measured.append({"threshold": threshold, **lane_change_rate(simulate(config).columns)})
+        runs = [lane_change_rate(simulate(dataclasses.replace(c, lane_change_threshold=threshold)).columns)
+                for c in scenarios]  # fmt: skip
+        changes, km = sum(r["lane_changes"] for r in runs), sum(r["vehicle_km"] for r in runs)
+        measured.append(
+            {"threshold": threshold, "lane_changes": changes, "vehicle_km": km, "per_vehicle_km": changes / km}
+        )
     r = np.array([m["per_vehicle_km"] for m in measured])
     order = np.argsort(r)
     value = np.exp(np.interp(np.log(rate), np.log(r[order]), np.log(np.asarray(THRESHOLDS)[order])))
@@ -136,7 +141,8 @@ def calibrate(
     progress: bool = True,
 ) -> Calibration:
     """Fit per-vehicle ``model`` parameters to raw NGSIM files and CommonRoad scenes (speeds smoothed over
-    ``smooth_s`` s on both), and the MOBIL threshold to the NGSIM files' lane-change rate."""
+    ``smooth_s`` s on both), and the MOBIL threshold to the NGSIM files' lane-change rate
+    (:func:`threshold_for_rate`, ``minutes`` per simulated regime)."""
     ngsim, commonroad = [Path(p) for p in ngsim], [Path(p) for p in commonroad]
     if not ngsim:
         raise ValueError("calibrate needs at least one raw NGSIM file (the lane-change rate comes from them)")
@@ -155,7 +161,7 @@ def calibrate(
     calibration = Calibration(
         model, {model: {"names": list(fit.names), "samples": fit.params.round(4).tolist()}}, 0.0, {}
     )
-    threshold, measured = threshold_for_rate(changes / km, calibration.drivers(), model, minutes, progress=progress)
+    threshold, measured = threshold_for_rate(changes / km, calibration, minutes, progress=progress)
     source = {
         "command": command,
         "files": files,

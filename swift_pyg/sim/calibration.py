@@ -257,6 +257,7 @@ def fit_car_following(
     r = residuals(theta)
     cost = (r**2).sum(1)
     eye = torch.eye(len(names), dtype=torch.float64)
+    settled = torch.zeros(len(ids), dtype=torch.bool)
     for _ in range(iterations if len(ids) else 0):
         J = torch.stack(
             [torch.func.jvp(residuals, (theta,), (eye[i].expand_as(theta),))[1] for i in range(len(names))], -1
@@ -267,12 +268,14 @@ def fit_car_following(
         r_trial = residuals(trial)
         cost_trial = (r_trial**2).sum(1)
         better = cost_trial < cost
+        # a vehicle is settled once an accepted step gains almost nothing, or no step of any size would
+        settled |= (better & (cost - cost_trial <= 1e-10 * cost)) | (damping[:, 0, 0] >= 1e9)
         theta = torch.where(better[:, None], trial, theta)
         r = torch.where(better[:, None], r_trial, r)
-        if (cost - torch.where(better, cost_trial, cost)).max() <= 1e-10 * cost.max():
-            break
         cost = torch.where(better, cost_trial, cost)
         damping = torch.where(better[:, None, None], damping / 3.0, damping * 4.0).clamp(1e-9, 1e9)
+        if settled.all():
+            break
     params = theta.exp()
     with torch.no_grad():
         err = (fn(t["speed"], t["gap"], t["leader_speed"], {k: params[:, i, None] for i, k in enumerate(names)})
@@ -359,6 +362,8 @@ class Calibration:
 #: The calibration shipped with the package (fitted to the US-101 data by ``swift-pyg calibrate``).
 SHIPPED = Path(__file__).with_name("calibration_us101.json")
 CALIBRATIONS = {"us101": SHIPPED}
+#: The drivers of the demo and of configs/sim.yaml (the experiments); the accuracy benchmark keeps the uncalibrated.
+DEFAULT_CALIBRATION = "us101"
 
 
 def load_calibration(calibration: str | Path | Calibration) -> Calibration:

@@ -49,7 +49,8 @@ DEFAULTS: dict = {
     "regimes": {"ovm": None},
     # The SmallWorldSpec of E_op; training labels every scene's regime first, so E_op takes its weights.
     "graph": {**SmallWorldSpec().to_dict(), "per_regime": True},
-    "model": {"name": "swift", "config": {}},
+    # init_from: a training checkpoint of the same model whose weights start this run (fine-tuning)
+    "model": {"name": "swift", "config": {}, "init_from": None},
     "optim": {"lr": 1e-3, "weight_decay": 1e-2, "warmup": 0.1, "schedule": "cosine"},  # or "plateau"
     "trainer": {
         "max_epochs": 30,

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ..reports import write_graph_report
+from ..sim.calibration import DEFAULT_CALIBRATION
 from .config import graph_spec, load_config, max_time, protocol, validate
 from .datasets import dataset_from_config
 from .fit import best_checkpoint, load_model, train
@@ -34,6 +35,7 @@ def run_demo(
     common = [
         f"data.root={out / 'data'}",
         f"data.options.minutes={minutes}",
+        f"data.options.calibration={DEFAULT_CALIBRATION}",
         f"seed={seed}",
         f"trainer.max_epochs={epochs}",
         *overrides,

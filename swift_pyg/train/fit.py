@@ -26,7 +26,8 @@ from .module import FORMAT_VERSION, TrajectoryModule
 
 
 def build_module(config: dict) -> TrajectoryModule:
-    return TrajectoryModule(
+    """The training module of ``config``, its model's weights those of ``model.init_from`` where given."""
+    module = TrajectoryModule(
         config["model"]["name"],
         config["model"]["config"],
         protocol=config["protocol"] or run_protocol(config).name,
@@ -34,6 +35,16 @@ def build_module(config: dict) -> TrajectoryModule:
         run_config=config,
         **config["optim"],
     )
+    start = config["model"].get("init_from")
+    if start:
+        model, h = load_model(start)
+        if h["model"] != config["model"]["name"]:
+            raise ValueError(f"model.init_from {start!r} holds a {h['model']!r} model, not {config['model']['name']!r}")
+        try:
+            module.model.load_state_dict(model.state_dict())
+        except RuntimeError as error:
+            raise ValueError(f"model.init_from {start!r}: its weights do not fit this model.config ({error})") from None
+    return module
 
 
 def _strategy(trainer: dict, accelerator: str):

@@ -35,23 +35,20 @@ def sim_file(tmp_path_factory):
     return path
 
 
-def test_calibrate_fits_vehicles_and_a_lane_change_threshold(sim_file):
-    calibration = calibrate([sim_file], minutes=0.5, progress=False)
-    fit = calibration.source["fit"]
-    assert calibration.model == "idm" and fit["vehicles"] == len(calibration.fits["idm"]["samples"]) > 50
-    assert min(THRESHOLDS) <= calibration.lane_change_threshold <= max(THRESHOLDS)
-    assert calibration.source["files"][0]["file"] == "sim.txt" and len(calibration.source["files"][0]["md5"]) == 32
-    median = {k: v[1] for k, v in fit["percentiles_10_50_90"].items()}
-    assert median["T"] == pytest.approx(1.4, rel=0.1) and median["v0"] == pytest.approx(30.0, rel=0.1)
-    with pytest.raises(ValueError, match="NGSIM"):
-        calibrate([], progress=False)
-
-
 def test_cli_calibrate_then_simulate_with_it(sim_file, tmp_path, capsys):
     out = tmp_path / "cal.json"
     main(["calibrate", "--ngsim", str(sim_file.parent), "--minutes", "0.5", "--out", str(out)])
     assert "MOBIL threshold" in capsys.readouterr().out
-    assert load_calibration(out).source["command"].startswith(f"swift-pyg calibrate --ngsim {sim_file.parent}")
+    calibration = load_calibration(out)
+    assert calibration.source["command"].startswith(f"swift-pyg calibrate --ngsim {sim_file.parent}")
+    fit = calibration.source["fit"]
+    assert calibration.model == "idm" and fit["vehicles"] == len(calibration.fits["idm"]["samples"]) > 50
+    assert min(THRESHOLDS) <= calibration.lane_change_threshold <= max(THRESHOLDS)
+    assert calibration.source["files"][0]["file"] == "sim.txt" and len(calibration.source["files"][0]["md5"]) == 32
+    median = {k: v[1] for k, v in fit["percentiles_10_50_90"].items()}  # the uncalibrated drivers' centres
+    assert median["T"] == pytest.approx(1.4, rel=0.1) and median["v0"] == pytest.approx(30.0, rel=0.1)
+    with pytest.raises(ValueError, match="NGSIM"):
+        calibrate([], progress=False)
     main(["simulate", "--demand", "1500", "--minutes", "0.3", "--calibration", str(out), "--out", str(tmp_path)])
     assert (tmp_path / "sim-demand1500-seed0.txt").is_file()
     with pytest.raises(SystemExit, match="not 'ovm'"):

@@ -106,3 +106,16 @@ def test_online_e_op_trains_end_to_end(sim_root, tmp_path):
     assert "train_interaction" in metrics
     model, hparams = load_model(tmp_path / "online" / "checkpoints" / "last.ckpt")
     assert model.config.e_op == "online" and model.graph.schedule.iterations == 30
+
+
+def test_init_from_starts_a_run_with_a_checkpoints_weights(sim_root, tmp_path):
+    from swift_pyg.train.fit import best_checkpoint, build_module
+
+    train(tiny_config(sim_root, extra=["trainer.max_epochs=1"]), tmp_path / "pre", quiet=True)
+    start = best_checkpoint(tmp_path / "pre")
+    module = build_module(tiny_config(sim_root, extra=[f"model.init_from={start}"]))
+    assert_same_weights(module.model.state_dict(), weights(start))
+    fresh = build_module(tiny_config(sim_root))
+    assert any(not torch.equal(a, b) for a, b in zip(fresh.model.state_dict().values(), weights(start).values()))
+    with pytest.raises(ValueError, match="do not fit"):
+        build_module(tiny_config(sim_root, extra=[f"model.init_from={start}", "model.config.hidden=16"]))

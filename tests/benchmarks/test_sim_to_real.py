@@ -1,0 +1,45 @@
+"""benchmarks/sim_to_real.py and benchmarks/realism.py --quick end to end."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SHARED = REPO.parent / "shared" / "data"
+needs_data = pytest.mark.skipif(not (SHARED / "commonroad").is_dir(), reason="needs ../shared/data")
+
+
+def run(script: str, *args) -> str:
+    done = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), *args], capture_output=True, text=True,
+                          cwd=REPO)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done.stdout
+
+
+@needs_data
+def test_sim_to_real_quick_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_windows(tmp_path):
+    out = run("sim_to_real.py", "--quick", "--rows", "constant_velocity,lstm_real,lstm_finetuned", "--out",
+              str(tmp_path))  # fmt: skip
+    result = json.loads((tmp_path / "quick" / "sim_to_real.json").read_text())["rows"]
+    assert list(result) == ["lstm_sim", "constant_velocity", "lstm_real", "lstm_finetuned"]  # pretraining first
+    for where in ("us101_test", "commonroad"):
+        assert len({r[where]["n_windows"] for r in result.values()}) == 1  # one set of windows for every row
+    config = (tmp_path / "quick" / "sim_to_real" / "lstm_finetuned" / "config.yaml").read_text()
+    assert "init_from:" in config and "lstm_sim" in config
+    assert "| lstm_finetuned |" in out
+    assert "finished, skipped" in run("sim_to_real.py", "--quick", "--rows", "lstm_sim", "--out", str(tmp_path))
+
+
+@needs_data
+def test_realism_quick_compares_both_simulators_with_the_real_data(tmp_path):
+    out = run("realism.py", "--quick", "--out", str(tmp_path))
+    result = json.loads((tmp_path / "realism.json").read_text())
+    for side in ("simulator", "calibrated"):
+        ks = result[side]["ks"]
+        assert set(ks) == {"overall", "free", "synchronized", "congested"}
+        assert all(0 <= v <= 1 for group in ks.values() for v in group.values() if v == v)
+    assert (tmp_path / "realism.png").stat().st_size > 20_000
+    assert "speed-density RMS" in out
