@@ -102,12 +102,15 @@ def _check_keys(config: dict, reference: dict, prefix: str = "") -> None:
 
 def _layer(base: dict, update: dict) -> dict:
     """``update`` over ``base``; a ``model.name`` other than the base's starts that model's ``model.config``
-    afresh, and a ``data.source`` other than the base's its ``data.options`` (the arguments of one model or
-    dataset are not the next one's)."""
-    for section, key, arguments in (("model", "name", "config"), ("data", "source", "options")):
+    (and ``model.init_from``) afresh, and a ``data.source`` other than the base's its ``data.options`` (the
+    arguments of one model or dataset are not the next one's)."""
+    for section, key, fresh in (
+        ("model", "name", {"config": {}, "init_from": None}),
+        ("data", "source", {"options": {}}),
+    ):
         value = update.get(section, {}).get(key) if isinstance(update.get(section), dict) else None
         if value is not None and value != base[section][key]:
-            base = {**base, section: {**base[section], key: value, arguments: {}}}
+            base = {**base, section: {**base[section], key: value, **fresh}}
     changes = update.get("protocol")
     if isinstance(changes, dict) and "name" not in changes and not isinstance(base["protocol"], dict):
         # fields of the protocol in force (``protocol.loss_weights=[1, 0.1, 0.1]``): the name stays

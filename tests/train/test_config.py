@@ -106,11 +106,14 @@ def test_a_model_configuration_layers_over_a_dataset_configuration():
     """configs/models/*.yaml over a dataset's configuration, or model.name=...: the new model's arguments start
     afresh (SWIFT's keys of the dataset file no longer make the LSTM fail)."""
     layered = load_config(["configs/ngsim.yaml", "configs/models/lstm.yaml"])
-    assert layered["model"] == {"name": "lstm", "config": {"hidden": 64}} and layered["data"]["source"] == "ngsim"
-    overridden = load_config("configs/sim.yaml", ["model.name=lstm", "model.config.hidden=32"])
-    assert overridden["model"] == {"name": "lstm", "config": {"hidden": 32}}
+    lstm = {"name": "lstm", "config": {"hidden": 64}, "init_from": None}
+    assert layered["model"] == lstm and layered["data"]["source"] == "ngsim"
+    overridden = load_config(
+        "configs/sim.yaml", ["model.init_from=a.ckpt", "model.name=lstm", "model.config.hidden=32"]
+    )
+    assert overridden["model"] == {**lstm, "config": {"hidden": 32}}  # another model: not the checkpoint of the last
     cv = load_config(["configs/sim.yaml", "configs/models/constant_velocity.yaml"])
-    assert cv["model"] == {"name": "constant_velocity", "config": {}}
+    assert cv["model"] == {"name": "constant_velocity", "config": {}, "init_from": None}
 
 
 @pytest.mark.parametrize("model_file", sorted(str(p) for p in Path("configs/models").glob("*.yaml")))
