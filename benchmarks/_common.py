@@ -71,6 +71,15 @@ def ngsim_parser(description: str, root: str | None = str(REPO / "data" / "ngsim
     return p
 
 
+def selected(p: argparse.ArgumentParser, text: str, choices, what: str) -> list[str]:
+    """The comma-separated names of ``text``, each one of ``choices`` (else a parser error naming ``what``)."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = sorted(set(names) - set(choices))
+    if unknown:
+        p.error(f"unknown {what} {unknown}; choose from {', '.join(choices)}")
+    return names
+
+
 def table(rows: list[dict], columns: list[str]) -> str:
     cells = [[str(r[c]) for c in columns] for r in rows]
     widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]

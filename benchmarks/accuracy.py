@@ -35,7 +35,7 @@ from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
 from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run, mean_spread
 from swift_pyg.viz.backend import pyplot
 
-from _common import REPO, parser, write
+from _common import REPO, parser, selected, write
 
 SHARED = REPO.parent / "shared" / "data"
 
@@ -310,10 +310,7 @@ def main():
     p.add_argument("--table-only", action="store_true", help="train nothing: the table of the finished runs")
     p.add_argument("--reevaluate", action="store_true", help="evaluate finished runs again (their best checkpoint)")
     args = p.parse_args()
-    models = [m.strip() for m in args.models.split(",") if m.strip()]
-    unknown = sorted(set(models) - set(MODELS))
-    if unknown:
-        p.error(f"unknown models {unknown}; choose from {', '.join(MODELS)}")
+    models = selected(p, args.models, MODELS, "models")
     if args.quick:
         args.out = str(Path(args.out) / "quick")
     if not args.table_only:

@@ -29,7 +29,7 @@ from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
 from swift_pyg.train.fit import best_checkpoint
 from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run
 
-from _common import REPO, parser, write
+from _common import REPO, parser, selected, write
 
 SHARED = REPO.parent / "shared" / "data"
 MODEL_FILES = {"constant_velocity": "configs/models/constant_velocity.yaml", "lstm": "configs/models/lstm.yaml",
@@ -113,10 +113,7 @@ def main():
     p.add_argument("--patience", type=int, default=6, help="early stopping: validations without improvement")
     p.add_argument("--finetune-lr", type=float, default=3e-4, help="learning rate of the fine-tuning runs")
     args = p.parse_args()
-    rows = [r.strip() for r in args.rows.split(",") if r.strip()]
-    unknown = sorted(set(rows) - set(ROWS))
-    if unknown:
-        p.error(f"unknown rows {unknown}; choose from {', '.join(ROWS)}")
+    rows = selected(p, args.rows, ROWS, "rows")
     if args.quick:
         args.out = str(Path(args.out) / "quick")
     # a fine-tuned row needs its pretrained row first
