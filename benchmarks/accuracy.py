@@ -30,9 +30,9 @@ from typing import NamedTuple
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.report_io import markdown_table
 from swift_pyg.train import evaluate, load_config
-from swift_pyg.train.config import protocol
+from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run, mean_spread
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, mean_spread
 from swift_pyg.viz.backend import pyplot
 
 from _common import REPO, parser, selected, write
@@ -90,7 +90,7 @@ def run_config(data: str, model: str, seed: int, args) -> dict:
     spec = DATA[data]
     entry = MODELS[model]
     files = [REPO / spec["config"]] + ([REPO / entry.file] if entry.file else [])
-    limits = caps(1.0, 2, args.patience) if args.quick else caps(args.max_minutes, args.max_epochs, args.patience)
+    limits = caps_of(args)
     quick = spec["quick"] + (list(QUICK_SWIFT) if model.startswith("swift") else []) if args.quick else []
     root = Path(args.out) / "accuracy" / data / "dataset"
     data = [f"data.root={root}", f"data.seed={DATA_SEED}"]
@@ -301,9 +301,7 @@ def main():
     p.add_argument(
         "--seeds", default=None, help="comma-separated seeds for every selected model (default: each model's)"
     )
-    p.add_argument("--max-minutes", type=float, default=30.0, help="wall-clock cap per run")
-    p.add_argument("--max-epochs", type=int, default=60, help="epoch cap per run")
-    p.add_argument("--patience", type=int, default=6, help="early stopping: validations without improvement")
+    add_cap_arguments(p)
     p.add_argument(
         "--commonroad", default=str(SHARED / "commonroad" / "US101"), help="CommonRoad scenes to evaluate on"
     )

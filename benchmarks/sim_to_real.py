@@ -24,10 +24,10 @@ from pathlib import Path
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.report_io import markdown_table
 from swift_pyg.train import evaluate, load_config
-from swift_pyg.train.config import protocol
+from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
 from swift_pyg.train.fit import best_checkpoint
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run
 
 from _common import REPO, parser, selected, write
 
@@ -44,7 +44,7 @@ def row_config(row: str, args) -> dict:
     model, training = ROWS[row]
     root = Path(args.out) / "sim_to_real"
     quick = list(QUICK_SWIFT) if args.quick and model == "swift" else []
-    limits = caps(1.0, 2, args.patience) if args.quick else caps(args.max_minutes, args.max_epochs, args.patience)
+    limits = caps_of(args)
     extra = [REPO / MODEL_FILES[model]] if MODEL_FILES[model] else []
     if training == "sim":
         calibration = "null" if args.calibration == "none" else args.calibration
@@ -108,9 +108,7 @@ def main():
     p.add_argument("--calibration", default="us101", help="the simulator's drivers: us101, none or a file")
     p.add_argument("--raw", default=str(SHARED / "ngsim" / "us101"), help="the US-101 raw files")
     p.add_argument("--commonroad", default=str(SHARED / "commonroad" / "US101"))
-    p.add_argument("--max-minutes", type=float, default=30.0, help="wall-clock cap per run")
-    p.add_argument("--max-epochs", type=int, default=60, help="epoch cap per run")
-    p.add_argument("--patience", type=int, default=6, help="early stopping: validations without improvement")
+    add_cap_arguments(p)
     p.add_argument("--finetune-lr", type=float, default=3e-4, help="learning rate of the fine-tuning runs")
     args = p.parse_args()
     rows = selected(p, args.rows, ROWS, "rows")

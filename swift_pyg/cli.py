@@ -261,6 +261,8 @@ def _dataset_args(p, positional: str | None = None):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .train.config import add_cap_arguments
+
     parser = argparse.ArgumentParser(prog="swift-pyg", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -379,9 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cells", default=None, help="comma-separated indices of the cells to run (see --plan)")
     p.add_argument("--plan", action="store_true", help="list the cells and their run folders; train nothing")
     p.add_argument("--quick", action="store_true", help="a small SWIFT, two one-minute epochs, little simulated data")
-    p.add_argument("--max-minutes", type=float, default=30.0, help="wall-clock cap per run")
-    p.add_argument("--max-epochs", type=int, default=60, help="epoch cap per run")
-    p.add_argument("--patience", type=int, default=6, help="early stopping: validations without improvement")
+    add_cap_arguments(p)
     p.add_argument("--step", type=float, default=0.2, help="flowadapt: grid step over [0.1, 0.9] (the paper: 0.1)")
     p.add_argument("--threshold", type=float, default=0.6, help="flowadapt: regime confidence of the scenes")
     p.add_argument("--max-scenes", type=int, default=300, help="flowadapt: confident scenes per regime at most")

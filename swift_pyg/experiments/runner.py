@@ -19,9 +19,9 @@ from torch_geometric.transforms import Compose
 from ..data import NoisyHistory
 from ..report_io import markdown_table, write_report
 from ..train import evaluate
-from ..train.config import apply_overrides, graph_spec, load_config, protocol
+from ..train.config import CAPS, apply_overrides, caps, graph_spec, load_config, protocol
 from ..train.datasets import dataset_from_config, transfer_dataset
-from ..train.runs import QUICK_SIM, QUICK_SWIFT, caps, fit_run, is_finished
+from ..train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished
 from .tables import DEFAULT_LOCATIONS, EXPERIMENTS, Cell, Experiment
 
 
@@ -45,16 +45,16 @@ class Plan:
         out: str | Path = "runs/experiments",
         locations: dict | None = None,
         models_dir: str | Path = "configs/models",
-        max_minutes: float = 30.0,
-        max_epochs: int = 60,
-        patience: int = 6,
+        max_minutes: float = CAPS["max_minutes"],
+        max_epochs: int = CAPS["max_epochs"],
+        patience: int = CAPS["patience"],
         quick: bool = False,
     ):
         self.files = [files] if isinstance(files, (str, Path)) else list(files)
         self.overrides, self.out, self.quick = list(overrides), Path(out), quick
         self.locations = {k: list(v) for k, v in (DEFAULT_LOCATIONS if locations is None else locations).items()}
         self.models_dir = Path(models_dir)
-        self.limits = caps(1.0, 2, patience) if quick else caps(max_minutes, max_epochs, patience)
+        self.limits = caps(max_minutes, max_epochs, patience, quick)
 
     def config(self, cell: Cell) -> dict:
         """The training configuration of ``cell``."""

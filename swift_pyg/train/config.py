@@ -216,6 +216,44 @@ def max_time(minutes: float) -> str:
     return f"{seconds // 86400:02d}:{seconds % 86400 // 3600:02d}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
+#: The caps of every run of a table (the defaults of :func:`add_cap_arguments`); ``--quick`` runs replace the
+#: first two by :data:`QUICK_CAPS`.
+CAPS = {"max_minutes": 30.0, "max_epochs": 60, "patience": 6}
+QUICK_CAPS = {"max_minutes": 1.0, "max_epochs": 2}
+
+
+def caps(
+    max_minutes: float = CAPS["max_minutes"],
+    max_epochs: int = CAPS["max_epochs"],
+    patience: int = CAPS["patience"],
+    quick: bool = False,
+) -> list[str]:
+    """The overrides every run of a table shares: early stopping on ``val_loss`` after ``patience`` validations
+    without improvement, an epoch cap, a wall-clock cap (:data:`QUICK_CAPS` where ``quick``) and the
+    ``plateau`` schedule (it needs no known end)."""
+    if quick:
+        max_minutes, max_epochs = QUICK_CAPS["max_minutes"], QUICK_CAPS["max_epochs"]
+    return [
+        f"trainer.max_epochs={max_epochs}",
+        f"trainer.max_time={max_time(max_minutes)}",
+        f"trainer.patience={patience}",
+        "optim.schedule=plateau",
+    ]
+
+
+def add_cap_arguments(p):
+    """``--max-minutes``, ``--max-epochs`` and ``--patience`` (:data:`CAPS`) on the argparse parser ``p``."""
+    p.add_argument("--max-minutes", type=float, default=CAPS["max_minutes"], help="wall-clock cap per run")
+    p.add_argument("--max-epochs", type=int, default=CAPS["max_epochs"], help="epoch cap per run")
+    p.add_argument("--patience", type=int, default=CAPS["patience"],
+                   help="early stopping: validations without improvement")  # fmt: skip
+
+
+def caps_of(args) -> list[str]:
+    """:func:`caps` of parsed :func:`add_cap_arguments` (and ``--quick``)."""
+    return caps(args.max_minutes, args.max_epochs, args.patience, getattr(args, "quick", False))
+
+
 def _dataset_kind(config: dict):
     from ..data import DATASETS
 

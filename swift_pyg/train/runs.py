@@ -12,7 +12,7 @@ import csv
 import json
 from pathlib import Path
 
-from .config import max_time, protocol
+from .config import protocol
 from .fit import best_checkpoint, load_model, train
 from .models import build_model
 
@@ -20,17 +20,6 @@ from .models import build_model
 QUICK_SWIFT = ("model.config.hidden=16", "model.config.modes=2", "model.config.heads=2")
 #: The simulators' data at ``--quick``: half a simulated minute per regime.
 QUICK_SIM = ("data.options.minutes=0.5",)
-
-
-def caps(max_minutes: float, max_epochs: int, patience: int) -> list[str]:
-    """The overrides every run of a table shares: early stopping on ``val_loss`` after ``patience`` validations
-    without improvement, an epoch cap, a wall-clock cap and the ``plateau`` schedule (it needs no known end)."""
-    return [
-        f"trainer.max_epochs={max_epochs}",
-        f"trainer.max_time={max_time(max_minutes)}",
-        f"trainer.patience={patience}",
-        "optim.schedule=plateau",
-    ]
 
 
 def learning_curve(run: str | Path) -> list[dict]:

@@ -54,6 +54,22 @@ def test_max_time_formats_a_budget_for_the_trainer():
     assert max_time(0.1) == "00:00:00:06" and max_time(90) == "00:01:30:00" and max_time(1500) == "01:01:00:00"
 
 
+def test_caps_are_one_set_of_overrides_from_the_command_line_arguments():
+    import argparse
+
+    from swift_pyg.train.config import CAPS, QUICK_CAPS, add_cap_arguments, caps, caps_of, max_time
+
+    p = argparse.ArgumentParser()
+    add_cap_arguments(p)
+    args = p.parse_args(["--max-epochs", "7"])
+    assert caps_of(args) == caps(CAPS["max_minutes"], 7, CAPS["patience"])
+    assert f"trainer.max_time={max_time(CAPS['max_minutes'])}" in caps_of(args)
+    quick = caps(max_epochs=7, quick=True)
+    assert f"trainer.max_epochs={QUICK_CAPS['max_epochs']}" in quick and "optim.schedule=plateau" in quick
+    config = load_config(None, caps_of(args))
+    assert config["trainer"]["max_epochs"] == 7 and config["trainer"]["patience"] == CAPS["patience"]
+
+
 @pytest.mark.parametrize(
     "old, new",
     [
