@@ -65,7 +65,10 @@ def cmd_calibrate(args):
     flags = {"ngsim": args.ngsim, "commonroad": args.commonroad, "model": args.model, "smooth": args.smooth,
              "min-rows": args.min_rows, "minutes": args.minutes, "out": args.out}  # fmt: skip
     command = "swift-pyg calibrate " + " ".join(f"--{k} {v}" for k, v in flags.items() if v is not None)
-    fitted = calibrate(ngsim, commonroad, args.model, args.smooth, args.min_rows, args.minutes, command=command)
+    command += " --noise" if args.noise else ""
+    fitted = calibrate(
+        ngsim, commonroad, args.model, args.smooth, args.min_rows, args.minutes, args.noise, command=command
+    )
     fitted.save(args.out)
     fit = fitted.source["fit"]
     print(f"{args.out}: {args.model} fitted to {fit['vehicles']} vehicles ({fit['rows']} observations, median "
@@ -73,6 +76,10 @@ def cmd_calibrate(args):
           f"m/s^2 for {fitted.source['lane_changes']['per_vehicle_km']:.2f} lane changes per vehicle-km")  # fmt: skip
     for name, (p10, p50, p90) in fit["percentiles_10_50_90"].items():
         print(f"  {name:6s} 10% {p10:7.3f}   median {p50:7.3f}   90% {p90:7.3f}")
+    ou = fitted.source["residuals"]["ornstein_uhlenbeck"]
+    print(f"  driver noise (Ornstein-Uhlenbeck) sigma {ou['sigma']:.3f} m/s^2, tau {ou['tau']:.3f} s, residual "
+          f"autocorrelation {ou['autocorrelation']:.3f} at {ou['window']} frames: "
+          f"{'drivers take it' if fitted.acceleration_noise else 'not used (--noise uses it)'}")  # fmt: skip
 
 
 def _data_config(args, source: str | None) -> dict:
@@ -292,6 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--smooth", type=float, default=1.0, help="seconds over which speeds are averaged")
     p.add_argument("--min-rows", type=int, default=50, help="observations a vehicle needs to be fitted")
     p.add_argument("--minutes", type=float, default=3.0, help="simulated minutes per lane-change threshold tried")
+    p.add_argument("--noise", action="store_true", help="drivers take the noise fitted to the residuals")
     p.add_argument("--out", required=True, help="the calibration file to write (JSON)")
     p.set_defaults(func=cmd_calibrate)
 

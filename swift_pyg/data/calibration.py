@@ -16,15 +16,19 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from ..sim import simulate
+from ..sim import RECORD_HZ, simulate
 from ..sim.calibration import (
     LEADER_LENGTH,
+    OBSERVED,
     Calibration,
     FollowingObservations,
+    acceleration_residuals,
     fit_car_following,
     following_observations,
     lane_change_rate,
+    smoothing_window,
 )
+from ..sim.noise import autocorrelation, fit_acceleration_noise
 from .commonroad_io import read_commonroad
 from .ngsim_io import read_ngsim_columns
 from .simulated import regime_scenarios
@@ -100,11 +104,9 @@ def _merge(parts: list[FollowingObservations]) -> FollowingObservations:
     for p in parts:
         for k, v in p.report.items():
             report[k] = report.get(k, 0) + v
-    return FollowingObservations(
-        np.concatenate([p.vehicle + o for p, o in zip(parts, offset)]),
-        *(np.concatenate([getattr(p, k) for p in parts]) for k in ("speed", "gap", "leader_speed", "acceleration")),
-        report=report,
-    )
+    merged = {k: np.concatenate([getattr(p, k) for p in parts]) for k in OBSERVED}
+    merged["vehicle"] = np.concatenate([p.vehicle + o for p, o in zip(parts, offset)])
+    return FollowingObservations(**merged, report=report)
 
 
 def _md5(path: Path) -> str:
@@ -137,12 +139,15 @@ def calibrate(
     smooth_s: float = 1.0,
     min_rows: int = 50,
     minutes: float = 3.0,
+    noise: bool = False,
     command: str = "",
     progress: bool = True,
 ) -> Calibration:
     """Fit per-vehicle ``model`` parameters to raw NGSIM files and CommonRoad scenes (speeds smoothed over
-    ``smooth_s`` s on both), and the MOBIL threshold to the NGSIM files' lane-change rate
-    (:func:`threshold_for_rate`, ``minutes`` per simulated regime)."""
+    ``smooth_s`` s on both), the Ornstein-Uhlenbeck driver noise to the fit's residuals
+    (:func:`~swift_pyg.sim.noise.fit_acceleration_noise`; the drivers take it where ``noise``, and the source
+    records it with the residuals' autocorrelation either way) and the MOBIL threshold to the NGSIM files'
+    lane-change rate (:func:`threshold_for_rate`, ``minutes`` per simulated regime, with the drivers' noise)."""
     ngsim, commonroad = [Path(p) for p in ngsim], [Path(p) for p in commonroad]
     if not ngsim:
         raise ValueError("calibrate needs at least one raw NGSIM file (the lane-change rate comes from them)")
@@ -156,11 +161,18 @@ def calibrate(
         files.append({"file": path.name, "md5": _md5(path), "rows": len(c["Vehicle_ID"]), "observations": len(obs)})
     obs = _merge(parts)
     fit = fit_car_following(obs, model, min_rows=min_rows)
+    r, window = acceleration_residuals(obs, fit), smoothing_window(smooth_s)
+    noise_fit = fit_acceleration_noise(r.acceleration, r.vehicle, r.frame, window, 1.0 / RECORD_HZ)
+    noise_fit = {k: round(v, 4) if isinstance(v, float) else v for k, v in noise_fit.items()}
+    lags = np.arange(1, 2 * window + 1)
+    acf = autocorrelation(r.acceleration, r.vehicle, r.frame, lags)[0]
+    residuals = {"std": round(float(r.acceleration.std()), 4), "ornstein_uhlenbeck": noise_fit,
+                 "autocorrelation": {str(k): round(float(v), 4) for k, v in zip(lags, acf)}}  # fmt: skip
+    noise = {model: noise_fit} if noise else {}
     rates = [lane_change_rate(c) for c in columns]
     changes, km = sum(r["lane_changes"] for r in rates), sum(r["vehicle_km"] for r in rates)
-    calibration = Calibration(
-        model, {model: {"names": list(fit.names), "samples": fit.params.round(4).tolist()}}, 0.0, {}
-    )
+    fits = {model: {"names": list(fit.names), "samples": fit.params.round(4).tolist()}}
+    calibration = Calibration(model, fits, 0.0, {}, noise)
     threshold, measured = threshold_for_rate(changes / km, calibration, minutes, progress=progress)
     source = {
         "command": command,
@@ -168,6 +180,7 @@ def calibrate(
         "smooth_s": smooth_s,
         "observations": obs.report,
         "fit": fit.summary(),
+        "residuals": residuals,
         "lane_changes": {"changes": changes, "vehicle_km": km, "per_vehicle_km": changes / km, "simulated": measured},
     }
-    return Calibration(model, calibration.fits, round(threshold, 4), source)
+    return Calibration(model, fits, round(threshold, 4), source, noise)

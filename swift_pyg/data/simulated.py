@@ -5,13 +5,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os.path as osp
-from dataclasses import asdict
 from pathlib import Path
 
 from tqdm.auto import tqdm
 
 from ..sim import RECORD_HZ, SIMULATOR_VERSION, LaneDrop, OnRamp, Road, SimConfig, SimResult, simulate
 from ..sim.calibration import load_calibration
+from ..sim.simulator import config_key
 from ..sim.sumo import SumoConfig, run_sumo
 from .ngsim_io import read_ngsim, write_ngsim_raw
 from .recording import TrackRecordingDataset
@@ -127,7 +127,7 @@ class SimulatedTraffic(TrackRecordingDataset):
 
     def __init__(self, root: str, split: str = "train", scenarios: dict[str, SimConfig] | None = None, **kwargs):
         self.scenarios = regime_scenarios() if scenarios is None else scenarios
-        runs = {k: [type(v).__name__, asdict(v)] for k, v in sorted(self.scenarios.items())}
+        runs = {k: [type(v).__name__, config_key(v)] for k, v in sorted(self.scenarios.items())}
         tag = hashlib.sha1(
             json.dumps({"simulator": SIMULATOR_VERSION, "runs": runs}, sort_keys=True).encode()
         ).hexdigest()[:10]

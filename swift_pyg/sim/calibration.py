@@ -13,8 +13,10 @@ drawn from the fitted vehicles.
    Levenberg-Marquardt in log-parameters within :data:`BOUNDS`), with a weak prior towards the uncalibrated
    drivers so that a parameter the data cannot identify (the desired speed of a driver who never drove
    freely) stays near it instead of drifting.
-3. :class:`Calibration`: the fitted vehicles' parameters (their joint distribution), the lane-change rate and
-   MOBIL threshold, and the source; :class:`CalibratedDrivers` draws drivers from it.
+3. :func:`acceleration_residuals` and :func:`~.noise.fit_acceleration_noise`: the driver noise that the fit
+   leaves, as an Ornstein-Uhlenbeck acceleration term (:mod:`.noise`).
+4. :class:`Calibration`: the fitted vehicles' parameters (their joint distribution), the driver noise, the
+   lane-change rate and MOBIL threshold, and the source; :class:`CalibratedDrivers` draws drivers from it.
 """
 
 from __future__ import annotations
@@ -53,11 +55,12 @@ def prior(drivers: Drivers = Drivers()) -> dict[str, float]:
 
 @dataclass
 class FollowingObservations:
-    """Car-following observations, one per usable row: ``vehicle`` ids and, in SI units, ``speed``, ``gap``
-    (to the leader's rear), ``leader_speed`` (NaN where the leader is not known) and ``acceleration``;
-    ``report``: the rows left out, by reason."""
+    """Car-following observations, one per usable row: ``vehicle`` ids, ``frame`` numbers and, in SI units,
+    ``speed``, ``gap`` (to the leader's rear), ``leader_speed`` (NaN where the leader is not known) and
+    ``acceleration``; ``report``: the rows left out, by reason."""
 
     vehicle: np.ndarray
+    frame: np.ndarray
     speed: np.ndarray
     gap: np.ndarray
     leader_speed: np.ndarray
@@ -68,8 +71,11 @@ class FollowingObservations:
         return len(self.vehicle)
 
     def select(self, mask: np.ndarray) -> FollowingObservations:
-        fields = ("vehicle", "speed", "gap", "leader_speed", "acceleration")
-        return FollowingObservations(**{k: getattr(self, k)[mask] for k in fields}, report=dict(self.report))
+        return FollowingObservations(**{k: getattr(self, k)[mask] for k in OBSERVED}, report=dict(self.report))
+
+
+#: The per-row fields of :class:`FollowingObservations`.
+OBSERVED = ("vehicle", "frame", "speed", "gap", "leader_speed", "acceleration")
 
 
 def _row_lookup(keys: np.ndarray, wanted: np.ndarray) -> np.ndarray:
@@ -96,6 +102,11 @@ def moving_average(values: np.ndarray, segment: np.ndarray, half_window: int) ->
     cs = np.concatenate(([0.0], np.cumsum(np.where(finite, values, 0.0))))
     count = np.concatenate(([0], np.cumsum(finite)))
     return np.where(finite, (cs[hi + 1] - cs[lo]) / np.maximum(count[hi + 1] - count[lo], 1), np.nan)
+
+
+def smoothing_window(smooth_s: float, hz: float = RECORD_HZ) -> int:
+    """Frames of the centred moving average over ``smooth_s`` seconds (odd; 1: no smoothing)."""
+    return 2 * int(round(smooth_s * hz / 2)) + 1
 
 
 def following_observations(
@@ -127,7 +138,7 @@ def following_observations(
     has_next = np.zeros(n, bool)
     has_next[:-1] = (vehicle[1:] == vehicle[:-1]) & (frame[1:] == frame[:-1] + 1)
     segment = np.cumsum(np.concatenate(([True], ~has_next[:-1])))
-    v = moving_average(col["v_Vel"].astype(float), segment, int(round(smooth_s * hz / 2)))
+    v = moving_average(col["v_Vel"].astype(float), segment, smoothing_window(smooth_s, hz) // 2)
     nxt = np.minimum(np.arange(n) + 1, n - 1)
     acc = np.where(has_next, (v[nxt] - v) * hz, np.nan)
     # the leader: the named Preceding vehicle, else the file's next vehicle ahead in the lane at that spacing
@@ -157,7 +168,7 @@ def following_observations(
         report[reason] = int((bad & keep).sum())
         keep &= ~bad
     report["leader known"] = int((keep & known).sum())
-    return FollowingObservations(vehicle[keep], v[keep], gap[keep], leader_speed[keep], acc[keep], report)
+    return FollowingObservations(vehicle[keep], frame[keep], v[keep], gap[keep], leader_speed[keep], acc[keep], report)
 
 
 @dataclass
@@ -284,6 +295,18 @@ def fit_car_following(
     return CarFollowingFit(model, ids, params.numpy(), rows, rmse.numpy(), {f"fewer than {min_rows} rows": short})
 
 
+def acceleration_residuals(obs: FollowingObservations, fit: CarFollowingFit) -> FollowingObservations:
+    """The rows of ``obs`` that ``fit`` describes (its vehicles; for IDM the rows with a known leader speed), with
+    ``acceleration`` replaced by the residual: observed minus fitted acceleration (braking capped as the
+    simulator caps it)."""
+    row = _row_lookup(fit.vehicle, obs.vehicle)
+    keep = (row >= 0) & (np.isfinite(obs.leader_speed) if fit.model == "idm" else True)
+    obs = obs.select(keep)
+    p = {k: fit.params[row[keep], i] for i, k in enumerate(fit.names)}
+    fitted = np.maximum(MODELS[fit.model](obs.speed, obs.gap, np.nan_to_num(obs.leader_speed), p), -MAX_DECELERATION)
+    return dataclasses.replace(obs, acceleration=obs.acceleration - fitted)
+
+
 def kept_lane_changes(vehicle: np.ndarray, lane: np.ndarray, hold: int) -> np.ndarray:
     """Rows (sorted by vehicle, then frame) where a vehicle enters a new lane that it keeps for at least
     ``hold`` rows, so that a track wandering on a lane boundary does not count each crossing."""
@@ -331,13 +354,15 @@ class CalibratedDrivers(Drivers):
 class Calibration:
     """What the simulator takes from real data (:func:`load_calibration`, ``swift-pyg simulate --calibration``):
     the car-following ``model``, the fitted vehicles' parameters (``fits``: model -> ``{"names", "samples"}``),
-    the MOBIL ``lane_change_threshold`` that matches the real lane-change rate, and ``source`` (files, counts,
-    the command that made it)."""
+    the MOBIL ``lane_change_threshold`` that matches the real lane-change rate, ``source`` (files, counts,
+    the command that made it) and ``acceleration_noise`` (model -> the :func:`~.noise.fit_acceleration_noise`
+    of that fit's residuals; a model without an entry drives without noise)."""
 
     model: str
     fits: dict
     lane_change_threshold: float
     source: dict
+    acceleration_noise: dict = dataclasses.field(default_factory=dict)
 
     def drivers(self, model: str | None = None) -> CalibratedDrivers:
         model = model or self.model
@@ -349,10 +374,15 @@ class Calibration:
         return CalibratedDrivers(names=tuple(fit["names"]), samples=tuple(tuple(s) for s in fit["samples"]))
 
     def apply(self, config, model: str | None = None):
-        """``config`` (a :class:`~.simulator.SimConfig`) with the calibrated drivers, model and threshold."""
+        """``config`` (a :class:`~.simulator.SimConfig`) with the calibrated drivers, model, threshold and noise."""
         model = model or self.model
+        noise = self.acceleration_noise.get(model)
         return dataclasses.replace(
-            config, car_following=model, drivers=self.drivers(model), lane_change_threshold=self.lane_change_threshold
+            config,
+            car_following=model,
+            drivers=self.drivers(model),
+            lane_change_threshold=self.lane_change_threshold,
+            acceleration_noise=(noise["sigma"], noise["tau"]) if noise else (),
         )
 
     def save(self, path: str | Path):

@@ -12,8 +12,9 @@ Each step (``dt``, default 0.1 s = NGSIM's 10 Hz) acts on all vehicles at once w
 4. ballistic update capped so that no vehicle overruns its leader's new position; inflow at the upstream end
    (and the on-ramp) as Poisson arrivals of the demand, queued while there is no room; outflow at the downstream end.
 
-Drivers are heterogeneous (desired speed, time gap, acceleration, politeness; a share of trucks). The run
-is seeded and deterministic. The result is in NGSIM's column layout (SI units), so
+Drivers are heterogeneous (desired speed, time gap, acceleration, politeness; a share of trucks) and, with
+``acceleration_noise``, noisy (an Ornstein-Uhlenbeck term on every acceleration, :mod:`.noise`). The run is
+seeded and deterministic. The result is in NGSIM's column layout (SI units), so
 :func:`swift_pyg.data.write_ngsim_raw` writes files the NGSIM loader reads unchanged.
 """
 
@@ -24,7 +25,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from tqdm.auto import tqdm
 
-from .car_following import acceleration
+from .car_following import MAX_DECELERATION, acceleration
+from .noise import ou_step
 from .road import Road
 
 INF = 1e9
@@ -32,6 +34,9 @@ RECORD_HZ = 10.0  # trajectories are recorded at NGSIM's rate
 #: Version of the simulator's output: part of the simulated datasets' raw-file key, raised whenever the same
 #: configuration would produce other trajectories.
 SIMULATOR_VERSION = 1
+#: Fields added to :class:`SimConfig` since version 1, at the values that change nothing: :func:`config_key`
+#: leaves them out there, so the runs of earlier configurations keep their keys.
+NEUTRAL_SINCE_V1 = {"acceleration_noise": ()}
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,8 @@ class SimConfig:
     yield_politeness: float = 0.2  # drivers at least this polite yield to mergers
     lane_change_time: float = 3.0  # lateral move duration (s)
     lane_change_cooldown: float = 4.0  # minimum time between two lane changes of a driver (s)
+    # driver noise (sigma m/s^2, tau s) added to every acceleration (.noise); () for none
+    acceleration_noise: tuple = ()
     seed: int = 0
 
     def __post_init__(self):
@@ -97,6 +104,9 @@ class SimConfig:
             raise ValueError(f"car_following must be 'idm' or 'ovm', got {self.car_following!r}")
         if self.demand < 0 or self.minutes <= 0 or self.dt <= 0:
             raise ValueError(f"demand must be >= 0 and minutes, dt > 0, got {self}")
+        noise = tuple(self.acceleration_noise)
+        if noise and (len(noise) != 2 or noise[0] < 0 or noise[1] < 0):
+            raise ValueError(f"acceleration_noise must be () or (sigma >= 0, tau >= 0), got {self.acceleration_noise}")
         ratio = 1.0 / (RECORD_HZ * self.dt)
         if abs(ratio - round(ratio)) > 1e-9:
             raise ValueError(f"dt must divide the recording interval 1/{RECORD_HZ:g} s, got {self.dt}")
@@ -318,12 +328,19 @@ class Simulator:
             acc=np.zeros(n),
             offset=np.zeros(n),
             cooldown=np.zeros(n),
+            noise=self._stationary_noise(n),
             id=np.arange(self.next_id, self.next_id + n),
         )
         self.next_id += n
         self.inserted.append({k: new[k] for k in (*drivers, "id")})
         self.queue[lanes[sel]] -= 1
         self.fleet.add(new)
+
+    def _stationary_noise(self, n: int) -> np.ndarray:
+        """The driver noise of ``n`` new vehicles, drawn from its stationary law (zeros without noise)."""
+        if not self.config.acceleration_noise:
+            return np.zeros(n)
+        return self.config.acceleration_noise[0] * self.rng.standard_normal(n)
 
     # -- the loop -----------------------------------------------------------------------------------
     def step(self):
@@ -337,6 +354,9 @@ class Simulator:
         gap, v_lead = self._gap(f.pos, f.lane, leader)
         acc = self._yield_to_mergers(self._acc(np.arange(len(f)), gap, v_lead))
         acc, changes = self._lane_changes(acc, leader, follower)
+        if cfg.acceleration_noise:
+            f.a["noise"] = ou_step(f.noise, self.rng, *cfg.acceleration_noise, cfg.dt)
+            acc = np.maximum(acc + f.noise, -MAX_DECELERATION)
         if changes:
             self._sort()
             leader, _ = self._own_neighbours()
@@ -432,6 +452,12 @@ def simulate(config: SimConfig | None = None, progress: bool = False, **override
     """Run one simulation; keyword overrides replace fields of ``config`` (default :class:`SimConfig`)."""
     config = SimConfig(**{**asdict_shallow(config or SimConfig()), **overrides})
     return Simulator(config).run(progress)
+
+
+def config_key(config) -> dict:
+    """``asdict(config)`` of a run's configuration (any dataclass) without the fields of :data:`NEUTRAL_SINCE_V1`
+    at their neutral values: what identifies the run's output."""
+    return {k: v for k, v in asdict(config).items() if k not in NEUTRAL_SINCE_V1 or v != NEUTRAL_SINCE_V1[k]}
 
 
 def asdict_shallow(config) -> dict:

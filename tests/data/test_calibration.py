@@ -47,6 +47,9 @@ def test_cli_calibrate_then_simulate_with_it(sim_file, tmp_path, capsys):
     assert calibration.source["files"][0]["file"] == "sim.txt" and len(calibration.source["files"][0]["md5"]) == 32
     median = {k: v[1] for k, v in fit["percentiles_10_50_90"].items()}  # the uncalibrated drivers' centres
     assert median["T"] == pytest.approx(1.4, rel=0.1) and median["v0"] == pytest.approx(30.0, rel=0.1)
+    residuals = calibration.source["residuals"]  # recorded, and the drivers stay noise-free without --noise
+    assert residuals["ornstein_uhlenbeck"]["window"] == 11 and len(residuals["autocorrelation"]) == 22
+    assert residuals["ornstein_uhlenbeck"]["rows"] > 1000 and calibration.acceleration_noise == {}
     with pytest.raises(ValueError, match="NGSIM"):
         calibrate([], progress=False)
     main(["simulate", "--demand", "1500", "--minutes", "0.3", "--calibration", str(out), "--out", str(tmp_path)])

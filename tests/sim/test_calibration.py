@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import numpy as np
@@ -99,12 +100,15 @@ def test_calibrated_drivers_draw_cars_from_the_fitted_vehicles():
 
 def test_calibration_files_round_trip_and_bad_ones_name_the_file(tmp_path):
     calibration = Calibration("idm", {"idm": {"names": ["v0", "T", "a", "b", "s0"], "samples": [[30, 1, 1, 2, 2]]}},
-                              0.3, {"command": "test"})  # fmt: skip
+                              0.3, {"command": "test"}, {"idm": {"sigma": 0.4, "tau": 2.0}})  # fmt: skip
     calibration.save(tmp_path / "c.json")
     again = load_calibration(tmp_path / "c.json")
     assert again == calibration
     config = again.apply(SimConfig())
     assert config.lane_change_threshold == 0.3 and config.drivers.samples == ((30, 1, 1, 2, 2),)
+    assert config.acceleration_noise == (0.4, 2.0)
+    quiet = dataclasses.replace(calibration, acceleration_noise={})  # a file from before the noise model
+    assert quiet.apply(SimConfig()).acceleration_noise == ()
     with pytest.raises(ValueError, match="not 'ovm'"):
         again.drivers("ovm")
     (tmp_path / "bad.json").write_text("{not json")
