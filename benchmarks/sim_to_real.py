@@ -23,6 +23,7 @@ from pathlib import Path
 
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.report_io import markdown_table
+from swift_pyg.sim.calibration import load_calibration
 from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
@@ -38,6 +39,15 @@ MODEL_FILES = {"constant_velocity": "configs/models/constant_velocity.yaml", "ls
 ROWS = {"constant_velocity": ("constant_velocity", "real")}
 ROWS.update({f"{m}_{t}": (m, t) for m in ("lstm", "swift") for t in ("sim", "real", "finetuned")})
 SETS = ("us101_test", "commonroad")
+
+
+def drivers(calibration: str) -> dict | None:
+    """What the ``_sim`` rows' drivers were: the calibration's model, fitted vehicles, threshold and noise."""
+    if calibration == "none":
+        return None
+    c = load_calibration(calibration)
+    return {"model": c.model, "vehicles": len(c.fits[c.model]["samples"]), "threshold": c.lane_change_threshold,
+            "acceleration_noise": c.acceleration_noise, "command": c.source.get("command")}  # fmt: skip
 
 
 def row_config(row: str, args) -> dict:
@@ -131,7 +141,13 @@ def main():
     parts.append("\n".join(goals(results)))
     text = "\n\n".join(parts)
     print(text)
-    write(__file__, args.out, {"rows": results, "calibration": args.calibration, "quick": args.quick}, text)
+    result = {
+        "rows": results,
+        "calibration": args.calibration,
+        "drivers": drivers(args.calibration),
+        "quick": args.quick,
+    }
+    write(__file__, args.out, result, text)
 
 
 if __name__ == "__main__":
