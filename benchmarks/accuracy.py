@@ -32,7 +32,7 @@ from swift_pyg.report_io import markdown_table
 from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, mean_spread
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, mean_spread, stopped_by
 from swift_pyg.viz.backend import pyplot
 
 from _common import REPO, parser, selected, write
@@ -140,7 +140,7 @@ def finished_runs(folder: Path) -> dict[str, list[dict]]:
     runs = {}
     for model in MODELS:
         for path in sorted((folder / model).glob("seed*/result.json")):
-            runs.setdefault(model, []).append(json.loads(path.read_text()))
+            runs.setdefault(model, []).append({**json.loads(path.read_text()), "stopped_by": stopped_by(path.parent)})
     return runs
 
 
@@ -161,6 +161,7 @@ def summarise(runs: dict[str, list[dict]]) -> dict:
             "seeds": [r["seed"] for r in results],
             "epochs": [r["epochs"] for r in results],
             "minutes": [r["minutes"] for r in results],
+            "stopped_by": [r["stopped_by"] for r in results],
         }
         for where in ("test", "commonroad"):
             if all(where in r for r in results):
@@ -225,13 +226,13 @@ def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict
     for model, e in table.items():
         t = e["test"]["overall"]
         rows.append(
-            [model, len(e["seeds"]), _cell(e["epochs"]), _cell(e["minutes"])]
+            [model, len(e["seeds"]), _cell(e["epochs"]), _cell(e["minutes"]), ", ".join(e["stopped_by"])]
             + [_stat(t["rmse"][i], len(e["seeds"])) for i in range(len(horizons))]
             + [f"{t['min_ade'][0]:.2f}", f"{t['min_fde'][0]:.2f}"]
         )
     parts = [
         f"Test split of `{data}`, RMSE (m) of the most probable mode, mean ± half the range over seeds.",
-        markdown_table(["model", "seeds", "epochs", "minutes", *horizons, "minADE", "minFDE"], rows),
+        markdown_table(["model", "seeds", "epochs", "minutes", "stopped by", *horizons, "minADE", "minFDE"], rows),
     ]
     groups = sorted({g for e in table.values() for g in e["test"]} - {"overall"})
     if groups:

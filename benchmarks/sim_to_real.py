@@ -28,7 +28,7 @@ from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
 from swift_pyg.train.fit import best_checkpoint
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, stopped_by
 
 from _common import REPO, parser, selected, write
 
@@ -133,11 +133,11 @@ def main():
     horizons = [f"{h:g} s" for h in HIGHWAY.rmse_horizons]
     parts = []
     for where in SETS:
-        table = [[row, r["epochs"], f"{r['minutes']:.1f}", *(f"{v:.2f}" for v in r[where]["rmse"])]
-                 for row, r in results.items()]  # fmt: skip
+        table = [[row, r["epochs"], f"{r['minutes']:.1f}", stopped_by(Path(args.out) / "sim_to_real" / row),
+                  *(f"{v:.2f}" for v in r[where]["rmse"])] for row, r in results.items()]  # fmt: skip
         windows = next(iter(results.values()))[where]["n_windows"]
         parts += [f"RMSE (m) on {where} ({windows} windows, cut as the US-101 data):",
-                  markdown_table(["row", "epochs", "minutes", *horizons], table)]  # fmt: skip
+                  markdown_table(["row", "epochs", "minutes", "stopped by", *horizons], table)]  # fmt: skip
     parts.append("\n".join(goals(results)))
     text = "\n\n".join(parts)
     print(text)

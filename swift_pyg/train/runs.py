@@ -12,6 +12,8 @@ import csv
 import json
 from pathlib import Path
 
+import yaml
+
 from .config import protocol
 from .fit import best_checkpoint, load_model, train
 from .models import build_model
@@ -38,6 +40,23 @@ def learning_curve(run: str | Path) -> list[dict]:
                         "val_loss": float(row["val_loss"]),
                     }
     return [rows[k] for k in sorted(rows)]
+
+
+def stopped_by(run: str | Path) -> str:
+    """Why the finished ``run`` stopped: ``"epoch cap"``, ``"wall-clock cap"`` or ``"early stopping"`` (its
+    ``config.yaml`` caps against its ``test.json`` epochs and minutes); ``"-"`` for a run without training."""
+    run = Path(run)
+    if not (run / "config.yaml").is_file() or not (run / "test.json").is_file():
+        return "-"
+    trainer = yaml.safe_load((run / "config.yaml").read_text())["trainer"]
+    done = json.loads((run / "test.json").read_text())
+    if done["epochs"] >= trainer["max_epochs"]:
+        return "epoch cap"
+    if trainer.get("max_time"):
+        days, hours, minutes, seconds = (int(x) for x in str(trainer["max_time"]).split(":"))
+        if done["minutes"] >= 0.99 * (days * 1440 + hours * 60 + minutes + seconds / 60):
+            return "wall-clock cap"
+    return "early stopping"
 
 
 def is_finished(config: dict, run: str | Path) -> bool:
