@@ -32,7 +32,7 @@ from swift_pyg.report_io import markdown_table
 from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, mean_spread, stopped_by
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, mean_spread, stopped_by
 from swift_pyg.viz.backend import pyplot
 
 from _common import REPO, parser, selected, write
@@ -111,10 +111,13 @@ def run_one(data: str, model: str, seed: int, args) -> dict:
     """Train (or resume, or skip) one run and evaluate its best checkpoint; returns its ``result.json``."""
     run = Path(args.out) / "accuracy" / data / model / f"seed{seed}"
     done = run / "result.json"
-    if done.is_file() and not args.reevaluate:
+    config = run_config(data, model, seed, args)
+    finished = is_finished(config, run)
+    if done.is_file() and finished and not args.reevaluate:
         print(f"{model} seed {seed}: finished, skipped ({done})")
         return json.loads(done.read_text())
-    config = run_config(data, model, seed, args)
+    if not finished:
+        done.unlink(missing_ok=True)  # a run trained on under raised caps: its old result goes
     p = protocol(config)
     net, summary, curve = fit_run(config, run, f"{model} seed {seed}")
     start = time.perf_counter()

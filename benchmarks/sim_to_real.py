@@ -28,7 +28,7 @@ from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
 from swift_pyg.train.fit import best_checkpoint
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, stopped_by
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, stopped_by
 
 from _common import REPO, parser, selected, write
 
@@ -81,10 +81,11 @@ def evaluation_sets(config: dict, args) -> dict:
 def run_row(row: str, sets: dict, args) -> dict:
     folder = Path(args.out) / "sim_to_real" / row
     done = folder / "result.json"
-    if done.is_file():
+    config = row_config(row, args)
+    if done.is_file() and is_finished(config, folder):
         print(f"{row}: finished, skipped ({done})")
         return json.loads(done.read_text())
-    config = row_config(row, args)
+    done.unlink(missing_ok=True)  # a run trained on under raised caps: its old result goes
     net, summary, _ = fit_run(config, folder, row)
     start = time.perf_counter()
     result = {"row": row, "epochs": summary["epochs"], "minutes": summary["minutes"],

@@ -216,6 +216,14 @@ def max_time(minutes: float) -> str:
     return f"{seconds // 86400:02d}:{seconds % 86400 // 3600:02d}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
+def max_time_minutes(text: str | None) -> float:
+    """The budget in minutes of a ``trainer.max_time`` (``DD:HH:MM:SS``; ``None``: no budget, infinite)."""
+    if not text:
+        return float("inf")
+    days, hours, minutes, seconds = (int(x) for x in str(text).split(":"))
+    return days * 1440 + hours * 60 + minutes + seconds / 60
+
+
 #: The caps of every run of a table (the defaults of :func:`add_cap_arguments`); ``--quick`` runs replace the
 #: first two by :data:`QUICK_CAPS`.
 CAPS = {"max_minutes": 30.0, "max_epochs": 60, "patience": 6}

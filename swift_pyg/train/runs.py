@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from .config import protocol
+from .config import max_time_minutes, protocol
 from .fit import best_checkpoint, load_model, train
 from .models import build_model
 
@@ -52,20 +52,33 @@ def stopped_by(run: str | Path) -> str:
     done = json.loads((run / "test.json").read_text())
     if done["epochs"] >= trainer["max_epochs"]:
         return "epoch cap"
-    if trainer.get("max_time"):
-        days, hours, minutes, seconds = (int(x) for x in str(trainer["max_time"]).split(":"))
-        if done["minutes"] >= 0.99 * (days * 1440 + hours * 60 + minutes + seconds / 60):
-            return "wall-clock cap"
+    if done["minutes"] >= 0.99 * max_time_minutes(trainer.get("max_time")):
+        return "wall-clock cap"
     return "early stopping"
 
 
+def cap_raised(config: dict, run: str | Path) -> bool:
+    """Whether the finished ``run`` stopped at a cap that ``config`` raises, so that it can train on."""
+    reason = stopped_by(run)
+    if reason not in ("epoch cap", "wall-clock cap"):
+        return False
+    old, new = yaml.safe_load((Path(run) / "config.yaml").read_text())["trainer"], config["trainer"]
+    if reason == "epoch cap":
+        return new["max_epochs"] > old["max_epochs"]
+    return max_time_minutes(new.get("max_time")) > max_time_minutes(old.get("max_time"))
+
+
 def is_finished(config: dict, run: str | Path) -> bool:
-    """Whether ``run`` needs no (more) training: it holds ``test.json``, or the model has no parameters."""
-    return config["model"]["name"] == "constant_velocity" or (Path(run) / "test.json").is_file()
+    """Whether ``run`` needs no (more) training: the model has no parameters, or the run holds ``test.json``
+    and ``config`` does not raise the cap it stopped at (:func:`cap_raised`)."""
+    if config["model"]["name"] == "constant_velocity":
+        return True
+    return (Path(run) / "test.json").is_file() and not cap_raised(config, run)
 
 
 def fit_run(config: dict, run: str | Path, name: str = "", log=print):
-    """Train ``config`` into the folder ``run`` unless it is finished (resuming an interrupted run), and return
+    """Train ``config`` into the folder ``run`` unless it is finished: resuming an interrupted run, and training
+    on a finished one whose cap ``config`` raises (from its last checkpoint, under the new caps). Returns
     ``(model, summary, curve)``: the model of the best checkpoint, the run's ``test.json`` (epochs, minutes,
     test metrics) and its :func:`learning_curve`. A model without parameters (constant velocity) is not
     trained: zero epochs and minutes."""
@@ -73,6 +86,11 @@ def fit_run(config: dict, run: str | Path, name: str = "", log=print):
     if config["model"]["name"] == "constant_velocity":
         return build_model("constant_velocity", {}, protocol(config)), {"epochs": 0, "minutes": 0.0}, []
     if not is_finished(config, run):
+        if (
+            run / "test.json"
+        ).is_file():  # stopped at a cap that is now higher: an interruption from here on must resume, not skip
+            log(f"{name or run.name}: {stopped_by(run)} raised, training on in {run}")
+            (run / "test.json").unlink()
         resume = (run / "checkpoints" / "last.ckpt").is_file()
         log(f"{name or run.name}: {'resuming' if resume else 'training'} in {run}")
         train(config, run, resume=resume, quiet=True)
