@@ -81,8 +81,16 @@ class Plan:
     def run_folder(self, config: dict) -> Path:
         """One folder per distinct configuration: the protocol and graph spec resolved (a regime table file by its
         values) and whole numbers as integers, so that a spelled-out default (``graph.varphi=3``, the default
-        loss weights) names the same run and a rewritten table file another."""
-        key = _canonical({**config, "protocol": asdict(protocol(config)), "graph": graph_spec(config).to_dict()})
+        loss weights) names the same run and a rewritten table file another. The epoch and wall-clock caps are
+        not part of it: a run stopped at a cap that a later sitting raises trains on (:func:`~.runs.fit_run`)."""
+        trainer = {k: v for k, v in config["trainer"].items() if k not in ("max_epochs", "max_time")}
+        key = {
+            **config,
+            "protocol": asdict(protocol(config)),
+            "graph": graph_spec(config).to_dict(),
+            "trainer": trainer,
+        }
+        key = _canonical(key)
         digest = hashlib.sha1(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:10]
         return self.out / "runs" / f"{config['model']['name']}-{digest}"
 

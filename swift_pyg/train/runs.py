@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import yaml
@@ -78,7 +79,8 @@ def is_finished(config: dict, run: str | Path) -> bool:
 
 def fit_run(config: dict, run: str | Path, name: str = "", log=print):
     """Train ``config`` into the folder ``run`` unless it is finished: resuming an interrupted run, and training
-    on a finished one whose cap ``config`` raises (from its last checkpoint, under the new caps). Returns
+    on a finished one whose cap ``config`` raises (from its last checkpoint, under the new caps; the
+    evaluations kept in its ``eval/`` folder go). Returns
     ``(model, summary, curve)``: the model of the best checkpoint, the run's ``test.json`` (epochs, minutes,
     test metrics) and its :func:`learning_curve`. A model without parameters (constant velocity) is not
     trained: zero epochs and minutes."""
@@ -86,11 +88,10 @@ def fit_run(config: dict, run: str | Path, name: str = "", log=print):
     if config["model"]["name"] == "constant_velocity":
         return build_model("constant_velocity", {}, protocol(config)), {"epochs": 0, "minutes": 0.0}, []
     if not is_finished(config, run):
-        if (
-            run / "test.json"
-        ).is_file():  # stopped at a cap that is now higher: an interruption from here on must resume, not skip
+        if (run / "test.json").is_file():  # stopped at a cap now higher: from here on, an interruption resumes
             log(f"{name or run.name}: {stopped_by(run)} raised, training on in {run}")
             (run / "test.json").unlink()
+            shutil.rmtree(run / "eval", ignore_errors=True)  # evaluations of the weights before
         resume = (run / "checkpoints" / "last.ckpt").is_file()
         log(f"{name or run.name}: {'resuming' if resume else 'training'} in {run}")
         train(config, run, resume=resume, quiet=True)

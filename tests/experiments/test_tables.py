@@ -64,6 +64,10 @@ def test_one_run_per_distinct_configuration(plan):
     assert len(set(noisy)) == 1 and len(noisy) == 3  # one model, evaluated at three noise levels
     lstm = plan.run_folder(plan.config(select_cells("robustness", plan, [1])[0][1]))
     assert lstm.name.startswith("lstm-") and lstm != folders["fusion"]
+    longer = Plan("configs/sim.yaml", out=plan.out, max_minutes=60, max_epochs=100)  # raised caps train it on
+    assert longer.run_folder(longer.config(select_cells("components", longer, [4])[0][1])) == folders["components"]
+    patient = Plan("configs/sim.yaml", out=plan.out, patience=10)  # another stopping rule is another run
+    assert patient.run_folder(patient.config(select_cells("components", patient, [4])[0][1])) != folders["components"]
 
 
 def test_cross_location_trains_on_one_layout_and_tests_on_the_other(plan):
