@@ -112,12 +112,9 @@ def run_one(data: str, model: str, seed: int, args) -> dict:
     run = Path(args.out) / "accuracy" / data / model / f"seed{seed}"
     done = run / "result.json"
     config = run_config(data, model, seed, args)
-    finished = is_finished(config, run)
-    if done.is_file() and finished and not args.reevaluate:
+    if done.is_file() and is_finished(config, run) and not args.reevaluate:
         print(f"{model} seed {seed}: finished, skipped ({done})")
         return json.loads(done.read_text())
-    if not finished:
-        done.unlink(missing_ok=True)  # a run trained on under raised caps: its old result goes
     p = protocol(config)
     net, summary, curve = fit_run(config, run, f"{model} seed {seed}")
     start = time.perf_counter()

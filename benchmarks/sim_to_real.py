@@ -85,7 +85,6 @@ def run_row(row: str, sets: dict, args) -> dict:
     if done.is_file() and is_finished(config, folder):
         print(f"{row}: finished, skipped ({done})")
         return json.loads(done.read_text())
-    done.unlink(missing_ok=True)  # a run trained on under raised caps: its old result goes
     net, summary, _ = fit_run(config, folder, row)
     start = time.perf_counter()
     result = {"row": row, "epochs": summary["epochs"], "minutes": summary["minutes"],

@@ -43,30 +43,34 @@ def learning_curve(run: str | Path) -> list[dict]:
     return [rows[k] for k in sorted(rows)]
 
 
-def stopped_by(run: str | Path) -> str:
-    """Why the finished ``run`` stopped: ``"epoch cap"``, ``"wall-clock cap"`` or ``"early stopping"`` (its
-    ``config.yaml`` caps against its ``test.json`` epochs and minutes); ``"-"`` for a run without training."""
-    run = Path(run)
+def _stop(run: Path) -> tuple[str, dict]:
+    """:func:`stopped_by`'s answer and the trainer section of the run's ``config.yaml`` (empty without one)."""
     if not (run / "config.yaml").is_file() or not (run / "test.json").is_file():
-        return "-"
+        return "-", {}
     trainer = yaml.safe_load((run / "config.yaml").read_text())["trainer"]
     done = json.loads((run / "test.json").read_text())
     if done["epochs"] >= trainer["max_epochs"]:
-        return "epoch cap"
+        return "epoch cap", trainer
     if done["minutes"] >= 0.99 * max_time_minutes(trainer.get("max_time")):
-        return "wall-clock cap"
-    return "early stopping"
+        return "wall-clock cap", trainer
+    return "early stopping", trainer
+
+
+def stopped_by(run: str | Path) -> str:
+    """Why the finished ``run`` stopped: ``"epoch cap"``, ``"wall-clock cap"`` or ``"early stopping"`` (its
+    ``config.yaml`` caps against its ``test.json`` epochs and minutes); ``"-"`` for a run without training."""
+    return _stop(Path(run))[0]
 
 
 def cap_raised(config: dict, run: str | Path) -> bool:
     """Whether the finished ``run`` stopped at a cap that ``config`` raises, so that it can train on."""
-    reason = stopped_by(run)
-    if reason not in ("epoch cap", "wall-clock cap"):
-        return False
-    old, new = yaml.safe_load((Path(run) / "config.yaml").read_text())["trainer"], config["trainer"]
+    reason, old = _stop(Path(run))
+    new = config["trainer"]
     if reason == "epoch cap":
         return new["max_epochs"] > old["max_epochs"]
-    return max_time_minutes(new.get("max_time")) > max_time_minutes(old.get("max_time"))
+    if reason == "wall-clock cap":
+        return max_time_minutes(new.get("max_time")) > max_time_minutes(old.get("max_time"))
+    return False
 
 
 def is_finished(config: dict, run: str | Path) -> bool:
@@ -80,7 +84,7 @@ def is_finished(config: dict, run: str | Path) -> bool:
 def fit_run(config: dict, run: str | Path, name: str = "", log=print):
     """Train ``config`` into the folder ``run`` unless it is finished: resuming an interrupted run, and training
     on a finished one whose cap ``config`` raises (from its last checkpoint, under the new caps; the
-    evaluations kept in its ``eval/`` folder go). Returns
+    evaluations kept beside it, ``result.json`` and ``eval/``, go). Returns
     ``(model, summary, curve)``: the model of the best checkpoint, the run's ``test.json`` (epochs, minutes,
     test metrics) and its :func:`learning_curve`. A model without parameters (constant velocity) is not
     trained: zero epochs and minutes."""
@@ -91,7 +95,8 @@ def fit_run(config: dict, run: str | Path, name: str = "", log=print):
         if (run / "test.json").is_file():  # stopped at a cap now higher: from here on, an interruption resumes
             log(f"{name or run.name}: {stopped_by(run)} raised, training on in {run}")
             (run / "test.json").unlink()
-            shutil.rmtree(run / "eval", ignore_errors=True)  # evaluations of the weights before
+            (run / "result.json").unlink(missing_ok=True)  # evaluations of the weights before
+            shutil.rmtree(run / "eval", ignore_errors=True)
         resume = (run / "checkpoints" / "last.ckpt").is_file()
         log(f"{name or run.name}: {'resuming' if resume else 'training'} in {run}")
         train(config, run, resume=resume, quiet=True)
