@@ -165,6 +165,14 @@ def cmd_predict(args):
     write_prediction(model, scene_of(args.scene, config, args.split, args.index), args.out)
 
 
+def _labelled(checkpoint: str | None) -> tuple[str | None, str | None]:
+    """``LABEL=PATH`` -> (label, path); a plain path (or ``None``) -> (None, path)."""
+    if checkpoint and "=" in checkpoint and not Path(checkpoint).exists():
+        label, path = checkpoint.split("=", 1)
+        return label, path
+    return None, checkpoint
+
+
 def cmd_plot(args):
     from .train.workflows import model_or_constant_velocity, plot_by_regime, plot_scene, scene_of
 
@@ -172,13 +180,17 @@ def cmd_plot(args):
     if args.per_regime:
         from .train.datasets import dataset_from_config
 
+        labels, checkpoints = zip(*map(_labelled, checkpoints))
         loaded = [model_or_constant_velocity(c, args.config, args.overrides) for c in checkpoints]
-        names = [Path(c).parent.parent.name if c else name for c, (_, name, _) in zip(checkpoints, loaded)]
+        names = [
+            label or (Path(c).parent.parent.name if c else name)
+            for label, c, (_, name, _) in zip(labels, checkpoints, loaded)
+        ]
         if len(set(names)) < len(names):
             names = [f"{i}: {n}" for i, n in enumerate(names)]
         dataset = dataset_from_config(loaded[0][2], args.split, log=False)
         chosen = plot_by_regime({n: m for n, (m, _, _) in zip(names, loaded)}, dataset, args.out)
-        print(f"wrote {args.out}: {', '.join(f'{r} scene {i}' for r, i in chosen.items())}")
+        print(f"wrote {args.out} ({', '.join(names)}): {', '.join(f'{r} scene {i}' for r, i in chosen.items())}")
         return
     if len(checkpoints) > 1:
         raise ValueError("several --checkpoint: side by side with --per-regime")
@@ -341,7 +353,8 @@ def build_parser() -> argparse.ArgumentParser:
         else:
             p.add_argument("--checkpoint", action="append", default=None,
                            help="a training checkpoint (default: constant velocity); several side by side "
-                           "with --per-regime (SWIFT against SWIFT*)")  # fmt: skip
+                           "with --per-regime (SWIFT against SWIFT*), each labelled as LABEL=PATH or by its "
+                           "run folder")  # fmt: skip
             p.add_argument("--per-regime", action="store_true",
                            help="a scene of each flow regime (the busiest) per row, models side by side")  # fmt: skip
         p.add_argument("--config", action="append", default=None,

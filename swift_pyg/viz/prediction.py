@@ -9,6 +9,9 @@ import numpy as np
 
 from .backend import pyplot
 
+#: Scenes wider than this many times their height are drawn with the y axis stretched instead of to scale.
+MAX_ASPECT = 6.0
+
 
 def draw_prediction(
     ax,
@@ -67,9 +70,14 @@ def draw_prediction(
     ax.plot([], [], color="black", ls="--", label="ground truth")
     ax.plot([], [], color="tab:blue", label="history (target)")
     ax.plot([], [], color="tab:purple", alpha=0.5, label="interaction edge")
-    ax.set_aspect("equal", adjustable="datalim")
+    shown = [history[history_mask], trajectory[target.astype(bool)].reshape(-1, 2)]
+    if future is not None:
+        shown.append(future[future_mask] if future_mask is not None else future.reshape(-1, 2))
+    width, height = np.ptp(np.concatenate(shown), axis=0)
+    stretched = width > MAX_ASPECT * max(height, 1.0)  # a highway: to scale, its lanes would be one line
+    ax.set_aspect("auto" if stretched else "equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    ax.set_ylabel("y (m, stretched)" if stretched else "y (m)")
     ax.set_title(title)
     ax.legend(loc="upper left", fontsize=7, ncol=2)
 

@@ -62,6 +62,9 @@ def test_plot_per_regime_puts_models_side_by_side(run, tmp_path, capsys):
     main(["plot", "--checkpoint", checkpoint, "--checkpoint", checkpoint, "--per-regime", "--out", str(out)])
     printed = capsys.readouterr().out
     assert "scene" in printed and out.stat().st_size > 20_000
+    labelled = ["--checkpoint", f"SWIFT={checkpoint}", "--checkpoint", f"SWIFT*={checkpoint}"]
+    main(["plot", *labelled, "--per-regime", "--out", str(out)])
+    assert "(SWIFT, SWIFT*)" in capsys.readouterr().out
     from swift_pyg.train import load_model
     from swift_pyg.train.datasets import dataset_from_config
     from swift_pyg.train.workflows import regime_scenes
