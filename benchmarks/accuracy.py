@@ -32,6 +32,7 @@ from swift_pyg.report_io import markdown_table
 from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
+from swift_pyg.train.evaluate import GRAPH_FIELDS
 from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, mean_spread, stopped_by
 from swift_pyg.viz.backend import pyplot
 
@@ -153,6 +154,13 @@ def _cell(values: list[float]) -> str:
     return _stat(mean_spread(values), len(values))
 
 
+def graph_summary(metrics: list[dict]) -> dict:
+    """The interaction graph's statistics (evaluate's ``graph``), mean and spread over seeds; {} without them."""
+    if not all("graph" in m for m in metrics):
+        return {}
+    return {"graph": {f: mean_spread([m["graph"][f] for m in metrics]) for f in GRAPH_FIELDS}}
+
+
 def summarise(runs: dict[str, list[dict]]) -> dict:
     """Per model: seeds, epochs, minutes, and the mean and spread of every metric (test, per regime, CommonRoad)."""
     table = {}
@@ -175,6 +183,7 @@ def summarise(runs: dict[str, list[dict]]) -> dict:
                         "rmse": [mean_spread([m["rmse"][i] for m in metrics]) for i in range(len(metrics[0]["rmse"]))],
                         "min_ade": mean_spread([m["min_ade"] for m in metrics]),
                         "min_fde": mean_spread([m["min_fde"] for m in metrics]),
+                        **graph_summary(metrics),
                     }
                     for group, metrics in groups.items()
                 }
@@ -243,6 +252,14 @@ def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict
             for model, e in table.items()
         ]
         parts += ["RMSE at 5 s per flow regime (test windows in brackets).", markdown_table(header, regime_rows)]
+    graphs = {model: e["test"]["overall"]["graph"] for model, e in table.items() if "graph" in e["test"]["overall"]}
+    if graphs:
+        rows = [
+            [model, *(_stat(g[f], len(table[model]["seeds"])) for f in GRAPH_FIELDS)] for model, g in graphs.items()
+        ]
+        parts += ["The interaction graph on the test split (self-loops left out; precision and recall against E_op; "
+                  "the Flow Regime Encoder's mean alpha, beta, gamma, or the fixed values without it).",
+                  markdown_table(["model", *GRAPH_FIELDS], rows)]  # fmt: skip
     if any("commonroad" in e for e in table.values()):
         cr_rows = [
             [model] + [_stat(e["commonroad"]["overall"]["rmse"][i], len(e["seeds"])) for i in range(len(horizons))]

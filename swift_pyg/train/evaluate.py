@@ -48,6 +48,45 @@ class _Sums:
         }
 
 
+GRAPH_FIELDS = ("edges_per_agent", "e_op_edges_per_agent", "precision", "recall", "alpha", "beta", "gamma")
+
+
+def graph_counts(out, batch) -> Tensor | None:
+    """Per scene of ``batch``, ``[B, 7]``: agents, interaction edges (E_le, or the radius graph; self-loops left
+    out), E_op edges (``batch.edge_index``; 0 without it), edges in both, and the scene's alpha, beta, gamma.
+    None for a model without an interaction graph."""
+    if not hasattr(out, "params"):
+        return None
+    scene = batch.batch if getattr(batch, "batch", None) is not None else torch.zeros_like(batch.target_mask).long()
+    size = out.params.size(0)
+
+    def per_scene(edge_index: Tensor) -> tuple[Tensor, Tensor]:
+        edge_index = edge_index[:, edge_index[0] != edge_index[1]]
+        count = torch.bincount(scene[edge_index[1]], minlength=size)
+        return edge_index, count
+
+    learned, n_learned = per_scene(out.edge_index)
+    if "edge_index" in batch:
+        target, n_target = per_scene(batch.edge_index)
+        hit = torch.isin(learned[0] * batch.num_nodes + learned[1], target[0] * batch.num_nodes + target[1])
+        n_hit = torch.bincount(scene[learned[1][hit]], minlength=size)
+    else:
+        n_target = n_hit = torch.zeros_like(n_learned)
+    agents = torch.bincount(scene, minlength=size)
+    return torch.cat((torch.stack((agents, n_learned, n_target, n_hit), 1).to(out.params), out.params[:, :3]), 1)
+
+
+def graph_result(counts: Tensor) -> dict:
+    """:data:`GRAPH_FIELDS` of the scenes' :func:`graph_counts` rows: edges per agent of the interaction graph and
+    of E_op, the interaction graph's precision and recall against E_op (nan without E_op or without edges), and
+    the mean alpha, beta, gamma over the scenes."""
+    agents, learned, target, hit = counts[:, :4].sum(0).tolist()
+    nan = float("nan")
+    values = (learned / agents, target / agents, hit / learned if learned and target else nan,
+              hit / target if target else nan, *counts[:, 4:].mean(0).tolist())  # fmt: skip
+    return dict(zip(GRAPH_FIELDS, map(float, values)))
+
+
 @torch.inference_mode()
 def evaluate(
     model,
@@ -62,14 +101,15 @@ def evaluate(
 
     Returns ``n_windows``, ``rmse`` (of the most probable mode at each of the protocol's horizons, listed in
     ``horizons_s``) and ``min_ade`` / ``min_fde`` over all modes, or ``min_ade_k`` / ``min_fde_k`` over the
-    ``k`` most probable, for each k of the protocol; all in metres. When the scenes carry ``regime``
-    (:class:`~swift_pyg.flow.FlowRegimeLabel`), the same per regime under ``per_regime`` (regimes without
-    windows are left out).
+    ``k`` most probable, for each k of the protocol; all in metres. A model with an interaction graph (SWIFT) adds
+    ``graph`` (:func:`graph_result`: how dense its graph is and how it matches E_op). When the scenes carry
+    ``regime`` (:class:`~swift_pyg.flow.FlowRegimeLabel`), the same per regime under ``per_regime`` (regimes
+    without windows are left out).
     """
     protocol = resolve_protocol(protocol)
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     model = model.to(device).eval()
-    overall, groups = _Sums(protocol), {}
+    overall, groups, graphs, regimes = _Sums(protocol), {}, [], []
     for batch in tqdm(
         DataLoader(dataset, batch_size=batch_size, follow_batch=FOLLOW_BATCH), desc="evaluating", disable=not progress
     ):
@@ -79,7 +119,12 @@ def evaluate(
                 f"evaluate: the scenes are sampled every {float(batch.dt[0]):g} s, the protocol "
                 f"{protocol.name!r} every {protocol.dt:g} s"
             )
-        pred, prob = modes(model(batch))
+        out = model(batch)
+        pred, prob = modes(out)
+        counts = graph_counts(out, batch)
+        if counts is not None:
+            graphs.append(counts.cpu())
+            regimes.append(batch.regime.view(-1).cpu() if "regime" in batch else None)
         t = batch.target_mask
         scored = (pred[t], prob[t], batch.y[t], batch.y_mask[t])
         overall.add(*scored)
@@ -93,4 +138,11 @@ def evaluate(
     result = overall.result()
     if groups:
         result["per_regime"] = {name: groups[name].result() for name in REGIMES if name in groups}
+    if graphs:
+        graphs = torch.cat(graphs)
+        result["graph"] = graph_result(graphs)
+        if groups and all(r is not None for r in regimes):
+            regimes = torch.cat(regimes)
+            for name, entry in result["per_regime"].items():
+                entry["graph"] = graph_result(graphs[regimes == REGIMES.index(name)])
     return result
