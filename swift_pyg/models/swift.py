@@ -31,6 +31,7 @@ from ..smallworld import SmallWorldSpec, small_world_edges
 from .prediction import extrapolate, history_features, offsets_and_scales
 
 GRAPHS = ("learned", "radius")
+INTERACTION_LOSS_ON = ("probability", "e_le")
 #: The paper's SWIFT* (``SWIFTConfig(**PAPER_VARIANTS[name])``): in its global-interaction case study without SWIN
 #: and the Flow Regime Encoder; in its regime case study (Fig. case2) without the Flow Regime Encoder only, "a
 #: static interaction graph that does not respond to macroscopic traffic states".
@@ -92,6 +93,11 @@ class SWIFTConfig:
             the paper's varphi ablation). The paper optimises E_op per scene before training
             ("the optimization algorithm constructs an optimal interaction graph, which serves as the
             ground truth"), so ``precomputed`` is the default; it also keeps the annealer out of the loop.
+        interaction_loss_on: what L_c compares with E_op: ``probability``, the learner's
+            :math:`\hat E_{le}` before the threshold (gamma then learns from the trajectory loss alone), or
+            ``e_le``, the thresholded E_le through its straight-through surrogate
+            :math:`\sigma((\hat E_{le} - \gamma) / \tau)`, as the paper's eq. for L_c writes it (there L_c
+            reaches gamma too).
         protocol: the name of a :class:`~swift_pyg.protocol.Protocol`, which selects the trajectory loss
             (``highway``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL).
         loss_weights: (lambda_a, lambda_b, lambda_c); None: the protocol's.
@@ -123,6 +129,7 @@ class SWIFTConfig:
     mamba_expand: int = 1
     use_map: bool = False
     e_op: str = "precomputed"
+    interaction_loss_on: str = "probability"
     protocol: str = "highway"
     loss_weights: tuple | None = None
 
@@ -132,6 +139,7 @@ class SWIFTConfig:
             ("fusion", FUSIONS),
             ("decoder_fusion", DECODER_FUSIONS),
             ("e_op", ("precomputed", "online")),
+            ("interaction_loss_on", INTERACTION_LOSS_ON),
             ("protocol", tuple(PROTOCOLS)),
         ):
             if getattr(self, field) not in choices:
@@ -317,7 +325,10 @@ class SWIFT(nn.Module):
                     "SWIFT.loss: e_op='precomputed' needs data.edge_index (use the SmallWorldGraph "
                     "pre_transform) or set e_op='online'"
                 )
-            terms["interaction"] = interaction_loss(out.edge_prob, out.candidates, target, data.num_nodes)
+            prob = out.edge_prob
+            if c.interaction_loss_on == "e_le":
+                prob = torch.sigmoid(self.learner.margin(prob, out.params[:, 2], data.get("batch"), out.candidates[1]))
+            terms["interaction"] = interaction_loss(prob, out.candidates, target, data.num_nodes)
         else:
             terms["interaction"] = zero
         terms["total"] = total_loss(terms["trajectory"], terms["regime"], terms["interaction"], c.loss_weights)

@@ -134,6 +134,13 @@ class AdaptiveGraphLearner(nn.Module):
         nearest = dist.masked_fill(~pairs, float("inf")).topk(k, dim=-1, largest=False).indices
         return pairs & torch.zeros_like(pairs).scatter_(-1, nearest, True)
 
+    def margin(self, prob: Tensor, gamma, batch: Tensor | None, target: Tensor) -> Tensor:
+        r""":math:`(\hat E_{le} - \gamma) / \tau` of candidates with probabilities ``prob`` and target agents
+        ``target``: E_le keeps those above 0, and :math:`\sigma` of it is E_le relaxed, the straight-through
+        surrogate of the binarization."""
+        batch = torch.zeros_like(target) if batch is None else batch
+        return (prob - _per_edge(gamma, batch, target, prob)) / self.tau
+
     def forward(self, h: Tensor, pos: Tensor, batch: Tensor | None, alpha, beta, gamma) -> LearnedGraph:
         batch = torch.zeros(h.size(0), dtype=torch.long, device=h.device) if batch is None else batch
         # Candidates and their geometry from the scenes' dense positions and distances, computed once.
@@ -156,7 +163,7 @@ class AdaptiveGraphLearner(nn.Module):
         bias = torch.stack((w1 @ self.local_out.bias, w1 @ self.global_out.bias), 1)
         hidden = F.relu(torch.addmm(torch.addmm(b1, scale, bias.t()), scaled, composed.t()))
         prob = torch.sigmoid(self.head.lins[1](hidden).squeeze(-1))
-        margin = (prob - _per_edge(gamma, batch, i, h)) / self.tau
+        margin = self.margin(prob, gamma, batch, i)
         keep = margin > 0
         soft = torch.sigmoid(margin[keep])
         edge_index, edge_weight = cand[:, keep], 1.0 + soft - soft.detach()

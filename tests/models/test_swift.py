@@ -114,6 +114,29 @@ def test_the_threshold_gamma_is_trained(scenes):
     assert (last.weight.grad[2] != 0).any() and last.bias.grad[2] != 0
 
 
+@pytest.mark.parametrize("on, reaches_gamma", [("probability", False), ("e_le", True)])
+def test_the_interaction_loss_on_e_le_reaches_gamma(scenes, on, reaches_gamma):
+    """The paper's L_c compares the thresholded E_le with E_op (through the straight-through surrogate), so it
+    trains gamma too; on the probabilities before the threshold it leaves gamma to the trajectory loss."""
+    torch.manual_seed(0)
+    model = SWIFT(dataclasses.replace(TINY, interaction_loss_on=on))
+    batch = Batch.from_data_list(scenes[:4])
+    out = model(batch)
+    out.params.retain_grad()
+    loss = model.loss(batch, out)["interaction"]
+    loss.backward()
+    assert ((out.params.grad[:, 2] != 0).any()) == reaches_gamma
+    with torch.no_grad():  # the margin's sign is E_le: the candidates the forward pass kept
+        margin = model.learner.margin(out.edge_prob, out.params[:, 2], batch.batch, out.candidates[1])
+        kept = out.edge_index[:, out.edge_index[0] != out.edge_index[1]].size(1)
+    assert int((margin > 0).sum()) == kept
+
+
+def test_interaction_loss_on_is_checked():
+    with pytest.raises(ValueError, match="interaction_loss_on"):
+        SWIFTConfig(interaction_loss_on="edges")
+
+
 def test_overfits_a_small_batch(scenes):
     torch.manual_seed(0)
     model = SWIFT(dataclasses.replace(TINY, hidden=32))
