@@ -19,6 +19,7 @@ from pathlib import Path
 from .data import DATASETS, write_ngsim_raw
 from .data.scene import SceneError
 from .data.splits import READ_SPLITS, SPLITS
+from .data.transforms import NOISE_UNIT_M
 from .edges import RADIUS_M
 from .experiments import EXPERIMENTS
 from .sim import LaneDrop, OnRamp, Road, SimConfig, simulate
@@ -245,14 +246,15 @@ def cmd_experiment(args):
         args.max_epochs,
         args.patience,
         args.quick,
+        args.noise_unit,
     )
     cells = None if args.cells is None else [int(i) for i in args.cells.split(",")]
     if args.plan:
         print("\n".join(describe(args.name, plan, cells)))
         return
     grid = dict(step=args.step, threshold=args.threshold, max_per_regime=args.max_scenes, tolerance=args.tolerance)
-    run_experiment(args.name, plan, cells, **(grid if args.name == "flowadapt" else {}))
-    print(Path(args.out, f"{args.name}.md").read_text())
+    result = run_experiment(args.name, plan, cells, **(grid if args.name == "flowadapt" else {}))
+    print(Path(args.out, f"{result.get('report', args.name)}.md").read_text())
 
 
 def _dataset_args(p, positional: str | None = None):
@@ -406,6 +408,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", type=float, default=0.2, help="flowadapt: grid step over [0.1, 0.9] (the paper: 0.1)")
     p.add_argument("--threshold", type=float, default=0.6, help="flowadapt: regime confidence of the scenes")
     p.add_argument("--max-scenes", type=int, default=300, help="flowadapt: confident scenes per regime at most")
+    p.add_argument(
+        "--noise-unit",
+        type=float,
+        default=NOISE_UNIT_M,
+        help="metres of noise (standard deviation) per unit of rho (robustness, structural_priors)",
+    )
     p.add_argument("--tolerance", type=float, default=0.01, help="flowadapt: relative error of the optimal ranges")
     p.add_argument("overrides", nargs="*", help="key.sub=value pairs of every run (e.g. data.options.minutes=8)")
     p.set_defaults(func=cmd_experiment)

@@ -54,6 +54,10 @@ class AgentFrame(BaseTransform):
         return f"{type(self).__name__}(agent={self.agent!r})"
 
 
+#: Metres per unit of :class:`NoisyHistory`'s noise level rho (the paper leaves the unit open).
+NOISE_UNIT_M = 0.1
+
+
 class NoisyHistory(BaseTransform):
     r"""A noisy sensor's view of a scene: Gaussian noise on every observed history position, the velocities and
     the scene frame derived again from the corrupted positions, the future left clean (the paper's
@@ -65,13 +69,13 @@ class NoisyHistory(BaseTransform):
         \qquad t \le t_0,
 
     with :math:`\rho` the paper's noise level, whose unit the paper leaves open: here it counts units of ``unit``
-    metres (default 0.1 m, so :math:`\rho = 3` and :math:`6` are 0.3 m and 0.6 m of standard deviation per
-    coordinate). The velocities become backward differences of the corrupted positions within the history (as
-    the loaders derive them where a source gives none), and the scene moves into the frame of its centre agent
-    (the one at the origin at t0) from that agent's corrupted position and heading (:class:`AgentFrame`); the
-    future moves with it but is not corrupted, so the errors are those against the clean future. The noise of
-    a scene is drawn from ``seed`` and its ``scene_id``: every model sees the same corruption, in any order.
-    Use it as a ``transform`` of an evaluation set, not as a ``pre_transform``.
+    metres (default :data:`NOISE_UNIT_M`, 0.1 m, so :math:`\rho = 3` and :math:`6` are 0.3 m and 0.6 m of
+    standard deviation per coordinate). The velocities become backward differences of the corrupted positions
+    within the history (as the loaders derive them where a source gives none), and the scene moves into the
+    frame of its centre agent (the one at the origin at t0) from that agent's corrupted position and heading
+    (:class:`AgentFrame`); the future moves with it but is not corrupted, so the errors are those against the
+    clean future. The noise of a scene is drawn from ``seed`` and its ``scene_id``: every model sees the same
+    corruption, in any order. Use it as a ``transform`` of an evaluation set, not as a ``pre_transform``.
 
     Args:
         rho: noise level :math:`\rho` (0: the scene unchanged).
@@ -79,7 +83,7 @@ class NoisyHistory(BaseTransform):
         seed: seed of the noise.
     """
 
-    def __init__(self, rho: float, unit: float = 0.1, seed: int = 0):
+    def __init__(self, rho: float, unit: float = NOISE_UNIT_M, seed: int = 0):
         if rho < 0 or unit <= 0:
             raise ValueError(f"NoisyHistory: rho must be >= 0 and unit > 0, got rho={rho}, unit={unit}")
         self.rho, self.unit, self.seed = rho, unit, seed

@@ -17,6 +17,7 @@ from pathlib import Path
 from torch_geometric.transforms import Compose
 
 from ..data import NoisyHistory
+from ..data.transforms import NOISE_UNIT_M
 from ..report_io import markdown_table, write_report
 from ..train import evaluate
 from ..train.config import CAPS, apply_overrides, caps, graph_spec, load_config, protocol
@@ -36,6 +37,8 @@ class Plan:
         models_dir: the folder of the model files cells name (``configs/models``).
         max_minutes, max_epochs, patience: the caps of every run (:func:`~swift_pyg.train.runs.caps`).
         quick: a few minutes of everything: a small SWIFT, two epochs of one minute, less simulated data.
+        noise_unit: metres per unit of the noise level rho (:class:`~swift_pyg.data.NoisyHistory`); another than
+            the default names its evaluations and tables apart (``-unit<u>``), next to the default's.
     """
 
     def __init__(
@@ -49,12 +52,19 @@ class Plan:
         max_epochs: int = CAPS["max_epochs"],
         patience: int = CAPS["patience"],
         quick: bool = False,
+        noise_unit: float = NOISE_UNIT_M,
     ):
         self.files = [files] if isinstance(files, (str, Path)) else list(files)
         self.overrides, self.out, self.quick = list(overrides), Path(out), quick
         self.locations = {k: list(v) for k, v in (DEFAULT_LOCATIONS if locations is None else locations).items()}
         self.models_dir = Path(models_dir)
         self.limits = caps(max_minutes, max_epochs, patience, quick)
+        self.noise_unit = noise_unit
+
+    @property
+    def unit_suffix(self) -> str:
+        """``""`` at the default noise unit, else ``-unit<u>``: the names of its evaluations and tables."""
+        return "" if self.noise_unit == NOISE_UNIT_M else f"-unit{self.noise_unit:g}"
 
     def config(self, cell: Cell) -> dict:
         """The training configuration of ``cell``."""
@@ -103,14 +113,14 @@ def _canonical(value):
     return int(value) if isinstance(value, float) and value.is_integer() else value
 
 
-def evaluation_name(cell: Cell) -> str:
+def evaluation_name(cell: Cell, plan: Plan) -> str:
     where = "test" if cell.test_location is None else f"all-{cell.test_location}"
-    return where + (f"-rho{cell.noise:g}" if cell.noise else "")
+    return where + (f"-rho{cell.noise:g}{plan.unit_suffix}" if cell.noise else "")
 
 
-def _with_noise(dataset, rho: float):
+def _with_noise(dataset, rho: float, unit: float):
     if rho:
-        noise = NoisyHistory(rho)
+        noise = NoisyHistory(rho, unit)
         dataset.transform = noise if dataset.transform is None else Compose([dataset.transform, noise])
     return dataset
 
@@ -120,7 +130,7 @@ def run_cell(plan: Plan, cell: Cell, log=print) -> dict:
     config = plan.config(cell)
     run = plan.run_folder(config)
     model, summary, curve = fit_run(config, run, f"{' / '.join(cell.row)}", log)
-    path = run / "eval" / f"{evaluation_name(cell)}.json"
+    path = run / "eval" / f"{evaluation_name(cell, plan)}.json"
     if path.is_file():
         metrics = json.loads(path.read_text())
     else:
@@ -129,7 +139,7 @@ def run_cell(plan: Plan, cell: Cell, log=print) -> dict:
             dataset = dataset_from_config(config, "test", log=False)
         else:
             dataset = transfer_dataset(config, plan.config(Cell((), location=cell.test_location)))
-        metrics = evaluate(model, _with_noise(dataset, cell.noise), protocol(config))
+        metrics = evaluate(model, _with_noise(dataset, cell.noise, plan.noise_unit), protocol(config))
         metrics["evaluation_seconds"] = time.perf_counter() - start
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(metrics, indent=2))
@@ -228,7 +238,8 @@ def describe(name: str, plan: Plan, cells: list[int] | None = None) -> list[str]
 
 def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=print, **grid) -> dict:
     """Run the experiment ``name`` (all its cells, or those at the indices ``cells``) and write
-    ``<out>/<name>.json`` and ``.md``; returns the JSON's content. ``flowadapt`` runs its grid first
+    ``<out>/<report>.json`` and ``.md`` (``report``: the name, with :attr:`Plan.unit_suffix` where cells are
+    noisy); returns the JSON's content. ``flowadapt`` runs its grid first
     (:func:`~.flowadapt.run_flowadapt`, with the options ``grid``) and all its cells."""
     if name == "flowadapt":
         from .flowadapt import run_flowadapt
@@ -238,17 +249,22 @@ def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=pr
     experiment = EXPERIMENTS[name]
     results = [run_cell(plan, cell, log) for cell in chosen]
     description = ", ".join(map(str, plan.files)) + (" " + " ".join(plan.overrides) if plan.overrides else "")
+    noisy = any(cell.noise for cell in chosen)
+    if noisy:
+        description += f"; noise rho in units of {plan.noise_unit:g} m (standard deviation per coordinate)"
     text = markdown(experiment, results, description)
     result = {
         "experiment": name,
+        "report": name + (plan.unit_suffix if noisy else ""),
         "labels": experiment.labels,
         "title": experiment.title,
         "columns": list(experiment.columns),
         "data": {"files": list(map(str, plan.files)), "overrides": plan.overrides, "locations": plan.locations},
         "caps": plan.limits,
+        **({"noise_unit_m": plan.noise_unit} if noisy else {}),
         "quick": plan.quick,
         "cells": results,
         "published": [asdict(p) for p in experiment.published],
     }
-    write_report(plan.out, name, result, text, experiment.title)
+    write_report(plan.out, result["report"], result, text, experiment.title)
     return result

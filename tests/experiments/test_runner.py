@@ -2,6 +2,7 @@
 trains its cells, evaluates them as they say, writes the table beside the published one, reuses finished runs."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -62,6 +63,20 @@ def test_noise_changes_the_inputs_not_the_truth(out):
     assert cells[0]["run"] == cells[1]["run"]  # one model, two evaluations
     assert clean["n_windows"] == noisy["n_windows"] and clean["rmse"] != noisy["rmse"]
     assert "Change against noise rho = 0." in (out / "robustness.md").read_text()
+
+
+def test_the_noise_unit_is_a_parameter_with_tables_of_its_own(out, capsys):
+    """rho counts --noise-unit metres: another unit reuses the trained run, evaluates again under its own names
+    and writes its own table beside the default's."""
+    main(["experiment", "robustness", "--quick", "--out", str(out), "--cells", "3", "--noise-unit", "0.01", *TINY])
+    assert "training in" not in capsys.readouterr().out
+    small = json.loads((out / "robustness-unit0.01.json").read_text())
+    default = json.loads((out / "robustness.json").read_text())
+    assert small["noise_unit_m"] == 0.01 and default["noise_unit_m"] == 0.1
+    assert "units of 0.01 m" in (out / "robustness-unit0.01.md").read_text()
+    run = Path(small["cells"][0]["run"])
+    assert (run / "eval" / "test-rho3-unit0.01.json").is_file() and (run / "eval" / "test-rho3.json").is_file()
+    assert small["cells"][0]["metrics"]["rmse"][0] < default["cells"][1]["metrics"]["rmse"][0]  # less noise
 
 
 def test_cross_location_evaluates_every_window_of_the_other_layout(out):
