@@ -157,10 +157,13 @@ def _cell(values: list[float]) -> str:
 
 
 def graph_summary(metrics: list[dict]) -> dict:
-    """The interaction graph's statistics (evaluate's ``graph``), mean and spread over seeds; {} without them."""
-    if not all("graph" in m for m in metrics):
+    """The interaction graph's statistics (evaluate's ``graph``), mean and spread over the seeds evaluated with
+    them (``graph_seeds``: runs evaluated before evaluate reported the graph, and since deleted, lack them);
+    {} where none has them."""
+    graphs = [m["graph"] for m in metrics if "graph" in m]
+    if not graphs:
         return {}
-    return {"graph": {f: mean_spread([m["graph"][f] for m in metrics]) for f in GRAPH_FIELDS}}
+    return {"graph": {f: mean_spread([g[f] for g in graphs]) for f in GRAPH_FIELDS}, "graph_seeds": len(graphs)}
 
 
 def summarise(runs: dict[str, list[dict]]) -> dict:
@@ -254,14 +257,15 @@ def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict
             for model, e in table.items()
         ]
         parts += ["RMSE at 5 s per flow regime (test windows in brackets).", markdown_table(header, regime_rows)]
-    graphs = {model: e["test"]["overall"]["graph"] for model, e in table.items() if "graph" in e["test"]["overall"]}
+    graphs = {model: e["test"]["overall"] for model, e in table.items() if "graph" in e["test"]["overall"]}
     if graphs:
         rows = [
-            [model, *(_stat(g[f], len(table[model]["seeds"])) for f in GRAPH_FIELDS)] for model, g in graphs.items()
+            [model, t["graph_seeds"], *(_stat(t["graph"][f], t["graph_seeds"]) for f in GRAPH_FIELDS)]
+            for model, t in graphs.items()
         ]
         parts += ["The interaction graph on the test split (self-loops left out; precision and recall against E_op; "
                   "the Flow Regime Encoder's mean alpha, beta, gamma, or the fixed values without it).",
-                  markdown_table(["model", *GRAPH_FIELDS], rows)]  # fmt: skip
+                  markdown_table(["model", "seeds", *GRAPH_FIELDS], rows)]  # fmt: skip
     if any("commonroad" in e for e in table.values()):
         cr_rows = [
             [model] + [_stat(e["commonroad"]["overall"]["rmse"][i], len(e["seeds"])) for i in range(len(horizons))]

@@ -33,7 +33,7 @@ def test_quick_run_trains_evaluates_resumes_and_tabulates(tmp_path):
             assert all(c["minutes"] > 0 and c["val_rmse_5s"] > 0 for c in run_result["curve"])
         assert ("graph" in run_result["test"]) == (model == "swift")  # SWIFT's interaction graph against E_op
     assert "| swift | 1 |" in first and "SWIFT / constant_velocity at 5 s" in first
-    assert "| model | edges_per_agent | e_op_edges_per_agent | precision | recall |" in first
+    assert "| model | seeds | edges_per_agent | e_op_edges_per_agent | precision | recall |" in first
     assert (out / "accuracy_sim.md").is_file() and (out / "accuracy_sim.png").stat().st_size > 10_000
     again = run("--quick", "--models", "swift", "--seeds", "0", "--out", str(tmp_path))
     assert "swift seed 0: finished, skipped" in again
