@@ -11,7 +11,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from .metrics import displacement, most_probable, top_k, valid_agents
+from .metrics import displacement, edges_in, most_probable, top_k, valid_agents
 from .protocol import Protocol, get_protocol
 
 
@@ -88,7 +88,5 @@ def interaction_loss(prob: Tensor, candidates: Tensor, target: Tensor, num_nodes
     gradient path) when there is no candidate, e.g. a batch of single-agent scenes."""
     if prob.numel() == 0:
         return prob.sum()
-    key = candidates[0] * num_nodes + candidates[1]
-    target_key = target[0] * num_nodes + target[1]
-    label = torch.isin(key, target_key).to(prob.dtype)
+    label = edges_in(candidates, target, num_nodes).to(prob.dtype)
     return F.binary_cross_entropy(prob.clamp(1e-6, 1 - 1e-6), label)

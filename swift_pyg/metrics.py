@@ -82,13 +82,17 @@ def min_fde(pred: Tensor, y: Tensor, y_mask: Tensor, prob: Tensor | None = None,
     return fde / count
 
 
+def edges_in(edges: Tensor, other: Tensor, num_nodes: int) -> Tensor:
+    """``[E]`` mask of the edges of ``edges`` (``edge_index [2, E]``) that ``other`` also holds."""
+    return torch.isin(edges[0] * num_nodes + edges[1], other[0] * num_nodes + other[1])
+
+
 def edge_f1(predicted: Tensor, target: Tensor, num_nodes: int) -> float:
     """F1 score of a predicted edge set against a target edge set (``edge_index``; self-loops ignored)."""
     pred = predicted[:, predicted[0] != predicted[1]]
     true = target[:, target[0] != target[1]]
-    p, t = pred[0] * num_nodes + pred[1], true[0] * num_nodes + true[1]
-    hits = torch.isin(p, t).sum().item()
+    hits = edges_in(pred, true, num_nodes).sum().item()
     if hits == 0:
         return 0.0
-    precision, recall = hits / p.numel(), hits / t.numel()
+    precision, recall = hits / pred.size(1), hits / true.size(1)
     return 2 * precision * recall / (precision + recall)

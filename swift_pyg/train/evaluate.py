@@ -6,11 +6,12 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 from torch_geometric.loader import DataLoader
+from torch_geometric.utils import remove_self_loops
 from tqdm.auto import tqdm
 
 from ..data import FOLLOW_BATCH
 from ..flow.statistics import REGIMES
-from ..metrics import ade_fde_sums, most_probable, squared_error_sums
+from ..metrics import ade_fde_sums, edges_in, most_probable, squared_error_sums
 from ..models.prediction import modes
 from ..protocol import HIGHWAY, Protocol, metric_name, resolve_protocol
 
@@ -61,14 +62,13 @@ def graph_counts(out, batch) -> Tensor | None:
     size = out.params.size(0)
 
     def per_scene(edge_index: Tensor) -> tuple[Tensor, Tensor]:
-        edge_index = edge_index[:, edge_index[0] != edge_index[1]]
-        count = torch.bincount(scene[edge_index[1]], minlength=size)
-        return edge_index, count
+        edge_index = remove_self_loops(edge_index)[0]
+        return edge_index, torch.bincount(scene[edge_index[1]], minlength=size)
 
     learned, n_learned = per_scene(out.edge_index)
     if "edge_index" in batch:
         target, n_target = per_scene(batch.edge_index)
-        hit = torch.isin(learned[0] * batch.num_nodes + learned[1], target[0] * batch.num_nodes + target[1])
+        hit = edges_in(learned, target, batch.num_nodes)
         n_hit = torch.bincount(scene[learned[1][hit]], minlength=size)
     else:
         n_target = n_hit = torch.zeros_like(n_learned)
