@@ -15,6 +15,7 @@ model:
   config:
     hidden: 64
     modes: 6
+    interaction_loss_on: e_le  # L_c on the thresholded E_le (paper); probability: before the threshold
 optim: {lr: 0.001, weight_decay: 0.01, warmup: 0.1}
 trainer:
   max_epochs: 30

@@ -26,6 +26,7 @@ model:
     flow_regime_encoder: true # false: fixed alpha, beta (graph.alpha, graph.beta) and gamma (without FRE)
     graph: learned            # radius: without SWIN (SWIFT*)
     e_op: precomputed         # or online (the annealer inside training, with the graph spec)
+    interaction_loss_on: e_le # L_c on the thresholded E_le (paper); probability: on E_le before the threshold
 optim: {lr: 0.001, weight_decay: 0.01, warmup: 0.1}
 trainer:
   max_epochs: 30

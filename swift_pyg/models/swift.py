@@ -93,11 +93,11 @@ class SWIFTConfig:
             the paper's varphi ablation). The paper optimises E_op per scene before training
             ("the optimization algorithm constructs an optimal interaction graph, which serves as the
             ground truth"), so ``precomputed`` is the default; it also keeps the annealer out of the loop.
-        interaction_loss_on: what L_c compares with E_op: ``probability``, the learner's
-            :math:`\hat E_{le}` before the threshold (gamma then learns from the trajectory loss alone), or
-            ``e_le``, the thresholded E_le through its straight-through surrogate
-            :math:`\sigma((\hat E_{le} - \gamma) / \tau)`, as the paper's eq. for L_c writes it (there L_c
-            reaches gamma too).
+        interaction_loss_on: what L_c compares with E_op: ``e_le`` (default), the thresholded E_le through its
+            straight-through surrogate :math:`\sigma((\hat E_{le} - \gamma) / \tau)`, as the paper's L_c
+            (Training Details) writes it, so that L_c reaches gamma too; or ``probability``, the learner's
+            :math:`\hat E_{le}` before the threshold, where gamma learns from the trajectory loss alone (and,
+            measured in ``benchmarks/accuracy.py``, drifts towards 1 and empties the graph).
         protocol: the name of a :class:`~swift_pyg.protocol.Protocol`, which selects the trajectory loss
             (``highway``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL).
         loss_weights: (lambda_a, lambda_b, lambda_c); None: the protocol's.
@@ -129,7 +129,7 @@ class SWIFTConfig:
     mamba_expand: int = 1
     use_map: bool = False
     e_op: str = "precomputed"
-    interaction_loss_on: str = "probability"
+    interaction_loss_on: str = "e_le"
     protocol: str = "highway"
     loss_weights: tuple | None = None
 

@@ -3,14 +3,16 @@ protocol: highway
 data:
   source: sim
   raw: null
-  root: /work/bench/accuracy/sim/dataset
+  root: /work/main/benchmarks/records/accuracy/sim/dataset
   options:
     minutes: 8
+    calibration: null
   window:
     stride_sec: 2.0
   batch_size: 32
   num_workers: 0
   seed: 0
+  train_fraction: 1.0
 regimes:
   ovm: null
 graph:
@@ -48,6 +50,8 @@ model:
     flow_regime_encoder: true
     graph: learned
     e_op: precomputed
+    interaction_loss_on: e_le
+  init_from: null
 optim:
   lr: 0.001
   weight_decay: 0.01

@@ -50,6 +50,7 @@ model:
     flow_regime_encoder: true
     graph: radius
     e_op: precomputed
+    interaction_loss_on: e_le
   init_from: null
 optim:
   lr: 0.001

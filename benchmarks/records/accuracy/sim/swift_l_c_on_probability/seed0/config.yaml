@@ -1,16 +1,16 @@
-seed: 1
+seed: 0
 protocol: highway
 data:
-  source: ngsim
-  raw: /work/shared/data/ngsim/us101
-  root: /work/main/benchmarks/records/accuracy/us101/dataset
-  options: {}
+  source: sim
+  raw: null
+  root: /work/bench/accuracy/sim/dataset
+  options:
+    minutes: 8
   window:
-    stride_sec: 1.0
+    stride_sec: 2.0
   batch_size: 32
   num_workers: 0
   seed: 0
-  train_fraction: 1.0
 regimes:
   ovm: null
 graph:
@@ -38,7 +38,17 @@ model:
   config:
     hidden: 64
     modes: 6
-  init_from: null
+    interaction_layers: 2
+    fusion: concat
+    decoder_fusion: attention
+    pairwise: false
+    static_encoder: true
+    dynamic_encoder: true
+    hybrid_decoder: true
+    flow_regime_encoder: true
+    graph: learned
+    e_op: precomputed
+    interaction_loss_on: probability
 optim:
   lr: 0.001
   weight_decay: 0.01

@@ -50,6 +50,7 @@ model:
     flow_regime_encoder: true
     graph: learned
     e_op: precomputed
+    interaction_loss_on: probability
   init_from: null
 optim:
   lr: 0.001

@@ -38,6 +38,7 @@ model:
   config:
     hidden: 64
     modes: 6
+    interaction_loss_on: probability
   init_from: null
 optim:
   lr: 0.001

@@ -1,14 +1,12 @@
-seed: 0
+seed: 1
 protocol: highway
 data:
-  source: sim
-  raw: null
-  root: /work/main/benchmarks/records/accuracy/sim/dataset
-  options:
-    minutes: 8
-    calibration: null
+  source: ngsim
+  raw: /work/shared/data/ngsim/us101
+  root: /work/main/benchmarks/records/accuracy/us101/dataset
+  options: {}
   window:
-    stride_sec: 2.0
+    stride_sec: 1.0
   batch_size: 32
   num_workers: 0
   seed: 0
@@ -40,17 +38,7 @@ model:
   config:
     hidden: 64
     modes: 6
-    interaction_layers: 2
-    fusion: concat
-    decoder_fusion: attention
-    pairwise: false
-    static_encoder: true
-    dynamic_encoder: true
-    hybrid_decoder: true
-    flow_regime_encoder: true
-    graph: learned
-    e_op: precomputed
-    interaction_loss_on: e_le
+    interaction_loss_on: probability
   init_from: null
 optim:
   lr: 0.001
