@@ -33,7 +33,15 @@ from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
 from swift_pyg.train.evaluate import GRAPH_FIELDS
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, mean_spread, stopped_by
+from swift_pyg.train.runs import (
+    QUICK_SIM,
+    QUICK_SWIFT,
+    config_changes,
+    fit_run,
+    is_finished,
+    mean_spread,
+    stopped_by,
+)
 from swift_pyg.viz.backend import pyplot
 
 from _common import REPO, parser, selected, write
@@ -140,12 +148,19 @@ def run_one(data: str, model: str, seed: int, args) -> dict:
     return result
 
 
-def finished_runs(folder: Path) -> dict[str, list[dict]]:
-    runs = {}
+def finished_runs(data: str, args) -> tuple[dict[str, list[dict]], list[str]]:
+    """The evaluated runs of the table's rows, and those left out: trained under settings other than the row's
+    today (:func:`~swift_pyg.train.runs.config_changes`), each named with the settings that differ."""
+    runs, stale = {}, []
     for model in MODELS:
-        for path in sorted((folder / model).glob("seed*/result.json")):
-            runs.setdefault(model, []).append({**json.loads(path.read_text()), "stopped_by": stopped_by(path.parent)})
-    return runs
+        for path in sorted((Path(args.out) / "accuracy" / data / model).glob("seed*/result.json")):
+            result = json.loads(path.read_text())
+            changed = config_changes(run_config(data, model, result["seed"], args), path.parent)
+            if changed:
+                stale.append(f"{path.parent} ({', '.join(changed)})")
+            else:
+                runs.setdefault(model, []).append({**result, "stopped_by": stopped_by(path.parent)})
+    return runs, stale
 
 
 def _stat(mean_and_spread: tuple[float, float], seeds: int) -> str:
@@ -342,7 +357,9 @@ def main():
             for seed in seeds:
                 run_one(args.data, model, seed, args)
     folder = Path(args.out) / "accuracy" / args.data
-    runs = finished_runs(folder)
+    runs, stale = finished_runs(args.data, args)
+    for run in stale:
+        print(f"left out of the table, trained under other settings: {run}")
     if not runs:
         p.error(f"no finished runs in {folder}")
     table, tta = summarise(runs), time_to_accuracy(runs)
@@ -361,6 +378,7 @@ def main():
         "time_to_accuracy": tta,
         "against_swift": versus,
         "runs": runs,
+        "left_out": stale,
     }
     write(f"accuracy_{args.data}.py", args.out, result, text)
     print(f"wrote {Path(args.out) / f'accuracy_{args.data}.png'}")

@@ -73,11 +73,42 @@ def cap_raised(config: dict, run: str | Path) -> bool:
     return False
 
 
+#: What a run's configuration may change without making it another run: its caps (:func:`cap_raised`), where its
+#: data is cached and how it is loaded or shown.
+NOT_THE_RUN = ("trainer.max_epochs", "trainer.max_time", "trainer.progress_bar", "data.root", "data.num_workers")
+
+
+def _flat(config: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in config.items():
+        name = f"{prefix}{key}"
+        out.update(_flat(value, f"{name}.") if isinstance(value, dict) and value else {name: value})
+    return out
+
+
+def config_changes(config: dict, run: str | Path) -> list[str]:
+    """The settings (dotted keys) in which ``config`` differs from the run it names, the ``config.yaml`` in the
+    folder ``run`` (none without one), leaving out :data:`NOT_THE_RUN`: a run folder trained under other
+    settings, e.g. before a default changed, is not that run."""
+    path = Path(run) / "config.yaml"
+    if not path.is_file():
+        return []
+    old, new = _flat(yaml.safe_load(path.read_text())), _flat(config)
+    return sorted(k for k in old.keys() | new.keys() if k not in NOT_THE_RUN and old.get(k) != new.get(k))
+
+
 def is_finished(config: dict, run: str | Path) -> bool:
     """Whether ``run`` needs no (more) training: the model has no parameters, or the run holds ``test.json``
-    and ``config`` does not raise the cap it stopped at (:func:`cap_raised`)."""
+    and ``config`` does not raise the cap it stopped at (:func:`cap_raised`). A folder holding a run of other
+    settings (:func:`config_changes`) is an error, whether finished or not."""
     if config["model"]["name"] == "constant_velocity":
         return True
+    changed = config_changes(config, run)
+    if changed:
+        raise ValueError(
+            f"{Path(run) / 'config.yaml'} holds a run of other settings ({', '.join(changed)}): move it away or "
+            "train into another folder"
+        )
     return (Path(run) / "test.json").is_file() and not cap_raised(config, run)
 
 
@@ -86,8 +117,9 @@ def fit_run(config: dict, run: str | Path, name: str = "", log=print):
     on a finished one whose cap ``config`` raises (from its last checkpoint, under the new caps; the
     evaluations kept beside it, ``result.json`` and ``eval/``, go). Returns
     ``(model, summary, curve)``: the model of the best checkpoint, the run's ``test.json`` (epochs, minutes,
-    test metrics) and its :func:`learning_curve`. A model without parameters (constant velocity) is not
-    trained: zero epochs and minutes."""
+    test metrics) and its :func:`learning_curve`. A folder holding a run of other settings is an error
+    (:func:`is_finished`). A model without parameters (constant velocity) is not trained: zero epochs and
+    minutes."""
     run = Path(run)
     if config["model"]["name"] == "constant_velocity":
         return build_model("constant_velocity", {}, protocol(config)), {"epochs": 0, "minutes": 0.0}, []

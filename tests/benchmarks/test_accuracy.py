@@ -41,6 +41,12 @@ def test_quick_run_trains_evaluates_resumes_and_tabulates(tmp_path):
     assert "finished, skipped" not in reevaluated and "seed 0: training" not in reevaluated  # evaluated only
     table_only = run("--quick", "--table-only", "--out", str(tmp_path))
     assert "| mlp_neighbours | 1 |" in table_only
+    # a run trained under other settings (here: as if before a default changed) is left out, and named
+    stored = out / "accuracy" / "sim" / "swift" / "seed0" / "config.yaml"
+    stored.write_text(stored.read_text().replace("interaction_loss_on: e_le", "interaction_loss_on: probability"))
+    stale = run("--quick", "--table-only", "--out", str(tmp_path))
+    assert "| swift | 1 |" not in stale and "| mlp_neighbours | 1 |" in stale
+    assert "trained under other settings" in stale and "(model.config.interaction_loss_on)" in stale
 
 
 def test_unknown_models_are_an_error(tmp_path):

@@ -5,7 +5,7 @@ import yaml
 
 from swift_pyg.train import train
 from swift_pyg.train.config import max_time
-from swift_pyg.train.runs import cap_raised, fit_run, is_finished, mean_spread, stopped_by
+from swift_pyg.train.runs import cap_raised, config_changes, fit_run, is_finished, mean_spread, stopped_by
 
 from .conftest import tiny_config
 from .test_fit import assert_same_weights, weights
@@ -49,3 +49,22 @@ def test_a_raised_cap_trains_a_finished_run_on_to_the_weights_of_one_run(sim_roo
     assert "epoch cap raised" in logs[1] and "resuming" in logs[2]
     train(config(3), tmp_path / "straight")
     assert_same_weights(weights(tmp_path / "straight/checkpoints/last.ckpt"), weights(run / "checkpoints/last.ckpt"))
+
+
+def test_a_folder_of_a_run_under_other_settings_is_not_that_run(tmp_path):
+    """Caps, the data's cache folder and its loading are not the run; every other setting is, including one the
+    stored run lacks (a setting added, or a default named, since it was trained)."""
+    config = {"data": {"root": "a", "seed": 0}, "model": {"name": "swift", "config": {"hidden": 64}},
+              "trainer": {"max_epochs": 60, "max_time": max_time(30.0), "patience": 6}}  # fmt: skip
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    assert config_changes(config, tmp_path / "elsewhere") == []  # no run there yet
+    moved = {**config, "data": {"root": "b", "seed": 0}, "trainer": {**config["trainer"], "max_epochs": 90}}
+    assert config_changes(moved, run) == []
+    other = {**config, "model": {"name": "swift", "config": {"hidden": 64, "interaction_loss_on": "e_le"}}}
+    assert config_changes(other, run) == ["model.config.interaction_loss_on"]
+    (run / "test.json").write_text(json.dumps({"epochs": 3, "minutes": 1.0}))
+    assert is_finished(moved, run)
+    with pytest.raises(ValueError, match=r"run/config.yaml holds a run of other settings \(model.config.interaction"):
+        is_finished(other, run)

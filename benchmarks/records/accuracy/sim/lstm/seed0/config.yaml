@@ -11,6 +11,7 @@ data:
   batch_size: 32
   num_workers: 0
   seed: 0
+  train_fraction: 1.0
 regimes:
   ovm: null
 graph:
