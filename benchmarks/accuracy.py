@@ -255,14 +255,26 @@ def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict
     rows = []
     for model, e in table.items():
         t = e["test"]["overall"]
+        pace = [m / n for m, n in zip(e["minutes"], e["epochs"]) if n]
         rows.append(
-            [model, len(e["seeds"]), _cell(e["epochs"]), _cell(e["minutes"]), ", ".join(e["stopped_by"])]
+            [
+                model,
+                len(e["seeds"]),
+                _cell(e["epochs"]),
+                _cell(e["minutes"]),
+                _cell(pace) if pace else "-",
+                ", ".join(e["stopped_by"]),
+            ]
             + [_stat(t["rmse"][i], len(e["seeds"])) for i in range(len(horizons))]
             + [f"{t['min_ade'][0]:.2f}", f"{t['min_fde'][0]:.2f}"]
         )
     parts = [
-        f"Test split of `{data}`, RMSE (m) of the most probable mode, mean ± half the range over seeds.",
-        markdown_table(["model", "seeds", "epochs", "minutes", "stopped by", *horizons, "minADE", "minFDE"], rows),
+        f"Test split of `{data}`, RMSE (m) of the most probable mode, mean ± half the range over seeds; min/epoch is "
+        "each run's training minutes per epoch, the pace of the machine it ran on (under a wall-clock cap, a slower "
+        "machine trains fewer epochs).",
+        markdown_table(
+            ["model", "seeds", "epochs", "minutes", "min/epoch", "stopped by", *horizons, "minADE", "minFDE"], rows
+        ),
     ]
     groups = sorted({g for e in table.values() for g in e["test"]} - {"overall"})
     if groups:
