@@ -335,9 +335,12 @@ class SWIFT(nn.Module):
         return terms
 
 
+#: What SWIFT of checkpoint format 2 computed, where its configuration did not say, as today's SWIFTConfig fields:
+#: L_c on the learner's probabilities before the threshold.
+FORMAT2_FIELDS = {"interaction_loss_on": "probability"}
 #: What SWIFT of checkpoint format 1 computed, as today's SWIFTConfig fields: no e_ii in the interaction graph,
-#: positional encodings in the hybrid decoder, every pair a candidate.
-FORMAT1_FIELDS = {"self_loops": False, "decoder_positional": True, "candidates": None}
+#: positional encodings in the hybrid decoder, every pair a candidate, and format 2's defaults.
+FORMAT1_FIELDS = {"self_loops": False, "decoder_positional": True, "candidates": None, **FORMAT2_FIELDS}
 
 
 def upgrade_format1(state_dict: dict, graph: str) -> dict:

@@ -16,7 +16,7 @@ from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.strategies import DDPStrategy
 
-from ..models.swift import FORMAT1_FIELDS, SWIFTConfig
+from ..models.swift import FORMAT1_FIELDS, FORMAT2_FIELDS, SWIFTConfig
 from ..models.swift import upgrade_format1 as upgrade_swift_format1
 from ..protocol import resolve_protocol
 from .config import protocol as run_protocol
@@ -213,8 +213,10 @@ def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, di
 def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:
     """The model of a training checkpoint and its hyper-parameters, without Lightning's trainer.
 
-    Checkpoints of format 1 (before :data:`~.module.FORMAT_VERSION` 2) are upgraded (key remap, graph spec and
-    protocol out of the model's configuration); a newer format is an error naming both versions."""
+    Checkpoints of format 1 are upgraded (key remap, graph spec and protocol out of the model's configuration),
+    and SWIFT checkpoints of formats 1 and 2 keep what they computed where their configuration does not say
+    (:data:`~swift_pyg.models.swift.FORMAT2_FIELDS`: L_c on the probabilities); a newer format than
+    :data:`~.module.FORMAT_VERSION` is an error naming both versions."""
     path = Path(checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
@@ -227,13 +229,15 @@ def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu")
     version = state.get("swift_pyg_format", 1)
     h = dict(state["hyper_parameters"])
     weights = {k.removeprefix("model."): v for k, v in state["state_dict"].items() if k.startswith("model.")}
-    if version == 1:
-        h, weights = _upgrade_format1(path, h, weights)
-    elif version != FORMAT_VERSION:
+    if version not in range(1, FORMAT_VERSION + 1):
         raise ValueError(
-            f"checkpoint {str(path)!r} has format {version}; this swift_pyg reads formats 1 and "
+            f"checkpoint {str(path)!r} has format {version}; this swift_pyg reads formats 1 to "
             f"{FORMAT_VERSION}: update swift_pyg"
         )
+    if version == 1:
+        h, weights = _upgrade_format1(path, h, weights)
+    if version < 3 and h["model"] == "swift":
+        h["model_config"] = {**FORMAT2_FIELDS, **(h["model_config"] or {})}
     module = TrajectoryModule(h["model"], h["model_config"], protocol=h["protocol"], graph=h["graph"])
     model = module.model
     try:

@@ -15,8 +15,9 @@ from .metrics import trajectory_metrics
 from .models import build_model
 
 #: Version of the checkpoints this module writes (``checkpoint["swift_pyg_format"]``); 1: before the graph
-#: spec, the protocol and SWIFT's stage modules (:func:`swift_pyg.train.load_model` upgrades it).
-FORMAT_VERSION = 2
+#: spec, the protocol and SWIFT's stage modules; 2: before SWIFT's L_c moved onto the thresholded E_le
+#: (:func:`swift_pyg.train.load_model` upgrades both).
+FORMAT_VERSION = 3
 
 
 #: Learning-rate schedules of ``optim.schedule`` (see :class:`TrajectoryModule`).

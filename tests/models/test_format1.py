@@ -107,5 +107,20 @@ def test_a_newer_format_names_both_versions(tmp_path):
     state = torch.load(tmp_path / "old.ckpt", weights_only=False)
     state["swift_pyg_format"] = 99
     torch.save(state, tmp_path / "new.ckpt")
-    with pytest.raises(ValueError, match="has format 99; this swift_pyg reads formats 1 and 2"):
+    with pytest.raises(ValueError, match="has format 99; this swift_pyg reads formats 1 to 3"):
         load_model(tmp_path / "new.ckpt")
+
+
+def test_format2_swift_keeps_l_c_on_the_probabilities_it_trained_with(tmp_path):
+    """Format 2 predates L_c on the thresholded E_le: a SWIFT checkpoint of it whose configuration does not name
+    interaction_loss_on computed L_c on the probabilities, and loads so; format 3 takes today's default."""
+    from swift_pyg.train import load_model
+
+    write_format1_checkpoint(tmp_path / "old.ckpt")
+    model, hparams = load_model(tmp_path / "old.ckpt")
+    assert model.config.interaction_loss_on == "probability"
+    hparams["model_config"] = {k: v for k, v in hparams["model_config"].items() if k != "interaction_loss_on"}
+    state = {f"model.{k}": v for k, v in model.state_dict().items()}
+    for version, expected in ((2, "probability"), (3, "e_le")):
+        torch.save({"hyper_parameters": hparams, "state_dict": state, "swift_pyg_format": version}, tmp_path / "c.ckpt")
+        assert load_model(tmp_path / "c.ckpt")[0].config.interaction_loss_on == expected
