@@ -250,7 +250,21 @@ def against_swift(table: dict) -> dict:
     return out
 
 
-def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict) -> str:
+def at_equal_epochs(runs: dict[str, list[dict]]) -> dict:
+    """The SWIFT rows' best validation RMSE at 5 s within the same number of epochs, the fewest any of their runs
+    trained (mean and spread over seeds): under a wall-clock cap, runs on machines of different pace train
+    different epochs, and this compares them at equal training instead. {} without SWIFT learning curves."""
+    rows = {m: [r["curve"] for r in results if r["curve"]] for m, results in runs.items() if m.startswith("swift")}
+    rows = {m: curves for m, curves in rows.items() if curves}
+    if not rows:
+        return {}
+    epoch = min(len(c) for curves in rows.values() for c in curves)
+    best = {m: [min(e["val_rmse_5s"] for e in c[:epoch]) for c in curves] for m, curves in rows.items()}
+    return {"epoch": epoch, "best_val_rmse_5s": {m: mean_spread(v) for m, v in best.items()},
+            "seeds": {m: len(v) for m, v in best.items()}}  # fmt: skip
+
+
+def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict, equal: dict) -> str:
     horizons = [f"{h:g} s" for h in HIGHWAY.rmse_horizons]
     rows = []
     for model, e in table.items():
@@ -314,6 +328,11 @@ def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict
             for m, v in versus.items()
         ]
         parts.append("\n".join(lines))
+    if equal:
+        best = ", ".join(f"{m} {_stat(v, equal['seeds'][m])}" for m, v in equal["best_val_rmse_5s"].items())
+        parts.append(
+            f"- Best validation RMSE at 5 s within {equal['epoch']} epochs (the fewest of any SWIFT run): {best}"
+        )
     if tta is not None:
         reached = ", ".join(f"{k}: {'never' if v is None else f'{v:.1f} min'}" for k, v in tta["swift_minutes"].items())
         parts.append(f"- Time to accuracy: SWIFT reaches the LSTM's best validation RMSE at 5 s "
@@ -375,8 +394,8 @@ def main():
     if not runs:
         p.error(f"no finished runs in {folder}")
     table, tta = summarise(runs), time_to_accuracy(runs)
-    ratio, versus = ratios(table), against_swift(table)
-    text = markdown(args.data, table, ratio, tta, versus)
+    ratio, versus, equal = ratios(table), against_swift(table), at_equal_epochs(runs)
+    text = markdown(args.data, table, ratio, tta, versus, equal)
     print(text)
     plot_curves(runs, Path(args.out) / f"accuracy_{args.data}.png", f"accuracy benchmark, {args.data}")
     config = run_config(args.data, "swift", 0, args)
@@ -389,6 +408,7 @@ def main():
         "ratios_at_5s": ratio,
         "time_to_accuracy": tta,
         "against_swift": versus,
+        "at_equal_epochs": equal,
         "runs": runs,
         "left_out": stale,
     }
