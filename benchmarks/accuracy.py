@@ -87,8 +87,8 @@ MODELS = {
     "swift_pairwise": Model("configs/models/swift_pairwise.yaml"),
     # training choices, each measured against "swift": one mode (K = 1, RMSE's mode is the only one), one
     # scene per target (the same scored windows, each centred in its own scene, several times the scenes), and
-    # L_c on the learner's probabilities before the threshold (the default before L_c on E_le, as the paper
-    # writes it: gamma then learns from the trajectory loss alone)
+    # L_c on the learner's probabilities before the threshold (the former default; gamma then learns from the
+    # trajectory loss alone, where the default, L_c on E_le as the paper writes it, trains it too)
     "swift_one_mode": Model(None, ("model.config.modes=1",)),
     "swift_per_target": Model(None, ("data.window.scenes=per_target",)),
     "swift_l_c_on_probability": Model(None, ("model.config.interaction_loss_on=probability",), seeds=(0, 1)),
