@@ -40,6 +40,7 @@ from swift_pyg.train.runs import (
     fit_run,
     is_finished,
     mean_spread,
+    run_model,
     stopped_by,
 )
 from swift_pyg.viz.backend import pyplot
@@ -128,7 +129,8 @@ def run_one(data: str, model: str, seed: int, args) -> dict:
         print(f"{model} seed {seed}: finished, skipped ({done})")
         return json.loads(done.read_text())
     p = protocol(config)
-    net, summary, curve = fit_run(config, run, f"{model} seed {seed}")
+    summary, curve = fit_run(config, run, f"{model} seed {seed}")
+    net = run_model(config, run)
     start = time.perf_counter()
     test = dataset_from_config(config, "test", log=False)
     result = {

@@ -28,7 +28,7 @@ from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
 from swift_pyg.train.fit import best_checkpoint
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, stopped_by
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, run_model, stopped_by
 
 from _common import REPO, parser, selected, write
 
@@ -85,7 +85,8 @@ def run_row(row: str, sets: dict, args) -> dict:
     if done.is_file() and is_finished(config, folder):
         print(f"{row}: finished, skipped ({done})")
         return json.loads(done.read_text())
-    net, summary, _ = fit_run(config, folder, row)
+    summary, _ = fit_run(config, folder, row)
+    net = run_model(config, folder)
     start = time.perf_counter()
     result = {"row": row, "epochs": summary["epochs"], "minutes": summary["minutes"],
               **{name: evaluate(net, data, protocol(config)) for name, data in sets.items()},

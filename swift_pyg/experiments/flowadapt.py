@@ -36,9 +36,9 @@ from ..smallworld import write_regime_table
 from ..train import evaluate
 from ..train.config import graph_spec, protocol
 from ..train.datasets import dataset_from_config
-from ..train.runs import fit_run
+from ..train.runs import fit_run, run_model
 from ..viz.backend import pyplot
-from .runner import Plan, published_tables, results_table, run_cell
+from .runner import Plan, published_tables, results_table, run_cell, select_cells
 from .tables import EXPERIMENTS, flowadapt_table
 
 
@@ -189,6 +189,7 @@ def regime_grid(
 
 def run_flowadapt(
     plan: Plan,
+    cells: list[int] | None = None,
     step: float = 0.2,
     threshold: float = 0.6,
     max_per_regime: int | None = 300,
@@ -198,25 +199,27 @@ def run_flowadapt(
     """One round of ``tab:flowadapt``: train SWIFT with today's E_op table (or reuse the run), grid alpha, beta,
     gamma per regime on the **validation** split (choosing on the test split would leak), write the table,
     train SWIFT again with E_op built from it and, for comparison, with the paper's table, and evaluate all
-    three on the test split; writes ``<out>/flowadapt.json`` / ``.md`` and the grid's files under
+    three on the test split (or only the cells at the indices ``cells``; the grid runs on the first cell's model
+    whichever are chosen); writes ``<out>/flowadapt.json`` / ``.md`` and the grid's files under
     ``<out>/flowadapt/``."""
     experiment = EXPERIMENTS["flowadapt"]
-    cells = experiment.cells(plan)
-    config = plan.config(cells[0])
+    config = plan.config(experiment.cells(plan)[0])
     if not graph_spec(config).per_regime:
         raise ValueError("flowadapt compares per-regime E_op tables: it needs graph.per_regime=true")
-    model, _, _ = fit_run(config, plan.run_folder(config), "flowadapt: SWIFT", log)
+    run = plan.run_folder(config)
+    fit_run(config, run, "flowadapt: SWIFT", log)
     folder = flowadapt_table(plan).parent
     settings = {"values": grid_values(step), "threshold": threshold, "max_per_regime": max_per_regime,
-                "tolerance": tolerance, "run": str(plan.run_folder(config))}  # fmt: skip
+                "tolerance": tolerance, "run": run.name}  # fmt: skip
     done = folder / "regime_grid.json"
     grid = json.loads(done.read_text()) if done.is_file() else {}
     if {k: grid.get(k) for k in settings} != settings or not flowadapt_table(plan).is_file():
         log(f"flowadapt: the alpha/beta/gamma grid ({len(settings['values']) ** 3} points) in {folder}")
         val = dataset_from_config(config, "val", log=False)
+        model = run_model(config, run)
         grid = regime_grid(model, val, folder, protocol(config), step, threshold, max_per_regime, tolerance,
                            record={"run": settings["run"]})  # fmt: skip
-    results = [run_cell(plan, cell, log) for cell in cells]
+    results = [run_cell(plan, cell, log) for _, cell in select_cells("flowadapt", plan, cells)]
     fmt = lambda r: f"[{r[0]:g}-{r[1]:g}]"  # noqa: E731
     range_rows = [
         [regime, *(fmt(grid["ranges"][regime]["ranges"][p]) for p in ("alpha", "beta", "gamma")),

@@ -22,7 +22,7 @@ from ..report_io import markdown_table, write_report
 from ..train import evaluate
 from ..train.config import CAPS, apply_overrides, caps, graph_spec, load_config, protocol
 from ..train.datasets import dataset_from_config, transfer_dataset
-from ..train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished
+from ..train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, run_model, run_settings
 from .tables import DEFAULT_LOCATIONS, EXPERIMENTS, Cell, Experiment
 
 
@@ -91,16 +91,12 @@ class Plan:
     def run_folder(self, config: dict) -> Path:
         """One folder per distinct configuration: the protocol and graph spec resolved (a regime table file by its
         values) and whole numbers as integers, so that a spelled-out default (``graph.varphi=3``, the default
-        loss weights) names the same run and a rewritten table file another. The epoch and wall-clock caps are
-        not part of it: a run stopped at a cap that a later sitting raises trains on (:func:`~.runs.fit_run`)."""
-        trainer = {k: v for k, v in config["trainer"].items() if k not in ("max_epochs", "max_time")}
-        key = {
-            **config,
-            "protocol": asdict(protocol(config)),
-            "graph": graph_spec(config).to_dict(),
-            "trainer": trainer,
-        }
-        key = _canonical(key)
+        loss weights) names the same run and a rewritten table file another. What is not the run
+        (:data:`~.runs.NOT_THE_RUN`) is not part of it: the caps, so that a run stopped at a cap that a later
+        sitting raises trains on (:func:`~.runs.fit_run`), and ``data.root``, so that the folder's name does not
+        depend on where ``--out`` lies or how it is spelled."""
+        resolved = {**config, "protocol": asdict(protocol(config)), "graph": graph_spec(config).to_dict()}
+        key = _canonical(run_settings(resolved))
         digest = hashlib.sha1(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:10]
         return self.out / "runs" / f"{config['model']['name']}-{digest}"
 
@@ -129,7 +125,7 @@ def run_cell(plan: Plan, cell: Cell, log=print) -> dict:
     """Train (or resume, or reuse) ``cell``'s run and evaluate it as the cell says; the cell's result."""
     config = plan.config(cell)
     run = plan.run_folder(config)
-    model, summary, curve = fit_run(config, run, f"{' / '.join(cell.row)}", log)
+    summary, curve = fit_run(config, run, f"{' / '.join(cell.row)}", log)
     path = run / "eval" / f"{evaluation_name(cell, plan)}.json"
     if path.is_file():
         metrics = json.loads(path.read_text())
@@ -139,7 +135,7 @@ def run_cell(plan: Plan, cell: Cell, log=print) -> dict:
             dataset = dataset_from_config(config, "test", log=False)
         else:
             dataset = transfer_dataset(config, plan.config(Cell((), location=cell.test_location)))
-        metrics = evaluate(model, _with_noise(dataset, cell.noise, plan.noise_unit), protocol(config))
+        metrics = evaluate(run_model(config, run), _with_noise(dataset, cell.noise, plan.noise_unit), protocol(config))
         metrics["evaluation_seconds"] = time.perf_counter() - start
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(metrics, indent=2))
@@ -240,11 +236,11 @@ def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=pr
     """Run the experiment ``name`` (all its cells, or those at the indices ``cells``) and write
     ``<out>/<report>.json`` and ``.md`` (``report``: the name, with :attr:`Plan.unit_suffix` where cells are
     noisy); returns the JSON's content. ``flowadapt`` runs its grid first
-    (:func:`~.flowadapt.run_flowadapt`, with the options ``grid``) and all its cells."""
+    (:func:`~.flowadapt.run_flowadapt`, with the options ``grid``), then its cells."""
     if name == "flowadapt":
         from .flowadapt import run_flowadapt
 
-        return run_flowadapt(plan, log=log, **grid)
+        return run_flowadapt(plan, cells, log=log, **grid)
     chosen = [cell for _, cell in select_cells(name, plan, cells)]
     experiment = EXPERIMENTS[name]
     results = [run_cell(plan, cell, log) for cell in chosen]

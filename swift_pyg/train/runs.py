@@ -86,6 +86,11 @@ def _flat(config: dict, prefix: str = "") -> dict:
     return out
 
 
+def run_settings(config: dict) -> dict:
+    """The settings that make a run, as dotted keys: ``config`` flattened, less :data:`NOT_THE_RUN`."""
+    return {k: v for k, v in _flat(config).items() if k not in NOT_THE_RUN}
+
+
 def config_changes(config: dict, run: str | Path) -> list[str]:
     """The settings (dotted keys) in which ``config`` differs from the run it names, the ``config.yaml`` in the
     folder ``run`` (none without one), leaving out :data:`NOT_THE_RUN`: a run folder trained under other
@@ -93,8 +98,8 @@ def config_changes(config: dict, run: str | Path) -> list[str]:
     path = Path(run) / "config.yaml"
     if not path.is_file():
         return []
-    old, new = _flat(yaml.safe_load(path.read_text())), _flat(config)
-    return sorted(k for k in old.keys() | new.keys() if k not in NOT_THE_RUN and old.get(k) != new.get(k))
+    old, new = run_settings(yaml.safe_load(path.read_text())), run_settings(config)
+    return sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
 
 
 def is_finished(config: dict, run: str | Path) -> bool:
@@ -112,17 +117,16 @@ def is_finished(config: dict, run: str | Path) -> bool:
     return (Path(run) / "test.json").is_file() and not cap_raised(config, run)
 
 
-def fit_run(config: dict, run: str | Path, name: str = "", log=print):
+def fit_run(config: dict, run: str | Path, name: str = "", log=print) -> tuple[dict, list[dict]]:
     """Train ``config`` into the folder ``run`` unless it is finished: resuming an interrupted run, and training
     on a finished one whose cap ``config`` raises (from its last checkpoint, under the new caps; the
-    evaluations kept beside it, ``result.json`` and ``eval/``, go). Returns
-    ``(model, summary, curve)``: the model of the best checkpoint, the run's ``test.json`` (epochs, minutes,
-    test metrics) and its :func:`learning_curve`. A folder holding a run of other settings is an error
-    (:func:`is_finished`). A model without parameters (constant velocity) is not trained: zero epochs and
-    minutes."""
+    evaluations kept beside it, ``result.json`` and ``eval/``, go). Returns ``(summary, curve)``: the run's
+    ``test.json`` (epochs, minutes, test metrics) and its :func:`learning_curve`; :func:`run_model` loads its
+    weights. A folder holding a run of other settings is an error (:func:`is_finished`). A model without
+    parameters (constant velocity) is not trained: zero epochs and minutes."""
     run = Path(run)
     if config["model"]["name"] == "constant_velocity":
-        return build_model("constant_velocity", {}, protocol(config)), {"epochs": 0, "minutes": 0.0}, []
+        return {"epochs": 0, "minutes": 0.0}, []
     if not is_finished(config, run):
         if (run / "test.json").is_file():  # stopped at a cap now higher: from here on, an interruption resumes
             log(f"{name or run.name}: {stopped_by(run)} raised, training on in {run}")
@@ -132,8 +136,16 @@ def fit_run(config: dict, run: str | Path, name: str = "", log=print):
         resume = (run / "checkpoints" / "last.ckpt").is_file()
         log(f"{name or run.name}: {'resuming' if resume else 'training'} in {run}")
         train(config, run, resume=resume, quiet=True)
-    model = load_model(best_checkpoint(run))[0]
-    return model, json.loads((run / "test.json").read_text()), learning_curve(run)
+    return json.loads((run / "test.json").read_text()), learning_curve(run)
+
+
+def run_model(config: dict, run: str | Path):
+    """The model of the run ``config`` trained in ``run`` (its best checkpoint); constant velocity, which has
+    no weights, built. Only evaluating needs it: the results kept beside a run rebuild a table without the
+    checkpoints, which stay out of git."""
+    if config["model"]["name"] == "constant_velocity":
+        return build_model("constant_velocity", {}, protocol(config))
+    return load_model(best_checkpoint(run))[0]
 
 
 def mean_spread(values: list[float]) -> tuple[float, float]:

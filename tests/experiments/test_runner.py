@@ -97,7 +97,34 @@ def test_flowadapt_writes_its_grid_and_table(out):
     assert len({c["run"] for c in cells}) == 3  # three E_op tables, three trainings
 
 
+def test_flowadapt_runs_the_chosen_cells(out, capsys):
+    """``--cells 0``: the grid on the default table's model and its row alone, nothing trained again."""
+    grid = (out / "flowadapt" / "regime_grid.json").read_text()
+    main(["experiment", "flowadapt", "--quick", "--out", str(out), "--cells", "0",
+          "--step", "0.4", "--max-scenes", "6", "--threshold", "0.0", *TINY])  # fmt: skip
+    cells = json.loads((out / "flowadapt.json").read_text())["cells"]
+    assert [c["row"][0] for c in cells] == ["default table"]
+    assert (out / "flowadapt" / "regime_grid.json").read_text() == grid  # the same grid settings: kept
+    assert "training in" not in capsys.readouterr().out
+
+
 def test_finished_cells_are_reused(out, capsys):
     experiment("fusion", out)
     printed = capsys.readouterr().out
     assert "training in" not in printed and "| Add |" in printed
+
+
+def test_kept_results_rebuild_a_table_without_checkpoints(out, tmp_path, capsys):
+    """Checkpoints stay out of git: a clone holding a finished cell's config, test.json and evaluations (and no
+    weights) writes the table again without training or loading anything."""
+    experiment("fusion", out)
+    clone = tmp_path / "clone"
+    for run in (out / "runs").iterdir():
+        for path in run.rglob("*.json"):
+            (clone / "runs" / run.name / path.relative_to(run)).parent.mkdir(parents=True, exist_ok=True)
+            (clone / "runs" / run.name / path.relative_to(run)).write_bytes(path.read_bytes())
+        if (run / "config.yaml").is_file():
+            (clone / "runs" / run.name / "config.yaml").write_bytes((run / "config.yaml").read_bytes())
+    capsys.readouterr()
+    assert experiment("fusion", clone) == (out / "fusion.md").read_text()
+    assert "training in" not in capsys.readouterr().out and not list(clone.rglob("*.ckpt"))

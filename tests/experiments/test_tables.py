@@ -1,6 +1,8 @@
 """The paper's tables as cells: every cell is a valid configuration, the switches are the paper's, cells that
 train the same configuration share one run, the published tables are whole."""
 
+from pathlib import Path
+
 import pytest
 
 from swift_pyg.experiments import EXPERIMENTS
@@ -68,6 +70,19 @@ def test_one_run_per_distinct_configuration(plan):
     assert longer.run_folder(longer.config(select_cells("components", longer, [4])[0][1])) == folders["components"]
     patient = Plan("configs/sim.yaml", out=plan.out, patience=10)  # another stopping rule is another run
     assert patient.run_folder(patient.config(select_cells("components", patient, [4])[0][1])) != folders["components"]
+
+
+def test_the_run_folder_does_not_depend_on_where_out_lies(plan, tmp_path, monkeypatch):
+    """``--out`` spelled relative or absolute, or another clone's folder, names the same runs (``data.root``
+    lies under ``--out`` and is not the run)."""
+    config, models = Path("configs/sim.yaml").resolve(), Path("configs/models").resolve()
+    monkeypatch.chdir(tmp_path)
+    names = set()
+    for out in ("records", tmp_path / "records", tmp_path / "elsewhere" / "records"):
+        other = Plan(config, out=out, models_dir=models)
+        for _, cell in select_cells("robustness", other, [0, 1]):
+            names.add(other.run_folder(other.config(cell)).name)
+    assert len(names) == 2  # SWIFT and the LSTM
 
 
 def test_cross_location_trains_on_one_layout_and_tests_on_the_other(plan):

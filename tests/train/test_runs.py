@@ -40,11 +40,11 @@ def test_a_raised_cap_trains_a_finished_run_on_to_the_weights_of_one_run(sim_roo
     checkpoint, and ends with the weights of a run that had the higher cap from the start."""
     config = lambda epochs: tiny_config(sim_root, extra=[f"trainer.max_epochs={epochs}", "optim.schedule=plateau"])  # noqa: E731
     run, logs = tmp_path / "run", []
-    assert fit_run(config(2), run, log=logs.append)[1]["epochs"] == 2
+    assert fit_run(config(2), run, log=logs.append)[0]["epochs"] == 2
     assert stopped_by(run) == "epoch cap" and is_finished(config(2), run) and is_finished(config(1), run)
     assert cap_raised(config(3), run) and not is_finished(config(3), run)
     (run / "result.json").write_text("{}")  # a benchmark's evaluation of the 2-epoch weights
-    assert fit_run(config(3), run, log=logs.append)[1]["epochs"] == 3
+    assert fit_run(config(3), run, log=logs.append)[0]["epochs"] == 3
     assert not (run / "result.json").exists()
     assert "epoch cap raised" in logs[1] and "resuming" in logs[2]
     train(config(3), tmp_path / "straight")

@@ -1,0 +1,31 @@
+"""benchmarks/demo_seeds.py --quick end to end: runs the demo per seed, keeps its reports, skips kept seeds."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+SCRIPT = REPO / "benchmarks" / "demo_seeds.py"
+
+
+def run(*args) -> str:
+    done = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done.stdout
+
+
+def test_quick_seeds_are_run_kept_tabulated_and_skipped(tmp_path):
+    args = ("--quick", "--seeds", "3", "--out", str(tmp_path / "records"), "--work", str(tmp_path / "work"))
+    first = run(*args)
+    out = tmp_path / "records" / "quick"
+    kept = out / "demo_seeds" / "seed3"
+    assert (kept / "metrics.md").is_file() and json.loads((kept / "minutes.json").read_text())["minutes"] > 0
+    (row,) = json.loads((out / "demo_seeds.json").read_text())["rows"]
+    metrics = json.loads((kept / "metrics.json").read_text())["models"]
+    assert row["seed"] == 3 and row["swift"] == metrics["swift"]["rmse"][-1]
+    assert row["swift_ahead"] == (row["swift"] < row["lstm"])
+    assert row["lstm_congested"] == metrics["lstm"]["per_regime"]["congested"]["rmse"][-1]
+    assert "| 3 |" in first and f"ahead of the LSTM at 5 s in {int(row['swift_ahead'])} of the 1 runs" in first
+    again = run(*args)
+    assert "seed 3: kept, skipped" in again and (out / "demo_seeds.md").read_text().count("| 3 |") == 1
