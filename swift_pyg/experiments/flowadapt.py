@@ -223,15 +223,18 @@ def run_flowadapt(
     fmt = lambda r: f"[{r[0]:g}-{r[1]:g}]"  # noqa: E731
     range_rows = [
         [regime, *(fmt(grid["ranges"][regime]["ranges"][p]) for p in ("alpha", "beta", "gamma")),
-         f"{grid['ranges'][regime]['error']:.2f}", grid["scenes"][regime]]
+         f"{grid['ranges'][regime]['error']:.2f}", f"{np.nanmax(np.array(grid['errors'][regime], float)):.2f}",
+         grid["scenes"][regime]]
         for regime in REGIMES if regime in grid["ranges"]
     ]  # fmt: skip
     text = "\n\n".join(
         [
             f"Optimal ranges on the validation split (grid step {step:g}; scenes with regime confidence >= "
             f"{threshold:g}; a value is in the range when the error, minimised over the other two, is within "
-            f"{100 * tolerance:g} % of the best).",
-            markdown_table(["regime", "alpha", "beta", "gamma", "best error (m)", "scenes"], range_rows),
+            f"{100 * tolerance:g} % of the best; the worst error over the grid says how much the three matter).",
+            markdown_table(
+                ["regime", "alpha", "beta", "gamma", "best error (m)", "worst error (m)", "scenes"], range_rows
+            ),
             "E_op built from each per-regime table, SWIFT trained on it, test split.",
             results_table(experiment.columns, results),
             *published_tables(experiment),

@@ -385,7 +385,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             (
                 Published(
                     "tab:flowadapt",
-                    "the paper's datasets",
+                    "datasets (the table names none)",
                     ("regime", "alpha", "beta", "gamma"),
                     (
                         ("free", "[0.4-0.5]", "[0.5-0.6]", "[0.6-0.7]"),
