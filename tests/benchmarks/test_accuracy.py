@@ -3,18 +3,16 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from .scripts import REPO, run_script
+
 SCRIPT = REPO / "benchmarks" / "accuracy.py"
 
 
 def run(*args) -> str:
-    done = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd=REPO)
-    assert done.returncode == 0, done.stderr[-3000:]
-    return done.stdout
+    return run_script("accuracy.py", *args)
 
 
 @pytest.mark.skipif(not (REPO.parent / "shared" / "data" / "commonroad").is_dir(), reason="needs ../shared/data")

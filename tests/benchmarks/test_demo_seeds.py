@@ -1,18 +1,12 @@
 """benchmarks/demo_seeds.py --quick end to end: runs the demo per seed, keeps its reports, skips kept seeds."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-SCRIPT = REPO / "benchmarks" / "demo_seeds.py"
+from .scripts import run_script
 
 
 def run(*args) -> str:
-    done = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd=REPO)
-    assert done.returncode == 0, done.stderr[-3000:]
-    return done.stdout
+    return run_script("demo_seeds.py", *args)
 
 
 def test_quick_seeds_are_run_kept_tabulated_and_skipped(tmp_path):

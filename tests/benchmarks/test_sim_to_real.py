@@ -1,22 +1,14 @@
 """benchmarks/sim_to_real.py and benchmarks/realism.py --quick end to end."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from .scripts import REPO
+from .scripts import run_script as run
+
 SHARED = REPO.parent / "shared" / "data"
 needs_data = pytest.mark.skipif(not (SHARED / "commonroad").is_dir(), reason="needs ../shared/data")
-
-
-def run(script: str, *args) -> str:
-    done = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), *args], capture_output=True, text=True,
-                          cwd=REPO)  # fmt: skip
-    assert done.returncode == 0, done.stderr[-3000:]
-    return done.stdout
 
 
 @needs_data
