@@ -2,6 +2,7 @@
 trains its cells, evaluates them as they say, writes the table beside the published one, reuses finished runs."""
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -118,13 +119,8 @@ def test_kept_results_rebuild_a_table_without_checkpoints(out, tmp_path, capsys)
     """Checkpoints stay out of git: a clone holding a finished cell's config, test.json and evaluations (and no
     weights) writes the table again without training or loading anything."""
     experiment("fusion", out)
-    clone = tmp_path / "clone"
-    for run in (out / "runs").iterdir():
-        for path in run.rglob("*.json"):
-            (clone / "runs" / run.name / path.relative_to(run)).parent.mkdir(parents=True, exist_ok=True)
-            (clone / "runs" / run.name / path.relative_to(run)).write_bytes(path.read_bytes())
-        if (run / "config.yaml").is_file():
-            (clone / "runs" / run.name / "config.yaml").write_bytes((run / "config.yaml").read_bytes())
+    clone = tmp_path / "clone"  # what git keeps of the runs: all but their checkpoints
+    shutil.copytree(out / "runs", clone / "runs", ignore=shutil.ignore_patterns("checkpoints"))
     capsys.readouterr()
     assert experiment("fusion", clone) == (out / "fusion.md").read_text()
     assert "training in" not in capsys.readouterr().out and not list(clone.rglob("*.ckpt"))

@@ -72,7 +72,7 @@ def test_one_run_per_distinct_configuration(plan):
     assert patient.run_folder(patient.config(select_cells("components", patient, [4])[0][1])) != folders["components"]
 
 
-def test_the_run_folder_does_not_depend_on_where_out_lies(plan, tmp_path, monkeypatch):
+def test_the_run_folder_does_not_depend_on_where_out_lies(tmp_path, monkeypatch):
     """``--out`` spelled relative or absolute, or another clone's folder, names the same runs (``data.root``
     lies under ``--out`` and is not the run)."""
     config, models = Path("configs/sim.yaml").resolve(), Path("configs/models").resolve()
