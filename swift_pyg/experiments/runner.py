@@ -191,10 +191,10 @@ def published_tables(experiment: Experiment) -> list[str]:
     return parts
 
 
-def markdown(experiment: Experiment, results: list[dict], description: str) -> str:
+def markdown(experiment: Experiment, results: list[dict], description: str, limits: list[str]) -> str:
     parts = [
-        f"{experiment.title}. Measured: {description}; RMSE (m) of the most probable mode at each horizon, "
-        "minADE / minFDE (m) over the modes.",
+        f"Data: {description}. Each cell trained under `{' '.join(limits)}`. RMSE (m) of the most probable mode at "
+        "each horizon, minADE / minFDE (m) over the modes.",
         results_table(experiment.columns, results),
     ]
     changes = relative_changes(experiment, results)
@@ -248,7 +248,7 @@ def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=pr
     noisy = any(cell.noise for cell in chosen)
     if noisy:
         description += f"; noise rho in units of {plan.noise_unit:g} m (standard deviation per coordinate)"
-    text = markdown(experiment, results, description)
+    text = markdown(experiment, results, description, plan.limits)
     result = {
         "experiment": name,
         "report": name + (plan.unit_suffix if noisy else ""),

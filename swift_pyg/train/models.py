@@ -25,6 +25,8 @@ MODEL_ARGUMENTS = {
     "mlp": _init_arguments(MLPBaseline),
     "constant_velocity": _init_arguments(ConstantVelocity),
 }
+#: The models without parameters: nothing to train, no checkpoint to load.
+WITHOUT_WEIGHTS = frozenset({"constant_velocity"})
 
 
 def build_model(name: str, config: dict, protocol: Protocol, graph: SmallWorldSpec | None = None) -> nn.Module:

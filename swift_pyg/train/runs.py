@@ -17,7 +17,7 @@ import yaml
 
 from .config import max_time_minutes, protocol
 from .fit import best_checkpoint, load_model, train
-from .models import build_model
+from .models import WITHOUT_WEIGHTS, build_model
 
 #: A small SWIFT for ``--quick`` runs (the same code on a few minutes of data).
 QUICK_SWIFT = ("model.config.hidden=16", "model.config.modes=2", "model.config.heads=2")
@@ -102,11 +102,16 @@ def config_changes(config: dict, run: str | Path) -> list[str]:
     return sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
 
 
+def has_weights(config: dict) -> bool:
+    """Whether the model of ``config`` has parameters to train (not one of :data:`~.models.WITHOUT_WEIGHTS`)."""
+    return config["model"]["name"] not in WITHOUT_WEIGHTS
+
+
 def is_finished(config: dict, run: str | Path) -> bool:
     """Whether ``run`` needs no (more) training: the model has no parameters, or the run holds ``test.json``
     and ``config`` does not raise the cap it stopped at (:func:`cap_raised`). A folder holding a run of other
     settings (:func:`config_changes`) is an error, whether finished or not."""
-    if config["model"]["name"] == "constant_velocity":
+    if not has_weights(config):
         return True
     changed = config_changes(config, run)
     if changed:
@@ -123,9 +128,9 @@ def fit_run(config: dict, run: str | Path, name: str = "", log=print) -> tuple[d
     evaluations kept beside it, ``result.json`` and ``eval/``, go). Returns ``(summary, curve)``: the run's
     ``test.json`` (epochs, minutes, test metrics) and its :func:`learning_curve`; :func:`run_model` loads its
     weights. A folder holding a run of other settings is an error (:func:`is_finished`). A model without
-    parameters (constant velocity) is not trained: zero epochs and minutes."""
+    parameters (:func:`has_weights`) is not trained: zero epochs and minutes."""
     run = Path(run)
-    if config["model"]["name"] == "constant_velocity":
+    if not has_weights(config):
         return {"epochs": 0, "minutes": 0.0}, []
     if not is_finished(config, run):
         if (run / "test.json").is_file():  # stopped at a cap now higher: from here on, an interruption resumes
@@ -140,11 +145,11 @@ def fit_run(config: dict, run: str | Path, name: str = "", log=print) -> tuple[d
 
 
 def run_model(config: dict, run: str | Path):
-    """The model of the run ``config`` trained in ``run`` (its best checkpoint); constant velocity, which has
-    no weights, built. Only evaluating needs it: the results kept beside a run rebuild a table without the
+    """The model of the run ``config`` trained in ``run`` (its best checkpoint); a model without weights
+    (:func:`has_weights`) built. Only evaluating needs it: the results kept beside a run rebuild a table without the
     checkpoints, which stay out of git."""
-    if config["model"]["name"] == "constant_velocity":
-        return build_model("constant_velocity", {}, protocol(config))
+    if not has_weights(config):
+        return build_model(config["model"]["name"], config["model"].get("config") or {}, protocol(config))
     return load_model(best_checkpoint(run))[0]
 
 
