@@ -38,15 +38,18 @@ SOURCES = [
 ]
 
 
-def _cpu_tag() -> str:
-    """A short fingerprint of this CPU's instruction set, so that a build with ``-march=native`` is never
-    loaded on another CPU sharing the same extensions folder."""
+def build_name(sources: Path = SOURCES[0].parent) -> str:
+    """The extension's name, which names its build folder: a fingerprint of this CPU's instruction set (a
+    build with ``-march=native`` is never loaded on another CPU sharing the extensions folder) and of the
+    ``sources`` folder (the build files name their source paths, so two checkouts sharing one folder would
+    rebuild each other's kernels in turn)."""
     flags = platform.machine()
     try:
         flags += next(line for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags"))
     except (OSError, StopIteration):
         pass
-    return hashlib.sha1(flags.encode()).hexdigest()[:10]
+    tag = hashlib.sha1(f"{flags}\0{Path(sources).resolve()}".encode()).hexdigest()[:10]
+    return f"swift_pyg_kernels_{tag}"
 
 
 #: A build lock older than this (seconds) was left by a build that was killed: the build takes about a minute.
@@ -80,7 +83,7 @@ def load():
         from torch.utils.cpp_extension import _get_build_directory
         from torch.utils.cpp_extension import load as build
 
-        name = f"swift_pyg_kernels_{_cpu_tag()}"
+        name = build_name()
         clear_stale_lock(_get_build_directory(name, verbose=False))
         machine = platform.machine()
         native = ["-march=native"] if machine in ("x86_64", "AMD64", "aarch64") else []

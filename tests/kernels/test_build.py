@@ -40,3 +40,12 @@ def test_a_lock_left_by_a_killed_build_is_removed(tmp_path):
     with pytest.warns(RuntimeWarning, match="stale build lock"):
         assert kernels.clear_stale_lock(tmp_path)
     assert not lock.exists()
+
+
+def test_each_source_tree_builds_in_its_own_folder(tmp_path):
+    """Two checkouts (a working tree and a snapshot) sharing one extensions folder must not rebuild each
+    other's kernels: the name, hence the build folder, follows the sources' folder and this CPU."""
+    here = kernels.build_name()
+    assert here == kernels.build_name(kernels.SOURCES[0].parent) and here.startswith("swift_pyg_kernels_")
+    assert kernels.build_name(tmp_path) != here
+    assert kernels.build_name(tmp_path / "." / "") == kernels.build_name(tmp_path)
