@@ -90,11 +90,14 @@ MODELS = {
     # scene per target (the same scored windows, each centred in its own scene, several times the scenes), and
     # L_c on the learner's probabilities before the threshold (the former default; gamma then learns from the
     # trajectory loss alone, where the default, L_c on E_le as the paper writes it, trains it too)
-    "swift_one_mode": Model(None, ("model.config.modes=1",)),
+    "swift_one_mode": Model(None, ("model.config.modes=1",), seeds=(0, 1)),
     "swift_per_target": Model(None, ("data.window.scenes=per_target",)),
     "swift_l_c_on_probability": Model(None, ("model.config.interaction_loss_on=probability",), seeds=(0, 1)),
 }
 
+#: The SWIFT rows measured against the baselines (ratios, time to accuracy): SWIFT as the paper gives it (six modes)
+#: and with one mode, the like-for-like comparison with the single-trajectory baselines for RMSE.
+HEADLINE = ("swift", "swift_one_mode")
 AT_5S = HIGHWAY.rmse_horizons.index(5.0)
 DATA_SEED = 0  # one dataset (simulation, split) for every run; the run's seed sets the training only
 
@@ -215,25 +218,33 @@ def summarise(runs: dict[str, list[dict]]) -> dict:
 
 
 def time_to_accuracy(runs: dict[str, list[dict]]) -> dict | None:
-    """The training minutes at which each SWIFT run's validation RMSE at 5 s first reaches the LSTM's best
-    (mean over the LSTM's seeds); None for a run that never does."""
-    if not runs.get("swift") or not runs.get("lstm"):
+    """The training minutes at which each run of the :data:`HEADLINE` rows first reaches the LSTM's best
+    validation RMSE at 5 s (mean over the LSTM's seeds): ``{model: {"seed<k>": minutes or None}}`` (None: it
+    never does); None without LSTM runs."""
+    if not runs.get("lstm"):
         return None
     target = sum(min(c["val_rmse_5s"] for c in r["curve"]) for r in runs["lstm"]) / len(runs["lstm"])
     reached = {}
-    for r in runs["swift"]:
-        hits = [c["minutes"] for c in r["curve"] if c["val_rmse_5s"] <= target]
-        reached[f"seed{r['seed']}"] = hits[0] if hits else None
-    return {"lstm_best_val_rmse_5s": target, "swift_minutes": reached}
+    for model in (m for m in HEADLINE if runs.get(m)):
+        hits = {
+            f"seed{r['seed']}": [c["minutes"] for c in r["curve"] if c["val_rmse_5s"] <= target] for r in runs[model]
+        }
+        reached[model] = {seed: h[0] if h else None for seed, h in hits.items()}
+    return {"lstm_best_val_rmse_5s": target, "minutes": reached}
 
 
 def ratios(table: dict) -> dict:
-    """SWIFT's test RMSE at 5 s over the LSTM's and constant velocity's, overall and per regime."""
+    """Each :data:`HEADLINE` row's test RMSE at 5 s over the LSTM's and constant velocity's, overall and per
+    regime: ``{model: {baseline: {group: ratio}}}``."""
     out = {}
-    swift = table.get("swift", {}).get("test", {})
-    for other in ("lstm", "constant_velocity"):
-        theirs = table.get(other, {}).get("test", {})
-        out[other] = {g: swift[g]["rmse"][AT_5S][0] / theirs[g]["rmse"][AT_5S][0] for g in swift if g in theirs}
+    for model in (m for m in HEADLINE if m in table):
+        ours = table[model]["test"]
+        out[model] = {}
+        for other in ("lstm", "constant_velocity"):
+            theirs = table.get(other, {}).get("test", {})
+            out[model][other] = {
+                g: ours[g]["rmse"][AT_5S][0] / theirs[g]["rmse"][AT_5S][0] for g in ours if g in theirs
+            }
     return out
 
 
@@ -318,7 +329,12 @@ def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict
         ]
         parts += ["Every window of the CommonRoad US-101 scenes (cut as the training data).",
                   markdown_table(["model", *horizons], cr_rows)]  # fmt: skip
-    lines = [f"- SWIFT / {o} at 5 s: " + ", ".join(f"{g} {v:.3f}" for g, v in r.items()) for o, r in ratio.items() if r]
+    lines = [
+        f"- {m} / {o} at 5 s: " + ", ".join(f"{g} {v:.3f}" for g, v in r.items())
+        for m, others in ratio.items()
+        for o, r in others.items()
+        if r
+    ]
     if lines:
         parts.append("\n".join(lines))
     if versus:
@@ -336,9 +352,14 @@ def markdown(data: str, table: dict, ratio: dict, tta: dict | None, versus: dict
             f"- Best validation RMSE at 5 s within {equal['epoch']} epochs (the fewest of any SWIFT run): {best}"
         )
     if tta is not None:
-        reached = ", ".join(f"{k}: {'never' if v is None else f'{v:.1f} min'}" for k, v in tta["swift_minutes"].items())
-        parts.append(f"- Time to accuracy: SWIFT reaches the LSTM's best validation RMSE at 5 s "
-                     f"({tta['lstm_best_val_rmse_5s']:.2f} m) after {reached} of training.")  # fmt: skip
+        lines = [
+            f"- Time to accuracy: {m} reaches the LSTM's best validation RMSE at 5 s "
+            f"({tta['lstm_best_val_rmse_5s']:.2f} m) after "
+            + ", ".join(f"{k}: {'never' if v is None else f'{v:.1f} min'}" for k, v in seeds.items())
+            + " of training."
+            for m, seeds in tta["minutes"].items()
+        ]
+        parts.append("\n".join(lines))
     return "\n\n".join(parts)
 
 

@@ -30,7 +30,7 @@ def test_quick_run_trains_evaluates_resumes_and_tabulates(tmp_path):
             assert 1 <= run_result["epochs"] <= 2 and len(run_result["curve"]) == run_result["epochs"]
             assert all(c["minutes"] > 0 and c["val_rmse_5s"] > 0 for c in run_result["curve"])
         assert ("graph" in run_result["test"]) == (model == "swift")  # SWIFT's interaction graph against E_op
-    assert "| swift | 1 |" in first and "SWIFT / constant_velocity at 5 s" in first
+    assert "| swift | 1 |" in first and "swift / constant_velocity at 5 s" in first
     assert "| min/epoch |" in first and "Best validation RMSE at 5 s within" in first  # pace, and equal epochs
     assert result["at_equal_epochs"]["seeds"] == {"swift": 1}
     assert "| model | seeds | edges_per_agent | e_op_edges_per_agent | precision | recall |" in first
