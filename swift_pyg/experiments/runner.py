@@ -20,7 +20,7 @@ from ..data import NoisyHistory
 from ..data.transforms import NOISE_UNIT_M
 from ..report_io import markdown_table, write_report
 from ..train import evaluate
-from ..train.config import CAPS, apply_overrides, caps, graph_spec, load_config, protocol
+from ..train.config import CAPS, apply_overrides, caps, load_config, protocol
 from ..train.datasets import dataset_from_config, transfer_dataset
 from ..train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, run_model, run_settings
 from .tables import DEFAULT_LOCATIONS, EXPERIMENTS, Cell, Experiment
@@ -89,24 +89,13 @@ class Plan:
         )
 
     def run_folder(self, config: dict) -> Path:
-        """One folder per distinct configuration: the protocol and graph spec resolved (a regime table file by its
-        values) and whole numbers as integers, so that a spelled-out default (``graph.varphi=3``, the default
-        loss weights) names the same run and a rewritten table file another. What is not the run
-        (:data:`~.runs.NOT_THE_RUN`) is not part of it: the caps, so that a run stopped at a cap that a later
-        sitting raises trains on (:func:`~.runs.fit_run`), and ``data.root``, so that the folder's name does not
-        depend on where ``--out`` lies or how it is spelled."""
-        resolved = {**config, "protocol": asdict(protocol(config)), "graph": graph_spec(config).to_dict()}
-        key = _canonical(run_settings(resolved))
-        digest = hashlib.sha1(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:10]
-        return self.out / "runs" / f"{config['model']['name']}-{digest}"
-
-
-def _canonical(value):
-    if isinstance(value, dict):
-        return {k: _canonical(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_canonical(v) for v in value]
-    return int(value) if isinstance(value, float) and value.is_integer() else value
+        """One folder per distinct configuration (:func:`~.runs.run_settings`: a spelled-out default names the
+        same run, a rewritten regime table file another). What is not the run (:data:`~.runs.NOT_THE_RUN`) is
+        not part of it: the caps, so that a run stopped at a cap that a later sitting raises trains on
+        (:func:`~.runs.fit_run`), and ``data.root``, so that the folder's name does not depend on where
+        ``--out`` lies or how it is spelled."""
+        key = json.dumps(run_settings(config), sort_keys=True, default=str)
+        return self.out / "runs" / f"{config['model']['name']}-{hashlib.sha1(key.encode()).hexdigest()[:10]}"
 
 
 def evaluation_name(cell: Cell, plan: Plan) -> str:

@@ -11,11 +11,12 @@ from __future__ import annotations
 import csv
 import json
 import shutil
+from dataclasses import asdict
 from pathlib import Path
 
 import yaml
 
-from .config import max_time_minutes, protocol
+from .config import graph_spec, max_time_minutes, protocol
 from .fit import best_checkpoint, load_model, train
 from .models import WITHOUT_WEIGHTS, build_model
 
@@ -86,9 +87,24 @@ def _flat(config: dict, prefix: str = "") -> dict:
     return out
 
 
+def _canonical(value):
+    if isinstance(value, dict):
+        return {k: _canonical(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    return int(value) if isinstance(value, float) and value.is_integer() else value
+
+
 def run_settings(config: dict) -> dict:
-    """The settings that make a run, as dotted keys: ``config`` flattened, less :data:`NOT_THE_RUN`."""
-    return {k: v for k, v in _flat(config).items() if k not in NOT_THE_RUN}
+    """The settings that make a run, as dotted keys: ``config`` with its protocol and small-world spec resolved
+    (a regime table file by its values) and whole numbers as integers, so that a spelled-out default
+    (``graph.varphi=3``, the protocol's own loss weights) is the same run; flattened, less :data:`NOT_THE_RUN`."""
+    resolved = dict(config)
+    if "protocol" in config:
+        resolved["protocol"] = asdict(protocol(config))
+    if "graph" in config:
+        resolved["graph"] = graph_spec(config).to_dict()
+    return {k: _canonical(v) for k, v in _flat(resolved).items() if k not in NOT_THE_RUN}
 
 
 def config_changes(config: dict, run: str | Path) -> list[str]:

@@ -4,10 +4,12 @@ train the same configuration share one run, the published tables are whole."""
 from pathlib import Path
 
 import pytest
+import yaml
 
 from swift_pyg.experiments import EXPERIMENTS
 from swift_pyg.experiments.runner import Plan, describe, relative_changes, select_cells
 from swift_pyg.experiments.tables import COMPONENT_ROWS, STRUCTURE_ROWS
+from swift_pyg.train.runs import config_changes
 
 
 @pytest.fixture
@@ -48,7 +50,7 @@ def test_switches_are_the_papers(plan):
     assert fusion == ["add", "concat", "attention"]
 
 
-def test_one_run_per_distinct_configuration(plan):
+def test_one_run_per_distinct_configuration(plan, tmp_path):
     """Full SWIFT is one run wherever a table holds it: the components' full row, the attention fusion, the
     default loss weights spelled out, varphi = 3, noise-free and full-data rows."""
     full = {
@@ -60,8 +62,13 @@ def test_one_run_per_distinct_configuration(plan):
         "sample_efficiency": 0,
         "structural_priors": 6,
     }
-    folders = {name: plan.run_folder(plan.config(select_cells(name, plan, [i])[0][1])) for name, i in full.items()}
+    configs = {name: plan.config(select_cells(name, plan, [i])[0][1]) for name, i in full.items()}
+    folders = {name: plan.run_folder(config) for name, config in configs.items()}
     assert len(set(folders.values())) == 1
+    trained = tmp_path / "trained"  # the run one of them trained is the run of every other
+    trained.mkdir()
+    (trained / "config.yaml").write_text(yaml.safe_dump(configs["components"], sort_keys=False))
+    assert all(config_changes(config, trained) == [] for config in configs.values())
     noisy = [plan.run_folder(plan.config(c)) for _, c in select_cells("robustness", plan) if c.model is None]
     assert len(set(noisy)) == 1 and len(noisy) == 3  # one model, evaluated at three noise levels
     lstm = plan.run_folder(plan.config(select_cells("robustness", plan, [1])[0][1]))
