@@ -8,7 +8,9 @@ Defaults: neutral weights, alpha = beta = 0.5 in every regime (:data:`NEUTRAL_RE
 table of optimal ranges per regime (tab:flowadapt) is an output of its grid search on its data, not an input:
 the per-regime table comes from a file the package's own grid search writes (:func:`write_regime_table`,
 ``SmallWorldSpec(regime_table="table.json")``); the paper's midpoints are kept as
-:data:`PAPER_REGIME_TABLE` for comparison. :math:`\varphi = 3` as in the paper; distances at t0 divided by
+:data:`PAPER_REGIME_TABLE` for comparison. The neutral default is the measured choice: retrained with E_op from
+either table, SWIFT did not predict better (``swift-pyg experiment flowadapt``, its record in
+``benchmarks/records/experiments/flowadapt.md``). :math:`\varphi = 3` as in the paper; distances at t0 divided by
 each scene's median nearest-neighbour distance (see :mod:`.distance`).
 """
 
