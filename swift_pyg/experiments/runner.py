@@ -169,6 +169,25 @@ def results_table(columns, results: list[dict]) -> str:
     return markdown_table([*columns, "epochs", "minutes", *names], rows)
 
 
+def equal_epochs_table(columns, results: list[dict]) -> str | None:
+    """Under a wall-clock cap a cheaper cell trains more epochs: the validation RMSE at 5 s of every trained
+    run after the epochs that all of them reached, with the minutes each took to get there (one row per run: the
+    first cell that reads it). ``None`` where fewer than two runs trained or all stopped at the same epoch."""
+    runs = {}
+    for r in results:
+        if r["curve"]:
+            runs.setdefault(r["run"], r)
+    trained = list(runs.values())
+    if len(trained) < 2 or len({r["curve"][-1]["epoch"] for r in trained}) == 1:
+        return None
+    epochs = min(r["curve"][-1]["epoch"] for r in trained)
+    at = [next(c for c in r["curve"] if c["epoch"] == epochs) for r in trained]
+    rows = [r["row"] + [f"{c['minutes']:.1f}", c["val_rmse_5s"]] for r, c in zip(trained, at)]
+    heading = (f"Validation RMSE at 5 s after {epochs} epochs, the most that every trained cell ran (the table "
+               "above is each cell's test split at its own last epoch).")  # fmt: skip
+    return heading + "\n\n" + markdown_table([*columns, f"minutes to epoch {epochs}", "val 5 s"], rows)
+
+
 def published_tables(experiment: Experiment) -> list[str]:
     """The experiment's published tables as Markdown, each with its label and dataset."""
     parts = []
@@ -191,7 +210,8 @@ def markdown(experiment: Experiment, results: list[dict], description: str, limi
         column, reference = experiment.relative_to
         names = [name for name, _ in metric_columns(results[0]["metrics"])]
         parts += [f"Change against {column} = {reference}.", markdown_table([*experiment.columns, *names], changes)]
-    return "\n\n".join(parts + published_tables(experiment))
+    equal = equal_epochs_table(experiment.columns, results)
+    return "\n\n".join(parts + ([equal] if equal else []) + published_tables(experiment))
 
 
 def select_cells(name: str, plan: Plan, cells: list[int] | None = None) -> list[tuple[int, Cell]]:

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from swift_pyg.cli import main
+from swift_pyg.experiments.runner import equal_epochs_table
 
 TINY = [
     "data.options.minutes=0.25",
@@ -124,3 +125,17 @@ def test_kept_results_rebuild_a_table_without_checkpoints(out, tmp_path, capsys)
     capsys.readouterr()
     assert experiment("fusion", clone) == (out / "fusion.md").read_text()
     assert "training in" not in capsys.readouterr().out and not list(clone.rglob("*.ckpt"))
+
+
+def test_cells_stopped_at_different_epochs_are_compared_at_the_epochs_all_reached():
+    def cell(row, val):
+        curve = [{"epoch": e + 1, "minutes": 2.0 * (e + 1), "val_rmse_5s": v, "val_loss": v} for e, v in enumerate(val)]
+        return {"row": [row], "run": row.split()[0], "curve": curve}
+
+    cells = [cell("cheap", [5.0, 4.0, 3.5, 3.0]), cell("full", [5.5, 4.5]), cell("full noisy", [5.5, 4.5])]
+    cells.append({"row": ["constant velocity"], "run": "cv", "curve": []})
+    text = equal_epochs_table(["model"], cells)
+    assert "after 2 epochs" in text and "| cheap | 4.0 | 4.00 |" in text and "| full | 4.0 | 4.50 |" in text
+    assert "constant velocity" not in text and "noisy" not in text  # trained runs only, each once
+    assert equal_epochs_table(["model"], cells[1:]) is None  # one trained cell
+    assert equal_epochs_table(["model"], [cells[1], cell("same", [5.0, 4.0])]) is None  # the same epochs
