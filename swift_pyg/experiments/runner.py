@@ -183,7 +183,7 @@ def equal_epochs_table(columns, results: list[dict]) -> str | None:
     epochs = min(r["curve"][-1]["epoch"] for r in trained)
     at = [max((c for c in r["curve"] if c["epoch"] <= epochs), key=lambda c: c["epoch"]) for r in trained]
     rows = [r["row"] + [f"{c['minutes']:.1f}", c["val_rmse_5s"]] for r, c in zip(trained, at)]
-    heading = (f"Validation RMSE at 5 s after {epochs} epochs, the most that every trained cell ran (the table "
+    heading = (f"Validation RMSE at 5 s after {epochs} epochs, the most that every trained run reached (the table "
                "above is each cell's test split at its own last epoch).")  # fmt: skip
     return heading + "\n\n" + markdown_table([*columns, f"minutes to epoch {epochs}", "val 5 s"], rows)
 
