@@ -27,7 +27,6 @@ from swift_pyg.sim.calibration import load_calibration
 from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
-from swift_pyg.train.fit import best_checkpoint
 from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, run_model, stopped_by
 
 from _common import REPO, parser, selected, write
@@ -66,7 +65,9 @@ def row_config(row: str, args) -> dict:
         data = [f"data.raw={args.raw}", f"data.root={root / 'us101_dataset'}"]
         data += ["data.window.stride_sec=4.0"] if args.quick else []
     if training == "finetuned":
-        start = best_checkpoint(root / f"{model}_sim")
+        # the pretrained run's best checkpoint by name, which its training always writes (early stopping watches
+        # val_loss): a finished row whose checkpoints were not kept (a clone) stays the same run
+        start = root / f"{model}_sim" / "checkpoints" / "best.ckpt"
         data += [f"model.init_from={start}", f"optim.lr={args.finetune_lr}"]
     return load_config(files, [*data, *quick, *limits, "data.seed=0", "seed=0"])
 
