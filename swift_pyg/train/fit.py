@@ -164,7 +164,7 @@ def train(config: dict, out: str | Path, resume: bool = False, quiet: bool = Fal
         "epochs": trainer.current_epoch,
         "minutes": next(c for c in trainer.callbacks if isinstance(c, WallClock)).minutes(),
         "global_step": trainer.global_step,
-        "checkpoint": str(last),
+        "checkpoint": str(last.absolute()),  # where the run was: runs.config_changes reads it
         "test": results[0] if results else {},
     }
     if trainer.is_global_zero:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 from dataclasses import asdict
 from pathlib import Path
@@ -107,14 +108,41 @@ def run_settings(config: dict) -> dict:
     return {k: _canonical(v) for k, v in _flat(resolved).items() if k not in NOT_THE_RUN}
 
 
+#: Settings naming a file or folder: a run compares them as seen from its folder, so that the folder, cloned or
+#: moved with its data beside it (the repository and ``../shared``), is still the same run.
+PATH_SETTINGS = ("data.raw", "model.init_from")
+
+
+def _trained_in(run: Path) -> Path:
+    """Where the finished ``run`` was when it trained (its ``test.json`` names its checkpoint), else ``run``."""
+    summary = run / "test.json"
+    checkpoint = json.loads(summary.read_text()).get("checkpoint") if summary.is_file() else None
+    return Path(checkpoint).parent.parent if checkpoint else run
+
+
+def _paths_from(settings: dict, folder: Path, run: Path) -> dict:
+    """``settings`` with each of :data:`PATH_SETTINGS` relative to the run folder: an absolute path as seen from
+    ``folder`` (where the run was when the path was written), a relative one (from the working directory) as
+    seen from ``run``."""
+    out = dict(settings)
+    for key in PATH_SETTINGS:
+        value = settings.get(key)
+        if value is not None:
+            out[key] = os.path.relpath(value, folder) if os.path.isabs(value) else os.path.relpath(value, run)
+    return out
+
+
 def config_changes(config: dict, run: str | Path) -> list[str]:
     """The settings (dotted keys) in which ``config`` differs from the run it names, the ``config.yaml`` in the
-    folder ``run`` (none without one), leaving out :data:`NOT_THE_RUN`: a run folder trained under other
-    settings, e.g. before a default changed, is not that run."""
-    path = Path(run) / "config.yaml"
+    folder ``run`` (none without one), leaving out :data:`NOT_THE_RUN` and comparing :data:`PATH_SETTINGS` as
+    seen from the run folder: a run folder trained under other settings, e.g. before a default changed, is not
+    that run."""
+    run = Path(run)
+    path = run / "config.yaml"
     if not path.is_file():
         return []
-    old, new = run_settings(yaml.safe_load(path.read_text())), run_settings(config)
+    old = _paths_from(run_settings(yaml.safe_load(path.read_text())), _trained_in(run), run)
+    new = _paths_from(run_settings(config), run, run)
     return sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
 
 

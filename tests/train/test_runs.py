@@ -1,4 +1,5 @@
 import json
+import shutil
 
 import pytest
 import yaml
@@ -68,3 +69,29 @@ def test_a_folder_of_a_run_under_other_settings_is_not_that_run(tmp_path):
     assert is_finished(moved, run)
     with pytest.raises(ValueError, match=r"run/config.yaml holds a run of other settings \(model.config.interaction"):
         is_finished(other, run)
+
+
+def test_a_run_folder_moved_with_its_data_is_the_same_run(tmp_path, monkeypatch):
+    """Paths (the raw data, the checkpoint a run starts from) are compared as seen from the run folder: a clone
+    of the repository with its data beside it holds the same runs, other data makes another run."""
+
+    def config(root):
+        return {"data": {"raw": str(root / "shared/us101"), "seed": 0},
+                "model": {"name": "lstm", "init_from": str(root / "repo/runs/pre/checkpoints/best.ckpt")},
+                "trainer": {"max_epochs": 60, "max_time": max_time(30.0), "patience": 6}}  # fmt: skip
+
+    run = tmp_path / "a/repo/runs/fine"
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text(yaml.safe_dump(config(tmp_path / "a")))
+    (run / "test.json").write_text(json.dumps({"epochs": 3, "minutes": 1.0, "checkpoint": str(run / "x/last.ckpt")}))
+    clone = tmp_path / "b/repo/runs/fine"
+    shutil.copytree(run, clone)
+    assert config_changes(config(tmp_path / "a"), run) == []
+    assert config_changes(config(tmp_path / "b"), clone) == []
+    assert is_finished(config(tmp_path / "b"), clone)
+    other = config(tmp_path / "b")
+    other["data"]["raw"] = str(tmp_path / "b/shared/highd")
+    assert config_changes(other, clone) == ["data.raw"]
+    relative = {**config(tmp_path / "b"), "model": {"name": "lstm", "init_from": "runs/pre/checkpoints/best.ckpt"}}
+    monkeypatch.chdir(tmp_path / "b/repo")  # as given on the command line, from the repository
+    assert config_changes(relative, clone) == []
