@@ -11,8 +11,11 @@ training split with ``--finetune-lr``). Every run trains under the accuracy benc
 the validation loss, ``--max-epochs``, ``--max-minutes``, plateau schedule), one seed, kept in
 ``<out>/sim_to_real/<row>/`` (finished runs skipped, interrupted ones resumed). Every row is evaluated on the
 same windows, cut as the US-101 data is: the US-101 test split, and every window of the CommonRoad US-101
-scenes. Writes ``sim_to_real.json`` / ``.md`` with the issue's goals (sim-trained SWIFT at or below constant
-velocity on both sets; fine-tuned SWIFT below SWIFT trained on US-101 alone at 3, 4 and 5 s).
+scenes. Each row's ``departure`` says where its error comes from: how far its prediction departs from constant
+velocity along the heading at 5 s, against how far the real future does, and how the two correlate
+(:func:`swift_pyg.metrics.departure_result`); a finished row evaluated before it was measured gets it when its
+checkpoints are at hand. Writes ``sim_to_real.json`` / ``.md`` with the issue's goals (sim-trained SWIFT at or
+below constant velocity on both sets; fine-tuned SWIFT below SWIFT trained on US-101 alone at 3, 4 and 5 s).
 """
 
 from __future__ import annotations
@@ -27,7 +30,8 @@ from swift_pyg.sim.calibration import load_calibration
 from swift_pyg.train import evaluate, load_config
 from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
 from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, run_model, stopped_by
+from swift_pyg.train.fit import best_checkpoint
+from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, has_weights, is_finished, run_model, stopped_by
 
 from _common import REPO, parser, selected, write
 
@@ -79,22 +83,37 @@ def evaluation_sets(config: dict, args) -> dict:
     return {"us101_test": dataset_from_config(config, "test", log=False), "commonroad": transfer_dataset(config, other)}
 
 
-def run_row(row: str, sets: dict, args) -> dict:
+def run_row(row: str, sets: dict, reference, args) -> dict:
+    """Train ``row`` unless finished, and score it on ``sets`` with its departures from ``reference``."""
     folder = Path(args.out) / "sim_to_real" / row
     done = folder / "result.json"
     config = row_config(row, args)
     if done.is_file() and is_finished(config, folder):
-        print(f"{row}: finished, skipped ({done})")
-        return json.loads(done.read_text())
-    summary, _ = fit_run(config, folder, row)
+        kept = json.loads(done.read_text())
+        if "departure" in kept[SETS[0]] or (has_weights(config) and not best_checkpoint(folder).is_file()):
+            print(f"{row}: finished, skipped ({done})")
+            return kept
+        print(f"{row}: finished, evaluated again for its departures ({done})")
+        summary = kept
+    else:
+        summary, _ = fit_run(config, folder, row)
     net = run_model(config, folder)
     start = time.perf_counter()
     result = {"row": row, "epochs": summary["epochs"], "minutes": summary["minutes"],
-              **{name: evaluate(net, data, protocol(config)) for name, data in sets.items()},
+              **{name: evaluate(net, data, protocol(config), reference=reference) for name, data in sets.items()},
               "evaluation_seconds": time.perf_counter() - start}  # fmt: skip
     done.parent.mkdir(parents=True, exist_ok=True)  # constant velocity trains nothing, so writes no run folder
     done.write_text(json.dumps(result, indent=2))
     return result
+
+
+def departures(result: dict) -> list[str]:
+    """A row's departure cells for the table: predicted std, real std and correlation on each set."""
+    cells = []
+    for where in SETS:
+        d = result[where].get("departure")
+        cells += [f"{d['predicted_std']:.2f}", f"{d['real_std']:.2f}", f"{d['correlation']:+.2f}"] if d else ["-"] * 3
+    return cells
 
 
 def goals(results: dict) -> list[str]:
@@ -130,8 +149,12 @@ def main():
     order = sorted(rows, key=lambda r: ROWS[r][1] == "finetuned")
     needed = [f"{ROWS[r][0]}_sim" for r in order if ROWS[r][1] == "finetuned"]
     order = list(dict.fromkeys([n for n in needed if n not in rows] + order))
-    sets = evaluation_sets(row_config("constant_velocity", args), args)
-    results = {row: run_row(row, sets, args) for row in order}
+    still = row_config("constant_velocity", args)
+    sets, reference = (
+        evaluation_sets(still, args),
+        run_model(still, Path(args.out) / "sim_to_real" / "constant_velocity"),
+    )
+    results = {row: run_row(row, sets, reference, args) for row in order}
     horizons = [f"{h:g} s" for h in HIGHWAY.rmse_horizons]
     parts = []
     for where in SETS:
@@ -140,6 +163,10 @@ def main():
         windows = next(iter(results.values()))[where]["n_windows"]
         parts += [f"RMSE (m) on {where} ({windows} windows, cut as the US-101 data):",
                   markdown_table(["row", "epochs", "minutes", "stopped by", *horizons], table)]  # fmt: skip
+    parts += [f"Departure from constant velocity along the heading at {horizons[-1]}, predicted and real (std, m), and "
+              "their correlation (- where the row's checkpoints were not at hand when it was measured):",
+              markdown_table(["row", *(f"{where} {c}" for where in SETS for c in ("predicted", "real", "corr."))],
+                             [[row, *departures(r)] for row, r in results.items()])]  # fmt: skip
     parts.append("\n".join(goals(results)))
     text = "\n\n".join(parts)
     print(text)

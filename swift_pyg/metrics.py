@@ -41,6 +41,31 @@ def rmse_per_step(pred: Tensor, y: Tensor, y_mask: Tensor) -> Tensor:
     return (total / count).sqrt()
 
 
+def departure_sums(pred: Tensor, reference: Tensor, y: Tensor, y_mask: Tensor, step: int, axis: int = 0) -> Tensor:
+    r"""Sums for how a prediction departs from a reference one (constant velocity, say) against how the real
+    future does, at future ``step`` along ``axis`` (0: the scene's heading), over the agents valid there.
+
+    With :math:`a = \hat{y} - r` and :math:`b = y - r` per agent (single-mode ``[N, T, 2]`` each), returns
+    ``[n, sum a, sum b, sum a^2, sum b^2, sum ab]``, which add over batches; :func:`departure_result` divides.
+    """
+    valid = y_mask[:, step]
+    a = (pred[valid, step, axis] - reference[valid, step, axis]).double()
+    b = (y[valid, step, axis] - reference[valid, step, axis]).double()
+    return torch.stack([valid.sum().double(), a.sum(), b.sum(), (a * a).sum(), (b * b).sum(), (a * b).sum()])
+
+
+def departure_result(sums: Tensor) -> dict:
+    """The predicted and the real departure's standard deviation and their correlation, from
+    :func:`departure_sums` (correlation NaN where either does not vary)."""
+    n, sa, sb, saa, sbb, sab = sums.tolist()
+    var_a, var_b, cov = saa / n - (sa / n) ** 2, sbb / n - (sb / n) ** 2, sab / n - sa * sb / n**2
+    return {
+        "predicted_std": max(var_a, 0.0) ** 0.5,
+        "real_std": max(var_b, 0.0) ** 0.5,
+        "correlation": cov / (var_a * var_b) ** 0.5 if var_a > 0 and var_b > 0 else float("nan"),
+    }
+
+
 def horizon_indices(seconds, hz: float) -> list[int]:
     """Future-step indices of the given horizons (s): the step at t0 + s is index ``s * hz - 1``."""
     return [int(round(s * hz)) - 1 for s in seconds]

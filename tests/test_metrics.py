@@ -7,6 +7,8 @@ from hypothesis import strategies as st
 
 from swift_pyg.metrics import (
     ade_fde_sums,
+    departure_result,
+    departure_sums,
     displacement,
     horizon_indices,
     min_ade,
@@ -26,6 +28,32 @@ def test_rmse_per_step_is_masked():
     total, count = squared_error_sums(pred, y, mask)
     assert count.tolist() == [2, 2] and total.tolist() == [25.0, 10.0]
     assert torch.isnan(rmse_per_step(pred, y, torch.zeros_like(mask))).all()
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(3, 40), seed=st.integers(0, 10_000), split=st.integers(1, 2))
+def test_departures_add_over_batches_and_match_numpy(n, seed, split):
+    g = torch.Generator().manual_seed(seed)
+    pred, ref, y = (torch.randn(n, 4, 2, generator=g) for _ in range(3))
+    mask = torch.rand(n, 4, generator=g) > 0.2
+    mask[:2, -1] = True  # at least two valid agents at the step
+    parts = torch.arange(n).chunk(split)
+    sums = sum(departure_sums(pred[i], ref[i], y[i], mask[i], step=-1) for i in parts)
+    result = departure_result(sums)
+    valid = mask[:, -1]
+    a, b = (pred - ref)[valid, -1, 0].double(), (y - ref)[valid, -1, 0].double()
+    assert result["predicted_std"] == pytest.approx(a.std(unbiased=False).item(), abs=1e-9)
+    assert result["real_std"] == pytest.approx(b.std(unbiased=False).item(), abs=1e-9)
+    assert result["correlation"] == pytest.approx(torch.corrcoef(torch.stack([a, b]))[0, 1].item(), abs=1e-6)
+
+
+def test_a_prediction_of_the_real_future_departs_as_it_does_and_the_reference_not_at_all():
+    y, ref = torch.randn(10, 3, 2), torch.randn(10, 3, 2)
+    mask = torch.ones(10, 3, dtype=torch.bool)
+    exact = departure_result(departure_sums(y, ref, y, mask, step=1))
+    assert exact["correlation"] == pytest.approx(1.0) and exact["predicted_std"] == pytest.approx(exact["real_std"])
+    still = departure_result(departure_sums(ref, ref, y, mask, step=1))
+    assert still["predicted_std"] == 0.0 and math.isnan(still["correlation"])
 
 
 def test_horizon_indices():

@@ -11,7 +11,7 @@ from tqdm.auto import tqdm
 
 from ..data import FOLLOW_BATCH
 from ..flow.statistics import REGIMES
-from ..metrics import ade_fde_sums, edges_in, most_probable, squared_error_sums
+from ..metrics import ade_fde_sums, departure_result, departure_sums, edges_in, most_probable, squared_error_sums
 from ..models.prediction import modes
 from ..protocol import HIGHWAY, Protocol, metric_name, resolve_protocol
 
@@ -95,6 +95,7 @@ def evaluate(
     batch_size: int = 256,
     device: str | torch.device | None = None,
     progress: bool = False,
+    reference=None,
 ) -> dict:
     """Masked metrics of ``model`` over the target agents of ``dataset`` (a PyG dataset or list of ``Data``),
     as the protocol (:mod:`swift_pyg.protocol`) reports them.
@@ -104,11 +105,16 @@ def evaluate(
     ``k`` most probable, for each k of the protocol; all in metres. A model with an interaction graph (SWIFT) adds
     ``graph`` (:func:`graph_result`: how dense its graph is and how it matches E_op). When the scenes carry
     ``regime`` (:class:`~swift_pyg.flow.FlowRegimeLabel`), the same per regime under ``per_regime`` (regimes
-    without windows are left out).
+    without windows are left out). With a ``reference`` model (constant velocity, say), ``departure``
+    (:func:`~swift_pyg.metrics.departure_result`): how far the most probable mode departs from the reference's
+    along the heading at the protocol's last RMSE horizon, against how far the real future does, and how the two
+    correlate.
     """
     protocol = resolve_protocol(protocol)
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     model = model.to(device).eval()
+    if reference is not None:
+        reference, departures, step = reference.to(device).eval(), 0, (protocol.rmse_indices() or [-1])[-1]
     overall, groups, graphs, regimes = _Sums(protocol), {}, [], []
     for batch in tqdm(
         DataLoader(dataset, batch_size=batch_size, follow_batch=FOLLOW_BATCH), desc="evaluating", disable=not progress
@@ -128,6 +134,9 @@ def evaluate(
         t = batch.target_mask
         scored = (pred[t], prob[t], batch.y[t], batch.y_mask[t])
         overall.add(*scored)
+        if reference is not None:
+            start = most_probable(*modes(reference(batch)))[t]
+            departures = departures + departure_sums(most_probable(*scored[:2]), start, *scored[2:], step)
         if "regime" in batch:
             regime = batch.regime.view(-1)[batch.batch[t]]
             for r in regime.unique().tolist():
@@ -136,6 +145,8 @@ def evaluate(
     if not overall.windows:
         raise ValueError("evaluate: the dataset is empty")
     result = overall.result()
+    if reference is not None:
+        result["departure"] = departure_result(departures)
     if groups:
         result["per_regime"] = {name: groups[name].result() for name in REGIMES if name in groups}
     if graphs:

@@ -65,3 +65,15 @@ def test_evaluate_reports_swifts_graph_overall_and_per_regime(sim_root):
     assert all(set(r["graph"]) == set(GRAPH_FIELDS) for r in result["per_regime"].values())
     lstm = build_module(tiny_config(sim_root, "lstm")).model
     assert "graph" not in evaluate(lstm, dataset_from_config(config, "test", log=False))
+
+
+def test_departures_from_a_reference_model(sim_root):
+    config = tiny_config(sim_root, "lstm")
+    data = dataset_from_config(config, "test", log=False)
+    lstm, still = build_module(config).model, build_module(tiny_config(sim_root, "constant_velocity")).model
+    assert "departure" not in evaluate(lstm, data)
+    own = evaluate(still, data, reference=still)["departure"]
+    assert own["predicted_std"] == 0.0 and own["real_std"] > 0 and math.isnan(own["correlation"])
+    moved = evaluate(lstm, data, reference=still)["departure"]
+    assert moved["predicted_std"] > 0 and moved["real_std"] == pytest.approx(own["real_std"])
+    assert -1 <= moved["correlation"] <= 1
