@@ -107,12 +107,13 @@ def run_row(row: str, sets: dict, reference, args) -> dict:
     return result
 
 
-def departures(result: dict) -> list[str]:
-    """A row's departure cells for the table: predicted std, real std and correlation on each set."""
+def departures(result: dict) -> list:
+    """A row's departure cells for the table: predicted std, real std and correlation on each set ("-" where not
+    measured; NaN, shown as a dash, where the prediction does not depart)."""
     cells = []
     for where in SETS:
         d = result[where].get("departure")
-        cells += [f"{d['predicted_std']:.2f}", f"{d['real_std']:.2f}", f"{d['correlation']:+.2f}"] if d else ["-"] * 3
+        cells += [d["predicted_std"], d["real_std"], d["correlation"]] if d else ["-"] * 3
     return cells
 
 
