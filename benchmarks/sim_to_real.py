@@ -151,10 +151,8 @@ def main():
     needed = [f"{ROWS[r][0]}_sim" for r in order if ROWS[r][1] == "finetuned"]
     order = list(dict.fromkeys([n for n in needed if n not in rows] + order))
     still = row_config("constant_velocity", args)
-    sets, reference = (
-        evaluation_sets(still, args),
-        run_model(still, Path(args.out) / "sim_to_real" / "constant_velocity"),
-    )
+    sets = evaluation_sets(still, args)
+    reference = run_model(still, Path(args.out) / "sim_to_real" / "constant_velocity")
     results = {row: run_row(row, sets, reference, args) for row in order}
     horizons = [f"{h:g} s" for h in HIGHWAY.rmse_horizons]
     parts = []

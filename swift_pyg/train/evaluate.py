@@ -114,7 +114,8 @@ def evaluate(
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     model = model.to(device).eval()
     if reference is not None:
-        reference, departures, step = reference.to(device).eval(), 0, (protocol.rmse_indices() or [-1])[-1]
+        reference = reference.to(device).eval()
+        departures, step = 0, (protocol.rmse_indices() or [-1])[-1]
     overall, groups, graphs, regimes = _Sums(protocol), {}, [], []
     for batch in tqdm(
         DataLoader(dataset, batch_size=batch_size, follow_batch=FOLLOW_BATCH), desc="evaluating", disable=not progress
