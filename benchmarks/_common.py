@@ -94,3 +94,30 @@ def write(script: str, out: str, result: dict, markdown: str | None = None) -> P
     path = write_report(out, Path(script).stem, result, markdown, Path(script).stem)
     print(f"wrote {path}")
     return path
+
+
+def synthetic_scene(n: int, seed: int):
+    """A synthetic highway scene of ``n`` agents on 4 lanes (16 history and 25 future steps at 5 Hz, constant
+    velocities) with E_op precomputed, as in training with the SmallWorldGraph pre-transform."""
+    import torch
+    from torch_geometric.data import Data
+
+    from swift_pyg.smallworld import small_world_edges
+
+    g = torch.Generator().manual_seed(seed)
+    start = torch.stack((torch.rand(n, generator=g) * n / 4 * 25, torch.randint(0, 4, (n,), generator=g) * 3.7), -1)
+    velocity = torch.stack((15 + 10 * torch.rand(n, generator=g), 0.3 * torch.randn(n, generator=g)), -1)
+    t = torch.arange(-15, 26, dtype=torch.float) * 0.2
+    track = start[:, None] + velocity[:, None] * t[None, :, None]
+    x = torch.cat((track[:, :16], velocity[:, None].expand(n, 16, 2)), -1)
+    data = Data(
+        x=x,
+        x_mask=torch.ones(n, 16, dtype=torch.bool),
+        pos=track[:, 15],
+        y=track[:, 16:],
+        y_mask=torch.ones(n, 25, dtype=torch.bool),
+        target_mask=torch.arange(n) == 0,
+        dt=0.2,
+    )
+    data.edge_index = small_world_edges(data, self_loops=False, generator=torch.Generator().manual_seed(seed))
+    return data

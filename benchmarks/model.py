@@ -22,35 +22,14 @@ import resource
 import statistics
 import time
 
-from _common import call_spans, parser, table, threads, with_malloc_settings, write
+from _common import call_spans, parser, synthetic_scene, table, threads, with_malloc_settings, write
 
 with_malloc_settings()  # before anything allocates
 
 import torch  # noqa: E402
-from torch_geometric.data import Batch, Data  # noqa: E402
+from torch_geometric.data import Batch  # noqa: E402
 
 from swift_pyg.models import SWIFT, SWIFTConfig  # noqa: E402
-from swift_pyg.smallworld import small_world_edges  # noqa: E402
-
-
-def synthetic_scene(n: int, seed: int) -> Data:
-    g = torch.Generator().manual_seed(seed)
-    start = torch.stack((torch.rand(n, generator=g) * n / 4 * 25, torch.randint(0, 4, (n,), generator=g) * 3.7), -1)
-    velocity = torch.stack((15 + 10 * torch.rand(n, generator=g), 0.3 * torch.randn(n, generator=g)), -1)
-    t = torch.arange(-15, 26, dtype=torch.float) * 0.2
-    track = start[:, None] + velocity[:, None] * t[None, :, None]
-    x = torch.cat((track[:, :16], velocity[:, None].expand(n, 16, 2)), -1)
-    data = Data(
-        x=x,
-        x_mask=torch.ones(n, 16, dtype=torch.bool),
-        pos=track[:, 15],
-        y=track[:, 16:],
-        y_mask=torch.ones(n, 25, dtype=torch.bool),
-        target_mask=torch.arange(n) == 0,
-        dt=0.2,
-    )
-    data.edge_index = small_world_edges(data, self_loops=False, generator=torch.Generator().manual_seed(seed))
-    return data
 
 
 def median_time(fn, repeats: int) -> float:

@@ -51,7 +51,7 @@ def fixed_batch() -> Batch:
         x_mask[1::3, :5] = False  # late arrivals
         x = torch.cat((track[:, :16], velocity[:, :16]), -1) * x_mask[..., None]
         pos = track[:, 15]
-        scenes.append(Data(x=x, x_mask=x_mask, pos=pos, y=track[:, 16:] - 0.0, y_mask=torch.ones(n, 25, dtype=torch.bool),
+        scenes.append(Data(x=x, x_mask=x_mask, pos=pos, y=track[:, 16:], y_mask=torch.ones(n, 25, dtype=torch.bool),
                            target_mask=torch.arange(n) % 2 == 0, dt=0.2, edge_index=knn_edges(pos, k=min(2, n - 1)),
                            regime=torch.tensor([n % 3]), window_length=torch.tensor([100.0]),
                            lane_count=torch.tensor([3]), num_nodes=n))  # fmt: skip
