@@ -9,7 +9,6 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .. import kernels
-from ..dense import dense_batch
 from .fused import FusedAttention
 
 
@@ -60,8 +59,9 @@ class AttentionBlock(nn.Module):
     the keys are the queries and follow ``query_positional``.
 
     With ``batch`` the keys are **shared per scene**: ``key [B, Lk, D]`` holds scene ``b``'s keys, and query
-    row ``n`` attends to the keys of scene ``batch[n]``. The result is that of ``key[batch]``, but the keys
-    are projected once per scene and every scene's queries go through one attention call.
+    row ``n`` attends to the keys of scene ``batch[n]``. The result is that of ``key[batch]``; the keys are
+    projected once per scene and their projections gathered per query row, so that a row's ``Lq`` queries
+    form one short attention block (no scene's queries are padded to the largest scene's).
 
     The attention is ``nn.MultiheadAttention``'s (its parameters, initialisation and state-dict keys), computed
     by :func:`heads_attention` on views of the projections: the module's own batch-first path transposes and
@@ -114,15 +114,21 @@ class AttentionBlock(nn.Module):
         pe = self.pe[:length] if length <= self.pe.size(0) else positional_encoding(length, x.size(2), x.device)
         return x + pe.to(x.dtype)
 
-    def attend(self, query: Tensor, key: Tensor, value: Tensor, padding: Tensor | None) -> Tensor:
+    def attend(
+        self, query: Tensor, key: Tensor, value: Tensor, padding: Tensor | None, batch: Tensor | None = None
+    ) -> Tensor:
         """``self.attention(query, key, value, key_padding_mask=padding)``: ``[B, Lq, D]`` against
-        ``[B, Lk, D]`` keys and values (``padding [B, Lk]``, True = ignore)."""
+        ``[B, Lk, D]`` keys and values (``padding [B, Lk]``, True = ignore); with ``batch [N]``, ``query
+        [N, Lq, D]`` row ``n`` against the keys and values of row ``batch[n]``."""
         mha, d = self.attention, query.size(-1)
         weight, bias = mha.in_proj_weight, mha.in_proj_bias
         q, k, v = (
             F.linear(x, weight[part * d : (part + 1) * d], bias[part * d : (part + 1) * d])
             for part, x in enumerate((query, key, value))
         )
+        if batch is not None:  # index_select: its backward is an index_add, fast on the CPU
+            k, v = k.index_select(0, batch), v.index_select(0, batch)
+            padding = None if padding is None else padding.index_select(0, batch)
         dropout = mha.dropout if self.training else 0.0
         trains = torch.is_grad_enabled() and q.requires_grad
         if trains and dropout == 0.0 and q.size(1) <= FUSED_QUERIES and kernels.available(q, reduced_precision=True):
@@ -143,14 +149,7 @@ class AttentionBlock(nn.Module):
         if padding is not None:
             empty = padding.all(1)
             padding = padding.masked_fill(empty[:, None], False)  # avoid NaN rows; zeroed below
-        if batch is None:
-            attended = self.attend(q, k, key, padding)
-        else:  # every scene's queries [B, M * Lq, D] against the scene's keys
-            dense, row_mask = dense_batch(q.flatten(1), batch, batch_size=key.size(0))
-            grouped = dense.view(key.size(0), -1, query.size(2))
-            attended = self.attend(grouped, k, key, padding)
-            rows = row_mask.view(-1).nonzero().squeeze(1)  # index_select: a fast backward
-            attended = attended.reshape(-1, q[0].numel()).index_select(0, rows).view_as(query)
+        attended = self.attend(q, k, key, padding, batch)
         if key_mask is not None:
             attended = attended * ~(empty if batch is None else empty[batch])[:, None, None]
         y = self.norm1(query + attended)

@@ -1,0 +1,378 @@
+"""Where a training step's time goes, for SWIFT and the LSTM, on real batches: data loading and collation,
+each stage of the model's forward pass, each loss term, backward, gradient clipping and the optimizer, and what
+the Lightning loop adds, at one and at two threads.
+
+    python benchmarks/training_throughput.py [--data accuracy_sim,per_target,synthetic] [--threads 1,2]
+        [--models swift,lstm] [--batches 30] [--quick] [--out DIR]
+
+Data (:data:`DATA`): ``accuracy_sim``, the accuracy table's simulated set (``benchmarks/accuracy.py --data sim``);
+``per_target``, per-target 100 m scenes of the CommonRoad US-101 recordings (``data.window.neighbour_range=100``,
+``scenes=per_target``); ``synthetic``, 32 scenes of 30 agents per batch (``_common.synthetic_scene``). Each
+dataset's first ``--batches`` training batches, in the order the training loop draws them, are timed:
+
+* ``model step``: forward, the model's loss, backward, gradient clipping and AdamW on the collated batches,
+  what the model itself costs; the same steps again with every stage timed (the direct children of the model
+  by forward hooks, the functions the model calls between them by wrappers), for the shares;
+* ``loop step``: the same batches through Lightning's ``Trainer.fit`` as ``swift-pyg train`` builds it (the
+  data module's loader, logging, torchmetrics, checkpoint and early-stopping callbacks), one step timed from the
+  start of a batch to the start of the next, so that loading and collation are in it; Lightning's
+  ``SimpleProfiler`` says where the loop's own time goes;
+* ``epoch``: the loop step times the training batches of an epoch, plus the validation steps and the epoch's end
+  (checkpointing) measured in the same run.
+
+The learning rate is 0 (AdamW still computes every update) so that every timed step does the same work: with a
+learning rate the learned graph, hence interaction reasoning's cost, changes from step to step on the first
+batches. The first ``WARMUP`` steps of every pass are left out (first calls, the allocator). Writes
+``training_throughput.json`` and ``.md``: per dataset ``loop_over_model`` (the loop's step over the model's own
+step on the same batches) and ``swift_over_lstm_epoch`` (SWIFT's epoch over the LSTM's), at the fastest thread
+count, and every figure at each thread count.
+"""
+
+from __future__ import annotations
+
+import copy
+import statistics
+import sys
+import tempfile
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+from _common import REPO, parser, selected, synthetic_scene, threads, with_malloc_settings, write
+
+with_malloc_settings()  # before anything allocates
+
+import lightning as L  # noqa: E402
+import torch  # noqa: E402
+from lightning.pytorch.profilers import SimpleProfiler  # noqa: E402
+from torch_geometric.loader import DataLoader  # noqa: E402
+
+import swift_pyg.models.swift as swift_module  # noqa: E402
+from swift_pyg.report_io import markdown_table  # noqa: E402
+from swift_pyg.smallworld import SmallWorldSpec  # noqa: E402
+from swift_pyg.train import load_config  # noqa: E402
+from swift_pyg.train.data import TrajectoryDataModule  # noqa: E402
+from swift_pyg.train.fit import build_module, build_trainer  # noqa: E402
+
+SHARED = REPO.parent / "shared" / "data"
+WARMUP = 3
+#: The datasets: configuration files and overrides (``None``: synthetic scenes).
+DATA = {
+    "accuracy_sim": (
+        ["configs/sim.yaml"],
+        ["data.options.minutes=8", "data.window.stride_sec=2.0", "data.options.calibration=null", "data.seed=0"],
+    ),
+    "per_target": (
+        None,
+        [
+            "data.source=commonroad",
+            f"data.raw={SHARED / 'commonroad' / 'US101'}",
+            "data.window.neighbour_range=100",
+            "data.window.scenes=per_target",
+        ],
+    ),
+    "synthetic": None,
+}
+MODELS = {"swift": [], "lstm": ["model.name=lstm", "model.config.hidden=64"]}
+#: The functions SWIFT calls between its stage modules (timed by wrappers; the rest of the forward pass is
+#: the stage modules themselves) and its loss terms.
+SWIFT_FUNCTIONS = ("history_features", "data_statistics", "dense_batch", "extrapolate", "offsets_and_scales",
+                   "radius_edges", "trajectory_loss", "regime_loss", "interaction_loss", "total_loss")  # fmt: skip
+LOSS_TERMS = ("trajectory_loss", "regime_loss", "interaction_loss", "total_loss")
+
+
+def config_of(data: str, model: str, root: Path, batches: int, quick: bool) -> dict:
+    files, overrides = DATA[data] or (None, [])
+    quick_data = ["data.options.minutes=0.5"] if quick and data == "accuracy_sim" else []
+    limits = [f"trainer.limit_train_batches={batches + WARMUP}", "trainer.limit_val_batches=10", "trainer.max_epochs=1"]
+    return load_config(
+        [REPO / f for f in files or []],
+        [*overrides, *quick_data, *MODELS[model], f"data.root={root / data}", "optim.lr=0.0", *limits],
+    )
+
+
+def synthetic_loader(batches: int, agents: int = 30, scenes: int = 32) -> DataLoader:
+    data = [synthetic_scene(agents, seed) for seed in range(batches * scenes)]
+    return DataLoader(data, batch_size=scenes)
+
+
+def loaders(config: dict, data: str, batches: int):
+    """The training loader as the training loop builds it (epoch 0's order) and the validation loader."""
+    if DATA[data] is None:
+        return synthetic_loader(batches + WARMUP), synthetic_loader(10)
+    module = TrajectoryDataModule(config)
+    module.prepare_data()
+    module.setup()
+    return module.train_dataloader(), module.val_dataloader()
+
+
+def loading_times(loader, count: int) -> tuple[list, list]:
+    """Seconds to draw and collate each of the first ``count`` batches, and the batches."""
+    seconds, batches, it = [], [], iter(loader)
+    for _ in range(count):
+        start = time.perf_counter()
+        batches.append(next(it))
+        seconds.append(time.perf_counter() - start)
+    return seconds, batches
+
+
+@contextmanager
+def stage_timer(model: torch.nn.Module, functions=()):
+    """Adds each stage's seconds to the yielded dict: the model's direct children (forward hooks) and the named
+    functions of :mod:`swift_pyg.models.swift` it calls (wrapped while the block runs)."""
+    seconds, handles, started = {}, [], {}
+
+    def pre(name):
+        return lambda module, args: started.__setitem__(name, time.perf_counter())
+
+    def post(name):
+        return lambda module, args, out: seconds.__setitem__(
+            name, seconds.get(name, 0.0) + time.perf_counter() - started[name]
+        )
+
+    for name, child in model.named_children():
+        handles += [child.register_forward_pre_hook(pre(name)), child.register_forward_hook(post(name))]
+        back = f"backward: {name}"
+        handles += [child.register_full_backward_pre_hook(lambda module, grad, b=back: pre(b)(module, grad)),
+                    child.register_full_backward_hook(lambda module, gi, go, b=back: post(b)(module, gi, go))]  # fmt: skip
+
+    def wrapped(name, fn):
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - start
+
+        return timed
+
+    originals = {name: getattr(swift_module, name) for name in functions}
+    distances = SmallWorldSpec.distances
+    try:
+        for name, fn in originals.items():
+            setattr(swift_module, name, wrapped(name, fn))
+        if functions:
+            SmallWorldSpec.distances = wrapped("scene_distances", distances)
+        yield seconds
+    finally:
+        for name, fn in originals.items():
+            setattr(swift_module, name, fn)
+        SmallWorldSpec.distances = distances
+        for handle in handles:
+            handle.remove()
+
+
+def model_steps(module, batches, clip: float, functions=()) -> tuple[list, dict]:
+    """The model's own steps on ``batches`` (forward, loss, backward, clipping, AdamW), each timed; with
+    ``functions``, also the seconds per stage and phase summed over the steps after the warm-up."""
+    model = module.model
+    optimizer = torch.optim.AdamW(model.parameters(), lr=0.0, weight_decay=module.hparams.weight_decay, fused=True)
+    spans, totals = [], {}
+    for index, batch in enumerate(batches):
+        with stage_timer(model, functions) as seconds:
+            t0 = time.perf_counter()
+            out = model(batch)
+            t1 = time.perf_counter()
+            loss = model.loss(batch, out)["total"]
+            t2 = time.perf_counter()
+            optimizer.zero_grad()
+            loss.backward()
+            t3 = time.perf_counter()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), clip)
+            optimizer.step()
+            t4 = time.perf_counter()
+        if index < WARMUP:
+            continue
+        spans.append(t4 - t0)
+        backward_stages = {k: v for k, v in seconds.items() if k.startswith("backward: ")}
+        forward_stages = {k: v for k, v in seconds.items() if k not in LOSS_TERMS and k not in backward_stages}
+        phases = {
+            **{f"forward: {k}": v for k, v in forward_stages.items()},
+            "forward: other": (t1 - t0) - sum(forward_stages.values()),
+            **{f"loss: {k}": v for k, v in seconds.items() if k in LOSS_TERMS},
+            "loss: other": (t2 - t1) - sum(v for k, v in seconds.items() if k in LOSS_TERMS),
+            **backward_stages,
+            "backward: other": (t3 - t2) - sum(backward_stages.values()),
+            "clip + optimizer": t4 - t3,
+        }
+        for key, value in phases.items():
+            totals[key] = totals.get(key, 0.0) + value
+    return spans, totals
+
+
+class StepClock(L.Callback):
+    """The start time of every training batch, and the seconds of every validation batch."""
+
+    def __init__(self):
+        self.starts, self.end, self.val, self.val_start = [], None, [], None
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        self.starts.append(time.perf_counter())
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+        self.end = time.perf_counter()
+
+    def on_validation_batch_start(self, trainer, pl_module, batch, batch_idx, dataloader_idx=0):
+        self.val_start = time.perf_counter()
+
+    def on_validation_batch_end(self, trainer, pl_module, outputs, batch, batch_idx, dataloader_idx=0):
+        self.val.append(time.perf_counter() - self.val_start)
+
+
+def loop_steps(config: dict, module, train_loader, val_loader, work: Path) -> dict:
+    """One epoch of ``config``'s Lightning loop over the loaders: step times, validation, the epoch end and
+    SimpleProfiler's seconds per hook."""
+    clock, profiler = StepClock(), SimpleProfiler(dirpath=work, filename="profile")
+    trainer = build_trainer(config, work, quiet=True)
+    trainer.callbacks.append(clock)
+    trainer.profiler = profiler
+    trainer.profiler._lightning_module = module
+    start = time.perf_counter()
+    trainer.fit(module, train_dataloaders=train_loader, val_dataloaders=val_loader)
+    total = time.perf_counter() - start
+    # a step from its batch's start to the next one's (loading included); the last to its end (then validation)
+    steps = [b - a for a, b in zip(clock.starts, [*clock.starts[1:], clock.end])]
+    hooks = {name: sum(values) for name, values in profiler.recorded_durations.items()}
+    train_time = clock.end - clock.starts[0]
+    return {
+        "steps": steps[WARMUP:],
+        "steps_all": steps,
+        "val": clock.val,
+        "epoch_end": total - train_time - sum(clock.val),
+        "hooks": hooks,
+    }
+
+
+def measure(data: str, model: str, count: int, args, work: Path) -> dict:
+    batches = args.batches
+    config = config_of(data, model, work / "data", batches, args.quick)
+    train_loader, val_loader = loaders(config, data, batches)
+    loading, drawn = loading_times(train_loader, min(batches + WARMUP, len(train_loader)))
+    module = build_module(config)
+    initial = copy.deepcopy(module.state_dict())
+    clip = config["trainer"]["gradient_clip_val"]
+    with threads(count):
+        spans, _ = model_steps(module, drawn, clip)
+        module.load_state_dict(initial)
+        _, stages = model_steps(module, drawn, clip, SWIFT_FUNCTIONS if model == "swift" else ())
+        module.load_state_dict(initial)
+        with tempfile.TemporaryDirectory(dir=work) as run:
+            loop = loop_steps(config, module, train_loader, val_loader, Path(run))
+    step = statistics.median(spans)
+    loop_step = statistics.median(loop["steps"])
+    per_step = {k: v / len(spans) for k, v in stages.items()}
+    epoch = loop_step * len(train_loader) + statistics.median(loop["val"]) * len(val_loader) + loop["epoch_end"]
+    return {
+        "train_batches_per_epoch": len(train_loader),
+        "val_batches_per_epoch": len(val_loader),
+        "agents_per_batch": statistics.mean(b.num_nodes for b in drawn),
+        "scenes_per_batch": statistics.mean(b.num_graphs for b in drawn),
+        "loading_s": statistics.median(loading[WARMUP:] or loading),
+        "model_step_s": step,
+        "loop_step_s": loop_step,
+        "loop_over_model": loop_step / step,
+        "val_step_s": statistics.median(loop["val"]),
+        "epoch_end_s": loop["epoch_end"],
+        "epoch_minutes": epoch / 60,
+        "stages_s": per_step,
+        "loop_parts_s": loop_parts(loop["hooks"], len(loop["steps"]) + WARMUP, statistics.mean(loop["steps_all"])),
+    }
+
+
+def stage_table(results: dict, data: str, count: int) -> str:
+    rows = []
+    for model, r in results.items():
+        step = sum(r["stages_s"].values())
+        rows += [[model, name, f"{1000 * s:.1f}", f"{100 * s / step:.1f}"] for name, s in r["stages_s"].items()]
+    return f"Stages of the model step, {data}, {count} thread(s) (ms per step, % of the step):\n\n" + markdown_table(
+        ["model", "stage", "ms", "%"], rows
+    )
+
+
+def hook_table(results: dict, data: str, count: int) -> str:
+    rows = []
+    for model, r in results.items():
+        rows += [
+            [model, name, f"{1000 * v:.1f}", f"{100 * v / r['loop_step_s']:.1f}"]
+            for name, v in r["loop_parts_s"].items()
+        ]
+    heading = (
+        f"The loop's step in parts (SimpleProfiler), {data}, {count} thread(s) (ms per step, % of the loop step):\n\n"
+    )
+    return heading + markdown_table(["model", "part", "ms", "%"], rows)
+
+
+#: SimpleProfiler's hooks of a training step, and the part each is shown as (``optimizer_step`` holds the
+#: closure: training_step and backward).
+LOOP_HOOKS = {
+    "[_TrainingEpochLoop].train_dataloader_next": "data loading and collation",
+    "[Strategy]SingleDeviceStrategy.training_step": "training_step (forward, loss, logging)",
+    "[Strategy]SingleDeviceStrategy.backward": "backward",
+    "[LightningModule]TrajectoryModule.optimizer_step": "optimizer_step",
+}
+
+
+def loop_parts(hooks: dict, steps: int, loop_step: float) -> dict:
+    """Seconds per training step of each part of the loop's step (:data:`LOOP_HOOKS`), the optimizer step less
+    its closure, and the rest (callbacks, logging, progress bar)."""
+    per = {LOOP_HOOKS[k]: hooks.get(k, 0.0) / steps for k in LOOP_HOOKS}
+    closure = per["training_step (forward, loss, logging)"] + per["backward"]
+    per["clip + optimizer"] = per.pop("optimizer_step") - closure
+    per["rest (callbacks, progress bar, hooks)"] = loop_step - sum(per.values())
+    return per
+
+
+def main():
+    p = parser(__doc__)
+    p.add_argument("--data", default=",".join(DATA), help="datasets, comma-separated")
+    p.add_argument("--models", default=",".join(MODELS), help="models, comma-separated")
+    p.add_argument("--threads", default="1,2", help="thread counts, comma-separated")
+    p.add_argument("--batches", type=int, default=30, help="timed batches per pass (after the warm-up)")
+    p.add_argument("--work", default=str(REPO / "benchmarks" / "results" / "throughput"), help="dataset caches")
+    args = p.parse_args()
+    datasets = selected(p, "synthetic" if args.quick and args.data == ",".join(DATA) else args.data, DATA, "data")
+    models = selected(p, args.models, MODELS, "models")
+    counts = [int(c) for c in args.threads.split(",")]
+    if args.quick:
+        args.batches = min(args.batches, 2)
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    result, rows, sections = {"threads": counts, "batches": args.batches, "datasets": {}}, [], []
+    for data in datasets:
+        per_count = {}
+        for count in counts:
+            per_count[count] = {m: measure(data, m, count, args, work) for m in models}
+            print(f"{data}, {count} thread(s): done", file=sys.stderr)
+            sections += [stage_table(per_count[count], data, count), hook_table(per_count[count], data, count)]
+            for model, r in per_count[count].items():
+                rows.append([data, count, model, f"{r['agents_per_batch']:.0f}", f"{1000 * r['loading_s']:.1f}",
+                             f"{r['model_step_s']:.3f}", f"{r['loop_step_s']:.3f}", f"{r['loop_over_model']:.2f}",
+                             r["train_batches_per_epoch"], f"{r['epoch_minutes']:.2f}"])  # fmt: skip
+        entry = {"by_threads": per_count}
+        fastest = min(counts, key=lambda c: per_count[c][models[0]]["epoch_minutes"])
+        entry["fastest_threads"] = fastest
+        entry["loop_over_model"] = {m: per_count[fastest][m]["loop_over_model"] for m in models}
+        if {"swift", "lstm"} <= set(models):
+            entry["swift_over_lstm_epoch"] = {
+                c: per_count[c]["swift"]["epoch_minutes"] / per_count[c]["lstm"]["epoch_minutes"] for c in counts
+            }
+            entry["swift_over_lstm_epoch"]["fastest"] = per_count[fastest]["swift"]["epoch_minutes"] / min(
+                per_count[c]["lstm"]["epoch_minutes"] for c in counts
+            )
+        result["datasets"][data] = entry
+    columns = ["data", "threads", "model", "agents / batch", "loading ms", "model step s", "loop step s",
+               "loop / model", "batches / epoch", "epoch min"]  # fmt: skip
+    summary = markdown_table(columns, rows)
+    ratios = [
+        f"- {data}: fastest at {e['fastest_threads']} thread(s); loop / model "
+        + ", ".join(f"{m} {v:.2f}" for m, v in e["loop_over_model"].items())
+        + (f"; SWIFT / LSTM epoch {e['swift_over_lstm_epoch']['fastest']:.2f}" if "swift_over_lstm_epoch" in e else "")
+        for data, e in result["datasets"].items()
+    ]
+    text = "\n\n".join([summary, "\n".join(ratios), *sections])
+    print(text)
+    write(__file__, args.out, result, text)
+
+
+if __name__ == "__main__":
+    main()
