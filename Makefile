@@ -6,6 +6,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.swift_pyg-installed
 TEST_STAMP := $(VENV)/.swift_pyg-test-extras
 DEMO_OUT ?= demo_output
+# pytest's worker processes (pytest-xdist): one per core; each test file runs in one worker, whole
+TEST_WORKERS ?= auto
 
 .PHONY: install demo test clean
 
@@ -30,7 +32,7 @@ $(TEST_STAMP): $(STAMP)
 test: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/python -m pytest -q --durations=25
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) benchmarks/results

@@ -133,8 +133,8 @@ def stage_timer(model: torch.nn.Module, functions=()):
     for name, child in model.named_children():
         handles += [child.register_forward_pre_hook(pre(name)), child.register_forward_hook(post(name))]
         back = f"backward: {name}"
-        handles += [child.register_full_backward_pre_hook(lambda module, grad, b=back: pre(b)(module, grad)),
-                    child.register_full_backward_hook(lambda module, gi, go, b=back: post(b)(module, gi, go))]  # fmt: skip
+        handles.append(child.register_full_backward_pre_hook(lambda module, grad, b=back: pre(b)(module, grad)))
+        handles.append(child.register_full_backward_hook(lambda module, gi, go, b=back: post(b)(module, gi, go)))
 
     def wrapped(name, fn):
         def timed(*args, **kwargs):
