@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from swift_pyg.data import write_ngsim_raw
 from swift_pyg.kernels import load as load_kernel
@@ -13,6 +14,14 @@ from swift_pyg.kernels import load as load_kernel
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
 NGSIM_US101 = SHARED_DATA / "ngsim" / "us101"
+
+
+def pytest_configure(config):
+    """Under pytest-xdist, one process per core: one thread in each (and in what it starts), so that the workers do
+    not stall each other's parallel regions."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        os.environ["OMP_NUM_THREADS"] = "1"
+        torch.set_num_threads(1)
 
 
 def kernels_or_skip():

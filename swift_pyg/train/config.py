@@ -66,6 +66,7 @@ DEFAULTS: dict = {
         "limit_val_batches": None,
         "checkpoint_every_n_steps": None,  # besides every epoch end
         "progress_bar": True,
+        "threads": None,  # CPU intra-op threads; None: auto (the free cores, swift_pyg.train.threads)
     },
 }
 
@@ -225,10 +226,12 @@ def max_time_minutes(text: str | None) -> float:
 
 
 #: The caps of every run of a table (the defaults of :func:`add_cap_arguments`); ``--quick`` runs replace the
-#: first two by :data:`QUICK_CAPS` and see only the first ``QUICK_BATCHES`` batches of each epoch.
+#: first two by :data:`QUICK_CAPS` and see only the first ``QUICK_BATCHES`` batches of ``QUICK_BATCH_SIZE`` scenes
+#: in each epoch: they test the plumbing in seconds, the full runs are the measurements.
 CAPS = {"max_minutes": 30.0, "max_epochs": 60, "patience": 6}
 QUICK_CAPS = {"max_minutes": 1.0, "max_epochs": 2}
-QUICK_BATCHES = {"limit_train_batches": 30, "limit_val_batches": 10}
+QUICK_BATCHES = {"limit_train_batches": 4, "limit_val_batches": 2}
+QUICK_BATCH_SIZE = 8
 
 
 def caps(
@@ -238,11 +241,12 @@ def caps(
     quick: bool = False,
 ) -> list[str]:
     """The overrides every run of a table shares: early stopping on ``val_loss`` after ``patience`` validations
-    without improvement, an epoch cap, a wall-clock cap (:data:`QUICK_CAPS` and :data:`QUICK_BATCHES` where
-    ``quick``) and the ``plateau`` schedule (it needs no known end)."""
+    without improvement, an epoch cap, a wall-clock cap (:data:`QUICK_CAPS`, :data:`QUICK_BATCHES` and
+    :data:`QUICK_BATCH_SIZE` where ``quick``) and the ``plateau`` schedule (it needs no known end)."""
     if quick:
         max_minutes, max_epochs = QUICK_CAPS["max_minutes"], QUICK_CAPS["max_epochs"]
     quick_batches = [f"trainer.{k}={v}" for k, v in QUICK_BATCHES.items()] if quick else []
+    quick_batches += [f"data.batch_size={QUICK_BATCH_SIZE}"] if quick else []
     return [
         f"trainer.max_epochs={max_epochs}",
         f"trainer.max_time={max_time(max_minutes)}",

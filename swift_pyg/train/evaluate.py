@@ -14,6 +14,7 @@ from ..flow.statistics import REGIMES
 from ..metrics import ade_fde_sums, departure_result, departure_sums, edges_in, most_probable, squared_error_sums
 from ..models.prediction import modes
 from ..protocol import HIGHWAY, Protocol, metric_name, resolve_protocol
+from .threads import cpu_threads
 
 
 class _Sums:
@@ -96,6 +97,7 @@ def evaluate(
     device: str | torch.device | None = None,
     progress: bool = False,
     reference=None,
+    threads: int | None = None,
 ) -> dict:
     """Masked metrics of ``model`` over the target agents of ``dataset`` (a PyG dataset or list of ``Data``),
     as the protocol (:mod:`swift_pyg.protocol`) reports them.
@@ -108,7 +110,7 @@ def evaluate(
     without windows are left out). With a ``reference`` model (constant velocity, say), ``departure``
     (:func:`~swift_pyg.metrics.departure_result`): how far the most probable mode departs from the reference's
     along the heading at the protocol's last RMSE horizon, against how far the real future does, and how the two
-    correlate.
+    correlate. ``threads``: CPU intra-op threads while it runs (:func:`~.threads.resolve_threads`; None: auto).
     """
     protocol = resolve_protocol(protocol)
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
@@ -117,32 +119,32 @@ def evaluate(
         reference = reference.to(device).eval()
         departures, step = 0, (protocol.rmse_indices() or [-1])[-1]
     overall, groups, graphs, regimes = _Sums(protocol), {}, [], []
-    for batch in tqdm(
-        DataLoader(dataset, batch_size=batch_size, follow_batch=FOLLOW_BATCH), desc="evaluating", disable=not progress
-    ):
-        batch = batch.to(device)
-        if abs(float(batch.dt[0]) - protocol.dt) > 1e-6:
-            raise ValueError(
-                f"evaluate: the scenes are sampled every {float(batch.dt[0]):g} s, the protocol "
-                f"{protocol.name!r} every {protocol.dt:g} s"
-            )
-        out = model(batch)
-        pred, prob = modes(out)
-        counts = graph_counts(out, batch)
-        if counts is not None:
-            graphs.append(counts.cpu())
-            regimes.append(batch.regime.view(-1).cpu() if "regime" in batch else None)
-        t = batch.target_mask
-        scored = (pred[t], prob[t], batch.y[t], batch.y_mask[t])
-        overall.add(*scored)
-        if reference is not None:
-            start = most_probable(*modes(reference(batch)))[t]
-            departures = departures + departure_sums(most_probable(*scored[:2]), start, *scored[2:], step)
-        if "regime" in batch:
-            regime = batch.regime.view(-1)[batch.batch[t]]
-            for r in regime.unique().tolist():
-                chosen = regime == r
-                groups.setdefault(REGIMES[r], _Sums(protocol)).add(*(v[chosen] for v in scored))
+    with cpu_threads(threads):
+        loader = DataLoader(dataset, batch_size=batch_size, follow_batch=FOLLOW_BATCH)
+        for batch in tqdm(loader, desc="evaluating", disable=not progress):
+            batch = batch.to(device)
+            if abs(float(batch.dt[0]) - protocol.dt) > 1e-6:
+                raise ValueError(
+                    f"evaluate: the scenes are sampled every {float(batch.dt[0]):g} s, the protocol "
+                    f"{protocol.name!r} every {protocol.dt:g} s"
+                )
+            out = model(batch)
+            pred, prob = modes(out)
+            counts = graph_counts(out, batch)
+            if counts is not None:
+                graphs.append(counts.cpu())
+                regimes.append(batch.regime.view(-1).cpu() if "regime" in batch else None)
+            t = batch.target_mask
+            scored = (pred[t], prob[t], batch.y[t], batch.y_mask[t])
+            overall.add(*scored)
+            if reference is not None:
+                start = most_probable(*modes(reference(batch)))[t]
+                departures = departures + departure_sums(most_probable(*scored[:2]), start, *scored[2:], step)
+            if "regime" in batch:
+                regime = batch.regime.view(-1)[batch.batch[t]]
+                for r in regime.unique().tolist():
+                    chosen = regime == r
+                    groups.setdefault(REGIMES[r], _Sums(protocol)).add(*(v[chosen] for v in scored))
     if not overall.windows:
         raise ValueError("evaluate: the dataset is empty")
     result = overall.result()

@@ -23,6 +23,7 @@ from .config import protocol as run_protocol
 from .config import upgrade_format1 as upgrade_config_format1
 from .data import TrajectoryDataModule
 from .module import FORMAT_VERSION, TrajectoryModule
+from .threads import resolve_threads
 
 
 def build_module(config: dict) -> TrajectoryModule:
@@ -54,12 +55,28 @@ def _strategy(trainer: dict, accelerator: str):
     return DDPStrategy(process_group_backend="nccl" if cuda else "gloo")
 
 
-class _OneThreadPerRank(L.Callback):
-    """On the CPU with several processes, one thread each (two cores are not shared well otherwise)."""
+class CPUThreads(L.Callback):
+    """Every training process's intra-op threads as ``trainer.threads`` says (:mod:`.threads`; auto: decided
+    again at every epoch, so a job started beside this one takes its cores back), restored at teardown."""
+
+    def __init__(self, threads: int | None):
+        self.threads, self.previous = threads, None
+
+    def _apply(self, trainer) -> None:
+        processes = trainer.world_size // max(1, trainer.num_nodes)
+        torch.set_num_threads(resolve_threads(self.threads, processes))
 
     def setup(self, trainer, pl_module, stage):
-        if trainer.world_size > 1 and pl_module.device.type == "cpu":
-            torch.set_num_threads(1)
+        self.previous = torch.get_num_threads()
+        self._apply(trainer)
+
+    def on_train_epoch_start(self, trainer, pl_module):
+        if self.threads is None:
+            self._apply(trainer)
+
+    def teardown(self, trainer, pl_module, stage):
+        if self.previous is not None:
+            torch.set_num_threads(self.previous)
 
 
 class WallClock(L.Callback):
@@ -130,7 +147,7 @@ def build_trainer(config: dict, out: Path, quiet: bool = False) -> L.Trainer:
             ModelCheckpoint(dirpath=str(out / "checkpoints"), filename="best", monitor="val_loss", save_last=True),
             EarlyStopping(monitor="val_loss", patience=t["patience"]),
             WallClock(),
-            _OneThreadPerRank(),
+            CPUThreads(t["threads"]),
         ],
     )
 

@@ -21,10 +21,11 @@ from .config import graph_spec, max_time_minutes, protocol
 from .fit import best_checkpoint, load_model, train
 from .models import WITHOUT_WEIGHTS, build_model
 
-#: A small SWIFT for ``--quick`` runs (the same code on a few minutes of data).
-QUICK_SWIFT = ("model.config.hidden=16", "model.config.modes=2", "model.config.heads=2")
-#: The simulators' data at ``--quick``: half a simulated minute per regime.
-QUICK_SIM = ("data.options.minutes=0.5",)
+#: A small SWIFT for ``--quick`` runs (the same code on a little data).
+QUICK_SWIFT = ("model.config.hidden=8", "model.config.modes=2", "model.config.heads=2")
+#: The simulators' data at ``--quick``: a quarter of a simulated minute per regime, a window every 2 s, the default
+#: drivers (the calibrated ones simulate slower; the runs' plumbing is under test, not the drivers).
+QUICK_SIM = ("data.options.minutes=0.25", "data.window.stride_sec=2.0", "data.options.calibration=null")
 
 
 def learning_curve(run: str | Path) -> list[dict]:
@@ -76,8 +77,9 @@ def cap_raised(config: dict, run: str | Path) -> bool:
 
 
 #: What a run's configuration may change without making it another run: its caps (:func:`cap_raised`), where its
-#: data is cached and how it is loaded or shown.
-NOT_THE_RUN = ("trainer.max_epochs", "trainer.max_time", "trainer.progress_bar", "data.root", "data.num_workers")
+#: data is cached, how it is loaded or shown and how many threads compute it.
+NOT_THE_RUN = ("trainer.max_epochs", "trainer.max_time", "trainer.progress_bar", "trainer.threads", "data.root",
+               "data.num_workers")  # fmt: skip
 
 
 def _flat(config: dict, prefix: str = "") -> dict:

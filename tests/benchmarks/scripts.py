@@ -1,15 +1,30 @@
-"""Running a benchmark script as its users do: ``python benchmarks/<script> ...`` from the repository root."""
+"""Running a benchmark script as ``python benchmarks/<script> ...`` from the repository root does, in this process
+(as ``__main__``, its folder first on ``sys.path``), so that each run spares the interpreter's start and imports."""
 
-import subprocess
+import io
+import os
+import runpy
 import sys
+from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 
 
-def run_script(script: str, *args) -> str:
-    """The stdout of ``benchmarks/<script> args``; a failing run fails the test with the end of its stderr."""
-    done = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), *args], capture_output=True, text=True,
-                          cwd=REPO)  # fmt: skip
-    assert done.returncode == 0, done.stderr[-3000:]
-    return done.stdout
+def run_script(script: str, *args, code: int = 0) -> str:
+    """The stdout of ``benchmarks/<script> args`` (its stderr where it exits with an error); a run that exits with
+    another code than ``code`` fails the test."""
+    path = REPO / "benchmarks" / script
+    argv, search, cwd, out, err = sys.argv, list(sys.path), os.getcwd(), io.StringIO(), io.StringIO()
+    sys.argv, sys.path[:0] = [str(path), *map(str, args)], [str(path.parent)]
+    os.chdir(REPO)
+    exited = 0
+    try:
+        with redirect_stdout(out), redirect_stderr(err):
+            runpy.run_path(str(path), run_name="__main__")
+    except SystemExit as stop:
+        exited = stop.code or 0
+    finally:
+        sys.argv, sys.path[:], _ = argv, search, os.chdir(cwd)
+    assert exited == code, f"{script} exited with {exited}:\n{err.getvalue()[-3000:]}"
+    return err.getvalue() if code else out.getvalue()

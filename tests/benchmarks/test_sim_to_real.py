@@ -13,9 +13,12 @@ needs_data = pytest.mark.skipif(not (SHARED / "commonroad").is_dir(), reason="ne
 
 
 @needs_data
-def test_sim_to_real_quick_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_windows(tmp_path):
+def test_sim_to_real_quick_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_windows(
+    tmp_path, small_commonroad, small_us101
+):
+    data = ("--commonroad", small_commonroad, "--raw", small_us101)
     out = run("sim_to_real.py", "--quick", "--rows", "constant_velocity,lstm_real,lstm_finetuned", "--out",
-              str(tmp_path))  # fmt: skip
+              str(tmp_path), *data)  # fmt: skip
     result = json.loads((tmp_path / "quick" / "sim_to_real.json").read_text())["rows"]
     assert list(result) == ["lstm_sim", "constant_velocity", "lstm_real", "lstm_finetuned"]  # pretraining first
     for where in ("us101_test", "commonroad"):
@@ -25,7 +28,7 @@ def test_sim_to_real_quick_pretrains_fine_tunes_and_scores_every_row_on_the_same
     config = (tmp_path / "quick" / "sim_to_real" / "lstm_finetuned" / "config.yaml").read_text()
     assert "init_from:" in config and "lstm_sim" in config
     assert "| lstm_finetuned |" in out and "Departure from constant velocity" in out
-    assert "finished, skipped" in run("sim_to_real.py", "--quick", "--rows", "lstm_sim", "--out", str(tmp_path))
+    assert "finished, skipped" in run("sim_to_real.py", "--quick", "--rows", "lstm_sim", "--out", str(tmp_path), *data)
     # rows evaluated before departures were measured: again where the checkpoints are at hand, else left as they are
     runs = tmp_path / "quick" / "sim_to_real"
     for row in ("lstm_real", "lstm_sim"):
@@ -34,7 +37,7 @@ def test_sim_to_real_quick_pretrains_fine_tunes_and_scores_every_row_on_the_same
             del kept[where]["departure"]
         (runs / row / "result.json").write_text(json.dumps(kept))
     shutil.rmtree(runs / "lstm_sim" / "checkpoints")
-    out = run("sim_to_real.py", "--quick", "--rows", "lstm_real,lstm_sim", "--out", str(tmp_path))
+    out = run("sim_to_real.py", "--quick", "--rows", "lstm_real,lstm_sim", "--out", str(tmp_path), *data)
     assert "lstm_real: finished, evaluated again for its departures" in out and "lstm_sim: finished, skipped" in out
     again = json.loads((runs / "lstm_real" / "result.json").read_text())
     assert again["us101_test"]["departure"] == result["lstm_real"]["us101_test"]["departure"]
