@@ -29,9 +29,12 @@ $(TEST_STAMP): $(STAMP)
 	$(BIN)/pip install --quiet -e '.[sumo,nuscenes,interaction]'
 	touch $(TEST_STAMP)
 
+# The fused CPU kernels are compiled (once, cached) before the workers start, on every core, instead of inside
+# the first test that needs them while the other worker waits for the build.
 test: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/python -c "from swift_pyg import kernels; kernels.load()"
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
 
 clean:

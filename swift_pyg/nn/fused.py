@@ -189,13 +189,14 @@ class FusedAttention(torch.autograd.Function):
         keep = torch.empty(0, dtype=torch.uint8) if keep is None else keep.to(torch.uint8).contiguous()
         ctx.heads, ctx.scale = heads, (q.size(-1) // heads) ** -0.5
         out, prob = kernels.load().attention_forward(q, k, v, keep, heads, ctx.scale)
-        ctx.save_for_backward(q, k, v, prob)
+        ctx.save_for_backward(q, k, v, keep, prob)
         ctx.dtypes = query.dtype, key.dtype, value.dtype
         return out.to(out_dtype)
 
     @staticmethod
     @once_differentiable
     def backward(ctx, grad: Tensor):
-        q, k, v, prob = ctx.saved_tensors
-        grads = kernels.load().attention_backward(q, k, v, prob, grad.to(q.dtype).contiguous(), ctx.heads, ctx.scale)
+        q, k, v, keep, prob = ctx.saved_tensors
+        grad = grad.to(q.dtype).contiguous()
+        grads = kernels.load().attention_backward(q, k, v, keep, prob, grad, ctx.heads, ctx.scale)
         return (*(g.to(dtype) for g, dtype in zip(grads, ctx.dtypes)), None, None)

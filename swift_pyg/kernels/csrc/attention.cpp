@@ -19,9 +19,25 @@ namespace {
 // Lkp: the keys padded to a multiple of 16; D: channels of all heads (the row stride); Dh: per head.
 struct Sizes { int64_t B, Lq, Lk, Lkp, D, H, Dh; };
 
+inline int64_t padded(int64_t keys) { return (keys + 15) / 16 * 16; }
+
 Sizes sizes(const at::Tensor& q, const at::Tensor& k, int64_t heads) {
   const int64_t Lk = k.size(1);
-  return {q.size(0), q.size(1), Lk, (Lk + 15) / 16 * 16, q.size(2), heads, q.size(2) / heads};
+  return {q.size(0), q.size(1), Lk, padded(Lk), q.size(2), heads, q.size(2) / heads};
+}
+
+// The sizes of batch row b: its keys up to the last kept one (a scene's keys padded to the largest scene's are
+// kept as a prefix), so that a row's work follows its own keys. Its probabilities lie at the start of the row's
+// [H, Lq, Lkp] block of `prob`, rows Lkp of the row apart; the backward pass takes the same sizes.
+inline Sizes row_sizes(const Sizes& s, const uint8_t* keep, int64_t b) {
+  Sizes r = s;
+  if (keep) {
+    r.Lk = 0;
+    for (int64_t j = s.Lk; j > 0; --j)
+      if (keep[b * s.Lk + j - 1]) { r.Lk = j; break; }
+    r.Lkp = padded(r.Lk);
+  }
+  return r;
 }
 
 // One head's [Lk, Dh] keys or values (rows D apart) transposed into out [Dh, Lkp], zero-padded.
@@ -68,8 +84,8 @@ inline void mix_transposed(const T* R w, const T* R x, const Sizes& s, T* R out)
 
 }  // namespace
 
-// q [B, Lq, D], k, v [B, Lk, D], keep [B, Lk] uint8 (empty: every key) -> {out [B, Lq, D], prob [B, H, Lq, Lkp]}.
-// A query whose keys are all masked gets zeros.
+// q [B, Lq, D], k, v [B, Lk, D], keep [B, Lk] uint8 (empty: every key) -> {out [B, Lq, D], prob [B, H, Lq, Lkp]}
+// (each row's probabilities laid out by row_sizes). A query whose keys are all masked gets zeros.
 std::vector<at::Tensor> attention_forward(at::Tensor q_, at::Tensor k_, at::Tensor v_, at::Tensor keep_,
                                           int64_t heads, double scale) {
   const Sizes s = sizes(q_, k_, heads);
@@ -87,9 +103,10 @@ std::vector<at::Tensor> attention_forward(at::Tensor q_, at::Tensor k_, at::Tens
       std::vector<scalar_t> buffer(s.Dh * s.Lkp + s.Lkp);
       scalar_t* R kt = buffer.data(); scalar_t* R bias = kt + s.Dh * s.Lkp;  // 0 for a key, else `excluded`
       for (int64_t b = begin; b < end; ++b) {
+        const Sizes r = row_sizes(s, keep, b);
         int64_t keys_kept = 0;
-        for (int64_t j = 0; j < s.Lkp; ++j) {
-          const bool kept = j < s.Lk && (!keep || keep[b * s.Lk + j]);
+        for (int64_t j = 0; j < r.Lkp; ++j) {
+          const bool kept = j < r.Lk && (!keep || keep[b * s.Lk + j]);
           bias[j] = kept ? scalar_t(0) : excluded;
           keys_kept += kept;
         }
@@ -100,25 +117,25 @@ std::vector<at::Tensor> attention_forward(at::Tensor q_, at::Tensor k_, at::Tens
         }
         for (int64_t h = 0; h < s.H; ++h) {
           const int64_t queries = b * s.Lq * s.D + h * s.Dh, keys = b * s.Lk * s.D + h * s.Dh;
-          scalar_t* R ph = p + (b * s.H + h) * s.Lq * s.Lkp;
-          transpose_head(k + keys, s, kt);
-          scores(q + queries, kt, s, ph);
+          scalar_t* R ph = p + b * s.H * s.Lq * s.Lkp + h * s.Lq * r.Lkp;
+          transpose_head(k + keys, r, kt);
+          scores(q + queries, kt, r, ph);
           for (int64_t i = 0; i < s.Lq; ++i) {  // softmax of each query's scores
-            scalar_t* R pi = ph + i * s.Lkp;
+            scalar_t* R pi = ph + i * r.Lkp;
             scalar_t top = excluded;
-            _Pragma("omp simd reduction(max:top)") for (int64_t j = 0; j < s.Lkp; ++j) {
+            _Pragma("omp simd reduction(max:top)") for (int64_t j = 0; j < r.Lkp; ++j) {
               pi[j] = pi[j] * sc + bias[j];
               top = pi[j] > top ? pi[j] : top;
             }
             scalar_t total = 0;
-            _Pragma("omp simd reduction(+:total)") for (int64_t j = 0; j < s.Lkp; ++j) {
+            _Pragma("omp simd reduction(+:total)") for (int64_t j = 0; j < r.Lkp; ++j) {
               pi[j] = std::exp(pi[j] - top);
               total += pi[j];
             }
             const scalar_t inverse = scalar_t(1) / total;
-            SIMD for (int64_t j = 0; j < s.Lkp; ++j) pi[j] *= inverse;
+            SIMD for (int64_t j = 0; j < r.Lkp; ++j) pi[j] *= inverse;
           }
-          mix(ph, v + keys, s, o + queries);
+          mix(ph, v + keys, r, o + queries);
         }
       }
     });
@@ -127,14 +144,15 @@ std::vector<at::Tensor> attention_forward(at::Tensor q_, at::Tensor k_, at::Tens
 }
 
 // {grad q, grad k, grad v}: dv = P^T dO, dS = P (dO v^T - rowsum(P dO v^T)), dq = dS k scale, dk = dS^T q scale.
-std::vector<at::Tensor> attention_backward(at::Tensor q_, at::Tensor k_, at::Tensor v_, at::Tensor prob_,
-                                           at::Tensor grad_, int64_t heads, double scale) {
+std::vector<at::Tensor> attention_backward(at::Tensor q_, at::Tensor k_, at::Tensor v_, at::Tensor keep_,
+                                           at::Tensor prob_, at::Tensor grad_, int64_t heads, double scale) {
   const Sizes s = sizes(q_, k_, heads);
   auto gq_ = at::empty_like(q_), gk_ = at::zeros_like(k_), gv_ = at::zeros_like(v_);
   AT_DISPATCH_FLOATING_TYPES(q_.scalar_type(), "attention_backward", [&] {
     const scalar_t* q = q_.data_ptr<scalar_t>(); const scalar_t* k = k_.data_ptr<scalar_t>();
     const scalar_t* v = v_.data_ptr<scalar_t>(); const scalar_t* p = prob_.data_ptr<scalar_t>();
     const scalar_t* go = grad_.data_ptr<scalar_t>();
+    const uint8_t* keep = keep_.numel() ? keep_.data_ptr<uint8_t>() : nullptr;
     scalar_t* gq = gq_.data_ptr<scalar_t>(); scalar_t* gk = gk_.data_ptr<scalar_t>();
     scalar_t* gv = gv_.data_ptr<scalar_t>();
     const scalar_t sc = scale;
@@ -142,20 +160,21 @@ std::vector<at::Tensor> attention_backward(at::Tensor q_, at::Tensor k_, at::Ten
       std::vector<scalar_t> buffer(s.Dh * s.Lkp + s.Lq * s.Lkp);
       scalar_t* R vt = buffer.data(); scalar_t* R ds = vt + s.Dh * s.Lkp;
       for (int64_t b = begin; b < end; ++b) {
+        const Sizes r = row_sizes(s, keep, b);
         for (int64_t h = 0; h < s.H; ++h) {
           const int64_t queries = b * s.Lq * s.D + h * s.Dh, keys = b * s.Lk * s.D + h * s.Dh;
-          const scalar_t* R ph = p + (b * s.H + h) * s.Lq * s.Lkp;
-          transpose_head(v + keys, s, vt);
-          scores(go + queries, vt, s, ds);  // dP = dO v^T
+          const scalar_t* R ph = p + b * s.H * s.Lq * s.Lkp + h * s.Lq * r.Lkp;
+          transpose_head(v + keys, r, vt);
+          scores(go + queries, vt, r, ds);  // dP = dO v^T
           for (int64_t i = 0; i < s.Lq; ++i) {  // dS = P (dP - rowsum(P dP)) scale
-            const scalar_t* R pi = ph + i * s.Lkp; scalar_t* R di = ds + i * s.Lkp;
+            const scalar_t* R pi = ph + i * r.Lkp; scalar_t* R di = ds + i * r.Lkp;
             scalar_t rowdot = 0;
-            _Pragma("omp simd reduction(+:rowdot)") for (int64_t j = 0; j < s.Lkp; ++j) rowdot += di[j] * pi[j];
-            SIMD for (int64_t j = 0; j < s.Lkp; ++j) di[j] = pi[j] * (di[j] - rowdot) * sc;
+            _Pragma("omp simd reduction(+:rowdot)") for (int64_t j = 0; j < r.Lkp; ++j) rowdot += di[j] * pi[j];
+            SIMD for (int64_t j = 0; j < r.Lkp; ++j) di[j] = pi[j] * (di[j] - rowdot) * sc;
           }
-          mix(ds, k + keys, s, gq + queries);
-          mix_transposed(ds, q + queries, s, gk + keys);
-          mix_transposed(ph, go + queries, s, gv + keys);
+          mix(ds, k + keys, r, gq + queries);
+          mix_transposed(ds, q + queries, r, gk + keys);
+          mix_transposed(ph, go + queries, r, gv + keys);
         }
       }
     });

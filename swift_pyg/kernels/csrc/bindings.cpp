@@ -1,33 +1,34 @@
 // The fused CPU kernels of swift_pyg (swift_pyg/kernels/__init__.py builds them on first use).
-#include <torch/extension.h>
+// pybind11 with ATen's tensor casters only: torch/extension.h (the whole C++ frontend) compiles several times slower.
+#include <torch/csrc/utils/pybind.h>
 #include <vector>
 
-torch::Tensor selective_scan_forward(torch::Tensor u, torch::Tensor delta, torch::Tensor A, torch::Tensor B,
-                                     torch::Tensor C, torch::Tensor D, std::optional<torch::Tensor> z,
-                                     torch::Tensor delta_bias, torch::Tensor mask, bool delta_softplus, bool reverse);
-std::vector<torch::Tensor> selective_scan_backward(torch::Tensor u, torch::Tensor delta, torch::Tensor A,
-                                                   torch::Tensor B, torch::Tensor C, torch::Tensor D,
-                                                   std::optional<torch::Tensor> z, torch::Tensor delta_bias,
-                                                   torch::Tensor mask, bool delta_softplus, bool reverse,
-                                                   torch::Tensor gy, torch::Tensor gB, torch::Tensor gC,
-                                                   std::optional<torch::Tensor> gz);
-torch::Tensor causal_conv_silu_forward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias, bool reverse);
-std::vector<torch::Tensor> causal_conv_silu_backward(torch::Tensor u, torch::Tensor weight, torch::Tensor bias,
-                                                     bool reverse, torch::Tensor grad, torch::Tensor gu);
-torch::Tensor pair_layer_forward(torch::Tensor T, torch::Tensor S, torch::Tensor G, torch::Tensor W, torch::Tensor i,
-                                 torch::Tensor j, torch::Tensor scale);
-std::vector<torch::Tensor> pair_layer_backward(torch::Tensor T, torch::Tensor S, torch::Tensor G, torch::Tensor W,
-                                               torch::Tensor i, torch::Tensor j, torch::Tensor scale, torch::Tensor grad,
+at::Tensor selective_scan_forward(at::Tensor u, at::Tensor delta, at::Tensor A, at::Tensor B,
+                                     at::Tensor C, at::Tensor D, std::optional<at::Tensor> z,
+                                     at::Tensor delta_bias, at::Tensor mask, bool delta_softplus, bool reverse);
+std::vector<at::Tensor> selective_scan_backward(at::Tensor u, at::Tensor delta, at::Tensor A,
+                                                   at::Tensor B, at::Tensor C, at::Tensor D,
+                                                   std::optional<at::Tensor> z, at::Tensor delta_bias,
+                                                   at::Tensor mask, bool delta_softplus, bool reverse,
+                                                   at::Tensor gy, at::Tensor gB, at::Tensor gC,
+                                                   std::optional<at::Tensor> gz);
+at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor bias, bool reverse);
+std::vector<at::Tensor> causal_conv_silu_backward(at::Tensor u, at::Tensor weight, at::Tensor bias,
+                                                     bool reverse, at::Tensor grad, at::Tensor gu);
+at::Tensor pair_layer_forward(at::Tensor T, at::Tensor S, at::Tensor G, at::Tensor W, at::Tensor i,
+                                 at::Tensor j, at::Tensor scale);
+std::vector<at::Tensor> pair_layer_backward(at::Tensor T, at::Tensor S, at::Tensor G, at::Tensor W,
+                                               at::Tensor i, at::Tensor j, at::Tensor scale, at::Tensor grad,
                                                bool geometry_grad);
-std::vector<torch::Tensor> attention_forward(torch::Tensor q, torch::Tensor k, torch::Tensor v, torch::Tensor keep,
+std::vector<at::Tensor> attention_forward(at::Tensor q, at::Tensor k, at::Tensor v, at::Tensor keep,
                                              int64_t heads, double scale);
-std::vector<torch::Tensor> attention_backward(torch::Tensor q, torch::Tensor k, torch::Tensor v, torch::Tensor prob,
-                                              torch::Tensor grad, int64_t heads, double scale);
-void anneal_cpu(torch::Tensor cols, torch::Tensor connection, torch::Tensor order, torch::Tensor n_members,
-                torch::Tensor n_candidates, torch::Tensor conn, torch::Tensor iso, torch::Tensor cost, torch::Tensor a,
-                torch::Tensor bt, torch::Tensor self_index, torch::Tensor scene_base, torch::Tensor temperatures,
-                torch::Tensor u_member, torch::Tensor u_candidate, torch::Tensor u_accept, torch::Tensor pick_remove,
-                torch::Tensor pick_add, double big);
+std::vector<at::Tensor> attention_backward(at::Tensor q, at::Tensor k, at::Tensor v, at::Tensor keep,
+                                              at::Tensor prob, at::Tensor grad, int64_t heads, double scale);
+void anneal_cpu(at::Tensor cols, at::Tensor connection, at::Tensor order, at::Tensor n_members,
+                at::Tensor n_candidates, at::Tensor conn, at::Tensor iso, at::Tensor cost, at::Tensor a,
+                at::Tensor bt, at::Tensor self_index, at::Tensor scene_base, at::Tensor temperatures,
+                at::Tensor u_member, at::Tensor u_candidate, at::Tensor u_accept, at::Tensor pick_remove,
+                at::Tensor pick_add, double big);
 
 PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
   m.def("selective_scan_forward", &selective_scan_forward, "selective scan, forward (CPU)");
