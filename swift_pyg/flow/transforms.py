@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from torch_geometric.data import Data
+from torch_geometric.data import Batch, Data
 from torch_geometric.transforms import BaseTransform
 
 from .ovm import OptimalVelocityModel
@@ -26,6 +26,17 @@ class FlowRegimeLabel(BaseTransform):
         data.flow_stats = stats
         data.regime = classify_regime(stats, self.model)
         return data
+
+    def apply_batched(self, data_list: list[Data], batch_size: int = 1024) -> list[Data]:
+        """:meth:`forward` on every scene of ``data_list``, the statistics of ``batch_size`` scenes at a time (each
+        scene's are its own: the same values as one at a time)."""
+        for start in range(0, len(data_list), batch_size):
+            chunk = data_list[start : start + batch_size]
+            stats = data_statistics(Batch.from_data_list(chunk), self.lane_width)
+            regimes = classify_regime(stats, self.model)
+            for data, own, regime in zip(chunk, stats, regimes, strict=True):
+                data.flow_stats, data.regime = own.unsqueeze(0), regime.unsqueeze(0)
+        return data_list
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.model})"

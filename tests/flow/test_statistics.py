@@ -108,3 +108,17 @@ def test_windows_count_the_roads_lanes(tmp_path):
     write_ngsim_raw(tmp_path / "raw" / "convoy.txt", convoy_columns(n_vehicles=30, frames=160, spacing=5.0, lanes=3))
     ds = NGSIM(str(tmp_path), "train", log=False)
     assert {int(d.lane_count) for d in ds} <= {1, 2, 3} and max(int(d.lane_count) for d in ds) == 3
+
+
+def test_the_labels_of_many_scenes_at_once_are_those_of_one_at_a_time(tmp_path):
+    path = tmp_path / "raw" / "trajectories-convoy.txt"
+    path.parent.mkdir()
+    write_ngsim_raw(path, convoy_columns(n_vehicles=30, frames=300))
+    windowed = [d.clone() for d in NGSIM(str(tmp_path), "train", log=False)]  # counted density (window fields)
+    hand_made = [scene_to_data(platoon(s, v, accel=a)) for s, v, a in ((25.0, 12.0, 0.5), (8.0, 2.0, 0.0), (40, 30, 1))]
+    label = FlowRegimeLabel()
+    for scenes in (windowed, hand_made):  # lane gaps where a scene has no window
+        one = [label(d.clone()) for d in scenes]
+        many = label.apply_batched([d.clone() for d in scenes], batch_size=2)
+        for a, b in zip(one, many, strict=True):
+            assert torch.equal(a.flow_stats, b.flow_stats) and torch.equal(a.regime, b.regime)
