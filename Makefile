@@ -3,6 +3,7 @@
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+TORCH_STAMP := $(VENV)/.torch-installed
 STAMP := $(VENV)/.swift_pyg-installed
 TEST_STAMP := $(VENV)/.swift_pyg-test-extras
 DEMO_OUT ?= demo_output
@@ -13,21 +14,24 @@ TEST_WORKERS ?= auto
 
 install: $(STAMP)
 
-$(STAMP): setup.cfg pyproject.toml
+$(TORCH_STAMP):
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet torch==2.13.0
+	touch $@
+
+$(STAMP): $(TORCH_STAMP) setup.cfg pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,train]'
-	touch $(STAMP)
+	touch $@
 
 demo: $(STAMP)
 	$(BIN)/swift-pyg demo --out $(DEMO_OUT)
 
 # The tests also run SUMO (extra sumo, ~530 MB), the nuScenes devkit and Lanelet2 (extra interaction), which the
-# demo does not need;
+# demo does not need: one resolve of every extra the tests use (it installs what the demo needs too);
 # ruff (extra test) lints and checks the formatting first.
-$(TEST_STAMP): $(STAMP)
-	$(BIN)/pip install --quiet -e '.[sumo,nuscenes,interaction]'
-	touch $(TEST_STAMP)
+$(TEST_STAMP): $(TORCH_STAMP) setup.cfg pyproject.toml
+	$(BIN)/pip install --quiet -e '.[test,train,sumo,nuscenes,interaction]'
+	touch $@ $(STAMP)
 
 # The fused CPU kernels are compiled (once, cached) before the workers start, on every core, instead of inside
 # the first test that needs them while the other worker waits for the build.

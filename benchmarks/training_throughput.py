@@ -56,6 +56,8 @@ from swift_pyg.train.fit import build_module, build_trainer  # noqa: E402
 
 SHARED = REPO.parent / "shared" / "data"
 WARMUP = 3
+#: Synthetic batches: agents per scene, scenes per batch (``--quick``: a little of each, the plumbing only).
+SYNTHETIC, QUICK_SYNTHETIC = (30, 32), (8, 4)
 #: The datasets: configuration files and overrides (``None``: synthetic scenes).
 DATA = {
     "accuracy_sim": (
@@ -91,15 +93,16 @@ def config_of(data: str, model: str, root: Path, batches: int, quick: bool) -> d
     )
 
 
-def synthetic_loader(batches: int, agents: int = 30, scenes: int = 32) -> DataLoader:
+def synthetic_loader(batches: int, quick: bool) -> DataLoader:
+    agents, scenes = QUICK_SYNTHETIC if quick else SYNTHETIC
     data = [synthetic_scene(agents, seed) for seed in range(batches * scenes)]
     return DataLoader(data, batch_size=scenes)
 
 
-def loaders(config: dict, data: str, batches: int):
+def loaders(config: dict, data: str, batches: int, quick: bool):
     """The training loader as the training loop builds it (epoch 0's order) and the validation loader."""
     if DATA[data] is None:
-        return synthetic_loader(batches + WARMUP), synthetic_loader(10)
+        return synthetic_loader(batches + WARMUP, quick), synthetic_loader(2 if quick else 10, quick)
     module = TrajectoryDataModule(config)
     module.prepare_data()
     module.setup()
@@ -162,16 +165,18 @@ def stage_timer(model: torch.nn.Module, functions=()):
             handle.remove()
 
 
-def model_steps(module, batches, clip: float, functions=()) -> tuple[list, dict]:
-    """The model's own steps on ``batches`` (forward, loss, backward, clipping, AdamW), each timed; with
-    ``functions``, also the seconds per stage and phase summed over the steps after the warm-up."""
+def model_steps(module, batches, clip: float, functions=(), forward=None) -> tuple[list, dict]:
+    """The model's own steps on ``batches`` (forward, loss, backward, clipping, AdamW), each timed, the warm-up
+    steps first; with ``functions``, also the seconds per stage and phase summed over the steps after the
+    warm-up. ``forward``: the model's forward pass as another callable (``torch.compile(model)``)."""
     model = module.model
+    forward = model if forward is None else forward
     optimizer = torch.optim.AdamW(model.parameters(), lr=0.0, weight_decay=module.hparams.weight_decay, fused=True)
     spans, totals = [], {}
     for index, batch in enumerate(batches):
         with stage_timer(model, functions) as seconds:
             t0 = time.perf_counter()
-            out = model(batch)
+            out = forward(batch)
             t1 = time.perf_counter()
             loss = model.loss(batch, out)["total"]
             t2 = time.perf_counter()
@@ -181,9 +186,9 @@ def model_steps(module, batches, clip: float, functions=()) -> tuple[list, dict]
             torch.nn.utils.clip_grad_norm_(model.parameters(), clip)
             optimizer.step()
             t4 = time.perf_counter()
+        spans.append(t4 - t0)
         if index < WARMUP:
             continue
-        spans.append(t4 - t0)
         backward_stages = {k: v for k, v in seconds.items() if k.startswith("backward: ")}
         forward_stages = {k: v for k, v in seconds.items() if k not in LOSS_TERMS and k not in backward_stages}
         phases = {
@@ -246,14 +251,20 @@ def loop_steps(config: dict, module, train_loader, val_loader, work: Path) -> di
 def measure(data: str, model: str, count: int, args, work: Path) -> dict:
     batches = args.batches
     config = config_of(data, model, work / "data", batches, args.quick)
-    train_loader, val_loader = loaders(config, data, batches)
+    train_loader, val_loader = loaders(config, data, batches, args.quick)
     loading, drawn = loading_times(train_loader, min(batches + WARMUP, len(train_loader)))
     module = build_module(config)
     initial = copy.deepcopy(module.state_dict())
     clip = config["trainer"]["gradient_clip_val"]
+    compiled = {}
     with threads(count):
-        spans, _ = model_steps(module, drawn, clip)
+        spans = model_steps(module, drawn, clip)[0][WARMUP:]
         module.load_state_dict(initial)
+        if args.compile:  # torch.compile of the forward pass (the fused kernels' calls break its graph)
+            compiled_spans = model_steps(module, drawn, clip, forward=torch.compile(module.model))[0]
+            compiled = {"compiled_first_steps_s": compiled_spans[:WARMUP],
+                        "compiled_model_step_s": statistics.median(compiled_spans[WARMUP:])}  # fmt: skip
+            module.load_state_dict(initial)
         _, stages = model_steps(module, drawn, clip, SWIFT_FUNCTIONS if model == "swift" else ())
         module.load_state_dict(initial)
         with tempfile.TemporaryDirectory(dir=work) as run:
@@ -274,6 +285,7 @@ def measure(data: str, model: str, count: int, args, work: Path) -> dict:
         "val_step_s": statistics.median(loop["val"]),
         "epoch_end_s": loop["epoch_end"],
         "epoch_minutes": epoch / 60,
+        **compiled,
         "stages_s": per_step,
         "loop_parts_s": loop_parts(loop["hooks"], len(loop["steps"]) + WARMUP, statistics.mean(loop["steps_all"])),
     }
@@ -329,12 +341,14 @@ def main():
     p.add_argument("--threads", default="1,2", help="thread counts, comma-separated")
     p.add_argument("--batches", type=int, default=30, help="timed batches per pass (after the warm-up)")
     p.add_argument("--work", default=str(REPO / "benchmarks" / "results" / "throughput"), help="dataset caches")
+    p.add_argument("--compile", action="store_true", help="also time the model step under torch.compile")
     args = p.parse_args()
     datasets = selected(p, "synthetic" if args.quick and args.data == ",".join(DATA) else args.data, DATA, "data")
     models = selected(p, args.models, MODELS, "models")
     counts = [int(c) for c in args.threads.split(",")]
     if args.quick:
-        args.batches = min(args.batches, 2)
+        global WARMUP
+        args.batches, WARMUP = min(args.batches, 2), 1
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     result, rows, sections = {"threads": counts, "batches": args.batches, "datasets": {}}, [], []
@@ -368,6 +382,16 @@ def main():
         + ", ".join(f"{m} {v:.2f}" for m, v in e["loop_over_model"].items())
         + (f"; SWIFT / LSTM epoch {e['swift_over_lstm_epoch']['fastest']:.2f}" if "swift_over_lstm_epoch" in e else "")
         for data, e in result["datasets"].items()
+    ]
+    ratios += [
+        f"- {data}, {c} thread(s), {m} under torch.compile: model step {r['compiled_model_step_s']:.3f} s (eager "
+        f"{r['model_step_s']:.3f} s), its first {WARMUP} steps (compiling) "
+        + ", ".join(f"{t:.1f}" for t in r["compiled_first_steps_s"])
+        + " s"
+        for data, e in result["datasets"].items()
+        for c, per_model in e["by_threads"].items()
+        for m, r in per_model.items()
+        if "compiled_model_step_s" in r
     ]
     text = "\n\n".join([summary, "\n".join(ratios), *sections])
     print(text)

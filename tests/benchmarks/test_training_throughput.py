@@ -1,0 +1,24 @@
+"""benchmarks/training_throughput.py --quick end to end: every part of the step timed, the ratios written."""
+
+import json
+import runpy
+
+from .scripts import REPO, run_script
+
+MALLOC_ENV = runpy.run_path(str(REPO / "benchmarks" / "_common.py"))["MALLOC_ENV"]
+
+
+def test_quick_run_times_every_stage_and_writes_the_ratios(tmp_path, monkeypatch):
+    for key, value in MALLOC_ENV.items():  # as after the script's own re-execution with them
+        monkeypatch.setenv(key, value)
+    out = run_script("training_throughput.py", "--quick", "--threads", "1", "--out", str(tmp_path),
+                     "--work", str(tmp_path / "work"))  # fmt: skip
+    entry = json.loads((tmp_path / "training_throughput.json").read_text())["datasets"]["synthetic"]
+    assert set(entry["loop_over_model"]) == {"swift", "lstm"} and entry["swift_over_lstm_epoch"]["fastest"] > 0
+    swift = entry["by_threads"]["1"]["swift"]
+    for stage in ("history", "learner", "interaction", "static_encoder", "dynamic_encoder", "hybrid_decoder", "head"):
+        assert swift["stages_s"][f"forward: {stage}"] > 0 and f"backward: {stage}" in swift["stages_s"]
+    for term in ("trajectory_loss", "regime_loss", "interaction_loss"):
+        assert f"loss: {term}" in swift["stages_s"]
+    assert swift["loop_parts_s"]["data loading and collation"] > 0 and swift["loop_step_s"] > 0
+    assert "| synthetic | 1 | swift |" in out and "SWIFT / LSTM epoch" in out
