@@ -83,13 +83,14 @@ SWIFT_FUNCTIONS = ("history_features", "data_statistics", "dense_batch", "extrap
 LOSS_TERMS = ("trajectory_loss", "regime_loss", "interaction_loss", "total_loss")
 
 
-def config_of(data: str, model: str, root: Path, batches: int, quick: bool) -> dict:
+def config_of(data: str, model: str, root: Path, batches: int, quick: bool, count: int) -> dict:
     files, overrides = DATA[data] or (None, [])
     quick_data = ["data.options.minutes=0.5"] if quick and data == "accuracy_sim" else []
     limits = [f"trainer.limit_train_batches={batches + WARMUP}", "trainer.limit_val_batches=10", "trainer.max_epochs=1"]
+    fixed = ["optim.lr=0.0", f"trainer.threads={count}"]  # the loop at the thread count measured
     return load_config(
         [REPO / f for f in files or []],
-        [*overrides, *quick_data, *MODELS[model], f"data.root={root / data}", "optim.lr=0.0", *limits],
+        [*overrides, *quick_data, *MODELS[model], f"data.root={root / data}", *fixed, *limits],
     )
 
 
@@ -250,7 +251,7 @@ def loop_steps(config: dict, module, train_loader, val_loader, work: Path) -> di
 
 def measure(data: str, model: str, count: int, args, work: Path) -> dict:
     batches = args.batches
-    config = config_of(data, model, work / "data", batches, args.quick)
+    config = config_of(data, model, work / "data", batches, args.quick, count)
     train_loader, val_loader = loaders(config, data, batches, args.quick)
     loading, drawn = loading_times(train_loader, min(batches + WARMUP, len(train_loader)))
     module = build_module(config)
