@@ -245,8 +245,8 @@ def caps(
     :data:`QUICK_BATCH_SIZE` where ``quick``) and the ``plateau`` schedule (it needs no known end)."""
     if quick:
         max_minutes, max_epochs = QUICK_CAPS["max_minutes"], QUICK_CAPS["max_epochs"]
-    quick_batches = [f"trainer.{k}={v}" for k, v in QUICK_BATCHES.items()] if quick else []
-    quick_batches += [f"data.batch_size={QUICK_BATCH_SIZE}"] if quick else []
+    quick_batches = [*(f"trainer.{k}={v}" for k, v in QUICK_BATCHES.items()), f"data.batch_size={QUICK_BATCH_SIZE}"]
+    quick_batches = quick_batches if quick else []
     return [
         f"trainer.max_epochs={max_epochs}",
         f"trainer.max_time={max_time(max_minutes)}",

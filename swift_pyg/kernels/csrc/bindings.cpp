@@ -4,26 +4,26 @@
 #include <vector>
 
 at::Tensor selective_scan_forward(at::Tensor u, at::Tensor delta, at::Tensor A, at::Tensor B,
-                                     at::Tensor C, at::Tensor D, std::optional<at::Tensor> z,
-                                     at::Tensor delta_bias, at::Tensor mask, bool delta_softplus, bool reverse);
+                                  at::Tensor C, at::Tensor D, std::optional<at::Tensor> z,
+                                  at::Tensor delta_bias, at::Tensor mask, bool delta_softplus, bool reverse);
 std::vector<at::Tensor> selective_scan_backward(at::Tensor u, at::Tensor delta, at::Tensor A,
-                                                   at::Tensor B, at::Tensor C, at::Tensor D,
-                                                   std::optional<at::Tensor> z, at::Tensor delta_bias,
-                                                   at::Tensor mask, bool delta_softplus, bool reverse,
-                                                   at::Tensor gy, at::Tensor gB, at::Tensor gC,
-                                                   std::optional<at::Tensor> gz);
+                                                at::Tensor B, at::Tensor C, at::Tensor D,
+                                                std::optional<at::Tensor> z, at::Tensor delta_bias,
+                                                at::Tensor mask, bool delta_softplus, bool reverse,
+                                                at::Tensor gy, at::Tensor gB, at::Tensor gC,
+                                                std::optional<at::Tensor> gz);
 at::Tensor causal_conv_silu_forward(at::Tensor u, at::Tensor weight, at::Tensor bias, bool reverse);
 std::vector<at::Tensor> causal_conv_silu_backward(at::Tensor u, at::Tensor weight, at::Tensor bias,
-                                                     bool reverse, at::Tensor grad, at::Tensor gu);
+                                                  bool reverse, at::Tensor grad, at::Tensor gu);
 at::Tensor pair_layer_forward(at::Tensor T, at::Tensor S, at::Tensor G, at::Tensor W, at::Tensor i,
-                                 at::Tensor j, at::Tensor scale);
+                              at::Tensor j, at::Tensor scale);
 std::vector<at::Tensor> pair_layer_backward(at::Tensor T, at::Tensor S, at::Tensor G, at::Tensor W,
-                                               at::Tensor i, at::Tensor j, at::Tensor scale, at::Tensor grad,
-                                               bool geometry_grad);
+                                            at::Tensor i, at::Tensor j, at::Tensor scale, at::Tensor grad,
+                                            bool geometry_grad);
 std::vector<at::Tensor> attention_forward(at::Tensor q, at::Tensor k, at::Tensor v, at::Tensor keep,
-                                             int64_t heads, double scale);
+                                          int64_t heads, double scale);
 std::vector<at::Tensor> attention_backward(at::Tensor q, at::Tensor k, at::Tensor v, at::Tensor keep,
-                                              at::Tensor prob, at::Tensor grad, int64_t heads, double scale);
+                                           at::Tensor prob, at::Tensor grad, int64_t heads, double scale);
 void anneal_cpu(at::Tensor cols, at::Tensor connection, at::Tensor order, at::Tensor n_members,
                 at::Tensor n_candidates, at::Tensor conn, at::Tensor iso, at::Tensor cost, at::Tensor a,
                 at::Tensor bt, at::Tensor self_index, at::Tensor scene_base, at::Tensor temperatures,
