@@ -27,15 +27,12 @@ import time
 from pathlib import Path
 from typing import NamedTuple
 
+from swift_pyg.config import dataset_from_config, load_config, protocol, transfer_dataset
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.report_io import markdown_table
-from swift_pyg.train import evaluate, load_config
-from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
-from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
-from swift_pyg.train.evaluate import GRAPH_FIELDS
-from swift_pyg.train.runs import (
-    QUICK_SIM,
-    QUICK_SWIFT,
+from swift_pyg.runs import QUICK_SIM, QUICK_SWIFT
+from swift_pyg.runs.caps import add_cap_arguments, caps_of
+from swift_pyg.runs.ledger import (
     config_changes,
     fit_run,
     is_finished,
@@ -43,6 +40,8 @@ from swift_pyg.train.runs import (
     run_model,
     stopped_by,
 )
+from swift_pyg.train import evaluate
+from swift_pyg.train.evaluate import GRAPH_FIELDS
 from swift_pyg.viz.backend import pyplot
 
 from _common import REPO, parser, selected, write
@@ -56,7 +55,7 @@ DATA = {
     "sim": {
         "config": "configs/sim.yaml",
         # the uncalibrated drivers, whatever configs/sim.yaml's default: the table's runs share one dataset
-        "overrides": ["data.options.minutes=8", "data.window.stride_sec=2.0", "data.options.calibration=null"],
+        "overrides": ["data.options.minutes=8", "data.window.stride_sec=2.0", "data.options.drivers=null"],
         "quick": list(QUICK_SIM),
     },
     # the US-101 file on hand (2.45 agents per scene), its own 70/10/20 split by vehicle, +-90 ft scenes

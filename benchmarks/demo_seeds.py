@@ -4,7 +4,7 @@
 
 (``--quick``: the same code in about a minute per seed, under ``<out>/quick`` and ``<work>/quick``.)
 
-Each seed runs ``swift-pyg demo --seed k`` (:func:`swift_pyg.train.demo.run_demo`: its own simulated traffic,
+Each seed runs ``swift-pyg demo --seed k`` (:func:`swift_pyg.workflows.demo.run_demo`: its own simulated traffic,
 SWIFT for 3 minutes, the LSTM for 1) into ``<work>/seed<k>``, one after another; its reports ``metrics.json`` /
 ``.md`` and the command's wall time (``minutes.json``, data simulation included) are kept in
 ``<out>/demo_seeds/seed<k>/``. A seed kept there is skipped, so the list is built over several sittings. Writes
@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from swift_pyg.report_io import markdown_table
-from swift_pyg.train.demo import run_demo
+from swift_pyg.workflows.demo import run_demo
 
 from _common import REPO, parser, write
 

@@ -18,10 +18,9 @@ from torch import nn
 from torch_geometric.loader import DataLoader
 from torch_geometric.utils import to_dense_batch
 
+from swift_pyg.config import dataset_from_config, load_config
 from swift_pyg.models.prediction import FEATURE_SCALE, extrapolate
 from swift_pyg.protocol import HIGHWAY
-from swift_pyg.train import load_config
-from swift_pyg.train.datasets import dataset_from_config
 
 from _common import REPO, ngsim_parser, table, write
 

@@ -1,10 +1,10 @@
 """Realism report: the simulator's traffic, uncalibrated and calibrated, against real US-101 trajectories.
 
-    python benchmarks/realism.py [--quick] [--raw DIR] [--calibration us101|FILE] [--minutes M] [--out DIR]
+    python benchmarks/realism.py [--quick] [--raw DIR] [--drivers us101|FILE] [--minutes M] [--out DIR]
 
 The real side is the raw NGSIM files of ``--raw`` (../shared/data/ngsim/us101 by default); each simulated side
 is the default traffic (:func:`swift_pyg.data.regime_scenarios`, three regimes, ``--minutes`` each, seed 0),
-once with the uncalibrated drivers and once with ``--calibration``. Every quantity of
+once with the uncalibrated drivers and once with the driver calibration ``--drivers``. Every quantity of
 :func:`swift_pyg.sim.realism.trajectory_quantities` is taken the same way on all sides (positions smoothed
 over 1 s before each difference). Prints, per regime (of each row's spacing) and overall, the
 Kolmogorov-Smirnov distance of each distribution to the real one for both simulators, the RMS difference of
@@ -26,14 +26,14 @@ from swift_pyg.viz import plot_realism
 from _common import ngsim_parser, table, write
 
 
-def simulated_quantities(minutes: float, calibration: str | None, smooth: float) -> dict:
-    scenarios = regime_scenarios(minutes, calibration=calibration).values()
+def simulated_quantities(minutes: float, drivers: str | None, smooth: float) -> dict:
+    scenarios = regime_scenarios(minutes, drivers=drivers).values()
     return concat_quantities([trajectory_quantities(simulate(c).columns, smooth_s=smooth) for c in scenarios])
 
 
 def main():
     p = ngsim_parser(__doc__, root=None)
-    p.add_argument("--calibration", default="us101", help="a shipped calibration's name or a calibration file")
+    p.add_argument("--drivers", default="us101", help="a driver calibration: a shipped one's name or a file")
     p.add_argument("--minutes", type=float, default=8.0, help="simulated minutes per regime")
     p.add_argument("--smooth", type=float, default=1.0, help="seconds of the moving average before each difference")
     args = p.parse_args()
@@ -43,7 +43,7 @@ def main():
     real = [trajectory_quantities(read_ngsim_columns(f), smooth_s=args.smooth) for f in files]
     sets = {"real (US-101)": concat_quantities(real)}
     sets["simulator"] = simulated_quantities(minutes, None, args.smooth)
-    sets["calibrated"] = simulated_quantities(minutes, args.calibration, args.smooth)
+    sets["calibrated"] = simulated_quantities(minutes, args.drivers, args.smooth)
     real = sets["real (US-101)"]
     before, after = realism(real, sets["simulator"]), realism(real, sets["calibrated"])
     rows = []
@@ -72,7 +72,7 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     title = f"US-101 against the simulator ({minutes:g} min per regime, {args.smooth:g} s smoothing)"
     plot_realism(sets, out / "realism.png", title=title)
-    result = {"real_files": [f.name for f in files], "calibration": args.calibration, "simulated_minutes": minutes,
+    result = {"real_files": [f.name for f in files], "drivers": args.drivers, "simulated_minutes": minutes,
               "smooth_s": args.smooth,
               "simulator": before, "calibrated": after, "quick": args.quick,
               "minutes": (time.perf_counter() - start) / 60}  # fmt: skip

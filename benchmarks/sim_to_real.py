@@ -24,14 +24,15 @@ import json
 import time
 from pathlib import Path
 
+from swift_pyg.checkpoint import best_checkpoint
+from swift_pyg.config import dataset_from_config, load_config, protocol, transfer_dataset
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.report_io import markdown_table
-from swift_pyg.sim.calibration import load_calibration
-from swift_pyg.train import evaluate, load_config
-from swift_pyg.train.config import add_cap_arguments, caps_of, protocol
-from swift_pyg.train.datasets import dataset_from_config, transfer_dataset
-from swift_pyg.train.fit import best_checkpoint
-from swift_pyg.train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, has_weights, is_finished, run_model, stopped_by
+from swift_pyg.runs import QUICK_SIM, QUICK_SWIFT
+from swift_pyg.runs.caps import add_cap_arguments, caps_of
+from swift_pyg.runs.ledger import fit_run, has_weights, is_finished, run_model, stopped_by
+from swift_pyg.sim.calibration import load_driver_calibration
+from swift_pyg.train import evaluate
 
 from _common import REPO, parser, selected, write
 
@@ -48,7 +49,7 @@ def drivers(calibration: str) -> dict | None:
     """What the ``_sim`` rows' drivers were: the calibration's model, fitted vehicles, threshold and noise."""
     if calibration == "none":
         return None
-    c = load_calibration(calibration)
+    c = load_driver_calibration(calibration)
     return {"model": c.model, "vehicles": len(c.fits[c.model]["samples"]), "threshold": c.lane_change_threshold,
             "acceleration_noise": c.acceleration_noise, "command": c.source.get("command")}  # fmt: skip
 
@@ -60,8 +61,8 @@ def row_config(row: str, args) -> dict:
     limits = caps_of(args)
     extra = [REPO / MODEL_FILES[model]] if MODEL_FILES[model] else []
     if training == "sim":
-        calibration = "null" if args.calibration == "none" else args.calibration
-        data = ["data.options.minutes=8", "data.window.stride_sec=2.0", f"data.options.calibration={calibration}"]
+        calibration = "null" if args.drivers == "none" else args.drivers
+        data = ["data.options.minutes=8", "data.window.stride_sec=2.0", f"data.options.drivers={calibration}"]
         data += list(QUICK_SIM) if args.quick else []
         files, data = [REPO / "configs/sim.yaml", *extra], data + [f"data.root={root / 'sim_dataset'}"]
     else:
@@ -137,7 +138,7 @@ def goals(results: dict) -> list[str]:
 def main():
     p = parser(__doc__)
     p.add_argument("--rows", default=",".join(ROWS), help=f"comma-separated, of {', '.join(ROWS)}")
-    p.add_argument("--calibration", default="us101", help="the simulator's drivers: us101, none or a file")
+    p.add_argument("--drivers", default="us101", help="the driver calibration of the simulator: us101, none or a file")
     p.add_argument("--raw", default=str(SHARED / "ngsim" / "us101"), help="the US-101 raw files")
     p.add_argument("--commonroad", default=str(SHARED / "commonroad" / "US101"))
     add_cap_arguments(p)
@@ -171,8 +172,8 @@ def main():
     print(text)
     result = {
         "rows": results,
-        "calibration": args.calibration,
-        "drivers": drivers(args.calibration),
+        "calibration": args.drivers,
+        "drivers": drivers(args.drivers),
         "quick": args.quick,
     }
     write(__file__, args.out, result, text)

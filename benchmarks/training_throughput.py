@@ -48,9 +48,9 @@ from lightning.pytorch.profilers import SimpleProfiler  # noqa: E402
 from torch_geometric.loader import DataLoader  # noqa: E402
 
 import swift_pyg.models.swift as swift_module  # noqa: E402
+from swift_pyg.config import load_config  # noqa: E402
 from swift_pyg.report_io import markdown_table  # noqa: E402
 from swift_pyg.smallworld import SmallWorldSpec  # noqa: E402
-from swift_pyg.train import load_config  # noqa: E402
 from swift_pyg.train.data import TrajectoryDataModule  # noqa: E402
 from swift_pyg.train.fit import build_module, build_trainer  # noqa: E402
 
@@ -62,7 +62,7 @@ SYNTHETIC, QUICK_SYNTHETIC = (30, 32), (8, 4)
 DATA = {
     "accuracy_sim": (
         ["configs/sim.yaml"],
-        ["data.options.minutes=8", "data.window.stride_sec=2.0", "data.options.calibration=null", "data.seed=0"],
+        ["data.options.minutes=8", "data.window.stride_sec=2.0", "data.options.drivers=null", "data.seed=0"],
     ),
     "per_target": (
         None,

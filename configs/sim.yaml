@@ -5,7 +5,7 @@ protocol: highway           # 5 Hz, 3 s history, 5 s future, RMSE at 1-5 s; loss
 data:
   source: sim
   root: data/sim
-  options: {minutes: 10.0, calibration: us101}  # minutes per regime scenario; drivers fitted to US-101 (null: not)
+  options: {minutes: 10.0, drivers: us101}  # minutes per regime scenario; the driver calibration fitted to US-101 (null: none)
   window: {stride_sec: 1.0}
   batch_size: 32
 graph:                      # the SmallWorldSpec of E_op, the learned graph's target

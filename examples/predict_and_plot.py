@@ -2,14 +2,16 @@
 
     python examples/predict_and_plot.py --checkpoint runs/sim/checkpoints/best.ckpt [--index 0] [--out scene.png]
 
-Loads the model without Lightning's trainer (swift_pyg.train.load_model), takes a test scene of the
+Loads the model without Lightning's trainer (swift_pyg.checkpoint.load_model), takes a test scene of the
 dataset the checkpoint was trained on, prints each target's modes with their probabilities (world frame)
 and writes the plot.
 """
 
 import argparse
 
-from swift_pyg.train import dataset_from_config, load_model, plot_scene, predict_scene
+from swift_pyg.checkpoint import load_model
+from swift_pyg.config import dataset_from_config
+from swift_pyg.workflows import plot_scene, predict_scene
 
 parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 parser.add_argument("--checkpoint", required=True)

@@ -10,7 +10,8 @@ dataset is cut into 8 s scenes (3 s history, 5 s future at 5 Hz), labelled by fl
 import argparse
 from pathlib import Path
 
-from swift_pyg.train import load_config, train
+from swift_pyg.config import load_config
+from swift_pyg.train import train
 
 parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 parser.add_argument("--raw", required=True, help="folder of raw NGSIM files")

@@ -19,7 +19,6 @@ A third follows the INTERACTION dataset's prediction challenge (not used in the 
 from __future__ import annotations
 
 import dataclasses
-import warnings
 from dataclasses import dataclass
 
 from .metrics import horizon_indices
@@ -113,17 +112,12 @@ INTERACTION = Protocol(
     loss_weights=(1.0, 0.3, 0.3),
 )
 PROTOCOLS = {p.name: p for p in (HIGHWAY, NUSCENES, INTERACTION)}
-#: Names of earlier releases (checkpoints and configurations of format 1 say ``ngsim``).
-_RENAMED = {"ngsim": "highway", "mocad": "highway"}
 
 
 def get_protocol(name: str | Protocol) -> Protocol:
     """The protocol of that name (a :class:`Protocol` passes through)."""
     if isinstance(name, Protocol):
         return name
-    if name in _RENAMED:
-        warnings.warn(f"protocol {name!r} is now called {_RENAMED[name]!r}", DeprecationWarning, stacklevel=2)
-        name = _RENAMED[name]
     if name not in PROTOCOLS:
         raise ValueError(f"unknown protocol {name!r}; one of {sorted(PROTOCOLS)}")
     return PROTOCOLS[name]

@@ -92,9 +92,9 @@ def test_report_regimes_on_simulated_traffic(tmp_path, capsys):
 
 
 def test_prepare_builds_the_cache_that_training_reads(tmp_path, capsys):
-    from swift_pyg.train.datasets import dataset_from_config
+    from swift_pyg.config import dataset_from_config
 
-    from .train.conftest import tiny_config
+    from .conftest import tiny_config
 
     root = tmp_path / "data"
     main(["prepare", "sim", "--root", str(root), "--minutes", "0.25", "data.window.stride_sec=2.0"])

@@ -1,5 +1,7 @@
-"""The package's imports run one way (DESIGN.md): ground floor, then data / sim / flow / smallworld / losses,
-then nn, then models, then train / viz / reports / cli; nn stands on no smallworld module."""
+"""The package's imports run one way (docs/architecture.md): ground floor, then data / sim / flow / smallworld /
+losses, then nn, then models, then config / checkpoint / viz, then train, then the run ledger, then experiments /
+workflows, then the command line; nn stands on no smallworld module, and no modules import each other in a circle
+(lazy imports inside functions count)."""
 
 import ast
 from pathlib import Path
@@ -8,11 +10,15 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "swift_pyg"
 LAYERS = {
-    **dict.fromkeys(("kernels", "dense", "edges", "metrics", "protocol", "report_io", "_deprecated"), 0),
+    **dict.fromkeys(("kernels", "dense", "edges", "metrics", "protocol", "report_io"), 0),
     **dict.fromkeys(("data", "sim", "flow", "smallworld", "losses"), 1),
     "nn": 2,
     "models": 3,
-    **dict.fromkeys(("train", "viz", "reports", "experiments", "cli"), 4),
+    **dict.fromkeys(("config", "checkpoint", "viz"), 4),
+    "train": 5,
+    "runs": 6,
+    **dict.fromkeys(("experiments", "workflows"), 7),
+    "cli": 8,
 }
 #: Imports forbidden although the layers would allow them: what nn and smallworld share lives on the ground.
 FORBIDDEN = {("nn", "smallworld")}
@@ -88,3 +94,46 @@ def test_sources_hold_no_tab_characters():
         if "\t" in p.read_text()
     ]
     assert not tabs, tabs
+
+
+def module_name(path: Path) -> str:
+    parts = ("swift_pyg", *path.relative_to(PACKAGE).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def import_graph():
+    """Module -> each swift_pyg module it imports, as files: a package's import is its ``__init__``'s."""
+    import networkx as nx
+
+    modules = {module_name(path): path for path in PACKAGE.rglob("*.py")}
+    graph = nx.DiGraph()
+    for name, path in modules.items():
+        graph.add_node(name)
+        for _, module in imported_modules(path):
+            while module not in modules:  # from swift_pyg.x import name: the module x
+                module = module.rpartition(".")[0]
+            own_package = name.startswith(module + ".")  # a submodule reading its package's __init__
+            if module != name and not own_package:
+                graph.add_edge(name, module)
+    return graph
+
+
+def test_no_modules_import_each_other_in_a_circle():
+    import networkx as nx
+
+    circles = [sorted(c) for c in nx.strongly_connected_components(import_graph()) if len(c) > 1]
+    assert not circles, circles
+
+
+def test_the_circle_check_finds_a_lazy_import_circle(tmp_path, monkeypatch):
+    fake = tmp_path / "swift_pyg"
+    (fake / "experiments").mkdir(parents=True)
+    (fake / "__init__.py").write_text("")
+    (fake / "experiments" / "__init__.py").write_text("")
+    (fake / "experiments" / "runner.py").write_text("def run():\n    from .flowadapt import grid\n")
+    (fake / "experiments" / "flowadapt.py").write_text("from .runner import run\n")
+    monkeypatch.setattr(__import__(__name__, fromlist=["PACKAGE"]), "PACKAGE", fake)
+    import networkx as nx
+
+    circles = [c for c in nx.strongly_connected_components(import_graph()) if len(c) > 1]
+    assert circles == [{"swift_pyg.experiments.runner", "swift_pyg.experiments.flowadapt"}]

@@ -20,7 +20,7 @@ from ..sim import RECORD_HZ, simulate
 from ..sim.calibration import (
     LEADER_LENGTH,
     OBSERVED,
-    Calibration,
+    DriverCalibration,
     FollowingObservations,
     acceleration_residuals,
     fit_car_following,
@@ -113,12 +113,14 @@ def _md5(path: Path) -> str:
     return hashlib.md5(path.read_bytes()).hexdigest()
 
 
-def threshold_for_rate(rate: float, calibration: Calibration, minutes: float = 3.0, seed: int = 0, progress=False):
+def threshold_for_rate(
+    rate: float, calibration: DriverCalibration, minutes: float = 3.0, seed: int = 0, progress=False
+):
     """The MOBIL threshold whose simulated lane changes per vehicle-km (:func:`lane_change_rate`, pooled over the
     default traffic of :func:`~.simulated.regime_scenarios` with ``calibration``'s drivers) match ``rate``:
     simulated at :data:`THRESHOLDS`, interpolated in log-log. Returns it and the rates measured."""
     measured = []
-    scenarios = regime_scenarios(minutes, seed, calibration=calibration).values()
+    scenarios = regime_scenarios(minutes, seed, drivers=calibration).values()
     for threshold in tqdm(THRESHOLDS, desc="lane-change threshold", disable=not progress):
         runs = [lane_change_rate(simulate(dataclasses.replace(c, lane_change_threshold=threshold)).columns)
                 for c in scenarios]  # fmt: skip
@@ -142,7 +144,7 @@ def calibrate(
     noise: bool = False,
     command: str = "",
     progress: bool = True,
-) -> Calibration:
+) -> DriverCalibration:
     """Fit per-vehicle ``model`` parameters to raw NGSIM files and CommonRoad scenes (speeds smoothed over
     ``smooth_s`` s on both), the Ornstein-Uhlenbeck driver noise to the fit's residuals
     (:func:`~swift_pyg.sim.noise.fit_acceleration_noise`; the drivers take it where ``noise``, and the source
@@ -172,7 +174,7 @@ def calibrate(
     rates = [lane_change_rate(c) for c in columns]
     changes, km = sum(r["lane_changes"] for r in rates), sum(r["vehicle_km"] for r in rates)
     fits = {model: {"names": list(fit.names), "samples": fit.params.round(4).tolist()}}
-    calibration = Calibration(model, fits, 0.0, {}, noise)
+    calibration = DriverCalibration(model, fits, 0.0, {}, noise)
     threshold, measured = threshold_for_rate(changes / km, calibration, minutes, progress=progress)
     source = {
         "command": command,
@@ -183,4 +185,4 @@ def calibrate(
         "residuals": residuals,
         "lane_changes": {"changes": changes, "vehicle_km": km, "per_vehicle_km": changes / km, "simulated": measured},
     }
-    return Calibration(model, fits, round(threshold, 4), source, noise)
+    return DriverCalibration(model, fits, round(threshold, 4), source, noise)

@@ -32,7 +32,7 @@ class DatasetKind:
     options: tuple[str, ...] = ()
     protocol: str = "highway"
     window: dict = field(default_factory=dict)
-    calibration: str = "highway"  # the OVM that labels its regimes (swift_pyg.flow.OptimalVelocityModel.named)
+    regime_ovm: str = "highway"  # the OVM that labels its regimes (swift_pyg.flow.OptimalVelocityModel.named)
     scenarios: Callable | None = None  # simulated sources: (minutes, seed) -> scenarios
 
 
@@ -54,7 +54,7 @@ DATASETS: dict[str, DatasetKind] = {
         "the nuScenes dataroot, prediction-challenge windows (extra nuscenes)",
         options=("version",),
         protocol="nuscenes",
-        calibration="helbing_tilch",
+        regime_ovm="helbing_tilch",
         window={"neighbour_range": NUSCENES_CONFIG.neighbour_range},
     ),
     "interaction": DatasetKind(
@@ -67,7 +67,7 @@ DATASETS: dict[str, DatasetKind] = {
         SimulatedTraffic,
         "the built-in simulator's three regime scenarios",
         needs_raw=False,
-        options=("minutes", "layout", "calibration"),
+        options=("minutes", "layout", "drivers"),
         window=SIMULATED_WINDOW,
         scenarios=regime_scenarios,
     ),
@@ -91,7 +91,7 @@ def make_dataset(
         raw: the folder of raw files (datasets that read files).
         options: the dataset's own keyword options (:attr:`DatasetKind.options`; the simulators' ``minutes``
             per scenario and road ``layout`` (:data:`~swift_pyg.data.simulated.ROAD_LAYOUTS`), the built-in
-            simulator's driver ``calibration`` (:func:`~swift_pyg.data.simulated.regime_scenarios`), nuScenes'
+            simulator's driver calibration ``drivers`` (:func:`~swift_pyg.data.simulated.regime_scenarios`), nuScenes'
             ``version``, the ``.mat`` files' ``units`` and ``hz``).
         seed: split seed (and the simulators' scenario seed).
         kwargs: the remaining arguments of :class:`~swift_pyg.data.recording.TrackRecordingDataset`

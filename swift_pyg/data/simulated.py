@@ -10,7 +10,7 @@ from pathlib import Path
 from tqdm.auto import tqdm
 
 from ..sim import RECORD_HZ, SIMULATOR_VERSION, LaneDrop, OnRamp, Road, SimConfig, SimResult, simulate
-from ..sim.calibration import load_calibration
+from ..sim.calibration import load_driver_calibration
 from ..sim.simulator import config_key
 from ..sim.sumo import SumoConfig, run_sumo
 from .ngsim_io import read_ngsim, write_ngsim_raw
@@ -45,7 +45,7 @@ def _layout(layout: str, regime: str) -> tuple[float, float, bool, bool]:
 
 
 def regime_scenarios(
-    minutes: float = 5.0, seed: int = 0, layout: str = "mixed", calibration: str | None = None
+    minutes: float = 5.0, seed: int = 0, layout: str = "mixed", drivers: str | None = None
 ) -> dict[str, SimConfig]:
     """The default traffic: one run per flow regime on a 2 km, 3-lane road (:data:`ROAD_LAYOUTS`).
 
@@ -55,11 +55,11 @@ def regime_scenarios(
       stop-and-go waves.
 
     Without an on-ramp the ramp's demand enters upstream, so every layout carries the same flow.
-    ``calibration`` (a name of :data:`~swift_pyg.sim.calibration.CALIBRATIONS` or a calibration file) gives
-    the drivers, car-following model and lane-change threshold fitted to real data; ``None``: the
-    uncalibrated drivers of :class:`~swift_pyg.sim.Drivers`.
+    ``drivers`` (a driver calibration: a name of :data:`~swift_pyg.sim.calibration.DRIVER_CALIBRATIONS` or a
+    ``swift-pyg calibrate`` file) gives the drivers, car-following model and lane-change threshold fitted to real
+    data; ``None``: the uncalibrated drivers of :class:`~swift_pyg.sim.Drivers`.
     """
-    fitted = None if calibration is None else load_calibration(calibration)
+    fitted = None if drivers is None else load_driver_calibration(drivers)
     scenarios = {}
     for offset, regime in enumerate(REGIME_DEMAND):
         demand, ramp, has_ramp, has_drop = _layout(layout, regime)

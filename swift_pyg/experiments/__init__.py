@@ -6,9 +6,21 @@ from importlib import import_module
 
 from .tables import EXPERIMENTS, Cell, Experiment, Published
 
-_LAZY = {"Plan": "runner", "run_cell": "runner", "run_experiment": "runner"}
+_LAZY = {"Plan": "runner", "run_cell": "runner", "run_experiment": "runner", "describe": "runner"}
 
-__all__ = ["EXPERIMENTS", "Cell", "Experiment", "Published", *_LAZY]
+__all__ = ["EXPERIMENTS", "Cell", "Experiment", "Published", "run", *_LAZY]
+
+
+def run(name: str, plan, cells: list[int] | None = None, log=print, **grid) -> dict:
+    """Run the experiment ``name`` (:func:`~.runner.run_experiment`; ``flowadapt`` runs its alpha / beta / gamma
+    grid first, :func:`~.flowadapt.run_flowadapt` with the options ``grid``, then its cells)."""
+    if name == "flowadapt":
+        from .flowadapt import run_flowadapt
+
+        return run_flowadapt(plan, cells, log=log, **grid)
+    from .runner import run_experiment
+
+    return run_experiment(name, plan, cells, log)
 
 
 def __getattr__(name):

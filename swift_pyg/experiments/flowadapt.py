@@ -2,9 +2,9 @@
 
 For a trained SWIFT with a learned graph, every scene of a regime whose Flow Regime Encoder confidence in
 the scene's labelled regime reaches ``threshold`` (0.6 as the paper) is predicted again with alpha, beta,
-gamma fixed (``graph_params`` on the scenes, which :meth:`~swift_pyg.models.SWIFT.scene_parameters` then
-uses) at every point of a grid over [0.1, 0.9]. The error at each point (RMSE at the protocol's last horizon,
-or its first minADE where it reports no RMSE) gives, per regime:
+gamma fixed (:class:`FixedGraphParams`: the model's ``forward(data, graph_params)``) at every point of a grid
+over [0.1, 0.9]. The error at each point (RMSE at the protocol's last horizon, or its first minADE where it
+reports no RMSE) gives, per regime:
 
 * the normalised error heat map over (alpha, beta) at the best gamma, ``(e - min) / (max - min)`` (PNG);
 * the optimal range of each parameter: the grid values whose error, minimised over the other two, lies
@@ -28,15 +28,14 @@ import torch
 from torch_geometric.loader import DataLoader
 from tqdm.auto import tqdm
 
+from ..config import dataset_from_config, graph_spec, protocol
 from ..data import FOLLOW_BATCH
 from ..flow.statistics import REGIMES
 from ..protocol import resolve_protocol
 from ..report_io import markdown_table, write_report
+from ..runs.ledger import fit_run, run_model
 from ..smallworld import write_regime_table
 from ..train import evaluate
-from ..train.config import graph_spec, protocol
-from ..train.datasets import dataset_from_config
-from ..train.runs import fit_run, run_model
 from ..viz.backend import pyplot
 from .runner import Plan, published_tables, results_table, run_cell, select_cells
 from .tables import EXPERIMENTS, flowadapt_table
@@ -76,6 +75,18 @@ def confident_scenes(model, dataset, threshold: float = 0.6, max_per_regime: int
     return chosen, counts
 
 
+class FixedGraphParams(torch.nn.Module):
+    """``model`` with (alpha, beta, gamma) fixed to ``params [3]`` for every scene (SWIFT's ``graph_params``)."""
+
+    def __init__(self, model: torch.nn.Module, params: torch.Tensor):
+        super().__init__()
+        self.model = model
+        self.register_buffer("params", params)
+
+    def forward(self, data):
+        return self.model(data, graph_params=self.params)
+
+
 def _error(metrics: dict) -> float:
     if metrics["rmse"]:
         return metrics["rmse"][-1]
@@ -87,12 +98,9 @@ def grid_errors(model, scenes: list, values: list[float], protocol="highway", pr
     protocol = resolve_protocol(protocol)
     errors = {r: np.full((len(values),) * 3, np.nan) for r in REGIMES}
     points = list(itertools.product(range(len(values)), repeat=3))
-    fixed_scenes = [data.clone() for data in scenes]  # copies once; each point only sets their parameters
     for a, b, g in tqdm(points, desc="alpha/beta/gamma grid", disable=not progress):
-        fixed = torch.tensor([[values[a], values[b], values[g]]])
-        for data in fixed_scenes:
-            data.graph_params = fixed
-        metrics = evaluate(model, fixed_scenes, protocol)
+        fixed = FixedGraphParams(model, torch.tensor([values[a], values[b], values[g]]))
+        metrics = evaluate(fixed, scenes, protocol)
         for regime, m in metrics.get("per_regime", {}).items():
             errors[regime][a, b, g] = _error(m)
     return {r: e for r, e in errors.items() if not np.isnan(e).all()}

@@ -16,13 +16,13 @@ from pathlib import Path
 
 from torch_geometric.transforms import Compose
 
+from ..config import apply_overrides, dataset_from_config, load_config, protocol, transfer_dataset
 from ..data import NoisyHistory
 from ..data.transforms import NOISE_UNIT_M
 from ..report_io import markdown_table, write_report
+from ..runs import CAPS, QUICK_SIM, QUICK_SWIFT, caps
+from ..runs.ledger import fit_run, is_finished, run_model, run_settings
 from ..train import evaluate
-from ..train.config import CAPS, apply_overrides, caps, load_config, protocol
-from ..train.datasets import dataset_from_config, transfer_dataset
-from ..train.runs import QUICK_SIM, QUICK_SWIFT, fit_run, is_finished, run_model, run_settings
 from .tables import DEFAULT_LOCATIONS, EXPERIMENTS, Cell, Experiment
 
 
@@ -35,10 +35,11 @@ class Plan:
         out: the experiments' folder.
         locations: name -> overrides of each location (``cross_location``); default :data:`DEFAULT_LOCATIONS`.
         models_dir: the folder of the model files cells name (``configs/models``).
-        max_minutes, max_epochs, patience: the caps of every run (:func:`~swift_pyg.train.runs.caps`).
+        max_minutes, max_epochs, patience: the caps of every run (:func:`swift_pyg.runs.caps`).
         quick: a few minutes of everything: a small SWIFT, two epochs of one minute, less simulated data.
         noise_unit: metres per unit of the noise level rho (:class:`~swift_pyg.data.NoisyHistory`); another than
             the default names its evaluations and tables apart (``-unit<u>``), next to the default's.
+        evaluate_on: names of ``locations`` on whose every window the ``accuracy`` table evaluates each run too.
     """
 
     def __init__(
@@ -53,6 +54,7 @@ class Plan:
         patience: int = CAPS["patience"],
         quick: bool = False,
         noise_unit: float = NOISE_UNIT_M,
+        evaluate_on: tuple = (),
     ):
         self.files = [files] if isinstance(files, (str, Path)) else list(files)
         self.overrides, self.out, self.quick = list(overrides), Path(out), quick
@@ -60,6 +62,10 @@ class Plan:
         self.models_dir = Path(models_dir)
         self.limits = caps(max_minutes, max_epochs, patience, quick)
         self.noise_unit = noise_unit
+        unknown = sorted(set(evaluate_on) - set(self.locations))
+        if unknown:
+            raise ValueError(f"evaluate_on {unknown}: not among the locations {sorted(self.locations)}")
+        self.evaluate_on = tuple(evaluate_on)
 
     @property
     def unit_suffix(self) -> str:
@@ -89,11 +95,11 @@ class Plan:
         )
 
     def run_folder(self, config: dict) -> Path:
-        """One folder per distinct configuration (:func:`~.runs.run_settings`: a spelled-out default names the
-        same run, a rewritten regime table file another). What is not the run (:data:`~.runs.NOT_THE_RUN`) is
-        not part of it: the caps, so that a run stopped at a cap that a later sitting raises trains on
-        (:func:`~.runs.fit_run`), and ``data.root``, so that the folder's name does not depend on where
-        ``--out`` lies or how it is spelled."""
+        """One folder per distinct configuration (:func:`~swift_pyg.runs.ledger.run_settings`: a spelled-out
+        default names the same run, a rewritten regime table file another). What is not the run
+        (:data:`~swift_pyg.runs.ledger.NOT_THE_RUN`) is not part of it: the caps, so that a run stopped at a cap
+        that a later sitting raises trains on (:func:`~swift_pyg.runs.ledger.fit_run`), and ``data.root``, so that
+        the folder's name does not depend on where ``--out`` lies or how it is spelled."""
         key = json.dumps(run_settings(config), sort_keys=True, default=str)
         return self.out / "runs" / f"{config['model']['name']}-{hashlib.sha1(key.encode()).hexdigest()[:10]}"
 
@@ -241,15 +247,10 @@ def describe(name: str, plan: Plan, cells: list[int] | None = None) -> list[str]
     return lines
 
 
-def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=print, **grid) -> dict:
+def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=print) -> dict:
     """Run the experiment ``name`` (all its cells, or those at the indices ``cells``) and write
     ``<out>/<report>.json`` and ``.md`` (``report``: the name, with :attr:`Plan.unit_suffix` where cells are
-    noisy); returns the JSON's content. ``flowadapt`` runs its grid first
-    (:func:`~.flowadapt.run_flowadapt`, with the options ``grid``), then its cells."""
-    if name == "flowadapt":
-        from .flowadapt import run_flowadapt
-
-        return run_flowadapt(plan, cells, log=log, **grid)
+    noisy); returns the JSON's content. (``flowadapt`` runs its grid first: :func:`swift_pyg.experiments.run`.)"""
     chosen = [cell for _, cell in select_cells(name, plan, cells)]
     experiment = EXPERIMENTS[name]
     results = [run_cell(plan, cell, log) for cell in chosen]

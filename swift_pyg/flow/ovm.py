@@ -108,19 +108,19 @@ class OptimalVelocityModel:
         return cls(v1=coef[0] / a, v2=coef[1] / a, c1=float(c1[k]), c2=float(c2[k]), length=length, a=float(a))
 
     @classmethod
-    def named(cls, calibration: str | dict | OptimalVelocityModel) -> OptimalVelocityModel:
-        """A calibration by name (``helbing_tilch``: the defaults, urban; ``highway``: :meth:`highway`), a mapping
-        of the fields (e.g. a fit's), or the path of a JSON file of them."""
-        if isinstance(calibration, cls):
-            return calibration
-        if isinstance(calibration, dict):
-            return cls(**calibration)
-        if calibration in CALIBRATIONS:
-            return CALIBRATIONS[calibration]()
-        path = Path(calibration)
+    def named(cls, ovm: str | dict | OptimalVelocityModel) -> OptimalVelocityModel:
+        """A regime OVM by name (:data:`REGIME_OVMS`: ``helbing_tilch``, the defaults, urban; ``highway``:
+        :meth:`highway`), a mapping of the fields (e.g. a fit's), or the path of a JSON file of them."""
+        if isinstance(ovm, cls):
+            return ovm
+        if isinstance(ovm, dict):
+            return cls(**ovm)
+        if ovm in REGIME_OVMS:
+            return REGIME_OVMS[ovm]()
+        path = Path(ovm)
         if path.suffix == ".json" and path.is_file():
             return cls(**json.loads(path.read_text()))
-        raise ValueError(f"unknown OVM calibration {calibration!r}: one of {sorted(CALIBRATIONS)}, a mapping of "
+        raise ValueError(f"unknown regime OVM {ovm!r}: one of {sorted(REGIME_OVMS)}, a mapping of "
                          f"{[f.name for f in dataclasses.fields(cls)]} or a .json file of them")  # fmt: skip
 
     @property
@@ -171,5 +171,5 @@ class OptimalVelocityModel:
         return self.peak_spacing - half_width, self.peak_spacing + half_width
 
 
-#: The calibrations a configuration can name (``regimes.ovm``).
-CALIBRATIONS = {"helbing_tilch": OptimalVelocityModel, "highway": OptimalVelocityModel.highway}
+#: The regime OVMs a configuration can name (``regimes.ovm``).
+REGIME_OVMS = {"helbing_tilch": OptimalVelocityModel, "highway": OptimalVelocityModel.highway}

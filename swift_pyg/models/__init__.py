@@ -1,8 +1,8 @@
 """Models assembled from :mod:`swift_pyg.nn`, and baselines."""
 
 from .baselines import ConstantVelocity, LSTMBaseline, MLPBaseline
-from .prediction import Prediction, modes
-from .swift import PAPER_VARIANTS, SWIFT, SWIFTConfig, SWIFTOutput
+from .prediction import Prediction
+from .swift import PAPER_VARIANTS, SWIFT, SWIFTConfig
 
 __all__ = [
     "PAPER_VARIANTS",
@@ -12,6 +12,4 @@ __all__ = [
     "MLPBaseline",
     "Prediction",
     "SWIFTConfig",
-    "SWIFTOutput",
-    "modes",
 ]

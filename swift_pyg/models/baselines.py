@@ -47,10 +47,10 @@ class ConstantVelocity(nn.Module):
             vel = torch.where(x_mask[:, -1 - m, None], mean, vel)
         return vel
 
-    def forward(self, data) -> tuple[Tensor, Tensor]:
+    def forward(self, data) -> Prediction:
         x = data.x
         traj = extrapolate(x[:, -1, :2], self.velocity(x, data.x_mask), self.dt, self.horizon)
-        return traj.unsqueeze(1), x.new_ones(x.size(0), 1)
+        return Prediction(traj.unsqueeze(1), None, x.new_ones(x.size(0), 1))
 
     def extra_repr(self) -> str:
         return f"horizon={self.horizon}, dt={self.dt}, velocity_steps={self.velocity_steps}"

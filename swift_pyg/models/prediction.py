@@ -9,12 +9,20 @@ from torch import Tensor
 
 
 class Prediction(NamedTuple):
-    """K modes per agent: ``trajectory [N, K, T, 2]`` (scene frame), Laplace ``scale [N, K, T, 2]`` (None
-    for models without one) and ``prob [N, K]``."""
+    """What every model returns: K modes per agent, ``trajectory [N, K, T, 2]`` (scene frame), Laplace
+    ``scale [N, K, T, 2]`` (None for models without one) and ``prob [N, K]``; then what SWIFT also outputs
+    (None for the other models): the Flow Regime Encoder's ``regime_logits [B, 3]`` (None without it), the
+    graph parameters ``params [B, 3]`` (alpha, beta, gamma), the interaction graph ``edge_index [2, E]`` (E_le or
+    the radius graph), the learner's ``edge_prob [C]`` over its ``candidates [2, C]``."""
 
     trajectory: Tensor
     scale: Tensor | None
     prob: Tensor
+    regime_logits: Tensor | None = None
+    params: Tensor | None = None
+    edge_index: Tensor | None = None
+    edge_prob: Tensor | None = None
+    candidates: Tensor | None = None
 
 
 #: Inputs are divided by this scale (metres, m/s) before the first layer, so that they are of order one.
@@ -24,15 +32,6 @@ FEATURE_SCALE = 10.0
 def history_features(x: Tensor, x_mask: Tensor) -> Tensor:
     """The masked, scaled history features and the mask as one more feature: ``[N, H, F + 1]``."""
     return torch.cat((x * x_mask.unsqueeze(-1) / FEATURE_SCALE, x_mask.unsqueeze(-1).to(x.dtype)), -1)
-
-
-def modes(out) -> tuple[Tensor, Tensor]:
-    """``(trajectory [N, K, T, 2], prob [N, K])`` of a model's output: a :class:`Prediction`, a
-    :class:`~swift_pyg.models.SWIFTOutput`, or a plain ``(trajectory, prob)`` pair."""
-    if hasattr(out, "trajectory"):
-        return out.trajectory, out.prob
-    trajectory, prob = out
-    return trajectory, prob
 
 
 def extrapolate(position: Tensor, velocity: Tensor, dt, horizon: int, batch: Tensor | None = None) -> Tensor:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import torch
 from torch import Tensor, nn
@@ -28,7 +27,7 @@ from ..nn.interaction import FUSIONS
 from ..nn.trajectory_stages import DECODER_FUSIONS
 from ..protocol import PROTOCOLS, get_protocol
 from ..smallworld import SmallWorldSpec, small_world_edges
-from .prediction import extrapolate, history_features, offsets_and_scales
+from .prediction import Prediction, extrapolate, history_features, offsets_and_scales
 
 GRAPHS = ("learned", "radius")
 INTERACTION_LOSS_ON = ("probability", "e_le")
@@ -38,17 +37,6 @@ INTERACTION_LOSS_ON = ("probability", "e_le")
 PAPER_VARIANTS = {
     "swift_star_global": {"graph": "radius", "flow_regime_encoder": False},
     "swift_star_regime": {"flow_regime_encoder": False},
-}
-#: Parameter names of checkpoint format 1 (the stages written inline in SWIFT) -> their modules now.
-FORMAT1_PREFIXES = {
-    "static_attention.": "static_encoder.attention.",
-    "static_mamba.": "static_encoder.mamba.",
-    "dynamic_cross.": "dynamic_encoder.cross.",
-    "dynamic_self.": "dynamic_encoder.self_attention.",
-    "hybrid_cross.": "hybrid_decoder.cross.",
-    "hybrid_concat.": "hybrid_decoder.concat.",
-    "hybrid_self.": "hybrid_decoder.self_attention.",
-    "hybrid_mamba.": "hybrid_decoder.mamba.",
 }
 
 
@@ -66,8 +54,6 @@ class SWIFTConfig:
             ablation: ``attention`` (Eq. hybrid1, :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`), ``concat``
             (:math:`Q_h = W [Q_d; q_s]`) or ``add`` (:math:`Q_h = Q_d + q_s`), with :math:`q_s` the static
             query at t0 (Q_s is a sequence over the history, Q_d one query per mode).
-        decoder_positional: positional encodings in the hybrid decoder's attention (over the modes and the
-            history steps); the paper's eqs. hybrid1 and hybrid2 have none (checkpoints of format 1 did).
         fusion: ``concat`` / ``add`` / ``attention``: how interaction reasoning merges its three channels,
             f_Theta(H_p, H_i, H_t) (the paper leaves f_Theta open).
         pairwise: direct interactions only ("without IR").
@@ -114,7 +100,6 @@ class SWIFTConfig:
     interaction_layers: int = 2
     fusion: str = "concat"
     decoder_fusion: str = "attention"
-    decoder_positional: bool = False
     pairwise: bool = False
     static_encoder: bool = True
     dynamic_encoder: bool = True
@@ -148,19 +133,6 @@ class SWIFTConfig:
             raise ValueError(f"SWIFTConfig.attention_ffn must be >= 0, got {self.attention_ffn}")
         weights = get_protocol(self.protocol).loss_weights if self.loss_weights is None else self.loss_weights
         object.__setattr__(self, "loss_weights", tuple(float(w) for w in weights))
-
-
-class SWIFTOutput(NamedTuple):
-    """Predictions for every agent (scene frame), and what the losses need."""
-
-    trajectory: Tensor  # [N, K, T, 2] positions
-    scale: Tensor  # [N, K, T, 2] Laplace scales
-    prob: Tensor  # [N, K] mode probabilities
-    regime_logits: Tensor | None  # [B, 3] (None without the Flow Regime Encoder)
-    params: Tensor  # [B, 3] alpha, beta, gamma
-    edge_index: Tensor  # E_le (or the radius graph)
-    edge_prob: Tensor | None
-    candidates: Tensor | None
 
 
 class SWIFT(nn.Module):
@@ -220,25 +192,24 @@ class SWIFT(nn.Module):
         self.mode_queries = nn.Parameter(torch.randn(c.modes, d) * 0.1)
         self.dynamic_encoder = DynamicEncoder(d, **attention) if c.dynamic_encoder else None
         self.hybrid_decoder = (
-            HybridDecoder(d, c.modes, c.decoder_fusion, **attention, **mamba, positional=c.decoder_positional)
-            if c.hybrid_decoder
-            else None
+            HybridDecoder(d, c.modes, c.decoder_fusion, **attention, **mamba) if c.hybrid_decoder else None
         )
         self.head = MLP([d, 2 * d, c.horizon * 4], norm=None)
         self.mode_logit = MLP([d, d, 1], norm=None)
 
-    def scene_parameters(self, data, batch: Tensor) -> tuple[Tensor, Tensor | None]:
+    def scene_parameters(self, data, batch: Tensor, graph_params: Tensor | None = None) -> tuple[Tensor, Tensor | None]:
         """``(alpha, beta, gamma) [B, 3]`` and regime logits ``[B, 3]`` of each scene (the fixed values and
-        no logits without the Flow Regime Encoder). Scenes that carry ``graph_params`` (``[1, 3]`` each) use
-        those values instead of the encoder's: the alpha / beta / gamma grid of ``tab:flowadapt``."""
+        no logits without the Flow Regime Encoder). ``graph_params`` (``[3]`` or ``[B, 3]``) replaces the
+        encoder's values, its logits kept: the alpha / beta / gamma grid of ``tab:flowadapt``."""
+        scenes = int(batch.max()) + 1
         fixed = torch.tensor([self.graph.alpha, self.graph.beta, self.config.gamma], device=data.x.device)
-        given = data.get("graph_params")
+        given = None if graph_params is None else graph_params.to(fixed).expand(scenes, 3)
         if self.regime_encoder is None:
-            return (fixed.expand(int(batch.max()) + 1, 3) if given is None else given), None
+            return (fixed.expand(scenes, 3) if given is None else given), None
         params, logits, _ = self.regime_encoder(data_statistics(data))
         if given is not None:
             return given, logits
-        return (fixed.expand(logits.size(0), 3) if params is None else params), logits
+        return (fixed.expand(scenes, 3) if params is None else params), logits
 
     @staticmethod
     def lane_batch(data) -> Tensor:
@@ -251,7 +222,9 @@ class SWIFT(nn.Module):
             "SWIFT(use_map=True) needs lane_pos_batch: batch the scenes with follow_batch=swift_pyg.data.FOLLOW_BATCH"
         )
 
-    def forward(self, data) -> SWIFTOutput:
+    def forward(self, data, graph_params: Tensor | None = None) -> Prediction:
+        """The :class:`Prediction` of every agent of ``data`` (a scene or a batch of them); ``graph_params``
+        (``[3]`` or ``[B, 3]``) fixes (alpha, beta, gamma) instead of the Flow Regime Encoder's."""
         c = self.config
         batch = (
             data.batch
@@ -262,7 +235,7 @@ class SWIFT(nn.Module):
         steps = self.embed(history_features(x, x_mask))
         sequence = self.history(steps, x_mask)  # [N, H, D]
         v = sequence[:, -1]  # t0 is always observed
-        params, logits = self.scene_parameters(data, batch)
+        params, logits = self.scene_parameters(data, batch, graph_params)
         # Interaction graph: learned E_le (positions in the scenes' characteristic length, like E_op).
         if self.learner is not None:
             _, _, length = self.graph.distances(x, x_mask, batch)
@@ -292,9 +265,9 @@ class SWIFT(nn.Module):
         prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, c.horizon, batch)  # constant velocity
         trajectory, scale = offsets_and_scales(out, prior.unsqueeze(1))
         prob = self.mode_logit(modes).squeeze(-1).softmax(-1)
-        return SWIFTOutput(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)
+        return Prediction(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)
 
-    def loss(self, data, out: SWIFTOutput) -> dict[str, Tensor]:
+    def loss(self, data, out: Prediction) -> dict[str, Tensor]:
         """The paper's L = lambda_a L_a + lambda_b L_b + lambda_c L_c, and its terms.
 
         L_a over ``data.target_mask``; L_b against ``data.regime`` (or, without it, the labels of
@@ -333,23 +306,3 @@ class SWIFT(nn.Module):
             terms["interaction"] = zero
         terms["total"] = total_loss(terms["trajectory"], terms["regime"], terms["interaction"], c.loss_weights)
         return terms
-
-
-#: What SWIFT of checkpoint format 2 computed, where its configuration did not say, as today's SWIFTConfig fields:
-#: L_c on the learner's probabilities before the threshold.
-FORMAT2_FIELDS = {"interaction_loss_on": "probability"}
-#: What SWIFT of checkpoint format 1 computed, as today's SWIFTConfig fields: no e_ii in the interaction graph,
-#: positional encodings in the hybrid decoder, every pair a candidate, and format 2's defaults.
-FORMAT1_FIELDS = {"self_loops": False, "decoder_positional": True, "candidates": None, **FORMAT2_FIELDS}
-
-
-def upgrade_format1(state_dict: dict, graph: str) -> dict:
-    """A SWIFT state dict of checkpoint format 1 with its parameters renamed to the stage modules; where the
-    Flow Regime Encoder had no decoder (``graph="radius"``), its regime encoders keep their confidence row."""
-    out = {}
-    for key, value in state_dict.items():
-        old = next((p for p in FORMAT1_PREFIXES if key.startswith(p)), None)
-        key = FORMAT1_PREFIXES[old] + key[len(old) :] if old else key
-        unused_h = graph != "learned" and key.startswith("regime_encoder.regime_encoders.") and ".lins.1." in key
-        out[key] = value[-1:] if unused_h else value
-    return out

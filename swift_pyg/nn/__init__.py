@@ -2,7 +2,6 @@
 attention with positional encoding, (bidirectional) Mamba, and the static / dynamic encoders and hybrid
 decoder of the paper's trajectory generation."""
 
-from .._deprecated import moved
 from .attention import AttentionBlock, positional_encoding
 from .conv import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv
 from .flow_regime import FlowRegimeEncoder
@@ -32,8 +31,3 @@ __all__ = [
     "selective_scan",
     "torch_selective_scan",
 ]
-
-# The losses and metrics live with the others (swift_pyg.losses, swift_pyg.metrics).
-__getattr__ = moved(
-    __name__, {"interaction_loss": "swift_pyg.losses:interaction_loss", "edge_f1": "swift_pyg.metrics:edge_f1"}
-)

@@ -91,12 +91,11 @@ class HybridDecoder(nn.Module):
     concatenation and returns its first K positions.
 
     No positional encoding, as eqs. hybrid1 and hybrid2 write :math:`\phi_A`: the modes are a set, and the
-    static queries already went through the history's Mamba scans. ``positional=True`` adds PE over the mode
-    axis and the history steps (checkpoints of format 1 did).
+    static queries already went through the history's Mamba scans.
 
     Args:
         channels: D; modes: K; fusion: one of :data:`DECODER_FUSIONS`; heads, ffn, d_state, expand: as
-            :class:`StaticEncoder`; positional: see above.
+            :class:`StaticEncoder`.
 
     Shapes:
         - input: dynamic queries ``[N, K, D]``, static queries ``[N, H, D]``, their ``mask [N, H]`` (t0, the
@@ -113,18 +112,16 @@ class HybridDecoder(nn.Module):
         ffn: int = 0,
         d_state: int = 8,
         expand: int = 1,
-        positional: bool = False,
     ):
         super().__init__()
         if fusion not in DECODER_FUSIONS:
             raise ValueError(f"HybridDecoder fusion must be one of {DECODER_FUSIONS}, got {fusion!r}")
         self.modes, self.fusion = modes, fusion
         if fusion == "attention":
-            self.cross = AttentionBlock(channels, heads=heads, ffn=ffn, query_positional=positional,
-                                        key_positional=positional)  # fmt: skip
+            self.cross = AttentionBlock(channels, heads=heads, ffn=ffn, query_positional=False, key_positional=False)
         elif fusion == "concat":
             self.concat = nn.Linear(2 * channels, channels)
-        self.self_attention = AttentionBlock(channels, heads=heads, ffn=ffn, query_positional=positional)
+        self.self_attention = AttentionBlock(channels, heads=heads, ffn=ffn, query_positional=False)
         self.mamba = BiMamba(channels, d_state=d_state, expand=expand)
 
     def reset_parameters(self):

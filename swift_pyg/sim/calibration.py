@@ -1,4 +1,4 @@
-r"""Calibration of the simulator's drivers to real trajectories: per-vehicle car-following fits, then drivers
+r"""DriverCalibration of the simulator's drivers to real trajectories: per-vehicle car-following fits, then drivers
 drawn from the fitted vehicles.
 
 1. :func:`following_observations`: from trajectories in NGSIM's columns (SI units, the simulator's
@@ -15,7 +15,7 @@ drawn from the fitted vehicles.
    freely) stays near it instead of drifting.
 3. :func:`acceleration_residuals` and :func:`~.noise.fit_acceleration_noise`: the driver noise that the fit
    leaves, as an Ornstein-Uhlenbeck acceleration term (:mod:`.noise`).
-4. :class:`Calibration`: the fitted vehicles' parameters (their joint distribution), the driver noise, the
+4. :class:`DriverCalibration`: the fitted vehicles' parameters (their joint distribution), the driver noise, the
    lane-change rate and MOBIL threshold, and the source; :class:`CalibratedDrivers` draws drivers from it.
 """
 
@@ -351,8 +351,8 @@ class CalibratedDrivers(Drivers):
 
 
 @dataclass(frozen=True)
-class Calibration:
-    """What the simulator takes from real data (:func:`load_calibration`, ``swift-pyg simulate --calibration``):
+class DriverCalibration:
+    """What the simulator takes from real data (:func:`load_driver_calibration`, ``swift-pyg simulate --calibration``):
     the car-following ``model``, the fitted vehicles' parameters (``fits``: model -> ``{"names", "samples"}``),
     the MOBIL ``lane_change_threshold`` that matches the real lane-change rate, ``source`` (files, counts,
     the command that made it) and ``acceleration_noise`` (model -> the :func:`~.noise.fit_acceleration_noise`
@@ -391,20 +391,22 @@ class Calibration:
 
 #: The calibration shipped with the package (fitted to the US-101 data by ``swift-pyg calibrate``).
 SHIPPED = Path(__file__).with_name("calibration_us101.json")
-CALIBRATIONS = {"us101": SHIPPED}
+DRIVER_CALIBRATIONS = {"us101": SHIPPED}
 #: The drivers of the demo and of configs/sim.yaml (the experiments); the accuracy benchmark keeps the uncalibrated.
-DEFAULT_CALIBRATION = "us101"
+DEFAULT_DRIVERS = "us101"
 
 
-def load_calibration(calibration: str | Path | Calibration) -> Calibration:
-    """A :class:`Calibration` by name (:data:`CALIBRATIONS`) or from a JSON file; errors name the file."""
-    if isinstance(calibration, Calibration):
+def load_driver_calibration(calibration: str | Path | DriverCalibration) -> DriverCalibration:
+    """A :class:`DriverCalibration` by name (:data:`DRIVER_CALIBRATIONS`) or from a JSON file; errors name the file."""
+    if isinstance(calibration, DriverCalibration):
         return calibration
-    path = Path(CALIBRATIONS.get(str(calibration), calibration))
+    path = Path(DRIVER_CALIBRATIONS.get(str(calibration), calibration))
     if not path.is_file():
-        raise FileNotFoundError(f"calibration {calibration!r}: no such file, and not one of {sorted(CALIBRATIONS)}")
+        raise FileNotFoundError(
+            f"calibration {calibration!r}: no such file, and not one of {sorted(DRIVER_CALIBRATIONS)}"
+        )
     try:
         raw = json.loads(path.read_text())
-        return Calibration(**raw)
+        return DriverCalibration(**raw)
     except (json.JSONDecodeError, TypeError) as err:
         raise ValueError(f"{path}: not a calibration file ({err})") from None

@@ -1,7 +1,6 @@
 """Small-world interaction graphs: the graph spec, information cost, batched simulated annealing (E_op),
 oracles, metrics and the graph report's tables."""
 
-from .._deprecated import moved
 from .anneal import AnnealSchedule, anneal
 from .cost import information_cost
 from .distance import characteristic_length, euclidean_t0, mean_history, scene_distances
@@ -28,13 +27,3 @@ __all__ = [
     "small_world_edges",
     "write_regime_table",
 ]
-
-# Moved to the ground floor (swift_pyg.edges), so that swift_pyg.nn needs nothing from here.
-__getattr__ = moved(
-    __name__,
-    {
-        "to_edge_index": "swift_pyg.edges:to_edge_index",
-        "split_edge_index": "swift_pyg.edges:split_edge_index",
-        "edge_slots": "swift_pyg.edges:edge_slots",
-    },
-)

@@ -1,8 +1,9 @@
-"""Training and evaluation.
+"""Training (Lightning: the module, the data module, fit, the torchmetrics metrics, the thread policy) and
+:func:`evaluate`.
 
-:func:`evaluate` needs only PyTorch; the Lightning parts (:func:`train`, :class:`TrajectoryModule`,
-:class:`TrajectoryDataModule`, the torchmetrics metrics) load on first use, so ``swift_pyg.nn`` and
-``swift_pyg.models`` never need Lightning.
+:func:`evaluate` needs only PyTorch; the Lightning parts load on first use, so ``swift_pyg.nn`` and
+``swift_pyg.models`` never need Lightning. Checkpoints are :mod:`swift_pyg.checkpoint`'s, configurations
+:mod:`swift_pyg.config`'s, the run ledger :mod:`swift_pyg.runs`'.
 """
 
 from importlib import import_module
@@ -11,19 +12,12 @@ from .evaluate import evaluate
 
 _LAZY = {
     "train": "fit",
-    "load_model": "fit",
     "build_trainer": "fit",
     "TrajectoryModule": "module",
     "TrajectoryDataModule": "data",
     "HorizonRMSE": "metrics",
     "MinADE": "metrics",
     "MinFDE": "metrics",
-    "load_config": "config",
-    "ConfigError": "config",
-    "dataset_from_config": "datasets",
-    "evaluation_table": "workflows",
-    "predict_scene": "workflows",
-    "plot_scene": "workflows",
 }
 
 __all__ = ["evaluate", *_LAZY]

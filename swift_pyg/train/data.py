@@ -6,9 +6,8 @@ import lightning as L
 from torch.utils.data import DistributedSampler, Sampler
 from torch_geometric.loader import DataLoader
 
+from ..config import ConfigError, dataset_from_config
 from ..data import FOLLOW_BATCH
-from .config import ConfigError
-from .datasets import dataset_from_config
 
 
 class ShardSampler(Sampler):

@@ -12,7 +12,6 @@ from tqdm.auto import tqdm
 from ..data import FOLLOW_BATCH
 from ..flow.statistics import REGIMES
 from ..metrics import ade_fde_sums, departure_result, departure_sums, edges_in, most_probable, squared_error_sums
-from ..models.prediction import modes
 from ..protocol import HIGHWAY, Protocol, metric_name, resolve_protocol
 from .threads import cpu_threads
 
@@ -57,7 +56,7 @@ def graph_counts(out, batch) -> Tensor | None:
     """Per scene of ``batch``, ``[B, 7]``: agents, interaction edges (E_le, or the radius graph; self-loops left
     out), E_op edges (``batch.edge_index``; 0 without it), edges in both, and the scene's alpha, beta, gamma.
     None for a model without an interaction graph."""
-    if not hasattr(out, "params"):
+    if out.params is None:
         return None
     scene = batch.batch if getattr(batch, "batch", None) is not None else torch.zeros_like(batch.target_mask).long()
     size = out.params.size(0)
@@ -129,7 +128,7 @@ def evaluate(
                     f"{protocol.name!r} every {protocol.dt:g} s"
                 )
             out = model(batch)
-            pred, prob = modes(out)
+            pred, prob = out.trajectory, out.prob
             counts = graph_counts(out, batch)
             if counts is not None:
                 graphs.append(counts.cpu())
@@ -138,7 +137,8 @@ def evaluate(
             scored = (pred[t], prob[t], batch.y[t], batch.y_mask[t])
             overall.add(*scored)
             if reference is not None:
-                start = most_probable(*modes(reference(batch)))[t]
+                guess = reference(batch)
+                start = most_probable(guess.trajectory, guess.prob)[t]
                 departures = departures + departure_sums(most_probable(*scored[:2]), start, *scored[2:], step)
             if "regime" in batch:
                 regime = batch.regime.view(-1)[batch.batch[t]]

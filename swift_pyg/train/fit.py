@@ -16,13 +16,10 @@ from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.strategies import DDPStrategy
 
-from ..models.swift import FORMAT1_FIELDS, FORMAT2_FIELDS, SWIFTConfig
-from ..models.swift import upgrade_format1 as upgrade_swift_format1
-from ..protocol import resolve_protocol
-from .config import protocol as run_protocol
-from .config import upgrade_format1 as upgrade_config_format1
+from ..checkpoint import load_model
+from ..config import protocol as run_protocol
 from .data import TrajectoryDataModule
-from .module import FORMAT_VERSION, TrajectoryModule
+from .module import TrajectoryModule
 from .threads import resolve_threads
 
 
@@ -187,81 +184,3 @@ def train(config: dict, out: str | Path, resume: bool = False, quiet: bool = Fal
     if trainer.is_global_zero:
         (out / "test.json").write_text(json.dumps(summary, indent=2))
     return summary
-
-
-def best_checkpoint(run: str | Path) -> Path:
-    """The checkpoint of a run to evaluate: ``best.ckpt`` (lowest ``val_loss``), else ``last.ckpt``."""
-    best = Path(run) / "checkpoints" / "best.ckpt"
-    return best if best.is_file() else Path(run) / "checkpoints" / "last.ckpt"
-
-
-def _upgrade_format1(path: Path, hparams: dict, weights: dict) -> tuple[dict, dict]:
-    """Hyper-parameters and weights of a format-1 checkpoint in format 2: the graph spec and the protocol out of
-    the model's configuration, SWIFT's stage modules renamed."""
-    config = upgrade_config_format1(hparams["run_config"]) if hparams.get("run_config") else None
-    model_config = {
-        k: v for k, v in (hparams["model_config"] or {}).items() if k not in ("alpha", "beta", "varphi", "protocol")
-    }
-    if hparams["model"] == "swift":
-        for key, value in FORMAT1_FIELDS.items():  # what format 1 computed
-            model_config.setdefault(key, value)
-    if config is None:
-        protocol, graph = "highway", None
-    else:
-        protocol, graph = config["protocol"], config["graph"]
-    upgraded = {
-        **{k: v for k, v in hparams.items() if k not in ("horizon", "dt", "k")},
-        "model_config": model_config,
-        "protocol": protocol,
-        "graph": graph,
-        "run_config": config,
-    }
-    module_protocol = resolve_protocol(protocol)
-    if (module_protocol.fut_steps, module_protocol.dt) != (hparams["horizon"], hparams["dt"]):
-        raise ValueError(
-            f"checkpoint {str(path)!r} (format 1) predicts {hparams['horizon']} steps of "
-            f"{hparams['dt']} s, which its configuration's protocol {protocol!r} does not"
-        )
-    if hparams["model"] != "swift":
-        return upgraded, weights
-    return upgraded, upgrade_swift_format1(weights, model_config.get("graph", SWIFTConfig.graph))
-
-
-def load_model(checkpoint: str | Path, map_location: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:
-    """The model of a training checkpoint and its hyper-parameters, without Lightning's trainer.
-
-    Checkpoints of format 1 are upgraded (key remap, graph spec and protocol out of the model's configuration),
-    and SWIFT checkpoints of formats 1 and 2 keep what they computed where their configuration does not say
-    (:data:`~swift_pyg.models.swift.FORMAT2_FIELDS`: L_c on the probabilities); a newer format than
-    :data:`~.module.FORMAT_VERSION` is an error naming both versions."""
-    path = Path(checkpoint)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
-    try:
-        state = torch.load(path, map_location=map_location, weights_only=False)
-    except Exception as error:  # noqa: BLE001 - a truncated or foreign file
-        raise ValueError(f"checkpoint {str(path)!r} cannot be read: {error}") from error
-    if "hyper_parameters" not in state or "state_dict" not in state:
-        raise ValueError(f"{str(path)!r} is not a swift-pyg training checkpoint (no hyper_parameters / state_dict)")
-    version = state.get("swift_pyg_format", 1)
-    h = dict(state["hyper_parameters"])
-    weights = {k.removeprefix("model."): v for k, v in state["state_dict"].items() if k.startswith("model.")}
-    if version not in range(1, FORMAT_VERSION + 1):
-        raise ValueError(
-            f"checkpoint {str(path)!r} has format {version}; this swift_pyg reads formats 1 to "
-            f"{FORMAT_VERSION}: update swift_pyg"
-        )
-    if version == 1:
-        h, weights = _upgrade_format1(path, h, weights)
-    if version < 3 and h["model"] == "swift":
-        h["model_config"] = {**FORMAT2_FIELDS, **(h["model_config"] or {})}
-    module = TrajectoryModule(h["model"], h["model_config"], protocol=h["protocol"], graph=h["graph"])
-    model = module.model
-    try:
-        model.load_state_dict(weights)
-    except RuntimeError as error:
-        upgrade = f" (format {version}, upgraded to {FORMAT_VERSION})" if version != FORMAT_VERSION else ""
-        raise ValueError(
-            f"checkpoint {str(path)!r}{upgrade} does not fit the model it names ({h['model']}): {error}"
-        ) from error
-    return model.eval(), h

@@ -8,17 +8,11 @@ import lightning as L
 import torch
 from torch import Tensor
 
-from ..models import modes
+from ..checkpoint import stamp
+from ..models.registry import build_model
 from ..protocol import resolve_protocol
 from ..smallworld import SmallWorldSpec
 from .metrics import trajectory_metrics
-from .models import build_model
-
-#: Version of the checkpoints this module writes (``checkpoint["swift_pyg_format"]``); 1: before the graph
-#: spec, the protocol and SWIFT's stage modules; 2: before SWIFT's L_c moved onto the thresholded E_le
-#: (:func:`swift_pyg.train.load_model` upgrades both).
-FORMAT_VERSION = 3
-
 
 #: Learning-rate schedules of ``optim.schedule`` (see :class:`TrajectoryModule`).
 SCHEDULES = ("cosine", "plateau")
@@ -46,7 +40,7 @@ class WarmupPlateau:
 
 
 class TrajectoryModule(L.LightningModule):
-    """Trains and evaluates ``model`` (a name of :data:`~swift_pyg.train.models.MODEL_ARGUMENTS`).
+    """Trains and evaluates ``model`` (a name of :data:`~swift_pyg.models.registry.MODEL_ARGUMENTS`).
 
     The loss is the model's own (``model.loss(batch, out)["total"]``, for SWIFT the paper's
     lambda_a L_a + lambda_b L_b + lambda_c L_c); AdamW, learning rate warmed up linearly over ``warmup``
@@ -55,13 +49,13 @@ class TrajectoryModule(L.LightningModule):
     has not improved for two epochs (:class:`WarmupPlateau`; warm-up over ``warmup`` of the first epoch).
     Validation and test report ``loss`` and the protocol's metrics (RMSE at its horizons, minADE_k /
     minFDE_k), reduced over ranks by :mod:`.metrics`.
-    Every argument is saved in the checkpoint's hyper-parameters (with :data:`FORMAT_VERSION`), so
-    :func:`~swift_pyg.train.load_model` rebuilds the model without this class's trainer; ``run_config`` (the
+    Every argument is saved in the checkpoint's hyper-parameters (stamped by :func:`swift_pyg.checkpoint.stamp`),
+    so :func:`swift_pyg.checkpoint.load_model` rebuilds the model without this class's trainer; ``run_config`` (the
     whole run configuration, unused here) travels with it, so tools know the dataset a checkpoint was
     trained on.
 
     Args:
-        model, model_config: a name of :data:`~swift_pyg.train.models.MODEL_ARGUMENTS` and its arguments.
+        model, model_config: a name of :data:`~swift_pyg.models.registry.MODEL_ARGUMENTS` and its arguments.
         protocol: a protocol name or mapping (:func:`swift_pyg.protocol.resolve_protocol`).
         graph: the :class:`~swift_pyg.smallworld.SmallWorldSpec` fields of E_op (SWIFT), as a dict.
         lr, weight_decay, warmup, schedule: the optimizer and its schedule (one of :data:`SCHEDULES`).
@@ -90,7 +84,7 @@ class TrajectoryModule(L.LightningModule):
         )
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
-        checkpoint["swift_pyg_format"] = FORMAT_VERSION
+        stamp(checkpoint)
 
     def forward(self, batch):
         return self.model(batch)
@@ -113,10 +107,9 @@ class TrajectoryModule(L.LightningModule):
 
     def _evaluation_step(self, batch, split: str):
         _, out = self._losses(batch, split)
-        trajectory, prob = modes(out)
         t = batch.target_mask
         for metric in self.metrics[split].values():
-            metric.update(trajectory[t], prob[t], batch.y[t], batch.y_mask[t])
+            metric.update(out.trajectory[t], out.prob[t], batch.y[t], batch.y_mask[t])
 
     def validation_step(self, batch, batch_idx):
         self._evaluation_step(batch, "val")

@@ -6,7 +6,7 @@ from swift_pyg.data import write_ngsim_raw
 from swift_pyg.data.calibration import THRESHOLDS, calibrate, commonroad_columns
 from swift_pyg.data.commonroad_io import read_commonroad
 from swift_pyg.sim import SimConfig, simulate
-from swift_pyg.sim.calibration import load_calibration
+from swift_pyg.sim.calibration import load_driver_calibration
 from tests.conftest import SHARED_DATA, require
 
 
@@ -39,7 +39,7 @@ def test_cli_calibrate_then_simulate_with_it(sim_file, tmp_path, capsys):
     out = tmp_path / "cal.json"
     main(["calibrate", "--ngsim", str(sim_file.parent), "--minutes", "0.5", "--out", str(out)])
     assert "MOBIL threshold" in capsys.readouterr().out
-    calibration = load_calibration(out)
+    calibration = load_driver_calibration(out)
     assert calibration.source["command"].startswith(f"swift-pyg calibrate --ngsim {sim_file.parent}")
     fit = calibration.source["fit"]
     assert calibration.model == "idm" and fit["vehicles"] == len(calibration.fits["idm"]["samples"]) > 50
@@ -52,7 +52,7 @@ def test_cli_calibrate_then_simulate_with_it(sim_file, tmp_path, capsys):
     assert residuals["ornstein_uhlenbeck"]["rows"] > 1000 and calibration.acceleration_noise == {}
     with pytest.raises(ValueError, match="NGSIM"):
         calibrate([], progress=False)
-    main(["simulate", "--demand", "1500", "--minutes", "0.3", "--calibration", str(out), "--out", str(tmp_path)])
+    main(["simulate", "--demand", "1500", "--minutes", "0.3", "--drivers", str(out), "--out", str(tmp_path)])
     assert (tmp_path / "sim-demand1500-seed0.txt").is_file()
     with pytest.raises(SystemExit, match="not 'ovm'"):
         main(
@@ -60,7 +60,7 @@ def test_cli_calibrate_then_simulate_with_it(sim_file, tmp_path, capsys):
                 "simulate",
                 "--minutes",
                 "0.3",
-                "--calibration",
+                "--drivers",
                 str(out),
                 "--car-following",
                 "ovm",

@@ -6,10 +6,9 @@ import csv
 import numpy as np
 import pytest
 
+from swift_pyg.config import dataset_from_config, load_config
 from swift_pyg.data import Interaction, InteractionFormatError, read_interaction_tracks, read_lanelet2_map
 from swift_pyg.data.interaction_io import TRACK_COLUMNS, utm_local
-from swift_pyg.train import load_config
-from swift_pyg.train.datasets import dataset_from_config
 
 #: Degrees per metre near the maps' origin (0, 0): the dataset's own test map puts (1 m, 1 m) at these.
 LAT_PER_M, LON_PER_M = 0.00000903483, 0.00000897435

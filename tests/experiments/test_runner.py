@@ -12,7 +12,7 @@ from swift_pyg.experiments.runner import equal_epochs_table
 
 TINY = [
     "data.options.minutes=0.25",
-    "data.options.calibration=null",  # the runner is under test, not the drivers: the faster uncalibrated ones
+    "data.options.drivers=null",  # the runner is under test, not the drivers: the faster uncalibrated ones
     "data.window.stride_sec=2.0",
     "data.batch_size=8",
     "trainer.limit_train_batches=4",

@@ -9,7 +9,7 @@ import yaml
 from swift_pyg.experiments import EXPERIMENTS
 from swift_pyg.experiments.runner import Plan, describe, relative_changes, select_cells
 from swift_pyg.experiments.tables import COMPONENT_ROWS, STRUCTURE_ROWS
-from swift_pyg.train.runs import config_changes
+from swift_pyg.runs.ledger import config_changes
 
 
 @pytest.fixture

@@ -89,7 +89,7 @@ def test_fit_recovers_the_sensitivity_and_the_optimal_velocity(true):
         OptimalVelocityModel.fit(np.full(20, np.nan), v[:20], v[:20])
 
 
-def test_named_calibrations(tmp_path):
+def test_named_regime_ovms(tmp_path):
     import json
 
     assert OptimalVelocityModel.named("helbing_tilch") == OptimalVelocityModel()
@@ -98,7 +98,7 @@ def test_named_calibrations(tmp_path):
         json.dumps({"v1": 1.0, "v2": 2.0, "c1": 0.1, "c2": 1.0, "length": 5.0, "a": 0.5})
     )
     assert OptimalVelocityModel.named(str(tmp_path / "fit.json")).a == 0.5
-    with pytest.raises(ValueError, match="unknown OVM calibration 'urban'"):
+    with pytest.raises(ValueError, match="unknown regime OVM 'urban'"):
         OptimalVelocityModel.named("urban")
 
 

@@ -3,7 +3,7 @@ import torch
 from torch_geometric.data import Batch
 
 from swift_pyg.data import scene_to_data
-from swift_pyg.models import ConstantVelocity, LSTMBaseline, MLPBaseline
+from swift_pyg.models import ConstantVelocity, LSTMBaseline, MLPBaseline, Prediction
 from swift_pyg.models.baselines import nearest_states
 
 from ..data.test_scene import make_scene
@@ -18,7 +18,9 @@ def straight_line_data(velocity=(3.0, -1.0), h=16, t=25, dt=0.2):
 
 def test_exact_on_constant_velocity_motion_for_every_agent_of_a_batch():
     batch = Batch.from_data_list([straight_line_data((3.0, -1.0)), straight_line_data((0.0, 20.0))])
-    traj, prob = ConstantVelocity(horizon=25, dt=0.2)(batch)
+    out = ConstantVelocity(horizon=25, dt=0.2)(batch)
+    traj, prob = out.trajectory, out.prob
+    assert isinstance(out, Prediction) and out.scale is None and out.edge_index is None
     assert traj.shape == (2, 1, 25, 2) and prob.shape == (2, 1)
     assert torch.allclose(traj[:, 0], batch.y, atol=1e-5)
     assert torch.equal(prob, torch.ones(2, 1))
@@ -27,10 +29,10 @@ def test_exact_on_constant_velocity_motion_for_every_agent_of_a_batch():
 def test_mean_velocity_over_history_steps():
     data = straight_line_data((2.0, 0.0))
     data.x[0, -1, 2:4] = torch.tensor([50.0, 50.0])  # a noisy last velocity
-    traj, _ = ConstantVelocity(velocity_steps=5)(data)
+    traj = ConstantVelocity(velocity_steps=5)(data).trajectory
     assert torch.allclose(traj[0, 0], data.y[0], atol=1e-5)
     data.x_mask[0, -6] = False  # unobserved: falls back to the velocity features
-    traj, _ = ConstantVelocity(velocity_steps=5)(data)
+    traj = ConstantVelocity(velocity_steps=5)(data).trajectory
     assert torch.allclose(traj[0, 0, 0], data.x[0, -1, :2] + 0.2 * torch.tensor([50.0, 50.0]))
     assert "velocity_steps=5" in repr(ConstantVelocity(velocity_steps=5))
 
@@ -49,7 +51,9 @@ def test_trained_baselines_shapes_overfit_and_permutation(make_model):
         d.target_mask = torch.ones(1, dtype=torch.bool)
     batch = Batch.from_data_list(datas)
     model = make_model()
-    traj, scale, prob = model(batch)
+    out = model(batch)
+    assert isinstance(out, Prediction) and out.params is None and out.regime_logits is None
+    traj, scale, prob = out.trajectory, out.scale, out.prob
     assert traj.shape == (2, 1, 25, 2) and scale.shape == (2, 1, 25, 2) and (scale > 0).all()
     assert torch.equal(prob, torch.ones(2, 1))
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-2)

@@ -278,16 +278,15 @@ def test_e_op_lies_within_the_learners_candidates():
     assert (rank < SWIFTConfig().candidates).float().mean() >= 0.99
 
 
-def test_scenes_with_graph_params_fix_alpha_beta_gamma(scenes):
-    """``graph_params`` on the scenes replaces the Flow Regime Encoder's (alpha, beta, gamma), as the
+@pytest.mark.parametrize("shape", [(3,), (2, 3)])
+def test_graph_params_fix_alpha_beta_gamma(scenes, shape):
+    """``forward(data, graph_params)`` replaces the Flow Regime Encoder's (alpha, beta, gamma), as the
     tab:flowadapt grid needs; the regime logits are still the encoder's."""
     torch.manual_seed(0)
     model = SWIFT(dataclasses.replace(TINY, horizon=25)).eval()
-    free = model(Batch.from_data_list(scenes[:2]))
-    fixed_scenes = [s.clone() for s in scenes[:2]]
-    for data in fixed_scenes:
-        data.graph_params = torch.tensor([[0.2, 0.3, 0.4]])
-    fixed = model(Batch.from_data_list(fixed_scenes))
+    batch = Batch.from_data_list(scenes[:2])
+    free = model(batch)
+    fixed = model(batch, torch.tensor([0.2, 0.3, 0.4]).expand(shape))
     assert torch.allclose(fixed.params, torch.tensor([[0.2, 0.3, 0.4]] * 2))
     assert not torch.allclose(free.params, fixed.params)
     assert torch.allclose(fixed.regime_logits, free.regime_logits)

@@ -26,18 +26,13 @@ def test_each_stage_works_on_its_own():
 
 @pytest.mark.parametrize("fusion", ["attention", "concat", "add"])
 def test_the_hybrid_query_treats_the_modes_as_a_set(fusion):
-    """Eqs. hybrid1/hybrid2 have no positional encoding: permuting the K dynamic queries permutes Q_h. With
-    ``positional=True`` (checkpoint format 1) it does not. (The Mamba of eq. hybrid3 then reads the modes as a
-    sequence, as the paper's phi_BM does.)"""
+    """Eqs. hybrid1/hybrid2 have no positional encoding: permuting the K dynamic queries permutes Q_h. (The Mamba
+    of eq. hybrid3 then reads the modes as a sequence, as the paper's phi_BM does.)"""
     q_s, mask, q_d, *_ = inputs()
     order = torch.tensor([3, 0, 5, 1, 4, 2])
-    for positional in (False, True):
-        torch.manual_seed(1)
-        decoder = HybridDecoder(8, modes=6, fusion=fusion, heads=2, positional=positional).eval()
-
-        def hybrid_query(q, decoder=decoder):
-            return decoder.self_attention(decoder.fuse(q, q_s, mask))
-
-        with torch.no_grad():
-            equivariant = torch.allclose(hybrid_query(q_d)[:, order], hybrid_query(q_d[:, order]), atol=1e-5)
-        assert equivariant is not positional
+    torch.manual_seed(1)
+    decoder = HybridDecoder(8, modes=6, fusion=fusion, heads=2).eval()
+    with torch.no_grad():
+        permuted = decoder.self_attention(decoder.fuse(q_d[:, order], q_s, mask))
+        query = decoder.self_attention(decoder.fuse(q_d, q_s, mask))
+    torch.testing.assert_close(query[:, order], permuted, atol=1e-5, rtol=0)

@@ -8,12 +8,12 @@ from swift_pyg.sim import Drivers, SimConfig, simulate
 from swift_pyg.sim.calibration import (
     SHIPPED,
     CalibratedDrivers,
-    Calibration,
+    DriverCalibration,
     fit_car_following,
     following_observations,
     kept_lane_changes,
     lane_change_rate,
-    load_calibration,
+    load_driver_calibration,
     moving_average,
 )
 
@@ -99,10 +99,10 @@ def test_calibrated_drivers_draw_cars_from_the_fitted_vehicles():
 
 
 def test_calibration_files_round_trip_and_bad_ones_name_the_file(tmp_path):
-    calibration = Calibration("idm", {"idm": {"names": ["v0", "T", "a", "b", "s0"], "samples": [[30, 1, 1, 2, 2]]}},
-                              0.3, {"command": "test"}, {"idm": {"sigma": 0.4, "tau": 2.0}})  # fmt: skip
+    fits = {"idm": {"names": ["v0", "T", "a", "b", "s0"], "samples": [[30, 1, 1, 2, 2]]}}
+    calibration = DriverCalibration("idm", fits, 0.3, {"command": "test"}, {"idm": {"sigma": 0.4, "tau": 2.0}})
     calibration.save(tmp_path / "c.json")
-    again = load_calibration(tmp_path / "c.json")
+    again = load_driver_calibration(tmp_path / "c.json")
     assert again == calibration
     config = again.apply(SimConfig())
     assert config.lane_change_threshold == 0.3 and config.drivers.samples == ((30, 1, 1, 2, 2),)
@@ -113,13 +113,13 @@ def test_calibration_files_round_trip_and_bad_ones_name_the_file(tmp_path):
         again.drivers("ovm")
     (tmp_path / "bad.json").write_text("{not json")
     with pytest.raises(ValueError, match="bad.json"):
-        load_calibration(tmp_path / "bad.json")
+        load_driver_calibration(tmp_path / "bad.json")
     with pytest.raises(FileNotFoundError, match="us101"):
-        load_calibration(tmp_path / "missing.json")
+        load_driver_calibration(tmp_path / "missing.json")
 
 
 def test_the_shipped_calibration_records_its_source():
-    shipped = load_calibration("us101")
+    shipped = load_driver_calibration("us101")
     source = json.loads(SHIPPED.read_text())["source"]
     assert source["command"].startswith("swift-pyg calibrate")
     assert {f["file"] for f in source["files"]} >= {"trajectories-0750am-0805am.txt"}

@@ -1,16 +1,16 @@
 import math
-from types import SimpleNamespace
 
 import pytest
 import torch
 from torch_geometric.data import Batch, Data
 
+from swift_pyg.config import dataset_from_config
+from swift_pyg.models import Prediction
 from swift_pyg.train import evaluate
-from swift_pyg.train.datasets import dataset_from_config
 from swift_pyg.train.evaluate import GRAPH_FIELDS, graph_counts, graph_result
 from swift_pyg.train.fit import build_module
 
-from .conftest import tiny_config
+from ..conftest import tiny_config
 
 
 def scenes(*edge_lists) -> Batch:
@@ -29,7 +29,10 @@ def output(batch: Batch, edge_index, gamma=0.5):
     loops = torch.arange(batch.num_nodes).repeat(2, 1)
     params = torch.tensor([[0.2, 0.3, gamma]]).repeat(batch.num_graphs, 1)
     edges = torch.tensor(edge_index, dtype=torch.long).t().reshape(2, -1)
-    return SimpleNamespace(edge_index=torch.cat((edges, loops), 1), params=params)
+    trajectory = torch.zeros(batch.num_nodes, 1, 1, 2)
+    return Prediction(
+        trajectory, None, torch.ones(batch.num_nodes, 1), params=params, edge_index=torch.cat((edges, loops), 1)
+    )
 
 
 def test_a_graph_equal_to_e_op_scores_one_and_an_empty_one_zero():
@@ -53,7 +56,7 @@ def test_counts_are_per_scene_and_half_right_is_half():
 
 def test_models_without_a_graph_have_no_counts():
     batch = scenes([(0, 1)])
-    assert graph_counts(SimpleNamespace(trajectory=None, prob=None), batch) is None
+    assert graph_counts(Prediction(torch.zeros(3, 1, 1, 2), None, torch.ones(3, 1)), batch) is None
 
 
 def test_evaluate_reports_swifts_graph_overall_and_per_regime(sim_root):

@@ -9,9 +9,10 @@ import time
 import pytest
 import torch
 
-from swift_pyg.train import load_model, train
+from swift_pyg.checkpoint import load_model
+from swift_pyg.train import train
 
-from .conftest import tiny_config, tiny_overrides
+from ..conftest import tiny_config, tiny_overrides
 
 
 def weights(checkpoint):
@@ -74,8 +75,8 @@ def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root,
     # Test metrics reduced over the two ranks equal one process's on the same weights.
     ddp_test = json.loads((ddp / "test.json").read_text())["test"]
     model, _ = load_model(ddp / "checkpoints/last.ckpt")
+    from swift_pyg.config import dataset_from_config
     from swift_pyg.train import evaluate
-    from swift_pyg.train.datasets import dataset_from_config
 
     config = tiny_config(sim_root, "lstm", extra=["data.window.scenes=per_target"])
     result = evaluate(model, dataset_from_config(config, "test", log=False))
@@ -109,7 +110,8 @@ def test_online_e_op_trains_end_to_end(sim_root, tmp_path):
 
 
 def test_init_from_starts_a_run_with_a_checkpoints_weights(sim_root, tmp_path):
-    from swift_pyg.train.fit import best_checkpoint, build_module
+    from swift_pyg.checkpoint import best_checkpoint
+    from swift_pyg.train.fit import build_module
 
     train(tiny_config(sim_root, extra=["trainer.max_epochs=1"]), tmp_path / "pre", quiet=True)
     start = best_checkpoint(tmp_path / "pre")

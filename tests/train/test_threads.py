@@ -7,8 +7,9 @@ from types import SimpleNamespace
 import pytest
 import torch
 
+from swift_pyg.config import load_config
 from swift_pyg.models import ConstantVelocity
-from swift_pyg.train import evaluate, load_config
+from swift_pyg.train import evaluate
 from swift_pyg.train.fit import CPUThreads
 from swift_pyg.train.threads import busy_cores_elsewhere, cpu_threads, resolve_threads, usable_cores
 

@@ -7,9 +7,10 @@ import inspect
 
 from torch import nn
 
-from ..models import SWIFT, ConstantVelocity, LSTMBaseline, MLPBaseline, SWIFTConfig
 from ..protocol import Protocol
 from ..smallworld import SmallWorldSpec
+from .baselines import ConstantVelocity, LSTMBaseline, MLPBaseline
+from .swift import SWIFT, SWIFTConfig
 
 #: SWIFTConfig fields a run sets from its protocol, not from ``model.config``.
 FROM_PROTOCOL = ("protocol",)

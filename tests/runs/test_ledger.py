@@ -4,12 +4,12 @@ import shutil
 import pytest
 import yaml
 
+from swift_pyg.config import max_time
+from swift_pyg.runs.ledger import cap_raised, config_changes, fit_run, is_finished, mean_spread, stopped_by
 from swift_pyg.train import train
-from swift_pyg.train.config import max_time
-from swift_pyg.train.runs import cap_raised, config_changes, fit_run, is_finished, mean_spread, stopped_by
 
-from .conftest import tiny_config
-from .test_fit import assert_same_weights, weights
+from ..conftest import tiny_config
+from ..train.test_fit import assert_same_weights, weights
 
 
 def _run(folder, epochs, minutes, max_epochs=60, cap_minutes=30.0):

@@ -1,5 +1,7 @@
 """The datasets of a run configuration (no Lightning needed): ``prepare``, ``train``, ``evaluate``, ``predict``
-and ``report`` all read them through :func:`dataset_from_config`, so they share one cache."""
+and ``report`` all read them through :func:`dataset_from_config`, so they share one cache. What the
+configuration resolves to (protocol, window, regime OVM, graph spec, seed) comes from :mod:`.resolve`; the
+registry (:func:`swift_pyg.data.make_dataset`) receives the answers and calls nothing back."""
 
 from __future__ import annotations
 
@@ -7,26 +9,27 @@ from dataclasses import asdict
 
 from torch_geometric.transforms import Compose
 
-from ..data import DATASETS, make_dataset
+from ..data import make_dataset
 from ..data.registry import DatasetRequestError
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
-from .config import (
+from .resolve import (
     PROTOCOL_WINDOW,
     ConfigError,
     data_seed,
+    dataset_kind,
     graph_spec,
     protocol,
-    regime_model,
-    validate,
+    regime_ovm,
     window_config,
 )
+from .schema import validate
 
 
 def pre_transform(config: dict) -> Compose:
-    """Regime labels (the configuration's OVM calibration) and E_op (the learner's target, built by the
+    """Regime labels (the configuration's regime OVM) and E_op (the learner's target, built by the
     configuration's graph spec), cached once; both are in the cache key."""
-    return Compose([FlowRegimeLabel(regime_model(config)), SmallWorldGraph(graph_spec(config))])
+    return Compose([FlowRegimeLabel(regime_ovm(config)), SmallWorldGraph(graph_spec(config))])
 
 
 def dataset_from_config(config: dict, split: str, log: bool = True):
@@ -34,8 +37,7 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
     the protocol's windows and the pre-transform of :func:`pre_transform`: the cache ``swift-pyg prepare``
     builds and ``train``, ``evaluate``, ``predict`` and ``report`` read."""
     data = config["data"]
-    if data["source"] not in DATASETS:
-        raise ConfigError(f"config key 'data.source': {data['source']!r} is not one of {sorted(DATASETS)}")
+    dataset_kind(config)  # an unknown source is an error naming the key
     try:
         return make_dataset(
             data["source"],
@@ -55,12 +57,12 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
 
 def transfer_dataset(config: dict, other: dict, split: str = "all", log: bool = False):
     """The ``split`` of the dataset of configuration ``other``, cut and labelled as ``config``'s data is, for
-    cross-set evaluation of a model trained on ``config``: its protocol, scene extent, regime calibration and
+    cross-set evaluation of a model trained on ``config``: its protocol, scene extent, regime OVM and
     E_op spec (``other`` gives the source, raw folder, options and cache root). The default split ``"all"``
     holds every window."""
     other = {**other, "data": dict(other["data"])}
     other["protocol"] = config["protocol"] or protocol(config).name
     other["data"]["window"] = {k: v for k, v in asdict(window_config(config)).items() if k not in PROTOCOL_WINDOW}
-    other["regimes"] = {"ovm": config["regimes"]["ovm"] or DATASETS[config["data"]["source"]].calibration}
+    other["regimes"] = {"ovm": config["regimes"]["ovm"] or dataset_kind(config).regime_ovm}
     other["graph"] = config["graph"]
     return dataset_from_config(validate(other), split, log=log)

@@ -7,7 +7,7 @@ import pytest
 from swift_pyg.cli import main
 from swift_pyg.data import scene_to_json
 
-from .conftest import tiny_overrides
+from ..conftest import tiny_overrides
 
 
 @pytest.fixture(scope="module")
@@ -20,8 +20,8 @@ def run(sim_root, tmp_path_factory):
 def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     assert (run / "config.yaml").is_file() and (run / "logs").is_dir()
     checkpoint = str(run / "checkpoints" / "last.ckpt")
-    from swift_pyg.train import load_model
-    from swift_pyg.train.config import graph_spec
+    from swift_pyg.checkpoint import load_model
+    from swift_pyg.config import graph_spec
 
     model, hparams = load_model(checkpoint)  # the graph spec travels in the checkpoint
     assert model.graph == graph_spec(hparams["run_config"]) and model.graph.per_regime
@@ -65,9 +65,9 @@ def test_plot_per_regime_puts_models_side_by_side(run, tmp_path, capsys):
     labelled = ["--checkpoint", f"SWIFT={checkpoint}", "--checkpoint", f"SWIFT*={checkpoint}"]
     main(["plot", *labelled, "--per-regime", "--out", str(out)])
     assert "(SWIFT, SWIFT*)" in capsys.readouterr().out
-    from swift_pyg.train import load_model
-    from swift_pyg.train.datasets import dataset_from_config
-    from swift_pyg.train.workflows import regime_scenes
+    from swift_pyg.checkpoint import load_model
+    from swift_pyg.config import dataset_from_config
+    from swift_pyg.workflows.prediction import regime_scenes
 
     dataset = dataset_from_config(load_model(checkpoint)[1]["run_config"], "test", log=False)
     chosen = regime_scenes(dataset)

@@ -1,7 +1,7 @@
 """Runs trained to convergence under caps, resumed where interrupted and skipped where finished: the machinery
-of the experiments (:mod:`swift_pyg.experiments`) and of the accuracy benchmark.
+of the experiments (:mod:`swift_pyg.experiments`).
 
-A run is a folder (:func:`~.fit.train`'s layout). It is finished when it holds ``test.json``; an interrupted
+A run is a folder (:func:`swift_pyg.train.train`'s layout). It is finished when it holds ``test.json``; an interrupted
 one resumes from ``checkpoints/last.ckpt``. Its evaluations are kept beside it, so a table over many runs is
 built over several sittings and rebuilt without training.
 """
@@ -17,15 +17,10 @@ from pathlib import Path
 
 import yaml
 
-from .config import graph_spec, max_time_minutes, protocol
-from .fit import best_checkpoint, load_model, train
-from .models import WITHOUT_WEIGHTS, build_model
-
-#: A small SWIFT for ``--quick`` runs (the same code on a little data).
-QUICK_SWIFT = ("model.config.hidden=8", "model.config.modes=2", "model.config.heads=2")
-#: The simulators' data at ``--quick``: a quarter of a simulated minute per regime, a window every 2 s, the default
-#: drivers (the calibrated ones simulate slower; the runs' plumbing is under test, not the drivers).
-QUICK_SIM = ("data.options.minutes=0.25", "data.window.stride_sec=2.0", "data.options.calibration=null")
+from ..checkpoint import best_checkpoint, load_model
+from ..config import graph_spec, max_time_minutes, protocol
+from ..models.registry import WITHOUT_WEIGHTS, build_model
+from ..train.fit import train
 
 
 def learning_curve(run: str | Path) -> list[dict]:
@@ -149,7 +144,8 @@ def config_changes(config: dict, run: str | Path) -> list[str]:
 
 
 def has_weights(config: dict) -> bool:
-    """Whether the model of ``config`` has parameters to train (not one of :data:`~.models.WITHOUT_WEIGHTS`)."""
+    """Whether the model of ``config`` has parameters to train (not one of
+    :data:`~swift_pyg.models.registry.WITHOUT_WEIGHTS`)."""
     return config["model"]["name"] not in WITHOUT_WEIGHTS
 
 

@@ -1,9 +1,9 @@
 import json
 
 from swift_pyg.data import scene_to_data
-from swift_pyg.reports import write_graph_report, write_regime_report
+from swift_pyg.workflows.reports import write_graph_report, write_regime_report
 
-from .data.test_scene import make_scene
+from ..data.test_scene import make_scene
 
 
 def test_graph_report_writes_json_markdown_and_png(tmp_path, capsys):

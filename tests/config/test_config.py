@@ -2,8 +2,7 @@ from pathlib import Path
 
 import pytest
 
-from swift_pyg.train import ConfigError, load_config
-from swift_pyg.train.config import DEFAULTS, parse_override
+from swift_pyg.config import DEFAULTS, ConfigError, load_config, parse_override
 
 
 def test_defaults_files_and_overrides(tmp_path):
@@ -49,49 +48,21 @@ def test_bad_files(tmp_path):
 
 
 def test_max_time_formats_a_budget_for_the_trainer():
-    from swift_pyg.train.config import max_time
+    from swift_pyg.config import max_time
 
     assert max_time(0.1) == "00:00:00:06" and max_time(90) == "00:01:30:00" and max_time(1500) == "01:01:00:00"
 
 
-def test_caps_are_one_set_of_overrides_from_the_command_line_arguments():
-    import argparse
-
-    from swift_pyg.train.config import CAPS, QUICK_BATCHES, QUICK_CAPS, add_cap_arguments, caps, caps_of, max_time
-
-    p = argparse.ArgumentParser()
-    add_cap_arguments(p)
-    args = p.parse_args(["--max-epochs", "7"])
-    assert caps_of(args) == caps(CAPS["max_minutes"], 7, CAPS["patience"])
-    assert f"trainer.max_time={max_time(CAPS['max_minutes'])}" in caps_of(args)
-    quick = caps(max_epochs=7, quick=True)
-    assert f"trainer.max_epochs={QUICK_CAPS['max_epochs']}" in quick and "optim.schedule=plateau" in quick
-    assert f"trainer.limit_train_batches={QUICK_BATCHES['limit_train_batches']}" in quick
-    assert not any("limit_" in o for o in caps_of(args))  # full runs see every batch
-    config = load_config(None, caps_of(args))
-    assert config["trainer"]["max_epochs"] == 7 and config["trainer"]["patience"] == CAPS["patience"]
-
-
-@pytest.mark.parametrize(
-    "old, new",
-    [
-        ("data.varphi=2", "graph.varphi"),
-        ("data.per_regime_graph=false", "graph.per_regime"),
-        ("model.config.varphi=2", "graph.varphi"),
-        ("model.config.alpha=0.3", "graph.alpha"),
-        ("model.config.protocol=nuscenes", "protocol"),
-        ("data.minutes=2", "data.options.minutes"),
-        ("data.window.hz=10", "protocol"),
-        ("data.window.fut_sec=3", "protocol"),
-    ],
-)
-def test_an_old_key_names_the_key_that_replaced_it(old, new):
-    with pytest.raises(ConfigError, match=f"{old.split('=')[0]}' was replaced by '{new}'".replace(".", r"\.")):
-        load_config("configs/sim.yaml", [old])
+@pytest.mark.parametrize("key", ["data.varphi=2", "model.config.alpha=0.3", "data.minutes=2", "data.window.hz=10"])
+def test_a_key_of_no_section_is_an_error_naming_it(key):
+    """No aliases before 1.0: a key the schema does not have (an old one, or a protocol field under data.window) is
+    an error naming it."""
+    with pytest.raises(ConfigError, match=f"config key '{key.split('=')[0]}' does not exist".replace(".", r"\.")):
+        load_config("configs/sim.yaml", [key])
 
 
 def test_the_protocol_and_graph_sections():
-    from swift_pyg.train.config import graph_spec, protocol, window_config
+    from swift_pyg.config import graph_spec, protocol, window_config
 
     config = load_config(
         "configs/sim.yaml", ["graph.varphi=2", "graph.schedule.iterations=40", "protocol={name: highway, fut_sec: 3}"]
@@ -107,14 +78,13 @@ def test_the_protocol_and_graph_sections():
 
 
 def test_each_dataset_labels_its_regimes_with_its_own_calibration():
+    from swift_pyg.config import pre_transform, regime_ovm
     from swift_pyg.flow import OptimalVelocityModel
-    from swift_pyg.train.config import regime_model
-    from swift_pyg.train.datasets import pre_transform
 
-    assert regime_model(load_config("configs/ngsim.yaml")) == OptimalVelocityModel.highway()
-    assert regime_model(load_config(None, ["data.source=nuscenes"])) == OptimalVelocityModel()
+    assert regime_ovm(load_config("configs/ngsim.yaml")) == OptimalVelocityModel.highway()
+    assert regime_ovm(load_config(None, ["data.source=nuscenes"])) == OptimalVelocityModel()
     chosen = load_config("configs/sim.yaml", ["regimes.ovm=helbing_tilch"])
-    assert regime_model(chosen) == OptimalVelocityModel()
+    assert regime_ovm(chosen) == OptimalVelocityModel()
     assert repr(pre_transform(chosen)) != repr(pre_transform(load_config("configs/sim.yaml")))  # the cache key
     with pytest.raises(ConfigError, match="regimes.ovm"):
         load_config("configs/sim.yaml", ["regimes.ovm=urban"])
@@ -155,14 +125,14 @@ def test_another_dataset_starts_its_options_afresh():
 
 
 def test_the_data_seed_is_the_runs_unless_set():
-    from swift_pyg.train.config import data_seed
+    from swift_pyg.config import data_seed
 
     assert data_seed(load_config(None, ["seed=3"])) == 3
     assert data_seed(load_config(None, ["seed=3", "data.seed=0"])) == 0  # one dataset for runs of several seeds
 
 
 def test_a_protocol_field_changes_the_protocol_in_force():
-    from swift_pyg.train.config import protocol
+    from swift_pyg.config import protocol
 
     config = load_config("configs/sim.yaml", ["protocol.loss_weights=[1.0,0.1,0.1]"])
     assert protocol(config).name == "highway" and protocol(config).loss_weights == (1.0, 0.1, 0.1)

@@ -6,13 +6,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..reports import write_graph_report
-from ..sim.calibration import DEFAULT_CALIBRATION
-from .config import graph_spec, load_config, max_time, protocol, validate
-from .datasets import dataset_from_config
-from .fit import best_checkpoint, load_model, train
-from .models import build_model
-from .workflows import evaluation_table, plot_scene
+from ..checkpoint import best_checkpoint, load_model
+from ..config import dataset_from_config, graph_spec, load_config, max_time, protocol, validate
+from ..models.registry import build_model
+from ..sim.calibration import DEFAULT_DRIVERS
+from ..train.fit import train
+from .evaluation import evaluation_table
+from .prediction import plot_scene
+from .reports import write_graph_report
 
 
 def run_demo(
@@ -35,7 +36,7 @@ def run_demo(
     common = [
         f"data.root={out / 'data'}",
         f"data.options.minutes={minutes}",
-        f"data.options.calibration={DEFAULT_CALIBRATION}",
+        f"data.options.drivers={DEFAULT_DRIVERS}",
         f"seed={seed}",
         f"trainer.max_epochs={epochs}",
         *overrides,

@@ -7,8 +7,7 @@ horizon, reported metrics, loss weights; a mapping without ``name``, such as the
 :data:`swift_pyg.data.DATASETS`, its options, how scenes are cut, batch size), ``graph`` (the
 :class:`~swift_pyg.smallworld.SmallWorldSpec` of E_op), ``model`` (``name`` and the keyword arguments of that
 model, for SWIFT every field of :class:`~swift_pyg.models.SWIFTConfig`, so every ablation switch), ``optim``,
-``trainer`` and ``seed``. A key that does not exist is an error naming it, with the closest existing key; a key
-of an earlier release is an error naming the key that replaced it (:data:`MOVED`).
+``trainer`` and ``seed``. A key that does not exist is an error naming it, with the closest existing key.
 """
 
 from __future__ import annotations
@@ -21,13 +20,9 @@ from pathlib import Path
 import yaml
 
 from ..data.windows import WindowConfig
-from ..models.swift import FORMAT1_FIELDS
-from ..protocol import Protocol, resolve_protocol
+from ..models.registry import MODEL_ARGUMENTS
 from ..smallworld import SmallWorldSpec
-from .models import MODEL_ARGUMENTS
-
-#: Window fields the protocol owns (rate, history, horizon).
-PROTOCOL_WINDOW = ("hz", "hist_sec", "fut_sec")
+from .resolve import PROTOCOL_WINDOW, ConfigError, dataset_kind, graph_spec, protocol, regime_ovm
 
 DEFAULTS: dict = {
     "seed": 0,
@@ -45,7 +40,7 @@ DEFAULTS: dict = {
         "train_fraction": 1.0,  # train on this seeded, nested fraction of the training vehicles
     },
     # The OVM whose stability labels the regimes (Definitions 2-4): None, the dataset's calibration; a name of
-    # swift_pyg.flow.ovm.CALIBRATIONS, a mapping of OptimalVelocityModel's fields, or a .json file of them.
+    # swift_pyg.flow.ovm.REGIME_OVMS, a mapping of OptimalVelocityModel's fields, or a .json file of them.
     "regimes": {"ovm": None},
     # The SmallWorldSpec of E_op; training labels every scene's regime first, so E_op takes its weights.
     "graph": {**SmallWorldSpec().to_dict(), "per_regime": True},
@@ -71,28 +66,9 @@ DEFAULTS: dict = {
 }
 
 
-#: Keys of earlier releases and the keys that replaced them.
-MOVED = {
-    "data.varphi": "graph.varphi",
-    "data.per_regime_graph": "graph.per_regime",
-    "model.config.varphi": "graph.varphi",
-    "model.config.alpha": "graph.alpha",
-    "model.config.beta": "graph.beta",
-    "model.config.protocol": "protocol",
-    "data.minutes": "data.options.minutes",
-    **{f"data.window.{key}": "protocol" for key in PROTOCOL_WINDOW},
-}
-
-
-class ConfigError(ValueError):
-    """A configuration file or override that cannot be used; the message names the key."""
-
-
 def _check_keys(config: dict, reference: dict, prefix: str = "") -> None:
     for key, value in config.items():
         name = f"{prefix}{key}"
-        if name in MOVED:
-            raise ConfigError(f"config key {name!r} was replaced by {MOVED[name]!r}")
         if key not in reference:
             close = difflib.get_close_matches(key, list(reference), n=1)
             hint = f" (did you mean '{prefix}{close[0]}'?)" if close else f"; valid keys: {sorted(reference)}"
@@ -115,7 +91,7 @@ def _layer(base: dict, update: dict) -> dict:
     changes = update.get("protocol")
     if isinstance(changes, dict) and "name" not in changes and not isinstance(base["protocol"], dict):
         # fields of the protocol in force (``protocol.loss_weights=[1, 0.1, 0.1]``): the name stays
-        base = {**base, "protocol": {"name": base["protocol"] or _dataset_kind(base).protocol}}
+        base = {**base, "protocol": {"name": base["protocol"] or dataset_kind(base).protocol}}
     return _merge(base, update)
 
 
@@ -135,14 +111,14 @@ def validate(config: dict) -> dict:
     _check_keys(config, DEFAULTS)
     window = {k: None for k in _field_names(WindowConfig) if k not in PROTOCOL_WINDOW}
     _check_keys(config["data"]["window"], window, "data.window.")
-    kind = _dataset_kind(config)
+    kind = dataset_kind(config)
     for key in config["data"]["options"]:
         if key not in kind.options:
             raise ConfigError(
                 f"config key 'data.options.{key}': dataset {config['data']['source']!r} takes the "
                 f"options {list(kind.options)}"
             )
-    for key, build in (("protocol", protocol), ("graph", graph_spec), ("regimes.ovm", regime_model)):
+    for key, build in (("protocol", protocol), ("graph", graph_spec), ("regimes.ovm", regime_ovm)):
         try:
             build(config)
         except ConfigError:
@@ -223,114 +199,3 @@ def max_time_minutes(text: str | None) -> float:
         return float("inf")
     days, hours, minutes, seconds = (int(x) for x in str(text).split(":"))
     return days * 1440 + hours * 60 + minutes + seconds / 60
-
-
-#: The caps of every run of a table (the defaults of :func:`add_cap_arguments`); ``--quick`` runs replace the
-#: first two by :data:`QUICK_CAPS` and see only the first ``QUICK_BATCHES`` batches of ``QUICK_BATCH_SIZE`` scenes
-#: in each epoch: they test the plumbing in seconds, the full runs are the measurements.
-CAPS = {"max_minutes": 30.0, "max_epochs": 60, "patience": 6}
-QUICK_CAPS = {"max_minutes": 1.0, "max_epochs": 2}
-QUICK_BATCHES = {"limit_train_batches": 4, "limit_val_batches": 2}
-QUICK_BATCH_SIZE = 8
-
-
-def caps(
-    max_minutes: float = CAPS["max_minutes"],
-    max_epochs: int = CAPS["max_epochs"],
-    patience: int = CAPS["patience"],
-    quick: bool = False,
-) -> list[str]:
-    """The overrides every run of a table shares: early stopping on ``val_loss`` after ``patience`` validations
-    without improvement, an epoch cap, a wall-clock cap (:data:`QUICK_CAPS`, :data:`QUICK_BATCHES` and
-    :data:`QUICK_BATCH_SIZE` where ``quick``) and the ``plateau`` schedule (it needs no known end)."""
-    if quick:
-        max_minutes, max_epochs = QUICK_CAPS["max_minutes"], QUICK_CAPS["max_epochs"]
-    quick_batches = [*(f"trainer.{k}={v}" for k, v in QUICK_BATCHES.items()), f"data.batch_size={QUICK_BATCH_SIZE}"]
-    quick_batches = quick_batches if quick else []
-    return [
-        f"trainer.max_epochs={max_epochs}",
-        f"trainer.max_time={max_time(max_minutes)}",
-        f"trainer.patience={patience}",
-        "optim.schedule=plateau",
-        *quick_batches,
-    ]
-
-
-def add_cap_arguments(p):
-    """``--max-minutes``, ``--max-epochs`` and ``--patience`` (:data:`CAPS`) on the argparse parser ``p``."""
-    p.add_argument("--max-minutes", type=float, default=CAPS["max_minutes"], help="wall-clock cap per run")
-    p.add_argument("--max-epochs", type=int, default=CAPS["max_epochs"], help="epoch cap per run")
-    p.add_argument("--patience", type=int, default=CAPS["patience"],
-                   help="early stopping: validations without improvement")  # fmt: skip
-
-
-def caps_of(args) -> list[str]:
-    """:func:`caps` of parsed :func:`add_cap_arguments` (and ``--quick``)."""
-    return caps(args.max_minutes, args.max_epochs, args.patience, getattr(args, "quick", False))
-
-
-def _dataset_kind(config: dict):
-    from ..data import DATASETS
-
-    source = config["data"]["source"]
-    if source not in DATASETS:
-        raise ConfigError(f"config key 'data.source': {source!r} is not one of {sorted(DATASETS)}")
-    return DATASETS[source]
-
-
-def protocol(config: dict) -> Protocol:
-    """The configuration's evaluation protocol (``protocol``, else the dataset's)."""
-    return resolve_protocol(config["protocol"] or _dataset_kind(config).protocol)
-
-
-def regime_model(config: dict):
-    """The OVM calibration that labels the configuration's regimes."""
-    from ..flow import OptimalVelocityModel
-
-    return OptimalVelocityModel.named(config["regimes"]["ovm"] or _dataset_kind(config).calibration)
-
-
-def graph_spec(config: dict) -> SmallWorldSpec:
-    """The configuration's small-world graph spec."""
-    return SmallWorldSpec.from_dict(config["graph"])
-
-
-def data_seed(config: dict) -> int:
-    """The seed of the configuration's data (its split and simulated scenarios): ``data.seed``, else ``seed``."""
-    return config["seed"] if config["data"]["seed"] is None else config["data"]["seed"]
-
-
-def window_config(config: dict) -> WindowConfig:
-    """How the configuration's scenes are cut: the protocol's rate, history and horizon, and ``data.window``."""
-    p = protocol(config)
-    cutting = {**_dataset_kind(config).window, **config["data"]["window"]}
-    return WindowConfig(hz=p.hz, hist_sec=p.hist_sec, fut_sec=p.fut_sec, **cutting)
-
-
-def upgrade_format1(config: dict) -> dict:
-    """A run configuration saved by checkpoint format 1, in today's keys (see :data:`MOVED`)."""
-    config = copy.deepcopy(config)
-    data, model = config["data"], config["model"]["config"]
-    graph = dict(DEFAULTS["graph"])
-    graph["per_regime"] = data.pop("per_regime_graph", graph["per_regime"])
-    graph["varphi"] = data.pop("varphi", graph["varphi"])
-    for key in ("alpha", "beta"):
-        if key in model:
-            graph[key] = model.pop(key)
-    # Format 1 had two: data.varphi built the cached E_op, model.config.varphi the online one.
-    model_varphi = model.pop("varphi", graph["varphi"])
-    if model.get("e_op") == "online":
-        graph["varphi"] = model_varphi
-    name = {"ngsim": "highway", "mocad": "highway"}.get(model.pop("protocol", "ngsim"), "nuscenes")
-    if config["model"]["name"] == "swift":
-        for key, value in FORMAT1_FIELDS.items():  # what format 1 computed
-            model.setdefault(key, value)
-    window, base = data.get("window", {}), resolve_protocol(name)
-    given = {k: window.pop(k) for k in PROTOCOL_WINDOW if k in window}
-    changed = {k: v for k, v in given.items() if v != getattr(base, k)}
-    config["protocol"] = {"name": name, **changed} if changed else name
-    if "minutes" in data:
-        data["options"] = {"minutes": data.pop("minutes")} if data["source"] in ("sim", "sumo") else {}
-    data.setdefault("options", {})
-    config["graph"] = graph
-    return config
