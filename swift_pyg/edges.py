@@ -1,8 +1,8 @@
 """Graph utilities for the scenes of a PyG batch: one pairwise distance, radius / k-NN / complete edges, and
 the conversions between dense ``[B, N, N]`` link masks and ``edge_index``.
 
-Batched in torch (PyG's ``radius_graph`` / ``knn_graph`` need pyg-lib). Every edge set follows DESIGN.md's
-convention: ``e_ij = 1`` (agent i is influenced by agent j) is the edge j -> i, ``edge_index[0] = j``
+Batched in torch (PyG's ``radius_graph`` / ``knn_graph`` need pyg-lib). Every edge set follows the convention of
+``docs/data_contract.md``: ``e_ij = 1`` (agent i is influenced by agent j) is the edge j -> i, ``edge_index[0] = j``
 (source), ``edge_index[1] = i`` (target). The baseline graphs contain no self-loops.
 """
 

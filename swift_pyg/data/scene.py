@@ -3,7 +3,7 @@
 A scene holds N agents with a history of H steps ending at t0 (inclusive) and a future of T steps after
 t0, sampled every ``dt`` seconds. Missing steps are masked, never invented: masked entries are stored as
 zeros. Every agent is observed at t0 (the step that defines the scene), so ``pos`` is always known.
-Fields and shapes follow the data contract of DESIGN.md.
+Fields and shapes follow the scene contract (``docs/data_contract.md``).
 """
 
 from __future__ import annotations
@@ -187,7 +187,7 @@ torch.serialization.add_safe_globals([SceneData])  # cached datasets load with t
 
 
 def scene_to_data(scene: Scene) -> Data:
-    """Convert a :class:`Scene` to a ``torch_geometric.data.Data`` with the fields of DESIGN.md.
+    """Convert a :class:`Scene` to a ``torch_geometric.data.Data`` with the fields of ``docs/data_contract.md``.
 
     Per-agent fields are node-level (``x``, ``x_mask``, ``y``, ``y_mask``, ``pos``, ``target_mask``,
     ``agent_id``); ``lane_pos``/``lane_mask`` are stacked along their first dimension by ``Batch``;

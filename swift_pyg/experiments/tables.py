@@ -3,7 +3,7 @@
 Each :class:`Experiment` lists its cells: what one row trains (a model file of ``configs/models/`` and
 configuration overrides) and how it is evaluated (noise on the histories, another location). Cells that train
 the same configuration share one run, across experiments too. The published numbers are the paper's
-(``../shared/paper/swift-paper.tex``), on the paper's datasets and against the paper's baselines; the measured
+(the SWIFT paper's Experiments section), on the paper's datasets and against the paper's baselines; the measured
 tables use the data and the protocol a user runs them on, and the package's baselines (LSTM, constant
 velocity) where the paper's (BAT, GaVa, HLTP, STDAN) are not implemented here.
 """

@@ -49,7 +49,7 @@ class SWIFTConfig:
         hidden: model width; heads: attention heads; interaction_layers: L.
         attention_ffn: the feed-forward block of every attention module phi_A, as a multiple of ``hidden``
             (0: none, attention with residual and layer norm only, as the paper writes phi_A; 4: a
-            Transformer layer). The default 0 is the cheaper one and was never worse where we compared.
+            Transformer layer). The default 0 is the cheaper one.
         decoder_fusion: how the hybrid decoder fuses the static and dynamic queries, the paper's fusion
             ablation: ``attention`` (Eq. hybrid1, :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`), ``concat``
             (:math:`Q_h = W [Q_d; q_s]`) or ``add`` (:math:`Q_h = Q_d + q_s`), with :math:`q_s` the static
@@ -82,8 +82,7 @@ class SWIFTConfig:
         interaction_loss_on: what L_c compares with E_op: ``e_le`` (default), the thresholded E_le through its
             straight-through surrogate :math:`\sigma((\hat E_{le} - \gamma) / \tau)`, as the paper's L_c
             (Training Details) writes it, so that L_c reaches gamma too; or ``probability``, the learner's
-            :math:`\hat E_{le}` before the threshold, where gamma learns from the trajectory loss alone (and,
-            measured in ``benchmarks/accuracy.py``, drifts towards 1 and empties the graph).
+            :math:`\hat E_{le}` before the threshold, where gamma learns from the trajectory loss alone.
         protocol: the name of a :class:`~swift_pyg.protocol.Protocol`, which selects the trajectory loss
             (``highway``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL).
         loss_weights: (lambda_a, lambda_b, lambda_c); None: the protocol's.

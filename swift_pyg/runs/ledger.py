@@ -106,7 +106,7 @@ def run_settings(config: dict) -> dict:
 
 
 #: Settings naming a file or folder: a run compares them as seen from its folder, so that the folder, cloned or
-#: moved with its data beside it (the repository and ``../shared``), is still the same run.
+#: moved with its data beside it, is still the same run.
 PATH_SETTINGS = ("data.raw", "model.init_from")
 
 

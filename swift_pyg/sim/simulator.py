@@ -34,9 +34,6 @@ RECORD_HZ = 10.0  # trajectories are recorded at NGSIM's rate
 #: Version of the simulator's output: part of the simulated datasets' raw-file key, raised whenever the same
 #: configuration would produce other trajectories.
 SIMULATOR_VERSION = 1
-#: Fields added to :class:`SimConfig` since version 1, at the values that change nothing: :func:`config_key`
-#: leaves them out there, so the runs of earlier configurations keep their keys.
-NEUTRAL_SINCE_V1 = {"acceleration_noise": ()}
 
 
 @dataclass(frozen=True)
@@ -455,9 +452,8 @@ def simulate(config: SimConfig | None = None, progress: bool = False, **override
 
 
 def config_key(config) -> dict:
-    """``asdict(config)`` of a run's configuration (any dataclass) without the fields of :data:`NEUTRAL_SINCE_V1`
-    at their neutral values: what identifies the run's output."""
-    return {k: v for k, v in asdict(config).items() if k not in NEUTRAL_SINCE_V1 or v != NEUTRAL_SINCE_V1[k]}
+    """``asdict(config)`` of a run's configuration (any dataclass): what identifies the run's output."""
+    return asdict(config)
 
 
 def asdict_shallow(config) -> dict:

@@ -1,6 +1,6 @@
 r"""Small-world metrics of interaction graphs, computed with networkx.
 
-For a directed interaction graph (DESIGN.md's edges j -> i) this reports
+For a directed interaction graph (edges j -> i, ``docs/data_contract.md``) this reports
 
 * the **directed view**: average clustering (networkx's directed clustering, Fagiolo 2007) and the average
   shortest-path length on the largest strongly connected component;

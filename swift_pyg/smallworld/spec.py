@@ -8,10 +8,9 @@ Defaults: neutral weights, alpha = beta = 0.5 in every regime (:data:`NEUTRAL_RE
 table of optimal ranges per regime (tab:flowadapt) is an output of its grid search on its data, not an input:
 the per-regime table comes from a file the package's own grid search writes (:func:`write_regime_table`,
 ``SmallWorldSpec(regime_table="table.json")``); the paper's midpoints are kept as
-:data:`PAPER_REGIME_TABLE` for comparison. The neutral default is the measured choice: retrained with E_op from
-either table, SWIFT did not predict better (``swift-pyg experiment flowadapt``, its record in
-``benchmarks/records/experiments/flowadapt.md``). :math:`\varphi = 3` as in the paper; distances at t0 divided by
-each scene's median nearest-neighbour distance (see :mod:`.distance`).
+:data:`PAPER_REGIME_TABLE` for comparison (``swift-pyg experiment flowadapt`` compares the three; the README gives
+its result). :math:`\varphi = 3` as in the paper; distances at t0 divided by each scene's median nearest-neighbour
+distance (see :mod:`.distance`).
 """
 
 from __future__ import annotations
@@ -24,6 +23,7 @@ from pathlib import Path
 import torch
 from torch import Tensor
 
+from ..flow.statistics import REGIMES
 from .anneal import AnnealSchedule
 from .distance import DISTANCES, scene_distances
 
@@ -32,7 +32,6 @@ NEUTRAL_REGIME_TABLE = ((0.5, 0.5), (0.5, 0.5), (0.5, 0.5))
 #: The midpoints of the paper's published optimal ranges (tab:flowadapt: free [0.4-0.5] / [0.5-0.6],
 #: synchronized [0.7-0.8] / [0.7-0.8], congested [0.8-0.9] / [0.4-0.5]), for comparison only.
 PAPER_REGIME_TABLE = ((0.45, 0.55), (0.75, 0.75), (0.85, 0.45))
-REGIMES = ("free", "synchronized", "congested")
 
 
 def write_regime_table(path: str | Path, table, source: str) -> Path:
