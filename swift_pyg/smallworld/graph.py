@@ -29,8 +29,8 @@ def small_world_edges(
         alpha, beta: scalars or per scene ``[num_graphs]``, in place of the spec's weights (e.g. the Flow
             Regime Encoder's).
 
-    Edges follow ``docs/data_contract.md`` (row 0 = source j, row 1 = target i, for j in N*(i)); the spec's ``self_loops``
-    adds i -> i, the paper's ``e_ii = 1``.
+    Edges follow ``docs/data_contract.md`` (row 0 = source j, row 1 = target i, for j in N*(i)); the spec's
+    ``self_loops`` adds i -> i, the paper's ``e_ii = 1``.
     """
     spec = _spec(spec, fields)
     weights = spec.weights(data) if alpha is None or beta is None else {"alpha": alpha, "beta": beta}

@@ -1,6 +1,6 @@
 r"""The three interaction adjacencies of the paper (Definitions of :math:`M_p`, :math:`M_i`, :math:`M_t`).
 
-Edges follow the package's convention (``docs/data_contract.md``): an edge ``j -> i`` (``edge_index[0] = j``, ``edge_index[1] = i``) with weight
+Edges follow ``docs/data_contract.md``: an edge ``j -> i`` (``edge_index[0] = j``, ``edge_index[1] = i``) with weight
 :math:`e_{ij} \in [0, 1]` means agent i is influenced by agent j; :math:`A[i, j] = e_{ij}`.
 
 * direct: :math:`M_p(i, j) = e_{ij} \lor e_{ji}`, for soft edges :math:`1 - (1 - e_{ij})(1 - e_{ji})`;
