@@ -97,15 +97,16 @@ def cmd_demo(args):
 
 
 def _locations(specs: list[str] | None) -> dict | None:
-    """``NAME=KEY=VALUE`` options (repeated per override) -> name -> overrides."""
+    """``NAME=KEY=VALUE`` and ``NAME=FILE.yaml`` options (repeated per override or file) -> name -> entries."""
     if not specs:
         return None
     out: dict = {}
     for spec in specs:
-        name, _, override = spec.partition("=")
-        if not name or "=" not in override:
-            raise ValueError(f"--location {spec!r}: expected NAME=KEY=VALUE, e.g. i80=data.raw=/data/ngsim/i80")
-        out.setdefault(name, []).append(override)
+        name, _, entry = spec.partition("=")
+        if not name or not ("=" in entry or entry.endswith((".yaml", ".yml"))):
+            raise ValueError(f"--location {spec!r}: expected NAME=KEY=VALUE or NAME=FILE.yaml, e.g. "
+                             "i80=data.raw=/data/ngsim/i80 or us101=configs/ngsim.yaml")  # fmt: skip
+        out.setdefault(name, []).append(entry)
     return out
 
 
@@ -240,9 +241,9 @@ def _experiment(p):
     _config(p, "the dataset's configuration(s) (default configs/sim.yaml)")
     p.add_argument("--out", default="runs/experiments", help="runs, datasets and tables (shared by experiments)")
     p.add_argument("--models-dir", default="configs/models", help="the model files cells name")
-    p.add_argument("--location", action="append", default=None, metavar="NAME=KEY=VALUE",
-                   help="an override of a location (other data a table trains or evaluates on), repeated per "
-                   "override (default: the simulator's on_ramp and lane_drop layouts)")  # fmt: skip
+    p.add_argument("--location", action="append", default=None, metavar="NAME=KEY=VALUE|NAME=FILE.yaml",
+                   help="a configuration file or override of a location (other data a table trains or evaluates "
+                   "on), repeated per entry (default: the simulator's on_ramp and lane_drop layouts)")  # fmt: skip
     p.add_argument("--evaluate-on", action="append", default=None, metavar="NAME",
                    help="accuracy: a location every run is also evaluated on (all its windows)")  # fmt: skip
     p.add_argument("--cells", default=None, help="comma-separated indices of the cells to run (see --plan)")

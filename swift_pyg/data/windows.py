@@ -260,32 +260,14 @@ def _lanes_per_frame(tracks: Tracks, pos: np.ndarray, seen: np.ndarray, vids: np
     return np.bincount(frames_keys[:, 0], minlength=seen.shape[1])
 
 
-def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets: np.ndarray | None = None):
-    """All scenes of one recording, each in the frame of its target at t0 (``location`` from the tracks).
-
-    ``targets`` ``[W, 2]`` (vehicle id, frame in the recording's own numbering) lists the windows to cut
-    instead of every ``config.stride``-th frame of every vehicle (e.g. the windows of a published split);
-    listed frames off the ``config.hz`` grid are dropped and counted.
-
-    Returns ``(scenes, target_keys, report)``; ``target_keys`` holds ``(recording, vehicle_id)`` of each
-    scene's target (for splits by vehicle), per segment the list of those of its scored agents.
-    """
-    if targets is not None and config.per_segment:
-        raise ValueError("cut_windows: listed targets make a scene each; scenes='per_segment' cannot take them")
-    raw_rows = len(tracks)
-    first_frame, step = int(tracks.frame.min()), int(round(tracks.hz / config.hz))
-    tracks = tracks.resample(config.hz)
-    report = WindowReport(recordings=1, rows=raw_rows, rows_resampled=len(tracks), vehicles=tracks.num_vehicles)
-    report.read.update(tracks.read_report)
-    vids, pos, seen, given_velocity = _dense(tracks)
-    hist, fut, stride = config.hist_steps, config.fut_steps, config.stride
-    frame_ids = np.arange(seen.shape[1])
+def _candidate_windows(config: WindowConfig, vids, seen, first_frame: int, step: int, targets, report):
+    """The (target row, t0 column) of every window to cut: a vehicle observed at a t0 on the stride grid, or
+    the listed ``targets``, less those whose history or future is too short (each count of drops reported)."""
+    hist = config.hist_steps
     first = np.where(seen.any(1), np.argmax(seen, 1), 0)
     last = seen.shape[1] - 1 - np.argmax(seen[:, ::-1], 1)
-
-    # Candidate windows: a target observed at a t0 on the stride grid, or the listed ones.
     if targets is None:
-        target, t0 = np.nonzero(seen & (frame_ids % stride == 0))
+        target, t0 = np.nonzero(seen & (np.arange(seen.shape[1]) % config.stride == 0))
     else:
         offset = np.asarray(targets[:, 1], dtype=np.int64) - first_frame
         row = np.searchsorted(vids, targets[:, 0])
@@ -306,24 +288,17 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
         }
     )
     keep = ~(short_history | short_future)
-    target, t0 = target[keep], t0[keep]
-    report.kept_windows = len(target)
-    if not len(target):
-        return [], [], report
+    report.kept_windows = int(keep.sum())
+    return target[keep], t0[keep]
 
-    # Neighbours: vehicles present at t0 within the range along the road, found for all windows at once by
-    # binary search in the (frame, longitudinal position) order of all observations.
-    # "Along the road" is the projection on the road's heading (NGSIM: Local_Y).
-    heading = np.array([np.cos(tracks.road_heading), np.sin(tracks.road_heading)])
+
+def _neighbours(config: WindowConfig, pos, seen, target, t0, heading):
+    """Every window's members: the vehicles present at its t0 within ``neighbour_range`` along the road of its
+    target (the projection on the road's ``heading``), found for all windows at once by binary search in the
+    (frame, position along the road) order of all observations. Returns ``(window_of, members)``, grouped by
+    window."""
     obs_v, obs_f = np.nonzero(seen)
     along = pos[obs_v, obs_f] @ heading
-    scored_in = None
-    if config.per_segment:  # scenes centred on one window per segment and t0; scored_in: [vehicle, frame] -> scene
-        centre, scene_of = _segment_scenes(t0, pos[target, t0] @ heading - along.min(), config.neighbour_range)
-        scored_in = np.full(seen.shape, -1)
-        scored_in[target, t0] = scene_of
-        target, t0 = target[centre], t0[centre]
-    report.scenes = len(target)
     span = float(np.ptp(along)) + 2 * config.neighbour_range + 1.0
     key = obs_f * span + (along - along.min())
     order = np.argsort(key, kind="stable")
@@ -334,14 +309,15 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     counts = hi - lo
     window_of = np.repeat(np.arange(len(target)), counts)
     members = obs_v[np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + np.repeat(lo, counts)]
-    window_agents, window_of, members, report.agents_beyond_cap = _extent(config, pos, target, t0, window_of, members,
-                                                                          heading)  # fmt: skip
-    counts = np.bincount(window_of, minlength=len(target))
+    return window_of, members
 
-    # Histories and futures of every (window, member) at once.
-    member_t0 = t0[window_of]
-    hist_cols = member_t0[:, None] + np.arange(-hist, 1)
-    fut_cols = member_t0[:, None] + np.arange(1, fut + 1)
+
+def _agent_states(config: WindowConfig, pos, seen, given_velocity, members, member_t0, report):
+    """Histories ``x [M, H, 4]`` (positions and velocities), ``x_mask``, futures ``y [M, T, 2]`` and ``y_mask``
+    of every (window, member) at once; the source's velocities where it gives them, backward differences
+    within the history elsewhere. Counts masked and velocity-less steps into ``report``."""
+    hist_cols = member_t0[:, None] + np.arange(-config.hist_steps, 1)
+    fut_cols = member_t0[:, None] + np.arange(1, config.fut_steps + 1)
     x_pos, x_mask = _gather(pos, members, hist_cols), _gather(seen, members, hist_cols)
     y_pos, y_mask = _gather(pos, members, fut_cols), _gather(seen, members, fut_cols)
     velocity, unknown = history_velocities(x_pos, x_mask, 1.0 / config.hz)
@@ -351,10 +327,48 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
         report.velocities_from_positions = int((x_mask & ~has).sum())
         velocity = np.where(has[..., None], given, velocity)
         unknown = unknown & ~has
-    x = np.concatenate((x_pos, velocity), -1)
     report.unknown_velocity_steps = int(unknown.sum())
     report.masked_history_steps = int((~x_mask).sum())
     report.masked_future_steps = int((~y_mask).sum())
+    return np.concatenate((x_pos, velocity), -1), x_mask, y_pos, y_mask
+
+
+def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets: np.ndarray | None = None):
+    """All scenes of one recording, each in the frame of its target at t0 (``location`` from the tracks).
+
+    ``targets`` ``[W, 2]`` (vehicle id, frame in the recording's own numbering) lists the windows to cut
+    instead of every ``config.stride``-th frame of every vehicle (e.g. the windows of a published split);
+    listed frames off the ``config.hz`` grid are dropped and counted.
+
+    Returns ``(scenes, target_keys, report)``; ``target_keys`` holds ``(recording, vehicle_id)`` of each
+    scene's target (for splits by vehicle), per segment the list of those of its scored agents.
+    """
+    if targets is not None and config.per_segment:
+        raise ValueError("cut_windows: listed targets make a scene each; scenes='per_segment' cannot take them")
+    raw_rows = len(tracks)
+    first_frame, step = int(tracks.frame.min()), int(round(tracks.hz / config.hz))
+    tracks = tracks.resample(config.hz)
+    report = WindowReport(recordings=1, rows=raw_rows, rows_resampled=len(tracks), vehicles=tracks.num_vehicles)
+    report.read.update(tracks.read_report)
+    vids, pos, seen, given_velocity = _dense(tracks)
+    target, t0 = _candidate_windows(config, vids, seen, first_frame, step, targets, report)
+    if not len(target):
+        return [], [], report
+
+    heading = np.array([np.cos(tracks.road_heading), np.sin(tracks.road_heading)])
+    scored_in = None
+    if config.per_segment:  # scenes centred on one window per segment and t0; scored_in: [vehicle, frame] -> scene
+        along = pos[np.nonzero(seen)] @ heading
+        centre, scene_of = _segment_scenes(t0, pos[target, t0] @ heading - along.min(), config.neighbour_range)
+        scored_in = np.full(seen.shape, -1)
+        scored_in[target, t0] = scene_of
+        target, t0 = target[centre], t0[centre]
+    report.scenes = len(target)
+    window_of, members = _neighbours(config, pos, seen, target, t0, heading)
+    window_agents, window_of, members, report.agents_beyond_cap = _extent(config, pos, target, t0, window_of, members,
+                                                                          heading)  # fmt: skip
+    counts = np.bincount(window_of, minlength=len(target))
+    x, x_mask, y_pos, y_mask = _agent_states(config, pos, seen, given_velocity, members, t0[window_of], report)
     report.single_agent_scenes = int((counts == 1).sum())
     report.agents = int(counts.sum())
 
@@ -366,7 +380,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     scored = is_centre if scored_in is None else scored_in[members, t0[window_of]] == window_of
     scenes, keys = [], []
     bounds = np.concatenate(([0], np.cumsum(counts)))
-    for w in range(len(target)):
+    for w in range(len(target)):  # one Scene object per window (its arrays are slices of the batched ones)
         a, b = bounds[w], bounds[w + 1]
         vid, frame = int(vids[target[w]]), int(t0[w])
         scene = Scene(

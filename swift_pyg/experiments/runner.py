@@ -19,9 +19,11 @@ from torch_geometric.transforms import Compose
 from ..config import apply_overrides, dataset_from_config, load_config, protocol, transfer_dataset
 from ..data import NoisyHistory
 from ..data.transforms import NOISE_UNIT_M
+from ..models.registry import build_model
 from ..report_io import markdown_table, write_report
 from ..runs import CAPS, QUICK_SIM, QUICK_SWIFT, caps
-from ..runs.ledger import fit_run, is_finished, run_model, run_settings
+from ..runs.folders import run_settings
+from ..runs.ledger import fit_run, is_finished, run_model
 from ..train import evaluate
 from .tables import DEFAULT_LOCATIONS, EXPERIMENTS, Cell, Experiment
 
@@ -33,7 +35,11 @@ class Plan:
         files: the dataset's configuration file(s) (e.g. ``configs/sim.yaml``).
         overrides: overrides of every run (the dataset's size, a seed, ...).
         out: the experiments' folder.
-        locations: name -> overrides of each location (``cross_location``); default :data:`DEFAULT_LOCATIONS`.
+        locations: name -> the configuration files (``.yaml``) and ``key=value`` overrides of each location, other data
+            a table trains or evaluates on (files layer over ``files``, before a cell's model file; overrides
+            after the sitting's). A location with files is a dataset of its own: the sitting's ``data.*``
+            overrides, which describe the plan's data, do not reach it (its own overrides do). Default
+            :data:`DEFAULT_LOCATIONS`.
         models_dir: the folder of the model files cells name (``configs/models``).
         max_minutes, max_epochs, patience: the caps of every run (:func:`swift_pyg.runs.caps`).
         quick: a few minutes of everything: a small SWIFT, two epochs of one minute, less simulated data.
@@ -72,12 +78,21 @@ class Plan:
         """``""`` at the default noise unit, else ``-unit<u>``: the names of its evaluations and tables."""
         return "" if self.noise_unit == NOISE_UNIT_M else f"-unit{self.noise_unit:g}"
 
+    def location(self, name: str | None) -> tuple[list[str], list[str]]:
+        """The configuration files and the overrides of location ``name`` (none for ``None``, the plan's data)."""
+        if name is None:
+            return [], []
+        if name not in self.locations:
+            raise ValueError(f"unknown location {name!r}; given: {sorted(self.locations)}")
+        entries = self.locations[name]
+        return [e for e in entries if "=" not in e], [e for e in entries if "=" in e]
+
     def config(self, cell: Cell) -> dict:
         """The training configuration of ``cell``."""
-        for location in (cell.location, cell.test_location):
-            if location is not None and location not in self.locations:
-                raise ValueError(f"unknown location {location!r}; given: {sorted(self.locations)}")
-        files = list(self.files)
+        for location in (cell.test_location, cell.cut_as):
+            self.location(location)
+        location_files, location_overrides = self.location(cell.location)
+        files = [*self.files, *location_files]
         if cell.model is not None:
             path = self.models_dir / f"{cell.model}.yaml"
             if not path.is_file():
@@ -88,16 +103,19 @@ class Plan:
         if self.quick:
             quick += QUICK_SIM if config["data"]["source"] in ("sim", "sumo") else ()
             quick += QUICK_SWIFT if config["model"]["name"] == "swift" else ()
-        extra = self.locations[cell.location] if cell.location is not None else []
+        start = []
+        if cell.init_from is not None:  # the best checkpoint by name, which training always writes (early stopping
+            # watches val_loss): a finished run whose checkpoints were not kept (a clone) stays the same run
+            start = [f"model.init_from={self.run_folder(self.config(cell.init_from)) / 'checkpoints' / 'best.ckpt'}"]
         root = self.out / "data" / (cell.location or "base")
-        return apply_overrides(
-            config, [*quick, *self.overrides, *extra, *cell.train, *self.limits, f"data.root={root}"]
-        )
+        sitting = [o for o in self.overrides if not (location_files and o.startswith("data."))]
+        overrides = [*quick, *sitting, *location_overrides, *cell.train, *start, *self.limits, f"data.root={root}"]
+        return apply_overrides(config, overrides)
 
     def run_folder(self, config: dict) -> Path:
-        """One folder per distinct configuration (:func:`~swift_pyg.runs.ledger.run_settings`: a spelled-out
+        """One folder per distinct configuration (:func:`~swift_pyg.runs.folders.run_settings`: a spelled-out
         default names the same run, a rewritten regime table file another). What is not the run
-        (:data:`~swift_pyg.runs.ledger.NOT_THE_RUN`) is not part of it: the caps, so that a run stopped at a cap
+        (:data:`~swift_pyg.runs.folders.NOT_THE_RUN`) is not part of it: the caps, so that a run stopped at a cap
         that a later sitting raises trains on (:func:`~swift_pyg.runs.ledger.fit_run`), and ``data.root``, so that
         the folder's name does not depend on where ``--out`` lies or how it is spelled."""
         key = json.dumps(run_settings(config), sort_keys=True, default=str)
@@ -105,8 +123,21 @@ class Plan:
 
 
 def evaluation_name(cell: Cell, plan: Plan) -> str:
-    where = "test" if cell.test_location is None else f"all-{cell.test_location}"
-    return where + (f"-rho{cell.noise:g}{plan.unit_suffix}" if cell.noise else "")
+    """The file name (in the run's ``eval/``) of the cell's evaluation: what was evaluated, cut how, with what
+    noise, with departures or not."""
+    where = "test" if cell.test_location is None else f"{cell.test_split}-{cell.test_location}"
+    where += f"-as-{cell.cut_as}" if cell.cut_as is not None else ""
+    where += f"-rho{cell.noise:g}{plan.unit_suffix}" if cell.noise else ""
+    return where + ("-departure" if cell.departure else "")
+
+
+def evaluation_set(plan: Plan, cell: Cell, config: dict):
+    """The windows ``cell`` is scored on: the test split of its training data, or ``cell.test_split`` of
+    ``cell.test_location``, cut as ``cell.cut_as`` (a location) or as the training data is."""
+    if cell.test_location is None:
+        return dataset_from_config(config, "test", log=False)
+    cut = config if cell.cut_as is None else plan.config(Cell((), location=cell.cut_as))
+    return transfer_dataset(cut, plan.config(Cell((), location=cell.test_location)), cell.test_split)
 
 
 def _with_noise(dataset, rho: float, unit: float):
@@ -120,17 +151,19 @@ def run_cell(plan: Plan, cell: Cell, log=print) -> dict:
     """Train (or resume, or reuse) ``cell``'s run and evaluate it as the cell says; the cell's result."""
     config = plan.config(cell)
     run = plan.run_folder(config)
+    if cell.init_from is not None:  # the run it starts from first
+        first = plan.config(cell.init_from)
+        fit_run(first, plan.run_folder(first), f"{' / '.join(cell.row)}: pretraining", log)
     summary, curve = fit_run(config, run, f"{' / '.join(cell.row)}", log)
     path = run / "eval" / f"{evaluation_name(cell, plan)}.json"
     if path.is_file():
         metrics = json.loads(path.read_text())
     else:
         start = time.perf_counter()
-        if cell.test_location is None:
-            dataset = dataset_from_config(config, "test", log=False)
-        else:
-            dataset = transfer_dataset(config, plan.config(Cell((), location=cell.test_location)))
-        metrics = evaluate(run_model(config, run), _with_noise(dataset, cell.noise, plan.noise_unit), protocol(config))
+        dataset = _with_noise(evaluation_set(plan, cell, config), cell.noise, plan.noise_unit)
+        p = protocol(config)
+        reference = build_model("constant_velocity", {}, p) if cell.departure else None
+        metrics = evaluate(run_model(config, run), dataset, p, reference=reference)
         metrics["evaluation_seconds"] = time.perf_counter() - start
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(metrics, indent=2))
@@ -205,11 +238,14 @@ def published_tables(experiment: Experiment) -> list[str]:
     return parts
 
 
-def markdown(experiment: Experiment, results: list[dict], description: str, limits: list[str]) -> str:
+def markdown(experiment: Experiment, results: list[dict], description: str, limits: list[str], summary=()) -> str:
+    """The table's Markdown: the data and caps, every cell's result, the experiment's ``summary`` parts, the
+    relative changes, the equal-epochs comparison and the published tables."""
     parts = [
         f"Data: {description}. Each cell trained under `{' '.join(limits)}`. RMSE (m) of the most probable mode at "
         "each horizon, minADE / minFDE (m) over the modes.",
         results_table(experiment.columns, results),
+        *summary,
     ]
     changes = relative_changes(experiment, results)
     if changes:
@@ -258,19 +294,26 @@ def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=pr
     noisy = any(cell.noise for cell in chosen)
     if noisy:
         description += f"; noise rho in units of {plan.noise_unit:g} m (standard deviation per coordinate)"
-    text = markdown(experiment, results, description, plan.limits)
+    summary, extra = experiment.summary(results, plan) if experiment.summary else ([], {})
+    text = markdown(experiment, results, description, plan.limits, summary)
     result = {
         "experiment": name,
         "report": name + (plan.unit_suffix if noisy else ""),
         "labels": experiment.labels,
         "title": experiment.title,
         "columns": list(experiment.columns),
-        "data": {"files": list(map(str, plan.files)), "overrides": plan.overrides, "locations": plan.locations},
+        "data": {
+            "files": list(map(str, plan.files)),
+            "overrides": plan.overrides,
+            "locations": plan.locations,
+            "evaluate_on": list(plan.evaluate_on),
+        },
         "caps": plan.limits,
         **({"noise_unit_m": plan.noise_unit} if noisy else {}),
         "quick": plan.quick,
         "cells": results,
         "published": [asdict(p) for p in experiment.published],
+        **({"summary": extra} if extra else {}),
     }
     write_report(plan.out, result["report"], result, text, experiment.title)
     return result

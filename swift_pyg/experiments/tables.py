@@ -1,9 +1,10 @@
-"""The paper's experiments as tables of cells, with the paper's published numbers beside them.
+"""Every table as cells of one harness: the paper's experiments, with the paper's published numbers beside them,
+and the package's own accuracy and sim-to-real tables.
 
-Each :class:`Experiment` lists its cells: what one row trains (a model file of ``configs/models/`` and
-configuration overrides) and how it is evaluated (noise on the histories, another location). Cells that train
-the same configuration share one run, across experiments too. The published numbers are the paper's
-(the SWIFT paper's Experiments section), on the paper's datasets and against the paper's baselines; the measured
+Each :class:`Experiment` lists its cells: what one row trains (a model file of ``configs/models/``, configuration
+overrides, a location, a run to start from) and how it is evaluated (noise on the histories, another location or
+split). Cells that train the same configuration share one run, across experiments too. The published numbers are
+the SWIFT paper's (its Experiments section), on the paper's datasets and against the paper's baselines; the measured
 tables use the data and the protocol a user runs them on, and the package's baselines (LSTM, constant
 velocity) where the paper's (BAT, GaVa, HLTP, STDAN) are not implemented here.
 """
@@ -14,8 +15,10 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from ..smallworld.spec import PAPER_REGIME_TABLE
+from .summaries import accuracy_summary, sim_to_real_summary
 
 #: The noise levels of ``tab:robustness`` (rho, in units of :class:`~swift_pyg.data.NoisyHistory`'s ``unit``).
 NOISE_LEVELS = (0.0, 3.0, 6.0)
@@ -50,8 +53,14 @@ class Cell:
         model: a model file of ``configs/models/`` (``None``: the SWIFT of the dataset's configuration).
         train: configuration overrides of the training run.
         noise: rho of :class:`~swift_pyg.data.NoisyHistory` on the evaluated histories (0: clean).
-        location: train on this location (a name of the experiment's locations); ``None``: the data as given.
-        test_location: evaluate on every window of this location instead of the test split.
+        location: train on this location (a name of the plan's locations); ``None``: the data as given.
+        test_location: evaluate on this location's ``test_split`` instead of the test split of the training data.
+        test_split: the split of ``test_location`` (``all``: every window).
+        cut_as: the location whose configuration cuts (protocol, window, regime OVM, graph spec) the evaluated
+            windows; ``None``: the training configuration's.
+        init_from: a cell whose run's best checkpoint starts this cell's training (fine-tuning); trained first.
+        departure: also measure how far the predictions depart from constant velocity's, against how far the real
+            futures do (``evaluate``'s ``departure``).
     """
 
     row: tuple
@@ -60,6 +69,10 @@ class Cell:
     noise: float = 0.0
     location: str | None = None
     test_location: str | None = None
+    test_split: str = "all"
+    cut_as: str | None = None
+    init_from: Cell | None = None
+    departure: bool = False
 
 
 @dataclass(frozen=True)
@@ -74,17 +87,19 @@ class Published:
 
 @dataclass(frozen=True)
 class Experiment:
-    """A paper experiment: its key columns, its cells (a function of the :class:`~.runner.Plan`, whose
-    ``locations`` the cross-location experiment reads and whose ``out`` the grid's table lies in), the
-    published tables, and optionally a column whose ``reference`` value each row is compared with (the relative
-    change of every metric, as the paper's "Drop (%)" rows)."""
+    """A table: its key columns, its cells (a function of the :class:`~.runner.Plan`, whose ``locations`` and
+    ``evaluate_on`` some tables read and whose ``out`` the grid's table lies in), the paper's published tables
+    (none for the package's own), optionally a column whose ``reference`` value each row is compared with (the
+    relative change of every metric, as the paper's "Drop (%)" rows), and optionally a ``summary`` of the cells'
+    results: ``summary(results, plan) -> (Markdown parts, JSON fields)`` (:mod:`.summaries`)."""
 
     name: str
     title: str
     columns: tuple
     cells: Callable[[object], list[Cell]]
-    published: tuple
+    published: tuple = ()
     relative_to: tuple | None = None
+    summary: Callable | None = None
 
     @property
     def labels(self) -> list[str]:
@@ -203,6 +218,78 @@ def _flowadapt(plan) -> list[Cell]:
         Cell(("grid table",), train=(f"graph.regime_table={flowadapt_table(plan)}",)),
         Cell(("paper's table",), train=(f"graph.regime_table={paper}",)),
     ]
+
+
+class AccuracyRow(NamedTuple):
+    """A row of the accuracy table: its model file (``None``: the dataset file's SWIFT), further overrides (training
+    choices measured as rows of their own) and its seeds."""
+
+    model: str | None
+    overrides: tuple = ()
+    seeds: tuple = (0,)
+
+
+#: The accuracy table's rows: fair baselines, SWIFT, its ablations and training choices, each against "swift".
+ACCURACY_ROWS = {
+    "constant_velocity": AccuracyRow("constant_velocity"),
+    "lstm": AccuracyRow("lstm", seeds=(0, 1)),
+    "mlp_history": AccuracyRow("mlp"),
+    "mlp_neighbours": AccuracyRow("mlp_neighbours"),
+    "swift": AccuracyRow(None, seeds=(0, 1)),
+    "swift_without_swin": AccuracyRow("swift_without_swin"),
+    "swift_without_fre": AccuracyRow("swift_without_fre"),
+    "swift_pairwise": AccuracyRow("swift_pairwise"),
+    # one mode (K = 1: RMSE's mode is the only one), one scene per target (the same scored windows, each centred in
+    # its own scene), and L_c on the learner's probabilities before the threshold
+    "swift_one_mode": AccuracyRow(None, ("model.config.modes=1",), seeds=(0, 1)),
+    "swift_per_target": AccuracyRow(None, ("data.window.scenes=per_target",)),
+    "swift_l_c_on_probability": AccuracyRow(None, ("model.config.interaction_loss_on=probability",), seeds=(0, 1)),
+}
+#: The data seed of every accuracy run: one dataset (simulation, split); a run's seed sets its training only.
+ACCURACY_DATA_SEED = 0
+
+
+def _accuracy(plan) -> list[Cell]:
+    cells = []
+    for name, row in ACCURACY_ROWS.items():
+        for seed in row.seeds:
+            train = (*row.overrides, f"seed={seed}", f"data.seed={ACCURACY_DATA_SEED}")
+            cells.append(Cell((name, str(seed), "test"), row.model, train))
+            cells += [
+                Cell((name, str(seed), where), row.model, train, test_location=where) for where in plan.evaluate_on
+            ]
+    return cells
+
+
+#: The locations the sim-to-real table needs: the real training data and the real scenes it is scored on.
+SIM_TO_REAL_LOCATIONS = ("us101", "commonroad")
+#: The location of the sim-to-real table's simulated training data, where given (else the plan's data).
+SIM_LOCATION = "sim"
+#: The learning rate of the fine-tuning rows (pretrained on the simulator, then trained on the real data).
+FINETUNE_LR = 3e-4
+#: The real windows every sim-to-real row is scored on, cut as the real training data is: (name, location, split).
+SIM_TO_REAL_SETS = (("us101_test", "us101", "test"), ("commonroad", "commonroad", "all"))
+
+
+def _sim_to_real(plan) -> list[Cell]:
+    missing = [name for name in SIM_TO_REAL_LOCATIONS if name not in plan.locations]
+    if missing:
+        raise ValueError(f"sim_to_real needs the locations {list(SIM_TO_REAL_LOCATIONS)} (--location NAME=...), "
+                         f"missing {missing}")  # fmt: skip
+    real = SIM_TO_REAL_LOCATIONS[0]
+    simulated = SIM_LOCATION if SIM_LOCATION in plan.locations else None  # else the plan's own data
+    trained = {"constant_velocity": Cell((), "constant_velocity", location=real)}
+    for name, model in (("lstm", "lstm"), ("swift", None)):
+        sim = Cell((), model, location=simulated)
+        trained.update({f"{name}_sim": sim, f"{name}_real": Cell((), model, location=real),
+                        f"{name}_finetuned": Cell((), model, (f"optim.lr={FINETUNE_LR}",), location=real,
+                                                  init_from=sim)})  # fmt: skip
+    return [
+        Cell((row, where), c.model, c.train, location=c.location, test_location=location, test_split=split,
+             cut_as=real, init_from=c.init_from, departure=True)
+        for row, c in trained.items()
+        for where, location, split in SIM_TO_REAL_SETS
+    ]  # fmt: skip
 
 
 EXPERIMENTS: dict[str, Experiment] = {
@@ -376,6 +463,20 @@ EXPERIMENTS: dict[str, Experiment] = {
                     ),
                 ),
             ),
+        ),
+        Experiment(
+            "accuracy",
+            "Accuracy trained to convergence: SWIFT against fair baselines and its own ablations, mean over seeds",
+            ("model", "seed", "evaluated on"),
+            _accuracy,
+            summary=accuracy_summary,
+        ),
+        Experiment(
+            "sim_to_real",
+            "Trained on the simulator, on the real data, and pretrained on the first then fine-tuned on the second",
+            ("row", "evaluated on"),
+            _sim_to_real,
+            summary=sim_to_real_summary,
         ),
         Experiment(
             "flowadapt",

@@ -49,8 +49,3 @@ def add_cap_arguments(p):
     p.add_argument("--max-epochs", type=int, default=CAPS["max_epochs"], help="epoch cap per run")
     p.add_argument("--patience", type=int, default=CAPS["patience"],
                    help="early stopping: validations without improvement")  # fmt: skip
-
-
-def caps_of(args) -> list[str]:
-    """:func:`caps` of parsed :func:`add_cap_arguments` (and ``--quick``)."""
-    return caps(args.max_minutes, args.max_epochs, args.patience, getattr(args, "quick", False))

@@ -27,6 +27,7 @@ weights and exponent come from :class:`~.spec.SmallWorldSpec`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import torch
 from torch import Tensor
@@ -92,60 +93,163 @@ def _nearest_sources(
     return near1, arg1.int(), near2, saving
 
 
-def _propose(
-    u_member,
-    u_candidate,
-    u_accept,
-    want_remove,
-    want_add,
-    n_members,
-    n_candidates,
-    order,
-    near1,
-    near2,
-    arg1,
-    saving,
-    dist_cols,
-    connection,
-    scene_base,
-    conn,
-    iso,
-    cost,
-    a,
-    bt,
-    temperature: float,
-    blank: int,
-    n: int,
-):
+@dataclass
+class _Chains:
+    """The annealing chains of every row (agent) of ``[B * N]``: the fixed tables and the state that the moves
+    update in place (see the module docstring).
+
+    Tables: ``dist_cols [rows + 1, N]`` (row (b, k): distances to agent k of its scene; the extra last row
+    ``blank`` all BIG), ``connection [rows, N]`` (phi^varphi), ``scene_base`` and ``self_index [rows]``, the
+    weights ``a``, ``bt [rows]``, the scene size ``n``. State: ``order [rows, N]`` (members first, then
+    candidates, then the agent and padding), the float counts ``n_members``, ``n_candidates``, the
+    nearest-source tables ``near1``, ``arg1``, ``near2``, ``saving`` and the costs ``conn``, ``iso``, ``cost``.
+    """
+
+    dist_cols: Tensor
+    connection: Tensor
+    scene_base: Tensor
+    self_index: Tensor
+    a: Tensor
+    bt: Tensor
+    n: int
+    order: Tensor
+    n_members: Tensor
+    n_candidates: Tensor
+    near1: Tensor = None
+    arg1: Tensor = None
+    near2: Tensor = None
+    saving: Tensor = None
+    conn: Tensor = None
+    iso: Tensor = None
+    cost: Tensor = None
+
+    @property
+    def blank(self) -> int:
+        return self.dist_cols.size(0) - 1
+
+    def refresh(self, rows: Tensor) -> None:
+        """Rebuild the nearest-source tables of ``rows`` from their member lists."""
+        tables = _nearest_sources(rows, self.order, self.n_members, self.self_index, self.dist_cols,
+                                  self.scene_base, self.blank)  # fmt: skip
+        if self.near1 is None:
+            self.near1, self.arg1, self.near2, self.saving = tables
+        else:
+            self.near1[rows], self.arg1[rows], self.near2[rows], self.saving[rows] = tables
+
+
+def _chains(dist: Tensor, valid: Tensor, alpha, beta, varphi: float, init: str) -> _Chains:
+    """The chains of every agent at its initial set (``init``)."""
+    b, n, _ = dist.shape
+    device, dtype = dist.device, dist.dtype
+    rows = b * n
+    r = torch.arange(rows, device=device)
+    scene, self_index = r // n, r % n
+    row_valid = valid.reshape(rows)
+    n_valid = valid.sum(-1)[scene]  # valid agents are the first slots of a dense batch
+    is_self = torch.zeros(rows, n, dtype=torch.bool, device=device)
+    is_self[r, self_index] = True
+    dist_cols = dist.transpose(1, 2).reshape(rows, n)  # row (b, k) -> dist[b, :, k]
+    # An extra all-BIG row: the "distances to k" of rows that add nobody, and of unused member slots.
+    dist_cols = torch.cat((dist_cols, dist_cols.new_full((1, n), BIG)))
+    a, bt = (_as_scene(w, dist).expand(b, n).reshape(rows) for w in (alpha, beta))
+    members = _initial_members(dist, valid, init).reshape(rows, n)
+    n_members = members.sum(-1).to(dtype)
+    # order[r] lists row r's members first, then its candidates (other valid agents), then the agent and
+    # the padding; moves swap entries, so members and candidates are drawn in O(1).
+    group = torch.where(members, 0, torch.where(is_self | ~valid[scene], 2, 1))
+    chains = _Chains(
+        dist_cols, dist.pow(varphi).reshape(rows, n), scene * n, self_index, a, bt, n,
+        order=torch.sort(group, dim=-1, stable=True).indices,
+        n_members=n_members,
+        n_candidates=(n_valid - 1 - n_members) * row_valid,
+    )  # fmt: skip
+    chains.refresh(r)
+    chains.conn = (chains.connection * members).sum(-1)
+    chains.iso = chains.near1.sum(-1)
+    chains.cost = (a * chains.conn + bt * chains.iso) * row_valid
+    return chains
+
+
+class _Proposal(NamedTuple):
+    """One proposal per row: the Metropolis decision, the move's kind, the order positions of j (a member) and
+    k (a candidate), and the costs after the move."""
+
+    accept: Tensor
+    remove: Tensor
+    add: Tensor
+    swap: Tensor
+    j_pos: Tensor
+    k_pos: Tensor
+    conn: Tensor
+    iso: Tensor
+    cost: Tensor
+
+
+def _propose(c: _Chains, u_member, u_candidate, u_accept, want_remove, want_add, temperature: float) -> _Proposal:
     """One proposal per row and its Metropolis decision (see the module docstring); all rows at once.
 
     Counts are float tensors, which saves dtype conversions in this hot path."""
-    has_member, has_candidate = n_members > 0, n_candidates > 0
+    has_member, has_candidate = c.n_members > 0, c.n_candidates > 0
     remove = has_member & (want_remove | ~has_candidate)
     add = has_candidate & (want_add | ~has_member)
     can_move = remove | add
     swap = remove & add
-    j_pos = (u_member * n_members).long().clamp_(max=n - 1)
-    k_pos = (u_candidate * n_candidates + n_members).long().clamp_(max=n - 1)
-    jk = order.gather(1, torch.stack((j_pos, k_pos), 1))
+    j_pos = (u_member * c.n_members).long().clamp_(max=c.n - 1)
+    k_pos = (u_candidate * c.n_candidates + c.n_members).long().clamp_(max=c.n - 1)
+    jk = c.order.gather(1, torch.stack((j_pos, k_pos), 1))
     j, k = jk[:, 0], jk[:, 1]
     # Isolation after the move: add k (every w takes the min with phi(w, k)), remove j (the saving of j
     # comes back), or swap (w whose nearest source was j fall back to their second, then add k).
-    to_k = dist_cols.index_select(0, torch.where(add, scene_base + k, blank))
-    removed = iso + saving.gather(1, j[:, None]).squeeze(1)
-    iso_new = torch.where(remove, removed, torch.minimum(near1, to_k).sum(-1))
+    to_k = c.dist_cols.index_select(0, torch.where(add, c.scene_base + k, c.blank))
+    removed = c.iso + c.saving.gather(1, j[:, None]).squeeze(1)
+    iso_new = torch.where(remove, removed, torch.minimum(c.near1, to_k).sum(-1))
     sw = swap.nonzero().squeeze(-1)
     if len(sw):  # swaps: on those rows only
-        hit = arg1.index_select(0, sw) == j.int()[sw, None]
-        base = torch.maximum(near1.index_select(0, sw), near2.index_select(0, sw) * hit)
+        hit = c.arg1.index_select(0, sw) == j.int()[sw, None]
+        base = torch.maximum(c.near1.index_select(0, sw), c.near2.index_select(0, sw) * hit)
         iso_new[sw] = torch.minimum(base, to_k.index_select(0, sw)).sum(-1)
-    conn_jk = connection.gather(1, jk)
-    zero = torch.zeros_like(conn)
-    conn_new = conn - torch.where(remove, conn_jk[:, 0], zero) + torch.where(add, conn_jk[:, 1], zero)
-    cost_new = a * conn_new + bt * iso_new
+    conn_jk = c.connection.gather(1, jk)
+    zero = torch.zeros_like(c.conn)
+    conn_new = c.conn - torch.where(remove, conn_jk[:, 0], zero) + torch.where(add, conn_jk[:, 1], zero)
+    cost_new = c.a * conn_new + c.bt * iso_new
     # Metropolis: u_accept holds -log(u), so this is u < exp(-delta / T) (always when delta < 0).
-    accept = can_move & (cost_new - cost < temperature * u_accept)
-    return accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new
+    accept = can_move & (cost_new - c.cost < temperature * u_accept)
+    return _Proposal(accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new)
+
+
+def _apply(c: _Chains, p: _Proposal) -> None:
+    """The accepted moves of ``p``: exchange two entries of ``order`` (add: k and the first candidate; remove: j
+    and the last member; swap: j and k), update the counts and costs, rebuild the moved rows' tables."""
+    dtype = c.n_members.dtype
+    pos_a = torch.where(p.remove, p.j_pos, p.k_pos)
+    pos_b = torch.where(p.swap, p.k_pos, torch.where(p.add, c.n_members, c.n_members - 1).long())
+    change = (p.accept & p.add).to(dtype) - (p.accept & p.remove).to(dtype)
+    c.n_members, c.n_candidates = c.n_members + change, c.n_candidates - change
+    c.conn, c.iso, c.cost = (torch.where(p.accept, new, old) for new, old in ((p.conn, c.conn), (p.iso, c.iso),
+                                                                             (p.cost, c.cost)))  # fmt: skip
+    acc = p.accept.nonzero().squeeze(-1)
+    if len(acc):
+        pa, pb = pos_a[acc], pos_b[acc]
+        va, vb = c.order[acc, pa], c.order[acc, pb]
+        c.order[acc, pa], c.order[acc, pb] = vb, va
+        c.refresh(acc)
+
+
+def _run_fused(c: _Chains, temperatures: Tensor, iterations: int, generator) -> None:
+    """The same chains in the fused CPU kernel (:mod:`swift_pyg.kernels`), with the same draws; ``c``'s order,
+    counts and costs are updated in place."""
+    rows, dtype, device = c.order.size(0), c.dist_cols.dtype, c.dist_cols.device
+    if iterations:
+        blocks = _draw_blocks(iterations, rows, generator, device, dtype)
+        draws = [torch.cat(parts).contiguous() for parts in zip(*blocks, strict=True)]
+    else:
+        draws = [torch.empty(0, rows, dtype=t) for t in (dtype,) * 3 + (torch.bool,) * 2]
+    c.order, c.n_members, c.n_candidates = c.order.contiguous(), c.n_members.contiguous(), c.n_candidates.contiguous()
+    kernels.load().anneal(
+        c.dist_cols.contiguous(), c.connection.contiguous(), c.order, c.n_members, c.n_candidates,
+        c.conn.contiguous(), c.iso.contiguous(), c.cost.contiguous(), c.a.contiguous(), c.bt.contiguous(),
+        c.self_index, c.scene_base, temperatures, *draws, BIG,
+    )  # fmt: skip
 
 
 def _draw_blocks(iterations: int, rows: int, generator, device, dtype, block: int = 50):
@@ -200,123 +304,27 @@ def anneal(
     valid = torch.ones(b, n, dtype=torch.bool, device=device) if valid is None else valid
     if torch.isnan(dist[valid[:, :, None] & valid[:, None, :]]).any():
         raise ValueError("dist holds NaN distances between valid agents")
+    if not (valid == (torch.arange(n, device=device) < valid.sum(-1, keepdim=True))).all():
+        raise ValueError("valid must mark the first slots of each scene (as torch_geometric's to_dense_batch)")
     # phi(i, i) = 0 exactly (cdist's fast mode leaves ~1e-3), and 0 to and from padding, so that the
     # nearest-source distance of a source, of the agent itself and of padding is 0: summing it over all
     # columns counts exactly the isolation cost of the non-members.
     pair = valid[:, :, None] & valid[:, None, :]
     dist = dist.masked_fill(~pair | torch.eye(n, dtype=torch.bool, device=device), 0.0)
-    rows = b * n
-    r = torch.arange(rows, device=device)
-    scene = r // n
-    self_index = r % n
-    dist_cols = dist.transpose(1, 2).reshape(rows, n)  # row (b, k) -> dist[b, :, k]
-    row_valid = valid.reshape(rows)
-    n_valid = valid.sum(-1)[scene]  # valid agents are the first slots of a dense batch
-    if not (valid == (torch.arange(n, device=device) < valid.sum(-1, keepdim=True))).all():
-        raise ValueError("valid must mark the first slots of each scene (as torch_geometric's to_dense_batch)")
-    is_self = torch.zeros(rows, n, dtype=torch.bool, device=device)
-    is_self[r, self_index] = True
-    # An extra all-BIG row: the "distances to k" of rows that add nobody, and of unused member slots.
-    dist_cols = torch.cat((dist_cols, dist_cols.new_full((1, n), BIG)))
-    blank = rows
-    connection = dist.pow(varphi).reshape(rows, n)
-    a, bt = (_as_scene(w, dist).expand(b, n).reshape(rows) for w in (alpha, beta))
-
-    members = _initial_members(dist, valid, schedule.init).reshape(rows, n)
-    n_members = members.sum(-1).to(dtype)
-    n_candidates = (n_valid - 1 - n_members) * row_valid
-    # order[r] lists row r's members first, then its candidates (other valid agents), then the agent and
-    # the padding; moves swap entries, so members and candidates are drawn in O(1).
-    group = torch.where(members, 0, torch.where(is_self | ~valid[scene], 2, 1))
-    order = torch.sort(group, dim=-1, stable=True).indices
-    scene_base = scene * n
-    near1, arg1, near2, saving = _nearest_sources(r, order, n_members, self_index, dist_cols, scene_base, blank)
-    conn = (connection * members).sum(-1)
-    iso = near1.sum(-1)
-    cost = (a * conn + bt * iso) * row_valid
-    trace = [cost.clone()] if return_trace else None
-
+    chains = _chains(dist, valid, alpha, beta, varphi, schedule.init)
+    trace = [chains.cost.clone()] if return_trace else None
     temperatures = schedule.t0 * schedule.eta ** torch.arange(schedule.iterations, dtype=torch.float64)
-    if kernels.available(dist) and not return_trace:  # the same chains, fused (swift_pyg.kernels)
-        draws = (
-            [
-                torch.cat(parts).contiguous()
-                for parts in zip(*_draw_blocks(schedule.iterations, rows, generator, device, dtype), strict=True)
-            ]
-            if schedule.iterations
-            else [torch.empty(0, rows, dtype=t) for t in (dtype,) * 3 + (torch.bool,) * 2]
-        )
-        order, n_members, n_candidates = order.contiguous(), n_members.contiguous(), n_candidates.contiguous()
-        kernels.load().anneal(
-            dist_cols.contiguous(),
-            connection.contiguous(),
-            order,
-            n_members,
-            n_candidates,
-            conn.contiguous(),
-            iso.contiguous(),
-            cost.contiguous(),
-            a.contiguous(),
-            bt.contiguous(),
-            self_index,
-            scene_base,
-            temperatures,
-            *draws,
-            BIG,
-        )
-        schedule = AnnealSchedule(schedule.t0, schedule.eta, 0, schedule.init)  # nothing left for the loop
-    for temperature, (u_member, u_candidate, u_accept, want_remove, want_add) in zip(
-        temperatures[: schedule.iterations].tolist(),
-        _draws(schedule.iterations, rows, generator, device, dtype),
-        strict=True,
-    ):
-        accept, remove, add, swap, j_pos, k_pos, conn_new, iso_new, cost_new = _propose(
-            u_member,
-            u_candidate,
-            u_accept,
-            want_remove,
-            want_add,
-            n_members,
-            n_candidates,
-            order,
-            near1,
-            near2,
-            arg1,
-            saving,
-            dist_cols,
-            connection,
-            scene_base,
-            conn,
-            iso,
-            cost,
-            a,
-            bt,
-            temperature,
-            blank,
-            n,
-        )
-        # Exchange two entries of order: add (k, first candidate), remove (j, last member), swap (j, k).
-        pos_a = torch.where(remove, j_pos, k_pos)
-        pos_b = torch.where(swap, k_pos, torch.where(add, n_members, n_members - 1).long())
-        change = (accept & add).to(dtype) - (accept & remove).to(dtype)
-        n_members, n_candidates = n_members + change, n_candidates - change
-        conn, iso, cost = (
-            torch.where(accept, new, old) for new, old in ((conn_new, conn), (iso_new, iso), (cost_new, cost))
-        )
-        acc = accept.nonzero().squeeze(-1)
-        if len(acc):
-            pa, pb = pos_a[acc], pos_b[acc]
-            va, vb = order[acc, pa], order[acc, pb]
-            order[acc, pa], order[acc, pb] = vb, va
-            near1[acc], arg1[acc], near2[acc], saving[acc] = _nearest_sources(
-                acc, order, n_members, self_index, dist_cols, scene_base, blank
-            )
-        if return_trace:
-            trace.append(cost.clone())
-
+    if kernels.available(dist) and not return_trace:
+        _run_fused(chains, temperatures, schedule.iterations, generator)
+    else:
+        draws = _draws(schedule.iterations, chains.order.size(0), generator, device, dtype)
+        for temperature, draw in zip(temperatures.tolist(), draws, strict=True):
+            _apply(chains, _propose(chains, *draw, temperature))
+            if return_trace:
+                trace.append(chains.cost.clone())
     slots = torch.arange(n, device=device)
-    members = torch.zeros(rows, n, dtype=torch.bool, device=device)
-    members.scatter_(1, order, slots < n_members[:, None])
+    members = torch.zeros_like(chains.order, dtype=torch.bool)
+    members.scatter_(1, chains.order, slots < chains.n_members[:, None])
     connected = members.reshape(b, n, n)
     final = information_cost(dist, connected, alpha, beta, varphi, valid)
     return (connected, final, torch.stack(trace).reshape(-1, b, n)) if return_trace else (connected, final)

@@ -8,13 +8,21 @@ import yaml
 
 from swift_pyg.experiments import EXPERIMENTS
 from swift_pyg.experiments.runner import Plan, describe, relative_changes, select_cells
-from swift_pyg.experiments.tables import COMPONENT_ROWS, STRUCTURE_ROWS
-from swift_pyg.runs.ledger import config_changes
+from swift_pyg.experiments.tables import COMPONENT_ROWS, DEFAULT_LOCATIONS, STRUCTURE_ROWS, Cell
+from swift_pyg.runs import config_changes
+
+
+#: The real data the sim-to-real and accuracy tables name (a configuration needs no files to be valid).
+REAL_LOCATIONS = {
+    "us101": ["configs/ngsim.yaml", "data.raw=us101"],
+    "commonroad": ["data.source=commonroad", "data.raw=commonroad"],
+}
 
 
 @pytest.fixture
 def plan(tmp_path):
-    return Plan("configs/sim.yaml", out=tmp_path)
+    return Plan("configs/sim.yaml", out=tmp_path, locations={**DEFAULT_LOCATIONS, **REAL_LOCATIONS},
+                evaluate_on=("commonroad",))  # fmt: skip
 
 
 @pytest.mark.parametrize("name", [n for n in EXPERIMENTS if n != "flowadapt"])
@@ -26,10 +34,25 @@ def test_every_cell_is_a_valid_configuration(plan, name):
 
 
 @pytest.mark.parametrize("name", sorted(EXPERIMENTS))
-def test_published_rows_fill_their_columns(name):
+def test_published_rows_fill_their_columns(plan, name):
     for table in EXPERIMENTS[name].published:
         assert table.label.startswith("tab:") and all(len(row) == len(table.columns) for row in table.rows)
-    assert len(EXPERIMENTS[name].cells(Plan("configs/sim.yaml"))[0].row) == len(EXPERIMENTS[name].columns)
+    assert all(len(cell.row) == len(EXPERIMENTS[name].columns) for cell in EXPERIMENTS[name].cells(plan))
+
+
+def test_a_file_location_is_a_dataset_of_its_own(plan):
+    """The sitting's data overrides describe the plan's data: a location given by files does not take them."""
+    plan.overrides = ["data.options.minutes=2", "model.config.hidden=16"]
+    real = plan.config(Cell((), location="us101"))
+    assert real["data"]["source"] == "ngsim" and real["data"]["options"] == {} and real["data"]["raw"] == "us101"
+    assert real["model"]["config"]["hidden"] == 16
+    assert plan.config(Cell((), location="on_ramp"))["data"]["options"]["minutes"] == 2
+
+
+def test_a_fine_tuning_cell_starts_from_the_best_checkpoint_of_the_run_it_names(plan):
+    tuned = next(c for _, c in select_cells("sim_to_real", plan) if c.row[0] == "swift_finetuned")
+    start = plan.run_folder(plan.config(tuned.init_from)) / "checkpoints" / "best.ckpt"
+    assert plan.config(tuned)["model"]["init_from"] == str(start)
 
 
 def test_switches_are_the_papers(plan):
@@ -92,7 +115,8 @@ def test_the_run_folder_does_not_depend_on_where_out_lies(tmp_path, monkeypatch)
     assert len(names) == 2  # SWIFT and the LSTM
 
 
-def test_cross_location_trains_on_one_layout_and_tests_on_the_other(plan):
+def test_cross_location_trains_on_one_layout_and_tests_on_the_other(tmp_path):
+    plan = Plan("configs/sim.yaml", out=tmp_path)
     cells = [c for _, c in select_cells("cross_location", plan)]
     assert {(c.location, c.test_location) for c in cells} == {("on_ramp", "lane_drop"), ("lane_drop", "on_ramp")}
     config = plan.config(cells[0])

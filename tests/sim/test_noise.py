@@ -106,12 +106,12 @@ def test_simulator_noise_is_what_the_calibration_recovers_from_its_output():
     assert noise["sigma"] == pytest.approx(0.4, rel=0.05) and noise["tau"] == pytest.approx(1.0, rel=0.05)
 
 
-def test_noise_free_runs_are_unchanged_and_keep_their_keys():
+def test_noise_free_runs_are_unchanged_and_the_noise_is_in_the_key():
     a, b = simulate(SimConfig(minutes=0.5)), simulate(SimConfig(minutes=0.5, acceleration_noise=()))
     np.testing.assert_array_equal(a.columns["Local_Y"], b.columns["Local_Y"])
     noisy = simulate(SimConfig(minutes=0.5, acceleration_noise=(0.3, 1.0)))
     assert not np.array_equal(noisy.columns["v_Acc"][:1000], a.columns["v_Acc"][:1000])
-    assert "acceleration_noise" not in config_key(SimConfig())
+    assert config_key(SimConfig())["acceleration_noise"] == ()
     assert config_key(SimConfig(acceleration_noise=(0.3, 1.0)))["acceleration_noise"] == (0.3, 1.0)
     with pytest.raises(ValueError, match="acceleration_noise"):
         SimConfig(acceleration_noise=(0.3,))
