@@ -5,7 +5,7 @@ the Lightning loop adds, at one and at two threads.
     python benchmarks/training_throughput.py [--data accuracy_sim,per_target,synthetic] [--threads 1,2]
         [--models swift,lstm] [--batches 30] [--quick] [--out DIR]
 
-Data (:data:`DATA`): ``accuracy_sim``, the accuracy table's simulated set (``swift-pyg experiment accuracy`` on the README's data);
+Data (:data:`DATA`): ``accuracy_sim``, the accuracy table's simulated set (``swift-pyg experiment accuracy``);
 ``per_target``, per-target 100 m scenes of the CommonRoad US-101 recordings (``data.window.neighbour_range=100``,
 ``scenes=per_target``); ``synthetic``, 32 scenes of 30 agents per batch (``_common.synthetic_scene``). Each
 dataset's first ``--batches`` training batches, in the order the training loop draws them, are timed:
