@@ -11,7 +11,6 @@ from swift_pyg.experiments.runner import Plan, describe, relative_changes, selec
 from swift_pyg.experiments.tables import COMPONENT_ROWS, DEFAULT_LOCATIONS, STRUCTURE_ROWS, Cell
 from swift_pyg.runs import config_changes
 
-
 #: The real data the sim-to-real and accuracy tables name (a configuration needs no files to be valid).
 REAL_LOCATIONS = {
     "us101": ["configs/ngsim.yaml", "data.raw=us101"],
