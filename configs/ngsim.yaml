@@ -12,10 +12,9 @@ data:
 graph: {per_regime: true}   # the SmallWorldSpec of E_op; e.g. graph.varphi=2 (the varphi ablation)
 model:
   name: swift
-  config:
-    hidden: 64
-    modes: 6
-    interaction_loss_on: e_le  # L_c on the thresholded E_le (paper); probability: before the threshold
+  config:                     # SWIFTConfig's groups: architecture, ablations, loss
+    architecture: {hidden: 64, modes: 6}
+    loss: {interaction_loss_on: e_le}  # L_c on the thresholded E_le (paper); probability: before the threshold
 optim: {lr: 0.001, weight_decay: 0.01, warmup: 0.1}
 trainer:
   max_epochs: 30

@@ -12,11 +12,9 @@ data:
 graph: {per_regime: true}
 model:
   name: swift
-  config:
-    hidden: 64
-    modes: 6
-    interaction_loss_on: e_le  # L_c on the thresholded E_le (paper); probability: before the threshold
-    use_map: true
+  config:                     # SWIFTConfig's groups: architecture, ablations, loss
+    architecture: {hidden: 64, modes: 6, use_map: true}
+    loss: {interaction_loss_on: e_le}  # L_c on the thresholded E_le (paper); probability: before the threshold
 optim: {lr: 0.001, weight_decay: 0.01, warmup: 0.1}
 trainer:
   max_epochs: 30

@@ -13,20 +13,23 @@ graph:                      # the SmallWorldSpec of E_op, the learned graph's ta
   # varphi, distance, scale, schedule {t0, eta, iterations, init}, self_loops: SmallWorldSpec's defaults
 model:
   name: swift
-  config:
-    hidden: 64
-    modes: 6
-    interaction_layers: 2
-    fusion: concat            # f_Theta over the three interaction channels
-    decoder_fusion: attention # the paper's fusion ablation: attention / concat / add
-    pairwise: false           # true: without IR
-    static_encoder: true      # false: without SE
-    dynamic_encoder: true     # false: without DE
-    hybrid_decoder: true      # false: without the hybrid decoder
-    flow_regime_encoder: true # false: fixed alpha, beta (graph.alpha, graph.beta) and gamma (without FRE)
-    graph: learned            # radius: without SWIN (SWIFT*)
-    e_op: precomputed         # or online (the annealer inside training, with the graph spec)
-    interaction_loss_on: e_le # L_c on the thresholded E_le (paper); probability: on E_le before the threshold
+  config:                       # SWIFTConfig's groups (swift_pyg.models.SWIFTArchitecture, ...)
+    architecture:
+      hidden: 64
+      modes: 6
+      interaction_layers: 2
+      fusion: concat            # f_Theta over the three interaction channels
+      decoder_fusion: attention # the paper's fusion ablation: attention / concat / add
+    ablations:
+      pairwise: false           # true: without IR
+      static_encoder: true      # false: without SE
+      dynamic_encoder: true     # false: without DE
+      hybrid_decoder: true      # false: without the hybrid decoder
+      flow_regime_encoder: true # false: fixed alpha, beta (graph.alpha, graph.beta) and gamma (without FRE)
+      graph: learned            # radius: without SWIN (SWIFT*)
+    loss:
+      e_op: precomputed         # or online (the annealer inside training, with the graph spec)
+      interaction_loss_on: e_le # L_c on the thresholded E_le (paper); probability: on E_le before the threshold
 optim: {lr: 0.001, weight_decay: 0.01, warmup: 0.1}
 trainer:
   max_epochs: 30

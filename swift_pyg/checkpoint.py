@@ -13,7 +13,7 @@ from pathlib import Path
 
 import torch
 
-from .config import apply_overrides, load_config
+from .config import apply_overrides, flat_keys, load_config
 from .models.registry import build_model
 from .protocol import resolve_protocol
 from .smallworld import SmallWorldSpec
@@ -71,7 +71,7 @@ def load_run(path: str | Path, config_path=None, overrides=()) -> tuple[torch.nn
         return model, hparams, None if config is None else apply_overrides(config, overrides)
     given = load_config(config_path, overrides)
     if config is not None and given["model"] != config["model"]:
-        ours, theirs = config["model"]["config"], given["model"]["config"]
+        ours, theirs = flat_keys(config["model"]["config"]), flat_keys(given["model"]["config"])
         diff = sorted(k for k in set(ours) | set(theirs) if ours.get(k) != theirs.get(k))
         raise ValueError(
             f"checkpoint {path} was trained with another model configuration than {config_path} (model.name "

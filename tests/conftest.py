@@ -98,7 +98,11 @@ def convoy_file(tmp_path):
 
 
 def tiny_overrides(root, model: str = "swift") -> list[str]:
-    hidden = ["model.config.hidden=8", "model.config.heads=2", "model.config.modes=2"] if model == "swift" else []
+    hidden = (
+        ["model.config.architecture.hidden=8", "model.config.architecture.heads=2", "model.config.architecture.modes=2"]
+        if model == "swift"
+        else []
+    )
     return [
         f"data.root={root}",
         "data.options.minutes=0.25",

@@ -2,4 +2,4 @@
 # swift-pyg train --config configs/sim.yaml --config configs/models/swift_pairwise.yaml --out runs/pairwise
 model:
   name: swift
-  config: {pairwise: true}
+  config: {ablations: {pairwise: true}}

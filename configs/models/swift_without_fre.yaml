@@ -2,4 +2,4 @@
 # swift-pyg train --config configs/sim.yaml --config configs/models/swift_without_fre.yaml --out runs/no_fre
 model:
   name: swift
-  config: {flow_regime_encoder: false}
+  config: {ablations: {flow_regime_encoder: false}}

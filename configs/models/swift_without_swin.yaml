@@ -2,4 +2,4 @@
 # swift-pyg train --config configs/sim.yaml --config configs/models/swift_without_swin.yaml --out runs/no_swin
 model:
   name: swift
-  config: {graph: radius}
+  config: {ablations: {graph: radius}}

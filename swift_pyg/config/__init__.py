@@ -13,7 +13,16 @@ from .resolve import (
     regime_ovm,
     window_config,
 )
-from .schema import DEFAULTS, apply_overrides, load_config, max_time, max_time_minutes, parse_override, validate
+from .schema import (
+    DEFAULTS,
+    apply_overrides,
+    flat_keys,
+    load_config,
+    max_time,
+    max_time_minutes,
+    parse_override,
+    validate,
+)
 
 __all__ = [
     "DEFAULTS",
@@ -23,6 +32,7 @@ __all__ = [
     "data_seed",
     "dataset_from_config",
     "dataset_kind",
+    "flat_keys",
     "graph_spec",
     "load_config",
     "max_time",

@@ -70,11 +70,19 @@ def _check_keys(config: dict, reference: dict, prefix: str = "") -> None:
     for key, value in config.items():
         name = f"{prefix}{key}"
         if key not in reference:
-            close = difflib.get_close_matches(key, list(reference), n=1)
-            hint = f" (did you mean '{prefix}{close[0]}'?)" if close else f"; valid keys: {sorted(reference)}"
-            raise ConfigError(f"config key {name!r} does not exist{hint}")
+            raise ConfigError(f"config key {name!r} does not exist{_hint(key, reference, prefix)}")
         if isinstance(reference[key], dict) and reference[key] and isinstance(value, dict):
             _check_keys(value, reference[key], name + ".")
+
+
+def _hint(key: str, reference: dict, prefix: str) -> str:
+    """Where a key that does not exist may belong: a field of a group of ``reference`` (SWIFT's
+    ``model.config.architecture``, ...), a close spelling, or the valid keys."""
+    groups = [group for group, fields in reference.items() if isinstance(fields, dict) and key in fields]
+    if groups:
+        return f" (it is '{prefix}{groups[0]}.{key}')"
+    close = difflib.get_close_matches(key, list(reference), n=1)
+    return f" (did you mean '{prefix}{close[0]}'?)" if close else f"; valid keys: {sorted(reference)}"
 
 
 def _layer(base: dict, update: dict) -> dict:
@@ -99,6 +107,15 @@ def _merge(base: dict, update: dict) -> dict:
     out = copy.deepcopy(base)
     for key, value in update.items():
         out[key] = _merge(out[key], value) if isinstance(out.get(key), dict) and isinstance(value, dict) else value
+    return out
+
+
+def flat_keys(config: dict, prefix: str = "") -> dict:
+    """A nested configuration as dotted keys (``{"a": {"b": 1}}`` -> ``{"a.b": 1}``); an empty mapping is a value."""
+    out = {}
+    for key, value in config.items():
+        name = f"{prefix}{key}"
+        out.update(flat_keys(value, f"{name}.") if isinstance(value, dict) and value else {name: value})
     return out
 
 

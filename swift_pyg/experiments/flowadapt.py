@@ -54,7 +54,7 @@ def confident_scenes(model, dataset, threshold: float = 0.6, max_per_regime: int
     """The scenes of ``dataset`` whose labelled ``regime`` has the model's regime probability at least
     ``threshold``, at most ``max_per_regime`` of each regime (the first in the dataset's order); returns the
     scenes and the count per regime."""
-    if getattr(model, "regime_encoder", None) is None or getattr(model.config, "graph", None) != "learned":
+    if getattr(model, "regime_encoder", None) is None or getattr(model, "learner", None) is None:
         raise ValueError("the alpha/beta/gamma grid needs a SWIFT with the Flow Regime Encoder and a learned graph")
     model.eval()
     device = next(model.parameters()).device

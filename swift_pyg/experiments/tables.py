@@ -32,12 +32,12 @@ DEFAULT_LOCATIONS = {"on_ramp": ("data.options.layout=on_ramp",), "lane_drop": (
 
 #: The switches of the ablation columns: the overrides that remove each part of SWIFT.
 WITHOUT = {
-    "IR": "model.config.pairwise=true",  # interaction reasoning -> the direct channel only
-    "SE": "model.config.static_encoder=false",
-    "DE": "model.config.dynamic_encoder=false",
-    "HD": "model.config.hybrid_decoder=false",
-    "FRE": "model.config.flow_regime_encoder=false",
-    "SWIN": "model.config.graph=radius",
+    "IR": "model.config.ablations.pairwise=true",  # interaction reasoning -> the direct channel only
+    "SE": "model.config.ablations.static_encoder=false",
+    "DE": "model.config.ablations.dynamic_encoder=false",
+    "HD": "model.config.ablations.hybrid_decoder=false",
+    "FRE": "model.config.ablations.flow_regime_encoder=false",
+    "SWIN": "model.config.ablations.graph=radius",
 }
 
 RMSE_COLUMNS = ("1 s", "2 s", "3 s", "4 s", "5 s")
@@ -163,7 +163,7 @@ def _components(plan) -> list[Cell]:
 
 def _fusion(plan) -> list[Cell]:
     return [
-        Cell((name,), train=(f"model.config.decoder_fusion={value}",))
+        Cell((name,), train=(f"model.config.architecture.decoder_fusion={value}",))
         for name, value in (("Add", "add"), ("Concatenation", "concat"), ("Attention", "attention"))
     ]
 
@@ -241,9 +241,9 @@ ACCURACY_ROWS = {
     "swift_pairwise": AccuracyRow("swift_pairwise"),
     # one mode (K = 1: RMSE's mode is the only one), one scene per target (the same scored windows, each centred in
     # its own scene), and L_c on the learner's probabilities before the threshold
-    "swift_one_mode": AccuracyRow(None, ("model.config.modes=1",), seeds=(0, 1)),
+    "swift_one_mode": AccuracyRow(None, ("model.config.architecture.modes=1",), seeds=(0, 1)),
     "swift_per_target": AccuracyRow(None, ("data.window.scenes=per_target",)),
-    "swift_l_c_on_probability": AccuracyRow(None, ("model.config.interaction_loss_on=probability",), seeds=(0, 1)),
+    "swift_l_c_on_probability": AccuracyRow(None, ("model.config.loss.interaction_loss_on=probability",), seeds=(0, 1)),
 }
 #: The data seed of every accuracy run: one dataset (simulation, split); a run's seed sets its training only.
 ACCURACY_DATA_SEED = 0

@@ -2,7 +2,7 @@
 
 from .baselines import ConstantVelocity, LSTMBaseline, MLPBaseline
 from .prediction import Prediction
-from .swift import PAPER_VARIANTS, SWIFT, SWIFTConfig
+from .swift import PAPER_VARIANTS, SWIFT, SWIFTAblations, SWIFTArchitecture, SWIFTConfig, SWIFTLoss
 
 __all__ = [
     "PAPER_VARIANTS",
@@ -11,5 +11,8 @@ __all__ = [
     "LSTMBaseline",
     "MLPBaseline",
     "Prediction",
+    "SWIFTAblations",
+    "SWIFTArchitecture",
     "SWIFTConfig",
+    "SWIFTLoss",
 ]

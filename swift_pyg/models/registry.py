@@ -10,10 +10,10 @@ from torch import nn
 from ..protocol import Protocol
 from ..smallworld import SmallWorldSpec
 from .baselines import ConstantVelocity, LSTMBaseline, MLPBaseline
-from .swift import SWIFT, SWIFTConfig
+from .swift import SWIFT, SWIFT_GROUPS, SWIFTConfig
 
-#: SWIFTConfig fields a run sets from its protocol, not from ``model.config``.
-FROM_PROTOCOL = ("protocol",)
+#: SWIFTConfig fields a run sets from its protocol, not from ``model.config``: (group, field).
+FROM_PROTOCOL = (("loss", "protocol"),)
 
 
 def _init_arguments(cls) -> dict:
@@ -21,7 +21,10 @@ def _init_arguments(cls) -> dict:
 
 
 MODEL_ARGUMENTS = {
-    "swift": {f.name: None for f in dataclasses.fields(SWIFTConfig) if f.name not in FROM_PROTOCOL},
+    "swift": {
+        name: {f.name: None for f in dataclasses.fields(group) if (name, f.name) not in FROM_PROTOCOL}
+        for name, group in SWIFT_GROUPS.items()
+    },
     "lstm": _init_arguments(LSTMBaseline),
     "mlp": _init_arguments(MLPBaseline),
     "constant_velocity": _init_arguments(ConstantVelocity),
@@ -30,15 +33,26 @@ MODEL_ARGUMENTS = {
 WITHOUT_WEIGHTS = frozenset({"constant_velocity"})
 
 
+def _horizon(arguments: dict, protocol: Protocol, key: str) -> None:
+    """Set the model's horizon to the protocol's future steps; another given one is an error naming ``key``."""
+    if arguments.setdefault("horizon", protocol.fut_steps) != protocol.fut_steps:
+        raise ValueError(f"{key}={arguments['horizon']} but the protocol has {protocol.fut_steps} future steps")
+
+
 def build_model(name: str, config: dict, protocol: Protocol, graph: SmallWorldSpec | None = None) -> nn.Module:
     """The model ``name`` with ``config``, predicting the protocol's future (its steps of ``1 / hz`` s); SWIFT
     also takes the protocol's loss (and its loss weights unless ``config`` sets them) and the graph spec."""
-    config, horizon = dict(config), protocol.fut_steps
-    if config.setdefault("horizon", horizon) != horizon:
-        raise ValueError(f"model.config.horizon={config['horizon']} but the protocol has {horizon} future steps")
     if name == "swift":
-        config["loss_weights"] = tuple(config.get("loss_weights") or protocol.loss_weights)
-        return SWIFT(SWIFTConfig(**config, protocol=protocol.name), SmallWorldSpec() if graph is None else graph)
+        unknown = sorted(set(config) - set(SWIFT_GROUPS))
+        if unknown:
+            raise ValueError(f"SWIFT's model.config has the groups {list(SWIFT_GROUPS)}, not {unknown}")
+        groups = {group: dict(config.get(group) or {}) for group in SWIFT_GROUPS}
+        _horizon(groups["architecture"], protocol, "model.config.architecture.horizon")
+        loss = groups["loss"]
+        loss.update(protocol=protocol.name, loss_weights=tuple(loss.get("loss_weights") or protocol.loss_weights))
+        return SWIFT(SWIFTConfig.from_dict(groups), SmallWorldSpec() if graph is None else graph)
+    config = dict(config)
+    _horizon(config, protocol, "model.config.horizon")
     if name == "lstm":
         return LSTMBaseline(**config)
     if name == "mlp":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import torch
@@ -31,18 +32,24 @@ from .prediction import Prediction, extrapolate, history_features, offsets_and_s
 
 GRAPHS = ("learned", "radius")
 INTERACTION_LOSS_ON = ("probability", "e_le")
-#: The paper's SWIFT* (``SWIFTConfig(**PAPER_VARIANTS[name])``): in its global-interaction case study without SWIN
-#: and the Flow Regime Encoder; in its regime case study (Fig. case2) without the Flow Regime Encoder only, "a
-#: static interaction graph that does not respond to macroscopic traffic states".
+#: The paper's SWIFT* (``SWIFTConfig(ablations=SWIFTAblations(**PAPER_VARIANTS[name]))``): in its global-interaction
+#: case study without SWIN and the Flow Regime Encoder; in its regime case study (Fig. case2) without the Flow Regime
+#: Encoder only, "a static interaction graph that does not respond to macroscopic traffic states".
 PAPER_VARIANTS = {
     "swift_star_global": {"graph": "radius", "flow_regime_encoder": False},
     "swift_star_regime": {"flow_regime_encoder": False},
 }
 
 
+def _check_choices(group, choices: dict) -> None:
+    for field, allowed in choices.items():
+        if getattr(group, field) not in allowed:
+            raise ValueError(f"{type(group).__name__}.{field} must be one of {allowed}, got {getattr(group, field)!r}")
+
+
 @dataclass(frozen=True)
-class SWIFTConfig:
-    r"""Sizes and the ablation switches of the paper's tables.
+class SWIFTArchitecture:
+    r"""SWIFT's sizes and the design choices of its modules.
 
     Args:
         features: history features per step (x, y, vx, vy, ...); horizon: future steps T; modes: K.
@@ -50,44 +57,18 @@ class SWIFTConfig:
         attention_ffn: the feed-forward block of every attention module phi_A, as a multiple of ``hidden``
             (0: none, attention with residual and layer norm only, as the paper writes phi_A; 4: a
             Transformer layer). The default 0 is the cheaper one.
+        fusion: ``concat`` / ``add`` / ``attention``: how interaction reasoning merges its three channels,
+            f_Theta(H_p, H_i, H_t) (the paper leaves f_Theta open).
         decoder_fusion: how the hybrid decoder fuses the static and dynamic queries, the paper's fusion
             ablation: ``attention`` (Eq. hybrid1, :math:`Q_h = \phi_A(Q_d, Q_s, Q_s)`), ``concat``
             (:math:`Q_h = W [Q_d; q_s]`) or ``add`` (:math:`Q_h = Q_d + q_s`), with :math:`q_s` the static
             query at t0 (Q_s is a sequence over the history, Q_d one query per mode).
-        fusion: ``concat`` / ``add`` / ``attention``: how interaction reasoning merges its three channels,
-            f_Theta(H_p, H_i, H_t) (the paper leaves f_Theta open).
-        pairwise: direct interactions only ("without IR").
-        static_encoder, dynamic_encoder, hybrid_decoder: False removes that stage ("without SE / DE /
-            hybrid decoder"; without the hybrid decoder the output MLP reads the dynamic queries directly,
-            and the static encoder, which only feeds the hybrid decoder, is not built either).
-        flow_regime_encoder: False uses fixed weights ("without FRE"): the graph spec's alpha, beta and
-            ``gamma``.
-        gamma: the learned graph's threshold without the Flow Regime Encoder.
         candidates: the learned graph's candidate pairs: each agent's this many nearest agents of its scene
             (``None``: all pairs). E_op links near agents (the connection cost grows as distance^varphi), so
             few of its edges lie beyond; large scenes then cost N k pairs, not N².
-        self_loops: every agent's :math:`e_{ii} = 1` in the interaction graph (E_le or the radius graph), the
-            paper's edge rule; it enters all three adjacencies (see :mod:`swift_pyg.nn.conv`).
-        graph: ``learned`` (SWIN: the adaptive graph learner) or ``radius`` (a radius graph of
-            ``radius`` metres: without SWIN). The paper's two SWIFT* variants are :data:`PAPER_VARIANTS`.
         mamba_state, mamba_expand: state size and inner expansion of the BiMamba blocks.
         use_map: encode lanes (``lane_pos``) with :class:`MapEncoder` as the road features; False is the
             paper's map-free setting (NGSIM, MoCAD), where F_i takes their place.
-        e_op: the learner's target E_op: ``precomputed`` (``data.edge_index``, from the ``SmallWorldGraph``
-            transform) or ``online`` (the batched annealer with the encoder's current alpha, beta, detached,
-            and the rest of the model's :class:`~swift_pyg.smallworld.SmallWorldSpec`, e.g. the varphi of
-            the paper's varphi ablation). The paper optimises E_op per scene before training
-            ("the optimization algorithm constructs an optimal interaction graph, which serves as the
-            ground truth"), so ``precomputed`` is the default; it also keeps the annealer out of the loop.
-        interaction_loss_on: what L_c compares with E_op: ``e_le`` (default), the thresholded E_le through its
-            straight-through surrogate :math:`\sigma((\hat E_{le} - \gamma) / \tau)`, as the paper's L_c
-            (Training Details) writes it, so that L_c reaches gamma too; or ``probability``, the learner's
-            :math:`\hat E_{le}` before the threshold, where gamma learns from the trajectory loss alone.
-        protocol: the name of a :class:`~swift_pyg.protocol.Protocol`, which selects the trajectory loss
-            (``highway``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL).
-        loss_weights: (lambda_a, lambda_b, lambda_c); None: the protocol's.
-
-    Modules an ablation removes are not built, so every parameter of a configuration is trained.
     """
 
     features: int = 4
@@ -99,39 +80,109 @@ class SWIFTConfig:
     interaction_layers: int = 2
     fusion: str = "concat"
     decoder_fusion: str = "attention"
+    candidates: int | None = 16
+    mamba_state: int = 8
+    mamba_expand: int = 1
+    use_map: bool = False
+
+    def __post_init__(self):
+        _check_choices(self, {"fusion": FUSIONS, "decoder_fusion": DECODER_FUSIONS})
+        if self.attention_ffn < 0:
+            raise ValueError(f"SWIFTArchitecture.attention_ffn must be >= 0, got {self.attention_ffn}")
+
+
+@dataclass(frozen=True)
+class SWIFTAblations:
+    r"""The switches of the paper's ablation tables; modules an ablation removes are not built, so every
+    parameter of a configuration is trained.
+
+    Args:
+        pairwise: direct interactions only ("without IR").
+        static_encoder, dynamic_encoder, hybrid_decoder: False removes that stage ("without SE / DE /
+            hybrid decoder"; without the hybrid decoder the output MLP reads the dynamic queries directly,
+            and the static encoder, which only feeds the hybrid decoder, is not built either).
+        flow_regime_encoder: False uses fixed weights ("without FRE"): the graph spec's alpha, beta and
+            ``gamma``.
+        gamma: the learned graph's threshold without the Flow Regime Encoder.
+        graph: ``learned`` (SWIN: the adaptive graph learner) or ``radius`` (a radius graph of ``radius``
+            metres: without SWIN). The paper's two SWIFT* variants are :data:`PAPER_VARIANTS`.
+        self_loops: every agent's :math:`e_{ii} = 1` in the interaction graph (E_le or the radius graph), the
+            paper's edge rule; it enters all three adjacencies (see :mod:`swift_pyg.nn.conv`).
+    """
+
     pairwise: bool = False
     static_encoder: bool = True
     dynamic_encoder: bool = True
     hybrid_decoder: bool = True
     flow_regime_encoder: bool = True
     gamma: float = 0.5
-    self_loops: bool = True
-    candidates: int | None = 16
     graph: str = "learned"
     radius: float = RADIUS_M
-    mamba_state: int = 8
-    mamba_expand: int = 1
-    use_map: bool = False
-    e_op: str = "precomputed"
-    interaction_loss_on: str = "e_le"
-    protocol: str = "highway"
-    loss_weights: tuple | None = None
+    self_loops: bool = True
 
     def __post_init__(self):
-        for field, choices in (
-            ("graph", GRAPHS),
-            ("fusion", FUSIONS),
-            ("decoder_fusion", DECODER_FUSIONS),
-            ("e_op", ("precomputed", "online")),
-            ("interaction_loss_on", INTERACTION_LOSS_ON),
-            ("protocol", tuple(PROTOCOLS)),
-        ):
-            if getattr(self, field) not in choices:
-                raise ValueError(f"SWIFTConfig.{field} must be one of {choices}, got {getattr(self, field)!r}")
-        if self.attention_ffn < 0:
-            raise ValueError(f"SWIFTConfig.attention_ffn must be >= 0, got {self.attention_ffn}")
+        _check_choices(self, {"graph": GRAPHS})
+
+
+@dataclass(frozen=True)
+class SWIFTLoss:
+    r"""What SWIFT's loss :math:`\lambda_a L_a + \lambda_b L_b + \lambda_c L_c` compares and weighs.
+
+    Args:
+        protocol: the name of a :class:`~swift_pyg.protocol.Protocol`, which selects the trajectory loss
+            (``highway``: L_MSE + L_NLL, ``nuscenes``: L_ADE + L_NLL).
+        loss_weights: (lambda_a, lambda_b, lambda_c); None: the protocol's.
+        e_op: the learner's target E_op: ``precomputed`` (``data.edge_index``, from the ``SmallWorldGraph``
+            transform) or ``online`` (the batched annealer with the encoder's current alpha, beta, detached,
+            and the rest of the model's :class:`~swift_pyg.smallworld.SmallWorldSpec`, e.g. the varphi of
+            the paper's varphi ablation). The paper optimises E_op per scene before training
+            ("the optimization algorithm constructs an optimal interaction graph, which serves as the
+            ground truth"), so ``precomputed`` is the default; it also keeps the annealer out of the loop.
+        interaction_loss_on: what L_c compares with E_op: ``e_le`` (default), the thresholded E_le through its
+            straight-through surrogate :math:`\sigma((\hat E_{le} - \gamma) / \tau)`, as the paper's L_c
+            (Training Details) writes it, so that L_c reaches gamma too; or ``probability``, the learner's
+            :math:`\hat E_{le}` before the threshold, where gamma learns from the trajectory loss alone.
+    """
+
+    protocol: str = "highway"
+    loss_weights: tuple | None = None
+    e_op: str = "precomputed"
+    interaction_loss_on: str = "e_le"
+
+    def __post_init__(self):
+        _check_choices(self, {"protocol": tuple(PROTOCOLS), "e_op": ("precomputed", "online"),
+                              "interaction_loss_on": INTERACTION_LOSS_ON})  # fmt: skip
         weights = get_protocol(self.protocol).loss_weights if self.loss_weights is None else self.loss_weights
         object.__setattr__(self, "loss_weights", tuple(float(w) for w in weights))
+
+
+#: The groups of :class:`SWIFTConfig`: its field names and their classes (``model.config.<group>.<field>``).
+SWIFT_GROUPS = {"architecture": SWIFTArchitecture, "ablations": SWIFTAblations, "loss": SWIFTLoss}
+
+
+@dataclass(frozen=True)
+class SWIFTConfig:
+    """SWIFT's configuration in three groups: :class:`SWIFTArchitecture` (sizes and module choices),
+    :class:`SWIFTAblations` (the paper's ablation switches) and :class:`SWIFTLoss` (what the loss compares and
+    weighs). A run configuration's ``model.config`` holds the same groups as mappings
+    (``model.config.ablations.pairwise=true``)."""
+
+    architecture: SWIFTArchitecture = SWIFTArchitecture()
+    ablations: SWIFTAblations = SWIFTAblations()
+    loss: SWIFTLoss = SWIFTLoss()
+
+    @classmethod
+    def from_dict(cls, config: dict) -> SWIFTConfig:
+        """A configuration from a mapping of groups to mappings of their fields (missing ones: the defaults)."""
+        unknown = sorted(set(config) - set(SWIFT_GROUPS))
+        if unknown:
+            raise ValueError(f"SWIFTConfig has the groups {list(SWIFT_GROUPS)}, not {unknown}")
+        return cls(**{name: group(**(config.get(name) or {})) for name, group in SWIFT_GROUPS.items()})
+
+    def replace(self, **groups: dict) -> SWIFTConfig:
+        """This configuration with fields of its groups changed: ``config.replace(ablations={"graph": "radius"})``."""
+        return SWIFTConfig(**{name: dataclasses.replace(getattr(self, name), **groups.get(name, {}))
+                              for name in SWIFT_GROUPS})  # fmt: skip
 
 
 class SWIFT(nn.Module):
@@ -166,34 +217,35 @@ class SWIFT(nn.Module):
 
     def __init__(self, config: SWIFTConfig = SWIFTConfig(), graph: SmallWorldSpec = SmallWorldSpec()):
         super().__init__()
-        self.config = c = config
+        self.config = config
         self.graph = graph
-        d = c.hidden
-        self.embed = MLP([c.features + 1, d, d], norm=None)
-        mamba = dict(d_state=c.mamba_state, expand=c.mamba_expand)
+        a, off = config.architecture, config.ablations
+        d = a.hidden
+        self.embed = MLP([a.features + 1, d, d], norm=None)
+        mamba = dict(d_state=a.mamba_state, expand=a.mamba_expand)
         # Without the hybrid decoder only t0 of the history is read, where a backward scan has seen t0 alone.
-        self.history = BiMamba(d, **mamba, directions=2 if c.hybrid_decoder else 1)
+        self.history = BiMamba(d, **mamba, directions=2 if off.hybrid_decoder else 1)
         # With a radius graph alpha, beta, gamma steer nothing: only the regime logits remain.
         self.regime_encoder = (
-            FlowRegimeEncoder(hidden=d, with_params=c.graph == "learned") if c.flow_regime_encoder else None
+            FlowRegimeEncoder(hidden=d, with_params=off.graph == "learned") if off.flow_regime_encoder else None
         )
         self.learner = (
-            AdaptiveGraphLearner(d, d, max_candidates=c.candidates, self_loops=c.self_loops)
-            if c.graph == "learned"
+            AdaptiveGraphLearner(d, d, max_candidates=a.candidates, self_loops=off.self_loops)
+            if off.graph == "learned"
             else None
         )
-        self.interaction = InteractionReasoning(d, d, d, c.interaction_layers, c.fusion, c.pairwise)
+        self.interaction = InteractionReasoning(d, d, d, a.interaction_layers, a.fusion, off.pairwise)
         # The static queries reach the output only through the hybrid decoder.
-        static = c.static_encoder and c.hybrid_decoder
-        self.map_encoder = MapEncoder(d) if c.use_map and static else None
-        attention = dict(heads=c.heads, ffn=c.attention_ffn)
+        static = off.static_encoder and off.hybrid_decoder
+        self.map_encoder = MapEncoder(d) if a.use_map and static else None
+        attention = dict(heads=a.heads, ffn=a.attention_ffn)
         self.static_encoder = StaticEncoder(d, **attention, **mamba) if static else None
-        self.mode_queries = nn.Parameter(torch.randn(c.modes, d) * 0.1)
-        self.dynamic_encoder = DynamicEncoder(d, **attention) if c.dynamic_encoder else None
+        self.mode_queries = nn.Parameter(torch.randn(a.modes, d) * 0.1)
+        self.dynamic_encoder = DynamicEncoder(d, **attention) if off.dynamic_encoder else None
         self.hybrid_decoder = (
-            HybridDecoder(d, c.modes, c.decoder_fusion, **attention, **mamba) if c.hybrid_decoder else None
+            HybridDecoder(d, a.modes, a.decoder_fusion, **attention, **mamba) if off.hybrid_decoder else None
         )
-        self.head = MLP([d, 2 * d, c.horizon * 4], norm=None)
+        self.head = MLP([d, 2 * d, a.horizon * 4], norm=None)
         self.mode_logit = MLP([d, d, 1], norm=None)
 
     def scene_parameters(self, data, batch: Tensor, graph_params: Tensor | None = None) -> tuple[Tensor, Tensor | None]:
@@ -201,7 +253,7 @@ class SWIFT(nn.Module):
         no logits without the Flow Regime Encoder). ``graph_params`` (``[3]`` or ``[B, 3]``) replaces the
         encoder's values, its logits kept: the alpha / beta / gamma grid of ``tab:flowadapt``."""
         scenes = int(batch.max()) + 1
-        fixed = torch.tensor([self.graph.alpha, self.graph.beta, self.config.gamma], device=data.x.device)
+        fixed = torch.tensor([self.graph.alpha, self.graph.beta, self.config.ablations.gamma], device=data.x.device)
         given = None if graph_params is None else graph_params.to(fixed).expand(scenes, 3)
         if self.regime_encoder is None:
             return (fixed.expand(scenes, 3) if given is None else given), None
@@ -224,7 +276,7 @@ class SWIFT(nn.Module):
     def forward(self, data, graph_params: Tensor | None = None) -> Prediction:
         """The :class:`Prediction` of every agent of ``data`` (a scene or a batch of them); ``graph_params``
         (``[3]`` or ``[B, 3]``) fixes (alpha, beta, gamma) instead of the Flow Regime Encoder's."""
-        c = self.config
+        a, off = self.config.architecture, self.config.ablations
         batch = (
             data.batch
             if getattr(data, "batch", None) is not None
@@ -241,8 +293,8 @@ class SWIFT(nn.Module):
             graph = self.learner(v, data.pos / length[batch, None], batch, params[:, 0], params[:, 1], params[:, 2])
             edge_index, edge_weight, candidates, edge_prob = graph
         else:
-            edge_index = radius_edges(data.pos, batch, c.radius)
-            if c.self_loops:
+            edge_index = radius_edges(data.pos, batch, off.radius)
+            if off.self_loops:
                 edge_index = add_self_loops(edge_index, num_nodes=data.num_nodes)[0]
             edge_weight, edge_prob, candidates = None, None, None
         f_i = self.interaction(v, edge_index, edge_weight)  # [N, D]
@@ -260,8 +312,8 @@ class SWIFT(nn.Module):
         if self.dynamic_encoder is not None:
             q_d = self.dynamic_encoder(q_d, scene_f_i, scene_mask, batch)
         modes = q_d if self.hybrid_decoder is None else self.hybrid_decoder(q_d, q_s, x_mask)  # F_m
-        out = self.head(modes).view(-1, c.modes, c.horizon, 4)
-        prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, c.horizon, batch)  # constant velocity
+        out = self.head(modes).view(-1, a.modes, a.horizon, 4)
+        prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, a.horizon, batch)  # constant velocity
         trajectory, scale = offsets_and_scales(out, prior.unsqueeze(1))
         prob = self.mode_logit(modes).squeeze(-1).softmax(-1)
         return Prediction(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)
@@ -270,13 +322,19 @@ class SWIFT(nn.Module):
         """The paper's L = lambda_a L_a + lambda_b L_b + lambda_c L_c, and its terms.
 
         L_a over ``data.target_mask``; L_b against ``data.regime`` (or, without it, the labels of
-        :func:`swift_pyg.flow.classify_regime`); L_c against E_op (see ``SWIFTConfig.e_op``).
+        :func:`swift_pyg.flow.classify_regime`); L_c against E_op (see :attr:`SWIFTLoss.e_op`).
         """
-        c = self.config
+        c = self.config.loss
         t = data.target_mask
         terms = {
             "trajectory": trajectory_loss(
-                out.trajectory[t], out.scale[t], out.prob[t], data.y[t], data.y_mask[t], c.protocol, k=c.modes
+                out.trajectory[t],
+                out.scale[t],
+                out.prob[t],
+                data.y[t],
+                data.y_mask[t],
+                c.protocol,
+                k=self.config.architecture.modes,
             )
         }
         zero = out.trajectory.new_zeros(())

@@ -6,7 +6,11 @@ from __future__ import annotations
 from ..config import max_time
 
 #: A small SWIFT for ``--quick`` runs (the same code on a little data).
-QUICK_SWIFT = ("model.config.hidden=8", "model.config.modes=2", "model.config.heads=2")
+QUICK_SWIFT = (
+    "model.config.architecture.hidden=8",
+    "model.config.architecture.modes=2",
+    "model.config.architecture.heads=2",
+)
 #: The simulators' data at ``--quick``: a quarter of a simulated minute per regime, a window every 2 s, the default
 #: drivers (the calibrated ones simulate slower; the runs' plumbing is under test, not the drivers).
 QUICK_SIM = ("data.options.minutes=0.25", "data.window.stride_sec=2.0", "data.options.drivers=null")

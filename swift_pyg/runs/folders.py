@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from ..config import graph_spec, max_time_minutes, protocol
+from ..config import flat_keys, graph_spec, max_time_minutes, protocol
 
 
 def learning_curve(run: str | Path) -> list[dict]:
@@ -69,14 +69,6 @@ NOT_THE_RUN = ("trainer.max_epochs", "trainer.max_time", "trainer.progress_bar",
                "data.num_workers")  # fmt: skip
 
 
-def _flat(config: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in config.items():
-        name = f"{prefix}{key}"
-        out.update(_flat(value, f"{name}.") if isinstance(value, dict) and value else {name: value})
-    return out
-
-
 def _canonical(value):
     if isinstance(value, dict):
         return {k: _canonical(v) for k, v in value.items()}
@@ -94,7 +86,7 @@ def run_settings(config: dict) -> dict:
         resolved["protocol"] = asdict(protocol(config))
     if "graph" in config:
         resolved["graph"] = graph_spec(config).to_dict()
-    return {k: _canonical(v) for k, v in _flat(resolved).items() if k not in NOT_THE_RUN}
+    return {k: _canonical(v) for k, v in flat_keys(resolved).items() if k not in NOT_THE_RUN}
 
 
 #: Settings naming a file or folder: a run compares them as seen from its folder, so that the folder, cloned or

@@ -9,10 +9,10 @@ def test_defaults_files_and_overrides(tmp_path):
     assert load_config()["model"]["name"] == "swift" and load_config()["trainer"] == DEFAULTS["trainer"]
     for name in ("sim", "ngsim", "nuscenes"):
         config = load_config(
-            f"configs/{name}.yaml", ["trainer.max_epochs=2", "model.config.pairwise=true", "optim.lr=3e-4"]
+            f"configs/{name}.yaml", ["trainer.max_epochs=2", "model.config.ablations.pairwise=true", "optim.lr=3e-4"]
         )
         assert config["data"]["source"] == name and config["trainer"]["max_epochs"] == 2
-        assert config["model"]["config"]["pairwise"] is True and config["optim"]["lr"] == 3e-4
+        assert config["model"]["config"]["ablations"]["pairwise"] is True and config["optim"]["lr"] == 3e-4
     assert parse_override("a.b=[1, 2]") == {"a": {"b": [1, 2]}}
 
 
@@ -20,7 +20,8 @@ def test_defaults_files_and_overrides(tmp_path):
     "override, message",
     [
         ("trainer.max_epoch=2", "trainer.max_epochs"),
-        ("model.config.hiden=8", "model.config.hidden"),
+        ("model.config.architecture.hiden=8", "model.config.architecture.hidden"),
+        ("model.config.hidden=8", "it is 'model.config.architecture.hidden'"),  # SWIFT's fields are grouped
         ("data.window.stride=2", "data.window.stride_sec"),
         ("graph.varfi=2", "graph.varphi"),
         ("graph.schedule.iteration=5", "graph.schedule.iterations"),

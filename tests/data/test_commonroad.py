@@ -116,7 +116,7 @@ def test_the_us101_scenarios(tmp_path):
     from torch_geometric.data import Batch
     from torch_geometric.loader import DataLoader
 
-    from swift_pyg.models import SWIFT, SWIFTConfig
+    from swift_pyg.models import SWIFT, SWIFTArchitecture, SWIFTConfig
     from swift_pyg.smallworld import SmallWorldGraph
 
     lanes = data.lane_pos.size(0)
@@ -133,7 +133,7 @@ def test_the_us101_scenarios(tmp_path):
             )
         )
     )
-    model = SWIFT(SWIFTConfig(hidden=16, heads=2, modes=2, use_map=True))
+    model = SWIFT(SWIFTConfig(SWIFTArchitecture(hidden=16, heads=2, modes=2, use_map=True)))
     assert model.loss(batch, model(batch))["total"].isfinite()
 
 

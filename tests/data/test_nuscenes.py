@@ -250,9 +250,9 @@ def test_trains_from_a_configuration(tmp_path):
             f"data.root={tmp_path / 'ds'}",
             "data.options.version=v1.0-mini",
             "data.batch_size=2",
-            "model.config.hidden=8",
-            "model.config.heads=2",
-            "model.config.modes=2",
+            "model.config.architecture.hidden=8",
+            "model.config.architecture.heads=2",
+            "model.config.architecture.modes=2",
             "trainer.max_epochs=1",
             "trainer.progress_bar=false",
         ],
@@ -260,8 +260,8 @@ def test_trains_from_a_configuration(tmp_path):
     summary = train(config, tmp_path / "run")
     assert summary["epochs"] == 1 and {"test_min_ade_5", "test_min_ade_1", "test_min_fde_1"} <= set(summary["test"])
     model, hparams = load_model(tmp_path / "run" / "checkpoints" / "last.ckpt")
-    assert hparams["protocol"] == "nuscenes" and model.config.protocol == "nuscenes"
-    assert model.config.horizon == 12 and model.map_encoder is not None
+    assert hparams["protocol"] == "nuscenes" and model.config.loss.protocol == "nuscenes"
+    assert model.config.architecture.horizon == 12 and model.map_encoder is not None
     # the map path through evaluate, predict and plot (their loaders batch lane_pos with its own batch vector)
     from swift_pyg.cli import main
 

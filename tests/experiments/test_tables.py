@@ -41,10 +41,10 @@ def test_published_rows_fill_their_columns(plan, name):
 
 def test_a_file_location_is_a_dataset_of_its_own(plan):
     """The sitting's data overrides describe the plan's data: a location given by files does not take them."""
-    plan.overrides = ["data.options.minutes=2", "model.config.hidden=16"]
+    plan.overrides = ["data.options.minutes=2", "model.config.architecture.hidden=16"]
     real = plan.config(Cell((), location="us101"))
     assert real["data"]["source"] == "ngsim" and real["data"]["options"] == {} and real["data"]["raw"] == "us101"
-    assert real["model"]["config"]["hidden"] == 16
+    assert real["model"]["config"]["architecture"]["hidden"] == 16
     assert plan.config(Cell((), location="on_ramp"))["data"]["options"]["minutes"] == 2
 
 
@@ -55,20 +55,22 @@ def test_a_fine_tuning_cell_starts_from_the_best_checkpoint_of_the_run_it_names(
 
 
 def test_switches_are_the_papers(plan):
-    components = [plan.config(c)["model"]["config"] for _, c in select_cells("components", plan)]
+    components = [plan.config(c)["model"]["config"]["ablations"] for _, c in select_cells("components", plan)]
     for on, model in zip(COMPONENT_ROWS, components):
         ir, se, de, hd = on
         assert model["pairwise"] is (not ir) and model["static_encoder"] is se
         assert model["dynamic_encoder"] is de and model["hybrid_decoder"] is hd
     for (fre, swin, percent, rho), (_, cell) in zip(STRUCTURE_ROWS, select_cells("structural_priors", plan)):
         config = plan.config(cell)
-        assert config["model"]["config"]["flow_regime_encoder"] is fre
-        assert config["model"]["config"]["graph"] == ("learned" if swin else "radius")
+        ablations = config["model"]["config"]["ablations"]
+        assert ablations["flow_regime_encoder"] is fre and ablations["graph"] == ("learned" if swin else "radius")
         assert config["data"]["train_fraction"] == percent / 100 and cell.noise == rho
     weights = [plan.config(c)["protocol"]["loss_weights"] for _, c in select_cells("loss_weights", plan)]
     assert weights == [[1.0, 0.1, 0.1], [0.5, 0.5, 0.5], [1.0, 0.5, 0.5]]
     assert [plan.config(c)["graph"]["varphi"] for _, c in select_cells("connection_cost", plan)] == [1, 2, 3]
-    fusion = [plan.config(c)["model"]["config"]["decoder_fusion"] for _, c in select_cells("fusion", plan)]
+    fusion = [
+        plan.config(c)["model"]["config"]["architecture"]["decoder_fusion"] for _, c in select_cells("fusion", plan)
+    ]
     assert fusion == ["add", "concat", "attention"]
 
 

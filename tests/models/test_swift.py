@@ -1,5 +1,3 @@
-import dataclasses
-
 import pytest
 import torch
 from torch_geometric.data import Batch
@@ -7,27 +5,27 @@ from torch_geometric.nn import MLP
 
 from swift_pyg.data import WindowConfig, regime_scenarios, scene_to_data, simulation_scenes
 from swift_pyg.metrics import min_ade
-from swift_pyg.models import SWIFT, SWIFTConfig
+from swift_pyg.models import SWIFT, SWIFTAblations, SWIFTArchitecture, SWIFTConfig, SWIFTLoss
 from swift_pyg.sim import simulate
 from swift_pyg.smallworld import SmallWorldGraph, SmallWorldSpec, small_world_edges
 
 from ..conftest import kernel_or_not, use_kernels
 
-TINY = SWIFTConfig(hidden=16, heads=2, modes=3, horizon=25, interaction_layers=2)
+TINY = SWIFTConfig(SWIFTArchitecture(hidden=16, heads=2, modes=3, horizon=25, interaction_layers=2))
 ABLATIONS = {
     "full": {},
-    "without IR": {"pairwise": True},
-    "without SE": {"static_encoder": False},
-    "without DE": {"dynamic_encoder": False},
-    "without hybrid decoder": {"hybrid_decoder": False},
-    "fusion add": {"fusion": "add"},
-    "fusion attention": {"fusion": "attention"},
-    "decoder fusion add": {"decoder_fusion": "add"},
-    "decoder fusion concat": {"decoder_fusion": "concat"},
-    "online E_op, varphi 1": {"e_op": "online", "spec": SmallWorldSpec(varphi=1.0)},
-    "without FRE": {"flow_regime_encoder": False},
-    "phi_A with a 4x FFN": {"attention_ffn": 4},
-    "without SWIN (radius graph)": {"graph": "radius"},
+    "without IR": {"ablations": {"pairwise": True}},
+    "without SE": {"ablations": {"static_encoder": False}},
+    "without DE": {"ablations": {"dynamic_encoder": False}},
+    "without hybrid decoder": {"ablations": {"hybrid_decoder": False}},
+    "fusion add": {"architecture": {"fusion": "add"}},
+    "fusion attention": {"architecture": {"fusion": "attention"}},
+    "decoder fusion add": {"architecture": {"decoder_fusion": "add"}},
+    "decoder fusion concat": {"architecture": {"decoder_fusion": "concat"}},
+    "online E_op, varphi 1": {"loss": {"e_op": "online"}, "spec": SmallWorldSpec(varphi=1.0)},
+    "without FRE": {"ablations": {"flow_regime_encoder": False}},
+    "phi_A with a 4x FFN": {"architecture": {"attention_ffn": 4}},
+    "without SWIN (radius graph)": {"ablations": {"graph": "radius"}},
 }
 
 
@@ -68,7 +66,7 @@ def test_every_parameter_gets_a_gradient(scenes, name):
     torch.manual_seed(0)
     switches = dict(ABLATIONS[name])
     spec = switches.pop("spec", SmallWorldSpec())
-    model = SWIFT(dataclasses.replace(TINY, **switches), spec)
+    model = SWIFT(TINY.replace(**switches), spec)
     batch = Batch.from_data_list(scenes[:4])
     out = model(batch)
     model.loss(batch, out)["total"].backward()
@@ -119,7 +117,7 @@ def test_the_interaction_loss_on_e_le_reaches_gamma(scenes, on, reaches_gamma):
     """The paper's L_c compares the thresholded E_le with E_op (through the straight-through surrogate), so it
     trains gamma too; on the probabilities before the threshold it leaves gamma to the trajectory loss."""
     torch.manual_seed(0)
-    model = SWIFT(dataclasses.replace(TINY, interaction_loss_on=on))
+    model = SWIFT(TINY.replace(loss={"interaction_loss_on": on}))
     batch = Batch.from_data_list(scenes[:4])
     out = model(batch)
     out.params.retain_grad()
@@ -134,12 +132,12 @@ def test_the_interaction_loss_on_e_le_reaches_gamma(scenes, on, reaches_gamma):
 
 def test_interaction_loss_on_is_checked():
     with pytest.raises(ValueError, match="interaction_loss_on"):
-        SWIFTConfig(interaction_loss_on="edges")
+        SWIFTLoss(interaction_loss_on="edges")
 
 
 def test_overfits_a_small_batch(scenes):
     torch.manual_seed(0)
-    model = SWIFT(dataclasses.replace(TINY, hidden=32))
+    model = SWIFT(TINY.replace(architecture={"hidden": 32}))
     batch = Batch.from_data_list(scenes[:2])
     t = batch.target_mask
     optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
@@ -160,7 +158,7 @@ def test_overfits_a_small_batch(scenes):
 
 def test_permuting_agents_permutes_predictions(scenes):
     torch.manual_seed(0)
-    model = SWIFT(dataclasses.replace(TINY, graph="radius")).eval()
+    model = SWIFT(TINY.replace(ablations={"graph": "radius"})).eval()
     data = scenes[0]
     perm = torch.randperm(data.num_nodes, generator=torch.Generator().manual_seed(1))
     permuted = data.clone()
@@ -181,10 +179,10 @@ def test_precomputed_e_op_is_required_or_online(scenes):
     del batch.edge_index
     with pytest.raises(ValueError, match="SmallWorldGraph"):
         model.loss(batch, model(batch))
-    online = SWIFT(dataclasses.replace(TINY, e_op="online"))
+    online = SWIFT(TINY.replace(loss={"e_op": "online"}))
     assert torch.isfinite(online.loss(batch, online(batch))["interaction"])
     with pytest.raises(ValueError, match="graph must be"):
-        SWIFTConfig(graph="knn")
+        SWIFTAblations(graph="knn")
 
 
 @kernel_or_not
@@ -256,16 +254,24 @@ def test_the_model_reads_its_length_scale_from_the_graph_spec(scenes):
 
 
 def test_the_papers_two_swift_star_variants():
-    from swift_pyg.models import PAPER_VARIANTS, SWIFT, SWIFTConfig
+    from swift_pyg.models import PAPER_VARIANTS
 
-    global_ = SWIFT(SWIFTConfig(hidden=8, heads=2, modes=2, **PAPER_VARIANTS["swift_star_global"]))
-    regime = SWIFT(SWIFTConfig(hidden=8, heads=2, modes=2, **PAPER_VARIANTS["swift_star_regime"]))
+    global_ = SWIFT(
+        SWIFTConfig(
+            SWIFTArchitecture(hidden=8, heads=2, modes=2), SWIFTAblations(**PAPER_VARIANTS["swift_star_global"])
+        )
+    )
+    regime = SWIFT(
+        SWIFTConfig(
+            SWIFTArchitecture(hidden=8, heads=2, modes=2), SWIFTAblations(**PAPER_VARIANTS["swift_star_regime"])
+        )
+    )
     assert global_.learner is None and global_.regime_encoder is None  # without SWIN and the FRE
     assert regime.learner is not None and regime.regime_encoder is None  # without the FRE only
 
 
 def test_e_op_lies_within_the_learners_candidates():
-    """SWIFTConfig.candidates = 16 nearest: on dense simulated 100 m scenes every E_op edge links an agent to one
+    """SWIFTArchitecture.candidates = 16 nearest: on dense simulated 100 m scenes every E_op edge links an agent to one
     of its 16 nearest (so L_c loses nothing to the cap)."""
     result = simulate(regime_scenarios(minutes=1.5)["congested"])
     found, _, _ = simulation_scenes(result, WindowConfig(neighbour_range=100.0, stride_sec=2.0))
@@ -275,7 +281,7 @@ def test_e_op_lies_within_the_learners_candidates():
     dist = torch.cdist(batch.pos, batch.pos)
     dist = dist.masked_fill(batch.batch[:, None] != batch.batch[None], float("inf")).fill_diagonal_(float("inf"))
     rank = (dist[i] < dist[i, j, None]).sum(-1)
-    assert (rank < SWIFTConfig().candidates).float().mean() >= 0.99
+    assert (rank < SWIFTArchitecture().candidates).float().mean() >= 0.99
 
 
 @pytest.mark.parametrize("shape", [(3,), (2, 3)])
@@ -283,7 +289,7 @@ def test_graph_params_fix_alpha_beta_gamma(scenes, shape):
     """``forward(data, graph_params)`` replaces the Flow Regime Encoder's (alpha, beta, gamma), as the
     tab:flowadapt grid needs; the regime logits are still the encoder's."""
     torch.manual_seed(0)
-    model = SWIFT(dataclasses.replace(TINY, horizon=25)).eval()
+    model = SWIFT(TINY).eval()
     batch = Batch.from_data_list(scenes[:2])
     free = model(batch)
     fixed = model(batch, torch.tensor([0.2, 0.3, 0.4]).expand(shape))

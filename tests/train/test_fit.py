@@ -99,14 +99,14 @@ def test_mixed_precision_training(sim_root, tmp_path):
 def test_online_e_op_trains_end_to_end(sim_root, tmp_path):
     """The paper's pipeline (E_op before training) is the default; the online path, the encoder's alpha, beta into
     the annealer at every step, trains from a configuration too, with the run's graph spec."""
-    config = tiny_config(sim_root, extra=["model.config.e_op=online", "graph.schedule.iterations=30",
+    config = tiny_config(sim_root, extra=["model.config.loss.e_op=online", "graph.schedule.iterations=30",
                                           "trainer.max_epochs=1"])  # fmt: skip
     result = train(config, tmp_path / "online")
     assert result["epochs"] == 1 and all(torch.isfinite(torch.as_tensor(v)).all() for v in result["test"].values())
     metrics = (tmp_path / "online" / "logs" / "version_0" / "metrics.csv").read_text()
     assert "train_interaction" in metrics
     model, hparams = load_model(tmp_path / "online" / "checkpoints" / "last.ckpt")
-    assert model.config.e_op == "online" and model.graph.schedule.iterations == 30
+    assert model.config.loss.e_op == "online" and model.graph.schedule.iterations == 30
 
 
 def test_init_from_starts_a_run_with_a_checkpoints_weights(sim_root, tmp_path):
@@ -120,4 +120,4 @@ def test_init_from_starts_a_run_with_a_checkpoints_weights(sim_root, tmp_path):
     fresh = build_module(tiny_config(sim_root))
     assert any(not torch.equal(a, b) for a, b in zip(fresh.model.state_dict().values(), weights(start).values()))
     with pytest.raises(ValueError, match="do not fit"):
-        build_module(tiny_config(sim_root, extra=[f"model.init_from={start}", "model.config.hidden=16"]))
+        build_module(tiny_config(sim_root, extra=[f"model.init_from={start}", "model.config.architecture.hidden=16"]))

@@ -1,13 +1,13 @@
-"""OVM calibrations fitted to car-following data, and the regime shares each calibration gives.
+"""Regime OVMs fitted to car-following data, and the regime shares each one gives.
 
-    python benchmarks/calibration.py [--quick] [--raw DIR] [--out DIR]
+    python benchmarks/regime_ovm.py [--quick] [--raw DIR] [--out DIR]
 
 Fits ``OptimalVelocityModel.fit`` to the car-following rows (Space_Headway > 0, with v_Vel and v_Acc) of
 (a) the US-101 raw files (../shared/data/ngsim/us101 by default) and (b) the built-in simulator's default
-traffic (IDM drivers, one run per regime; rows at the braking limit left out as censored). Writes each
-calibration as ``<out>/calibration_<name>.json`` (the file a configuration's ``regimes.ovm`` reads) and
-prints, for the training split of each dataset, the regime shares under the Helbing-Tilch, highway and
-fitted calibrations, beside the paper's published NGSIM shares. Writes calibration.json.
+traffic (IDM drivers, one run per regime; rows at the braking limit left out as censored). Writes each fit
+as ``<out>/regime_ovm_<name>.json`` (the file a configuration's ``regimes.ovm`` reads) and prints, for the
+training split of each dataset, the regime shares under the Helbing-Tilch, highway and fitted regime OVMs,
+beside the paper's published NGSIM shares. Writes regime_ovm.json.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def main():
             start = time.perf_counter()
             fitted = OptimalVelocityModel.fit(obs["spacing"], obs["speed"], obs["acceleration"])
             seconds = time.perf_counter() - start
-            (out / f"calibration_{name}.json").write_text(json.dumps(dataclasses.asdict(fitted), indent=2))
+            (out / f"regime_ovm_{name}.json").write_text(json.dumps(dataclasses.asdict(fitted), indent=2))
             entry = {"observations": len(obs["spacing"]), "fit_seconds": seconds, "fitted": dataclasses.asdict(fitted),
                      "scenes": len(dataset), "shares": {}}  # fmt: skip
             for label, model in (("helbing_tilch", OptimalVelocityModel()), ("highway", OptimalVelocityModel.highway()),
@@ -67,13 +67,13 @@ def main():
                 entry["shares"][label] = {"percent": shares, "unstable_spacing_m": list(model.unstable_band()),
                                           "a": model.a, "free_speed": model.free_speed}  # fmt: skip
                 band = model.unstable_band()
-                rows.append({"dataset": name, "calibration": label, "a 1/s": f"{model.a:.3f}",
+                rows.append({"dataset": name, "regime OVM": label, "a 1/s": f"{model.a:.3f}",
                              "free speed m/s": f"{model.free_speed:.1f}", "unstable m": f"{band[0]:.1f}-{band[1]:.1f}",
                              "free %": f"{shares[0]:.2f}", "sync %": f"{shares[1]:.2f}", "cong %": f"{shares[2]:.2f}",
                              "scenes": len(dataset)})  # fmt: skip
             result["datasets"][name] = entry
     published = PUBLISHED_SHARES["ngsim"]
-    rows.append({"dataset": "NGSIM (published)", "calibration": "the paper's", "a 1/s": "", "free speed m/s": "",
+    rows.append({"dataset": "NGSIM (published)", "regime OVM": "the paper's", "a 1/s": "", "free speed m/s": "",
                  "unstable m": "", "free %": f"{published[0]:.2f}", "sync %": f"{published[1]:.2f}",
                  "cong %": f"{published[2]:.2f}", "scenes": ""})  # fmt: skip
     result["published_ngsim_percent"] = list(published)
