@@ -43,8 +43,9 @@ def cmd_calibrate(args):
              "min-rows": args.min_rows, "minutes": args.minutes, "out": args.out}  # fmt: skip
     command = "swift-pyg calibrate " + " ".join(f"--{k} {v}" for k, v in flags.items() if v is not None)
     command += " --noise" if args.noise else ""
-    workflows.calibrate_drivers(args.ngsim, args.out, args.commonroad, args.model, args.smooth, args.min_rows,
-                                args.minutes, args.noise, command)  # fmt: skip
+    options = dict(model=args.model, smooth_s=args.smooth, min_rows=args.min_rows, minutes=args.minutes,
+                   noise=args.noise, command=command)  # fmt: skip
+    workflows.calibrate_drivers(args.ngsim, args.out, args.commonroad, **options)
 
 
 def _data_config(args, source: str | None) -> dict:

@@ -13,23 +13,15 @@ from ..data import make_dataset
 from ..data.registry import DatasetRequestError
 from ..flow import FlowRegimeLabel
 from ..smallworld import SmallWorldGraph
-from .resolve import (
-    PROTOCOL_WINDOW,
-    ConfigError,
-    data_seed,
-    dataset_kind,
-    graph_spec,
-    protocol,
-    regime_ovm,
-    window_config,
-)
+from . import resolve
+from .resolve import ConfigError
 from .schema import validate
 
 
 def pre_transform(config: dict) -> Compose:
     """Regime labels (the configuration's regime OVM) and E_op (the learner's target, built by the
     configuration's graph spec), cached once; both are in the cache key."""
-    return Compose([FlowRegimeLabel(regime_ovm(config)), SmallWorldGraph(graph_spec(config))])
+    return Compose([FlowRegimeLabel(resolve.regime_ovm(config)), SmallWorldGraph(resolve.graph_spec(config))])
 
 
 def dataset_from_config(config: dict, split: str, log: bool = True):
@@ -37,7 +29,7 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
     the protocol's windows and the pre-transform of :func:`pre_transform`: the cache ``swift-pyg prepare``
     builds and ``train``, ``evaluate``, ``predict`` and ``report`` read."""
     data = config["data"]
-    dataset_kind(config)  # an unknown source is an error naming the key
+    resolve.dataset_kind(config)  # an unknown source is an error naming the key
     try:
         return make_dataset(
             data["source"],
@@ -45,9 +37,9 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
             split,
             raw=data["raw"],
             options=data["options"],
-            seed=data_seed(config),
+            seed=resolve.data_seed(config),
             train_fraction=data["train_fraction"],
-            config=window_config(config),
+            config=resolve.window_config(config),
             pre_transform=pre_transform(config),
             log=log,
         )
@@ -61,8 +53,10 @@ def transfer_dataset(config: dict, other: dict, split: str = "all", log: bool = 
     E_op spec (``other`` gives the source, raw folder, options and cache root). The default split ``"all"``
     holds every window."""
     other = {**other, "data": dict(other["data"])}
-    other["protocol"] = config["protocol"] or protocol(config).name
-    other["data"]["window"] = {k: v for k, v in asdict(window_config(config)).items() if k not in PROTOCOL_WINDOW}
-    other["regimes"] = {"ovm": config["regimes"]["ovm"] or dataset_kind(config).regime_ovm}
+    other["protocol"] = config["protocol"] or resolve.protocol(config).name
+    other["data"]["window"] = {
+        k: v for k, v in asdict(resolve.window_config(config)).items() if k not in resolve.PROTOCOL_WINDOW
+    }
+    other["regimes"] = {"ovm": config["regimes"]["ovm"] or resolve.dataset_kind(config).regime_ovm}
     other["graph"] = config["graph"]
     return dataset_from_config(validate(other), split, log=log)

@@ -10,27 +10,20 @@ from ..sim.calibration import DriverCalibration
 
 
 def calibrate_drivers(
-    ngsim: str | Path,
-    out: str | Path,
-    commonroad: str | Path | None = None,
-    model: str = "idm",
-    smooth: float = 1.0,
-    min_rows: int = 50,
-    minutes: float = 3.0,
-    noise: bool = False,
-    command: str = "",
+    ngsim: str | Path, out: str | Path, commonroad: str | Path | None = None, **options
 ) -> DriverCalibration:
-    """Fit ``model`` (``idm`` or ``ovm``) to the raw NGSIM ``.txt`` files in ``ngsim`` (lane changes to the
-    CommonRoad scenes in ``commonroad`` too), save the driver calibration as JSON in ``out`` and print what was
-    fitted. ``command`` is recorded in the file as the command that made it."""
+    """Fit the simulator's drivers to the raw NGSIM ``.txt`` files in ``ngsim`` (lane changes to the CommonRoad
+    scenes in ``commonroad`` too), save the driver calibration as JSON in ``out`` and print what was fitted.
+    ``options``: those of :func:`~swift_pyg.data.calibration.calibrate` (``model``, ``smooth_s``, ``min_rows``,
+    ``minutes``, ``noise``, ``command``: the command recorded in the file)."""
     files = sorted(Path(ngsim).glob("*.txt"))
     if not files:
         raise FileNotFoundError(f"calibrate: no raw NGSIM .txt files in {str(ngsim)!r}")
     scenes = sorted(Path(commonroad).glob("*.xml")) if commonroad else []
-    fitted = calibrate(files, scenes, model, smooth, min_rows, minutes, noise, command=command)
+    fitted = calibrate(files, scenes, **options)
     fitted.save(out)
     fit = fitted.source["fit"]
-    print(f"{out}: {model} fitted to {fit['vehicles']} vehicles ({fit['rows']} observations, median "
+    print(f"{out}: {fitted.model} fitted to {fit['vehicles']} vehicles ({fit['rows']} observations, median "
           f"acceleration RMSE {fit['rmse_median']:.2f} m/s^2); MOBIL threshold {fitted.lane_change_threshold:.3f} "
           f"m/s^2 for {fitted.source['lane_changes']['per_vehicle_km']:.2f} lane changes per vehicle-km")  # fmt: skip
     for name, (p10, p50, p90) in fit["percentiles_10_50_90"].items():
