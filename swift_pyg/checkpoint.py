@@ -87,8 +87,8 @@ def best_checkpoint(run: str | Path) -> Path:
 
 
 def inspect_checkpoint(path: str | Path) -> dict:
-    """What a checkpoint holds: its format, model, protocol, epoch and step, parameter count, the non-default
-    model configuration and the dataset it was trained on (``swift-pyg inspect``)."""
+    """What a checkpoint holds: its format, model, its configuration, protocol, epoch and step, the numbers in the
+    model's state (``weights``: parameters and buffers) and the dataset it was trained on (``swift-pyg inspect``)."""
     state = read_checkpoint(path)
     h = state["hyper_parameters"]
     weights = [v for k, v in state["state_dict"].items() if k.startswith("model.")]
@@ -101,6 +101,6 @@ def inspect_checkpoint(path: str | Path) -> dict:
         "protocol": h["protocol"],
         "epoch": state.get("epoch"),
         "global_step": state.get("global_step"),
-        "parameters": int(sum(w.numel() for w in weights)),
+        "weights": int(sum(w.numel() for w in weights)),
         "data": {k: data.get(k) for k in ("source", "raw", "options", "window")} if data else None,
     }

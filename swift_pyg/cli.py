@@ -283,7 +283,7 @@ COMMANDS = {
     "evaluate": ("metrics of a checkpoint (and constant velocity), overall and per regime", _evaluate, cmd_evaluate),
     "predict": ("K trajectories with probabilities of every agent of a scene, as JSON", _predict, cmd_predict),
     "plot": ("PNG of a scene: history, ground truth, the K modes, the interaction graph", _plot, cmd_plot),
-    "inspect": ("what a checkpoint holds: format, model, protocol, epoch, parameters, data", _inspect, cmd_inspect),
+    "inspect": ("what a checkpoint holds: format, model, protocol, epoch, weights, data", _inspect, cmd_inspect),
     "report": ("reports over a dataset: 'graphs' (small-world metrics of E_op vs baselines), 'regimes' (shares of "
                "the flow regimes)", _report, cmd_report),
     "experiment": ("a table of the paper's experiments: train its cells (resumable, each under the same caps), "

@@ -59,7 +59,6 @@ DEFAULTS: dict = {
         "patience": 5,  # early stopping on val_loss
         "limit_train_batches": None,
         "limit_val_batches": None,
-        "checkpoint_every_n_steps": None,  # besides every epoch end
         "progress_bar": True,
         "threads": None,  # CPU intra-op threads; None: auto (the free cores, swift_pyg.train.threads)
     },

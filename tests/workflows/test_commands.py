@@ -25,6 +25,10 @@ def test_train_evaluate_predict_plot(run, tmp_path, capsys):
 
     model, hparams = load_model(checkpoint)  # the graph spec travels in the checkpoint
     assert model.graph == graph_spec(hparams["run_config"]) and model.graph.per_regime
+    capsys.readouterr()
+    main(["inspect", checkpoint])  # a real Lightning checkpoint, stamped with the format
+    info = json.loads(capsys.readouterr().out)
+    assert info["format"] == 1 and info["model"] == "swift" and info["epoch"] >= 0 and info["data"]["source"] == "sim"
     main(
         ["evaluate", "--checkpoint", checkpoint, "--out", str(tmp_path / "eval"), "trainer.max_epochs=7"]
     )  # overrides apply to the checkpoint's own configuration
