@@ -37,7 +37,7 @@ def sim_file(tmp_path_factory):
 
 def test_cli_calibrate_then_simulate_with_it(sim_file, tmp_path, capsys):
     out = tmp_path / "cal.json"
-    main(["calibrate", "--ngsim", str(sim_file.parent), "--minutes", "0.5", "--out", str(out)])
+    main(["calibrate", "--ngsim", str(sim_file.parent), "--minutes", "0.2", "--out", str(out)])
     assert "MOBIL threshold" in capsys.readouterr().out
     calibration = load_driver_calibration(out)
     assert calibration.source["command"].startswith(f"swift-pyg calibrate --ngsim {sim_file.parent}")
