@@ -28,14 +28,15 @@ def stamp(checkpoint: dict) -> None:
 
 
 def read_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
-    """The content of a swift-pyg checkpoint of this format; any other file is an error naming it (and, for a
-    checkpoint of another format, both versions)."""
+    """The content of a swift-pyg checkpoint of this format, loaded weights-only (a crafted file is refused
+    before anything in it runs); any other file is an error naming it (and, for a checkpoint of another format,
+    both versions)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
     try:
-        state = torch.load(path, map_location=map_location, weights_only=False)
-    except Exception as error:  # noqa: BLE001 - a truncated or foreign file
+        state = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as error:  # noqa: BLE001 - a truncated, foreign or unsafe file
         raise ValueError(f"checkpoint {str(path)!r} cannot be read: {error}") from error
     if not isinstance(state, dict) or "hyper_parameters" not in state or "state_dict" not in state:
         raise ValueError(f"{str(path)!r} is not a swift-pyg training checkpoint (no hyper_parameters / state_dict)")

@@ -69,7 +69,9 @@ def cmd_train(args):
 
     flags = {"trainer.devices": args.devices, "trainer.max_epochs": args.epochs, "trainer.max_time": args.max_time}
     overrides = [*args.overrides, *(f"{k}={v}" for k, v in flags.items() if v is not None)]
-    workflows.train_run(load_config(args.config, overrides), args.out, args.resume)
+    if args.force and not args.resume:
+        raise ValueError("--force goes with --resume: it resumes a run under changed settings")
+    workflows.train_run(load_config(args.config, overrides), args.out, args.resume, args.force)
 
 
 def cmd_evaluate(args):
@@ -183,7 +185,12 @@ def _prepare(p):
 def _train(p):
     _config(p, "YAML file(s), merged in order (configs/*.yaml, then configs/models/*.yaml)")
     p.add_argument("--out", required=True, help="run folder: checkpoints, CSV logs, config.yaml, test.json")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its last checkpoint, under the settings it was trained with",
+    )
+    p.add_argument("--force", action="store_true", help="with --resume: resume under changed settings anyway")
     p.add_argument("--devices", type=int, default=None, help="processes (DDP) or GPUs; trainer.devices")
     p.add_argument("--epochs", type=int, default=None, help="trainer.max_epochs")
     p.add_argument("--max-time", default=None, help="trainer.max_time, DD:HH:MM:SS")

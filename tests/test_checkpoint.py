@@ -72,3 +72,21 @@ def test_load_run_names_the_model_settings_a_given_configuration_changes(tmp_pat
     assert load_run(tmp_path / "a.ckpt")[2]["model"]["config"] == module.hparams.run_config["model"]["config"]
     with pytest.raises(ValueError, match=r"differing model.config keys: \[.*'architecture.hidden'"):
         load_run(tmp_path / "a.ckpt", "configs/sim.yaml")
+
+
+class Payload:
+    """Pickles as a call that writes a file: what a crafted checkpoint or scene would run."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def test_a_crafted_checkpoint_is_refused_before_anything_in_it_runs(tmp_path, module):
+    marker = tmp_path / "ran"
+    save(tmp_path / "crafted.ckpt", module, callbacks={"x": Payload(marker)})
+    with pytest.raises(ValueError, match="crafted.ckpt' cannot be read"):
+        load_model(tmp_path / "crafted.ckpt")
+    assert not marker.exists()

@@ -14,8 +14,10 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch_geometric.data import Data
+from torch_geometric.data.data import DataEdgeAttr, DataTensorAttr
+from torch_geometric.data.storage import GlobalStorage
 
-from .scene import Scene, SceneError, scene_to_data
+from .scene import Scene, SceneData, SceneError, scene_to_data
 
 _ARRAYS = ("x", "x_mask", "agent_ids", "target_mask", "y", "y_mask", "lane_pos", "lane_mask", "lane_edges", "origin")
 _INT = ("agent_ids", "lane_edges")
@@ -61,6 +63,12 @@ def read_scene(path: str | Path) -> Scene:
         raise SceneError(f"{path}: {error}") from error
 
 
+#: What a saved scene or a dataset's cache (``torch.save`` of ``Data``) may hold besides tensors: allowed for
+#: weights-only loads, so that PyG's cache loading never falls back to running a file's pickle.
+SAFE_SCENE_TYPES = [SceneData, Data, DataEdgeAttr, DataTensorAttr, GlobalStorage]
+torch.serialization.add_safe_globals(SAFE_SCENE_TYPES)
+
+
 def load_scene_data(path: str | Path) -> Data:
     """A scene file as the model's input: a JSON scene, moved to its first target's frame at t0 (``origin``,
     ``theta`` map predictions back to the world), or a ``Data`` saved with ``torch.save`` (``.pt``)."""
@@ -68,7 +76,10 @@ def load_scene_data(path: str | Path) -> Data:
     if not path.is_file():
         raise FileNotFoundError(f"scene file {str(path)!r} does not exist")
     if path.suffix == ".pt":
-        data = torch.load(path, weights_only=False)
+        try:  # weights only: a crafted file is refused before anything in it runs
+            data = torch.load(path, weights_only=True)
+        except Exception as error:  # noqa: BLE001 - a foreign, corrupt or unsafe file
+            raise SceneError(f"{path}: not a scene this package loads (a torch.save of a Data; {error})") from None
         if not isinstance(data, Data):
             raise SceneError(f"{path}: holds a {type(data).__name__}, not a torch_geometric Data")
         return data

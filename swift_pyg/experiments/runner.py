@@ -17,12 +17,12 @@ from pathlib import Path
 from torch_geometric.transforms import Compose
 
 from ..config import apply_overrides, dataset_from_config, load_config, protocol, transfer_dataset
+from ..config.settings import run_settings
 from ..data import NoisyHistory
 from ..data.transforms import NOISE_UNIT_M
 from ..models.registry import build_model
 from ..report_io import markdown_table, write_report
 from ..runs import CAPS, QUICK_SIM, QUICK_SWIFT, caps
-from ..runs.folders import run_settings
 from ..runs.ledger import fit_run, is_finished, run_model
 from ..train import evaluate
 from .tables import DEFAULT_LOCATIONS, EXPERIMENTS, Cell, Experiment
@@ -113,9 +113,9 @@ class Plan:
         return apply_overrides(config, overrides)
 
     def run_folder(self, config: dict) -> Path:
-        """One folder per distinct configuration (:func:`~swift_pyg.runs.folders.run_settings`: a spelled-out
+        """One folder per distinct configuration (:func:`~swift_pyg.config.settings.run_settings`: a spelled-out
         default names the same run, a rewritten regime table file another). What is not the run
-        (:data:`~swift_pyg.runs.folders.NOT_THE_RUN`) is not part of it: the caps, so that a run stopped at a cap
+        (:data:`~swift_pyg.config.settings.NOT_THE_RUN`) is not part of it: the caps, so that a run stopped at a cap
         that a later sitting raises trains on (:func:`~swift_pyg.runs.ledger.fit_run`), and ``data.root``, so that
         the folder's name does not depend on where ``--out`` lies or how it is spelled."""
         key = json.dumps(run_settings(config), sort_keys=True, default=str)

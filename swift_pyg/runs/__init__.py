@@ -1,18 +1,17 @@
 """The run ledger: runs trained under shared caps into folders, resumed where interrupted, skipped where finished
 (:mod:`.ledger`, which loads training on first use), what a run folder says without training (:mod:`.folders`:
-its curve, why it stopped, the settings that make it), and the caps (:mod:`.caps`). The experiments
-(:mod:`swift_pyg.experiments`) stand on it."""
+its curve, why it stopped), and the caps (:mod:`.caps`). The settings that make a run are
+:mod:`swift_pyg.config.settings`'. The experiments (:mod:`swift_pyg.experiments`) stand on it."""
 
 from importlib import import_module
 
 from .caps import CAPS, QUICK_BATCH_SIZE, QUICK_BATCHES, QUICK_CAPS, QUICK_SIM, QUICK_SWIFT, add_cap_arguments, caps
-from .folders import NOT_THE_RUN, config_changes, learning_curve, mean_spread, run_settings, stopped_by
+from .folders import learning_curve, mean_spread, stopped_by
 
 _LAZY = dict.fromkeys(("fit_run", "has_weights", "is_finished", "run_model"), "ledger")
 
 __all__ = [
     "CAPS",
-    "NOT_THE_RUN",
     "QUICK_BATCHES",
     "QUICK_BATCH_SIZE",
     "QUICK_CAPS",
@@ -20,10 +19,8 @@ __all__ = [
     "QUICK_SWIFT",
     "add_cap_arguments",
     "caps",
-    "config_changes",
     "learning_curve",
     "mean_spread",
-    "run_settings",
     "stopped_by",
     *_LAZY,
 ]

@@ -14,9 +14,10 @@ from pathlib import Path
 
 from ..checkpoint import best_checkpoint, load_model
 from ..config import protocol
+from ..config.settings import config_changes
 from ..models.registry import WITHOUT_WEIGHTS, build_model
 from ..train.fit import train
-from .folders import cap_raised, config_changes, learning_curve, stopped_by
+from .folders import cap_raised, learning_curve, stopped_by
 
 
 def has_weights(config: dict) -> bool:

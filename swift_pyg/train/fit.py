@@ -16,8 +16,10 @@ from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.strategies import DDPStrategy
 
-from ..checkpoint import load_model
+from ..checkpoint import load_model, read_checkpoint
+from ..config import ConfigError
 from ..config import protocol as run_protocol
+from ..config.settings import config_changes
 from .data import TrajectoryDataModule
 from .module import TrajectoryModule
 from .threads import resolve_threads
@@ -149,13 +151,26 @@ def build_trainer(config: dict, out: Path, quiet: bool = False) -> L.Trainer:
     )
 
 
-def train(config: dict, out: str | Path, resume: bool = False, quiet: bool = False) -> dict:
+def _check_resume(config: dict, out: Path, last: Path, force: bool) -> None:
+    """A run resumes only under its own settings (:func:`~swift_pyg.config.settings.config_changes`: anything but
+    the caps, the cache folder and how it is shown), unless ``force``; its checkpoint must be readable."""
+    changed = config_changes(config, out)
+    if changed and not force:
+        raise ConfigError(
+            f"--resume: the run in {out} was trained with other settings than these: {', '.join(changed)} "
+            "(only the caps trainer.max_epochs and trainer.max_time may change; --force resumes anyway)"
+        )
+    read_checkpoint(last)  # a truncated or foreign last.ckpt is an error naming it, before training starts
+
+
+def train(config: dict, out: str | Path, resume: bool = False, quiet: bool = False, force: bool = False) -> dict:
     """Train the configured model (``config`` from :func:`~.config.load_config`) into ``out``.
 
     ``out`` receives ``config.yaml``, ``checkpoints/last.ckpt`` (every epoch end: model, optimizer,
     scheduler, loops, callbacks, hyper-parameters) and ``best.ckpt``, ``logs/`` (CSV) and ``test.json``.
     ``resume`` continues from ``checkpoints/last.ckpt``: epoch-end checkpoints and per-epoch data order
-    make the resumed run end with the weights of an uninterrupted one, wherever it was killed. ``quiet``:
+    make the resumed run end with the weights of an uninterrupted one, wherever it was killed; a changed setting
+    other than the caps is an error naming it (``force``: resume anyway). ``quiet``:
     progress bars only, without Lightning's start-up messages and model summary.
     """
     out = Path(out)
@@ -164,6 +179,8 @@ def train(config: dict, out: str | Path, resume: bool = False, quiet: bool = Fal
         raise FileNotFoundError(f"--resume: no checkpoint at {last}")
     if not resume and last.is_file():
         raise FileExistsError(f"{out} already holds a run ({last}); pass --resume to continue it or use another --out")
+    if resume:
+        _check_resume(config, out, last, force)
     L.seed_everything(config["seed"], workers=True, verbose=False)
     datamodule = TrajectoryDataModule(config)
     module = build_module(config)
@@ -172,7 +189,7 @@ def train(config: dict, out: str | Path, resume: bool = False, quiet: bool = Fal
         if trainer.is_global_zero:
             out.mkdir(parents=True, exist_ok=True)
             (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
-        trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if resume else None)
+        trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if resume else None, weights_only=True)
         results = trainer.test(module, datamodule=datamodule, ckpt_path=None, verbose=False)
     summary = {
         "epochs": trainer.current_epoch,

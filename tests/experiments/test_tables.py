@@ -6,10 +6,10 @@ from pathlib import Path
 import pytest
 import yaml
 
+from swift_pyg.config.settings import config_changes
 from swift_pyg.experiments import EXPERIMENTS
 from swift_pyg.experiments.runner import Plan, describe, relative_changes, select_cells
 from swift_pyg.experiments.tables import COMPONENT_ROWS, DEFAULT_LOCATIONS, STRUCTURE_ROWS, Cell
-from swift_pyg.runs import config_changes
 
 #: The real data the sim-to-real and accuracy tables name (a configuration needs no files to be valid).
 REAL_LOCATIONS = {

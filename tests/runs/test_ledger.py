@@ -5,7 +5,8 @@ import pytest
 import yaml
 
 from swift_pyg.config import max_time
-from swift_pyg.runs.folders import cap_raised, config_changes, mean_spread, stopped_by
+from swift_pyg.config.settings import config_changes
+from swift_pyg.runs.folders import cap_raised, mean_spread, stopped_by
 from swift_pyg.runs.ledger import fit_run, is_finished
 from swift_pyg.train import train
 

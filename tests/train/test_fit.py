@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -10,6 +11,7 @@ import pytest
 import torch
 
 from swift_pyg.checkpoint import load_model
+from swift_pyg.config import ConfigError
 from swift_pyg.train import train
 
 from ..conftest import tiny_config, tiny_overrides
@@ -36,6 +38,18 @@ def test_resume_after_a_kill_ends_with_the_weights_of_an_uninterrupted_run(sim_r
     assert first["epochs"] == 3 and (tmp_path / "a" / "test.json").is_file()
     with pytest.raises(FileExistsError, match="--resume"):
         train(config, tmp_path / "a")
+    changed = tiny_config(sim_root, extra=["optim.lr=0.01", "seed=3", "model.config.architecture.hidden=16"])
+    with pytest.raises(ConfigError, match=r"other settings than these: model.config.architecture.hidden, "
+                       r"optim.lr, seed \(only the caps"):  # fmt: skip
+        train(changed, tmp_path / "a", resume=True)
+    more = tiny_config(sim_root, extra=["trainer.max_epochs=3", "trainer.max_time=00:01:00:00"])
+    train(more, tmp_path / "a", resume=True)  # the caps may change: nothing to train on after 3 epochs of 3
+    broken = tmp_path / "broken"
+    (broken / "checkpoints").mkdir(parents=True)
+    shutil.copy(tmp_path / "a" / "config.yaml", broken / "config.yaml")
+    (broken / "checkpoints" / "last.ckpt").write_bytes(b"truncated")
+    with pytest.raises(ValueError, match="last.ckpt' cannot be read"):
+        train(config, broken, resume=True)
 
     # The same run in a subprocess, killed (SIGKILL) as soon as its first epoch-end checkpoint exists.
     killed = tmp_path / "killed"
