@@ -22,7 +22,7 @@ import yaml
 from ..data.windows import WindowConfig
 from ..models.registry import MODEL_ARGUMENTS
 from ..smallworld import SmallWorldSpec
-from .resolve import PROTOCOL_WINDOW, ConfigError, dataset_kind, graph_spec, protocol, regime_ovm
+from .resolve import PROTOCOL_WINDOW, ConfigError, dataset_kind, graph_spec, protocol, regime_ovm, window_config
 
 DEFAULTS: dict = {
     "seed": 0,
@@ -134,7 +134,13 @@ def validate(config: dict) -> dict:
                 f"config key 'data.options.{key}': dataset {config['data']['source']!r} takes the "
                 f"options {list(kind.options)}"
             )
-    for key, build in (("protocol", protocol), ("graph", graph_spec), ("regimes.ovm", regime_ovm)):
+    checks = (
+        ("protocol", protocol),
+        ("graph", graph_spec),
+        ("regimes.ovm", regime_ovm),
+        ("data.window", window_config),
+    )
+    for key, build in checks:
         try:
             build(config)
         except ConfigError:

@@ -12,6 +12,7 @@ candidate window is dropped is counted in a :class:`WindowReport`.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass, field, fields
 
@@ -68,6 +69,20 @@ class WindowConfig:
     neighbourhood: str = "road"
 
     def __post_init__(self):
+        for name in ("hz", "fut_sec", "stride_sec", "neighbour_range", "lateral_range", "min_future_sec"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"WindowConfig.{name} must be a positive number, got {value!r}")
+        if not (isinstance(self.hist_sec, (int, float)) and math.isfinite(self.hist_sec) and self.hist_sec >= 0):
+            raise ValueError(f"WindowConfig.hist_sec must be a number >= 0, got {self.hist_sec!r}")
+        if self.max_agents is not None and not (isinstance(self.max_agents, int) and self.max_agents >= 1):
+            raise ValueError(f"WindowConfig.max_agents must be a whole number >= 1 or None, got {self.max_agents!r}")
+        for name in ("hist_sec", "fut_sec", "min_future_sec"):
+            value = getattr(self, name)
+            if value is not None and abs(value * self.hz - round(value * self.hz)) > 1e-6:
+                raise ValueError(f"WindowConfig.{name}={value} s is not a whole number of steps at {self.hz} Hz")
+        if self.min_future_sec is not None and self.min_future_sec > self.fut_sec:
+            raise ValueError(f"WindowConfig.min_future_sec must lie in (0, fut_sec], got {self.min_future_sec}")
         if self.scenes not in SCENE_MODES:
             raise ValueError(f"scenes must be one of {SCENE_MODES}, got {self.scenes!r}")
         if self.neighbourhood not in NEIGHBOURHOODS:

@@ -28,6 +28,7 @@ def test_defaults_files_and_overrides(tmp_path):
         ("protocol=motorway", "unknown protocol 'motorway'"),
         ("data.options.minute=1", "'data.options.minute': dataset 'sim' takes the options"),
         ("model.name=transformer", "unknown model"),
+        ("data.window.neighbour_range=0", "'data.window': WindowConfig.neighbour_range must be a positive number"),
         ("optim", "key.sub=value"),
     ],
 )

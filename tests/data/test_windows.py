@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 
@@ -103,11 +105,31 @@ def test_nothing_to_cut_reports_why():
     assert report.dropped["history shorter than 3 s"] > 0
 
 
-def test_invalid_configs():
-    with pytest.raises(ValueError, match="whole number of steps"):
-        _ = WindowConfig(hist_sec=0.3).hist_steps
-    with pytest.raises(ValueError, match="min_future_sec"):
-        _ = WindowConfig(min_future_sec=6.0).min_future_steps
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"hist_sec": 0.3}, "hist_sec=0.3 s is not a whole number of steps"),
+        ({"min_future_sec": 6.0}, "min_future_sec must lie in"),
+        ({"neighbour_range": 0}, "neighbour_range must be a positive number, got 0"),
+        ({"neighbour_range": -10}, "neighbour_range must be a positive number"),
+        ({"neighbour_range": float("nan")}, "neighbour_range must be a positive number"),
+        ({"neighbour_range": "100"}, "neighbour_range must be a positive number, got '100'"),
+        ({"fut_sec": 0}, "fut_sec must be a positive number"),
+        ({"stride_sec": 0}, "stride_sec must be a positive number"),
+        ({"lateral_range": 0}, "lateral_range must be a positive number"),
+        ({"hist_sec": -1}, "hist_sec must be a number >= 0"),
+        ({"max_agents": 0}, "max_agents must be a whole number >= 1"),
+        ({"hz": 0}, "hz must be a positive number"),
+    ],
+)
+def test_invalid_windows_are_refused_at_construction(fields, message):
+    """A window that cannot hold a scene (no extent, no future, no agent) is an error naming the field, never a
+    dataset of infinite densities and NaN losses."""
+    with pytest.raises(ValueError, match=re.escape(message)):
+        WindowConfig(**fields)
+
+
+def test_a_resampling_the_tracks_cannot_take_is_an_error():
     with pytest.raises(ValueError, match="cannot resample 10.0 Hz to 3.0 Hz"):
         convoy_tracks().resample(3.0)
 
