@@ -18,8 +18,10 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
+import socket
 import time
 import warnings
+from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 
@@ -52,26 +54,63 @@ def build_name(sources: Path = SOURCES[0].parent) -> str:
     return f"swift_pyg_kernels_{tag}"
 
 
-#: A build lock older than this (seconds) was left by a build that was killed: the build takes about a minute.
-STALE_LOCK_SECONDS = 15 * 60
+#: How long a process waits for another's build of the kernels (seconds) before it runs on PyTorch operations.
+BUILD_WAIT_SECONDS = 10 * 60
 
 
-def clear_stale_lock(folder: str | Path, max_age: float = STALE_LOCK_SECONDS) -> bool:
-    """Remove the ``lock`` file of a build folder when it is older than ``max_age`` seconds (with a warning
-    naming it): PyTorch's builder waits for that file forever, so a build killed mid-way would hang every
-    later process. Returns whether a lock was removed."""
-    lock = Path(folder) / "lock"
+def _lock_owner(lock: Path) -> tuple[int, str] | None:
+    """The (pid, host) written in a build lock, or None where it cannot be read (a lock being written)."""
     try:
-        age = time.time() - lock.stat().st_mtime
-    except OSError:
+        pid, host = lock.read_text().split()
+        return int(pid), host
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
         return False
-    if age < max_age:
-        return False
-    lock.unlink(missing_ok=True)
-    warnings.warn(
-        f"swift_pyg: removed the stale build lock {lock} ({age / 60:.0f} min old)", RuntimeWarning, stacklevel=2
-    )
+    except PermissionError:  # another user's process
+        return True
     return True
+
+
+@contextmanager
+def build_lock(folder: str | Path, wait: float = BUILD_WAIT_SECONDS):
+    """Hold the build folder's lock, ``swift_pyg.lock`` with the owner's pid and host: one process builds, the
+    others wait for it, at most ``wait`` seconds (then :class:`TimeoutError`). A lock whose owner on this host
+    is gone was left by a killed build: it is broken with a warning, and with it PyTorch's own ``lock`` file in the
+    folder (which PyTorch would wait for forever; only the holder of this lock builds, so it is stale too)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    lock, host = folder / "swift_pyg.lock", socket.gethostname()
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            owner = _lock_owner(lock)
+            if owner is not None and owner[1] == host and not _alive(owner[0]):
+                lock.unlink(missing_ok=True)
+                warnings.warn(f"swift_pyg: broke the build lock {lock} of process {owner[0]}, which is gone",
+                              RuntimeWarning, stacklevel=3)  # fmt: skip
+                continue
+            if time.monotonic() > deadline:
+                raise TimeoutError(
+                    f"{lock} is held by process {owner[0] if owner else '?'} after {wait:.0f} s"
+                ) from None
+            time.sleep(0.2)
+            continue
+        with os.fdopen(fd, "w") as f:
+            f.write(f"{os.getpid()} {host}")
+        break
+    try:
+        (folder / "lock").unlink(missing_ok=True)  # PyTorch's, left by a build killed before ours
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
 
 
 @lru_cache(maxsize=1)
@@ -84,19 +123,19 @@ def load():
         from torch.utils.cpp_extension import load as build
 
         name = build_name()
-        clear_stale_lock(_get_build_directory(name, verbose=False))
         machine = platform.machine()
         native = ["-march=native"] if machine in ("x86_64", "AMD64", "aarch64") else []
         if machine in ("x86_64", "AMD64"):  # 512-bit vectors where the CPU has them (a faster scan)
             native.append("-mprefer-vector-width=512")
-        return build(
-            name,
-            [str(p) for p in SOURCES],
-            extra_cflags=["-O3", "-ffast-math", "-fopenmp", *native],
-            extra_ldflags=["-fopenmp"],
-            verbose=False,
-        )
-    except Exception as error:  # noqa: BLE001 - no compiler, no ninja, a failed build: all mean "fall back"
+        with build_lock(_get_build_directory(name, verbose=False)):
+            return build(
+                name,
+                [str(p) for p in SOURCES],
+                extra_cflags=["-O3", "-ffast-math", "-fopenmp", *native],
+                extra_ldflags=["-fopenmp"],
+                verbose=False,
+            )
+    except Exception as error:  # noqa: BLE001 - no compiler or ninja, a failed build, a wait too long: fall back
         text = str(error).strip()
         warnings.warn(
             f"swift_pyg: the fused CPU kernels could not be built ({type(error).__name__}: "

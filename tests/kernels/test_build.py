@@ -1,4 +1,7 @@
 import os
+import socket
+import subprocess
+import sys
 import time
 
 import pytest
@@ -29,17 +32,32 @@ def test_a_failed_build_with_a_compiler_present_fails(monkeypatch):
         conftest.kernels_or_skip()
 
 
-def test_a_lock_left_by_a_killed_build_is_removed(tmp_path):
-    """PyTorch's builder waits for its lock file forever; one older than any build is removed, a fresh one kept."""
-    assert not kernels.clear_stale_lock(tmp_path)
-    lock = tmp_path / "lock"
-    lock.touch()
-    assert not kernels.clear_stale_lock(tmp_path) and lock.exists()  # a build may be running
-    old = time.time() - kernels.STALE_LOCK_SECONDS - 60
-    os.utime(lock, (old, old))
-    with pytest.warns(RuntimeWarning, match="stale build lock"):
-        assert kernels.clear_stale_lock(tmp_path)
-    assert not lock.exists()
+def test_a_lock_left_by_a_killed_build_is_broken_at_once(tmp_path):
+    """A build killed mid-way leaves its lock (and PyTorch's, which PyTorch waits for forever): the next process
+    sees that the owner is gone, breaks both and builds, without waiting."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (tmp_path / "swift_pyg.lock").write_text(f"{dead.pid} {socket.gethostname()}")
+    (tmp_path / "lock").touch()
+    start = time.monotonic()
+    with pytest.warns(RuntimeWarning, match=f"broke the build lock .* of process {dead.pid}, which is gone"):
+        with kernels.build_lock(tmp_path, wait=30):
+            assert (tmp_path / "swift_pyg.lock").read_text().split()[0] == str(os.getpid())
+            assert not (tmp_path / "lock").exists()
+    assert time.monotonic() - start < 5 and not (tmp_path / "swift_pyg.lock").exists()
+
+
+def test_a_build_held_too_long_by_a_live_process_is_waited_for_a_bounded_time(tmp_path):
+    alive = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        (tmp_path / "swift_pyg.lock").write_text(f"{alive.pid} {socket.gethostname()}")
+        with pytest.raises(TimeoutError, match=f"held by process {alive.pid}"):
+            with kernels.build_lock(tmp_path, wait=0.5):
+                pass
+        assert (tmp_path / "swift_pyg.lock").exists()  # the live owner's lock is left alone
+    finally:
+        alive.kill()
+        alive.wait()
 
 
 def test_each_source_tree_builds_in_its_own_folder(tmp_path):
