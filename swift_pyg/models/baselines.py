@@ -7,6 +7,7 @@ import torch
 from torch import Tensor, nn
 from torch_geometric.utils import scatter
 
+from ..checks import check_scene_inputs
 from ..dense import dense_batch
 from ..edges import dense_distances
 from ..losses import trajectory_loss
@@ -48,6 +49,7 @@ class ConstantVelocity(nn.Module):
         return vel
 
     def forward(self, data) -> Prediction:
+        check_scene_inputs(data)
         x = data.x
         traj = extrapolate(x[:, -1, :2], self.velocity(x, data.x_mask), self.dt, self.horizon)
         return Prediction(traj.unsqueeze(1), None, x.new_ones(x.size(0), 1))
@@ -109,6 +111,7 @@ class LSTMBaseline(nn.Module):
         self.out = nn.Linear(hidden, 4)
 
     def forward(self, data):
+        check_scene_inputs(data)
         x, mask, batch = data.x, data.x_mask, _batch_of(data)
         steps = torch.relu(self.embed(history_features(x, mask)))
         _, (h, _) = self.encoder(steps)
@@ -162,6 +165,7 @@ class MLPBaseline(nn.Module):
                 layer.reset_parameters()
 
     def forward(self, data) -> Prediction:
+        check_scene_inputs(data)
         x, mask, batch = data.x, data.x_mask, _batch_of(data)
         if x.size(1) != self.history:
             raise ValueError(f"MLPBaseline(history={self.history}) got scenes of {x.size(1)} history steps")

@@ -31,7 +31,8 @@ FEATURE_SCALE = 10.0
 
 def history_features(x: Tensor, x_mask: Tensor) -> Tensor:
     """The masked, scaled history features and the mask as one more feature: ``[N, H, F + 1]``."""
-    return torch.cat((x * x_mask.unsqueeze(-1) / FEATURE_SCALE, x_mask.unsqueeze(-1).to(x.dtype)), -1)
+    observed = torch.where(x_mask.unsqueeze(-1), x, 0.0)  # not x * mask: an unobserved NaN would stay NaN
+    return torch.cat((observed / FEATURE_SCALE, x_mask.unsqueeze(-1).to(x.dtype)), -1)
 
 
 def extrapolate(position: Tensor, velocity: Tensor, dt, horizon: int, batch: Tensor | None = None) -> Tensor:

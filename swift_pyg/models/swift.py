@@ -10,6 +10,7 @@ from torch import Tensor, nn
 from torch_geometric.nn import MLP
 from torch_geometric.utils import add_self_loops
 
+from ..checks import check_scene_inputs
 from ..dense import dense_batch
 from ..edges import RADIUS_M, radius_edges
 from ..flow import classify_regime, data_statistics
@@ -276,6 +277,7 @@ class SWIFT(nn.Module):
     def forward(self, data, graph_params: Tensor | None = None) -> Prediction:
         """The :class:`Prediction` of every agent of ``data`` (a scene or a batch of them); ``graph_params``
         (``[3]`` or ``[B, 3]``) fixes (alpha, beta, gamma) instead of the Flow Regime Encoder's."""
+        check_scene_inputs(data)
         a, off = self.config.architecture, self.config.ablations
         batch = (
             data.batch

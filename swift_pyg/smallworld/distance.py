@@ -9,17 +9,12 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from ..checks import check_finite
 from ..dense import scene_slots, to_dense
 from ..edges import pairwise_distances
 
 #: Lower bound (m) of the per-scene characteristic length (coincident agents would make it zero).
 MIN_LENGTH = 1.0
-
-
-def _check_finite(name: str, value: Tensor):
-    if not torch.isfinite(value).all():
-        bad = (~torch.isfinite(value)).nonzero()[0].tolist()
-        raise ValueError(f"{name} holds non-finite values (first at index {bad})")
 
 
 def euclidean_t0(x: Tensor, x_mask: Tensor) -> Tensor:
@@ -70,7 +65,7 @@ def scene_distances(
     Returns:
         ``dist [B, N, N]`` (0 on padding), ``valid [B, N]``, and the length used per scene ``[B]`` (m).
     """
-    _check_finite("x", x[x_mask])
+    check_finite("x", x[x_mask])
     if not callable(distance) and distance not in DISTANCES:
         raise ValueError(f"distance must be one of {sorted(DISTANCES)} or a callable, got {distance!r}")
     distance_fn = distance if callable(distance) else DISTANCES[distance]

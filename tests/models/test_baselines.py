@@ -97,3 +97,14 @@ def test_only_the_mlp_with_neighbours_sees_them():
         with torch.no_grad():
             a, b = model(scene).trajectory[0], model(moved).trajectory[0]
         assert (not torch.allclose(a, b)) == changes
+
+
+@pytest.mark.parametrize("model", [ConstantVelocity(), LSTMBaseline(hidden=8), MLPBaseline(neighbours=2)])
+def test_a_non_finite_observed_input_is_an_error_naming_it(model):
+    data = straight_line_data((2.0, 0.0))
+    data.x[0, -1, 0] = float("nan")
+    with pytest.raises(ValueError, match=r"x \(observed steps\) holds non-finite values"):
+        model(data)
+    data = straight_line_data((2.0, 0.0))
+    data.x_mask[0, 0], data.x[0, 0] = False, float("nan")  # an unobserved step's value is never read
+    assert torch.isfinite(model(data).trajectory).all()
