@@ -9,16 +9,24 @@ from pathlib import Path
 import torch
 from torch_geometric.data import Batch
 
-from ..config import dataset_from_config
+from ..config import dataset_from_config, protocol
 from ..data import FOLLOW_BATCH, load_scene_data, to_world
+from ..data.scene import SceneError
 from ..flow.statistics import REGIMES
 from .evaluation import model_or_constant_velocity
 
 
 def scene_of(scene: str | None, config: dict, split: str = "test", index: int = 0):
-    """A scene file (``.json`` of Scene fields or a saved ``Data``), else scene ``index`` of the split."""
+    """A scene file (``.json`` of Scene fields or a saved ``Data``), sampled as the configuration's protocol says
+    (else an error naming the file), else scene ``index`` of the split."""
     if scene:
-        return load_scene_data(scene)
+        data = load_scene_data(scene)
+        p = protocol(config)
+        dt, steps = float(data.dt.view(-1)[0]) if torch.is_tensor(data.dt) else float(data.dt), data.x.size(1)
+        if abs(dt - p.dt) > 1e-6 or steps != p.hist_steps + 1:
+            raise SceneError(f"{scene}: sampled every {dt:g} s with {steps} history steps; the model's protocol "
+                             f"{p.name!r} takes {p.dt:g} s and {p.hist_steps + 1} steps")  # fmt: skip
+        return data
     dataset = dataset_from_config(config, split, log=False)
     if not 0 <= index < len(dataset):
         raise ValueError(f"--index {index}: the {split} split has {len(dataset)} scenes")

@@ -56,6 +56,11 @@ def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     assert len(json.loads((tmp_path / "p2.json").read_text())["agents"]) == 4
     main(["plot", "--checkpoint", checkpoint, "--scene", str(scene_file), "--out", str(tmp_path / "scene.png")])
     assert (tmp_path / "scene.png").stat().st_size > 10_000
+    fast = tmp_path / "fast.json"  # 10 Hz, 6 history steps: not the highway protocol's time base
+    scene_to_json(make_scene(n=3, h=6, seed=2, dt=0.1), fast)
+    with pytest.raises(SystemExit, match=r"fast.json: sampled every 0.1 s with 6 history steps; the model's protocol "
+                       r"'highway' takes 0.2 s and 16 steps"):  # fmt: skip
+        main(["predict", "--checkpoint", checkpoint, "--scene", str(fast)])
 
 
 def test_plot_per_regime_puts_models_side_by_side(run, tmp_path, capsys):
