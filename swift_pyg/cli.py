@@ -56,7 +56,7 @@ def _data_config(args, source: str | None) -> dict:
 
 
 def cmd_prepare(args):
-    workflows.prepare(_data_config(args, args.kind))
+    workflows.prepare(_data_config(args, args.kind), rebuild=args.rebuild)
 
 
 def cmd_report(args):
@@ -180,6 +180,7 @@ def _calibrate(p):
 
 def _prepare(p):
     _dataset_args(p, "kind")
+    p.add_argument("--rebuild", action="store_true", help="build the cache again, even where one is at hand")
 
 
 def _train(p):

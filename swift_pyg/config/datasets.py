@@ -6,6 +6,7 @@ registry (:func:`swift_pyg.data.make_dataset`) receives the answers and calls no
 from __future__ import annotations
 
 from dataclasses import asdict
+from pathlib import Path
 
 from torch_geometric.transforms import Compose
 
@@ -24,12 +25,19 @@ def pre_transform(config: dict) -> Compose:
     return Compose([FlowRegimeLabel(resolve.regime_ovm(config)), SmallWorldGraph(resolve.graph_spec(config))])
 
 
+#: The dataset folders (root, source) whose cache this process rebuilt for ``data.rebuild``.
+_REBUILT: set[tuple[str, str]] = set()
+
+
 def dataset_from_config(config: dict, split: str, log: bool = True):
     """The ``split`` of the configuration's dataset (``data.source`` of :data:`swift_pyg.data.DATASETS`), with
     the protocol's windows and the pre-transform of :func:`pre_transform`: the cache ``swift-pyg prepare``
     builds and ``train``, ``evaluate``, ``predict`` and ``report`` read."""
     data = config["data"]
     resolve.dataset_kind(config)  # an unknown source is an error naming the key
+    folder = (str(Path(data["root"]).resolve()), data["source"])
+    rebuild = bool(data.get("rebuild")) and folder not in _REBUILT
+    _REBUILT.update([folder] if rebuild else [])
     try:
         return make_dataset(
             data["source"],
@@ -41,6 +49,7 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
             train_fraction=data["train_fraction"],
             config=resolve.window_config(config),
             pre_transform=pre_transform(config),
+            force_reload=rebuild,
             log=log,
         )
     except DatasetRequestError as error:

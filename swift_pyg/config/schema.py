@@ -38,6 +38,7 @@ DEFAULTS: dict = {
         "num_workers": 0,
         "seed": None,  # the data's seed (split by vehicle, simulated scenarios); None: the run's seed
         "train_fraction": 1.0,  # train on this seeded, nested fraction of the training vehicles
+        "rebuild": False,  # rebuild the dataset's cache (once per process and dataset folder; prepare --rebuild)
     },
     # The OVM whose stability labels the regimes (Definitions 2-4): None, the dataset's calibration; a name of
     # swift_pyg.flow.ovm.REGIME_OVMS, a mapping of OptimalVelocityModel's fields, or a .json file of them.

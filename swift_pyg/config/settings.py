@@ -18,7 +18,7 @@ from .schema import flat_keys
 #: run on: :func:`swift_pyg.runs.folders.cap_raised`), where its data is cached, how it is loaded or shown and how
 #: many threads compute it.
 NOT_THE_RUN = ("trainer.max_epochs", "trainer.max_time", "trainer.progress_bar", "trainer.threads", "data.root",
-               "data.num_workers")  # fmt: skip
+               "data.num_workers", "data.rebuild")  # fmt: skip
 
 
 def _canonical(value):

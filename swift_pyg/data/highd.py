@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from .highd_io import read_highd
 from .recording import TrackRecordingDataset
 from .tracks import Tracks
@@ -22,6 +24,13 @@ class HighD(TrackRecordingDataset):
     @property
     def raw_file_names(self) -> list[str]:
         return [name for name in super().raw_file_names if name.endswith("_tracks.csv")]
+
+    def fingerprint_paths(self) -> list[str]:
+        """The track files and the meta files of their recordings."""
+        folder = Path(self.raw_dir)
+        meta = [folder / n.replace("_tracks.csv", f"_{kind}.csv") for n in self.raw_file_names
+                for kind in ("tracksMeta", "recordingMeta")]  # fmt: skip
+        return super().fingerprint_paths() + [str(p) for p in meta if p.is_file()]
 
     @staticmethod
     def read(path: str) -> list[Tracks]:

@@ -29,6 +29,10 @@ class Interaction(TrackRecordingDataset):
         folder = Path(self.raw_dir)
         return sorted(str(p.relative_to(folder)) for p in folder.glob("recorded_trackfiles/*/vehicle_tracks_*.csv"))
 
+    def fingerprint_paths(self) -> list[str]:
+        """The track files and the Lanelet2 maps they are read with."""
+        return super().fingerprint_paths() + sorted(str(p) for p in Path(self.raw_dir).glob("maps/*.osm"))
+
     @staticmethod
     def read(path: str) -> list[Tracks]:
         return [read_interaction_tracks(path)]

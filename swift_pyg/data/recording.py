@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import os.path as osp
+import shutil
+import warnings
 from dataclasses import asdict
 from pathlib import Path
 
@@ -18,6 +21,15 @@ from .windows import WindowConfig, WindowReport, cut_windows
 
 #: Version of the processed files: part of every cache key, raised whenever scenes, labels or E_op change.
 PROCESSED_VERSION = 3
+
+
+def file_fingerprint(path: str) -> tuple[int, str]:
+    """A file's size and the hash of its content."""
+    digest = hashlib.sha1()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return os.path.getsize(path), digest.hexdigest()
 
 
 def apply_transform(transform, data_list: list) -> list:
@@ -43,8 +55,10 @@ class TrackRecordingDataset(InMemoryDataset):
     ``config.neighbour_range`` along the road, in the target's frame at t0 (``data.origin``, ``data.theta``
     map predictions back), or with ``config.scenes="per_segment"`` one scene per road segment and t0 scoring
     every window in it. Windows are split 70/10/20 by target (scored) vehicle with ``seed``. Processing is cached
-    in ``processed/<tag>/``, the tag changing with every setting, the pre-transform (its ``repr``), every
-    raw file and :data:`PROCESSED_VERSION`, and writes ``report.json`` (see :attr:`report`).
+    in ``processed/<tag>/``, the tag changing with every setting, the pre-transform and pre-filter (their
+    ``repr``), the content of every file processing reads (:meth:`fingerprint_paths`: its size and a hash of
+    its content) and :data:`PROCESSED_VERSION`, and writes ``report.json`` (see :attr:`report`). A cache that
+    cannot be read is rebuilt once, with a warning naming it; ``force_reload`` rebuilds it anyway.
 
     Args:
         root: folder holding ``raw/`` and ``processed/``.
@@ -88,6 +102,17 @@ class TrackRecordingDataset(InMemoryDataset):
         self.train_fraction = float(train_fraction)
         self._raw_dir = raw_dir
         super().__init__(root, transform, pre_transform, pre_filter, log=log, force_reload=force_reload)
+        try:
+            self._load_cache()
+        except Exception as error:  # noqa: BLE001 - a truncated, foreign or corrupt cache file: rebuilt once
+            message = f"the cache in {self.processed_dir} cannot be read ({type(error).__name__}: {error})"
+            warnings.warn(f"{type(self).__name__}: {message}; rebuilding it", RuntimeWarning, stacklevel=2)
+            shutil.rmtree(self.processed_dir)
+            self._process()
+            self._load_cache()
+
+    def _load_cache(self) -> None:
+        split = self.split
         if split == ALL:  # every window, in split order: a set to evaluate on as a whole
             windows = []
             for path in self.processed_paths[: len(SPLITS)]:
@@ -117,12 +142,24 @@ class TrackRecordingDataset(InMemoryDataset):
             "fractions": self.fractions,
             "seed": self.seed,
             "pre_transform": repr(self.pre_transform),
-            "files": [(p, osp.getsize(p)) for p in self.raw_paths if osp.exists(p)],
+            "pre_filter": repr(self.pre_filter),
+            "files": self._fingerprints(),
         }
         if self.train_fraction < 1:  # only then, so the caches of whole training splits keep their tags
             settings["train_fraction"] = self.train_fraction
         tag = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:10]
         return osp.join(self.root, "processed", tag)
+
+    def _fingerprints(self) -> list:
+        """The size and content hash of every file of :meth:`fingerprint_paths`, hashed once per dataset."""
+        if getattr(self, "_files", None) is None:
+            self._files = [(osp.relpath(p, self.raw_dir), *file_fingerprint(p)) for p in self.fingerprint_paths()]
+        return self._files
+
+    def fingerprint_paths(self) -> list[str]:
+        """Every file processing reads, whose content keys the cache: the raw files; subclasses add what their
+        reader takes beside them (maps, meta files)."""
+        return [p for p in self.raw_paths if osp.isfile(p)]
 
     @property
     def processed_file_names(self) -> list[str]:

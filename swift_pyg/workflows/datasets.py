@@ -16,9 +16,10 @@ def dataset_config(files=None, overrides=(), **flags) -> dict:
     return load_config(files, [*given, *overrides])
 
 
-def prepare(config: dict) -> dict:
-    """Build (or read) the cache of every split of ``config``'s dataset; print the windows per split and the
-    loader's report (what was kept and skipped), which it returns."""
+def prepare(config: dict, rebuild: bool = False) -> dict:
+    """Build (or read; ``rebuild``: build again) the cache of every split of ``config``'s dataset; print the
+    windows per split and the loader's report (what was kept and skipped), which it returns."""
+    config = {**config, "data": {**config["data"], "rebuild": config["data"]["rebuild"] or rebuild}}
     for split in SPLITS:
         dataset = dataset_from_config(config, split)
         print(f"{split}: {len(dataset)} windows in {dataset.processed_dir}")
