@@ -6,6 +6,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+#: The largest coordinate (m) a recording's world frame may hold: every format's local frame lies well within it.
+MAX_COORDINATE_M = 1e5
+#: The longest span of frames a recording may cover (s): the vehicles x frames grid of its windows must fit.
+MAX_SPAN_S = 24 * 3600.0
+
 
 @dataclass
 class Tracks:
@@ -55,6 +60,29 @@ class Tracks:
             value = getattr(self, name)
             if value is not None:
                 setattr(self, name, np.asarray(value)[order])
+        self._check_ranges()
+
+    def _where(self, row: int) -> str:
+        where = self.source or f"recording {self.name!r}"
+        return f"{where}, line {int(self.line[row])}" if self.line is not None else f"{where}, row {row}"
+
+    def _check_ranges(self) -> None:
+        """Rows outside physical ranges are an error naming the file and line: a coordinate beyond
+        :data:`MAX_COORDINATE_M`, or frames spanning more than :data:`MAX_SPAN_S` (whose grid would not fit)."""
+        for name in ("x", "y"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            bad = np.flatnonzero(~(np.abs(value) <= MAX_COORDINATE_M))
+            if len(bad):
+                raise ValueError(
+                    f"{self._where(bad[0])}: {name} = {value[bad[0]]:g} m lies outside +-{MAX_COORDINATE_M:g} m"
+                )
+        if len(self.frame):
+            low, high = int(np.argmin(self.frame)), int(np.argmax(self.frame))
+            span = (int(self.frame[high]) - int(self.frame[low])) / self.hz
+            if span > MAX_SPAN_S:
+                limit = f"a recording spans at most {MAX_SPAN_S / 3600:g} h"
+                raise ValueError(f"{self._where(high)}: frame {int(self.frame[high])} lies {span / 3600:.0f} h after "
+                                 f"the first ({self._where(low)}); {limit}")  # fmt: skip
 
     def __len__(self) -> int:
         return len(self.vehicle_id)

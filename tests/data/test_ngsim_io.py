@@ -1,4 +1,5 @@
 import csv
+import re
 
 import numpy as np
 import pytest
@@ -156,3 +157,20 @@ def test_a_writer_killed_mid_way_leaves_no_truncated_file(tmp_path, monkeypatch)
     with pytest.raises(KeyboardInterrupt):
         ngsim_io.write_ngsim_raw(tmp_path / "run.txt", columns)
     assert not (tmp_path / "run.txt").exists()
+
+
+@pytest.mark.parametrize(
+    "column, value, message",
+    [
+        (5, "1e15", r", line \d+: y = 3\.048e\+14 m lies outside \+-100000 m"),  # Local_Y in feet
+        (1, "900000000", r", line \d+: frame 900000000 lies 25000 h after the first"),  # Frame_ID at 10 Hz
+    ],
+)
+def test_rows_outside_physical_ranges_name_file_and_line(tmp_path, column, value, message):
+    """A wild coordinate (it widened scenes through the search key's precision) or frame id (its grid took
+    gigabytes) is an error naming the file and line, before any window is cut."""
+    rows = raw_lines()
+    rows[-1][column] = value  # the last row of its vehicle: no frame gap follows it
+    path = write_rows(tmp_path / "wild.txt", rows)
+    with pytest.raises(ValueError, match=re.escape(str(path)) + message):
+        read_ngsim(path)
