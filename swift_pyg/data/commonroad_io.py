@@ -67,6 +67,17 @@ def _number(element, tag: str, path, where: str) -> float:
     return value
 
 
+def _integer(text, path, what: str) -> int:
+    """An id or time step: a whole number, else an error naming the file and what it is."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        _fail(path, f"{what} is {text!r}, not a whole number")
+    if not value.is_integer():
+        _fail(path, f"{what} is {text!r}, not a whole number")
+    return int(value)
+
+
 def _points(bound, path, where: str) -> np.ndarray:
     points = [(_number(p, "x", path, where), _number(p, "y", path, where)) for p in bound.findall("point")]
     if len(points) < 2:
@@ -106,13 +117,13 @@ def read_lanelets(root: ET.Element, path="", points: int = LANE_POINTS) -> list[
         left, right = (_points(b, path, where) for b in bounds)
         centre = (resample_polyline(left, points) + resample_polyline(right, points)) / 2
 
-        def refs(tag, element=element):
-            return [int(e.get("ref")) for e in element.findall(tag)]
+        def refs(tag, element=element, where=where):
+            return [_integer(e.get("ref"), path, f"{where}: <{tag}> ref") for e in element.findall(tag)]
 
         adjacent = {tag: (refs(tag) or [None])[0] for tag in ("adjacentLeft", "adjacentRight")}
         lanelets.append(
             Lanelet(
-                int(element.get("id")),
+                _integer(element.get("id"), path, f"{where}: its id"),
                 left,
                 right,
                 centre,
@@ -136,20 +147,24 @@ def read_commonroad(path: str | Path, points: int = LANE_POINTS) -> Tracks:
         _fail(path, f"<commonRoad> has no usable timeStepSize ({root.get('timeStepSize')!r})")
     rows = []
     for obstacle in root.findall("dynamicObstacle"):
-        oid = obstacle.get("id")
+        oid = _integer(obstacle.get("id"), path, f"dynamicObstacle id {obstacle.get('id')!r}: the id")
         states = [obstacle.find("initialState"), *obstacle.findall("trajectory/state")]
         if states[0] is None:
             _fail(path, f"dynamicObstacle {oid} has no initialState")
+        seen = set()
         for state in states:
             where = f"dynamicObstacle {oid}, state"
-            step = _number(state, "time/exact", path, where)
-            where = f"dynamicObstacle {oid}, time step {int(step)}"
+            step = _integer(_number(state, "time/exact", path, where), path, f"{where}: <time><exact>")
+            if step in seen:
+                _fail(path, f"dynamicObstacle {oid} has two states at time step {step}")
+            seen.add(step)
+            where = f"dynamicObstacle {oid}, time step {step}"
             x, y = _number(state, "position/point/x", path, where), _number(state, "position/point/y", path, where)
             theta = _number(state, "orientation/exact", path, where)
             speed = (
                 _number(state, "velocity/exact", path, where) if state.find("velocity/exact") is not None else np.nan
             )
-            rows.append((int(oid), int(step), x, y, speed * np.cos(theta), speed * np.sin(theta), theta))
+            rows.append((oid, step, x, y, speed * np.cos(theta), speed * np.sin(theta), theta))
     if not rows:
         _fail(path, "has no dynamicObstacle with states")
     vid, frame, x, y, vx, vy, theta = (np.asarray(c) for c in zip(*rows, strict=True))

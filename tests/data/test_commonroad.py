@@ -92,6 +92,29 @@ def test_centerlines_lie_between_the_bounds(tmp_path):
         ),
         (SCENARIO.format(obstacles=""), "no dynamicObstacle"),
         ("<scenario/>", "not <commonRoad>"),
+        (  # a state duplicated 50 m apart: the last used to win
+            SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace(
+                "<trajectory>",
+                "<trajectory><state><position><point><x>50</x><y>1.75</y></point></position><orientation>"
+                "<exact>0.0</exact></orientation><time><exact>1</exact></time></state>",
+                1,
+            ),
+            "dynamicObstacle 1 has two states at time step 1",
+        ),
+        (
+            SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace(
+                "<time><exact>10</exact>", "<time><exact>10.5</exact>"
+            ),
+            r"dynamicObstacle 1, state: <time><exact> is 10.5, not a whole number",
+        ),
+        (
+            SCENARIO.format(obstacles=obstacle("abc", 0, 10)),
+            "dynamicObstacle id 'abc': the id is 'abc', not a whole number",
+        ),
+        (
+            SCENARIO.format(obstacles=obstacle(1, 0, 10)).replace('<lanelet id="1">', "<lanelet>"),
+            "lanelet None: its id is None",
+        ),
     ],
 )
 def test_bad_files_are_named_with_the_problem(tmp_path, text, message):
