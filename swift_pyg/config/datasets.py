@@ -35,6 +35,8 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
     builds and ``train``, ``evaluate``, ``predict`` and ``report`` read."""
     data = config["data"]
     resolve.dataset_kind(config)  # an unknown source is an error naming the key
+    if data["raw"] is not None and not Path(data["raw"]).is_dir():  # never created from a typo
+        raise ConfigError(f"config key 'data.raw': {data['raw']!r} is not a folder")
     folder = (str(Path(data["root"]).resolve()), data["source"])
     rebuild = bool(data.get("rebuild")) and folder not in _REBUILT
     _REBUILT.update([folder] if rebuild else [])

@@ -132,7 +132,15 @@ class TrackRecordingDataset(InMemoryDataset):
     @property
     def raw_file_names(self) -> list[str]:
         folder = Path(self.raw_dir)
-        return sorted(p.name for p in folder.iterdir() if p.suffix in self.raw_suffixes) if folder.is_dir() else []
+        if not folder.is_dir():
+            return []
+        found = sorted(p for p in folder.iterdir() if p.suffix in self.raw_suffixes)
+        folders = [str(p) for p in found if not p.is_file()]
+        if folders:
+            raise ValueError(
+                f"{folders[0]}: a folder named like a raw file ({', '.join(self.raw_suffixes)}); move it away"
+            )
+        return [p.name for p in found]
 
     @property
     def processed_dir(self) -> str:
@@ -221,7 +229,7 @@ class TrackRecordingDataset(InMemoryDataset):
                 data_list = kept
             data_list = apply_transform(self.pre_transform, data_list)
             if not data_list:
-                raise RuntimeError(
+                raise ValueError(
                     f"{type(self).__name__}: split {name!r} has no windows "
                     f"({report.summary()}); use more data or other fractions"
                 )

@@ -53,8 +53,27 @@ def test_missing_raw_files_are_a_clear_error(tmp_path):
 def test_too_little_data_for_a_split_is_a_clear_error(tmp_path):
     (tmp_path / "raw").mkdir()
     write_ngsim_raw(tmp_path / "raw" / "tiny.txt", convoy_columns(n_vehicles=2, frames=200))
-    with pytest.raises(RuntimeError, match=r"split '(val|test)' has no windows"):
+    with pytest.raises(ValueError, match=r"split '(val|test)' has no windows"):
         NGSIM(str(tmp_path), "train", log=False)
+    from swift_pyg.cli import main  # the command line prints it as an error, not a traceback
+
+    with pytest.raises(SystemExit, match=r"swift-pyg: error: NGSIM: split '(val|test)' has no windows"):
+        main(["prepare", "ngsim", "--raw", str(tmp_path / "raw"), "--root", str(tmp_path / "cli")])
+
+
+def test_a_folder_named_like_a_raw_file_is_named(tmp_path):
+    (tmp_path / "raw" / "sub.txt").mkdir(parents=True)
+    with pytest.raises(ValueError, match=r"raw/sub.txt: a folder named like a raw file"):
+        NGSIM(str(tmp_path), "train", log=False)
+
+
+def test_a_missing_raw_folder_is_never_created(tmp_path):
+    from swift_pyg.config import ConfigError, dataset_from_config, load_config
+
+    config = load_config("configs/ngsim.yaml", [f"data.raw={tmp_path / 'typo'}", f"data.root={tmp_path / 'data'}"])
+    with pytest.raises(ConfigError, match=r"'data.raw': '.*typo' is not a folder"):
+        dataset_from_config(config, "train")
+    assert not (tmp_path / "typo").exists()
 
 
 def test_real_us101(tmp_path):
