@@ -26,6 +26,22 @@ def pytest_configure(config):
         torch.set_num_threads(1)
 
 
+#: The test files that take longest (about half a minute or more each, ``make test``'s ``--durations``): they start
+#: first, so that no worker is left running one of them alone at the end (``--dist loadfile`` keeps a file whole).
+LONGEST_FIRST = ("test_readme.py", "train/test_fit.py", "data/test_calibration.py", "nn/conv/test_interaction_conv.py",
+                 "test_cli.py", "experiments/test_runner.py")  # fmt: skip
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+
+    def order(item):
+        path = Path(str(item.fspath)).relative_to(REPO / "tests").as_posix()
+        return rank.get(path, len(rank))
+
+    items.sort(key=order)  # stable: the rest keeps its order
+
+
 def kernels_or_skip():
     """Skip where the fused CPU kernels cannot be built (no C++ compiler, or ``SWIFT_PYG_CPU_KERNEL=0``); fail
     where a compiler is present and the build failed, so that a broken build never passes as skipped tests."""
