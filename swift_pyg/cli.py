@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import workflows
+from . import __version__, workflows
 from .data import DATASETS
 from .data.scene import SceneError
 from .data.splits import READ_SPLITS
@@ -280,6 +280,9 @@ def _demo(p):
     _overrides(p, "data.window.stride_sec=2")
 
 
+#: The optional dependencies a command may need, and the extra that installs each.
+EXTRAS = {"lightning": "train", "torchmetrics": "train", "nuscenes": "nuscenes", "sumolib": "sumo", "traci": "sumo"}
+
 #: name -> (help, the function adding its arguments, the function running it).
 COMMANDS = {
     "simulate": ("run the built-in traffic simulator and write NGSIM raw files", _simulate, cmd_simulate),
@@ -302,6 +305,7 @@ COMMANDS = {
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swift-pyg", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--version", action="version", version=f"swift-pyg {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (helptext, arguments, command) in COMMANDS.items():
         p = sub.add_parser(name, help=helptext)
@@ -326,6 +330,10 @@ def main(argv=None):
         args.func(args)
     except (ValueError, FileNotFoundError, FileExistsError, SceneError) as error:  # ConfigError is a ValueError
         sys.exit(f"swift-pyg: error: {error}")
+    except ModuleNotFoundError as error:
+        if error.name not in EXTRAS:
+            raise
+        sys.exit(f"swift-pyg: error: {args.command} needs {error.name}: pip install 'swift_pyg[{EXTRAS[error.name]}]'")
 
 
 if __name__ == "__main__":

@@ -104,3 +104,25 @@ def test_prepare_builds_the_cache_that_training_reads(tmp_path, capsys):
     dataset = dataset_from_config(tiny_config(root), "train", log=False)  # the training tests' configuration
     assert [p.stat().st_mtime_ns for p in files] == stamps and len(list((root / "processed").iterdir())) == 1
     assert "edge_index" in dataset[0] and "regime" in dataset[0]
+
+
+def test_version_and_python_dash_m(capsys):
+    import subprocess
+    import sys
+
+    import swift_pyg
+
+    with pytest.raises(SystemExit):
+        main(["--version"])
+    assert capsys.readouterr().out.strip() == f"swift-pyg {swift_pyg.__version__}" != "swift-pyg unknown"
+    result = subprocess.run([sys.executable, "-m", "swift_pyg", "--version"], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stdout.strip() == f"swift-pyg {swift_pyg.__version__}"
+
+
+def test_a_missing_extra_is_named_with_its_install_command(monkeypatch, tmp_path):
+    def without_lightning(*args):
+        raise ModuleNotFoundError("No module named 'lightning'", name="lightning")
+
+    monkeypatch.setattr("swift_pyg.cli.workflows.train_run", without_lightning)
+    with pytest.raises(SystemExit, match=r"swift-pyg: error: train needs lightning: pip install 'swift_pyg\[train\]'"):
+        main(["train", "--out", str(tmp_path / "run")])

@@ -18,7 +18,7 @@ LAYERS = {
     "train": 5,
     "runs": 6,
     **dict.fromkeys(("experiments", "workflows"), 7),
-    "cli": 8,
+    **dict.fromkeys(("cli", "__main__"), 8),
 }
 #: Imports forbidden although the layers would allow them: what nn and smallworld share lives on the ground.
 FORBIDDEN = {("nn", "smallworld")}
@@ -43,8 +43,8 @@ def imported_modules(path: Path) -> list[tuple[int, str]]:
                 module = ".".join((*base, node.module) if node.module else base)
             else:
                 module = node.module or ""
-            if module == "swift_pyg":  # from swift_pyg import nn / from .. import kernels
-                found += [(node.lineno, f"swift_pyg.{a.name}") for a in node.names]
+            if module == "swift_pyg":  # from swift_pyg import nn / from .. import kernels (not __version__)
+                found += [(node.lineno, f"swift_pyg.{a.name}") for a in node.names if not a.name.startswith("__")]
             elif module.startswith("swift_pyg."):
                 found.append((node.lineno, module))
     return found

@@ -50,8 +50,8 @@ class AgentFrame(BaseTransform):
         data.origin, data.theta = origin.view(1, 2), torch.tensor([theta], dtype=data.theta.dtype)
         return data
 
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}(agent={self.agent!r})"
+    def __repr__(self) -> str:  # every setting: a repr keys a dataset cache
+        return f"{type(self).__name__}(agent={self.agent!r}, default_heading={self.default_heading})"
 
 
 #: Metres per unit of :class:`NoisyHistory`'s noise level rho (the paper leaves the unit open).

@@ -38,5 +38,5 @@ class FlowRegimeLabel(BaseTransform):
                 data.flow_stats, data.regime = own.unsqueeze(0), regime.unsqueeze(0)
         return data_list
 
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.model})"
+    def __repr__(self) -> str:  # every setting: the repr keys the dataset cache
+        return f"{type(self).__name__}({self.model}, lane_width={self.lane_width})"

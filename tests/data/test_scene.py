@@ -144,4 +144,5 @@ def test_agent_frame_transform_matches_scene_transform_and_inverts():
     batch = Batch.from_data_list([moved, AgentFrame("target")(scene_to_data(scene))])
     world = to_world(batch.y, batch.origin[batch.batch], batch.theta[batch.batch])
     assert torch.allclose(world, torch.from_numpy(scene.y).float().repeat(2, 1, 1), atol=1e-4)
-    assert "AgentFrame(agent=2)" == repr(AgentFrame(agent=2))
+    assert repr(AgentFrame(agent=2)) == "AgentFrame(agent=2, default_heading=0.0)"
+    assert repr(AgentFrame(agent=2, default_heading=1.0)) != repr(AgentFrame(agent=2))  # the repr keys a cache

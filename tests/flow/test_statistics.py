@@ -122,3 +122,12 @@ def test_the_labels_of_many_scenes_at_once_are_those_of_one_at_a_time(tmp_path):
         many = label.apply_batched([d.clone() for d in scenes], batch_size=2)
         for a, b in zip(one, many, strict=True):
             assert torch.equal(a.flow_stats, b.flow_stats) and torch.equal(a.regime, b.regime)
+
+
+def test_the_label_transforms_repr_holds_every_setting():
+    """A pre-transform's repr keys the dataset cache: another lane width is another cache."""
+    from swift_pyg.flow import FlowRegimeLabel
+
+    assert repr(FlowRegimeLabel(lane_width=3.0)) != repr(FlowRegimeLabel()) and "lane_width=3.0" in repr(
+        FlowRegimeLabel(lane_width=3.0)
+    )

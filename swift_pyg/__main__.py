@@ -1,0 +1,5 @@
+"""``python -m swift_pyg``: the ``swift-pyg`` command line."""
+
+from .cli import main
+
+main()
