@@ -21,6 +21,7 @@ import yaml
 
 from ..data.windows import WindowConfig
 from ..models.registry import MODEL_ARGUMENTS
+from ..models.swift import SWIFTConfig
 from ..smallworld import SmallWorldSpec
 from .resolve import PROTOCOL_WINDOW, ConfigError, dataset_kind, graph_spec, protocol, regime_ovm, window_config
 
@@ -123,9 +124,49 @@ def _field_names(cls) -> dict:
     return {f.name: None for f in dataclasses.fields(cls)}
 
 
+#: Settings that count things: whole numbers of at least this much.
+COUNTS = {"seed": 0, "data.batch_size": 1, "data.num_workers": 0, "trainer.max_epochs": 1, "trainer.devices": 1,
+          "trainer.num_nodes": 1, "trainer.patience": 0}  # fmt: skip
+
+
+def _check_values(config: dict, reference: dict = DEFAULTS, prefix: str = "") -> None:
+    """Every value of a key whose default is a number or a switch has that type (a whole number where the
+    default is one, a number where it is a float, true / false where it is a switch), and :data:`COUNTS` their
+    least value; the error names the key and the value."""
+    for key, default in reference.items():
+        name, value = f"{prefix}{key}", config.get(key)
+        if isinstance(default, dict) and default:
+            if isinstance(value, dict):
+                _check_values(value, default, name + ".")
+            continue
+        if value is None or default is None:
+            continue
+        if isinstance(default, bool):
+            ok = isinstance(value, bool)
+        elif isinstance(default, int):
+            ok = isinstance(value, int) and not isinstance(value, bool)
+        elif isinstance(default, float):
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        else:
+            continue
+        if not ok:
+            kind = {bool: "true or false", int: "a whole number", float: "a number"}[type(default)]
+            raise ConfigError(f"config key {name!r}: {value!r} is not {kind}")
+        if name in COUNTS and value < COUNTS[name]:
+            raise ConfigError(f"config key {name!r}: {value!r} is less than {COUNTS[name]}")
+
+
+def _swift_config(config: dict):
+    """SWIFT's configuration groups, built (their fields checked) where the model is SWIFT."""
+    if config["model"]["name"] == "swift":
+        SWIFTConfig.from_dict(config["model"]["config"])
+
+
 def validate(config: dict) -> dict:
-    """Check every key (sections, window fields, the model's arguments); returns ``config``."""
+    """Check every key (sections, window fields, the model's arguments) and the type of every numeric or switch
+    value; returns ``config``."""
     _check_keys(config, DEFAULTS)
+    _check_values(config)
     window = {k: None for k in _field_names(WindowConfig) if k not in PROTOCOL_WINDOW}
     _check_keys(config["data"]["window"], window, "data.window.")
     kind = dataset_kind(config)
@@ -152,6 +193,10 @@ def validate(config: dict) -> dict:
     if name not in MODEL_ARGUMENTS:
         raise ConfigError(f"config key 'model.name': unknown model {name!r}; one of {sorted(MODEL_ARGUMENTS)}")
     _check_keys(config["model"]["config"], MODEL_ARGUMENTS[name], "model.config.")
+    try:
+        _swift_config(config)
+    except (ValueError, TypeError) as error:
+        raise ConfigError(f"config key 'model.config': {error}") from error
     return config
 
 

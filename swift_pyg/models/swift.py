@@ -87,6 +87,11 @@ class SWIFTArchitecture:
     use_map: bool = False
 
     def __post_init__(self):
+        for name in ("features", "horizon", "modes", "hidden", "heads", "interaction_layers", "mamba_state",
+                     "mamba_expand", "candidates"):  # fmt: skip
+            value = getattr(self, name)
+            if not (value is None and name == "candidates") and not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"SWIFTArchitecture.{name} must be a whole number >= 1, got {value!r}")
         _check_choices(self, {"fusion": FUSIONS, "decoder_fusion": DECODER_FUSIONS})
         if self.attention_ffn < 0:
             raise ValueError(f"SWIFTArchitecture.attention_ffn must be >= 0, got {self.attention_ffn}")
@@ -154,6 +159,8 @@ class SWIFTLoss:
         _check_choices(self, {"protocol": tuple(PROTOCOLS), "e_op": ("precomputed", "online"),
                               "interaction_loss_on": INTERACTION_LOSS_ON})  # fmt: skip
         weights = get_protocol(self.protocol).loss_weights if self.loss_weights is None else self.loss_weights
+        if len(weights) != 3:
+            raise ValueError(f"SWIFTLoss.loss_weights must be (lambda_a, lambda_b, lambda_c), got {weights!r}")
         object.__setattr__(self, "loss_weights", tuple(float(w) for w in weights))
 
 
