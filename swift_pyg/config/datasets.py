@@ -38,8 +38,9 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
     if data["raw"] is not None and not Path(data["raw"]).is_dir():  # never created from a typo
         raise ConfigError(f"config key 'data.raw': {data['raw']!r} is not a folder")
     folder = (str(Path(data["root"]).resolve()), data["source"])
-    rebuild = bool(data.get("rebuild")) and folder not in _REBUILT
-    _REBUILT.update([folder] if rebuild else [])
+    rebuild = bool(data["rebuild"]) and folder not in _REBUILT
+    if rebuild:
+        _REBUILT.add(folder)
     try:
         return make_dataset(
             data["source"],

@@ -21,7 +21,8 @@ HEADLINE = ("swift", "swift_one_mode")
 HEADLINE_HORIZON = 5.0
 
 
-def _at(metrics: dict, horizon: float = HEADLINE_HORIZON) -> float:
+def _at(metrics: dict, horizon: float = HEADLINE_HORIZON):
+    """The RMSE at ``horizon`` of a cell's metrics, or its (mean, spread) in a summarised group."""
     return metrics["rmse"][metrics["horizons_s"].index(horizon)]
 
 
@@ -106,12 +107,8 @@ def ratios(table: dict) -> dict:
         out[model] = {}
         for other in ("lstm", "constant_velocity"):
             theirs = table.get(other, {}).get("test", {})
-            out[model][other] = {g: _mean_at(ours[g]) / _mean_at(theirs[g]) for g in ours if g in theirs}
+            out[model][other] = {g: _at(ours[g])[0] / _at(theirs[g])[0] for g in ours if g in theirs}
     return out
-
-
-def _mean_at(group: dict) -> float:
-    return group["rmse"][group["horizons_s"].index(HEADLINE_HORIZON)][0]
 
 
 def against_swift(table: dict) -> dict:
@@ -119,12 +116,11 @@ def against_swift(table: dict) -> dict:
     the difference, and whether it lies beyond SWIFT's seed-to-seed spread (half the range), better or worse."""
     if "test" not in table.get("swift", {}):
         return {}
-    mean, spread = table["swift"]["test"]["overall"]["rmse"][table["swift"]["test"]["overall"]["horizons_s"].index(
-        HEADLINE_HORIZON)]  # fmt: skip
+    mean, spread = _at(table["swift"]["test"]["overall"])
     out = {}
     for model, e in table.items():
         if model.startswith("swift_") and "test" in e:
-            value = _mean_at(e["test"]["overall"])
+            value = _at(e["test"]["overall"])[0]
             verdict = "worse" if value - mean > spread else "better" if mean - value > spread else "within"
             out[model] = {"rmse_5s": value, "swift": mean, "swift_spread": spread, "difference": value - mean,
                           "against_spread": verdict}  # fmt: skip
@@ -241,7 +237,7 @@ def plot_curves(runs: dict[str, list[dict]], table: dict, path: Path, title: str
                 axes[1].plot([c["minutes"] for c in r["curve"]], rmse, marker=".", color=line[0].get_color())
     if "test" in table.get("constant_velocity", {}):
         for ax in axes:
-            ax.axhline(_mean_at(table["constant_velocity"]["test"]["overall"]), color="grey", linestyle="--",
+            ax.axhline(_at(table["constant_velocity"]["test"]["overall"])[0], color="grey", linestyle="--",
                        label="constant velocity (test)")  # fmt: skip
     axes[0].set(xlabel="epoch", ylabel="validation RMSE at 5 s (m)", title=title)
     axes[1].set(xlabel="training minutes")
