@@ -78,9 +78,8 @@ class WindowConfig:
         if self.max_agents is not None and not (isinstance(self.max_agents, int) and self.max_agents >= 1):
             raise ValueError(f"WindowConfig.max_agents must be a whole number >= 1 or None, got {self.max_agents!r}")
         for name in ("hist_sec", "fut_sec", "min_future_sec"):
-            value = getattr(self, name)
-            if value is not None and abs(value * self.hz - round(value * self.hz)) > 1e-6:
-                raise ValueError(f"WindowConfig.{name}={value} s is not a whole number of steps at {self.hz} Hz")
+            if getattr(self, name) is not None:
+                self.steps(getattr(self, name), f"WindowConfig.{name}=")
         if self.min_future_sec is not None and self.min_future_sec > self.fut_sec:
             raise ValueError(f"WindowConfig.min_future_sec must lie in (0, fut_sec], got {self.min_future_sec}")
         if self.scenes not in SCENE_MODES:
@@ -105,10 +104,11 @@ class WindowConfig:
         p = get_protocol(protocol)
         return cls(hz=p.hz, hist_sec=p.hist_sec, fut_sec=p.fut_sec, **cutting)
 
-    def steps(self, seconds: float) -> int:
+    def steps(self, seconds: float, what: str = "") -> int:
+        """``seconds`` in steps of ``1 / hz``; a duration off the grid is an error (``what`` names it)."""
         value = seconds * self.hz
         if abs(value - round(value)) > 1e-6:
-            raise ValueError(f"{seconds} s is not a whole number of steps at {self.hz} Hz")
+            raise ValueError(f"{what}{seconds} s is not a whole number of steps at {self.hz} Hz")
         return int(round(value))
 
     @property
@@ -121,10 +121,8 @@ class WindowConfig:
 
     @property
     def min_future_steps(self) -> int:
-        steps = self.fut_steps if self.min_future_sec is None else self.steps(self.min_future_sec)
-        if not 1 <= steps <= self.fut_steps:
-            raise ValueError(f"min_future_sec must lie in (0, fut_sec], got {self.min_future_sec}")
-        return steps
+        # construction checked that min_future_sec lies in (0, fut_sec] on the step grid
+        return self.fut_steps if self.min_future_sec is None else self.steps(self.min_future_sec)
 
     @property
     def stride(self) -> int:
