@@ -10,7 +10,7 @@ DEMO_OUT ?= demo_output
 # pytest's worker processes (pytest-xdist): one per core; each test file runs in one worker, whole
 TEST_WORKERS ?= auto
 
-.PHONY: install demo test clean
+.PHONY: install demo test test-numpy2 clean
 
 install: $(STAMP)
 
@@ -29,8 +29,10 @@ demo: $(STAMP)
 # The tests also run SUMO (extra sumo, ~530 MB), the nuScenes devkit and Lanelet2 (extra interaction), which the
 # demo does not need: one resolve of every extra the tests use (it installs what the demo needs too);
 # ruff (extra test) lints and checks the formatting first.
+TEST_EXTRAS ?= test,train,sumo,nuscenes,interaction
+PIP_EXTRA ?=
 $(TEST_STAMP): $(TORCH_STAMP) setup.cfg pyproject.toml
-	$(BIN)/pip install --quiet -e '.[test,train,sumo,nuscenes,interaction]'
+	$(BIN)/pip install --quiet -e '.[$(TEST_EXTRAS)]' $(PIP_EXTRA)
 	touch $@ $(STAMP)
 
 # The fused CPU kernels are compiled (once, cached) before the workers start, on every core, instead of inside
@@ -41,5 +43,11 @@ test: $(TEST_STAMP)
 	$(BIN)/python -c "from swift_pyg import kernels; kernels.load()"
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
 
+# The suite on numpy 2, in a virtualenv of its own: the nuScenes devkit pins numpy<2, so its extra (and the
+# nuScenes tests, which skip without it) stay out; everything else is what `make test` installs.
+NUMPY2_VENV ?= .venv-numpy2
+test-numpy2:
+	$(MAKE) test VENV=$(NUMPY2_VENV) TEST_EXTRAS=test,train,sumo,interaction PIP_EXTRA='numpy>=2'
+
 clean:
-	rm -rf $(VENV) $(DEMO_OUT) benchmarks/results
+	rm -rf $(VENV) $(NUMPY2_VENV) $(DEMO_OUT) benchmarks/results

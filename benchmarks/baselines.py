@@ -15,7 +15,7 @@ from pathlib import Path
 from swift_pyg.data import NGSIM
 from swift_pyg.models import ConstantVelocity
 from swift_pyg.train import evaluate
-from swift_pyg.viz.backend import pyplot
+from swift_pyg.viz.backend import subplots
 
 from _common import ngsim_parser, table, write
 
@@ -73,8 +73,7 @@ def main():
             "prepare_seconds": prepare_s,
         },
     )
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(5, 3.5))
+    fig, ax = subplots(figsize=(5, 3.5))
     for name, r in results.items():
         ax.plot(r["horizons_s"], r["rmse"], marker="o", label=name)
     ax.plot([1, 2, 3, 4, 5], [0.73, 1.78, 3.13, 4.78, 6.68], "k--", label="published CV, full NGSIM")

@@ -3,7 +3,7 @@
     python benchmarks/ngsim_predictability.py [--quick] [--raw DIR] [--epochs 60]
 
 Issue 7 asks for SWIFT at <= 0.6 x constant velocity (CV) at 5 s. This script measures what a predictor
-trained for exactly that metric reaches on the same windows (configs/ngsim.yaml: 3 s history, 5 s future
+trained for exactly that metric reaches on the same windows (the shipped configuration ngsim: 3 s history, 5 s future
 at 5 Hz, split 70/10/20 by vehicle): an MLP fitted by mean squared error (whose optimum is the conditional
 mean, the RMSE-optimal prediction) to the offsets from CV, given (a) the target's own history and (b) that
 plus the nearest ``--neighbours`` agents' states at t0 relative to the target. The epoch with the best
@@ -22,7 +22,7 @@ from swift_pyg.config import dataset_from_config, load_config
 from swift_pyg.models.prediction import FEATURE_SCALE, extrapolate
 from swift_pyg.protocol import HIGHWAY
 
-from _common import REPO, ngsim_parser, table, write
+from _common import ngsim_parser, table, write
 
 HORIZONS = [i + 1 for i in HIGHWAY.rmse_indices()]  # future steps of the protocol's horizons
 
@@ -94,7 +94,7 @@ def main():
     p.add_argument("--neighbours", type=int, default=8)
     args = p.parse_args()
     epochs = 3 if args.quick else args.epochs
-    config = load_config(REPO / "configs" / "ngsim.yaml", [f"data.raw={args.raw}", f"data.root={args.root}"])
+    config = load_config("ngsim", [f"data.raw={args.raw}", f"data.root={args.root}"])
     splits = {
         name: arrays(dataset_from_config(config, name, log=False), args.neighbours) for name in ("train", "val", "test")
     }

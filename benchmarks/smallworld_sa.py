@@ -20,7 +20,7 @@ import torch
 from swift_pyg import kernels
 from swift_pyg.smallworld import AnnealSchedule, SmallWorldSpec, anneal, anneal_reference
 from swift_pyg.smallworld.distance import characteristic_length
-from swift_pyg.viz.backend import pyplot
+from swift_pyg.viz.backend import subplots
 
 from _common import parser, table, write
 
@@ -114,8 +114,7 @@ def main():
     print(table(shown, list(shown[0])))
     path = write(__file__, args.out, {"schedule": vars(schedule), "rows": rows})
     if len(rows) > 1:
-        plt = pyplot()
-        fig, ax = plt.subplots(figsize=(5, 3.5))
+        fig, ax = subplots(figsize=(5, 3.5))
         ns = [r["n_agents"] for r in rows]
         ax.loglog(ns, [r["batched_ms_per_scene"] for r in rows], "o-", label="batched (fused CPU chains)")
         ax.loglog(ns, [r["tensor_loop_ms_per_scene"] for r in rows], "^-", label="batched (tensor loop)")

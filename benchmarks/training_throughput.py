@@ -61,7 +61,7 @@ SYNTHETIC, QUICK_SYNTHETIC = (30, 32), (8, 4)
 #: The datasets: configuration files and overrides (``None``: synthetic scenes).
 DATA = {
     "accuracy_sim": (
-        ["configs/sim.yaml"],
+        ["sim"],
         ["data.options.minutes=8", "data.window.stride_sec=2.0", "data.options.drivers=null", "data.seed=0"],
     ),
     "per_target": (

@@ -10,7 +10,7 @@ and writes the plot.
 import argparse
 
 from swift_pyg.checkpoint import load_model
-from swift_pyg.config import dataset_from_config
+from swift_pyg.config import dataset_from_config, protocol
 from swift_pyg.workflows import plot_scene, predict_scene
 
 parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -22,11 +22,12 @@ args = parser.parse_args()
 model, hparams = load_model(args.checkpoint)
 config = hparams["run_config"]
 scene = dataset_from_config(config, "test", log=False)[args.index]
+horizon = protocol(config).fut_sec  # the last predicted step, as the checkpoint's protocol has it
 prediction, _ = predict_scene(model, scene)
 for agent in prediction["agents"]:
     if agent["target"]:
         for mode in agent["modes"]:
-            end = mode["trajectory"][-1]
-            print(f"agent {agent['agent_id']}: p = {mode['probability']:.2f}, at +5 s ({end[0]:.1f}, {end[1]:.1f}) m")
+            x, y = mode["trajectory"][-1]
+            print(f"agent {agent['agent_id']}: p = {mode['probability']:.2f}, at +{horizon:g} s ({x:.1f}, {y:.1f}) m")
 plot_scene(model, scene, args.out, title=f"{hparams['model']}, test scene {args.index}")
 print(f"wrote {args.out}")

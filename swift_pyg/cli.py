@@ -1,11 +1,12 @@
 """The ``swift-pyg`` command line: ``simulate``, ``calibrate``, ``prepare``, ``train``, ``evaluate``, ``predict``,
-``plot``, ``inspect``, ``report``, ``experiment``, ``demo``.
+``plot``, ``config``, ``inspect``, ``report``, ``experiment``, ``demo``.
 
 This module parses and calls, nothing else: every command is a workflow of :mod:`swift_pyg.workflows` (or
 :mod:`swift_pyg.experiments`, :mod:`swift_pyg.checkpoint`), and the errors those raise are printed as
-``swift-pyg: error: ...`` with exit status 1. Commands that read a dataset take ``--config`` and
-``key.sub=value`` overrides of a run configuration (:mod:`swift_pyg.config`), so that ``prepare`` builds the
-cache that ``train``, ``evaluate`` and ``report`` read.
+``swift-pyg: error: ...`` with exit status 1. It imports nothing of the package up front: ``swift-pyg --help``
+lists the commands without importing torch, and a command's parser imports only what its options name. Commands
+that read a dataset take ``--config`` and ``key.sub=value`` overrides of a run configuration
+(:mod:`swift_pyg.config`), so that ``prepare`` builds the cache that ``train``, ``evaluate`` and ``report`` read.
 """
 
 from __future__ import annotations
@@ -15,20 +16,13 @@ import json
 import sys
 from pathlib import Path
 
-from . import __version__, workflows
-from .data import DATASETS
-from .data.scene import SceneError
-from .data.splits import READ_SPLITS
-from .data.transforms import NOISE_UNIT_M
-from .edges import RADIUS_M
-from .experiments import EXPERIMENTS
-from .runs import add_cap_arguments
-from .sim import LaneDrop, OnRamp, Road
-from .sim.calibration import DRIVER_CALIBRATIONS
-from .workflows.reports import REPORTS
+from . import __version__
 
 
 def cmd_simulate(args):
+    from . import workflows
+    from .sim import LaneDrop, OnRamp, Road
+
     road = Road(
         length=args.length,
         lanes=args.lanes,
@@ -39,6 +33,8 @@ def cmd_simulate(args):
 
 
 def cmd_calibrate(args):
+    from . import workflows
+
     flags = {"ngsim": args.ngsim, "commonroad": args.commonroad, "model": args.model, "smooth": args.smooth,
              "min-rows": args.min_rows, "minutes": args.minutes, "out": args.out}  # fmt: skip
     command = "swift-pyg calibrate " + " ".join(f"--{k} {v}" for k, v in flags.items() if v is not None)
@@ -50,21 +46,28 @@ def cmd_calibrate(args):
 
 def _data_config(args, source: str | None) -> dict:
     """The run configuration of a dataset command: ``--config``, then its flags, then the overrides."""
+    from . import workflows
+
     flags = {"data.source": source, "data.raw": args.raw, "data.root": args.root, "seed": args.seed,
              "data.options.minutes": args.minutes}  # fmt: skip
     return workflows.dataset_config(args.config, args.overrides, **flags)
 
 
 def cmd_prepare(args):
+    from . import workflows
+
     workflows.prepare(_data_config(args, args.kind), rebuild=args.rebuild)
 
 
 def cmd_report(args):
+    from . import workflows
+
     workflows.report(args.kind, _data_config(args, args.data), args.out, args.split, args.max_scenes,
                      args.radius_graph, args.knn)  # fmt: skip
 
 
 def cmd_train(args):
+    from . import workflows
     from .config import load_config
 
     flags = {"trainer.devices": args.devices, "trainer.max_epochs": args.epochs, "trainer.max_time": args.max_time}
@@ -75,15 +78,21 @@ def cmd_train(args):
 
 
 def cmd_evaluate(args):
+    from . import workflows
+
     workflows.evaluate_checkpoint(args.checkpoint, args.config, args.overrides, args.split, args.out)
 
 
 def cmd_predict(args):
+    from . import workflows
+
     model, _, config = workflows.model_or_constant_velocity(args.checkpoint, args.config, args.overrides)
     workflows.write_prediction(model, workflows.scene_of(args.scene, config, args.split, args.index), args.out)
 
 
 def cmd_plot(args):
+    from . import workflows
+
     workflows.plot_checkpoints(args.checkpoint, args.out, args.config, args.overrides, args.split, args.scene,
                                args.index, args.per_regime)  # fmt: skip
 
@@ -94,21 +103,42 @@ def cmd_inspect(args):
     print(json.dumps(inspect_checkpoint(args.checkpoint), indent=2, default=str))
 
 
+def cmd_config(args):
+    from .config import load_config
+    from .config.named import named_configs
+
+    if not args.entries:
+        for name, path in named_configs().items():
+            print(f"{name:20s} {path.read_text().splitlines()[0].lstrip('# ')}")
+        return
+    import yaml
+
+    files, overrides = [e for e in args.entries if "=" not in e], [e for e in args.entries if "=" in e]
+    print(yaml.safe_dump(load_config(files, overrides), sort_keys=False), end="")
+
+
 def cmd_demo(args):
+    from . import workflows
+
     workflows.run_demo(args.out, args.minutes, args.swift_minutes, args.lstm_minutes, args.epochs, args.graph_scenes,
                        args.seed, args.overrides)  # fmt: skip
 
 
 def _locations(specs: list[str] | None) -> dict | None:
-    """``NAME=KEY=VALUE`` and ``NAME=FILE.yaml`` options (repeated per override or file) -> name -> entries."""
+    """``NAME=KEY=VALUE`` and ``NAME=CONFIG`` options (a configuration's name or file; repeated per override or
+    configuration) -> name -> entries."""
     if not specs:
         return None
     out: dict = {}
     for spec in specs:
         name, _, entry = spec.partition("=")
-        if not name or not ("=" in entry or entry.endswith((".yaml", ".yml"))):
-            raise ValueError(f"--location {spec!r}: expected NAME=KEY=VALUE or NAME=FILE.yaml, e.g. "
-                             "i80=data.raw=/data/ngsim/i80 or us101=configs/ngsim.yaml")  # fmt: skip
+        if not name or not entry:
+            raise ValueError(f"--location {spec!r}: expected NAME=KEY=VALUE or NAME=CONFIG (a configuration's name "
+                             "or file), e.g. i80=data.raw=/data/ngsim/i80 or us101=ngsim")  # fmt: skip
+        if "=" not in entry:
+            from .config.named import config_file
+
+            config_file(entry)  # a configuration that does not exist is an error here, naming the shipped ones
         out.setdefault(name, []).append(entry)
     return out
 
@@ -117,7 +147,7 @@ def cmd_experiment(args):
     from .experiments import run
     from .experiments.runner import Plan, describe
 
-    plan = Plan(args.config or ["configs/sim.yaml"], args.overrides, args.out, _locations(args.location),
+    plan = Plan(args.config or ["sim"], args.overrides, args.out, _locations(args.location),
                 args.models_dir, args.max_minutes, args.max_epochs, args.patience, args.quick, args.noise_unit,
                 tuple(args.evaluate_on or ()))  # fmt: skip
     cells = None if args.cells is None else [int(i) for i in args.cells.split(",")]
@@ -138,6 +168,8 @@ def _config(p, helptext: str):
 
 
 def _dataset_args(p, positional: str | None = None):
+    from .data import DATASETS
+
     names = ", ".join(f"{name}: {kind.help}" for name, kind in DATASETS.items())
     if positional:
         p.add_argument(positional, nargs="?", choices=sorted(DATASETS), default=None,
@@ -152,6 +184,8 @@ def _dataset_args(p, positional: str | None = None):
 
 
 def _simulate(p):
+    from .sim.calibration import DRIVER_CALIBRATIONS
+
     p.add_argument("--demand", type=float, nargs="+", default=[3000.0], help="upstream inflow(s) (veh/h)")
     p.add_argument("--minutes", type=float, default=10.0)
     p.add_argument("--out", required=True, help="output folder")
@@ -184,7 +218,7 @@ def _prepare(p):
 
 
 def _train(p):
-    _config(p, "YAML file(s), merged in order (configs/*.yaml, then configs/models/*.yaml)")
+    _config(p, "a shipped configuration's name (swift-pyg config lists them) or a YAML file; repeated: merged in order")
     p.add_argument("--out", required=True, help="run folder: checkpoints, CSV logs, config.yaml, test.json")
     p.add_argument(
         "--resume",
@@ -199,6 +233,8 @@ def _train(p):
 
 
 def _evaluate(p):
+    from .data.splits import READ_SPLITS
+
     p.add_argument("--checkpoint", required=True)
     _config(p, "default: the configuration saved in the checkpoint")
     p.add_argument("--split", choices=READ_SPLITS, default="test")
@@ -207,6 +243,8 @@ def _evaluate(p):
 
 
 def _scene_args(p, out: str | None):
+    from .data.splits import READ_SPLITS
+
     _config(p, "without --checkpoint: the dataset's configuration(s)")
     p.add_argument("--scene", default=None, help="scene file (.json of Scene fields, or a saved Data .pt)")
     p.add_argument("--split", choices=READ_SPLITS, default="test",
@@ -235,6 +273,11 @@ def _inspect(p):
 
 
 def _report(p):
+    from .data import DATASETS
+    from .data.splits import READ_SPLITS
+    from .edges import RADIUS_M
+    from .workflows.reports import REPORTS
+
     p.add_argument("kind", choices=REPORTS)
     p.add_argument("--data", choices=sorted(DATASETS), default=None, help="the dataset (data.source)")
     p.add_argument("--split", choices=READ_SPLITS, default="test")
@@ -246,12 +289,19 @@ def _report(p):
 
 
 def _experiment(p):
+    from .data.transforms import NOISE_UNIT_M
+    from .experiments import EXPERIMENTS
+    from .runs import add_cap_arguments
+
     p.add_argument("name", choices=sorted(EXPERIMENTS))
-    _config(p, "the dataset's configuration(s) (default configs/sim.yaml)")
+    _config(p, "the dataset's configuration(s), names or files (default: sim)")
     p.add_argument("--out", default="runs/experiments", help="runs, datasets and tables (shared by experiments)")
-    p.add_argument("--models-dir", default="configs/models", help="the model files cells name")
-    p.add_argument("--location", action="append", default=None, metavar="NAME=KEY=VALUE|NAME=FILE.yaml",
-                   help="a configuration file or override of a location (other data a table trains or evaluates "
+    p.add_argument(
+        "--models-dir", default=None, help="the folder of the model files cells name (default: the shipped ones)"
+    )
+    p.add_argument("--location", action="append", default=None, metavar="NAME=KEY=VALUE|NAME=CONFIG",
+                   help="a configuration (name or file) or override of a location (other data a table trains or "
+                   "evaluates "
                    "on), repeated per entry (default: the simulator's on_ramp and lane_drop layouts)")  # fmt: skip
     p.add_argument("--evaluate-on", action="append", default=None, metavar="NAME",
                    help="accuracy: a location every run is also evaluated on (all its windows)")  # fmt: skip
@@ -269,6 +319,12 @@ def _experiment(p):
     _overrides(p, "data.options.minutes=8")
 
 
+def _config_command(p):
+    p.add_argument("entries", nargs="*", metavar="CONFIG | KEY=VALUE",
+                   help="shipped configurations' names or YAML files, merged in order, then key.sub=value overrides "
+                   "(none: list the shipped configurations)")  # fmt: skip
+
+
 def _demo(p):
     p.add_argument("--out", default="demo_output")
     p.add_argument("--minutes", type=float, default=3.0, help="simulated minutes per regime")
@@ -281,7 +337,14 @@ def _demo(p):
 
 
 #: The optional dependencies a command may need, and the extra that installs each.
-EXTRAS = {"lightning": "train", "torchmetrics": "train", "nuscenes": "nuscenes", "sumolib": "sumo", "traci": "sumo"}
+EXTRAS = {
+    "lightning": "train",
+    "torchmetrics": "train",
+    "nuscenes": "nuscenes",
+    "sumolib": "sumo",
+    "traci": "sumo",
+    "tensorboard": "tensorboard",
+}
 
 #: name -> (help, the function adding its arguments, the function running it).
 COMMANDS = {
@@ -294,6 +357,8 @@ COMMANDS = {
     "evaluate": ("metrics of a checkpoint (and constant velocity), overall and per regime", _evaluate, cmd_evaluate),
     "predict": ("K trajectories with probabilities of every agent of a scene, as JSON", _predict, cmd_predict),
     "plot": ("PNG of a scene: history, ground truth, the K modes, the interaction graph", _plot, cmd_plot),
+    "config": ("list the shipped configurations, or print the whole configuration that names and overrides give",
+               _config_command, cmd_config),
     "inspect": ("what a checkpoint holds: format, model, protocol, epoch, weights, data", _inspect, cmd_inspect),
     "report": ("reports over a dataset: 'graphs' (small-world metrics of E_op vs baselines), 'regimes' (shares of "
                "the flow regimes)", _report, cmd_report),
@@ -303,19 +368,27 @@ COMMANDS = {
 }  # fmt: skip
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="swift-pyg", description=__doc__.split("\n\n")[0])
+def build_parser(commands=None) -> argparse.ArgumentParser:
+    """The parser of every command (``commands=None``) or with the options of ``commands`` only: the others are
+    listed by name and help, their options (and what those import) left out."""
+    parser = argparse.ArgumentParser(
+        prog="swift-pyg",
+        description="SWIFT trajectory prediction: data, training, "
+        "evaluation, reports and the paper's experiments (swift_pyg " + __version__ + ")",
+    )
     parser.add_argument("--version", action="version", version=f"swift-pyg {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (helptext, arguments, command) in COMMANDS.items():
         p = sub.add_parser(name, help=helptext)
-        arguments(p)
+        if commands is None or name in commands:
+            arguments(p)
         p.set_defaults(func=command)
     return parser
 
 
 def main(argv=None):
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser([next((token for token in argv if token in COMMANDS), None)])
     # Overrides may follow options, after an optional positional (prepare's kind, report's kind) took its
     # chance to match them: argparse leaves those over, and they are the command's overrides.
     args, extra = parser.parse_known_args(argv)
@@ -328,7 +401,7 @@ def main(argv=None):
         sys.exit(f"swift-pyg: error: --raw {args.raw}: no such folder")
     try:
         args.func(args)
-    except (ValueError, FileNotFoundError, FileExistsError, SceneError) as error:  # ConfigError is a ValueError
+    except (ValueError, FileNotFoundError, FileExistsError) as error:  # ConfigError and SceneError are ValueErrors
         sys.exit(f"swift-pyg: error: {error}")
     except ModuleNotFoundError as error:
         if error.name not in EXTRAS:

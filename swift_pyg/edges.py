@@ -30,6 +30,21 @@ def dense_distances(pos: Tensor, batch: Tensor | None = None) -> tuple[Tensor, T
     return dense, dist, valid, valid[:, :, None] & valid[:, None, :] & ~eye
 
 
+def edges_of(adjacency, edge_weight: Tensor | None = None) -> tuple[Tensor, Tensor | None]:
+    """``(edge_index, edge_weight)`` of an adjacency in any form PyG's layers take (``Adj``): an ``edge_index``
+    ``[2, E]`` with optional weights as it is, or a sparse *transposed* adjacency ``adj_t`` (``torch.sparse`` COO
+    or CSR, or torch_sparse's ``SparseTensor``), whose entry ``[i, j]`` is the weight of the edge ``j -> i``, as
+    ``GCNConv`` reads it; its values are the edge weights."""
+    from torch_geometric.utils import is_sparse, to_edge_index
+
+    if not is_sparse(adjacency):
+        return adjacency, edge_weight
+    if edge_weight is not None:
+        raise ValueError("edge_weight goes with an edge_index; a sparse adjacency carries its weights as its values")
+    index, weight = to_edge_index(adjacency)
+    return index.flip(0), weight
+
+
 #: Default radius (m) of the radius graph: the baseline of the graph report and of SWIFT without SWIN.
 RADIUS_M = 15.0
 

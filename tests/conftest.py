@@ -3,6 +3,7 @@ simulated dataset and configuration shared by the training tests (built once per
 
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 import torch
 
 from swift_pyg.config import dataset_from_config, load_config
+from swift_pyg.config.resolve import DATA_HOME_VARIABLE
 from swift_pyg.data import write_ngsim_raw
 from swift_pyg.kernels import load as load_kernel
 
@@ -19,8 +21,10 @@ NGSIM_US101 = SHARED_DATA / "ngsim" / "us101"
 
 
 def pytest_configure(config):
-    """Under pytest-xdist, one process per core: one thread in each (and in what it starts), so that the workers do
-    not stall each other's parallel regions."""
+    """The default dataset folder (``data.root`` unset) in a temporary folder of the session, never the user's
+    cache; under pytest-xdist, one process per core: one thread in each (and in what it starts), so that the
+    workers do not stall each other's parallel regions."""
+    os.environ.setdefault(DATA_HOME_VARIABLE, tempfile.mkdtemp(prefix="swift_pyg_data_"))
     if os.environ.get("PYTEST_XDIST_WORKER"):
         os.environ["OMP_NUM_THREADS"] = "1"
         torch.set_num_threads(1)

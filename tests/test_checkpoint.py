@@ -26,9 +26,7 @@ def save(path, module: TrajectoryModule, **extra) -> dict:
 @pytest.fixture
 def module():
     torch.manual_seed(0)
-    config = load_config(
-        "configs/sim.yaml", [f"model.config.architecture.{k}={v}" for k, v in SMALL["architecture"].items()]
-    )
+    config = load_config("sim", [f"model.config.architecture.{k}={v}" for k, v in SMALL["architecture"].items()])
     return TrajectoryModule("swift", SMALL, protocol="highway", graph=config["graph"], run_config=config)
 
 
@@ -71,7 +69,7 @@ def test_load_run_names_the_model_settings_a_given_configuration_changes(tmp_pat
     save(tmp_path / "a.ckpt", module)
     assert load_run(tmp_path / "a.ckpt")[2]["model"]["config"] == module.hparams.run_config["model"]["config"]
     with pytest.raises(ValueError, match=r"differing model.config keys: \[.*'architecture.hidden'"):
-        load_run(tmp_path / "a.ckpt", "configs/sim.yaml")
+        load_run(tmp_path / "a.ckpt", "sim")
 
 
 class Payload:

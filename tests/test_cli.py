@@ -1,6 +1,9 @@
 import json
+import subprocess
+import sys
 
 import pytest
+import yaml
 
 from swift_pyg.cli import main
 
@@ -123,6 +126,29 @@ def test_a_missing_extra_is_named_with_its_install_command(monkeypatch, tmp_path
     def without_lightning(*args):
         raise ModuleNotFoundError("No module named 'lightning'", name="lightning")
 
-    monkeypatch.setattr("swift_pyg.cli.workflows.train_run", without_lightning)
+    monkeypatch.setattr("swift_pyg.workflows.train_run", without_lightning)
     with pytest.raises(SystemExit, match=r"swift-pyg: error: train needs lightning: pip install 'swift_pyg\[train\]'"):
         main(["train", "--out", str(tmp_path / "run")])
+
+
+def test_help_and_version_import_nothing_heavy():
+    """``swift-pyg --help``, ``--version`` and the help of a command whose options name no dataset answer without
+    importing torch (imports deferred: the help answers in well under 2 s)."""
+    code = (
+        "import sys; from swift_pyg.cli import main\n"
+        "for argv in (['--help'], ['--version'], ['train', '--help'], ['config', '--help']):\n"
+        "    try:\n        main(argv)\n    except SystemExit:\n        pass\n"
+        "assert 'torch' not in sys.modules, sorted(m for m in sys.modules if m.startswith('torch'))[:5]\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "usage: swift-pyg" in result.stdout and "swift-pyg 0" in result.stdout
+
+
+def test_config_lists_the_shipped_configurations_and_prints_a_resolved_one(capsys):
+    main(["config"])
+    listed = capsys.readouterr().out
+    assert all(name in listed for name in ("sim", "ngsim", "highd", "interaction", "lstm"))
+    main(["config", "ngsim", "data.source=interaction", "data.raw=x"])
+    printed = yaml.safe_load(capsys.readouterr().out)
+    assert printed["data"]["source"] == "interaction" and printed["model"]["name"] == "swift"

@@ -1,12 +1,28 @@
-"""The quick examples run as scripts (the NGSIM and checkpoint ones need real data or a trained run)."""
+"""The examples run as scripts, each in under a minute: the layers and the small-world graph on their own,
+training on NGSIM on the shortest US-101 recording (skipped without ../shared/data), and the plot of a scene
+with a checkpoint trained here."""
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
+from swift_pyg.train import train
+
+from .conftest import tiny_config
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def run_example(script: str, *args, cwd=None) -> str:
+    start = time.perf_counter()
+    result = subprocess.run([sys.executable, str(EXAMPLES / script), *map(str, args)], capture_output=True, text=True,
+                            timeout=300, cwd=cwd)  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert time.perf_counter() - start < 60, f"{script} took {time.perf_counter() - start:.0f} s"
+    return result.stdout
 
 
 @pytest.mark.parametrize(
@@ -14,6 +30,19 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
     [("interaction_layers.py", "gradient reaches the edge weights: True"), ("small_world_graph.py", "E_op (annealed)")],
 )
 def test_example_runs(script, expected):
-    result = subprocess.run([sys.executable, str(EXAMPLES / script)], capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    assert expected in result.stdout
+    assert expected in run_example(script)
+
+
+def test_the_ngsim_example_trains_for_the_minutes_it_is_given(small_us101, tmp_path):
+    out = run_example("train_ngsim.py", "--raw", small_us101, "--out", tmp_path / "run", "--root", tmp_path / "data",
+                      "--minutes", "0.5", "--epochs", "1", "trainer.limit_train_batches=4",
+                      "trainer.limit_val_batches=2", "trainer.progress_bar=false")  # fmt: skip
+    assert "test RMSE (m): 1 s" in out
+    assert "max_time: 00:00:00:30" in (tmp_path / "run" / "config.yaml").read_text()
+
+
+def test_the_plot_example_labels_the_checkpoints_horizon(sim_root, tmp_path):
+    train(tiny_config(sim_root, extra=["trainer.max_epochs=1"]), tmp_path / "run", quiet=True)
+    out = run_example("predict_and_plot.py", "--checkpoint", tmp_path / "run" / "checkpoints" / "last.ckpt",
+                      "--out", tmp_path / "scene.png")  # fmt: skip
+    assert "at +5 s (" in out and (tmp_path / "scene.png").stat().st_size > 10_000

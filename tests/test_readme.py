@@ -1,50 +1,80 @@
-"""The README's Python snippets run as written, top to bottom in one session, against ../shared/data."""
+"""The README's quickstart runs as written from a plain clone (nothing beside the repository), as the notebook
+``examples/quickstart.ipynb`` that holds it cell by cell, and the Python snippets of ``docs/usage.md`` run as
+written against the real recordings in ../shared/data (skipped without)."""
 
 import re
 import subprocess
 import sys
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
 
 from .conftest import REPO, SHARED_DATA, require
 
-
-def snippets() -> list[str]:
-    return re.findall(r"```python\n(.*?)```", (REPO / "README.md").read_text(), re.S)
+NOTEBOOK = REPO / "examples" / "quickstart.ipynb"
 
 
-def test_the_readme_has_snippets_for_every_part():
-    text = "\n".join(snippets())
+def snippets(path: Path) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", path.read_text(), re.S)
+
+
+def run_snippets(path: Path, work: Path) -> str:
+    """Run the Python snippets of ``path`` top to bottom in one process in the folder ``work``; its output."""
+    work.mkdir(parents=True, exist_ok=True)
+    script = work / "snippets.py"
+    script.write_text("\n\n".join(snippets(path)))
+    result = subprocess.run([sys.executable, str(script)], cwd=work, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result.stdout
+
+
+def test_the_notebook_is_the_readme_quickstart_cell_by_cell():
+    """``examples/quickstart.ipynb`` holds the README's quickstart as it is (its code cells, joined, begin with
+    the README's snippet), so that running the notebook runs the README."""
+    (quickstart,) = snippets(REPO / "README.md")
+    cells = [c.source for c in nbformat.read(NOTEBOOK, as_version=4).cells if c.cell_type == "code"]
+    assert "\n\n".join(cells).startswith(quickstart.strip("\n"))
+
+
+def test_the_readme_quickstart_runs_from_a_plain_clone(tmp_path):
+    """The notebook (the README's quickstart, then the plot and the graph report shown) in a folder with nothing
+    beside it (no ../shared): a dataset, a layer, the graph metrics, a training, an evaluation, the plots."""
+    work = tmp_path / "clone"
+    work.mkdir()
+    notebook = nbformat.read(NOTEBOOK, as_version=4)
+    NotebookClient(notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(work)}}).execute()
+    outputs = [o for c in notebook.cells if c.cell_type == "code" for o in c.outputs]
+    text = "".join(o.get("text", "") for o in outputs)
+    assert "rmse" in text and "sigma" in text and "torch.Size([" in text
+    assert sum("image/png" in o.get("data", {}) for o in outputs) == 2  # the prediction plot and the graph report
+    assert (work / "quickstart" / "prediction.png").stat().st_size > 10_000
+    assert (work / "quickstart" / "run" / "checkpoints" / "best.ckpt").is_file()
+    assert not (tmp_path / "shared").exists()
+
+
+def test_the_usage_guide_has_snippets_for_every_part():
+    text = "\n".join(snippets(REPO / "docs" / "usage.md"))
     for name in ("NGSIM(", "CoInfluencedConv(", "StaticEncoder(", "SWIFT(", "SmallWorldSpec(", "FlowRegimeEncoder("):
         assert name in text, name
 
 
-def test_the_readme_snippets_run_as_written(tmp_path):
+def test_the_usage_guide_snippets_run_as_written(tmp_path):
     require(SHARED_DATA)
     (tmp_path / "shared").symlink_to(SHARED_DATA.parent)  # ../shared/data as beside a checkout
-    work = tmp_path / "work"
-    work.mkdir()
-    script = work / "readme.py"
-    script.write_text("\n\n".join(snippets()))
-    result = subprocess.run([sys.executable, str(script)], cwd=work, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
-    assert "rmse" in result.stdout and "sigma" in result.stdout
+    out = run_snippets(REPO / "docs" / "usage.md", tmp_path / "work")
+    assert "rmse" in out and "sigma" in out
 
 
-def layout_section(path, heading: str) -> str:
-    text = path.read_text()
-    start = text.index(heading)
-    end = text.find("\n## ", start + len(heading))
-    return text[start : end if end > 0 else None]
-
-
-def test_the_layout_sections_match_the_tree():
-    """Every part of the package is named in the README's Layout section (``swift_pyg/<part>``) and in the tree of
-    docs/architecture.md, and every path they name exists."""
+def test_the_architecture_tree_matches_the_package():
+    """Every part of the package is named in the tree of docs/architecture.md, and every ``swift_pyg/<path>`` the
+    docs name exists."""
     package = REPO / "swift_pyg"
     parts = {p.name for p in package.iterdir() if p.is_dir() and (p / "__init__.py").is_file()}
     parts |= {p.name for p in package.glob("*.py") if p.name != "__init__.py"}
-    readme = layout_section(REPO / "README.md", "## Layout")
-    assert not sorted(p for p in parts if f"swift_pyg/{p}" not in readme)
-    tree = re.search(r"```\n(swift_pyg/.*?)```", (REPO / "docs" / "architecture.md").read_text(), re.S).group(1)
+    text = (REPO / "docs" / "architecture.md").read_text()
+    tree = re.search(r"```\n(swift_pyg/.*?)```", text, re.S).group(1)
     assert not sorted(p for p in parts if not re.search(rf"(^|\s){re.escape(p)}(/|\s)", tree, re.M))
-    for name in re.findall(r"`swift_pyg/([\w./]+)`", readme):
-        assert (package / name).exists(), name
+    for doc in [REPO / "README.md", *(REPO / "docs").glob("*.md")]:
+        for name in re.findall(r"`swift_pyg/([\w./]+)`", doc.read_text()):
+            assert (package / name).exists(), (doc.name, name)

@@ -37,14 +37,15 @@ def dataset_from_config(config: dict, split: str, log: bool = True):
     resolve.dataset_kind(config)  # an unknown source is an error naming the key
     if data["raw"] is not None and not Path(data["raw"]).is_dir():  # never created from a typo
         raise ConfigError(f"config key 'data.raw': {data['raw']!r} is not a folder")
-    folder = (str(Path(data["root"]).resolve()), data["source"])
+    root = resolve.data_root(config)
+    folder = (str(root.resolve()), data["source"])
     rebuild = bool(data["rebuild"]) and folder not in _REBUILT
     if rebuild:
         _REBUILT.add(folder)
     try:
         return make_dataset(
             data["source"],
-            data["root"],
+            str(root),
             split,
             raw=data["raw"],
             options=data["options"],

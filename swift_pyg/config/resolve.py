@@ -4,6 +4,9 @@ into the loaders (:mod:`.datasets` builds the dataset from these answers)."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from ..data import DATASETS
 from ..data.registry import DatasetKind
 from ..data.windows import WindowConfig
@@ -40,6 +43,27 @@ def regime_ovm(config: dict) -> OptimalVelocityModel:
 def graph_spec(config: dict) -> SmallWorldSpec:
     """The configuration's small-world graph spec."""
     return SmallWorldSpec.from_dict(config["graph"])
+
+
+#: The environment variable that moves the default dataset folder (:func:`data_root`).
+DATA_HOME_VARIABLE = "SWIFT_PYG_DATA"
+
+
+def data_home() -> Path:
+    """Where datasets are cached when a configuration names no ``data.root``: ``$SWIFT_PYG_DATA``, else
+    ``$XDG_CACHE_HOME/swift_pyg`` (``~/.cache/swift_pyg``). Never the working directory: a command writes there
+    only what the user names."""
+    if os.environ.get(DATA_HOME_VARIABLE):
+        return Path(os.environ[DATA_HOME_VARIABLE]).expanduser()
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache").expanduser() / "swift_pyg"
+
+
+def data_root(config: dict) -> Path:
+    """The dataset folder (raw and processed cache) of the configuration: ``data.root``, else
+    ``data_home() / data.source``. The caches in it are keyed by every setting and the raw files' content, so one
+    folder serves every configuration of a source (``prepare``, ``train``, ``evaluate`` share it)."""
+    root = config["data"]["root"]
+    return Path(root) if root is not None else data_home() / config["data"]["source"]
 
 
 def data_seed(config: dict) -> int:

@@ -1,8 +1,8 @@
 """Run configurations: YAML files over documented defaults, ``key.sub=value`` overrides, strict keys.
 
-A configuration has these sections (see :data:`DEFAULTS` and ``configs/*.yaml``): ``protocol`` (a name of
-:data:`swift_pyg.protocol.PROTOCOLS`, or a mapping of ``name`` and fields to change: rate, history,
-horizon, reported metrics, loss weights; a mapping without ``name``, such as the override
+A configuration has these sections (see :data:`DEFAULTS` and the shipped ``swift_pyg/configs/*.yaml``):
+``protocol`` (a name of :data:`swift_pyg.protocol.PROTOCOLS`, or a mapping of ``name`` and fields to change: rate,
+history, horizon, reported metrics, loss weights; a mapping without ``name``, such as the override
 ``protocol.loss_weights=[1.0,0.1,0.1]``, changes the protocol in force), ``data`` (which dataset of
 :data:`swift_pyg.data.DATASETS`, its options, how scenes are cut, batch size), ``graph`` (the
 :class:`~swift_pyg.smallworld.SmallWorldSpec` of E_op), ``model`` (``name`` and the keyword arguments of that
@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
+import inspect
 from pathlib import Path
 
 import yaml
@@ -23,6 +24,7 @@ from ..data.windows import WindowConfig
 from ..models.registry import MODEL_ARGUMENTS
 from ..models.swift import SWIFTConfig
 from ..smallworld import SmallWorldSpec
+from .named import config_file
 from .resolve import PROTOCOL_WINDOW, ConfigError, dataset_kind, graph_spec, protocol, regime_ovm, window_config
 
 DEFAULTS: dict = {
@@ -32,7 +34,9 @@ DEFAULTS: dict = {
     "data": {
         "source": "sim",  # a name of swift_pyg.data.DATASETS (sim, sumo, ngsim, commonroad, highd, interaction, ...)
         "raw": None,  # folder of raw files (file sources)
-        "root": "data/sim",  # dataset folder (processed cache)
+        # dataset folder (raw and processed cache); None: data_home() / source (resolve.data_root), shared by
+        # every configuration of the source. A relative path in a configuration file is read from the file's folder.
+        "root": None,
         "options": {},  # the dataset's own options: minutes, layout (sim, sumo), version (nuscenes), units, hz (mat)
         "window": {},  # WindowConfig fields other than the protocol's (stride_sec, neighbour_range, ...)
         "batch_size": 32,
@@ -63,13 +67,55 @@ DEFAULTS: dict = {
         "limit_val_batches": None,
         "progress_bar": True,
         "threads": None,  # CPU intra-op threads; None: auto (the free cores, swift_pyg.train.threads)
+        "tensorboard": False,  # a TensorBoard log beside the CSV one (extra tensorboard)
+        # any other argument of Lightning's Trainer passes through (accumulate_grad_batches, ...): LIGHTNING_OWNED
     },
 }
+
+#: Arguments of Lightning's ``Trainer`` that swift_pyg sets itself, with the key that sets them where there is one:
+#: a configuration cannot pass them through.
+LIGHTNING_OWNED = {"enable_progress_bar": "trainer.progress_bar", "logger": "trainer.tensorboard",
+                   "strategy": "trainer.devices and trainer.num_nodes", "default_root_dir": "train --out",
+                   "callbacks": None, "deterministic": None, "use_distributed_sampler": None,
+                   "num_sanity_val_steps": None, "enable_model_summary": None,
+                   "enable_checkpointing": None}  # fmt: skip
+
+
+def lightning_trainer_defaults() -> dict:
+    """Lightning ``Trainer``'s arguments and their defaults (the extra ``train`` installs Lightning)."""
+    try:
+        import lightning
+    except ModuleNotFoundError:
+        raise ConfigError(
+            "trainer keys other than swift_pyg's are Lightning Trainer arguments, checked against Lightning: "
+            "pip install 'swift_pyg[train]'"
+        ) from None
+    parameters = inspect.signature(lightning.Trainer.__init__).parameters
+    return {name: p.default for name, p in parameters.items() if name != "self"}
+
+
+def _trainer_passthrough(key: str) -> dict:
+    """``{key: Lightning's default}`` for a ``trainer.key`` that is not swift_pyg's but Lightning Trainer's, else
+    a :class:`ConfigError` naming it (the package's own key where it sets that argument)."""
+    if key in LIGHTNING_OWNED:
+        owner = LIGHTNING_OWNED[key]
+        raise ConfigError(f"config key 'trainer.{key}': swift_pyg sets it" + (f" (through {owner})" if owner else ""))
+    defaults = lightning_trainer_defaults()
+    if key not in defaults:
+        known = [*DEFAULTS["trainer"], *(k for k in defaults if k not in LIGHTNING_OWNED)]  # swift_pyg's first
+        score = {k: difflib.SequenceMatcher(None, key, k).ratio() for k in known}
+        best = max(known, key=score.get)  # the first of the best: a tie goes to swift_pyg's key
+        hint = f" (did you mean 'trainer.{best}'?)" if score[best] >= 0.6 else ""
+        raise ConfigError(f"config key 'trainer.{key}' is neither swift_pyg's nor a Lightning Trainer argument{hint}")
+    return {key: defaults[key]}
 
 
 def _check_keys(config: dict, reference: dict, prefix: str = "") -> None:
     for key, value in config.items():
         name = f"{prefix}{key}"
+        if prefix == "trainer." and key not in reference:
+            _trainer_passthrough(key)
+            continue
         if key not in reference:
             raise ConfigError(f"config key {name!r} does not exist{_hint(key, reference, prefix)}")
         if isinstance(reference[key], dict) and reference[key] and isinstance(value, dict):
@@ -131,8 +177,12 @@ COUNTS = {"seed": 0, "data.batch_size": 1, "data.num_workers": 0, "trainer.max_e
 
 def _check_values(config: dict, reference: dict = DEFAULTS, prefix: str = "") -> None:
     """Every value of a key whose default is a number or a switch has that type (a whole number where the
-    default is one, a number where it is a float, true / false where it is a switch), and :data:`COUNTS` their
-    least value; the error names the key and the value."""
+    default is one, a number where it is a float, true / false where it is a switch; a Lightning Trainer argument
+    passed through against Lightning's default), and :data:`COUNTS` their least value; the error names the key
+    and the value."""
+    if prefix == "trainer.":
+        for key in set(config) - set(reference):
+            reference = {**reference, **_trainer_passthrough(key)}
     for key, default in reference.items():
         name, value = f"{prefix}{key}", config.get(key)
         if isinstance(default, dict) and default:
@@ -227,12 +277,18 @@ def _scalar(text: str):
     return value
 
 
+#: Settings naming a file or folder: written relative in a configuration file, they are read from the file's folder.
+FILE_RELATIVE = (("data", "raw"), ("data", "root"))
+
+
 def load_config(path: str | Path | list | tuple | None = None, overrides=()) -> dict:
-    """DEFAULTS, then the YAML file(s) at ``path`` in order (e.g. a dataset's configuration, then a model's of
-    ``configs/models/``), then each override; validated."""
+    """DEFAULTS, then the configuration file(s) ``path`` names in order (paths, or names of the shipped
+    configurations, :func:`~swift_pyg.config.named.config_file`: a dataset's, then a model's), then each override;
+    validated. A relative ``data.raw`` or ``data.root`` in a file is read from that file's folder; in an override,
+    from the working directory."""
     config = copy.deepcopy(DEFAULTS)
     paths = [] if path is None else [path] if isinstance(path, (str, Path)) else list(path)
-    for file in map(Path, paths):
+    for file in map(config_file, paths):
         if not file.is_file():
             raise ConfigError(f"config file {str(file)!r} does not exist")
         try:
@@ -242,6 +298,10 @@ def load_config(path: str | Path | list | tuple | None = None, overrides=()) -> 
         if not isinstance(loaded, dict):
             raise ConfigError(f"config file {str(file)!r} must hold a mapping of sections")
         _check_keys(loaded, DEFAULTS)
+        for section, key in FILE_RELATIVE:
+            value = loaded.get(section, {}).get(key) if isinstance(loaded.get(section), dict) else None
+            if isinstance(value, str) and not Path(value).expanduser().is_absolute():
+                loaded[section][key] = str(file.resolve().parent / value)
         config = _layer(config, loaded)
     return apply_overrides(config, overrides)
 

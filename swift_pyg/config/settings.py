@@ -11,14 +11,15 @@ from pathlib import Path
 
 import yaml
 
-from .resolve import graph_spec, protocol
+from ..models.registry import model_arguments
+from .resolve import PROTOCOL_WINDOW, graph_spec, protocol, window_config
 from .schema import flat_keys
 
 #: What a run's configuration may change without making it another run: its caps (a raised cap trains a finished
 #: run on: :func:`swift_pyg.runs.folders.cap_raised`), where its data is cached, how it is loaded or shown and how
 #: many threads compute it.
-NOT_THE_RUN = ("trainer.max_epochs", "trainer.max_time", "trainer.progress_bar", "trainer.threads", "data.root",
-               "data.num_workers", "data.rebuild")  # fmt: skip
+NOT_THE_RUN = ("trainer.max_epochs", "trainer.max_time", "trainer.progress_bar", "trainer.threads",
+               "trainer.tensorboard", "data.root", "data.num_workers", "data.rebuild")  # fmt: skip
 
 
 def _canonical(value):
@@ -30,12 +31,17 @@ def _canonical(value):
 
 
 def run_settings(config: dict) -> dict:
-    """The settings that make a run, as dotted keys: ``config`` with its protocol and small-world spec resolved
-    (a regime table file by its values) and whole numbers as integers, so that a spelled-out default
-    (``graph.varphi=3``, the protocol's own loss weights) is the same run; flattened, less :data:`NOT_THE_RUN`."""
+    """The settings that make a run, as dotted keys: ``config`` with its protocol, scene window, model arguments
+    and small-world spec resolved (a regime table file by its values, every default spelled out) and whole numbers
+    as integers, so that a spelled-out default (``graph.varphi=3``, ``model.config.architecture.hidden=64``, the
+    protocol's own loss weights) is the same run; flattened, less :data:`NOT_THE_RUN`."""
     resolved = dict(config)
     if "protocol" in config:
-        resolved["protocol"] = asdict(protocol(config))
+        resolved["protocol"] = asdict(p := protocol(config))
+        window = asdict(window_config(config))
+        resolved["data"] = {**config["data"], "window": {k: v for k, v in window.items() if k not in PROTOCOL_WINDOW}}
+        model = config["model"]
+        resolved["model"] = {**model, "config": model_arguments(model["name"], model["config"], p)}
     if "graph" in config:
         resolved["graph"] = graph_spec(config).to_dict()
     return {k: _canonical(v) for k, v in flat_keys(resolved).items() if k not in NOT_THE_RUN}

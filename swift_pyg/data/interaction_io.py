@@ -138,7 +138,7 @@ def read_interaction_tracks(path: str | Path, map_path: str | Path | None = None
     path = Path(path)
     header, body = _read_rows(path)
     kind = np.asarray([row[header.index("agent_type")].strip() for row in body])
-    unknown = sorted(set(kind) - set(VEHICLE_TYPES) - set(OTHER_ROAD_USERS))
+    unknown = sorted(set(kind.tolist()) - set(VEHICLE_TYPES) - set(OTHER_ROAD_USERS))  # str, not np.str_
     if unknown:
         line = int(np.flatnonzero(kind == unknown[0])[0]) + 2
         _fail(path, f"row {line}, column 'agent_type': unknown agent type {unknown[0]!r}; known: "

@@ -36,7 +36,7 @@ from ..report_io import markdown_table, write_report
 from ..runs.ledger import fit_run, run_model
 from ..smallworld import write_regime_table
 from ..train import evaluate
-from ..viz.backend import pyplot
+from ..viz.backend import subplots
 from .runner import Plan, published_tables, results_table, run_cell, select_cells
 from .tables import EXPERIMENTS, flowadapt_table
 
@@ -128,8 +128,7 @@ def optimal_ranges(errors: dict, values: list[float], tolerance: float = 0.01) -
 
 def plot_heat_maps(errors: dict, values: list[float], path: str | Path, title: str = "") -> None:
     """Normalised error over (alpha, beta) at each regime's best gamma, one panel per regime."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, len(errors), figsize=(4.2 * len(errors), 3.8), squeeze=False)
+    fig, axes = subplots(1, len(errors), figsize=(4.2 * len(errors), 3.8), squeeze=False)
     for ax, (regime, e) in zip(axes[0], errors.items()):
         g = np.unravel_index(np.nanargmin(e), e.shape)[2]
         plane = e[:, :, g]
@@ -144,7 +143,6 @@ def plot_heat_maps(errors: dict, values: list[float], path: str | Path, title: s
         fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def regime_grid(

@@ -17,6 +17,7 @@ from pathlib import Path
 from torch_geometric.transforms import Compose
 
 from ..config import apply_overrides, dataset_from_config, load_config, protocol, transfer_dataset
+from ..config.named import MODELS_DIR
 from ..config.settings import run_settings
 from ..data import NoisyHistory
 from ..data.transforms import NOISE_UNIT_M
@@ -32,7 +33,7 @@ class Plan:
     """What an experiment trains and evaluates, given the dataset configuration and the settings of a sitting.
 
     Args:
-        files: the dataset's configuration file(s) (e.g. ``configs/sim.yaml``).
+        files: the dataset's configuration file(s) (names or paths, e.g. ``"sim"``).
         overrides: overrides of every run (the dataset's size, a seed, ...).
         out: the experiments' folder.
         locations: name -> the configuration files (``.yaml``) and ``key=value`` overrides of each location, other data
@@ -40,7 +41,7 @@ class Plan:
             after the sitting's). A location with files is a dataset of its own: the sitting's ``data.*``
             overrides, which describe the plan's data, do not reach it (its own overrides do). Default
             :data:`DEFAULT_LOCATIONS`.
-        models_dir: the folder of the model files cells name (``configs/models``).
+        models_dir: the folder of the model files cells name (default: the shipped ones, ``swift_pyg/configs/models``).
         max_minutes, max_epochs, patience: the caps of every run (:func:`swift_pyg.runs.caps`).
         quick: a few minutes of everything: a small SWIFT, two epochs of one minute, less simulated data.
         noise_unit: metres per unit of the noise level rho (:class:`~swift_pyg.data.NoisyHistory`); another than
@@ -54,7 +55,7 @@ class Plan:
         overrides=(),
         out: str | Path = "runs/experiments",
         locations: dict | None = None,
-        models_dir: str | Path = "configs/models",
+        models_dir: str | Path | None = None,
         max_minutes: float = CAPS["max_minutes"],
         max_epochs: int = CAPS["max_epochs"],
         patience: int = CAPS["patience"],
@@ -65,7 +66,7 @@ class Plan:
         self.files = [files] if isinstance(files, (str, Path)) else list(files)
         self.overrides, self.out, self.quick = list(overrides), Path(out), quick
         self.locations = {k: list(v) for k, v in (DEFAULT_LOCATIONS if locations is None else locations).items()}
-        self.models_dir = Path(models_dir)
+        self.models_dir = MODELS_DIR if models_dir is None else Path(models_dir)
         self.limits = caps(max_minutes, max_epochs, patience, quick)
         self.noise_unit = noise_unit
         unknown = sorted(set(evaluate_on) - set(self.locations))
@@ -96,7 +97,7 @@ class Plan:
         if cell.model is not None:
             path = self.models_dir / f"{cell.model}.yaml"
             if not path.is_file():
-                raise FileNotFoundError(f"model file {path} not found (--models-dir: the folder of configs/models)")
+                raise FileNotFoundError(f"model file {path} not found (--models-dir: the folder of the model files)")
             files.append(path)
         config = load_config(files)
         quick = []  # first, so that the sitting's overrides win over them

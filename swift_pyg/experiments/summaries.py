@@ -12,7 +12,7 @@ from pathlib import Path
 from ..report_io import markdown_table
 from ..runs.folders import mean_spread, stopped_by
 from ..train.evaluate import GRAPH_FIELDS
-from ..viz.backend import pyplot
+from ..viz.backend import subplots
 
 #: The SWIFT rows measured against the baselines: SWIFT as the paper gives it (six modes) and with one mode, the
 #: like-for-like comparison with the single-trajectory baselines for RMSE.
@@ -225,8 +225,7 @@ def _lines(ratio: dict, versus: dict, equal: dict, tta: dict | None, table: dict
 def plot_curves(runs: dict[str, list[dict]], table: dict, path: Path, title: str) -> None:
     """Validation RMSE at 5 s against epochs and against training minutes, one line per run; constant velocity's
     test RMSE as a reference line."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+    fig, axes = subplots(1, 2, figsize=(12, 4.5), sharey=True)
     for model, seeds in runs.items():
         for r in seeds:
             if r["curve"]:
@@ -244,7 +243,6 @@ def plot_curves(runs: dict[str, list[dict]], table: dict, path: Path, title: str
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def accuracy_summary(results: list[dict], plan) -> tuple[list[str], dict]:

@@ -1,7 +1,7 @@
 """Every table as cells of one harness: the paper's experiments, with the paper's published numbers beside them,
 and the package's own accuracy and sim-to-real tables.
 
-Each :class:`Experiment` lists its cells: what one row trains (a model file of ``configs/models/``, configuration
+Each :class:`Experiment` lists its cells: what one row trains (a shipped model configuration, configuration
 overrides, a location, a run to start from) and how it is evaluated (noise on the histories, another location or
 split). Cells that train the same configuration share one run, across experiments too. The published numbers are
 the SWIFT paper's (its Experiments section), on the paper's datasets and against the paper's baselines; the measured
@@ -50,7 +50,8 @@ class Cell:
 
     Args:
         row: the row's values in the experiment's key columns.
-        model: a model file of ``configs/models/`` (``None``: the SWIFT of the dataset's configuration).
+        model: the name of a model configuration (``swift_pyg/configs/models/``; ``None``: the SWIFT of the
+            dataset's configuration).
         train: configuration overrides of the training run.
         noise: rho of :class:`~swift_pyg.data.NoisyHistory` on the evaluated histories (0: clean).
         location: train on this location (a name of the plan's locations); ``None``: the data as given.

@@ -20,14 +20,15 @@ def _init_arguments(cls) -> dict:
     return {name: None for name in inspect.signature(cls.__init__).parameters if name != "self"}
 
 
+#: The classes of the models other than SWIFT, by name.
+BASELINES = {"lstm": LSTMBaseline, "mlp": MLPBaseline, "constant_velocity": ConstantVelocity}
+
 MODEL_ARGUMENTS = {
     "swift": {
         name: {f.name: None for f in dataclasses.fields(group) if (name, f.name) not in FROM_PROTOCOL}
         for name, group in SWIFT_GROUPS.items()
     },
-    "lstm": _init_arguments(LSTMBaseline),
-    "mlp": _init_arguments(MLPBaseline),
-    "constant_velocity": _init_arguments(ConstantVelocity),
+    **{name: _init_arguments(cls) for name, cls in BASELINES.items()},
 }
 #: The models without parameters: nothing to train, no checkpoint to load.
 WITHOUT_WEIGHTS = frozenset({"constant_velocity"})
@@ -39,9 +40,11 @@ def _horizon(arguments: dict, protocol: Protocol, key: str) -> None:
         raise ValueError(f"{key}={arguments['horizon']} but the protocol has {protocol.fut_steps} future steps")
 
 
-def build_model(name: str, config: dict, protocol: Protocol, graph: SmallWorldSpec | None = None) -> nn.Module:
-    """The model ``name`` with ``config``, predicting the protocol's future (its steps of ``1 / hz`` s); SWIFT
-    also takes the protocol's loss (and its loss weights unless ``config`` sets them) and the graph spec."""
+def model_arguments(name: str, config: dict, protocol: Protocol) -> dict:
+    """Every argument :func:`build_model` builds model ``name`` with: ``config``, what the protocol sets (the
+    horizon; SWIFT's loss protocol and weights unless ``config`` sets them; the MLP's history, constant
+    velocity's step) and every other default spelled out, so that two configurations that build the same model
+    give the same arguments. For SWIFT a mapping of its :class:`SWIFTConfig` groups."""
     if name == "swift":
         unknown = sorted(set(config) - set(SWIFT_GROUPS))
         if unknown:
@@ -50,15 +53,23 @@ def build_model(name: str, config: dict, protocol: Protocol, graph: SmallWorldSp
         _horizon(groups["architecture"], protocol, "model.config.architecture.horizon")
         loss = groups["loss"]
         loss.update(protocol=protocol.name, loss_weights=tuple(loss.get("loss_weights") or protocol.loss_weights))
-        return SWIFT(SWIFTConfig.from_dict(groups), SmallWorldSpec() if graph is None else graph)
+        return dataclasses.asdict(SWIFTConfig.from_dict(groups))
+    if name not in BASELINES:
+        raise ValueError(f"unknown model {name!r}; one of {sorted(MODEL_ARGUMENTS)}")
     config = dict(config)
     _horizon(config, protocol, "model.config.horizon")
-    if name == "lstm":
-        return LSTMBaseline(**config)
     if name == "mlp":
         config.setdefault("history", protocol.hist_steps + 1)
-        return MLPBaseline(**config)
     if name == "constant_velocity":
         config.setdefault("dt", protocol.dt)
-        return ConstantVelocity(**config)
-    raise ValueError(f"unknown model {name!r}; one of {sorted(MODEL_ARGUMENTS)}")
+    parameters = inspect.signature(BASELINES[name].__init__).parameters.values()
+    return {**{p.name: p.default for p in parameters if p.default is not p.empty}, **config}
+
+
+def build_model(name: str, config: dict, protocol: Protocol, graph: SmallWorldSpec | None = None) -> nn.Module:
+    """The model ``name`` with ``config``, predicting the protocol's future (its steps of ``1 / hz`` s); SWIFT
+    also takes the protocol's loss (and its loss weights unless ``config`` sets them) and the graph spec."""
+    arguments = model_arguments(name, config, protocol)
+    if name == "swift":
+        return SWIFT(SWIFTConfig.from_dict(arguments), SmallWorldSpec() if graph is None else graph)
+    return BASELINES[name](**arguments)

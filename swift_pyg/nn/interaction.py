@@ -5,8 +5,9 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
-from torch_geometric.typing import OptTensor
+from torch_geometric.typing import Adj, OptTensor
 
+from ..edges import edges_of
 from .conv import CoInfluencedConv, CoInfluencingConv, DirectInteractionConv
 from .conv.adjacency import merge_duplicates
 
@@ -23,7 +24,8 @@ class MultiRelationalConv(nn.Module):
     semantic attention). ``pairwise=True`` keeps only the direct channel (the paper's "without IR").
 
     Shapes:
-        - input: node features ``[N, in_channels]``, ``edge_index [2, E]``, ``edge_weight [E]`` (optional)
+        - input: node features ``[N, in_channels]``, ``edge_index [2, E]`` and ``edge_weight [E]`` (optional), or a
+          sparse ``adj_t [N, N]`` (entry ``[i, j]``: the weight of ``j -> i``; ``torch.sparse`` or ``SparseTensor``)
         - output: fused features ``[N, out_channels]`` and the channels ``[N, C, out_channels]`` (C = 3 or 1)
     """
 
@@ -56,9 +58,9 @@ class MultiRelationalConv(nn.Module):
         return [conv.prepare(edge_index, edge_weight, num_nodes, merged=True) for conv in self.convs]
 
     def forward(
-        self, x: Tensor, edge_index: Tensor, edge_weight: OptTensor = None, plans: list[tuple] | None = None
+        self, x: Tensor, edge_index: Adj, edge_weight: OptTensor = None, plans: list[tuple] | None = None
     ) -> tuple[Tensor, Tensor]:
-        plans = self.prepare(edge_index, edge_weight, x.size(0)) if plans is None else plans
+        plans = self.prepare(*edges_of(edge_index, edge_weight), x.size(0)) if plans is None else plans
         channels = torch.stack(
             [conv.forward_prepared(x, plan) for conv, plan in zip(self.convs, plans, strict=True)], 1
         )
@@ -93,7 +95,8 @@ class InteractionReasoning(nn.Module):
         dropout: between layers.
 
     Shapes:
-        - input: node features ``[N, in_channels]``, ``edge_index [2, E]``, ``edge_weight [E]`` (optional)
+        - input: node features ``[N, in_channels]``, ``edge_index [2, E]`` and ``edge_weight [E]`` (optional), or a
+          sparse ``adj_t [N, N]`` (entry ``[i, j]``: the weight of ``j -> i``; ``torch.sparse`` or ``SparseTensor``)
         - output: interaction features ``[N, out_channels]``
     """
 
@@ -125,8 +128,9 @@ class InteractionReasoning(nn.Module):
             layer.reset_parameters()
         self.decoder.reset_parameters()
 
-    def forward(self, x: Tensor, edge_index: Tensor, edge_weight: OptTensor = None) -> Tensor:
+    def forward(self, x: Tensor, edge_index: Adj, edge_weight: OptTensor = None) -> Tensor:
         # The propagation plans depend on the edges only: build them once for all layers.
+        edge_index, edge_weight = edges_of(edge_index, edge_weight)
         plans = self.layers[0].prepare(edge_index, edge_weight, x.size(0))
         for i, layer in enumerate(self.layers):
             x, channels = layer(x, edge_index, edge_weight, plans)

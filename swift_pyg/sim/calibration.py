@@ -392,7 +392,8 @@ class DriverCalibration:
 #: The calibration shipped with the package (fitted to the US-101 data by ``swift-pyg calibrate``).
 SHIPPED = Path(__file__).with_name("calibration_us101.json")
 DRIVER_CALIBRATIONS = {"us101": SHIPPED}
-#: The drivers of the demo and of configs/sim.yaml (the experiments); the accuracy benchmark keeps the uncalibrated.
+#: The drivers of the demo and of the shipped configuration sim (the experiments); the accuracy benchmark keeps
+#: the uncalibrated.
 DEFAULT_DRIVERS = "us101"
 
 

@@ -17,7 +17,7 @@ from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.strategies import DDPStrategy
 
 from ..checkpoint import load_model, read_checkpoint
-from ..config import ConfigError
+from ..config import DEFAULTS, ConfigError
 from ..config import protocol as run_protocol
 from ..config.settings import config_changes
 from .data import TrajectoryDataModule
@@ -122,8 +122,22 @@ def _lightning_quiet(quiet: bool):
                 logger.setLevel(level)
 
 
+def _loggers(out: Path, tensorboard: bool) -> list:
+    """The CSV log (the learning curves read it) and, with ``trainer.tensorboard``, a TensorBoard one beside it."""
+    loggers = [CSVLogger(str(out), name="logs")]
+    if tensorboard:
+        from lightning.pytorch.loggers import TensorBoardLogger
+
+        try:
+            loggers.append(TensorBoardLogger(str(out), name="tensorboard"))
+        except ModuleNotFoundError as error:  # Lightning's message names no extra
+            raise ModuleNotFoundError("trainer.tensorboard needs tensorboard", name="tensorboard") from error
+    return loggers
+
+
 def build_trainer(config: dict, out: Path, quiet: bool = False) -> L.Trainer:
     t = config["trainer"]
+    passed = {k: v for k, v in t.items() if k not in DEFAULTS["trainer"]}  # Lightning arguments passed through
     return L.Trainer(
         default_root_dir=str(out),
         max_epochs=t["max_epochs"],
@@ -141,13 +155,14 @@ def build_trainer(config: dict, out: Path, quiet: bool = False) -> L.Trainer:
         num_sanity_val_steps=0,
         enable_progress_bar=t["progress_bar"],
         enable_model_summary=not quiet,
-        logger=CSVLogger(str(out), name="logs"),
+        logger=_loggers(out, t["tensorboard"]),
         callbacks=[
             ModelCheckpoint(dirpath=str(out / "checkpoints"), filename="best", monitor="val_loss", save_last=True),
             EarlyStopping(monitor="val_loss", patience=t["patience"]),
             WallClock(),
             CPUThreads(t["threads"]),
         ],
+        **passed,
     )
 
 

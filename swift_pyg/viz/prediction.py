@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .backend import pyplot
+from .backend import subplots
 
 #: Scenes wider than this many times their height are drawn with the y axis stretched instead of to scale.
 MAX_ASPECT = 6.0
@@ -34,7 +34,6 @@ def draw_prediction(
     the ground truth; ``edge_index [2, E]`` drawn between positions at t0 (source -> target);
     ``lanes [L, P, 2]`` centerlines.
     """
-    plt = pyplot()
     if lanes is not None:
         for lane, mask in zip(lanes, lane_mask if lane_mask is not None else np.ones(lanes.shape[:2], bool)):
             ax.plot(lane[mask, 0], lane[mask, 1], color="0.85", lw=6, solid_capstyle="round", zorder=0)
@@ -56,7 +55,9 @@ def draw_prediction(
             f = future[n][future_mask[n]] if future_mask is not None else future[n]
             ax.plot(f[:, 0], f[:, 1], color="black", ls="--", lw=1.0, zorder=2)
     ax.scatter(pos[:, 0], pos[:, 1], s=30, c=np.where(target, "tab:blue", "0.4"), zorder=3)
-    colors = plt.cm.autumn(np.linspace(0, 0.8, trajectory.shape[1]))
+    from matplotlib import colormaps
+
+    colors = colormaps["autumn"](np.linspace(0, 0.8, trajectory.shape[1]))
     for n in np.flatnonzero(target):
         for k in np.argsort(-prob[n]):
             ax.plot(
@@ -90,9 +91,8 @@ def plot_prediction(path: str | Path, *arrays, **options) -> None:
 def plot_predictions(path: str | Path, panels: list[list[dict]], panel_size: tuple = (8, 3.6)) -> None:
     """Write a grid of scene panels: ``panels[row][column]`` holds ``arrays`` (the positional arguments of
     :func:`draw_prediction` after ``ax``) and its keyword arguments."""
-    plt = pyplot()
     rows, cols = len(panels), max(len(r) for r in panels)
-    fig, axes = plt.subplots(rows, cols, figsize=(panel_size[0] * cols, panel_size[1] * rows), squeeze=False)
+    fig, axes = subplots(rows, cols, figsize=(panel_size[0] * cols, panel_size[1] * rows), squeeze=False)
     for r, row in enumerate(panels):
         for c in range(cols):
             if c < len(row):
@@ -102,4 +102,3 @@ def plot_predictions(path: str | Path, panels: list[list[dict]], panel_size: tup
                 axes[r][c].axis("off")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)

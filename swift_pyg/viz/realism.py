@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..sim.realism import DENSITY_BINS, QUANTITIES, fundamental_diagram
-from .backend import pyplot
+from .backend import subplots
 
 UNITS = {"speed": "m/s", "spacing": "m", "time_headway": "s", "acceleration": "m/s²", "jerk": "m/s³"}
 RANGES = {"speed": (0, 40), "spacing": (0, 120), "time_headway": (0, 8), "acceleration": (-4, 4), "jerk": (-4, 4)}
@@ -16,8 +16,7 @@ RANGES = {"speed": (0, 40), "spacing": (0, 120), "time_headway": (0, 8), "accele
 def plot_realism(sets: dict[str, dict], path: str | Path, title: str = ""):
     """One PNG: a histogram per quantity and the speed-density diagram, one line per set of
     :func:`~swift_pyg.sim.realism.trajectory_quantities` (``sets``: label -> quantities; the first is the real)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    fig, axes = subplots(2, 3, figsize=(13, 7))
     for ax, name in zip(axes.flat, QUANTITIES):
         bins = np.linspace(*RANGES[name], 61)
         for label, q in sets.items():
@@ -34,4 +33,3 @@ def plot_realism(sets: dict[str, dict], path: str | Path, title: str = ""):
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..flow.statistics import REGIMES, STAT_NAMES
-from .backend import pyplot
+from .backend import subplots
 
 REGIME_COLOURS = {"free": "tab:green", "synchronized": "tab:orange", "congested": "tab:red"}
 
@@ -15,9 +15,8 @@ REGIME_COLOURS = {"free": "tab:green", "synchronized": "tab:orange", "congested"
 def plot_graph_metrics(metrics: dict, path: str | Path, title: str = "") -> None:
     """Histograms of clustering, path length and sigma over the scenes, one line per graph (``metrics``: graph
     name -> per-scene rows of :func:`swift_pyg.smallworld.metrics.graph_metrics`)."""
-    plt = pyplot()
     keys = ("clustering", "path_length", "sigma")
-    fig, axes = plt.subplots(1, len(keys), figsize=(12, 3.6))
+    fig, axes = subplots(1, len(keys), figsize=(12, 3.6))
     for ax, key in zip(axes, keys, strict=True):
         for name, rows in metrics.items():
             values = np.array([r[key] for r in rows], dtype=float)
@@ -29,15 +28,13 @@ def plot_graph_metrics(metrics: dict, path: str | Path, title: str = "") -> None
     fig.suptitle(title or "interaction graphs")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_regimes(stats: np.ndarray, regimes: np.ndarray, path: str | Path, title: str = "") -> None:
     """Speed-density scatter of the scenes (``stats [S, F]`` of :data:`~swift_pyg.flow.STAT_NAMES`), coloured
     by regime."""
-    plt = pyplot()
     density, speed = stats[:, STAT_NAMES.index("density")], stats[:, STAT_NAMES.index("mean_speed")]
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = subplots(figsize=(6, 4))
     for i, name in enumerate(REGIMES):
         sel = regimes == i
         ax.scatter(density[sel], speed[sel], s=4, alpha=0.4, c=REGIME_COLOURS[name], label=f"{name} ({sel.sum()})")
@@ -45,4 +42,3 @@ def plot_regimes(stats: np.ndarray, regimes: np.ndarray, path: str | Path, title
     ax.legend(markerscale=3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)

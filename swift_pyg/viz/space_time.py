@@ -5,14 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..sim import space_time_speed
-from .backend import pyplot
+from .backend import subplots
 
 
 def plot_space_time(columns: dict, path: str | Path, title: str = "", cell_m: float = 50.0, cell_s: float = 10.0):
     """Write a PNG of mean speed over position (x) and time (y); stop-and-go waves show as dark stripes."""
     speed, _ = space_time_speed(columns, cell_m, cell_s)
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(7, 4.5))
     image = ax.imshow(
         speed,
         origin="lower",
@@ -25,4 +24,3 @@ def plot_space_time(columns: dict, path: str | Path, title: str = "", cell_m: fl
     fig.colorbar(image, ax=ax, label="m/s")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)

@@ -70,7 +70,7 @@ def test_a_folder_named_like_a_raw_file_is_named(tmp_path):
 def test_a_missing_raw_folder_is_never_created(tmp_path):
     from swift_pyg.config import ConfigError, dataset_from_config, load_config
 
-    config = load_config("configs/ngsim.yaml", [f"data.raw={tmp_path / 'typo'}", f"data.root={tmp_path / 'data'}"])
+    config = load_config("ngsim", [f"data.raw={tmp_path / 'typo'}", f"data.root={tmp_path / 'data'}"])
     with pytest.raises(ConfigError, match=r"'data.raw': '.*typo' is not a folder"):
         dataset_from_config(config, "train")
     assert not (tmp_path / "typo").exists()

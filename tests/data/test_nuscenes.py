@@ -235,7 +235,7 @@ def test_a_missing_dataroot_is_named(tmp_path):
 
 
 def test_trains_from_a_configuration(tmp_path):
-    """configs/nuscenes.yaml on the devkit fixture: the nuScenes protocol (2 Hz, 6 s, minADE_5 / minADE_1 /
+    """The shipped nuscenes configuration on the devkit fixture: the nuScenes protocol (2 Hz, 6 s, minADE_5 / minADE_1 /
     minFDE_1, L_ADE + L_NLL) and the map expansion's lanes through the registry, a short run."""
     from swift_pyg.checkpoint import load_model
     from swift_pyg.config import load_config
@@ -244,7 +244,7 @@ def test_trains_from_a_configuration(tmp_path):
     write_fixture(tmp_path / "nuscenes")
     write_map(tmp_path / "nuscenes")
     config = load_config(
-        "configs/nuscenes.yaml",
+        "nuscenes",
         [
             f"data.raw={tmp_path / 'nuscenes'}",
             f"data.root={tmp_path / 'ds'}",

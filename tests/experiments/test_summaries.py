@@ -68,7 +68,7 @@ def test_sim_to_real_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_
     tmp_path, small_commonroad, small_us101
 ):
     locations = [
-        "--location", "us101=configs/ngsim.yaml", "--location", f"us101=data.raw={small_us101}",
+        "--location", "us101=ngsim", "--location", f"us101=data.raw={small_us101}",
         "--location", "us101=data.window.stride_sec=4.0",
         "--location", "commonroad=data.source=commonroad", "--location", f"commonroad=data.raw={small_commonroad}",
     ]  # fmt: skip

@@ -1,26 +1,26 @@
 """The paper's tables as cells: every cell is a valid configuration, the switches are the paper's, cells that
 train the same configuration share one run, the published tables are whole."""
 
-from pathlib import Path
-
 import pytest
 import yaml
 
+from swift_pyg.config.named import CONFIG_DIR, MODELS_DIR
 from swift_pyg.config.settings import config_changes
 from swift_pyg.experiments import EXPERIMENTS
 from swift_pyg.experiments.runner import Plan, describe, relative_changes, select_cells
 from swift_pyg.experiments.tables import COMPONENT_ROWS, DEFAULT_LOCATIONS, STRUCTURE_ROWS, Cell
+from swift_pyg.models import SWIFTConfig
 
 #: The real data the sim-to-real and accuracy tables name (a configuration needs no files to be valid).
 REAL_LOCATIONS = {
-    "us101": ["configs/ngsim.yaml", "data.raw=us101"],
+    "us101": ["ngsim", "data.raw=us101"],
     "commonroad": ["data.source=commonroad", "data.raw=commonroad"],
 }
 
 
 @pytest.fixture
 def plan(tmp_path):
-    return Plan("configs/sim.yaml", out=tmp_path, locations={**DEFAULT_LOCATIONS, **REAL_LOCATIONS},
+    return Plan("sim", out=tmp_path, locations={**DEFAULT_LOCATIONS, **REAL_LOCATIONS},
                 evaluate_on=("commonroad",))  # fmt: skip
 
 
@@ -54,23 +54,26 @@ def test_a_fine_tuning_cell_starts_from_the_best_checkpoint_of_the_run_it_names(
     assert plan.config(tuned)["model"]["init_from"] == str(start)
 
 
+def swift(config: dict) -> SWIFTConfig:
+    """The SWIFT configuration a run configuration builds (every field, the defaults included)."""
+    return SWIFTConfig.from_dict(config["model"]["config"])
+
+
 def test_switches_are_the_papers(plan):
-    components = [plan.config(c)["model"]["config"]["ablations"] for _, c in select_cells("components", plan)]
+    components = [swift(plan.config(c)).ablations for _, c in select_cells("components", plan)]
     for on, model in zip(COMPONENT_ROWS, components):
         ir, se, de, hd = on
-        assert model["pairwise"] is (not ir) and model["static_encoder"] is se
-        assert model["dynamic_encoder"] is de and model["hybrid_decoder"] is hd
+        assert model.pairwise is (not ir) and model.static_encoder is se
+        assert model.dynamic_encoder is de and model.hybrid_decoder is hd
     for (fre, swin, percent, rho), (_, cell) in zip(STRUCTURE_ROWS, select_cells("structural_priors", plan)):
         config = plan.config(cell)
-        ablations = config["model"]["config"]["ablations"]
-        assert ablations["flow_regime_encoder"] is fre and ablations["graph"] == ("learned" if swin else "radius")
+        ablations = swift(config).ablations
+        assert ablations.flow_regime_encoder is fre and ablations.graph == ("learned" if swin else "radius")
         assert config["data"]["train_fraction"] == percent / 100 and cell.noise == rho
     weights = [plan.config(c)["protocol"]["loss_weights"] for _, c in select_cells("loss_weights", plan)]
     assert weights == [[1.0, 0.1, 0.1], [0.5, 0.5, 0.5], [1.0, 0.5, 0.5]]
     assert [plan.config(c)["graph"]["varphi"] for _, c in select_cells("connection_cost", plan)] == [1, 2, 3]
-    fusion = [
-        plan.config(c)["model"]["config"]["architecture"]["decoder_fusion"] for _, c in select_cells("fusion", plan)
-    ]
+    fusion = [swift(plan.config(c)).architecture.decoder_fusion for _, c in select_cells("fusion", plan)]
     assert fusion == ["add", "concat", "attention"]
 
 
@@ -97,16 +100,16 @@ def test_one_run_per_distinct_configuration(plan, tmp_path):
     assert len(set(noisy)) == 1 and len(noisy) == 3  # one model, evaluated at three noise levels
     lstm = plan.run_folder(plan.config(select_cells("robustness", plan, [1])[0][1]))
     assert lstm.name.startswith("lstm-") and lstm != folders["fusion"]
-    longer = Plan("configs/sim.yaml", out=plan.out, max_minutes=60, max_epochs=100)  # raised caps train it on
+    longer = Plan("sim", out=plan.out, max_minutes=60, max_epochs=100)  # raised caps train it on
     assert longer.run_folder(longer.config(select_cells("components", longer, [4])[0][1])) == folders["components"]
-    patient = Plan("configs/sim.yaml", out=plan.out, patience=10)  # another stopping rule is another run
+    patient = Plan("sim", out=plan.out, patience=10)  # another stopping rule is another run
     assert patient.run_folder(patient.config(select_cells("components", patient, [4])[0][1])) != folders["components"]
 
 
 def test_the_run_folder_does_not_depend_on_where_out_lies(tmp_path, monkeypatch):
     """``--out`` spelled relative or absolute, or another clone's folder, names the same runs (``data.root``
     lies under ``--out`` and is not the run)."""
-    config, models = Path("configs/sim.yaml").resolve(), Path("configs/models").resolve()
+    config, models = CONFIG_DIR / "sim.yaml", MODELS_DIR
     monkeypatch.chdir(tmp_path)
     names = set()
     for out in ("records", tmp_path / "records", tmp_path / "elsewhere" / "records"):
@@ -117,13 +120,13 @@ def test_the_run_folder_does_not_depend_on_where_out_lies(tmp_path, monkeypatch)
 
 
 def test_cross_location_trains_on_one_layout_and_tests_on_the_other(tmp_path):
-    plan = Plan("configs/sim.yaml", out=tmp_path)
+    plan = Plan("sim", out=tmp_path)
     cells = [c for _, c in select_cells("cross_location", plan)]
     assert {(c.location, c.test_location) for c in cells} == {("on_ramp", "lane_drop"), ("lane_drop", "on_ramp")}
     config = plan.config(cells[0])
     assert config["data"]["options"]["layout"] == "on_ramp" and config["data"]["root"].endswith("on_ramp")
     with pytest.raises(ValueError, match="at least two locations"):
-        select_cells("cross_location", Plan("configs/sim.yaml", locations={"a": ["data.options.layout=plain"]}))
+        select_cells("cross_location", Plan("sim", locations={"a": ["data.options.layout=plain"]}))
 
 
 def test_bad_selections_are_named(plan):
@@ -132,7 +135,7 @@ def test_bad_selections_are_named(plan):
     with pytest.raises(ValueError, match=r"fusion has cells 0\.\.2, not \[7\]"):
         select_cells("fusion", plan, [7])
     with pytest.raises(FileNotFoundError, match="model file"):
-        Plan("configs/sim.yaml", models_dir=plan.out).config(select_cells("robustness", plan, [1])[0][1])
+        Plan("sim", models_dir=plan.out).config(select_cells("robustness", plan, [1])[0][1])
 
 
 def test_the_plan_lists_cells_and_what_is_left(plan):

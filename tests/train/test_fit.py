@@ -135,3 +135,15 @@ def test_init_from_starts_a_run_with_a_checkpoints_weights(sim_root, tmp_path):
     assert any(not torch.equal(a, b) for a, b in zip(fresh.model.state_dict().values(), weights(start).values()))
     with pytest.raises(ValueError, match="do not fit"):
         build_module(tiny_config(sim_root, extra=[f"model.init_from={start}", "model.config.architecture.hidden=16"]))
+
+
+def test_lightning_arguments_and_tensorboard_reach_the_trainer(sim_root, tmp_path):
+    """``trainer.accumulate_grad_batches`` (any Trainer argument) reaches Lightning, and ``trainer.tensorboard``
+    writes a TensorBoard log beside the CSV one."""
+    pytest.importorskip("tensorboardX")
+    config = tiny_config(sim_root, extra=["trainer.accumulate_grad_batches=2", "trainer.tensorboard=true",
+                                          "trainer.max_epochs=1"])  # fmt: skip
+    summary = train(config, tmp_path / "run", quiet=True)
+    assert summary["global_step"] == 3  # six batches, two per optimizer step
+    assert list((tmp_path / "run" / "tensorboard").rglob("events.out.tfevents.*"))
+    assert (tmp_path / "run" / "logs").is_dir()

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from swift_pyg.viz.backend import pyplot
+from swift_pyg.viz.backend import subplots
 from swift_pyg.viz.prediction import MAX_ASPECT, draw_prediction
 
 
@@ -22,9 +22,24 @@ def test_highway_scenes_stretch_the_lateral_axis(width, height, stretched):
     """A highway scene is many times wider than high: to scale its lanes collapse to one line, so the y axis is
     stretched and says so; a compact scene (an intersection) stays to scale."""
     assert (width > MAX_ASPECT * height) == stretched
-    plt = pyplot()
-    fig, ax = plt.subplots()
+    fig, ax = subplots()
     draw_prediction(ax, *scene(width, height))
     assert (ax.get_aspect() == "auto") == stretched
     assert ("stretched" in ax.get_ylabel()) == stretched
-    plt.close(fig)
+
+
+def test_writing_a_plot_leaves_the_callers_backend_and_figures_alone(tmp_path):
+    """A notebook's backend is its own: the package's plots never switch it, and leave no pyplot figure open."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    from swift_pyg.viz.prediction import plot_prediction
+
+    before = matplotlib.get_backend()
+    plt.switch_backend("svg")
+    try:
+        plot_prediction(tmp_path / "p.png", *scene(60.0, 40.0))
+        assert (tmp_path / "p.png").stat().st_size > 0
+        assert matplotlib.get_backend() == "svg" and not plt.get_fignums()
+    finally:
+        plt.switch_backend(before)

@@ -13,7 +13,7 @@ from ..conftest import tiny_overrides
 @pytest.fixture(scope="module")
 def run(sim_root, tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
-    main(["train", "--config", "configs/sim.yaml", "--out", str(out), "--epochs", "1", *tiny_overrides(sim_root)])
+    main(["train", "--config", "sim", "--out", str(out), "--epochs", "1", *tiny_overrides(sim_root)])
     return out
 
 
@@ -103,7 +103,7 @@ def test_clear_errors(run, sim_root, tmp_path):
         main(["evaluate", "--checkpoint", str(tmp_path / "junk.ckpt")])
     checkpoint = str(run / "checkpoints" / "last.ckpt")
     with pytest.raises(SystemExit, match="another model configuration.*hidden"):
-        main(["evaluate", "--checkpoint", checkpoint, "--config", "configs/sim.yaml", *tiny_overrides(sim_root)[:-3]])
+        main(["evaluate", "--checkpoint", checkpoint, "--config", "sim", *tiny_overrides(sim_root)[:-3]])
     bad_scene = tmp_path / "bad.json"
     bad_scene.write_text('{"x": [], "colour": 1}')
     with pytest.raises(SystemExit, match="unknown scene fields"):

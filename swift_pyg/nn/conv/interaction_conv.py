@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import atexit
+import sys
+import tempfile
+from pathlib import Path
+
 import torch
 from torch import Tensor
 from torch.nn import Parameter
@@ -11,6 +16,7 @@ from torch_geometric.nn.inits import zeros
 from torch_geometric.typing import Adj, OptTensor
 from torch_geometric.utils import scatter
 
+from ...edges import edges_of
 from .adjacency import (
     co_influenced_adjacency,
     co_influencing_adjacency,
@@ -18,6 +24,17 @@ from .adjacency import (
     merge_duplicates,
     normalize,
 )
+
+
+@atexit.register
+def _remove_generated_propagate_modules() -> None:
+    """PyG writes the ``propagate`` it generates for each ``MessagePassing`` class to a file in the temporary folder
+    (once per process and class) and never removes it; at exit, the files of this package's layers go."""
+    temporary = Path(tempfile.gettempdir())
+    for name, module in list(sys.modules.items()):
+        path = Path(getattr(module, "__file__", None) or "")
+        if name.startswith(f"{__name__}_") and path.parent == temporary and path.name.startswith(name):
+            path.unlink(missing_ok=True)
 
 
 class _InteractionConv(MessagePassing):
@@ -66,7 +83,8 @@ class _InteractionConv(MessagePassing):
         return self.propagate(index, x=x, edge_weight=weight)
 
     def forward(self, x: Tensor, edge_index: Adj, edge_weight: OptTensor = None) -> Tensor:
-        return self.forward_prepared(x, self.prepare(edge_index, edge_weight, x.size(0)))
+        """``edge_index``: ``[2, E]`` with ``edge_weight``, or a sparse ``adj_t`` (see ``edges_of``)."""
+        return self.forward_prepared(x, self.prepare(*edges_of(edge_index, edge_weight), x.size(0)))
 
     def forward_prepared(self, x: Tensor, plan: tuple) -> Tensor:
         """The layer on a precomputed :meth:`prepare` (to share it between layers on the same graph)."""
@@ -128,7 +146,8 @@ class DirectInteractionConv(_InteractionConv):
     Shapes:
         - **input:** node features :math:`(|\mathcal{V}|, F_{in})`, edge indices :math:`(2, |\mathcal{E}|)`
           (row 0: influencing agent j, row 1: influenced agent i), edge weights :math:`(|\mathcal{E}|)` in [0, 1]
-          *(optional)*
+          *(optional)*; or a sparse ``adj_t`` :math:`(|\mathcal{V}|, |\mathcal{V}|)` (``torch.sparse`` or
+          ``SparseTensor``, entry [i, j] the weight of j -> i, as ``GCNConv`` reads it)
         - **output:** node features :math:`(|\mathcal{V}|, F_{out})`
     """
 
@@ -163,7 +182,8 @@ class CoInfluencedConv(_SecondOrderConv):
 
     Shapes:
         - **input:** node features :math:`(|\mathcal{V}|, F_{in})`, edge indices :math:`(2, |\mathcal{E}|)`,
-          edge weights :math:`(|\mathcal{E}|)` *(optional)*
+          edge weights :math:`(|\mathcal{E}|)` *(optional)*, or a sparse ``adj_t`` as for
+          :class:`DirectInteractionConv`
         - **output:** node features :math:`(|\mathcal{V}|, F_{out})`
     """
 
@@ -197,7 +217,8 @@ class CoInfluencingConv(_SecondOrderConv):
 
     Shapes:
         - **input:** node features :math:`(|\mathcal{V}|, F_{in})`, edge indices :math:`(2, |\mathcal{E}|)`,
-          edge weights :math:`(|\mathcal{E}|)` *(optional)*
+          edge weights :math:`(|\mathcal{E}|)` *(optional)*, or a sparse ``adj_t`` as for
+          :class:`DirectInteractionConv`
         - **output:** node features :math:`(|\mathcal{V}|, F_{out})`
     """
 

@@ -1,7 +1,12 @@
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 import torch
 from torch_geometric.data import Batch, Data
 
+from swift_pyg.nn import InteractionReasoning
 from swift_pyg.nn.conv import (
     CoInfluencedConv,
     CoInfluencingConv,
@@ -145,3 +150,34 @@ def test_self_loops_enter_the_second_order_matrices_as_the_papers_sums_say():
     assert (torch.diagonal(m["co_influenced"][0]) > 0).all() and (torch.diagonal(m["co_influencing"][0]) > 0).all()
     without = dense_adjacencies((a - torch.eye(3))[None])
     assert without["co_influenced"][0, 0, 1] == 0 and without["co_influenced"][0, 2, 2] == 0
+
+
+@pytest.mark.parametrize("name", LAYERS)
+@pytest.mark.parametrize("layout", ["coo", "csr"])
+def test_a_sparse_adjacency_is_the_edge_index_it_holds(name, layout):
+    """``Adj`` as PyG's layers take it: the transposed adjacency ``adj_t[i, j] = e_ij`` (the edge j -> i) as a
+    torch.sparse tensor gives the output of its ``edge_index`` and weights; weights on both is an error."""
+    a, edge_index, w = random_graph(seed=3)
+    adj_t = a.to_sparse() if layout == "coo" else a.to_sparse_csr()
+    torch.manual_seed(0)
+    conv = LAYERS[name](5, 4).double()
+    x = torch.randn(len(a), 5, dtype=torch.float64)
+    torch.testing.assert_close(conv(x, adj_t), conv(x, edge_index, w))
+    reasoning = InteractionReasoning(5, 8, 4, num_layers=2).double()
+    torch.testing.assert_close(reasoning(x, adj_t), reasoning(x, edge_index, w))
+    with pytest.raises(ValueError, match="sparse adjacency carries its weights"):
+        conv(x, adj_t, w)
+
+
+def test_no_generated_propagate_file_is_left_in_the_temporary_folder():
+    """PyG writes a generated ``propagate`` module per layer class to the temporary folder; a process that used
+    the three layers leaves none of theirs behind."""
+    code = (
+        "import sys, torch\nfrom swift_pyg.nn import InteractionReasoning\n"
+        "InteractionReasoning(4, 8, 4)(torch.randn(3, 4), torch.tensor([[0, 1], [1, 2]]))\n"
+        "print(' '.join(m.__file__ for n, m in sys.modules.items() if n.endswith('_propagate')))"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    files = result.stdout.split()
+    assert len(files) == 3 and not any(Path(f).exists() for f in files)

@@ -1,5 +1,5 @@
 # An MLP on each agent's own history (how much the history alone predicts), layered over a dataset's configuration:
-# swift-pyg train --config configs/sim.yaml --config configs/models/mlp.yaml --out runs/mlp
+# swift-pyg train --config sim --config mlp --out runs/mlp
 model:
   name: mlp
   config: {neighbours: 0, hidden: 256}

@@ -1,5 +1,5 @@
 # SWIFT without interaction reasoning (IR): the direct channel M_p only, no co-influenced or co-influencing one.
-# swift-pyg train --config configs/sim.yaml --config configs/models/swift_pairwise.yaml --out runs/pairwise
+# swift-pyg train --config sim --config swift_pairwise --out runs/pairwise
 model:
   name: swift
   config: {ablations: {pairwise: true}}

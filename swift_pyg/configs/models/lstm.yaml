@@ -1,5 +1,5 @@
 # The LSTM encoder-decoder baseline, layered over a dataset's configuration:
-# swift-pyg train --config configs/sim.yaml --config configs/models/lstm.yaml --out runs/lstm
+# swift-pyg train --config sim --config lstm --out runs/lstm
 model:
   name: lstm
   config: {hidden: 64}
