@@ -32,7 +32,7 @@ demo: $(STAMP)
 TEST_EXTRAS ?= test,train,sumo,nuscenes,interaction
 PIP_EXTRA ?=
 $(TEST_STAMP): $(TORCH_STAMP) setup.cfg pyproject.toml
-	$(BIN)/pip install --quiet -e '.[$(TEST_EXTRAS)]' $(PIP_EXTRA)
+	$(BIN)/pip install --quiet -e '.[$(TEST_EXTRAS)]' $(if $(PIP_EXTRA),'$(PIP_EXTRA)')
 	touch $@ $(STAMP)
 
 # The fused CPU kernels are compiled (once, cached) before the workers start, on every core, instead of inside

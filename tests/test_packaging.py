@@ -2,6 +2,7 @@
 dataset of the registry, the model files), the kernels' sources, the simulator's calibration, the licence and
 the typing marker."""
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -13,8 +14,12 @@ from .conftest import REPO
 
 
 def test_the_wheel_carries_the_configurations_the_kernels_and_the_licence(tmp_path):
+    source = tmp_path / "source"  # a copy: a build in the checkout would leave build/ there
+    shutil.copytree(REPO / "swift_pyg", source / "swift_pyg", ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("setup.cfg", "pyproject.toml", "README.md", "LICENSE"):
+        shutil.copy(REPO / name, source / name)
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", str(REPO)]
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", str(source)]
         + ["-w", str(tmp_path)],
         check=True,
         capture_output=True,

@@ -113,28 +113,74 @@ def build_lock(folder: str | Path, wait: float = BUILD_WAIT_SECONDS):
         lock.unlink(missing_ok=True)
 
 
+#: How long a build may take (seconds; ``SWIFT_PYG_BUILD_SECONDS``) before it is killed and the process runs on
+#: PyTorch operations.
+BUILD_SECONDS = 10 * 60
+
+
+def _flags() -> tuple[list[str], list[str]]:
+    machine = platform.machine()
+    native = ["-march=native"] if machine in ("x86_64", "AMD64", "aarch64") else []
+    if machine in ("x86_64", "AMD64"):  # 512-bit vectors where the CPU has them (a faster scan)
+        native.append("-mprefer-vector-width=512")
+    return ["-O3", "-ffast-math", "-fopenmp", *native], ["-fopenmp"]
+
+
+def compile_extension():
+    """Build (where out of date) and import the extension in this process: PyTorch's ``cpp_extension.load``."""
+    from torch.utils.cpp_extension import load as build
+
+    cflags, ldflags = _flags()
+    return build(build_name(), [str(p) for p in SOURCES], extra_cflags=cflags, extra_ldflags=ldflags, verbose=False)
+
+
+def _up_to_date(folder: Path, name: str) -> bool:
+    library = folder / f"{name}.so"
+    return library.is_file() and library.stat().st_mtime >= max(p.stat().st_mtime for p in SOURCES)
+
+
+def _build_bounded(seconds: float) -> None:
+    """Build the extension in a child process (its own session: the compiler processes with it), killed after
+    ``seconds``: a build that hangs raises :class:`TimeoutError` instead of holding this process."""
+    import signal
+    import subprocess
+    import sys
+
+    child = subprocess.Popen(
+        [sys.executable, "-c", "from swift_pyg.kernels import compile_extension; compile_extension()"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        _, errors = child.communicate(timeout=seconds)
+    except subprocess.TimeoutExpired:
+        os.killpg(child.pid, signal.SIGKILL)
+        child.wait()
+        raise TimeoutError(
+            f"the build took more than {seconds:g} s (SWIFT_PYG_BUILD_SECONDS) and was stopped"
+        ) from None
+    if child.returncode != 0:
+        raise RuntimeError((errors or "").strip() or f"the build exited with status {child.returncode}")
+
+
 @lru_cache(maxsize=1)
 def load():
-    """The compiled extension module, or None (with one warning) where it cannot be used."""
+    """The compiled extension module, or None (with one warning) where it cannot be used: no compiler, a failed
+    build, another process's build waited for too long, or a build of its own that took longer than
+    :data:`BUILD_SECONDS` (built in a child process, so that a hung compiler is killed, never waited for)."""
     if os.environ.get("SWIFT_PYG_CPU_KERNEL", "1") == "0":
         return None
     try:
         from torch.utils.cpp_extension import _get_build_directory
-        from torch.utils.cpp_extension import load as build
 
         name = build_name()
-        machine = platform.machine()
-        native = ["-march=native"] if machine in ("x86_64", "AMD64", "aarch64") else []
-        if machine in ("x86_64", "AMD64"):  # 512-bit vectors where the CPU has them (a faster scan)
-            native.append("-mprefer-vector-width=512")
-        with build_lock(_get_build_directory(name, verbose=False)):
-            return build(
-                name,
-                [str(p) for p in SOURCES],
-                extra_cflags=["-O3", "-ffast-math", "-fopenmp", *native],
-                extra_ldflags=["-fopenmp"],
-                verbose=False,
-            )
+        folder = Path(_get_build_directory(name, verbose=False))
+        with build_lock(folder):
+            if not _up_to_date(folder, name):
+                _build_bounded(float(os.environ.get("SWIFT_PYG_BUILD_SECONDS", BUILD_SECONDS)))
+            return compile_extension()  # built: imported
     except Exception as error:  # noqa: BLE001 - no compiler or ninja, a failed build, a wait too long: fall back
         text = str(error).strip()
         warnings.warn(
@@ -155,4 +201,11 @@ def available(tensor: torch.Tensor, reduced_precision: bool = False) -> bool:
     """Whether the kernels serve this tensor: float32/float64 on the CPU, kernels built; with
     ``reduced_precision`` also :data:`REDUCED_PRECISION` (the caller computes in float32, as under autocast)."""
     dtypes = (torch.float32, torch.float64) + (REDUCED_PRECISION if reduced_precision else ())
-    return tensor.device.type == "cpu" and tensor.dtype in dtypes and load() is not None
+    return tensor.device.type == "cpu" and tensor.dtype in dtypes and built()
+
+
+@torch.compiler.assume_constant_result
+def built() -> bool:
+    """Whether the kernels are built (:func:`load`): a constant of the process, which ``torch.compile`` reads
+    once instead of tracing the build."""
+    return load() is not None

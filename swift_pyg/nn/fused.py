@@ -5,8 +5,10 @@ pair-layer backward passes recompute what they need instead of storing it.
 bfloat16/float16 inputs (mixed precision: autocast makes the projections' outputs bfloat16) are computed in
 float32 and the output returned in the input's dtype, as ``mamba_ssm`` does on CUDA.
 
-Every backward pass is marked once-differentiable: a double backward raises instead of returning a wrong
-result. ``benchmarks/kernels.py`` compares each function with its PyTorch operations.
+The kernels are called as the ``torch.library`` custom operators of :mod:`swift_pyg.kernels.ops`, so that
+``torch.compile`` traces through these functions. Every backward pass is marked once-differentiable: a double
+backward raises instead of returning a wrong result. ``benchmarks/kernels.py`` compares each function with its
+PyTorch operations.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from torch import Tensor
 from torch.autograd.function import once_differentiable
 
 from .. import kernels
+from ..kernels import ops
 
 
 def compute_dtype(tensor: Tensor) -> torch.dtype:
@@ -54,14 +57,14 @@ class FusedScan(torch.autograd.Function):
         steps = torch.ones(u.shape[:2], dtype=torch.uint8) if mask is None else mask.to(torch.uint8).contiguous()
         ctx.options = delta_softplus, reverse
         ctx.save_for_backward(u, delta, A, B, C, D, z, bias, steps)
-        return kernels.load().selective_scan_forward(u, delta, A, B, C, D, z, bias, steps, *ctx.options).to(out_dtype)
+        return ops.selective_scan_forward(u, delta, A, B, C, D, z, bias, steps, *ctx.options).to(out_dtype)
 
     @staticmethod
     @once_differentiable
     def backward(ctx, grad: Tensor):
         u, delta, A, B, C, D, z, bias, steps = ctx.saved_tensors
         gB, gC, gz = torch.empty_like(B), torch.empty_like(C), None if z is None else torch.empty_like(z)
-        gu, gdelta, gA, gD, gbias = kernels.load().selective_scan_backward(
+        gu, gdelta, gA, gD, gbias = ops.selective_scan_backward(
             u, delta, A, B, C, D, z, bias, steps, *ctx.options, grad.to(u.dtype).contiguous(), gB, gC, gz
         )
         return gu, gdelta, gA, gB, gC, gD, gz, gbias if ctx.has_bias else None, None, None, None
@@ -101,11 +104,10 @@ class FusedMambaInner(torch.autograd.Function):
         xz, conv_weight, conv_bias, x_proj_weight, dt_proj_weight, dt_proj_bias, A, D = inputs
         E, R, N = xz.size(-1) // 2, dt_proj_weight.size(1), A.size(1)
         steps = torch.ones(xz.shape[:2], dtype=torch.uint8) if mask is None else mask.to(torch.uint8).contiguous()
-        kernel = kernels.load()
-        u = kernel.causal_conv_silu_forward(xz[..., :E], conv_weight, conv_bias, reverse)
+        u = ops.causal_conv_silu_forward(xz[..., :E], conv_weight, conv_bias, reverse)
         x_dbl = F.linear(u, x_proj_weight)  # [Bt, L, R + 2N]
         delta = F.linear(x_dbl[..., :R], dt_proj_weight)
-        y = kernel.selective_scan_forward(
+        y = ops.selective_scan_forward(
             u, delta, A, x_dbl[..., R : R + N], x_dbl[..., R + N :], D, xz[..., E:], dt_proj_bias, steps, True, reverse
         )
         ctx.reverse = reverse
@@ -120,9 +122,8 @@ class FusedMambaInner(torch.autograd.Function):
             ctx.saved_tensors
         )
         E, R, N = xz.size(-1) // 2, dt_proj_weight.size(1), A.size(1)
-        kernel = kernels.load()
         gxz, g_dbl = torch.empty_like(xz), torch.empty_like(x_dbl)
-        gu, gdelta, gA, gD, gbias = kernel.selective_scan_backward(
+        gu, gdelta, gA, gD, gbias = ops.selective_scan_backward(
             u,
             delta,
             A,
@@ -144,7 +145,7 @@ class FusedMambaInner(torch.autograd.Function):
         g_dt_proj = gdelta.t() @ x_dbl[:, :R]
         gu.view(-1, E).addmm_(g_dbl, x_proj_weight)  # the scan's u and x_proj's input
         g_x_proj = g_dbl.t() @ u.view(-1, E)
-        g_conv_weight, g_conv_bias = kernel.causal_conv_silu_backward(
+        g_conv_weight, g_conv_bias = ops.causal_conv_silu_backward(
             xz[..., :E], conv_weight, conv_bias, ctx.reverse, gu, gxz[..., :E]
         )
         # in the compute dtype: autograd casts each gradient to its input's dtype
@@ -164,13 +165,13 @@ class FusedPairLayer(torch.autograd.Function):
         inputs += as_kernel_inputs(dtype, scale)
         ctx.save_for_backward(*inputs)
         ctx.dtypes = [t.dtype for t in (target, source, geometry, weight, scale)]
-        return kernels.load().pair_layer_forward(*inputs).to(out_dtype)
+        return ops.pair_layer_forward(*inputs).to(out_dtype)
 
     @staticmethod
     @once_differentiable
     def backward(ctx, grad: Tensor):
         inputs = ctx.saved_tensors
-        gt, gs, gg, gw, gscale = kernels.load().pair_layer_backward(
+        gt, gs, gg, gw, gscale = ops.pair_layer_backward(
             *inputs, grad.to(inputs[0].dtype).contiguous(), ctx.needs_input_grad[2]
         )
         gt, gs, gg, gw, gscale = (g.to(dtype) for g, dtype in zip((gt, gs, gg, gw, gscale), ctx.dtypes))
@@ -188,7 +189,7 @@ class FusedAttention(torch.autograd.Function):
         q, k, v = as_kernel_inputs(dtype, query, key, value)
         keep = torch.empty(0, dtype=torch.uint8) if keep is None else keep.to(torch.uint8).contiguous()
         ctx.heads, ctx.scale = heads, (q.size(-1) // heads) ** -0.5
-        out, prob = kernels.load().attention_forward(q, k, v, keep, heads, ctx.scale)
+        out, prob = ops.attention_forward(q, k, v, keep, heads, ctx.scale)
         ctx.save_for_backward(q, k, v, keep, prob)
         ctx.dtypes = query.dtype, key.dtype, value.dtype
         return out.to(out_dtype)
@@ -198,5 +199,5 @@ class FusedAttention(torch.autograd.Function):
     def backward(ctx, grad: Tensor):
         q, k, v, keep, prob = ctx.saved_tensors
         grad = grad.to(q.dtype).contiguous()
-        grads = kernels.load().attention_backward(q, k, v, keep, prob, grad, ctx.heads, ctx.scale)
+        grads = ops.attention_backward(q, k, v, keep, prob, grad, ctx.heads, ctx.scale)
         return (*(g.to(dtype) for g, dtype in zip(grads, ctx.dtypes)), None, None)

@@ -67,3 +67,20 @@ def test_each_source_tree_builds_in_its_own_folder(tmp_path):
     assert here == kernels.build_name(kernels.SOURCES[0].parent) and here.startswith("swift_pyg_kernels_")
     assert kernels.build_name(tmp_path) != here
     assert kernels.build_name(tmp_path / "." / "") == kernels.build_name(tmp_path)
+
+
+def test_a_build_that_hangs_is_stopped_and_the_process_runs_on_pytorch(tmp_path):
+    """A compiler that never returns: the build (in a child process of its own) is killed after
+    ``SWIFT_PYG_BUILD_SECONDS`` and the process goes on without the kernels, saying why; no hang."""
+    compiler = tmp_path / "hanging-c++"
+    compiler.write_text("#!/bin/sh\nsleep 300\n")
+    compiler.chmod(0o755)
+    env = {**os.environ, "CXX": str(compiler), "TORCH_EXTENSIONS_DIR": str(tmp_path / "extensions"),
+           "SWIFT_PYG_BUILD_SECONDS": "3", "SWIFT_PYG_CPU_KERNEL": "1"}  # fmt: skip
+    code = "from swift_pyg import kernels; print('loaded:', kernels.load())"
+    start = time.monotonic()
+    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "loaded: None" in result.stdout and "took more than 3 s" in result.stderr
+    assert time.monotonic() - start < 60
+    assert not (tmp_path / "extensions" / kernels.build_name() / "swift_pyg.lock").exists()
