@@ -35,7 +35,7 @@ import statistics
 import sys
 import tempfile
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 from _common import REPO, parser, selected, synthetic_scene, threads, with_malloc_settings, write
@@ -166,16 +166,18 @@ def stage_timer(model: torch.nn.Module, functions=()):
             handle.remove()
 
 
-def model_steps(module, batches, clip: float, functions=(), forward=None) -> tuple[list, dict]:
+def model_steps(module, batches, clip: float, functions=None, forward=None) -> tuple[list, dict]:
     """The model's own steps on ``batches`` (forward, loss, backward, clipping, AdamW), each timed, the warm-up
-    steps first; with ``functions``, also the seconds per stage and phase summed over the steps after the
-    warm-up. ``forward``: the model's forward pass as another callable (``torch.compile(model)``)."""
+    steps first; with ``functions`` (a tuple, maybe empty), also the seconds per stage (the model's children) and
+    phase and of those functions, summed over the steps after the warm-up: the stages' hooks are attached only
+    then, so that the plain and compiled steps (``functions=None``) run without them. ``forward``: the model's
+    forward pass as another callable (``torch.compile(model)``)."""
     model = module.model
     forward = model if forward is None else forward
     optimizer = torch.optim.AdamW(model.parameters(), lr=0.0, weight_decay=module.hparams.weight_decay, fused=True)
     spans, totals = [], {}
     for index, batch in enumerate(batches):
-        with stage_timer(model, functions) as seconds:
+        with nullcontext({}) if functions is None else stage_timer(model, functions) as seconds:
             t0 = time.perf_counter()
             out = forward(batch)
             t1 = time.perf_counter()
@@ -261,7 +263,7 @@ def measure(data: str, model: str, count: int, args, work: Path) -> dict:
     with threads(count):
         spans = model_steps(module, drawn, clip)[0][WARMUP:]
         module.load_state_dict(initial)
-        if args.compile:  # torch.compile of the forward pass (the fused kernels' calls break its graph)
+        if args.compile:  # torch.compile of the forward pass (the fused kernels are custom operators it traces)
             compiled_spans = model_steps(module, drawn, clip, forward=torch.compile(module.model))[0]
             compiled = {"compiled_first_steps_s": compiled_spans[:WARMUP],
                         "compiled_model_step_s": statistics.median(compiled_spans[WARMUP:])}  # fmt: skip
