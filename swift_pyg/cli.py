@@ -55,6 +55,12 @@ def _data_config(args, source: str | None) -> dict:
 
 def cmd_prepare(args):
     from . import workflows
+    from .data import DATASETS
+
+    if args.kind is not None and "=" in args.kind:  # no dataset named: the first override took its place
+        args.overrides, args.kind = [args.kind, *args.overrides], None
+    if args.kind is not None and args.kind not in DATASETS:
+        raise ValueError(f"prepare: unknown dataset {args.kind!r}; one of {sorted(DATASETS)}")
 
     workflows.prepare(_data_config(args, args.kind), rebuild=args.rebuild)
 
@@ -172,7 +178,7 @@ def _dataset_args(p, positional: str | None = None):
 
     names = ", ".join(f"{name}: {kind.help}" for name, kind in DATASETS.items())
     if positional:
-        p.add_argument(positional, nargs="?", choices=sorted(DATASETS), default=None,
+        p.add_argument(positional, nargs="?", default=None, metavar="{" + ",".join(sorted(DATASETS)) + "}",
                        help=f"the dataset (default: the configuration's data.source); {names}")  # fmt: skip
     _config(p, "run configuration(s) (YAML) to start from")
     p.add_argument("--raw", default=None, help="folder of raw files (data.raw)")

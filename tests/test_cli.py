@@ -152,3 +152,12 @@ def test_config_lists_the_shipped_configurations_and_prints_a_resolved_one(capsy
     main(["config", "ngsim", "data.source=interaction", "data.raw=x"])
     printed = yaml.safe_load(capsys.readouterr().out)
     assert printed["data"]["source"] == "interaction" and printed["model"]["name"] == "swift"
+
+
+def test_prepare_takes_overrides_without_a_dataset_named(tmp_path):
+    """``swift-pyg prepare --config highd data.raw=DIR`` (the README's): the override is not taken for the optional
+    dataset name; a name that is no dataset is an error listing them."""
+    with pytest.raises(SystemExit, match=f"HighD: no raw files .* in {tmp_path}"):
+        main(["prepare", "--config", "highd", f"data.raw={tmp_path}"])
+    with pytest.raises(SystemExit, match="prepare: unknown dataset 'highdd'; one of"):
+        main(["prepare", "highdd"])

@@ -3,11 +3,13 @@
 written against the real recordings in ../shared/data (skipped without)."""
 
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
 
 import nbformat
+import pytest
 from nbclient import NotebookClient
 
 from .conftest import REPO, SHARED_DATA, require
@@ -78,3 +80,32 @@ def test_the_architecture_tree_matches_the_package():
     for doc in [REPO / "README.md", *(REPO / "docs").glob("*.md")]:
         for name in re.findall(r"`swift_pyg/([\w./]+)`", doc.read_text()):
             assert (package / name).exists(), (doc.name, name)
+
+
+def readme_commands() -> list[str]:
+    """The concrete ``swift-pyg`` commands the README shows: the lines of its bash blocks and the inline ones with
+    options (the command table's placeholders left out)."""
+    text = (REPO / "README.md").read_text()
+    blocks = "\n".join(re.findall(r"```bash\n(.*?)```", text, re.S))
+    lines = [line.split("#")[0].strip() for line in blocks.splitlines() if line.startswith("swift-pyg ")]
+    inline = [c for c in re.findall(r"`(swift-pyg [a-z]+ --[^`]*)`", text) if "NAME" not in c and "DIR" not in c]
+    return lines + inline
+
+
+def test_the_readme_commands_parse_and_their_configurations_resolve(tmp_path):
+    """Every command the README shows is one the command line takes, and where it names configurations, they
+    resolve (its ``data.raw`` pointed at an existing folder); the error it quotes is the one the package prints."""
+    from swift_pyg.cli import build_parser, main
+    from swift_pyg.config import load_config
+
+    commands = readme_commands()
+    assert len(commands) >= 6, commands
+    parser = build_parser()
+    for command in commands:
+        args, extra = parser.parse_known_args(shlex.split(command)[1:])
+        assert all("=" in token and not token.startswith("-") for token in extra), command
+        if getattr(args, "config", None):
+            overrides = [f"data.raw={tmp_path}" if o.startswith("data.raw=") else o for o in [*args.overrides, *extra]]
+            load_config(args.config, overrides)
+    with pytest.raises(SystemExit, match="swift-pyg: error: config key 'data.batch_size': 'abc' is not a whole number"):
+        main(["train", "--config", "sim", "--out", str(tmp_path / "run"), "data.batch_size=abc"])
