@@ -25,6 +25,11 @@ def pytest_configure(config):
     cache; under pytest-xdist, one process per core: one thread in each (and in what it starts), so that the
     workers do not stall each other's parallel regions."""
     os.environ.setdefault(DATA_HOME_VARIABLE, tempfile.mkdtemp(prefix="swift_pyg_data_"))
+    config.addinivalue_line(
+        "markers",
+        "reliability(group, outcome): a bad-input or fault case of benchmarks/reliability.py, by group, and what "
+        "the package does with it (clear error, counted skip, handled)",
+    )
     if os.environ.get("PYTEST_XDIST_WORKER"):
         os.environ["OMP_NUM_THREADS"] = "1"
         torch.set_num_threads(1)

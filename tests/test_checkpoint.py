@@ -39,6 +39,7 @@ def test_a_saved_checkpoint_loads_the_same_model_without_the_trainer(tmp_path, m
     assert hparams["model"] == "swift" and not model.training
 
 
+@pytest.mark.reliability("resume and checkpoints", "clear error")
 @pytest.mark.parametrize("version", [None, 2, 3, FORMAT_VERSION + 1])
 def test_another_format_is_an_error_naming_both_versions(tmp_path, module, version):
     save(tmp_path / "old.ckpt", module, swift_pyg_format=version)
@@ -46,6 +47,7 @@ def test_another_format_is_an_error_naming_both_versions(tmp_path, module, versi
         load_model(tmp_path / "old.ckpt")
 
 
+@pytest.mark.reliability("resume and checkpoints", "clear error")
 def test_files_that_are_no_checkpoint_are_named(tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist"):
         read_checkpoint(tmp_path / "none.ckpt")
@@ -82,6 +84,7 @@ class Payload:
         return (open, (self.path, "w"))
 
 
+@pytest.mark.reliability("code in a file", "clear error")
 def test_a_crafted_checkpoint_is_refused_before_anything_in_it_runs(tmp_path, module):
     marker = tmp_path / "ran"
     save(tmp_path / "crafted.ckpt", module, callbacks={"x": Payload(marker)})

@@ -37,6 +37,7 @@ def test_every_transform_of_the_package_is_listed():
     assert package_transforms() == set(OTHER_VALUES)
 
 
+@pytest.mark.reliability("stale caches", "handled")
 @pytest.mark.parametrize("cls", list(OTHER_VALUES), ids=lambda c: c.__name__)
 def test_every_constructor_argument_is_in_the_repr(cls):
     base, other = OTHER_VALUES[cls]

@@ -16,6 +16,7 @@ def test_defaults_files_and_overrides(tmp_path):
     assert parse_override("a.b=[1, 2]") == {"a": {"b": [1, 2]}}
 
 
+@pytest.mark.reliability("values", "clear error")
 @pytest.mark.parametrize(
     "override, message",
     [
@@ -45,6 +46,7 @@ def test_a_key_that_does_not_exist_is_named(override, message):
         load_config("sim", [override])
 
 
+@pytest.mark.reliability("values", "clear error")
 def test_bad_files(tmp_path):
     with pytest.raises(ConfigError, match="does not exist"):
         load_config(tmp_path / "missing.yaml")
@@ -165,6 +167,7 @@ def test_every_dataset_has_a_shipped_configuration_resolvable_by_name():
         load_config("configs/sim.yaml")  # the folder of earlier versions: a path, not found
 
 
+@pytest.mark.reliability("side effects", "handled")
 def test_a_relative_path_in_a_file_is_read_from_the_files_folder(tmp_path, monkeypatch):
     """``data.root`` / ``data.raw`` written relative in a configuration file name folders beside the file,
     wherever the command runs; on the command line they stay relative to the working directory; unset, the
@@ -202,6 +205,7 @@ def test_a_protocol_field_changes_the_protocol_in_force():
     assert protocol(mapping).fut_sec == 3 and protocol(mapping).loss_weights == (1.0, 0.1, 0.1)
 
 
+@pytest.mark.reliability("values", "clear error")
 def test_lightning_trainer_arguments_pass_through_checked_against_its_signature():
     """Any argument of Lightning's Trainer is a ``trainer.*`` key, typed by Lightning's default; a misspelt one
     names the closest; the arguments swift_pyg sets itself name the key that sets them."""

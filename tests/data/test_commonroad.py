@@ -78,6 +78,7 @@ def test_centerlines_lie_between_the_bounds(tmp_path):
     )
 
 
+@pytest.mark.reliability("silent acceptance", "clear error")
 @pytest.mark.parametrize(
     "text, message",
     [

@@ -83,6 +83,7 @@ def test_the_dataset_reads_a_folder_of_recordings(tmp_path):
     assert sets["train"][0].lane_pos.shape[1:] == (20, 2)
 
 
+@pytest.mark.reliability("windows and ranges", "clear error")
 @pytest.mark.parametrize(
     "breaks, message",
     [

@@ -133,6 +133,7 @@ def test_what_the_reader_leaves_out_is_counted(raw, tmp_path):
     assert dataset.report["read"]["frames missing inside tracks (masked)"] == 3
 
 
+@pytest.mark.reliability("stale caches", "counted skip")
 def test_a_recording_without_its_map_is_counted(tmp_path):
     tracks = read_interaction_tracks(write_tracks(tmp_path / "nomap", track_rows(cars=2)))
     assert tracks.lanes is None and tracks.read_report == {"recordings without a map": 1}
@@ -144,6 +145,7 @@ def bad_rows(change):
     return rows
 
 
+@pytest.mark.reliability("windows and ranges", "clear error")
 @pytest.mark.parametrize(
     "header, change, message",
     [
@@ -165,6 +167,7 @@ def test_bad_track_files_name_the_file_row_and_field(raw, header, change, messag
     assert str(path) in str(error.value)
 
 
+@pytest.mark.reliability("silent acceptance", "clear error")
 @pytest.mark.parametrize(
     "text, message",
     [

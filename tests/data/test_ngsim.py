@@ -43,6 +43,7 @@ def test_transforms_apply_to_items(convoy_root):
     assert torch.allclose(d.x[0, -1, :2], torch.zeros(2), atol=1e-5)
 
 
+@pytest.mark.reliability("side effects", "clear error")
 def test_missing_raw_files_are_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"no raw files \(.txt, .csv\) in .*raw"):
         NGSIM(str(tmp_path), "train", log=False)
@@ -50,6 +51,7 @@ def test_missing_raw_files_are_a_clear_error(tmp_path):
         NGSIM(str(tmp_path), "dev", log=False)
 
 
+@pytest.mark.reliability("silent acceptance", "clear error")
 def test_too_little_data_for_a_split_is_a_clear_error(tmp_path):
     (tmp_path / "raw").mkdir()
     write_ngsim_raw(tmp_path / "raw" / "tiny.txt", convoy_columns(n_vehicles=2, frames=200))
@@ -61,12 +63,14 @@ def test_too_little_data_for_a_split_is_a_clear_error(tmp_path):
         main(["prepare", "ngsim", "--raw", str(tmp_path / "raw"), "--root", str(tmp_path / "cli")])
 
 
+@pytest.mark.reliability("silent acceptance", "clear error")
 def test_a_folder_named_like_a_raw_file_is_named(tmp_path):
     (tmp_path / "raw" / "sub.txt").mkdir(parents=True)
     with pytest.raises(ValueError, match=r"raw/sub.txt: a folder named like a raw file"):
         NGSIM(str(tmp_path), "train", log=False)
 
 
+@pytest.mark.reliability("side effects", "clear error")
 def test_a_missing_raw_folder_is_never_created(tmp_path):
     from swift_pyg.config import ConfigError, dataset_from_config, load_config
 

@@ -74,6 +74,7 @@ def write_rows(path, rows):
     return path
 
 
+@pytest.mark.reliability("windows and ranges", "clear error")
 @pytest.mark.parametrize(
     "edit, message",
     [
@@ -99,6 +100,7 @@ def test_bad_raw_rows_name_file_line_and_field(tmp_path, edit, message):
         read_ngsim(path)
 
 
+@pytest.mark.reliability("windows and ranges", "clear error")
 def test_unknown_layouts_empty_and_binary_files(tmp_path):
     with pytest.raises(NGSIMFormatError, match="unknown layout"):
         read_ngsim(write_rows(tmp_path / "short.txt", [["1", "2", "3"]]))
@@ -159,6 +161,7 @@ def test_a_writer_killed_mid_way_leaves_no_truncated_file(tmp_path, monkeypatch)
     assert not (tmp_path / "run.txt").exists()
 
 
+@pytest.mark.reliability("windows and ranges", "clear error")
 @pytest.mark.parametrize(
     "column, value, message",
     [

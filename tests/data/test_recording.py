@@ -19,6 +19,7 @@ def root(tmp_path):
     return tmp_path
 
 
+@pytest.mark.reliability("stale caches", "handled")
 def test_an_edit_that_keeps_the_size_is_another_cache(root):
     first = NGSIM(str(root), "train", log=False)
     path = root / "raw" / "trajectories-0.txt"
@@ -29,6 +30,7 @@ def test_an_edit_that_keeps_the_size_is_another_cache(root):
     assert NGSIM(str(root), "train", log=False).processed_dir != first.processed_dir
 
 
+@pytest.mark.reliability("stale caches", "handled")
 def test_the_pre_filter_keys_the_cache(root):
     def crowded(data):
         return data.num_nodes > 1
@@ -37,6 +39,7 @@ def test_the_pre_filter_keys_the_cache(root):
     assert NGSIM(str(root), "train", pre_filter=crowded, log=False).processed_dir != everything.processed_dir
 
 
+@pytest.mark.reliability("stale caches", "handled")
 @pytest.mark.parametrize("damage", [b"truncated", b"", None])
 def test_a_cache_that_cannot_be_read_is_rebuilt_once_with_a_warning(root, damage):
     first = NGSIM(str(root), "train", log=False)
@@ -50,6 +53,7 @@ def test_a_cache_that_cannot_be_read_is_rebuilt_once_with_a_warning(root, damage
     assert len(again) == len(first) and again.report == first.report
 
 
+@pytest.mark.reliability("stale caches", "handled")
 def test_prepare_rebuild_builds_the_cache_again(root, capsys):
     from swift_pyg.cli import main
 

@@ -18,6 +18,7 @@ def test_a_saved_scene_loads_as_it_was(tmp_path):
     assert type(loaded) is type(data) and torch.equal(loaded.x, data.x) and loaded.scene_id == data.scene_id
 
 
+@pytest.mark.reliability("code in a file", "clear error")
 def test_a_crafted_or_foreign_scene_file_is_refused(tmp_path):
     marker = tmp_path / "ran"
     torch.save({"x": Payload(marker)}, tmp_path / "crafted.pt")

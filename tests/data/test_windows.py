@@ -91,6 +91,7 @@ def test_scenes_are_in_the_target_frame_with_velocities_from_the_past_only():
     )
 
 
+@pytest.mark.reliability("windows and ranges", "counted skip")
 def test_single_agent_scenes_are_kept_and_counted():
     tracks = convoy_tracks(n_vehicles=2, spacing=200.0, frames=120)
     scenes, _, report = cut_windows(tracks, WindowConfig())
@@ -105,6 +106,7 @@ def test_nothing_to_cut_reports_why():
     assert report.dropped["history shorter than 3 s"] > 0
 
 
+@pytest.mark.reliability("windows and ranges", "clear error")
 @pytest.mark.parametrize(
     "fields, message",
     [
@@ -129,6 +131,7 @@ def test_invalid_windows_are_refused_at_construction(fields, message):
         WindowConfig(**fields)
 
 
+@pytest.mark.reliability("windows and ranges", "clear error")
 def test_a_resampling_the_tracks_cannot_take_is_an_error():
     with pytest.raises(ValueError, match="cannot resample 10.0 Hz to 3.0 Hz"):
         convoy_tracks().resample(3.0)

@@ -32,6 +32,7 @@ def test_a_failed_build_with_a_compiler_present_fails(monkeypatch):
         conftest.kernels_or_skip()
 
 
+@pytest.mark.reliability("hangs", "handled")
 def test_a_lock_left_by_a_killed_build_is_broken_at_once(tmp_path):
     """A build killed mid-way leaves its lock (and PyTorch's, which PyTorch waits for forever): the next process
     sees that the owner is gone, breaks both and builds, without waiting."""
@@ -47,6 +48,7 @@ def test_a_lock_left_by_a_killed_build_is_broken_at_once(tmp_path):
     assert time.monotonic() - start < 5 and not (tmp_path / "swift_pyg.lock").exists()
 
 
+@pytest.mark.reliability("hangs", "clear error")
 def test_a_build_held_too_long_by_a_live_process_is_waited_for_a_bounded_time(tmp_path):
     alive = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
@@ -69,6 +71,7 @@ def test_each_source_tree_builds_in_its_own_folder(tmp_path):
     assert kernels.build_name(tmp_path / "." / "") == kernels.build_name(tmp_path)
 
 
+@pytest.mark.reliability("hangs", "handled")
 def test_a_build_that_hangs_is_stopped_and_the_process_runs_on_pytorch(tmp_path):
     """A compiler that never returns: the build (in a child process of its own) is killed after
     ``SWIFT_PYG_BUILD_SECONDS`` and the process goes on without the kernels, saying why; no hang."""

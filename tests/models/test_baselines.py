@@ -99,6 +99,7 @@ def test_only_the_mlp_with_neighbours_sees_them():
         assert (not torch.allclose(a, b)) == changes
 
 
+@pytest.mark.reliability("silent acceptance", "clear error")
 @pytest.mark.parametrize("model", [ConstantVelocity(), LSTMBaseline(hidden=8), MLPBaseline(neighbours=2)])
 def test_a_non_finite_observed_input_is_an_error_naming_it(model):
     data = straight_line_data((2.0, 0.0))

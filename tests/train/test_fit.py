@@ -32,6 +32,7 @@ def cli(*args, **popen):
     return subprocess.Popen([sys.executable, "-m", "swift_pyg.cli", *args], env=env, **popen)
 
 
+@pytest.mark.reliability("resume and checkpoints", "handled")
 def test_resume_after_a_kill_ends_with_the_weights_of_an_uninterrupted_run(sim_root, tmp_path):
     config = tiny_config(sim_root)
     first = train(config, tmp_path / "a")

@@ -17,6 +17,7 @@ def run(sim_root, tmp_path_factory):
     return out
 
 
+@pytest.mark.reliability("silent acceptance", "clear error")
 def test_train_evaluate_predict_plot(run, tmp_path, capsys):
     assert (run / "config.yaml").is_file() and (run / "logs").is_dir()
     checkpoint = str(run / "checkpoints" / "last.ckpt")
@@ -87,6 +88,7 @@ def test_plot_per_regime_puts_models_side_by_side(run, tmp_path, capsys):
         main(["plot", "--checkpoint", checkpoint, "--checkpoint", checkpoint, "--out", str(out)])
 
 
+@pytest.mark.reliability("resume and checkpoints", "clear error")
 def test_clear_errors(run, sim_root, tmp_path):
     with pytest.raises(SystemExit, match="trainer.max_epochs"):
         main(["train", "--out", str(tmp_path / "x"), "trainer.max_epoch=1"])

@@ -169,6 +169,7 @@ def test_a_sparse_adjacency_is_the_edge_index_it_holds(name, layout):
         conv(x, adj_t, w)
 
 
+@pytest.mark.reliability("side effects", "handled")
 def test_no_generated_propagate_file_is_left_in_the_temporary_folder():
     """PyG writes a generated ``propagate`` module per layer class to the temporary folder; a process that used
     the three layers leaves none of theirs behind."""
