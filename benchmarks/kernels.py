@@ -8,9 +8,9 @@ At the shapes of a benchmarks/model.py batch (32 scenes x 30 agents):
   as FusedMambaInner: convolution + SiLU, x_proj, dt_proj, scan) against PyTorch operations: 960 sequences of 16
   history steps, or 28 for the hybrid decoder's joint sequence; 64 channels, 8 states; gate, step-size bias
   and softplus as Mamba uses them;
-* attention (AttentionBlock in training, 4 heads of 16 channels) against flash attention: the 6 mode queries
-  of each of 960 agents on 6 keys (the decoders' self-attention) and on 16 history keys (the hybrid
-  cross-attention);
+* attention (AttentionBlock, 4 heads of 16 channels) against flash attention: the 6 mode queries of each of 960
+  agents on 6 keys (the decoders' self-attention) and on 16 history keys (the hybrid cross-attention), and 16
+  history queries of each of 500 agents on their scene's keys padded to 70 slots (the static encoder);
 * the graph learner's pair layer for the 27 840 candidate pairs (128 channels, 6 pair features).
 
 Forward (no autograd) and forward + backward, median and minimum of the repeats (this shared machine's
@@ -129,6 +129,19 @@ def main():
                 lambda q, k, v: heads_attention(q, k, v, None, HEADS),
             )
         )
+    # the static encoder's 16 history queries per agent on its scene's keys, padded to the batch's largest scene
+    # (the accuracy set: about 500 agents per batch, 70 key slots, 16-48 kept)
+    scene_keys = torch.arange(70)[None] < torch.randint(16, 49, (500, 1), generator=g)
+    inputs = [random(g, 500, 16, CHANNELS), random(g, 500, 70, CHANNELS), random(g, 500, 70, CHANNELS), scene_keys]
+    cases.append(
+        (
+            "attention",
+            "500 x 16 on 70 padded",
+            inputs,
+            lambda q, k, v, keep: FusedAttention.apply(q, k, v, keep, HEADS),
+            lambda q, k, v, keep: heads_attention(q, k, v, ~keep, HEADS),
+        )
+    )
     cases.append(("pair layer", "27840 pairs", pair_layer_inputs(960, 29, g), FusedPairLayer.apply, torch_pair_layer))
     rows, result = [], {"threads": torch.get_num_threads()}
     for case, shape, inputs, fused, reference in cases:
