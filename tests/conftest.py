@@ -37,8 +37,8 @@ def pytest_configure(config):
 
 #: The test files that take longest (about half a minute or more each, ``make test``'s ``--durations``): they start
 #: first, so that no worker is left running one of them alone at the end (``--dist loadfile`` keeps a file whole).
-LONGEST_FIRST = ("test_readme.py", "train/test_fit.py", "data/test_calibration.py", "nn/conv/test_interaction_conv.py",
-                 "test_cli.py", "experiments/test_runner.py")  # fmt: skip
+LONGEST_FIRST = ("test_readme.py", "test_docs.py", "train/test_fit.py", "data/test_calibration.py",
+                 "nn/conv/test_interaction_conv.py", "test_cli.py", "experiments/test_runner.py")  # fmt: skip
 
 
 def pytest_collection_modifyitems(session, config, items):

@@ -1,34 +1,22 @@
 """The README's quickstart runs as written from a plain clone (nothing beside the repository), as the notebook
-``examples/quickstart.ipynb`` that holds it cell by cell, and the Python snippets of ``docs/usage.md`` run as
-written against the real recordings in ../shared/data (skipped without)."""
+``examples/quickstart.ipynb`` that holds it cell by cell; its commands parse; the docs' tree is the package's.
+(``docs/usage.md``'s snippets: ``tests/test_docs.py``.)"""
 
 import re
 import shlex
-import subprocess
-import sys
 from pathlib import Path
 
 import nbformat
 import pytest
 from nbclient import NotebookClient
 
-from .conftest import REPO, SHARED_DATA, require
+from .conftest import REPO
 
 NOTEBOOK = REPO / "examples" / "quickstart.ipynb"
 
 
 def snippets(path: Path) -> list[str]:
     return re.findall(r"```python\n(.*?)```", path.read_text(), re.S)
-
-
-def run_snippets(path: Path, work: Path) -> str:
-    """Run the Python snippets of ``path`` top to bottom in one process in the folder ``work``; its output."""
-    work.mkdir(parents=True, exist_ok=True)
-    script = work / "snippets.py"
-    script.write_text("\n\n".join(snippets(path)))
-    result = subprocess.run([sys.executable, str(script)], cwd=work, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
-    return result.stdout
 
 
 def test_the_notebook_is_the_readme_quickstart_cell_by_cell():
@@ -53,19 +41,6 @@ def test_the_readme_quickstart_runs_from_a_plain_clone(tmp_path):
     assert (work / "quickstart" / "prediction.png").stat().st_size > 10_000
     assert (work / "quickstart" / "run" / "checkpoints" / "best.ckpt").is_file()
     assert not (tmp_path / "shared").exists()
-
-
-def test_the_usage_guide_has_snippets_for_every_part():
-    text = "\n".join(snippets(REPO / "docs" / "usage.md"))
-    for name in ("NGSIM(", "CoInfluencedConv(", "StaticEncoder(", "SWIFT(", "SmallWorldSpec(", "FlowRegimeEncoder("):
-        assert name in text, name
-
-
-def test_the_usage_guide_snippets_run_as_written(tmp_path):
-    require(SHARED_DATA)
-    (tmp_path / "shared").symlink_to(SHARED_DATA.parent)  # ../shared/data as beside a checkout
-    out = run_snippets(REPO / "docs" / "usage.md", tmp_path / "work")
-    assert "rmse" in out and "sigma" in out
 
 
 def test_the_architecture_tree_matches_the_package():
