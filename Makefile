@@ -31,16 +31,19 @@ demo: $(STAMP)
 # ruff (extra test) lints and checks the formatting first.
 TEST_EXTRAS ?= test,train,sumo,nuscenes,interaction
 PIP_EXTRA ?=
+# The fused CPU kernels need torch alone: they compile (once, cached) from the source tree while pip unpacks the
+# extras, instead of after them or inside the first test that needs them while the other worker waits.
+KERNELS := PYTHONPATH=$(CURDIR) $(BIN)/python -c "from swift_pyg import kernels; kernels.load()"
 $(TEST_STAMP): $(TORCH_STAMP) setup.cfg pyproject.toml
-	$(BIN)/pip install --quiet -e '.[$(TEST_EXTRAS)]' $(if $(PIP_EXTRA),'$(PIP_EXTRA)')
+	$(KERNELS) & build=$$!; \
+	$(BIN)/pip install --quiet -e '.[$(TEST_EXTRAS)]' $(if $(PIP_EXTRA),'$(PIP_EXTRA)'); installed=$$?; \
+	wait $$build; exit $$installed
 	touch $@ $(STAMP)
 
-# The fused CPU kernels are compiled (once, cached) before the workers start, on every core, instead of inside
-# the first test that needs them while the other worker waits for the build.
 test: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/python -c "from swift_pyg import kernels; kernels.load()"
+	$(KERNELS)
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
 
 # The suite on numpy 2, in a virtualenv of its own: the nuScenes devkit pins numpy<2, so its extra (and the
