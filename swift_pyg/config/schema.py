@@ -300,8 +300,8 @@ def load_config(path: str | Path | list | tuple | None = None, overrides=()) -> 
         _check_keys(loaded, DEFAULTS)
         for section, key in FILE_RELATIVE:
             value = loaded.get(section, {}).get(key) if isinstance(loaded.get(section), dict) else None
-            if isinstance(value, str) and not Path(value).expanduser().is_absolute():
-                loaded[section][key] = str(file.resolve().parent / value)
+            if isinstance(value, str):  # ~ expanded; a relative path from the file's folder
+                loaded[section][key] = str(file.resolve().parent / Path(value).expanduser())
         config = _layer(config, loaded)
     return apply_overrides(config, overrides)
 
