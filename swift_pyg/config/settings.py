@@ -80,6 +80,9 @@ def config_changes(config: dict, run: str | Path) -> list[str]:
     path = run / "config.yaml"
     if not path.is_file():
         return []
-    old = _paths_from(run_settings(yaml.safe_load(path.read_text())), _trained_in(run), run)
+    try:
+        old = _paths_from(run_settings(yaml.safe_load(path.read_text())), _trained_in(run), run)
+    except (ValueError, TypeError, KeyError, yaml.YAMLError) as error:  # another version's or a damaged file
+        return [f"{path} (its settings cannot be resolved: {error})"]
     new = _paths_from(run_settings(config), run, run)
     return sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))

@@ -217,3 +217,14 @@ def test_lightning_trainer_arguments_pass_through_checked_against_its_signature(
         load_config("sim", ["trainer.acumulate_grad_batches=4"])
     with pytest.raises(ConfigError, match="'trainer.logger': swift_pyg sets it \\(through trainer.tensorboard\\)"):
         load_config("sim", ["trainer.logger=wandb"])
+
+
+def test_a_run_folder_whose_settings_cannot_be_resolved_is_another_run(tmp_path):
+    """A run folder of an earlier version (a model configuration the model no longer takes) or a damaged
+    config.yaml: its settings are named as the change, never a traceback."""
+    from swift_pyg.config.settings import config_changes
+
+    (tmp_path / "config.yaml").write_text("model: {name: swift, config: {hidden: 64}}\\nprotocol: highway\\n"
+                                          "data: {source: sim, window: {}}\\n")  # fmt: skip
+    (changed,) = config_changes(load_config("sim"), tmp_path)
+    assert "config.yaml (its settings cannot be resolved" in changed
