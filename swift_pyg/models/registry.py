@@ -17,12 +17,16 @@ FROM_PROTOCOL = (("loss", "protocol"),)
 
 
 def _init_arguments(cls) -> dict:
-    return {name: None for name in inspect.signature(cls.__init__).parameters if name != "self"}
+    """The keyword arguments of ``cls`` and their defaults (None where there is none)."""
+    parameters = inspect.signature(cls.__init__).parameters.values()
+    return {p.name: None if p.default is p.empty else p.default for p in parameters if p.name != "self"}
 
 
 #: The classes of the models other than SWIFT, by name.
 BASELINES = {"lstm": LSTMBaseline, "mlp": MLPBaseline, "constant_velocity": ConstantVelocity}
 
+#: Every model's arguments a configuration may set: SWIFT's groups of fields, a baseline's arguments with their
+#: defaults.
 MODEL_ARGUMENTS = {
     "swift": {
         name: {f.name: None for f in dataclasses.fields(group) if (name, f.name) not in FROM_PROTOCOL}
@@ -62,8 +66,7 @@ def model_arguments(name: str, config: dict, protocol: Protocol) -> dict:
         config.setdefault("history", protocol.hist_steps + 1)
     if name == "constant_velocity":
         config.setdefault("dt", protocol.dt)
-    parameters = inspect.signature(BASELINES[name].__init__).parameters.values()
-    return {**{p.name: p.default for p in parameters if p.default is not p.empty}, **config}
+    return {**MODEL_ARGUMENTS[name], **config}
 
 
 def build_model(name: str, config: dict, protocol: Protocol, graph: SmallWorldSpec | None = None) -> nn.Module:
