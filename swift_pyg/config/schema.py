@@ -16,6 +16,7 @@ import copy
 import dataclasses
 import difflib
 import inspect
+from functools import lru_cache
 from pathlib import Path
 
 import yaml
@@ -81,8 +82,9 @@ LIGHTNING_OWNED = {"enable_progress_bar": "trainer.progress_bar", "logger": "tra
                    "enable_checkpointing": None}  # fmt: skip
 
 
+@lru_cache(maxsize=1)
 def lightning_trainer_defaults() -> dict:
-    """Lightning ``Trainer``'s arguments and their defaults (the extra ``train`` installs Lightning)."""
+    """Lightning ``Trainer``'s arguments and their defaults (the extra ``train`` installs Lightning); read once."""
     try:
         import lightning
     except ModuleNotFoundError:
