@@ -36,7 +36,7 @@ class Plan:
         files: the dataset's configuration file(s) (names or paths, e.g. ``"sim"``).
         overrides: overrides of every run (the dataset's size, a seed, ...).
         out: the experiments' folder.
-        locations: name -> the configuration files (``.yaml``) and ``key=value`` overrides of each location, other data
+        locations: name -> the configurations (names or files) and ``key=value`` overrides of each location, other data
             a table trains or evaluates on (files layer over ``files``, before a cell's model file; overrides
             after the sitting's). A location with files is a dataset of its own: the sitting's ``data.*``
             overrides, which describe the plan's data, do not reach it (its own overrides do). Default
