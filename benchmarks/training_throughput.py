@@ -89,7 +89,7 @@ def config_of(data: str, model: str, root: Path, batches: int, quick: bool, coun
     limits = [f"trainer.limit_train_batches={batches + WARMUP}", "trainer.limit_val_batches=10", "trainer.max_epochs=1"]
     fixed = ["optim.lr=0.0", f"trainer.threads={count}"]  # the loop at the thread count measured
     return load_config(
-        [REPO / f for f in files or []],
+        list(files or []),
         [*overrides, *quick_data, *MODELS[model], f"data.root={root / data}", *fixed, *limits],
     )
 

@@ -22,3 +22,16 @@ def test_quick_run_times_every_stage_and_writes_the_ratios(tmp_path, monkeypatch
         assert f"loss: {term}" in swift["stages_s"]
     assert swift["loop_parts_s"]["data loading and collation"] > 0 and swift["loop_step_s"] > 0
     assert "| synthetic | 1 | swift |" in out and "SWIFT / LSTM epoch" in out
+
+
+def test_every_dataset_of_the_benchmark_resolves_its_configuration(tmp_path, monkeypatch):
+    """The datasets the quick run leaves out: each one's configuration (shipped names and overrides) resolves."""
+    for key, value in MALLOC_ENV.items():  # the script re-executes itself without them
+        monkeypatch.setenv(key, value)
+    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
+    namespace = runpy.run_path(str(REPO / "benchmarks" / "training_throughput.py"), run_name="throughput")
+    for data in namespace["DATA"]:
+        for model in namespace["MODELS"]:
+            config = namespace["config_of"](data, model, tmp_path, 2, False, 1)
+            assert config["trainer"]["threads"] == 1 and config["optim"]["lr"] == 0.0
+            assert config["model"]["name"] == ("swift" if model == "swift" else "lstm")
