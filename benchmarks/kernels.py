@@ -9,8 +9,9 @@ At the shapes of a benchmarks/model.py batch (32 scenes x 30 agents):
   history steps, or 28 for the hybrid decoder's joint sequence; 64 channels, 8 states; gate, step-size bias
   and softplus as Mamba uses them;
 * attention (AttentionBlock, 4 heads of 16 channels) against flash attention: the 6 mode queries of each of 960
-  agents on 6 keys (the decoders' self-attention) and on 16 history keys (the hybrid cross-attention), and 16
-  history queries of each of 500 agents on their scene's keys padded to 70 slots (the static encoder);
+  agents on 6 keys (the decoders' self-attention) and on 16 history keys (the hybrid cross-attention), and the 16
+  history queries (static encoder) and 6 mode queries (dynamic encoder) of each of about 500 agents in 32 scenes on
+  their scene's keys padded to 70 slots, with the scene's keys read in place or gathered per agent;
 * the graph learner's pair layer for the 27 840 candidate pairs (128 channels, 6 pair features).
 
 Forward (no autograd) and forward + backward, median and minimum of the repeats (this shared machine's
@@ -105,7 +106,7 @@ def main():
     torch.manual_seed(0)
     block = Mamba(CHANNELS, d_state=STATES, expand=1)
     g = torch.Generator().manual_seed(0)
-    cases = []  # (kernel, shape, inputs, fused, PyTorch)
+    cases = []  # (kernel, shape, inputs, fused, PyTorch) or (kernel, shape, inputs, {implementation: fn})
     for length in (16,) if args.quick else (16, 28):
         inputs = scan_inputs(960, length, torch.Generator().manual_seed(length))
         cases += [
@@ -129,26 +130,39 @@ def main():
                 lambda q, k, v: heads_attention(q, k, v, None, HEADS),
             )
         )
-    # the static encoder's 16 history queries per agent on its scene's keys, padded to the batch's largest scene
-    # (the accuracy set: about 500 agents per batch, 70 key slots, 16-48 kept)
-    scene_keys = torch.arange(70)[None] < torch.randint(16, 49, (500, 1), generator=g)
-    inputs = [random(g, 500, 16, CHANNELS), random(g, 500, 70, CHANNELS), random(g, 500, 70, CHANNELS), scene_keys]
-    cases.append(
-        (
-            "attention",
-            "500 x 16 on 70 padded",
-            inputs,
-            lambda q, k, v, keep: FusedAttention.apply(q, k, v, keep, HEADS),
-            lambda q, k, v, keep: heads_attention(q, k, v, ~keep, HEADS),
+    # the static encoder's 16 history queries per agent (and the dynamic encoder's 6) on the keys of its scene,
+    # padded to the batch's largest scene (the accuracy set: about 500 agents in 32 scenes, 70 key slots): the
+    # fused kernel reading each scene's keys in place for the scene's agents, or on keys gathered per agent
+    scenes = torch.randint(1, 31, (32,), generator=g)
+    scenes = (scenes * 500 / scenes.sum()).long().clamp(min=1)
+    batch = torch.repeat_interleave(torch.arange(32), scenes)
+    offsets = torch.nn.functional.pad(scenes.cumsum(0), (1, 0))
+    keep = torch.arange(70)[None] < scenes[:, None]
+    per_agent = lambda t: t.index_select(0, batch)  # noqa: E731
+    for queries in (16, 6):
+        inputs = [random(g, len(batch), queries, CHANNELS), random(g, 32, 70, CHANNELS), random(g, 32, 70, CHANNELS)]
+        cases.append(
+            (
+                "attention",
+                f"{len(batch)} x {queries} on 32 scenes' 70",
+                inputs,
+                {
+                    "fused, scene keys in place": lambda q, k, v: FusedAttention.apply(q, k, v, keep, HEADS, offsets),
+                    "fused, keys gathered": lambda q, k, v: FusedAttention.apply(
+                        q, per_agent(k), per_agent(v), per_agent(keep), HEADS
+                    ),
+                    "pytorch": lambda q, k, v: heads_attention(q, per_agent(k), per_agent(v), ~per_agent(keep), HEADS),
+                },
+            )
         )
-    )
     cases.append(("pair layer", "27840 pairs", pair_layer_inputs(960, 29, g), FusedPairLayer.apply, torch_pair_layer))
     rows, result = [], {"threads": torch.get_num_threads()}
-    for case, shape, inputs, fused, reference in cases:
-        for impl, fn in (("fused", fused), ("pytorch", reference)):
+    for case, shape, inputs, *implementations in cases:
+        named = implementations[0] if len(implementations) == 1 else dict(zip(("fused", "pytorch"), implementations))
+        for impl, fn in named.items():
             repeats = 5 if args.quick or (impl == "pytorch" and case in ("scan", "Mamba block")) else 15
             measured = timings(fn, inputs, repeats)
-            key = f"{case}_{impl}_{shape}".replace(" ", "_").replace("+", "_")
+            key = f"{case}_{impl}_{shape}".replace(", ", "_").replace(" ", "_").replace("+", "_").replace("'", "")
             result[key] = {name: {"median_ms": m, "min_ms": low} for name, (m, low) in measured.items()}
             cells = {f"{name} ms (median / min)": f"{m:.1f} / {low:.1f}" for name, (m, low) in measured.items()}
             rows.append({"kernel": case, "shape": shape, "implementation": impl, **cells})

@@ -98,25 +98,28 @@ def padded_keys(keys: int) -> int:
 
 
 @custom_op("swift_pyg::attention_forward", mutates_args=())
-def attention_forward(q: Tensor, k: Tensor, v: Tensor, keep: Tensor, heads: int, scale: float) -> tuple[Tensor, Tensor]:
-    """``(out [B, Lq, D], prob [B, heads, Lq, Lk padded])``."""
-    return tuple(load().attention_forward(q, k, v, keep, heads, scale))
+def attention_forward(
+    q: Tensor, k: Tensor, v: Tensor, keep: Tensor, rows: Tensor, heads: int, scale: float
+) -> tuple[Tensor, Tensor]:
+    """``(out [Nq, Lq, D], prob [Nq, heads, Lq, Lk padded])``; ``rows``: each key row's query rows as offsets
+    ``[B + 1]`` (empty: one query row per key row)."""
+    return tuple(load().attention_forward(q, k, v, keep, rows, heads, scale))
 
 
 @attention_forward.register_fake
-def _(q, k, v, keep, heads, scale):
+def _(q, k, v, keep, rows, heads, scale):
     return _empty(q), _empty(q, q.size(0), heads, q.size(1), padded_keys(k.size(1)))
 
 
 @custom_op("swift_pyg::attention_backward", mutates_args=())
 def attention_backward(
-    q: Tensor, k: Tensor, v: Tensor, keep: Tensor, prob: Tensor, grad: Tensor, heads: int, scale: float
+    q: Tensor, k: Tensor, v: Tensor, keep: Tensor, rows: Tensor, prob: Tensor, grad: Tensor, heads: int, scale: float
 ) -> tuple[Tensor, Tensor, Tensor]:
-    return tuple(load().attention_backward(q, k, v, keep, prob, grad, heads, scale))
+    return tuple(load().attention_backward(q, k, v, keep, rows, prob, grad, heads, scale))
 
 
 @attention_backward.register_fake
-def _(q, k, v, keep, prob, grad, heads, scale):
+def _(q, k, v, keep, rows, prob, grad, heads, scale):
     return _empty(q), _empty(k), _empty(v)
 
 

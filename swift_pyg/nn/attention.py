@@ -25,10 +25,11 @@ def positional_encoding(length: int, d_model: int, device=None, dtype=torch.floa
 
 #: Sequence length up to which :class:`AttentionBlock` keeps its positional encodings precomputed.
 PE_STEPS = 64
-#: Queries per batch row up to which :class:`AttentionBlock` trains with the fused CPU kernel
-#: (:class:`~swift_pyg.nn.fused.FusedAttention`). Its gain is in the backward pass; the forward pass alone
-#: is no faster than PyTorch's flash attention, and longer query blocks are slower in both
-#: (``benchmarks/kernels.py`` compares them). So flash attention serves inference and long query blocks.
+#: Queries per batch row up to which :class:`AttentionBlock` runs the fused CPU kernel
+#: (:class:`~swift_pyg.nn.fused.FusedAttention`): in training, and at inference on keys shared per scene, which
+#: it reads in place. On keys of its own per row the kernel's forward pass alone is no faster than PyTorch's
+#: flash attention, and longer query blocks are slower in both (``benchmarks/kernels.py`` compares them); so
+#: flash attention serves the rest of inference and long query blocks.
 FUSED_QUERIES = 32
 
 
@@ -43,6 +44,14 @@ def heads_attention(
     mask = None if padding is None else ~padding[:, None, None, :]
     out = F.scaled_dot_product_attention(split(q), split(k), split(v), attn_mask=mask, dropout_p=dropout)
     return out.transpose(1, 2).reshape(b, lq, d)
+
+
+def scene_rows(batch: Tensor, scenes: int) -> Tensor | None:
+    """The rows of each scene as offsets ``[scenes + 1]`` where ``batch [N]`` (each row's scene) lists the
+    scenes' rows one scene after another, as a PyG batch does; None otherwise."""
+    if batch.numel() > 1 and not bool((batch[1:] >= batch[:-1]).all()):
+        return None
+    return F.pad(torch.bincount(batch, minlength=scenes).cumsum(0), (1, 0))
 
 
 class AttentionBlock(nn.Module):
@@ -60,13 +69,15 @@ class AttentionBlock(nn.Module):
 
     With ``batch`` the keys are **shared per scene**: ``key [B, Lk, D]`` holds scene ``b``'s keys, and query
     row ``n`` attends to the keys of scene ``batch[n]``. The result is that of ``key[batch]``; the keys are
-    projected once per scene and their projections gathered per query row, so that a row's ``Lq`` queries
-    form one short attention block (no scene's queries are padded to the largest scene's).
+    projected once per scene, and no scene's queries are padded to the largest scene's. The fused kernel reads a
+    scene's key projections in place for all of its rows (where ``batch`` lists the scenes in turn, as a PyG
+    batch does); otherwise they are gathered per query row.
 
     The attention is ``nn.MultiheadAttention``'s (its parameters, initialisation and state-dict keys), computed
     by :func:`heads_attention` on views of the projections: the module's own batch-first path transposes and
-    copies its inputs and outputs, which costs time on the CPU. Training on the CPU with short query blocks (up to
-    :data:`FUSED_QUERIES`) uses the fused kernel instead.
+    copies its inputs and outputs, which costs time on the CPU. On the CPU, short query blocks (up to
+    :data:`FUSED_QUERIES`) use the fused kernel instead in training, and at inference where the keys are shared
+    per scene.
 
     Args:
         d_model: feature size; heads: attention heads; dropout: on attention weights and the FFN;
@@ -126,13 +137,17 @@ class AttentionBlock(nn.Module):
             F.linear(x, weight[part * d : (part + 1) * d], bias[part * d : (part + 1) * d])
             for part, x in enumerate((query, key, value))
         )
-        if batch is not None:  # index_select: its backward is an index_add, fast on the CPU
+        dropout = mha.dropout if self.training else 0.0
+        short = dropout == 0.0 and q.size(1) <= FUSED_QUERIES and kernels.available(q, reduced_precision=True)
+        # The fused kernel reads each scene's keys in place for the scene's rows when they are consecutive, as in
+        # a PyG batch; otherwise the keys are gathered per row (index_select: its backward is an index_add).
+        rows = scene_rows(batch, k.size(0)) if short and batch is not None else None
+        fused = short and (rows is not None or (torch.is_grad_enabled() and q.requires_grad))
+        if batch is not None and rows is None:
             k, v = k.index_select(0, batch), v.index_select(0, batch)
             padding = None if padding is None else padding.index_select(0, batch)
-        dropout = mha.dropout if self.training else 0.0
-        trains = torch.is_grad_enabled() and q.requires_grad
-        if trains and dropout == 0.0 and q.size(1) <= FUSED_QUERIES and kernels.available(q, reduced_precision=True):
-            out = FusedAttention.apply(q, k, v, None if padding is None else ~padding, mha.num_heads)
+        if fused:
+            out = FusedAttention.apply(q, k, v, None if padding is None else ~padding, mha.num_heads, rows)
         else:
             out = heads_attention(q, k, v, padding, mha.num_heads, dropout)
         return mha.out_proj(out)

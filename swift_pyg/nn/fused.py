@@ -179,25 +179,30 @@ class FusedPairLayer(torch.autograd.Function):
 
 
 class FusedAttention(torch.autograd.Function):
-    """Multi-head scaled dot-product attention in the projections' layout: ``query [B, Lq, D]``, ``key,
+    """Multi-head scaled dot-product attention in the projections' layout: ``query [Nq, Lq, D]``, ``key,
     value [B, Lk, D]`` (``heads`` heads of ``D / heads`` channels), ``keep [B, Lk]`` bool or None (False:
-    a masked key); returns ``[B, Lq, D]``, zeros for a query whose keys are all masked."""
+    a masked key), ``rows``: the query rows of each key row as offsets ``[B + 1]`` (the agents of each scene,
+    which attend to their scene's keys: the key gradients are summed per scene), or None for one query row per
+    key row (``Nq = B``); returns ``[Nq, Lq, D]``, zeros for a query whose keys are all masked."""
 
     @staticmethod
-    def forward(ctx, query: Tensor, key: Tensor, value: Tensor, keep: Tensor | None, heads: int) -> Tensor:
+    def forward(
+        ctx, query: Tensor, key: Tensor, value: Tensor, keep: Tensor | None, heads: int, rows: Tensor | None = None
+    ) -> Tensor:
         out_dtype, dtype = query.dtype, compute_dtype(query)
         q, k, v = as_kernel_inputs(dtype, query, key, value)
         keep = torch.empty(0, dtype=torch.uint8) if keep is None else keep.to(torch.uint8).contiguous()
+        rows = torch.empty(0, dtype=torch.long) if rows is None else rows.contiguous()
         ctx.heads, ctx.scale = heads, (q.size(-1) // heads) ** -0.5
-        out, prob = ops.attention_forward(q, k, v, keep, heads, ctx.scale)
-        ctx.save_for_backward(q, k, v, keep, prob)
+        out, prob = ops.attention_forward(q, k, v, keep, rows, heads, ctx.scale)
+        ctx.save_for_backward(q, k, v, keep, rows, prob)
         ctx.dtypes = query.dtype, key.dtype, value.dtype
         return out.to(out_dtype)
 
     @staticmethod
     @once_differentiable
     def backward(ctx, grad: Tensor):
-        q, k, v, keep, prob = ctx.saved_tensors
+        q, k, v, keep, rows, prob = ctx.saved_tensors
         grad = grad.to(q.dtype).contiguous()
-        grads = ops.attention_backward(q, k, v, keep, prob, grad, ctx.heads, ctx.scale)
-        return (*(g.to(dtype) for g, dtype in zip(grads, ctx.dtypes)), None, None)
+        grads = ops.attention_backward(q, k, v, keep, rows, prob, grad, ctx.heads, ctx.scale)
+        return (*(g.to(dtype) for g, dtype in zip(grads, ctx.dtypes)), None, None, None)

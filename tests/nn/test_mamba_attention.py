@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from swift_pyg.nn import AttentionBlock, BiMamba, Mamba, positional_encoding, selective_scan, torch_selective_scan
-from swift_pyg.nn.attention import FUSED_QUERIES
+from swift_pyg.nn.attention import FUSED_QUERIES, scene_rows
 from swift_pyg.nn.fused import FusedAttention, FusedMambaInner, FusedScan
 
 from ..conftest import kernel_or_not, requires_kernel, use_kernels
@@ -226,6 +226,51 @@ def test_keys_shared_per_scene_equal_keys_per_query_row(ffn):
     shared = block(query, keys, key_mask, batch)
     assert torch.allclose(shared, block(query, keys[batch], key_mask[batch]), atol=1e-6)
     assert torch.isfinite(shared).all() and (block.ffn is None) == (ffn == 0)
+
+
+@kernel_or_not
+@pytest.mark.parametrize("order", ["scenes in turn", "interleaved"])
+def test_training_on_keys_shared_per_scene_is_training_on_keys_per_query_row(order, kernel, monkeypatch):
+    """Training reads the scene's keys in place where a batch lists its scenes in turn (the fused kernel with the
+    scenes' rows), and gathers them per row where not: outputs and every gradient are those of gathered keys."""
+    use_kernels(kernel, monkeypatch)
+    torch.manual_seed(0)
+    block = AttentionBlock(8, heads=2, key_positional=False, ffn=0)
+    batch = torch.tensor([0, 0, 0, 1, 3, 3] if order == "scenes in turn" else [3, 0, 1, 0, 3, 0])
+    query, keys = torch.randn(6, 5, 8, requires_grad=True), torch.randn(4, 4, 8, requires_grad=True)
+    # scene 1 has no valid key, scene 2 no query row
+    key_mask = torch.tensor([[True, True, False, True], [False] * 4, [True] * 4, [True, False, False, False]])
+    shared = block(query, keys, key_mask, batch)
+    gathered = block(query, keys[batch], key_mask[batch])
+    assert torch.allclose(shared, gathered, atol=1e-6) and (shared[batch == 1] == block.norm1(query[batch == 1])).all()
+    grad = torch.randn_like(shared)
+    inputs = [query, keys, *block.parameters()]
+    for a, b in zip(torch.autograd.grad(shared, inputs, grad), torch.autograd.grad(gathered, inputs, grad)):
+        assert torch.allclose(a, b, atol=1e-5)
+
+
+def test_scene_rows_are_offsets_of_scenes_listed_in_turn():
+    assert scene_rows(torch.tensor([0, 0, 0, 1, 3, 3]), 4).tolist() == [0, 3, 4, 4, 6]
+    assert scene_rows(torch.tensor([3, 0, 1, 0, 3, 0]), 4) is None
+
+
+@requires_kernel
+def test_fused_attention_over_scene_rows_gradients():
+    """With ``rows``, the query rows of each key row (a scene's agents) attend to its keys: the values and exact
+    gradients of the keys gathered per query row, and the key gradients summed per scene."""
+    g = torch.Generator().manual_seed(1)
+    query = torch.randn(5, 3, 8, generator=g, dtype=torch.float64, requires_grad=True)
+    key, value = (torch.randn(4, 19, 8, generator=g, dtype=torch.float64, requires_grad=True) for _ in range(2))
+    keep = torch.rand(4, 19, generator=g) > 0.3
+    keep[2] = False  # a scene with no key gives its rows zeros
+    rows = torch.tensor([0, 2, 2, 3, 5])  # scene 1 has no query row
+    assert torch.autograd.gradcheck(FusedAttention.apply, (query, key, value, keep, 2, rows))
+    scene = torch.tensor([0, 0, 2, 3, 3])
+    out = FusedAttention.apply(query, key, value, keep, 2, rows)
+    assert torch.allclose(out, FusedAttention.apply(query, key[scene], value[scene], keep[scene], 2), atol=1e-12)
+    assert (out[2] == 0).all()
+    with pytest.raises(RuntimeError, match="rows must run from 0 to the 5 query rows"):
+        FusedAttention.apply(query, key, value, keep, 2, torch.tensor([0, 2, 2, 3, 4]))
 
 
 @kernel_or_not

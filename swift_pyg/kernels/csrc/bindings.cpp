@@ -21,9 +21,10 @@ std::vector<at::Tensor> pair_layer_backward(at::Tensor T, at::Tensor S, at::Tens
                                             at::Tensor i, at::Tensor j, at::Tensor scale, at::Tensor grad,
                                             bool geometry_grad);
 std::vector<at::Tensor> attention_forward(at::Tensor q, at::Tensor k, at::Tensor v, at::Tensor keep,
-                                          int64_t heads, double scale);
+                                          at::Tensor rows, int64_t heads, double scale);
 std::vector<at::Tensor> attention_backward(at::Tensor q, at::Tensor k, at::Tensor v, at::Tensor keep,
-                                           at::Tensor prob, at::Tensor grad, int64_t heads, double scale);
+                                           at::Tensor rows, at::Tensor prob, at::Tensor grad, int64_t heads,
+                                           double scale);
 void anneal_cpu(at::Tensor cols, at::Tensor connection, at::Tensor order, at::Tensor n_members,
                 at::Tensor n_candidates, at::Tensor conn, at::Tensor iso, at::Tensor cost, at::Tensor a,
                 at::Tensor bt, at::Tensor self_index, at::Tensor scene_base, at::Tensor temperatures,
