@@ -67,7 +67,8 @@ def test_scan_options_are_the_plain_scan_of_prepared_inputs():
     [(False, False), (True, False), (True, True)],
     ids=["plain", "z, bias, mask, softplus", "all, reverse"],
 )
-def test_fused_scan_gradients(options, reverse):
+@pytest.mark.parametrize("channels", [64, 72], ids=["channels in blocks of 16", "a remainder"])
+def test_fused_scan_gradients(options, reverse, channels):
     def extra(dtype, shape):
         if not options:
             return [None, None, None, False, reverse]
@@ -76,12 +77,13 @@ def test_fused_scan_gradients(options, reverse):
 
     inputs = [t.requires_grad_() for t in scan_inputs()]
     assert torch.autograd.gradcheck(FusedScan.apply, inputs + extra(torch.float64, (2, 7, 3, 4)))
-    # float32 at about a model's sizes agrees with the PyTorch scan, values and gradients (72 channels: the
-    # vectorised decays and their remainder)
-    inputs = [t.requires_grad_() for t in scan_inputs(torch.float32, (5, 28, 72, 8), seed=1)]
-    args = inputs + extra(torch.float32, (5, 28, 72, 8))
+    # float32 at about a model's sizes agrees with the PyTorch scan, values and gradients (64 channels: the
+    # register-blocked passes; 72: the vectorised decays and their remainder)
+    shape = (5, 28, channels, 8)
+    inputs = [t.requires_grad_() for t in scan_inputs(torch.float32, shape, seed=1)]
+    args = inputs + extra(torch.float32, shape)
     differentiable = [t for t in args if isinstance(t, torch.Tensor) and t.requires_grad]
-    grad = torch.randn(5, 28, 72, generator=torch.Generator().manual_seed(2))
+    grad = torch.randn(5, 28, channels, generator=torch.Generator().manual_seed(2))
     fused = FusedScan.apply(*args)
     sequences = (0, 1, 3, 4, 6, 8)  # u, delta, B, C, z, mask: reverse is the scan of their time flip
     flipped = [a.flip(1) if reverse and i in sequences and a is not None else a for i, a in enumerate(args[:-1])]

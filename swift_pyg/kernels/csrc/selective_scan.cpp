@@ -3,12 +3,15 @@
 // y * SiLU(z) (optional), a step mask (masked steps leave the state unchanged and output zero), and the
 // direction (reverse: the recurrence runs from the last step to the first, as a flipped sequence would).
 // For each sequence one pass over time, the state in a thread-local buffer laid out [N][E] so that the
-// innermost loops run over the E channels. B, C and z (and their gradients) may be row-strided views, as the
-// columns of x_proj's output and the gate half of in_proj's are in swift_pyg.nn.fused.FusedMambaInner.
+// innermost loops run over the E channels; in float32 on AVX-512, with E in blocks of 16 channels and N of 4, 8 or
+// 16, a block's states (or their gradients) stay in registers over the whole sequence instead (the *_lanes
+// passes). B, C and z (and their gradients) may be row-strided views, as the columns of x_proj's output and the
+// gate half of in_proj's are in swift_pyg.nn.fused.FusedMambaInner.
 #include <ATen/ATen.h>  // not torch/extension.h: ATen alone compiles in a fraction of the time
 #include <ATen/Parallel.h>
 #include <cmath>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "common.h"
@@ -50,6 +53,181 @@ inline void exp_decays(const T* R dt, const T* R A, const T* R A2, int64_t E, T*
 // ldz, ldB, ldC: the row strides of z, B and C, and of their gradients; chunks: of the backward pass.
 struct Shape { int64_t Bt, L, E, N, ldz, ldB, ldC, chunks; };
 
+#ifdef __AVX512F__
+// Whether the float32 register-blocked passes apply: the channels in whole blocks of 16 and a state size they are
+// instantiated for.
+inline bool in_lanes(const Shape& s) { return s.E % 16 == 0 && (s.N == 4 || s.N == 8 || s.N == 16); }
+
+// fn(std::integral_constant<int, N>) for the state sizes of in_lanes: the state loops unrolled, the states of a
+// block of 16 channels in registers.
+template <typename F> inline void with_states(int64_t N, const F& fn) {
+  if (N == 4) fn(std::integral_constant<int, 4>{});
+  else if (N == 8) fn(std::integral_constant<int, 8>{});
+  else fn(std::integral_constant<int, 16>{});
+}
+
+// The forward pass of sequence b in float32, 16 channels at a time over the whole sequence with their NS states
+// in registers (where the generic pass keeps them in memory), then the gate row by row. dts [L, E] and sg [E]:
+// scratch. The same operations as scan_forward, the output sums over the states taken in four partial sums.
+template <int NS>
+void forward_sequence_lanes(const float* R u, const float* R delta, const float* R At2, const float* R B,
+                            const float* R C, const float* R D, const float* R z, const float* R bias,
+                            const uint8_t* R mask, bool use_softplus, bool reverse, float* R y, int64_t b,
+                            const Shape& s, float* R dts, float* R sg) {
+  const int64_t L = s.L, E = s.E;
+  for (int64_t k = 0; k < L; ++k) {
+    const int64_t row = b * L + (reverse ? L - 1 - k : k);
+    if (mask[row]) step_sizes(delta + row * E, bias, use_softplus, E, dts + k * E);
+  }
+  for (int64_t e0 = 0; e0 < E; e0 += 16) {
+    __m512 h[NS];
+    for (int n = 0; n < NS; ++n) h[n] = _mm512_setzero_ps();
+    const __m512 d = _mm512_loadu_ps(D + e0);
+    for (int64_t k = 0; k < L; ++k) {
+      const int64_t row = b * L + (reverse ? L - 1 - k : k);
+      float* R yt = y + row * E + e0;
+      if (!mask[row]) { _mm512_storeu_ps(yt, _mm512_setzero_ps()); continue; }
+      const __m512 dt = _mm512_loadu_ps(dts + k * E + e0), ut = _mm512_loadu_ps(u + row * E + e0);
+      const __m512 du = _mm512_mul_ps(dt, ut);
+      const float* R Bt = B + row * s.ldB; const float* R Ct = C + row * s.ldC;
+      __m512 acc[4] = {_mm512_mul_ps(d, ut), _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()};
+      for (int n = 0; n < NS; ++n) {
+        const __m512 dA = exp2_lanes(_mm512_mul_ps(dt, _mm512_loadu_ps(At2 + n * E + e0)));
+        h[n] = _mm512_fmadd_ps(dA, h[n], _mm512_mul_ps(du, _mm512_set1_ps(Bt[n])));
+        acc[n % 4] = _mm512_fmadd_ps(h[n], _mm512_set1_ps(Ct[n]), acc[n % 4]);
+      }
+      _mm512_storeu_ps(yt, _mm512_add_ps(_mm512_add_ps(acc[0], acc[1]), _mm512_add_ps(acc[2], acc[3])));
+    }
+  }
+  if (!z) return;
+  for (int64_t k = 0; k < L; ++k) {
+    const int64_t row = b * L + k;
+    if (!mask[row]) continue;
+    const float* R zt = z + row * s.ldz; float* R yt = y + row * E;
+    sigmoids(zt, E, sg);
+    SIMD for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sg[e];
+  }
+}
+
+// Per-thread scratch of backward_sequence_lanes: per step the step sizes, softplus derivatives and gate sigmoids
+// [L, E] (and one row [E] of raw step sizes); per block of 16 channels the states [L + 1, NS, 16] and decays
+// [L, NS, 16]; and the lane partial sums of the gradients of B and C [L, NS, 16], summed over the blocks of channels.
+struct LaneScratch {
+  std::vector<float> dts, sx, sgz, raw, hs, dAs, pB, pC;
+  LaneScratch(const Shape& s)
+      : dts(s.L * s.E), sx(s.L * s.E), sgz(s.L * s.E), raw(s.E), hs((s.L + 1) * s.N * 16), dAs(s.L * s.N * 16),
+        pB(s.L * s.N * 16), pC(s.L * s.N * 16) {}
+};
+
+// The backward pass of sequence b in float32, 16 channels at a time with the NS states' gradients in registers:
+// the states recomputed into scratch, then the reverse pass; the gradients of B and C summed over the channels as
+// lane partial sums, reduced once per step. gAb, gDb, gbb: this chunk's partial sums (scan_backward).
+template <int NS>
+void backward_sequence_lanes(const float* R u, const float* R delta, const float* R At, const float* R At2,
+                             const float* R B, const float* R C, const float* R D, const float* R z,
+                             const float* R bias, const uint8_t* R mask, bool use_softplus, bool reverse,
+                             const float* R gy, float* R gu, float* R gdelta, float* R gB, float* R gC, float* R gz,
+                             float* R gAb, float* R gDb, float* R gbb, int64_t b, const Shape& s, LaneScratch& w) {
+  const int64_t L = s.L, E = s.E;
+  const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
+  auto row_of = [&](int64_t k) { return b * L + (reverse ? L - 1 - k : k); };
+  for (int64_t k = 0; k < L; ++k) {
+    const int64_t row = row_of(k);
+    if (!mask[row]) continue;
+    step_sizes(delta + row * E, bias, use_softplus, E, w.dts.data() + k * E);
+    if (use_softplus) {  // d softplus(x) / dx = sigmoid(x)
+      float* R x = w.raw.data();
+      SIMD for (int64_t e = 0; e < E; ++e) x[e] = delta[row * E + e] + bias[e];
+      sigmoids(x, E, w.sx.data() + k * E);
+    }
+    if (z) sigmoids(z + row * s.ldz, E, w.sgz.data() + k * E);
+  }
+  std::fill(w.pB.begin(), w.pB.end(), 0.0f);
+  std::fill(w.pC.begin(), w.pC.end(), 0.0f);
+  float* R hs = w.hs.data(); float* R dAs = w.dAs.data(); float* R pB = w.pB.data(); float* R pC = w.pC.data();
+  for (int64_t e0 = 0; e0 < E; e0 += 16) {
+    const __m512 d = _mm512_loadu_ps(D + e0);
+    __m512 h[NS];
+    for (int n = 0; n < NS; ++n) { h[n] = zero; _mm512_storeu_ps(hs + n * 16, zero); }
+    for (int64_t k = 0; k < L; ++k) {  // recompute the states (and the gate's gradient, from the output)
+      const int64_t row = row_of(k);
+      float* R next = hs + (k + 1) * NS * 16;
+      if (!mask[row]) {
+        for (int n = 0; n < NS; ++n) _mm512_storeu_ps(next + n * 16, h[n]);
+        if (z) _mm512_storeu_ps(gz + row * s.ldz + e0, zero);
+        continue;
+      }
+      const __m512 dt = _mm512_loadu_ps(w.dts.data() + k * E + e0), ut = _mm512_loadu_ps(u + row * E + e0);
+      const __m512 du = _mm512_mul_ps(dt, ut);
+      const float* R Bt = B + row * s.ldB; const float* R Ct = C + row * s.ldC;
+      __m512 acc[4] = {_mm512_mul_ps(d, ut), zero, zero, zero};
+      for (int n = 0; n < NS; ++n) {
+        const __m512 dA = exp2_lanes(_mm512_mul_ps(dt, _mm512_loadu_ps(At2 + n * E + e0)));
+        _mm512_storeu_ps(dAs + (k * NS + n) * 16, dA);
+        h[n] = _mm512_fmadd_ps(dA, h[n], _mm512_mul_ps(du, _mm512_set1_ps(Bt[n])));
+        _mm512_storeu_ps(next + n * 16, h[n]);
+        acc[n % 4] = _mm512_fmadd_ps(h[n], _mm512_set1_ps(Ct[n]), acc[n % 4]);
+      }
+      if (z) {  // d/dz of y * z sigmoid(z)
+        const __m512 y = _mm512_add_ps(_mm512_add_ps(acc[0], acc[1]), _mm512_add_ps(acc[2], acc[3]));
+        const __m512 zt = _mm512_loadu_ps(z + row * s.ldz + e0), sg = _mm512_loadu_ps(w.sgz.data() + k * E + e0);
+        const __m512 slope = _mm512_fmadd_ps(zt, _mm512_sub_ps(one, sg), one);
+        _mm512_storeu_ps(gz + row * s.ldz + e0,
+                         _mm512_mul_ps(_mm512_mul_ps(_mm512_loadu_ps(gy + row * E + e0), y), _mm512_mul_ps(sg, slope)));
+      }
+    }
+    __m512 g[NS], gA[NS], gD = zero, gbias = zero;
+    for (int n = 0; n < NS; ++n) { g[n] = zero; gA[n] = zero; }
+    for (int64_t k = L - 1; k >= 0; --k) {
+      const int64_t row = row_of(k);
+      if (!mask[row]) {  // the state passed through; nothing here depends on the inputs
+        _mm512_storeu_ps(gu + row * E + e0, zero);
+        _mm512_storeu_ps(gdelta + row * E + e0, zero);
+        continue;
+      }
+      const __m512 dt = _mm512_loadu_ps(w.dts.data() + k * E + e0), ut = _mm512_loadu_ps(u + row * E + e0);
+      const __m512 du = _mm512_mul_ps(dt, ut);
+      __m512 gyt = _mm512_loadu_ps(gy + row * E + e0);
+      if (z)  // through the gate SiLU(z)
+        gyt = _mm512_mul_ps(gyt, _mm512_mul_ps(_mm512_loadu_ps(z + row * s.ldz + e0),
+                                               _mm512_loadu_ps(w.sgz.data() + k * E + e0)));
+      const float* R Bt = B + row * s.ldB; const float* R Ct = C + row * s.ldC;
+      const float* R hp = hs + k * NS * 16; const float* R ht = hp + NS * 16; const float* R dA = dAs + k * NS * 16;
+      float* R pBk = pB + k * NS * 16; float* R pCk = pC + k * NS * 16;
+      __m512 gdu = zero, gd = zero;
+      for (int n = 0; n < NS; ++n) {
+        g[n] = _mm512_fmadd_ps(gyt, _mm512_set1_ps(Ct[n]), g[n]);  // dL/dh_t
+        _mm512_storeu_ps(pCk + n * 16, _mm512_fmadd_ps(gyt, _mm512_loadu_ps(ht + n * 16), _mm512_loadu_ps(pCk + n * 16)));
+        gdu = _mm512_fmadd_ps(g[n], _mm512_set1_ps(Bt[n]), gdu);
+        _mm512_storeu_ps(pBk + n * 16, _mm512_fmadd_ps(g[n], du, _mm512_loadu_ps(pBk + n * 16)));
+        const __m512 dAn = _mm512_loadu_ps(dA + n * 16);
+        const __m512 gdA = _mm512_mul_ps(_mm512_mul_ps(g[n], _mm512_loadu_ps(hp + n * 16)), dAn);  // through exp(dt A)
+        gd = _mm512_fmadd_ps(gdA, _mm512_loadu_ps(At + n * E + e0), gd);
+        gA[n] = _mm512_fmadd_ps(gdA, dt, gA[n]);
+        g[n] = _mm512_mul_ps(g[n], dAn);  // on to h_{t-1}
+      }
+      __m512 gdt = _mm512_fmadd_ps(gdu, ut, gd);
+      if (use_softplus) gdt = _mm512_mul_ps(gdt, _mm512_loadu_ps(w.sx.data() + k * E + e0));
+      _mm512_storeu_ps(gdelta + row * E + e0, gdt);
+      gbias = _mm512_add_ps(gbias, gdt);
+      _mm512_storeu_ps(gu + row * E + e0, _mm512_fmadd_ps(gdu, dt, _mm512_mul_ps(gyt, d)));
+      gD = _mm512_fmadd_ps(gyt, ut, gD);
+    }
+    for (int n = 0; n < NS; ++n)
+      _mm512_storeu_ps(gAb + n * E + e0, _mm512_add_ps(_mm512_loadu_ps(gAb + n * E + e0), gA[n]));
+    _mm512_storeu_ps(gDb + e0, _mm512_add_ps(_mm512_loadu_ps(gDb + e0), gD));
+    _mm512_storeu_ps(gbb + e0, _mm512_add_ps(_mm512_loadu_ps(gbb + e0), gbias));
+  }
+  for (int64_t k = 0; k < L; ++k) {
+    const int64_t row = row_of(k);
+    for (int n = 0; n < NS; ++n) {
+      gB[row * s.ldB + n] = mask[row] ? _mm512_reduce_add_ps(_mm512_loadu_ps(pB + (k * NS + n) * 16)) : 0.0f;
+      gC[row * s.ldC + n] = mask[row] ? _mm512_reduce_add_ps(_mm512_loadu_ps(pC + (k * NS + n) * 16)) : 0.0f;
+    }
+  }
+}
+#endif
+
 // u, delta, z, y [Bt, L, E]; At [N, E] (A transposed), At2 = At log2(e); B, C [Bt, L, N]; D, bias [E];
 // mask [Bt, L].
 template <typename T>
@@ -57,6 +235,21 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2,
                   const T* R D, const T* R z, const T* R bias, const uint8_t* R mask, bool use_softplus, bool reverse,
                   T* R y, Shape s) {
   const int64_t L = s.L, E = s.E, N = s.N, ldz = s.ldz, ldB = s.ldB, ldC = s.ldC;
+#ifdef __AVX512F__
+  if constexpr (std::is_same_v<T, float>) {
+    if (in_lanes(s)) {
+      at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
+        std::vector<float> dts(L * E), sg(E);
+        with_states(N, [&](auto states) {
+          for (int64_t b = begin; b < end; ++b)
+            forward_sequence_lanes<decltype(states)::value>(u, delta, At2, B, C, D, z, bias, mask, use_softplus,
+                                                            reverse, y, b, s, dts.data(), sg.data());
+        });
+      });
+      return;
+    }
+  }
+#endif
   at::parallel_for(0, s.Bt, 1, [&](int64_t begin, int64_t end) {
     std::vector<T> state(N * E), buffer(4 * E);
     T* R h = state.data(); T* R dt = buffer.data(); T* R du = dt + E; T* R dA = dt + 2 * E; T* R sg = dt + 3 * E;
@@ -96,6 +289,22 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
                    const T* R gy, T* R gu, T* R gdelta, T* R gAt, T* R gB, T* R gC, T* R gD, T* R gz, T* R gbias,
                    Shape s) {
   const int64_t L = s.L, E = s.E, N = s.N, ldz = s.ldz, ldB = s.ldB, ldC = s.ldC;
+#ifdef __AVX512F__
+  if constexpr (std::is_same_v<T, float>) {
+    if (in_lanes(s)) {
+      for_each_chunk(s.chunks, s.Bt, [&](int64_t chunk, int64_t begin, int64_t end) {
+        LaneScratch scratch(s);
+        with_states(N, [&](auto states) {
+          for (int64_t b = begin; b < end; ++b)
+            backward_sequence_lanes<decltype(states)::value>(
+                u, delta, At, At2, B, C, D, z, bias, mask, use_softplus, reverse, gy, gu, gdelta, gB, gC, gz,
+                gAt + chunk * N * E, gD + chunk * E, gbias + chunk * E, b, s, scratch);
+        });
+      });
+      return;
+    }
+  }
+#endif
   for_each_chunk(s.chunks, s.Bt, [&](int64_t chunk, int64_t begin, int64_t end) {
     // By step k of the recurrence (time t = k, or L - 1 - k in reverse): states[k + 1] is the state after
     // step k (states[0] = 0), dts[k] its step sizes, dAs[k] its exp(delta A).
