@@ -7,7 +7,9 @@ Fits ``OptimalVelocityModel.fit`` to the car-following rows (Space_Headway > 0, 
 traffic (IDM drivers, one run per regime; rows at the braking limit left out as censored). Writes each fit
 as ``<out>/regime_ovm_<name>.json`` (the file a configuration's ``regimes.ovm`` reads) and prints, for the
 training split of each dataset, the regime shares under the Helbing-Tilch, highway and fitted regime OVMs,
-beside the paper's published NGSIM shares. Writes regime_ovm.json.
+beside the paper's published NGSIM shares; a fit that is not physical (``OptimalVelocityModel.physical_problems``,
+the sensitivity at its bound) is kept and its problems printed and written (``not_physical``). Writes
+regime_ovm.json.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import dataclasses
 import json
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -55,11 +58,16 @@ def main():
         for name, (dataset, files) in sets.items():
             obs = observations(files)
             start = time.perf_counter()
-            fitted = OptimalVelocityModel.fit(obs["spacing"], obs["speed"], obs["acceleration"])
+            with warnings.catch_warnings(record=True) as caught:  # a fit that is not physical is reported, as found
+                warnings.simplefilter("always")
+                fitted = OptimalVelocityModel.fit(obs["spacing"], obs["speed"], obs["acceleration"], strict=False)
             seconds = time.perf_counter() - start
             (out / f"regime_ovm_{name}.json").write_text(json.dumps(dataclasses.asdict(fitted), indent=2))
+            problems = [str(w.message) for w in caught if "not physical" in str(w.message)]
             entry = {"observations": len(obs["spacing"]), "fit_seconds": seconds, "fitted": dataclasses.asdict(fitted),
-                     "scenes": len(dataset), "shares": {}}  # fmt: skip
+                     "not_physical": problems, "scenes": len(dataset), "shares": {}}  # fmt: skip
+            for problem in problems:
+                print(f"{name}: {problem}")
             for label, model in (("helbing_tilch", OptimalVelocityModel()), ("highway", OptimalVelocityModel.highway()),
                                  ("fitted", fitted)):  # fmt: skip
                 g = regime_report(dataset, model=model, progress=False).result["groups"]["overall"]

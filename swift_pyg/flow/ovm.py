@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +24,11 @@ import torch
 
 def _lib(x):
     return torch if isinstance(x, torch.Tensor) else np
+
+
+#: The most negative optimal velocity at zero gap (m/s) that :meth:`OptimalVelocityModel.physical_problems` lets
+#: pass: a standstill, within the margin of a fitted tanh (Helbing and Tilch's fit gives -0.5 m/s).
+STANDSTILL_TOLERANCE = 1.0
 
 
 @dataclass(frozen=True)
@@ -57,7 +63,7 @@ class OptimalVelocityModel:
 
     @classmethod
     def fit(cls, spacing, speed, acceleration, length: float = 5.0, a_bounds=(0.05, 5.0), max_samples: int = 50_000,
-            seed: int = 0) -> OptimalVelocityModel:  # fmt: skip
+            seed: int = 0, strict: bool = True) -> OptimalVelocityModel:  # fmt: skip
         r"""Least-squares calibration of :math:`a` and :math:`V` to car-following observations,
         :math:`\ddot x = a\,(V(s) - \dot x)` (spacing ``s`` front to front in m, speed in m/s, acceleration in
         m/s²; 1-D arrays of one length, NaN-free).
@@ -66,7 +72,11 @@ class OptimalVelocityModel:
         two are found on a grid, refined twice around the best cell; a sensitivity outside ``a_bounds`` (1/s)
         is held at the bound and V refitted for it (on real data an unbounded fit can drift to a ~ 0).
         :math:`l` stays ``length``: only :math:`C_1 l + C_2` is identifiable with :math:`C_2`. Up to
-        ``max_samples`` observations are used (a seeded subsample)."""
+        ``max_samples`` observations are used (a seeded subsample).
+
+        A fit that is not a car-following law (:meth:`physical_problems`, or the sensitivity held at a bound of
+        ``a_bounds``) is an error naming what failed; with ``strict=False`` it is returned with a warning
+        naming the same."""
         s, v, acc = (np.asarray(t, dtype=np.float64).ravel() for t in (spacing, speed, acceleration))
         if not (len(s) == len(v) == len(acc)) or len(s) < 10:
             raise ValueError(f"OptimalVelocityModel.fit needs >= 10 observations of equal length, got "
@@ -105,7 +115,30 @@ class OptimalVelocityModel:
             c1_axis = c1[k] * np.exp(np.linspace(-step1, step1, 9))
             c2_axis = c2[k] + np.linspace(-step2, step2, 9)
         a = coef[2]
-        return cls(v1=coef[0] / a, v2=coef[1] / a, c1=float(c1[k]), c2=float(c2[k]), length=length, a=float(a))
+        fitted = cls(v1=coef[0] / a, v2=coef[1] / a, c1=float(c1[k]), c2=float(c2[k]), length=length, a=float(a))
+        problems = fitted.physical_problems()
+        if a in a_bounds:
+            problems.insert(0, f"the sensitivity a is held at its bound {a:g} 1/s of a_bounds={tuple(a_bounds)}")
+        if problems:
+            message = f"OptimalVelocityModel.fit on {len(s)} observations is not physical: " + "; ".join(problems)
+            if strict:
+                raise ValueError(message + " (strict=False returns it anyway)")
+            warnings.warn(message, stacklevel=2)
+        return fitted
+
+    def physical_problems(self) -> list[str]:
+        """What makes this model no car-following law, each in words (empty for a physical one): V not
+        increasing with the spacing, V' peaking at a spacing below the car length (a negative gap), or V at zero
+        gap below -:data:`STANDSTILL_TOLERANCE` (driving backwards at standstill)."""
+        problems = []
+        if self.v2 * self.c1 <= 0:
+            problems.append(f"V does not increase with the spacing (V2 C1 = {self.v2 * self.c1:.3g} m/s per m)")
+        if self.peak_spacing < self.length:
+            problems.append(f"V' peaks at {self.peak_spacing:.1f} m, below the car length {self.length:g} m")
+        standstill = float(self.V(self.length))
+        if standstill < -STANDSTILL_TOLERANCE:
+            problems.append(f"V at zero gap is {standstill:.1f} m/s (below -{STANDSTILL_TOLERANCE:g})")
+        return problems
 
     @classmethod
     def named(cls, ovm: str | dict | OptimalVelocityModel) -> OptimalVelocityModel:

@@ -5,6 +5,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swift_pyg.flow import OptimalVelocityModel, ring_road
+from swift_pyg.flow.ovm import REGIME_OVMS
+
+from ..conftest import NGSIM_US101 as US101
 
 MODELS = [OptimalVelocityModel(), OptimalVelocityModel.highway()]
 
@@ -129,5 +132,29 @@ def test_fit_holds_the_sensitivity_within_its_bounds():
     bound and fits V for it."""
     rng = np.random.default_rng(1)
     s, v = rng.uniform(8, 90, 5_000), rng.uniform(0, 32, 5_000)
-    fit = OptimalVelocityModel.fit(s, v, rng.normal(0, 0.5, 5_000), a_bounds=(0.2, 5.0))
+    with pytest.raises(ValueError, match=r"a is held at its bound 0.2 1/s"):
+        OptimalVelocityModel.fit(s, v, rng.normal(0, 0.5, 5_000), a_bounds=(0.2, 5.0))
+    with pytest.warns(UserWarning, match="not physical"):
+        fit = OptimalVelocityModel.fit(s, v, rng.normal(0, 0.5, 5_000), a_bounds=(0.2, 5.0), strict=False)
     assert fit.a == pytest.approx(0.2)
+
+
+def test_the_shipped_regime_ovms_are_physical_and_broken_ones_are_named():
+    for name, make in REGIME_OVMS.items():
+        assert make().physical_problems() == [], name
+    problems = OptimalVelocityModel(v1=-10.0, v2=-3.0, c1=0.1, c2=-2.0).physical_problems()
+    assert len(problems) == 3 and "does not increase" in problems[0] and "below the car length" in problems[1]
+    assert "V at zero gap is" in problems[2]
+
+
+@pytest.mark.skipif(not US101.is_dir(), reason="needs ../shared/data/ngsim/us101")
+def test_the_fit_to_the_us101_rows_is_refused_with_what_failed():
+    """The US-101 file's car-following rows (an incomplete recording, accelerations from smoothed positions) give
+    no physical OVM: the fit says which checks fail instead of returning it silently."""
+    from swift_pyg.data.ngsim_io import read_car_following
+
+    rows = [read_car_following(path) for path in sorted(US101.glob("*.txt"))]
+    obs = {k: np.concatenate([r[k] for r in rows]) for k in ("spacing", "speed", "acceleration")}
+    with pytest.raises(ValueError, match="not physical") as refused:
+        OptimalVelocityModel.fit(obs["spacing"], obs["speed"], obs["acceleration"])
+    assert "at its bound 0.05" in str(refused.value) and "below the car length" in str(refused.value)

@@ -104,7 +104,8 @@ def test_the_threshold_gamma_is_trained(scenes):
     model = SWIFT(TINY)
     batch = Batch.from_data_list(scenes[:4])
     out = model(batch)
-    assert out.edge_index.size(1) > 0
+    # gamma reaches the trajectory loss through the kept edges between agents (the self-loops do not depend on it)
+    assert (out.edge_index[0] != out.edge_index[1]).any()
     out.params.retain_grad()
     model.loss(batch, out)["trajectory"].backward()
     assert (out.params.grad[:, 2] != 0).any()
@@ -156,9 +157,12 @@ def test_overfits_a_small_batch(scenes):
     assert ade() < start / 10, (start, ade())
 
 
-def test_permuting_agents_permutes_predictions(scenes):
+@pytest.mark.parametrize("graph", ["learned", "radius"])
+def test_permuting_agents_permutes_predictions(scenes, graph):
+    """SWIFT is equivariant to the order of a scene's agents, with the learned graph (the candidates, E_le) as with
+    the radius graph."""
     torch.manual_seed(0)
-    model = SWIFT(TINY.replace(ablations={"graph": "radius"})).eval()
+    model = SWIFT(TINY.replace(ablations={"graph": graph})).eval()
     data = scenes[0]
     perm = torch.randperm(data.num_nodes, generator=torch.Generator().manual_seed(1))
     permuted = data.clone()

@@ -20,9 +20,8 @@ def test_gradients_reach_every_parameter():
     params, logits, _ = encoder(torch.rand(5, 8) * 20)
     loss = params.sum() + regime_loss(logits, torch.tensor([0, 1, 2, 1, -1]))
     loss.backward()
-    for name, p in encoder.named_parameters():
-        assert p.grad is not None and torch.isfinite(p.grad).all(), name
-    assert any(p.grad.abs().sum() > 0 for p in encoder.regime_encoders.parameters())
+    for name, p in encoder.named_parameters():  # a gradient that is zero everywhere trains nothing
+        assert p.grad is not None and torch.isfinite(p.grad).all() and p.grad.abs().sum() > 0, name
 
 
 def test_regime_loss_ignores_unlabelled_scenes():
