@@ -25,6 +25,7 @@ from ..nn import (
     MapEncoder,
     StaticEncoder,
 )
+from ..nn.graph_learner import STRAIGHT_THROUGH
 from ..nn.interaction import FUSIONS
 from ..nn.trajectory_stages import DECODER_FUSIONS
 from ..protocol import PROTOCOLS, get_protocol
@@ -67,6 +68,10 @@ class SWIFTArchitecture:
         candidates: the learned graph's candidate pairs: each agent's this many nearest agents of its scene
             (``None``: all pairs). E_op links near agents (the connection cost grows as distance^varphi), so
             few of its edges lie beyond; large scenes then cost N k pairs, not N².
+        straight_through: the learned graph's straight-through estimator (:data:`~swift_pyg.nn.graph_learner.
+            STRAIGHT_THROUGH`): ``kept`` (the default: messages along E_le alone, so the gradient reaches its kept
+            edges only) or ``every`` (the paper's: every candidate passes its message weighted 0 or 1, and dropped
+            candidates get the gradient too).
         mamba_state, mamba_expand: state size and inner expansion of the BiMamba blocks.
         use_map: encode lanes (``lane_pos``) with :class:`MapEncoder` as the road features; False is the
             paper's map-free setting (NGSIM, MoCAD), where F_i takes their place.
@@ -82,6 +87,7 @@ class SWIFTArchitecture:
     fusion: str = "concat"
     decoder_fusion: str = "attention"
     candidates: int | None = 16
+    straight_through: str = "kept"
     mamba_state: int = 8
     mamba_expand: int = 1
     use_map: bool = False
@@ -92,7 +98,8 @@ class SWIFTArchitecture:
             value = getattr(self, name)
             if not (value is None and name == "candidates") and not (isinstance(value, int) and value >= 1):
                 raise ValueError(f"SWIFTArchitecture.{name} must be a whole number >= 1, got {value!r}")
-        _check_choices(self, {"fusion": FUSIONS, "decoder_fusion": DECODER_FUSIONS})
+        _check_choices(self, {"fusion": FUSIONS, "decoder_fusion": DECODER_FUSIONS,
+                              "straight_through": STRAIGHT_THROUGH})  # fmt: skip
         if self.attention_ffn < 0:
             raise ValueError(f"SWIFTArchitecture.attention_ffn must be >= 0, got {self.attention_ffn}")
 
@@ -238,7 +245,9 @@ class SWIFT(nn.Module):
             FlowRegimeEncoder(hidden=d, with_params=off.graph == "learned") if off.flow_regime_encoder else None
         )
         self.learner = (
-            AdaptiveGraphLearner(d, d, max_candidates=a.candidates, self_loops=off.self_loops)
+            AdaptiveGraphLearner(
+                d, d, max_candidates=a.candidates, self_loops=off.self_loops, straight_through=a.straight_through
+            )
             if off.graph == "learned"
             else None
         )
@@ -300,13 +309,14 @@ class SWIFT(nn.Module):
         if self.learner is not None:
             _, _, length = self.graph.distances(x, x_mask, batch)
             graph = self.learner(v, data.pos / length[batch, None], batch, params[:, 0], params[:, 1], params[:, 2])
-            edge_index, edge_weight, candidates, edge_prob = graph
+            messages, edge_weight, candidates, edge_prob = graph
+            edge_index = messages if self.config.architecture.straight_through == "kept" else graph.kept()
         else:
             edge_index = radius_edges(data.pos, batch, off.radius)
             if off.self_loops:
                 edge_index = add_self_loops(edge_index, num_nodes=data.num_nodes)[0]
-            edge_weight, edge_prob, candidates = None, None, None
-        f_i = self.interaction(v, edge_index, edge_weight)  # [N, D]
+            messages, edge_weight, edge_prob, candidates = edge_index, None, None, None
+        f_i = self.interaction(v, messages, edge_weight)  # [N, D]
         scene_f_i, scene_mask = dense_batch(f_i, batch)  # [B, M, D], keys per scene
         q_s = sequence
         if self.static_encoder is not None:
@@ -326,6 +336,21 @@ class SWIFT(nn.Module):
         trajectory, scale = offsets_and_scales(out, prior.unsqueeze(1))
         prob = self.mode_logit(modes).squeeze(-1).softmax(-1)
         return Prediction(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)
+
+    def gamma_gradients(self, data) -> dict[str, float]:
+        r"""How strongly each loss term trains the threshold gamma of the learned graph on ``data``: the norm over
+        its scenes of :math:`\partial (\lambda L) / \partial \gamma` for the trajectory, regime and interaction
+        terms (empty where gamma is not the Flow Regime Encoder's: a radius graph, or fixed weights)."""
+        out = self(data)
+        if self.learner is None or out.params is None or not out.params.requires_grad:
+            return {}
+        terms = self.loss(data, out)
+        norms = {}
+        for name, weight in zip(("trajectory", "regime", "interaction"), self.config.loss.loss_weights, strict=True):
+            term = terms[name] * weight
+            grad = torch.autograd.grad(term, out.params, retain_graph=True, allow_unused=True)[0]
+            norms[name] = 0.0 if grad is None else float(grad[:, 2].norm())
+        return norms
 
     def loss(self, data, out: Prediction) -> dict[str, Tensor]:
         """The paper's L = lambda_a L_a + lambda_b L_b + lambda_c L_c, and its terms.

@@ -14,13 +14,19 @@ from .. import kernels
 from ..edges import dense_distances, edge_slots
 from .fused import FusedPairLayer
 
+#: The learner's straight-through estimators: ``kept``, the edges of E_le only (dropped candidates pass no message
+#: and get no gradient from the messages); ``every``, the paper's estimator over every candidate (each passes its
+#: message weighted 1 or 0, so that dropped candidates get the gradient too, at the cost of messages along all).
+STRAIGHT_THROUGH = ("kept", "every")
+
 
 class LearnedGraph(NamedTuple):
     r"""Output of :class:`AdaptiveGraphLearner`.
 
-    ``edge_index``/``edge_weight``: E_le, the candidates kept at threshold gamma, with straight-through
-    weights (1 in the forward pass; in the backward pass the gradient of
-    :math:`\sigma((\hat p - \gamma) / \tau)`, which reaches both the probability and gamma);
+    ``edge_index``/``edge_weight``: the edges messages pass along, with straight-through weights (1 in the forward
+    pass for an edge of E_le, 0 for a dropped candidate; in the backward pass the gradient of
+    :math:`\sigma((\hat p - \gamma) / \tau)`, which reaches both the probability and gamma): E_le itself
+    (estimator ``kept``) or every candidate (``every``), self-loops last; :meth:`kept` gives E_le.
     ``candidates``/``prob``: every candidate pair and its probability.
     """
 
@@ -28,6 +34,10 @@ class LearnedGraph(NamedTuple):
     edge_weight: Tensor
     candidates: Tensor
     prob: Tensor
+
+    def kept(self) -> Tensor:
+        """E_le: the edges of ``edge_index`` whose forward weight is 1, ``[2, E]``."""
+        return self.edge_index[:, self.edge_weight.detach() > 0]
 
 
 def _per_edge(value, batch: Tensor, index: Tensor, like: Tensor) -> Tensor:
@@ -48,7 +58,10 @@ class AdaptiveGraphLearner(nn.Module):
     fre-encoders), binarised with a straight-through estimator whose backward pass is that of
     :math:`\sigma((\hat E_{le} - \gamma) / \tau)`: the kept edges weigh exactly 1, and the trajectory loss
     reaches the probabilities and the threshold gamma (so the Flow Regime Encoder learns regime-adaptive
-    sparsity). Dropped candidates pass no message. With ``self_loops`` E_le also holds every agent's
+    sparsity). With ``straight_through="kept"`` dropped candidates pass no message, so the trajectory loss can
+    prune an edge but not add one; with ``"every"`` (the paper's "Straight-Through Estimator" through the
+    binarisation) every candidate passes its message weighted 0 or 1, and the dropped ones get the gradient as
+    the kept ones do (:data:`STRAIGHT_THROUGH`). With ``self_loops`` E_le also holds every agent's
     :math:`e_{ii} = 1` (the paper's edge rule: each agent is a source of its own information), with weight 1
     and no gradient, so an agent without a learned edge still reads its own features; the candidates, and
     their probabilities, are the pairs i != j.
@@ -76,6 +89,8 @@ class AdaptiveGraphLearner(nn.Module):
         self_loops: add :math:`e_{ii} = 1` to E_le.
         tau: temperature of the threshold's surrogate gradient: the edges whose probability lies within a few
             tau of gamma carry most of it (:math:`\sigma'(m) / \tau` peaks at :math:`1 / (4 \tau)`).
+        straight_through: ``kept`` or ``every`` (:data:`STRAIGHT_THROUGH`), the candidates the estimator's
+            gradient reaches.
 
     Shapes:
         - input: embeddings ``[N, in_channels]``, ``pos [N, 2]``, ``batch [N]`` (optional)
@@ -83,10 +98,15 @@ class AdaptiveGraphLearner(nn.Module):
     """
 
     def __init__(self, in_channels: int, hidden_channels: int = 64, radius: float | None = None,
-                 max_candidates: int | None = None, self_loops: bool = True, tau: float = 0.1):  # fmt: skip
+                 max_candidates: int | None = None, self_loops: bool = True, tau: float = 0.1,
+                 straight_through: str = "kept"):  # fmt: skip
         super().__init__()
         if not tau > 0:
             raise ValueError(f"AdaptiveGraphLearner: tau must be positive, got {tau}")
+        if straight_through not in STRAIGHT_THROUGH:
+            raise ValueError(f"AdaptiveGraphLearner: straight_through must be one of {STRAIGHT_THROUGH}, "
+                             f"got {straight_through!r}")  # fmt: skip
+        self.straight_through = straight_through
         if max_candidates is not None and max_candidates < 1:
             raise ValueError(f"AdaptiveGraphLearner: max_candidates must be >= 1 or None, got {max_candidates}")
         self.radius, self.hidden, self.self_loops, self.tau = radius, hidden_channels, self_loops, tau
@@ -165,8 +185,12 @@ class AdaptiveGraphLearner(nn.Module):
         prob = torch.sigmoid(self.head.lins[1](hidden).squeeze(-1))
         margin = self.margin(prob, gamma, batch, i)
         keep = margin > 0
-        soft = torch.sigmoid(margin[keep])
-        edge_index, edge_weight = cand[:, keep], 1.0 + soft - soft.detach()
+        if self.straight_through == "every":
+            soft = torch.sigmoid(margin)
+            edge_index, edge_weight = cand, keep.to(soft.dtype) + soft - soft.detach()
+        else:
+            soft = torch.sigmoid(margin[keep])
+            edge_index, edge_weight = cand[:, keep], 1.0 + soft - soft.detach()
         if self.self_loops:
             loops = torch.arange(h.size(0), device=h.device)
             edge_index = torch.cat((edge_index, torch.stack((loops, loops))), 1)

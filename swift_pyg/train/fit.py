@@ -106,6 +106,21 @@ class WallClock(L.Callback):
 
 
 @contextmanager
+class GammaGradients(L.Callback):
+    """Logs, on the first training batch of every epoch, the norm of each loss term's gradient on the learned
+    graph's threshold gamma (``gamma_grad_trajectory``, ``gamma_grad_regime``, ``gamma_grad_interaction``: the
+    model's ``gamma_gradients``), for models that have one."""
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        measure = getattr(pl_module.model, "gamma_gradients", None)
+        if batch_idx == 0 and measure is not None:
+            with torch.enable_grad():
+                norms = measure(batch)
+            if norms:
+                pl_module.log_dict({f"gamma_grad_{name}": value for name, value in norms.items()},
+                                   on_step=False, on_epoch=True, batch_size=batch.num_graphs)  # fmt: skip
+
+
 def _lightning_quiet(quiet: bool):
     """While ``quiet``: Lightning's start-up messages (devices, tips) at warning level, its warnings ignored."""
     loggers = [logging.getLogger(name) for name in ("lightning.pytorch", "lightning.fabric")]
@@ -161,6 +176,7 @@ def build_trainer(config: dict, out: Path, quiet: bool = False) -> L.Trainer:
             EarlyStopping(monitor="val_loss", patience=t["patience"]),
             WallClock(),
             CPUThreads(t["threads"]),
+            GammaGradients(),
         ],
         **passed,
     )

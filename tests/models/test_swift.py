@@ -300,3 +300,40 @@ def test_graph_params_fix_alpha_beta_gamma(scenes, shape):
     assert torch.allclose(fixed.params, torch.tensor([[0.2, 0.3, 0.4]] * 2))
     assert not torch.allclose(free.params, fixed.params)
     assert torch.allclose(fixed.regime_logits, free.regime_logits)
+
+
+def test_the_papers_estimator_predicts_the_same_and_trains_dropped_candidates(scenes):
+    """straight_through="every": the same predictions and E_le as the kept estimator (dropped candidates pass
+    messages weighted 0), while the trajectory loss now reaches the probabilities of dropped candidates too."""
+    torch.manual_seed(0)
+    kept = SWIFT(TINY)
+    every = SWIFT(TINY.replace(architecture={"straight_through": "every"}))
+    every.load_state_dict(kept.state_dict())
+    batch = Batch.from_data_list(scenes[:4])
+    with torch.no_grad():  # a threshold that drops half the candidates (at initialisation it drops none)
+        gamma = kept(batch, graph_params=torch.tensor([0.5, 0.5, 0.0])).edge_prob.median()
+    params = torch.stack((torch.tensor(0.5), torch.tensor(0.5), gamma))
+    dropped = {}
+    for name, model in (("kept", kept), ("every", every)):
+        out = model(batch, graph_params=params)
+        out.edge_prob.retain_grad()
+        model.loss(batch, out)["trajectory"].backward()
+        margin = model.learner.margin(out.edge_prob, params[2], batch.batch, out.candidates[1]).detach()
+        dropped[name], results = out.edge_prob.grad[margin <= 0], (out.trajectory.detach(), out.edge_index)
+        if name == "kept":
+            reference = results
+    assert torch.allclose(results[0], reference[0], atol=1e-5) and torch.equal(results[1], reference[1])
+    assert dropped["kept"].numel() > 0 and (dropped["kept"] == 0).all() and (dropped["every"] != 0).any()
+    with pytest.raises(ValueError, match="straight_through"):
+        SWIFTArchitecture(straight_through="all")
+
+
+def test_gamma_gradients_name_each_terms_pull(scenes):
+    """The diagnostic of the convergence issue: each weighted loss term's gradient norm on gamma, none for a model
+    whose gamma is fixed."""
+    torch.manual_seed(0)
+    batch = Batch.from_data_list(scenes[:4])
+    norms = SWIFT(TINY).gamma_gradients(batch)
+    assert set(norms) == {"trajectory", "regime", "interaction"} and norms["regime"] == 0.0
+    assert norms["trajectory"] > 0 and norms["interaction"] > 0
+    assert SWIFT(TINY.replace(ablations={"flow_regime_encoder": False})).gamma_gradients(batch) == {}

@@ -188,7 +188,10 @@ def test_pair_context_by_hand():
     assert torch.allclose(ctx[1], torch.tensor([(0 + 0 + 3) / 3, 1.0]))
 
 
-def test_learns_to_reproduce_e_op_on_simulator_scenes():
+@pytest.mark.parametrize("on", ["probability", "e_le"])
+def test_learns_to_reproduce_e_op_on_simulator_scenes(on):
+    """L_c on the probabilities, or (SWIFT's default) on E_le relaxed, sigma((p - gamma) / tau) with gamma learned
+    beside the learner: either way E_le comes to reproduce E_op."""
     torch.manual_seed(0)
     result = simulate(regime_scenarios(minutes=1.0)["congested"])
     scenes, _, _ = simulation_scenes(result, WindowConfig())
@@ -206,12 +209,16 @@ def test_learns_to_reproduce_e_op_on_simulator_scenes():
     h = torch.cat((batch.x[:, -1, 2:4] / 10, nearest.clamp(max=100.0) / scale), -1)
     pos = batch.pos / scale  # the units E_op was built in
     learner = AdaptiveGraphLearner(3, 64)
-    optimizer = torch.optim.Adam(learner.parameters(), lr=1e-2)
+    threshold = torch.nn.Parameter(torch.zeros(()))  # gamma = sigmoid(threshold), 0.5 at the start
+    optimizer = torch.optim.Adam([*learner.parameters(), threshold], lr=1e-2)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=1e-2, total_steps=600)
     losses = []
     for _ in range(600):
-        out = learner(h, pos, batch.batch, 0.5, 0.5, 0.5)
-        loss = interaction_loss(out.prob, out.candidates, target, batch.num_nodes)
+        gamma = torch.sigmoid(threshold)
+        out = learner(h, pos, batch.batch, 0.5, 0.5, gamma)
+        prob = out.prob if on == "probability" else torch.sigmoid(learner.margin(out.prob, gamma, batch.batch,
+                                                                                 out.candidates[1]))  # fmt: skip
+        loss = interaction_loss(prob, out.candidates, target, batch.num_nodes)
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -237,3 +244,34 @@ def test_candidates_among_the_nearest_agents():
     lookup = dict(zip(key.tolist(), out_full.prob.tolist()))
     expected = torch.tensor([lookup[int(a) * 30 + int(b)] for a, b in out.candidates.t()])
     assert torch.allclose(out.prob, expected, atol=1e-6)
+
+
+def test_the_estimator_over_every_candidate_passes_gradient_to_dropped_candidates():
+    """straight_through="every" (the paper's estimator): every candidate passes its message weighted 1 or 0,
+    E_le (``kept()``) is the kept estimator's, the messages are the same, and a loss on them reaches the
+    probabilities of dropped candidates too, where the kept estimator reaches those of E_le only."""
+    torch.manual_seed(0)
+    h, pos, batch = torch.randn(24, 8), torch.randn(24, 2) * 3, torch.tensor([0] * 14 + [1] * 10)
+    kept = AdaptiveGraphLearner(8, 16, max_candidates=6)
+    every = AdaptiveGraphLearner(8, 16, max_candidates=6, straight_through="every")
+    every.load_state_dict(kept.state_dict())
+    torch.manual_seed(1)
+    conv = InteractionReasoning(8, 8, 8, 2)  # the three adjacencies, two layers
+    messages, dropped = {}, {}
+    for name, learner in (("kept", kept), ("every", every)):
+        out = learner(h, pos, batch, 0.5, 0.5, 0.6)
+        out.prob.retain_grad()
+        y = conv(h, out.edge_index, out.edge_weight)
+        (y**2).sum().backward()
+        messages[name], grad = y.detach(), out.prob.grad
+        keep = learner.margin(out.prob, 0.6, batch, out.candidates[1]).detach() > 0
+        dropped[name] = grad[~keep]
+        assert 0 < int(keep.sum()) < keep.numel() and (grad[keep] != 0).any()
+        if name == "every":
+            weight = out.edge_weight.detach()  # 0 exactly for a dropped candidate, 1 to rounding for a kept one
+            assert ((weight == 0) | ((weight - 1).abs() < 1e-6)).all() and (weight == 0).any()
+            assert torch.equal(out.kept(), kept(h, pos, batch, 0.5, 0.5, 0.6).edge_index)
+    assert torch.allclose(messages["every"], messages["kept"], atol=1e-6)
+    assert (dropped["kept"] == 0).all() and (dropped["every"] != 0).any()
+    with pytest.raises(ValueError, match="straight_through"):
+        AdaptiveGraphLearner(8, straight_through="all")

@@ -120,6 +120,12 @@ def test_online_e_op_trains_end_to_end(sim_root, tmp_path):
     assert result["epochs"] == 1 and all(torch.isfinite(torch.as_tensor(v)).all() for v in result["test"].values())
     metrics = (tmp_path / "online" / "logs" / "version_0" / "metrics.csv").read_text()
     assert "train_interaction" in metrics
+    # each loss term's gradient on gamma, logged once an epoch (GammaGradients)
+    header, *rows = metrics.splitlines()
+    columns = header.split(",")
+    for term in ("trajectory", "regime", "interaction"):
+        values = [row.split(",")[columns.index(f"gamma_grad_{term}")] for row in rows]
+        assert any(v and float(v) >= 0 for v in values), term
     model, hparams = load_model(tmp_path / "online" / "checkpoints" / "last.ckpt")
     assert model.config.loss.e_op == "online" and model.graph.schedule.iterations == 30
 

@@ -85,11 +85,18 @@ def co_influencing_adjacency(edge_index: Tensor, edge_weight: Tensor | None, num
     return _second_order(edge_index, edge_weight, num_nodes, via_sources=False, merged=merged)
 
 
+def inverse_power(value: Tensor, exponent: float) -> Tensor:
+    """``value ** exponent`` (a negative exponent) where ``value > 0``, else 0, with finite gradients everywhere: a
+    node whose edges all weigh 0 (dropped candidates of the learned graph) gets no messages and no NaN."""
+    positive = value > 0
+    return torch.where(positive, value.masked_fill(~positive, 1.0).pow(exponent), torch.zeros_like(value))
+
+
 def normalize(index: Tensor, weight: Tensor, num_nodes: int) -> Tensor:
     """Weights of :math:`D^{-1/2} M D^{-1/2}` with :math:`D = \\operatorname{diag}(\\sum_j M(i, j))`;
     isolated nodes (D = 0) get no messages."""
     degree = scatter(weight, index[1], 0, num_nodes, reduce="sum")
-    inv_sqrt = degree.pow(-0.5).masked_fill(degree <= 0, 0.0)
+    inv_sqrt = inverse_power(degree, -0.5)
     return inv_sqrt[index[0]] * weight * inv_sqrt[index[1]]
 
 
@@ -97,8 +104,7 @@ def dense_adjacencies(adj: Tensor) -> dict[str, Tensor]:
     """The three matrices of ``[B, N, N]`` adjacency ``adj[b, i, j] = e_ij`` (padded scenes), densely."""
     col = adj.sum(-2, keepdim=True)  # sum_p e_pk, per column k
     row = adj.sum(-1, keepdim=True)  # sum_p e_kp, per row k
-    inv_col = torch.where(col > 0, 1 / col, torch.zeros_like(col))
-    inv_row = torch.where(row > 0, 1 / row, torch.zeros_like(row))
+    inv_col, inv_row = inverse_power(col, -1.0), inverse_power(row, -1.0)
     direct = adj + adj.transpose(-1, -2) - adj * adj.transpose(-1, -2)
     eye = torch.eye(adj.size(-1), dtype=torch.bool, device=adj.device)
     direct = torch.where(eye, torch.diagonal(adj, dim1=-2, dim2=-1).unsqueeze(-1).expand_as(adj), direct)
@@ -111,6 +117,5 @@ def dense_adjacencies(adj: Tensor) -> dict[str, Tensor]:
 
 def dense_normalize(m: Tensor) -> Tensor:
     """:math:`D^{-1/2} M D^{-1/2}` of ``[B, N, N]`` matrices."""
-    degree = m.sum(-1)
-    inv_sqrt = torch.where(degree > 0, degree.clamp(min=1e-30).pow(-0.5), torch.zeros_like(degree))
+    inv_sqrt = inverse_power(m.sum(-1), -0.5)
     return inv_sqrt.unsqueeze(-1) * m * inv_sqrt.unsqueeze(-2)

@@ -21,6 +21,7 @@ from .adjacency import (
     co_influenced_adjacency,
     co_influencing_adjacency,
     direct_adjacency,
+    inverse_power,
     merge_duplicates,
     normalize,
 )
@@ -113,8 +114,7 @@ class _SecondOrderConv(_InteractionConv):
         shared, other = (source, target) if self.via_sources else (target, source)
         degree = scatter(w, other, 0, num_nodes, reduce="sum")  # D of M
         fan = scatter(w, shared, 0, num_nodes, reduce="sum")  # sum_p e_pk (M_i) or e_kp (M_t)
-        inv_sqrt = degree.pow(-0.5).masked_fill(degree <= 0, 0.0)
-        inv_fan = fan.reciprocal().masked_fill(fan <= 0, 0.0)
+        inv_sqrt, inv_fan = inverse_power(degree, -0.5), inverse_power(fan, -1.0)
         to_shared = torch.stack((other, shared))  # messages from i (or j) to the shared agent k
         return to_shared, to_shared.flip(0), w, inv_sqrt, inv_fan
 
