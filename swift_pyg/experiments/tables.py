@@ -245,6 +245,8 @@ ACCURACY_ROWS = {
     "swift_one_mode": AccuracyRow(None, ("model.config.architecture.modes=1",), seeds=(0, 1)),
     "swift_per_target": AccuracyRow(None, ("data.window.scenes=per_target",)),
     "swift_l_c_on_probability": AccuracyRow(None, ("model.config.loss.interaction_loss_on=probability",), seeds=(0, 1)),
+    # the paper's straight-through estimator: every candidate's message weighted 0 or 1, dropped ones trained too
+    "swift_every_candidate": AccuracyRow(None, ("model.config.architecture.straight_through=every",), seeds=(0, 1)),
 }
 #: The data seed of every accuracy run: one dataset (simulation, split); a run's seed sets its training only.
 ACCURACY_DATA_SEED = 0

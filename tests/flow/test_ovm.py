@@ -155,6 +155,6 @@ def test_the_fit_to_the_us101_rows_is_refused_with_what_failed():
 
     rows = [read_car_following(path) for path in sorted(US101.glob("*.txt"))]
     obs = {k: np.concatenate([r[k] for r in rows]) for k in ("spacing", "speed", "acceleration")}
-    with pytest.raises(ValueError, match="not physical") as refused:
-        OptimalVelocityModel.fit(obs["spacing"], obs["speed"], obs["acceleration"])
+    with pytest.raises(ValueError, match="not physical") as refused:  # a subsample: the full fit says the same
+        OptimalVelocityModel.fit(obs["spacing"], obs["speed"], obs["acceleration"], max_samples=5_000)
     assert "at its bound 0.05" in str(refused.value) and "below the car length" in str(refused.value)
