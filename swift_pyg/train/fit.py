@@ -105,7 +105,6 @@ class WallClock(L.Callback):
         self.before = 60 * state["minutes"]
 
 
-@contextmanager
 class GammaGradients(L.Callback):
     """Logs, on the first training batch of every epoch, the norm of each loss term's gradient on the learned
     graph's threshold gamma (``gamma_grad_trajectory``, ``gamma_grad_regime``, ``gamma_grad_interaction``: the
@@ -121,6 +120,7 @@ class GammaGradients(L.Callback):
                                    on_step=False, on_epoch=True, batch_size=batch.num_graphs)  # fmt: skip
 
 
+@contextmanager
 def _lightning_quiet(quiet: bool):
     """While ``quiet``: Lightning's start-up messages (devices, tips) at warning level, its warnings ignored."""
     loggers = [logging.getLogger(name) for name in ("lightning.pytorch", "lightning.fabric")]
