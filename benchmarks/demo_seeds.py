@@ -5,15 +5,18 @@
 (``--quick``: the same code in about a minute per seed, under ``<out>/quick`` and ``<work>/quick``.)
 
 Each seed runs ``swift-pyg demo --seed k`` (:func:`swift_pyg.workflows.demo.run_demo`: its own simulated traffic,
-SWIFT for 3 minutes, the LSTM for 1) into ``<work>/seed<k>``, one after another; its reports ``metrics.json`` /
-``.md`` and the command's wall time (``minutes.json``, data simulation included) are kept in
-``<out>/demo_seeds/seed<k>/``. A seed kept there is skipped, so the list is built over several sittings. Writes
-``<out>/demo_seeds.json`` / ``.md``: RMSE at 5 s of the most probable mode per seed, overall and in the
-synchronized and congested regimes, and how many runs have SWIFT ahead.
+each model trained for its budget, run_demo's ``swift_minutes`` and ``lstm_minutes``) into ``<work>/seed<k>``, one
+after another; its reports ``metrics.json`` / ``.md``, the command's wall time (``minutes.json``, data simulation
+included) and each model's training budget and what it trained in it (``budgets.json``: minutes allowed, epochs
+and minutes trained) are kept in ``<out>/demo_seeds/seed<k>/``. A seed kept there is skipped, so the list is built
+over several sittings. Writes ``<out>/demo_seeds.json`` / ``.md``: RMSE at 5 s of the most probable mode per seed,
+overall and in the synchronized and congested regimes, each model's budget, and how many runs have SWIFT ahead
+(said to be under unequal budgets where they are).
 """
 
 from __future__ import annotations
 
+import inspect
 import json
 import shutil
 import time
@@ -28,6 +31,9 @@ from _common import REPO, parser, write
 QUICK = dict(minutes=0.25, swift_minutes=0.1, lstm_minutes=0.05, epochs=1, graph_scenes=20,
              overrides=("data.window.stride_sec=2",))  # fmt: skip
 REGIMES = ("synchronized", "congested")
+#: The models the demo trains, each for its own budget (``run_demo``'s ``<model>_minutes``, its defaults here).
+TRAINED = ("swift", "lstm")
+DEMO_DEFAULTS = inspect.signature(run_demo).parameters
 
 
 def run_seed(seed: int, args) -> dict:
@@ -45,8 +51,19 @@ def run_seed(seed: int, args) -> dict:
         for name in ("metrics.json", "metrics.md"):
             shutil.copy(work / name, kept / name)
         (kept / "minutes.json").write_text(json.dumps({"minutes": minutes}))
+        (kept / "budgets.json").write_text(json.dumps(budgets(work, QUICK if args.quick else {}), indent=2))
     metrics = json.loads((kept / "metrics.json").read_text())["models"]
-    return {"seed": seed, "minutes": json.loads((kept / "minutes.json").read_text())["minutes"], "models": metrics}
+    spent = json.loads((kept / "budgets.json").read_text()) if (kept / "budgets.json").is_file() else None
+    return {"seed": seed, "minutes": json.loads((kept / "minutes.json").read_text())["minutes"], "models": metrics,
+            "budgets": spent}  # fmt: skip
+
+
+def budgets(work: Path, options: dict) -> dict:
+    """Each trained model's budget (run_demo's minutes for it) and the epochs and minutes it trained in it."""
+    allowed = {name: options.get(f"{name}_minutes", DEMO_DEFAULTS[f"{name}_minutes"].default) for name in TRAINED}
+    trained = {name: json.loads((work / "runs" / name / "test.json").read_text()) for name in TRAINED}
+    return {name: {"budget_minutes": allowed[name], "epochs": trained[name]["epochs"],
+                   "minutes": trained[name]["minutes"]} for name in TRAINED}  # fmt: skip
 
 
 def row(result: dict) -> dict:
@@ -63,24 +80,36 @@ def row(result: dict) -> dict:
         **{f"{m}_{r}": rmse(m, r) for m in ("swift", "lstm") for r in REGIMES},
         "swift_ahead": rmse("swift") < rmse("lstm"),
         "minutes": result["minutes"],
+        "budgets": result["budgets"],
     }
+
+
+def budget_cell(row: dict, model: str) -> str:
+    """``budget min: epochs trained in minutes`` of a model, ``-`` for a seed kept before budgets were."""
+    b = (row["budgets"] or {}).get(model)
+    return "-" if b is None else f"{b['budget_minutes']:g}: {b['epochs']} in {b['minutes']:.1f}"
 
 
 def markdown(rows: list[dict]) -> str:
     header = ["seed", "SWIFT", "LSTM", "constant velocity", "SWIFT / LSTM", "SWIFT synchronized / congested",
-              "LSTM synchronized / congested", "SWIFT ahead", "minutes"]  # fmt: skip
+              "LSTM synchronized / congested", "SWIFT ahead", "SWIFT budget min: epochs in min",
+              "LSTM budget min: epochs in min", "minutes"]  # fmt: skip
     body = [
         [r["seed"], f"{r['swift']:.2f}", f"{r['lstm']:.2f}", f"{r['constant_velocity']:.2f}",
          f"{r['swift_over_lstm']:.3f}", " / ".join(f"{r[f'swift_{g}']:.2f}" for g in REGIMES),
          " / ".join(f"{r[f'lstm_{g}']:.2f}" for g in REGIMES), "yes" if r["swift_ahead"] else "no",
-         f"{r['minutes']:.1f}"]
+         budget_cell(r, "swift"), budget_cell(r, "lstm"), f"{r['minutes']:.1f}"]
         for r in rows
     ]  # fmt: skip
     ahead = sum(r["swift_ahead"] for r in rows)
+    equal = {(r["budgets"] or {}).get(m, {}).get("budget_minutes") for r in rows for m in TRAINED} - {None}
     return (
-        "RMSE (m) at 5 s of the most probable mode, test split of each seed's simulated traffic:\n\n"
+        "RMSE (m) at 5 s of the most probable mode, test split of each seed's simulated traffic; each model trained "
+        "for its own wall-clock budget (min), the epochs it trained in it and the minutes it took:\n\n"
         + markdown_table(header, body)
-        + f"\n\nSWIFT is ahead of the LSTM at 5 s in {ahead} of the {len(rows)} runs."
+        + f"\n\nSWIFT is ahead of the LSTM at 5 s in {ahead} of the {len(rows)} runs"
+        + ("" if len(equal) <= 1 else ", under unequal budgets (see the budget columns)")
+        + "."
     )
 
 

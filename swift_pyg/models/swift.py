@@ -71,7 +71,9 @@ class SWIFTArchitecture:
         straight_through: the learned graph's straight-through estimator (:data:`~swift_pyg.nn.graph_learner.
             STRAIGHT_THROUGH`): ``kept`` (the default: messages along E_le alone, so the gradient reaches its kept
             edges only) or ``every`` (the paper's: every candidate passes its message weighted 0 or 1, and dropped
-            candidates get the gradient too).
+            candidates get the gradient too). ``kept`` stays the default because ``every`` measured no better
+            (``benchmarks/records/estimator/``: the trajectory loss then drives gamma towards 0 and E_le to twice
+            E_op's density, at equal or worse RMSE).
         mamba_state, mamba_expand: state size and inner expansion of the BiMamba blocks.
         use_map: encode lanes (``lane_pos``) with :class:`MapEncoder` as the road features; False is the
             paper's map-free setting (NGSIM, MoCAD), where F_i takes their place.

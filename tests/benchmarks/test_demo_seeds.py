@@ -21,5 +21,10 @@ def test_quick_seeds_are_run_kept_tabulated_and_skipped(tmp_path):
     assert row["swift_ahead"] == (row["swift"] < row["lstm"])
     assert row["lstm_congested"] == metrics["lstm"]["per_regime"]["congested"]["rmse"][-1]
     assert "| 3 |" in first and f"ahead of the LSTM at 5 s in {int(row['swift_ahead'])} of the 1 runs" in first
+    # each model's budget, and what it trained in it, from the demo's own runs
+    trained = json.loads((tmp_path / "work" / "quick" / "seed3" / "runs" / "swift" / "test.json").read_text())
+    expected = {"budget_minutes": 0.1, "epochs": trained["epochs"], "minutes": trained["minutes"]}
+    assert row["budgets"]["swift"] == expected
+    assert row["budgets"]["lstm"]["budget_minutes"] == 0.05 and "under unequal budgets" in first
     again = run(*args)
     assert "seed 3: kept, skipped" in again and (out / "demo_seeds.md").read_text().count("| 3 |") == 1
