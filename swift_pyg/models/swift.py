@@ -312,7 +312,7 @@ class SWIFT(nn.Module):
             _, _, length = self.graph.distances(x, x_mask, batch)
             graph = self.learner(v, data.pos / length[batch, None], batch, params[:, 0], params[:, 1], params[:, 2])
             messages, edge_weight, candidates, edge_prob = graph
-            edge_index = messages if self.config.architecture.straight_through == "kept" else graph.kept()
+            edge_index = graph.kept()  # E_le: the messages' edges less the dropped candidates of "every"
         else:
             edge_index = radius_edges(data.pos, batch, off.radius)
             if off.self_loops:
@@ -350,7 +350,8 @@ class SWIFT(nn.Module):
         norms = {}
         for name, weight in zip(("trajectory", "regime", "interaction"), self.config.loss.loss_weights, strict=True):
             term = terms[name] * weight
-            grad = torch.autograd.grad(term, out.params, retain_graph=True, allow_unused=True)[0]
+            reached = term.requires_grad
+            grad = torch.autograd.grad(term, out.params, retain_graph=True, allow_unused=True)[0] if reached else None
             norms[name] = 0.0 if grad is None else float(grad[:, 2].norm())
         return norms
 
