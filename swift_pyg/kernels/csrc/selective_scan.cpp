@@ -53,6 +53,21 @@ inline void exp_decays(const T* R dt, const T* R A, const T* R A2, int64_t E, T*
 // ldz, ldB, ldC: the row strides of z, B and C, and of their gradients; chunks: of the backward pass.
 struct Shape { int64_t Bt, L, E, N, ldz, ldB, ldC, chunks; };
 
+// The row of sequence b's step k of the recurrence: time k, or L - 1 - k in reverse.
+inline int64_t row_at(int64_t b, int64_t k, int64_t L, bool reverse) { return b * L + (reverse ? L - 1 - k : k); }
+
+// yt [E] *= SiLU(zt) = zt sigmoid(zt) (sg [E]: scratch).
+template <typename T> inline void gate(const T* R zt, int64_t E, T* R sg, T* R yt) {
+  sigmoids(zt, E, sg);
+  SIMD for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sg[e];
+}
+
+// out [E] = d softplus(raw + bias) / d raw = sigmoid(raw + bias) (x [E]: scratch).
+template <typename T> inline void softplus_slopes(const T* R raw, const T* R bias, int64_t E, T* R x, T* R out) {
+  SIMD for (int64_t e = 0; e < E; ++e) x[e] = raw[e] + bias[e];
+  sigmoids(x, E, out);
+}
+
 #ifdef __AVX512F__
 // Whether the float32 register-blocked passes apply: the channels in whole blocks of 16 and a state size they are
 // instantiated for.
@@ -66,6 +81,25 @@ template <typename F> inline void with_states(int64_t N, const F& fn) {
   else fn(std::integral_constant<int, 16>{});
 }
 
+// One step of a block of 16 channels: its NS states h advanced by the step sizes dt and inputs ut (decays
+// exp(dt A), At2 = A log2(e) transposed, rows E apart), and the ungated output D u + sum_n C_n h_n returned, the sum
+// over the states in four partial sums. Where given, the decays are written to dA_out and the new states to h_out
+// ([NS, 16] each), as the backward pass keeps them.
+template <int NS>
+inline __m512 advance_lanes(__m512* h, __m512 dt, __m512 ut, __m512 d, const float* R Bt, const float* R Ct,
+                            const float* R At2, int64_t E, float* R dA_out, float* R h_out) {
+  const __m512 du = _mm512_mul_ps(dt, ut);
+  __m512 acc[4] = {_mm512_mul_ps(d, ut), _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()};
+  for (int n = 0; n < NS; ++n) {
+    const __m512 dA = exp2_lanes(_mm512_mul_ps(dt, _mm512_loadu_ps(At2 + n * E)));
+    if (dA_out) _mm512_storeu_ps(dA_out + n * 16, dA);
+    h[n] = _mm512_fmadd_ps(dA, h[n], _mm512_mul_ps(du, _mm512_set1_ps(Bt[n])));
+    if (h_out) _mm512_storeu_ps(h_out + n * 16, h[n]);
+    acc[n % 4] = _mm512_fmadd_ps(h[n], _mm512_set1_ps(Ct[n]), acc[n % 4]);
+  }
+  return _mm512_add_ps(_mm512_add_ps(acc[0], acc[1]), _mm512_add_ps(acc[2], acc[3]));
+}
+
 // The forward pass of sequence b in float32, 16 channels at a time over the whole sequence with their NS states
 // in registers (where the generic pass keeps them in memory), then the gate row by row. dts [L, E] and sg [E]:
 // scratch. The same operations as scan_forward, the output sums over the states taken in four partial sums.
@@ -76,7 +110,7 @@ void forward_sequence_lanes(const float* R u, const float* R delta, const float*
                             const Shape& s, float* R dts, float* R sg) {
   const int64_t L = s.L, E = s.E;
   for (int64_t k = 0; k < L; ++k) {
-    const int64_t row = b * L + (reverse ? L - 1 - k : k);
+    const int64_t row = row_at(b, k, L, reverse);
     if (mask[row]) step_sizes(delta + row * E, bias, use_softplus, E, dts + k * E);
   }
   for (int64_t e0 = 0; e0 < E; e0 += 16) {
@@ -84,29 +118,17 @@ void forward_sequence_lanes(const float* R u, const float* R delta, const float*
     for (int n = 0; n < NS; ++n) h[n] = _mm512_setzero_ps();
     const __m512 d = _mm512_loadu_ps(D + e0);
     for (int64_t k = 0; k < L; ++k) {
-      const int64_t row = b * L + (reverse ? L - 1 - k : k);
+      const int64_t row = row_at(b, k, L, reverse);
       float* R yt = y + row * E + e0;
       if (!mask[row]) { _mm512_storeu_ps(yt, _mm512_setzero_ps()); continue; }
       const __m512 dt = _mm512_loadu_ps(dts + k * E + e0), ut = _mm512_loadu_ps(u + row * E + e0);
-      const __m512 du = _mm512_mul_ps(dt, ut);
-      const float* R Bt = B + row * s.ldB; const float* R Ct = C + row * s.ldC;
-      __m512 acc[4] = {_mm512_mul_ps(d, ut), _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()};
-      for (int n = 0; n < NS; ++n) {
-        const __m512 dA = exp2_lanes(_mm512_mul_ps(dt, _mm512_loadu_ps(At2 + n * E + e0)));
-        h[n] = _mm512_fmadd_ps(dA, h[n], _mm512_mul_ps(du, _mm512_set1_ps(Bt[n])));
-        acc[n % 4] = _mm512_fmadd_ps(h[n], _mm512_set1_ps(Ct[n]), acc[n % 4]);
-      }
-      _mm512_storeu_ps(yt, _mm512_add_ps(_mm512_add_ps(acc[0], acc[1]), _mm512_add_ps(acc[2], acc[3])));
+      _mm512_storeu_ps(yt, advance_lanes<NS>(h, dt, ut, d, B + row * s.ldB, C + row * s.ldC, At2 + e0, E, nullptr,
+                                             nullptr));
     }
   }
   if (!z) return;
-  for (int64_t k = 0; k < L; ++k) {
-    const int64_t row = b * L + k;
-    if (!mask[row]) continue;
-    const float* R zt = z + row * s.ldz; float* R yt = y + row * E;
-    sigmoids(zt, E, sg);
-    SIMD for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sg[e];
-  }
+  for (int64_t row = b * L; row < (b + 1) * L; ++row)
+    if (mask[row]) gate(z + row * s.ldz, E, sg, y + row * E);
 }
 
 // Per-thread scratch of backward_sequence_lanes: per step the step sizes, softplus derivatives and gate sigmoids
@@ -130,16 +152,11 @@ void backward_sequence_lanes(const float* R u, const float* R delta, const float
                              float* R gAb, float* R gDb, float* R gbb, int64_t b, const Shape& s, LaneScratch& w) {
   const int64_t L = s.L, E = s.E;
   const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
-  auto row_of = [&](int64_t k) { return b * L + (reverse ? L - 1 - k : k); };
   for (int64_t k = 0; k < L; ++k) {
-    const int64_t row = row_of(k);
+    const int64_t row = row_at(b, k, L, reverse);
     if (!mask[row]) continue;
     step_sizes(delta + row * E, bias, use_softplus, E, w.dts.data() + k * E);
-    if (use_softplus) {  // d softplus(x) / dx = sigmoid(x)
-      float* R x = w.raw.data();
-      SIMD for (int64_t e = 0; e < E; ++e) x[e] = delta[row * E + e] + bias[e];
-      sigmoids(x, E, w.sx.data() + k * E);
-    }
+    if (use_softplus) softplus_slopes(delta + row * E, bias, E, w.raw.data(), w.sx.data() + k * E);
     if (z) sigmoids(z + row * s.ldz, E, w.sgz.data() + k * E);
   }
   std::fill(w.pB.begin(), w.pB.end(), 0.0f);
@@ -150,7 +167,7 @@ void backward_sequence_lanes(const float* R u, const float* R delta, const float
     __m512 h[NS];
     for (int n = 0; n < NS; ++n) { h[n] = zero; _mm512_storeu_ps(hs + n * 16, zero); }
     for (int64_t k = 0; k < L; ++k) {  // recompute the states (and the gate's gradient, from the output)
-      const int64_t row = row_of(k);
+      const int64_t row = row_at(b, k, L, reverse);
       float* R next = hs + (k + 1) * NS * 16;
       if (!mask[row]) {
         for (int n = 0; n < NS; ++n) _mm512_storeu_ps(next + n * 16, h[n]);
@@ -158,18 +175,9 @@ void backward_sequence_lanes(const float* R u, const float* R delta, const float
         continue;
       }
       const __m512 dt = _mm512_loadu_ps(w.dts.data() + k * E + e0), ut = _mm512_loadu_ps(u + row * E + e0);
-      const __m512 du = _mm512_mul_ps(dt, ut);
-      const float* R Bt = B + row * s.ldB; const float* R Ct = C + row * s.ldC;
-      __m512 acc[4] = {_mm512_mul_ps(d, ut), zero, zero, zero};
-      for (int n = 0; n < NS; ++n) {
-        const __m512 dA = exp2_lanes(_mm512_mul_ps(dt, _mm512_loadu_ps(At2 + n * E + e0)));
-        _mm512_storeu_ps(dAs + (k * NS + n) * 16, dA);
-        h[n] = _mm512_fmadd_ps(dA, h[n], _mm512_mul_ps(du, _mm512_set1_ps(Bt[n])));
-        _mm512_storeu_ps(next + n * 16, h[n]);
-        acc[n % 4] = _mm512_fmadd_ps(h[n], _mm512_set1_ps(Ct[n]), acc[n % 4]);
-      }
+      const __m512 y = advance_lanes<NS>(h, dt, ut, d, B + row * s.ldB, C + row * s.ldC, At2 + e0, E,
+                                         dAs + k * NS * 16, next);
       if (z) {  // d/dz of y * z sigmoid(z)
-        const __m512 y = _mm512_add_ps(_mm512_add_ps(acc[0], acc[1]), _mm512_add_ps(acc[2], acc[3]));
         const __m512 zt = _mm512_loadu_ps(z + row * s.ldz + e0), sg = _mm512_loadu_ps(w.sgz.data() + k * E + e0);
         const __m512 slope = _mm512_fmadd_ps(zt, _mm512_sub_ps(one, sg), one);
         _mm512_storeu_ps(gz + row * s.ldz + e0,
@@ -179,7 +187,7 @@ void backward_sequence_lanes(const float* R u, const float* R delta, const float
     __m512 g[NS], gA[NS], gD = zero, gbias = zero;
     for (int n = 0; n < NS; ++n) { g[n] = zero; gA[n] = zero; }
     for (int64_t k = L - 1; k >= 0; --k) {
-      const int64_t row = row_of(k);
+      const int64_t row = row_at(b, k, L, reverse);
       if (!mask[row]) {  // the state passed through; nothing here depends on the inputs
         _mm512_storeu_ps(gu + row * E + e0, zero);
         _mm512_storeu_ps(gdelta + row * E + e0, zero);
@@ -219,7 +227,7 @@ void backward_sequence_lanes(const float* R u, const float* R delta, const float
     _mm512_storeu_ps(gbb + e0, _mm512_add_ps(_mm512_loadu_ps(gbb + e0), gbias));
   }
   for (int64_t k = 0; k < L; ++k) {
-    const int64_t row = row_of(k);
+    const int64_t row = row_at(b, k, L, reverse);
     for (int n = 0; n < NS; ++n) {
       gB[row * s.ldB + n] = mask[row] ? _mm512_reduce_add_ps(_mm512_loadu_ps(pB + (k * NS + n) * 16)) : 0.0f;
       gC[row * s.ldC + n] = mask[row] ? _mm512_reduce_add_ps(_mm512_loadu_ps(pC + (k * NS + n) * 16)) : 0.0f;
@@ -256,7 +264,7 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2,
     for (int64_t b = begin; b < end; ++b) {
       std::fill(state.begin(), state.end(), T(0));
       for (int64_t k = 0; k < L; ++k) {
-        const int64_t row = b * L + (reverse ? L - 1 - k : k);
+        const int64_t row = row_at(b, k, L, reverse);
         T* R yt = y + row * E;
         if (!mask[row]) { std::fill(yt, yt + E, T(0)); continue; }
         const T* R ut = u + row * E;
@@ -271,11 +279,7 @@ void scan_forward(const T* R u, const T* R delta, const T* R At, const T* R At2,
             yt[e] += hn[e] * cn;
           }
         }
-        if (z) {
-          const T* R zt = z + row * ldz;
-          sigmoids(zt, E, sg);
-          SIMD for (int64_t e = 0; e < E; ++e) yt[e] *= zt[e] * sg[e];
-        }
+        if (z) gate(z + row * ldz, E, sg, yt);
       }
     }
   });
@@ -316,7 +320,7 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
     for (int64_t b = begin; b < end; ++b) {
       std::fill(states.begin(), states.begin() + N * E, T(0));
       for (int64_t k = 0; k < L; ++k) {  // recompute the states
-        const int64_t row = b * L + (reverse ? L - 1 - k : k);
+        const int64_t row = row_at(b, k, L, reverse);
         T* R next = hs + (k + 1) * N * E; const T* R prev = hs + k * N * E;
         if (!mask[row]) { std::copy(prev, prev + N * E, next); continue; }
         const T* R ut = u + row * E; T* R dt = dts.data() + k * E;
@@ -340,7 +344,7 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
       }
       std::fill(grad.begin(), grad.end(), T(0));
       for (int64_t k = L - 1; k >= 0; --k) {
-        const int64_t row = b * L + (reverse ? L - 1 - k : k);
+        const int64_t row = row_at(b, k, L, reverse);
         if (!mask[row]) {  // the state passed through; nothing here depends on the inputs
           std::fill(gu + row * E, gu + (row + 1) * E, T(0));
           std::fill(gdelta + row * E, gdelta + (row + 1) * E, T(0));
@@ -383,9 +387,7 @@ void scan_backward(const T* R u, const T* R delta, const T* R At, const T* R At2
         T* R gdt = gdelta + row * E;
         SIMD for (int64_t e = 0; e < E; ++e) gdt[e] = gd[e] + gdu[e] * ut[e];
         if (use_softplus) {  // d softplus(x) / dx = sigmoid(x)
-          const T* R raw = delta + row * E;
-          SIMD for (int64_t e = 0; e < E; ++e) x[e] = raw[e] + bias[e];
-          sigmoids(x, E, sx);
+          softplus_slopes(delta + row * E, bias, E, x, sx);
           SIMD for (int64_t e = 0; e < E; ++e) gdt[e] *= sx[e];
         }
         T* R gut = gu + row * E;
