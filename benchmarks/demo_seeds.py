@@ -44,14 +44,15 @@ def run_seed(seed: int, args) -> dict:
     else:
         work = Path(args.work) / f"seed{seed}"
         shutil.rmtree(work, ignore_errors=True)  # a fresh demo: an interrupted one's runs are not reused
+        options = QUICK if args.quick else {}
         start = time.perf_counter()
-        run_demo(work, seed=seed, **(QUICK if args.quick else {}))
+        run_demo(work, seed=seed, **options)
         minutes = (time.perf_counter() - start) / 60
         kept.mkdir(parents=True, exist_ok=True)
         for name in ("metrics.json", "metrics.md"):
             shutil.copy(work / name, kept / name)
         (kept / "minutes.json").write_text(json.dumps({"minutes": minutes}))
-        (kept / "budgets.json").write_text(json.dumps(budgets(work, QUICK if args.quick else {}), indent=2))
+        (kept / "budgets.json").write_text(json.dumps(budgets(work, options), indent=2))
     metrics = json.loads((kept / "metrics.json").read_text())["models"]
     spent = json.loads((kept / "budgets.json").read_text()) if (kept / "budgets.json").is_file() else None
     return {"seed": seed, "minutes": json.loads((kept / "minutes.json").read_text())["minutes"], "models": metrics,
