@@ -126,8 +126,8 @@ def cmd_config(args):
 def cmd_demo(args):
     from . import workflows
 
-    workflows.run_demo(args.out, args.minutes, args.swift_minutes, args.lstm_minutes, args.epochs, args.graph_scenes,
-                       args.seed, args.overrides)  # fmt: skip
+    workflows.run_demo(args.out, args.minutes, args.train_minutes, args.epochs, args.graph_scenes, args.seed,
+                       args.overrides)  # fmt: skip
 
 
 def _locations(specs: list[str] | None) -> dict | None:
@@ -332,13 +332,19 @@ def _config_command(p):
 
 
 def _demo(p):
+    import inspect
+
+    from .workflows.demo import run_demo
+
+    default = {name: parameter.default for name, parameter in inspect.signature(run_demo).parameters.items()}
     p.add_argument("--out", default="demo_output")
-    p.add_argument("--minutes", type=float, default=3.0, help="simulated minutes per regime")
-    p.add_argument("--swift-minutes", type=float, default=3.0, help="training time of SWIFT (min)")
-    p.add_argument("--lstm-minutes", type=float, default=1.0, help="training time of the LSTM baseline (min)")
-    p.add_argument("--epochs", type=int, default=8, help="epochs the learning-rate schedule spans")
-    p.add_argument("--graph-scenes", type=int, default=300, help="scenes in the graph report")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--minutes", type=float, default=default["minutes"], help="simulated minutes per regime")
+    p.add_argument("--train-minutes", type=float, default=default["train_minutes"],
+                   help="training budget of each model, SWIFT and the LSTM alike (min)")  # fmt: skip
+    p.add_argument("--epochs", type=int, default=default["epochs"],
+                   help="most epochs of each model, the span of the learning-rate schedule")  # fmt: skip
+    p.add_argument("--graph-scenes", type=int, default=default["graph_scenes"], help="scenes in the graph report")
+    p.add_argument("--seed", type=int, default=default["seed"])
     _overrides(p, "data.window.stride_sec=2")
 
 

@@ -15,19 +15,22 @@ from .evaluation import evaluation_table
 from .prediction import plot_scene
 from .reports import write_graph_report
 
+#: The models the demo trains, each under the same budget.
+TRAINED = ("swift", "lstm")
+
 
 def run_demo(
     out: str | Path,
     minutes: float = 3.0,
-    swift_minutes: float = 3.0,
-    lstm_minutes: float = 1.0,
+    train_minutes: float = 3.0,
     epochs: int = 8,
     graph_scenes: int = 300,
     seed: int = 0,
     overrides=(),
 ) -> dict:
-    """Simulate ``minutes`` of each regime scenario, train SWIFT for ``swift_minutes`` and the LSTM for
-    ``lstm_minutes`` (``epochs``: the span of the learning-rate schedule), and write into ``out``:
+    """Simulate ``minutes`` of each regime scenario, train SWIFT and the LSTM under one budget, ``train_minutes``
+    of wall-clock time or ``epochs`` (also the span of the learning-rate schedule), whichever ends first, and
+    write into ``out``:
     ``metrics.md`` / ``metrics.json``, ``graphs/``, ``prediction.png`` and ``runs/`` (reused when present).
     ``overrides``: ``key.sub=value`` pairs of the runs' configuration (e.g. ``data.window.stride_sec=2``)."""
     start = time.perf_counter()
@@ -42,15 +45,15 @@ def run_demo(
         *overrides,
     ]
     runs = {}
-    for name, budget in (("swift", swift_minutes), ("lstm", lstm_minutes)):
-        config = load_config(None, [*common, f"trainer.max_time={max_time(budget)}"])
+    for name in TRAINED:
+        config = load_config(None, [*common, f"trainer.max_time={max_time(train_minutes)}"])
         if name == "lstm":
             config = validate({**config, "model": {"name": "lstm", "config": {}}})
         run = out / "runs" / name
         if (run / "checkpoints" / "last.ckpt").exists():
             print(f"{name}: reusing the run in {run}")
         else:
-            print(f"training {name} for at most {budget:g} min")
+            print(f"training {name} for at most {train_minutes:g} min or {epochs} epochs")
             train(config, run, quiet=True)
         runs[name] = load_model(best_checkpoint(run))[0]
     test = dataset_from_config(config, "test", log=False)

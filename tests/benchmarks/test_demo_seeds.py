@@ -1,4 +1,5 @@
-"""benchmarks/demo_seeds.py --quick end to end: runs the demo per seed, keeps its reports, skips kept seeds."""
+"""benchmarks/demo_seeds.py --quick end to end: runs the demo per seed, keeps its reports, skips seeds kept under
+the same budget and runs again those kept under another."""
 
 import json
 
@@ -21,10 +22,18 @@ def test_quick_seeds_are_run_kept_tabulated_and_skipped(tmp_path):
     assert row["swift_ahead"] == (row["swift"] < row["lstm"])
     assert row["lstm_congested"] == metrics["lstm"]["per_regime"]["congested"]["rmse"][-1]
     assert "| 3 |" in first and f"ahead of the LSTM at 5 s in {int(row['swift_ahead'])} of the 1 runs" in first
-    # each model's budget, and what it trained in it, from the demo's own runs
-    trained = json.loads((tmp_path / "work" / "quick" / "seed3" / "runs" / "swift" / "test.json").read_text())
-    expected = {"budget_minutes": 0.1, "epochs": trained["epochs"], "minutes": trained["minutes"]}
-    assert row["budgets"]["swift"] == expected
-    assert row["budgets"]["lstm"]["budget_minutes"] == 0.05 and "under unequal budgets" in first
+    # one budget for both models, stated, and what each trained in it, from the demo's own runs
+    for model in ("swift", "lstm"):
+        trained = json.loads((tmp_path / "work" / "quick" / "seed3" / "runs" / model / "test.json").read_text())
+        expected = {"budget_minutes": 0.1, "budget_epochs": 1, "epochs": trained["epochs"],
+                    "minutes": trained["minutes"]}  # fmt: skip
+        assert row["budgets"][model] == expected
+    assert "under the same budget: at most 0.1 min of training or 1 epochs" in first
     again = run(*args)
     assert "seed 3: kept, skipped" in again and (out / "demo_seeds.md").read_text().count("| 3 |") == 1
+    # a seed kept under another budget (here: the LSTM's, as before the budgets were one) is run again
+    budgets = json.loads((kept / "budgets.json").read_text())
+    budgets["lstm"]["budget_minutes"] = 0.05
+    (kept / "budgets.json").write_text(json.dumps(budgets))
+    assert "kept, skipped" not in run(*args)
+    assert json.loads((kept / "budgets.json").read_text())["lstm"]["budget_minutes"] == 0.1
