@@ -7,6 +7,13 @@ recording by ``drivingDirection`` into two :class:`~swift_pyg.data.tracks.Tracks
 (direction 1, driving towards -x) and ``XX-lower`` (direction 2, towards +x). Lanes: the centre lines
 between consecutive lane markings of that side (``upperLaneMarkings`` / ``lowerLaneMarkings``, y of each
 marking), straight polylines over the recording's x range.
+
+Spacing (:attr:`~swift_pyg.data.tracks.Tracks.spacing`, for the regime labels), where the file has
+``precedingId`` (0: no preceding vehicle): the distance along the road between the box centres of a vehicle
+and its preceding vehicle in the same frame, front to front for vehicles of equal length, the quantity NGSIM's
+``Space_Headway`` records. The file's own ``dhw`` is not read, so that every dataset's spacing is that one
+quantity whatever convention a headway column follows. A preceding id absent from its frame is counted in the
+read report (``preceding vehicle not in the frame``) and leaves the row without a spacing.
 """
 
 from __future__ import annotations
@@ -20,6 +27,8 @@ from .commonroad_io import LANE_POINTS
 from .tracks import Tracks
 
 TRACK_COLUMNS = ("frame", "id", "x", "y", "width", "height", "xVelocity", "yVelocity", "laneId")
+#: Read where a tracks file has it: the id of each row's preceding vehicle (0: none), for the spacing.
+PRECEDING_COLUMN = "precedingId"
 META_COLUMNS = ("id", "drivingDirection")
 RECORDING_COLUMNS = ("frameRate", "upperLaneMarkings", "lowerLaneMarkings")
 
@@ -28,7 +37,8 @@ class HighDFormatError(ValueError):
     """A file that is not valid highD data; the message names the file, the row and the column."""
 
 
-def _read_csv(path: Path, required: tuple[str, ...]) -> dict[str, list[str]]:
+def _read_csv(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> dict[str, list[str]]:
+    """The ``required`` columns of a CSV file and those of ``optional`` it has, as strings."""
     if not path.is_file():
         raise HighDFormatError(
             f"{path}: missing (a highD recording is XX_tracks.csv, XX_tracksMeta.csv and "
@@ -42,12 +52,13 @@ def _read_csv(path: Path, required: tuple[str, ...]) -> dict[str, list[str]]:
         missing = [c for c in required if c not in header]
         if missing:
             raise HighDFormatError(f"{path}: missing columns {missing} (has {header})")
-        index = [header.index(c) for c in required]
-        columns: dict[str, list[str]] = {c: [] for c in required}
+        read = required + tuple(c for c in optional if c in header)
+        index = [header.index(c) for c in read]
+        columns: dict[str, list[str]] = {c: [] for c in read}
         for line, row in enumerate(reader, start=2):
             if len(row) != len(header):
                 raise HighDFormatError(f"{path}, row {line}: {len(row)} fields, the header has {len(header)}")
-            for c, i in zip(required, index, strict=True):
+            for c, i in zip(read, index, strict=True):
                 columns[c].append(row[i])
     return columns
 
@@ -88,12 +99,12 @@ def read_highd(tracks_path: str | Path, points: int = LANE_POINTS) -> list[Track
     meta_path, recording_path = (
         tracks_path.with_name(f"{stem}_{kind}.csv") for kind in ("tracksMeta", "recordingMeta")
     )
-    rows = _read_csv(tracks_path, TRACK_COLUMNS)
+    rows = _read_csv(tracks_path, TRACK_COLUMNS, (PRECEDING_COLUMN,))
     meta = _read_csv(meta_path, META_COLUMNS)
     recording = _read_csv(recording_path, RECORDING_COLUMNS)
     if not rows["id"]:
         raise HighDFormatError(f"{tracks_path}: no rows")
-    values = {c: _numbers(tracks_path, rows, c) for c in TRACK_COLUMNS}
+    values = {c: _numbers(tracks_path, rows, c) for c in rows}
     direction_of = dict(
         zip(
             _numbers(meta_path, meta, "id").astype(int),
@@ -111,6 +122,10 @@ def read_highd(tracks_path: str | Path, points: int = LANE_POINTS) -> list[Track
     x = values["x"] + values["width"] / 2
     y = -(values["y"] + values["height"] / 2)
     direction = np.asarray([direction_of[v] for v in vid.tolist()])
+    frame = values["frame"].astype(np.int64)
+    spacing = absent = None
+    if PRECEDING_COLUMN in values:
+        spacing, absent = _preceding_spacing(vid, frame, x, values[PRECEDING_COLUMN].astype(np.int64))
     span = np.array([x.min(), x.max()])
     out = []
     for code, side, heading in ((1, "upper", np.pi), (2, "lower", 0.0)):
@@ -121,11 +136,12 @@ def read_highd(tracks_path: str | Path, points: int = LANE_POINTS) -> list[Track
         centres = (marks[1:] + marks[:-1]) / 2
         along = np.linspace(*(span[::-1] if code == 1 else span), points)
         lanes = np.stack([np.stack((along, np.full(points, c)), -1) for c in centres]) if len(centres) else None
+        absent_here = 0 if absent is None else int(absent[keep].sum())
         out.append(
             Tracks(
                 f"{stem}-{side}",
                 vid[keep],
-                values["frame"][keep].astype(np.int64),
+                frame[keep],
                 x[keep],
                 y[keep],
                 values["laneId"][keep].astype(np.int64),
@@ -135,7 +151,21 @@ def read_highd(tracks_path: str | Path, points: int = LANE_POINTS) -> list[Track
                 location=f"highD {stem}",
                 vx=values["xVelocity"][keep],
                 vy=-values["yVelocity"][keep],
+                spacing=None if spacing is None else spacing[keep],
                 lanes=lanes,
+                read_report={"preceding vehicle not in the frame": absent_here} if absent_here else {},
             )
         )
     return out
+
+
+def _preceding_spacing(vid: np.ndarray, frame: np.ndarray, x: np.ndarray, preceding: np.ndarray):
+    """Each row's distance along the road (``|x|`` between box centres) to its ``preceding`` vehicle's row of
+    the same frame, NaN where there is none (id 0) or that row is absent; and the rows whose one was absent."""
+    key = vid * (int(frame.max()) + 1) + frame
+    order = np.argsort(key)
+    wanted = preceding * (int(frame.max()) + 1) + frame
+    at = np.clip(np.searchsorted(key[order], wanted), 0, len(key) - 1)
+    found = (preceding > 0) & (key[order][at] == wanted)
+    spacing = np.where(found, np.abs(x[order][at] - x), np.nan)
+    return spacing, (preceding > 0) & ~found

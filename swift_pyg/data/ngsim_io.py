@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .tracks import Tracks
+from .tracks import Tracks, leader_spacing
 
 FEET = 0.3048
 NGSIM_HZ = 10.0
@@ -74,6 +74,8 @@ PORTAL_COLUMNS = (
 )
 #: The columns the loader uses; each must be finite on every row.
 USED_COLUMNS = ("Vehicle_ID", "Frame_ID", "Global_Time", "Local_X", "Local_Y", "Lane_ID")
+#: The recorded spacing to the leader (front to front, feet; 0: no leader), read where a file has it.
+SPACING_COLUMN = "Space_Headway"
 
 
 class NGSIMFormatError(ValueError):
@@ -153,6 +155,10 @@ def _tracks(
     name: str, path: Path, table: np.ndarray, names: tuple[str, ...], lines: np.ndarray, location: str = ""
 ) -> Tracks:
     col = {n.lower(): table[:, i] for i, n in enumerate(names)}
+    spacing = col.get(SPACING_COLUMN.lower())
+    if spacing is not None:
+        where = lambda row: f"{path}:{lines[row]}: column {SPACING_COLUMN}"  # noqa: E731
+        spacing = leader_spacing(spacing * FEET, where, NGSIMFormatError)
     return Tracks(
         name=name,
         vehicle_id=col["vehicle_id"].astype(np.int64),
@@ -164,6 +170,7 @@ def _tracks(
         source=str(path),
         line=lines,
         location=location,
+        spacing=spacing,
     )
 
 
@@ -229,19 +236,21 @@ def _read_portal_csv(path: Path, lines: list[str], header_index: int) -> list[Tr
     rows, numbers = [row for row, k in zip(rows, keep) if k], numbers[keep]
     if not rows:
         raise NGSIMFormatError(f"{path}: the header is not followed by any data row")
-    index = [[h.lower() for h in header].index(c.lower()) for c in USED_COLUMNS]
+    lowered = [h.lower() for h in header]
+    read = USED_COLUMNS + ((SPACING_COLUMN,) if SPACING_COLUMN.lower() in lowered else ())
+    index = [lowered.index(c.lower()) for c in read]
     for row, lineno in zip(rows, numbers):
         if len(row) != len(header):
             raise NGSIMFormatError(f"{path}:{lineno}: expected {len(header)} columns, found {len(row)}")
-    table = _parse_numeric(path, [[row[i] for i in index] for row in rows], numbers, USED_COLUMNS)
-    _check_finite(path, table, USED_COLUMNS, numbers)
-    location = np.array([row[[h.lower() for h in header].index("location")].strip() for row in rows])
+    table = _parse_numeric(path, [[row[i] for i in index] for row in rows], numbers, read)
+    _check_finite(path, table, read, numbers)
+    location = np.array([row[lowered.index("location")].strip() for row in rows])
     start = np.round(table[:, 2] - 100.0 * table[:, 1]).astype(np.int64)  # Global_Time (ms) - 100 ms * frame
     recordings = []
     for loc, t_start in sorted(set(zip(location.tolist(), start.tolist()))):
         sel = (location == loc) & (start == t_start)
         _check_rows(path, table[sel, 0], table[sel, 1], numbers[sel], ordered=False)
-        recordings.append(_tracks(f"{loc}-{t_start}", path, table[sel], USED_COLUMNS, numbers[sel], loc))
+        recordings.append(_tracks(f"{loc}-{t_start}", path, table[sel], read, numbers[sel], loc))
     return recordings
 
 

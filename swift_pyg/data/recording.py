@@ -20,7 +20,7 @@ from .splits import ALL, READ_SPLITS, SPLITS, keep_vehicles, split_by_vehicle, s
 from .windows import WindowConfig, WindowReport, cut_windows
 
 #: Version of the processed files: part of every cache key, raised whenever scenes, labels or E_op change.
-PROCESSED_VERSION = 3
+PROCESSED_VERSION = 4
 
 
 def file_fingerprint(path: str) -> tuple[int, str]:

@@ -9,6 +9,7 @@ Fields and shapes follow the scene contract (``docs/data_contract.md``).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +53,9 @@ class Scene:
         window_length, lane_count, window_agents: the length of road (m) the scene's window covers, the
             road's lanes there and the agents in the window (more than the scene's where it was capped), where
             known: the density of Definitions 2-4 is counted from them (:func:`swift_pyg.flow.scene_statistics`).
+        recorded_spacing: the mean of the spacings to their leaders (m) that the recording gives for the scene's
+            agents at t0, where it gives any (NGSIM's ``Space_Headway``, highD's preceding vehicles); the regime
+            labels take it before the counted density.
     """
 
     x: np.ndarray
@@ -75,6 +79,7 @@ class Scene:
     window_length: float | None = None
     lane_count: int | None = None
     window_agents: int | None = None
+    recorded_spacing: float | None = None
 
     def __post_init__(self):
         self.validate()
@@ -191,8 +196,9 @@ def scene_to_data(scene: Scene) -> Data:
 
     Per-agent fields are node-level (``x``, ``x_mask``, ``y``, ``y_mask``, ``pos``, ``target_mask``,
     ``agent_id``); ``lane_pos``/``lane_mask`` are stacked along their first dimension by ``Batch``;
-    ``origin`` ``[1, 2]``, ``theta`` ``[1]``, ``t0`` ``[1]`` and, where known, ``window_length`` ``[1]`` and
-    ``lane_count`` ``[1]`` are per scene; strings stay attributes;
+    ``origin`` ``[1, 2]``, ``theta`` ``[1]``, ``t0`` ``[1]``, ``recorded_spacing`` ``[1]`` (NaN where the
+    recording gives none) and, where known, ``window_length`` ``[1]`` and ``lane_count`` ``[1]`` are per scene;
+    strings stay attributes;
     ``lane_edges`` become ``lane_edge_index``, offset by the lanes of the scenes before it in a batch.
     """
     data = SceneData(
@@ -204,6 +210,7 @@ def scene_to_data(scene: Scene) -> Data:
         origin=torch.from_numpy(scene.origin).float().view(1, 2),
         theta=torch.tensor([scene.theta], dtype=torch.float),
         t0=torch.tensor([scene.t0], dtype=torch.float64),
+        recorded_spacing=torch.tensor([math.nan if scene.recorded_spacing is None else scene.recorded_spacing]),
         dt=scene.dt,
         dataset=scene.dataset,
         location=scene.location,

@@ -15,7 +15,7 @@ from ..sim.simulator import config_key
 from ..sim.sumo import SumoConfig, run_sumo
 from .ngsim_io import read_ngsim, write_ngsim_raw
 from .recording import TrackRecordingDataset
-from .tracks import Tracks
+from .tracks import Tracks, leader_spacing
 from .windows import WindowConfig, cut_windows
 
 #: Upstream and on-ramp demand (veh/h) of each regime's scenario.
@@ -95,6 +95,7 @@ def simulation_tracks(result: SimResult, name: str = "sim") -> Tracks:
         y=c["Local_Y"],
         lane=c["Lane_ID"].astype("int64"),
         hz=RECORD_HZ,
+        spacing=leader_spacing(c["Space_Headway"], lambda row: f"simulation {name!r}, row {row}"),
     )
 
 

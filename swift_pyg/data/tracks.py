@@ -8,8 +8,21 @@ import numpy as np
 
 #: The largest coordinate (m) a recording's world frame may hold: every format's local frame lies well within it.
 MAX_COORDINATE_M = 1e5
+#: The per-row arrays a recording may carry besides its ids, frames and positions (None where it does not).
+OPTIONAL_ROWS = ("line", "vx", "vy", "spacing")
 #: The longest span of frames a recording may cover (s): the vehicles x frames grid of its windows must fit.
 MAX_SPAN_S = 24 * 3600.0
+
+
+def leader_spacing(recorded: np.ndarray, where, error: type[ValueError] = ValueError) -> np.ndarray:
+    """A recorded spacing column (m) as :attr:`Tracks.spacing`: 0 (the formats' "no leader") becomes NaN; a
+    negative or non-finite spacing is an ``error`` naming the row (``where(row)``: its file and line)."""
+    recorded = np.asarray(recorded, dtype=float)
+    bad = np.flatnonzero(~(recorded >= 0))
+    if len(bad):
+        raise error(f"{where(bad[0])}: spacing to the leader {recorded[bad[0]]:g} m is not a distance >= 0 "
+                         f"({len(bad)} such row(s))")  # fmt: skip
+    return np.where(recorded > 0, recorded, np.nan)
 
 
 @dataclass
@@ -30,6 +43,9 @@ class Tracks:
         location: where it was recorded (e.g. the portal's ``Location``); the name when not known.
         vx, vy: ``[R]`` velocities (m/s) where the source gives them (NaN where a row lacks one), or None:
             then scenes take velocities from position differences.
+        spacing: ``[R]`` the recorded spacing to the leader ahead in the lane (front to front, m), NaN where a
+            row has none (no leader), or None where the source records no spacing (NGSIM's ``Space_Headway``;
+            highD's leaders): the regime labels then take the counted density (:mod:`swift_pyg.flow.statistics`).
         lanes: ``[L, P, 2]`` lane centerlines of the recording's map (world frame), or None;
             ``lane_edges`` ``[2, E]`` relations between them (lane j -> lane i), or None.
         read_report: what the reader left out or found while reading (reason -> count), for the dataset's
@@ -49,6 +65,7 @@ class Tracks:
     location: str = ""
     vx: np.ndarray | None = None
     vy: np.ndarray | None = None
+    spacing: np.ndarray | None = None
     lanes: np.ndarray | None = None
     lane_edges: np.ndarray | None = None
     read_report: dict = field(default_factory=dict)
@@ -56,7 +73,7 @@ class Tracks:
     def __post_init__(self):
         self.location = self.location or self.name
         order = np.lexsort((self.frame, self.vehicle_id))
-        for name in ("vehicle_id", "frame", "x", "y", "lane", "line", "vx", "vy"):
+        for name in ("vehicle_id", "frame", "x", "y", "lane", *OPTIONAL_ROWS):
             value = getattr(self, name)
             if value is not None:
                 setattr(self, name, np.asarray(value)[order])
@@ -103,9 +120,7 @@ class Tracks:
         step = int(round(step))
         offset = self.frame - self.frame.min()
         keep = offset % step == 0
-        kept = {
-            name: None if getattr(self, name) is None else getattr(self, name)[keep] for name in ("line", "vx", "vy")
-        }
+        kept = {name: None if getattr(self, name) is None else getattr(self, name)[keep] for name in OPTIONAL_ROWS}
         return Tracks(
             self.name,
             self.vehicle_id[keep],

@@ -179,7 +179,8 @@ class WindowReport:
 
 
 def _dense(tracks: Tracks):
-    """Vehicles x frames grids of positions, observation masks and given velocities (NaN where none)."""
+    """Vehicles x frames grids of positions, observation masks, given velocities and recorded spacings (NaN
+    where none; None where the recording gives none)."""
     vids, v_index = np.unique(tracks.vehicle_id, return_inverse=True)
     frames = int(tracks.frame.max()) + 1
     pos = np.zeros((len(vids), frames, 2))
@@ -190,7 +191,23 @@ def _dense(tracks: Tracks):
     if tracks.vx is not None:
         vel = np.full((len(vids), frames, 2), np.nan)
         vel[v_index, tracks.frame] = np.stack((tracks.vx, tracks.vy), -1)
-    return vids, pos, seen, vel
+    spacing = None
+    if tracks.spacing is not None:
+        spacing = np.full((len(vids), frames), np.nan)
+        spacing[v_index, tracks.frame] = tracks.spacing
+    return vids, pos, seen, vel, spacing
+
+
+def _recorded_spacing(spacing, members, window_of, t0, windows: int) -> np.ndarray:
+    """Per window, the mean recorded spacing of its members at t0 that have one (NaN where none does, or the
+    recording records none: ``spacing`` None)."""
+    if spacing is None:
+        return np.full(windows, np.nan)
+    own = spacing[members, t0[window_of]]
+    has = np.isfinite(own)
+    total = np.bincount(window_of[has], weights=own[has], minlength=windows)
+    count = np.bincount(window_of[has], minlength=windows)
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
 
 def _gather(grid, rows, cols):
@@ -363,7 +380,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     tracks = tracks.resample(config.hz)
     report = WindowReport(recordings=1, rows=raw_rows, rows_resampled=len(tracks), vehicles=tracks.num_vehicles)
     report.read.update(tracks.read_report)
-    vids, pos, seen, given_velocity = _dense(tracks)
+    vids, pos, seen, given_velocity, spacing = _dense(tracks)
     target, t0 = _candidate_windows(config, vids, seen, first_frame, step, targets, report)
     if not len(target):
         return [], [], report
@@ -381,6 +398,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     window_agents, window_of, members, report.agents_beyond_cap = _extent(config, pos, target, t0, window_of, members,
                                                                           heading)  # fmt: skip
     counts = np.bincount(window_of, minlength=len(target))
+    recorded_spacing = _recorded_spacing(spacing, members, window_of, t0, len(target))
     x, x_mask, y_pos, y_mask = _agent_states(config, pos, seen, given_velocity, members, t0[window_of], report)
     report.single_agent_scenes = int((counts == 1).sum())
     report.agents = int(counts.sum())
@@ -415,6 +433,7 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
             window_length=2 * config.neighbour_range,
             lane_count=int(lanes[w]),
             window_agents=int(window_agents[w]),
+            recorded_spacing=None if np.isnan(recorded_spacing[w]) else float(recorded_spacing[w]),
         )
         scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_centre[a:b])[0]), tracks.road_heading))
         if scored_in is None:

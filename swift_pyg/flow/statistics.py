@@ -13,10 +13,20 @@ Scenes are in their target's frame (x along the road, y across it). Statistics, 
 ``lanes``          -        the road's lanes at the scene
 =================  =======  ==================================================================
 
-The density is counted: the scene's agents over its window's lane-kilometres (``window_length`` and
-``lane_count``, which the datasets store on each scene). A scene without them (a hand-made one) falls back to
-the mean gap between consecutive agents of a lane (lanes from the lateral position / ``lane_width``), and to
-``max_spacing`` (open road) where no two agents share a lane.
+The mean spacing ``s0`` comes from the first source a scene has (:data:`SPACING_SOURCES`, and
+:func:`spacing_sources` says which each scene took):
+
+1. ``recorded``: the spacings to their leaders that the recording gives for the scene's agents at t0, averaged
+   (``recorded_spacing``: NGSIM's ``Space_Headway``, highD's preceding vehicles, the simulator's own). A
+   recording that misses vehicles (the US-101 file holds a fraction of the road's traffic) still gives each
+   recorded vehicle's true distance to its leader, where counting its vehicles would not.
+2. ``counted``: the scene's agents over its window's lane-kilometres (``window_length`` and ``lane_count``,
+   which the datasets store on each scene), ``s0 = 1 / k``.
+3. ``lane gaps``: a scene without either (a hand-made one) takes the mean gap between consecutive agents of a
+   lane (lanes from the lateral position / ``lane_width``), and ``max_spacing`` (open road) where no two agents
+   share a lane.
+
+Every source is capped at ``max_spacing``.
 """
 
 from __future__ import annotations
@@ -29,6 +39,8 @@ from .ovm import OptimalVelocityModel
 
 STAT_NAMES = ("mean_speed", "speed_std", "density", "mean_spacing", "time_headway", "accel_std", "agents", "lanes")
 REGIMES = ("free", "synchronized", "congested")
+#: Where a scene's mean spacing comes from, in the order they are tried (see the module docstring).
+SPACING_SOURCES = ("recorded", "counted", "lane gaps")
 LANE_WIDTH = 3.7
 MAX_SPACING = 200.0
 
@@ -63,12 +75,14 @@ def scene_statistics(
     window_length: Tensor | None = None,
     lane_count: Tensor | None = None,
     window_agents: Tensor | None = None,
+    recorded_spacing: Tensor | None = None,
 ) -> Tensor:
     """F_s ``[B, len(STAT_NAMES)]`` of the scenes of a PyG batch (see the module docstring).
 
     ``dt`` is the step (s), a float or per scene ``[B]`` (``batch.dt``); ``window_length`` (m), ``lane_count``
     and ``window_agents`` (agents in the window, when the scene was capped) ``[B]``: each scene's window, for the
-    counted density (:func:`data_statistics` reads them from a batch).
+    counted density; ``recorded_spacing`` ``[B]`` (m, NaN where a scene has none): the recorded mean spacing,
+    taken first (:func:`data_statistics` reads them from a batch).
     """
     if x.size(0) == 0:
         raise ValueError("scene_statistics: no agents")
@@ -89,6 +103,9 @@ def scene_statistics(
         spacing = (lanes * window_length.to(x.dtype).view(b) / counted).clamp(max=max_spacing)
     else:
         spacing, lanes = _lane_gaps(x, batch, b, lane_width, max_spacing)
+    if recorded_spacing is not None:
+        recorded = recorded_spacing.to(x.dtype).view(b)
+        spacing = torch.where(recorded.isfinite(), recorded.clamp(max=max_spacing), spacing)
     return torch.stack(
         (
             mean_speed,
@@ -125,7 +142,20 @@ def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocity
 
 
 def data_statistics(data, lane_width: float = LANE_WIDTH) -> Tensor:
-    """:func:`scene_statistics` of a ``Data`` or ``Batch`` of scenes, with their windows where they carry them."""
+    """:func:`scene_statistics` of a ``Data`` or ``Batch`` of scenes, with their recorded spacings and windows
+    where they carry them."""
     return scene_statistics(data.x, data.x_mask, getattr(data, "batch", None), data.dt, lane_width,
                             window_length=data.get("window_length"), lane_count=data.get("lane_count"),
-                            window_agents=data.get("window_agents"))  # fmt: skip
+                            window_agents=data.get("window_agents"),
+                            recorded_spacing=data.get("recorded_spacing"))  # fmt: skip
+
+
+def spacing_sources(data) -> Tensor:
+    """``[B]`` index into :data:`SPACING_SOURCES` of the source each scene's mean spacing came from."""
+    b = data.num_graphs if hasattr(data, "num_graphs") else 1
+    counted = data.get("window_length") is not None and data.get("lane_count") is not None
+    source = torch.full((b,), SPACING_SOURCES.index("counted" if counted else "lane gaps"), dtype=torch.long)
+    recorded = data.get("recorded_spacing")
+    if recorded is not None:
+        source[recorded.view(b).isfinite().cpu()] = SPACING_SOURCES.index("recorded")
+    return source

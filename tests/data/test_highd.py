@@ -23,8 +23,11 @@ RECORDING = (
 UPPER, LOWER = "8.5;12.3;16.1", "21.0;24.8;28.6"
 
 
-def write_recording(folder, stem="01", frames=250):
-    """Four cars, two per direction, 10 s at 25 Hz; upper lanes drive towards -x."""
+def write_recording(folder, stem="01", frames=250, preceding=None):
+    """Four cars, two per direction, 10 s at 25 Hz; upper lanes drive towards -x. ``preceding``: vehicle id ->
+    the ``precedingId`` its rows give (else 0, none)."""
+    preceding = preceding or {}
+    at = TRACKS.index("precedingId") - 8
     cars = [(1, 2, 30.0, 23.0, 30.0), (2, 2, 60.0, 26.8, 28.0), (3, 1, 400.0, 10.5, -32.0), (4, 1, 370.0, 14.2, -30.0)]
     with open(folder / f"{stem}_tracks.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -33,7 +36,9 @@ def write_recording(folder, stem="01", frames=250):
             for vid, _direction, x0, yc, vx in cars:
                 x = x0 + vx * (frame - 1) / 25
                 lane = 2 if yc < 13 else 3 if yc < 17 else 5 if yc < 25 else 6
-                w.writerow([frame, vid, round(x - 2.25, 3), round(yc - 0.95, 3), 4.5, 1.9, vx, 0.0] + [0] * 16 + [lane])
+                others = [0] * 16
+                others[at] = preceding.get(vid, 0)
+                w.writerow([frame, vid, round(x - 2.25, 3), round(yc - 0.95, 3), 4.5, 1.9, vx, 0.0] + others + [lane])
     with open(folder / f"{stem}_tracksMeta.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(META)
@@ -61,6 +66,30 @@ def test_a_recording_becomes_two_directions_with_lanes(tmp_path):
     scenes, _, _ = cut_windows(upper, WindowConfig())
     t = int(np.flatnonzero(scenes[0].target_mask)[0])
     assert scenes[0].x[t, -1, 2] > 25 and np.allclose(scenes[0].to_world(scenes[0].lane_pos), upper.lanes)
+
+
+def test_spacing_comes_from_the_preceding_vehicle_of_the_same_frame(tmp_path):
+    # car 1 follows car 2 (30 m ahead at frame 1, closing at 2 m/s); car 4's preceding id is not in the file
+    upper, lower = read_highd(write_recording(tmp_path, preceding={1: 2, 4: 99}))
+    first = lower.spacing[(lower.vehicle_id == 1) & (lower.frame == 1)]
+    last = lower.spacing[(lower.vehicle_id == 1) & (lower.frame == 250)]
+    assert first == pytest.approx(30.0) and last == pytest.approx(30.0 - 2.0 * 249 / 25, abs=1e-3)
+    assert np.isnan(lower.spacing[lower.vehicle_id == 2]).all(), "precedingId 0: no leader, no spacing"
+    assert np.isnan(upper.spacing).all() and upper.read_report == {"preceding vehicle not in the frame": 250}
+    assert lower.read_report == {}
+    # the scenes carry their agents' mean recorded spacing at t0: car 1's alone (car 2 has no leader)
+    scenes, _, _ = cut_windows(lower, WindowConfig())
+    scene = scenes[0]
+    t0 = scene.t0  # seconds after the first frame
+    assert scene.recorded_spacing == pytest.approx(30.0 - 2.0 * t0, abs=1e-3)
+    # a file without the column records no spacing: the labels count the density instead
+    without = tmp_path / "without"
+    without.mkdir()
+    path = write_recording(without)
+    lines = path.read_text().splitlines()
+    drop = TRACKS.index("precedingId")
+    path.write_text("\n".join(",".join(v for i, v in enumerate(line.split(",")) if i != drop) for line in lines))
+    assert all(tracks.spacing is None for tracks in read_highd(path))
 
 
 def test_the_dataset_reads_a_folder_of_recordings(tmp_path):

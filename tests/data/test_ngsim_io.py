@@ -36,10 +36,25 @@ def write_portal_csv(path, recordings):
                     Local_X=cols["Local_X"][i] / FEET,
                     Local_Y=cols["Local_Y"][i] / FEET,
                     Lane_ID=int(cols["Lane_ID"][i]),
+                    Space_Headway=cols["Space_Headway"][i] / FEET if "Space_Headway" in cols else 0,
                     Location=location,
                     O_Zone="",
                 )
                 w.writerow([row[c] for c in PORTAL_COLUMNS])
+
+
+def test_the_recorded_spacing_is_read_in_metres_and_zero_means_no_leader(tmp_path):
+    rows = raw_lines()
+    rows[0][16], rows[1][16] = "0", "65.6"  # no leader; a leader 65.6 ft (20 m) ahead
+    (tracks,) = read_ngsim(write_rows(tmp_path / "t.txt", rows))
+    assert np.isnan(tracks.spacing[0]) and tracks.spacing[1] == pytest.approx(65.6 * FEET)
+    path = tmp_path / "portal.csv"
+    cols = convoy_columns(n_vehicles=2, frames=5)
+    cols["Space_Headway"] = np.where(cols["Vehicle_ID"] == 1, 0.0, 15.0)
+    write_portal_csv(path, [("us-101", cols)])
+    (portal,) = read_ngsim(path)
+    assert np.isnan(portal.spacing[portal.vehicle_id == 1]).all()
+    assert np.allclose(portal.spacing[portal.vehicle_id != 1], 15.0)
 
 
 def test_portal_csv_layout_splits_locations_and_periods(tmp_path):
@@ -90,6 +105,11 @@ def write_rows(path, rows):
             lambda rows: rows[2].__setitem__(1, "0"),
             r":3: negative frame gap: Frame_ID 0 of Vehicle_ID 1 after Frame_ID 2",
         ),
+        (
+            lambda rows: rows[1].__setitem__(16, "-10"),
+            r":2: column Space_Headway: spacing to the leader -3.048 m is not a distance >= 0",
+        ),
+        (lambda rows: rows[2].__setitem__(16, "nan"), r":3: column Space_Headway: spacing to the leader nan m"),
     ],
 )
 def test_bad_raw_rows_name_file_line_and_field(tmp_path, edit, message):

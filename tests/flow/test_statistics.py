@@ -3,11 +3,21 @@ import pytest
 import torch
 from torch_geometric.data import Batch
 
-from swift_pyg.data import NGSIM, Scene, scene_to_data, write_ngsim_raw
-from swift_pyg.flow import STAT_NAMES, FlowRegimeLabel, OptimalVelocityModel, classify_regime, scene_statistics
+from swift_pyg.data import DATASETS, NGSIM, Scene, scene_to_data, write_ngsim_raw
+from swift_pyg.flow import (
+    REGIMES,
+    SPACING_SOURCES,
+    STAT_NAMES,
+    FlowRegimeLabel,
+    OptimalVelocityModel,
+    classify_regime,
+    data_statistics,
+    scene_statistics,
+    spacing_sources,
+)
 from swift_pyg.flow.report import regime_report
 
-from ..conftest import convoy_columns
+from ..conftest import NGSIM_US101, convoy_columns, require
 
 
 def platoon(spacing: float, speed: float, lanes: int = 3, per_lane: int = 6, accel: float = 0.0, h: int = 16):
@@ -74,6 +84,33 @@ def test_flow_regime_label_in_a_dataset(tmp_path):
     assert batch.regime.shape == (2,) and batch.flow_stats.shape == (2, len(STAT_NAMES))
 
 
+def test_a_recordings_own_spacing_labels_the_regime_where_it_misses_vehicles(tmp_path):
+    """A convoy 5 m apart of which the file holds every third vehicle (as the US-101 file holds a fraction of the
+    road's): counting the file's vehicles says 15 m, each recorded vehicle's Space_Headway says 5 m."""
+    cols = convoy_columns(n_vehicles=30, frames=160, spacing=5.0, lanes=1)
+    kept = (cols["Vehicle_ID"] - 1) % 3 == 0
+    cols = {name: values[kept] for name, values in cols.items()}
+    cols["Space_Headway"] = np.where(cols["Vehicle_ID"] == 28, 0.0, 5.0)  # the front vehicle has no leader
+    (tmp_path / "raw").mkdir()
+    write_ngsim_raw(tmp_path / "raw" / "convoy.txt", cols)
+    ds = NGSIM(str(tmp_path), "all", pre_transform=FlowRegimeLabel(), log=False)
+    d = max(ds, key=lambda data: data.num_nodes)
+    spacing = STAT_NAMES.index("mean_spacing")
+    assert d.recorded_spacing.item() == pytest.approx(5.0, abs=0.01)
+    assert d.flow_stats[0, spacing] == pytest.approx(5.0, abs=0.01) and d.regime.item() == 2
+    assert spacing_sources(d).tolist() == [SPACING_SOURCES.index("recorded")]
+    counted = d.clone()
+    del counted.recorded_spacing
+    assert data_statistics(counted)[0, spacing] > 2.5 * 5.0  # the counted density: about three times too sparse
+    assert spacing_sources(counted).tolist() == [SPACING_SOURCES.index("counted")]
+    # a scene none of whose agents has a leader at t0 counts its density; a hand-made one takes the lane gaps
+    batch = Batch.from_data_list([d, d.clone()])
+    batch.recorded_spacing[1] = float("nan")
+    assert spacing_sources(batch).tolist() == [SPACING_SOURCES.index(k) for k in ("recorded", "counted")]
+    assert data_statistics(batch)[1, spacing] == data_statistics(counted)[0, spacing]
+    assert spacing_sources(scene_to_data(platoon(25.0, 12.0))).tolist() == [SPACING_SOURCES.index("lane gaps")]
+
+
 def test_regime_report():
     scenes = [
         scene_to_data(s) for s in (platoon(60.0, 14.0), platoon(17.0, 8.0), platoon(7.0, 0.5), platoon(80.0, 20.0))
@@ -87,6 +124,8 @@ def test_regime_report():
     assert result["groups"]["location a"]["scenes"] == 2
     assert report.stats.shape == (4, len(STAT_NAMES)) and report.regimes.tolist().count(0) == 2
     assert "| overall | 4 | 50.00 %" in report.table
+    assert result["groups"]["overall"]["spacing_source_shares"] == {"lane gaps": 1.0}
+    assert "lane gaps 100 %" in report.table
 
 
 def test_the_density_is_counted_over_the_window_not_from_same_lane_gaps():
@@ -131,3 +170,23 @@ def test_the_label_transforms_repr_holds_every_setting():
     assert repr(FlowRegimeLabel(lane_width=3.0)) != repr(FlowRegimeLabel()) and "lane_width=3.0" in repr(
         FlowRegimeLabel(lane_width=3.0)
     )
+
+
+def test_the_us101_files_scenes_take_their_recorded_spacing(tmp_path):
+    """The US-101 file misses most of the road's vehicles: its Space_Headway, not its count, sets s0."""
+    folder = require(NGSIM_US101)
+    (tmp_path / "raw").mkdir()
+    (tmp_path / "raw" / "us101.txt").symlink_to(folder / "trajectories-0820am-0835am.txt")
+    ds = NGSIM(str(tmp_path), "all", log=False)
+    batch = Batch.from_data_list(list(ds))
+    sources = spacing_sources(batch)
+    assert (sources == SPACING_SOURCES.index("recorded")).float().mean() > 0.9
+    recorded = data_statistics(batch)
+    del batch.recorded_spacing
+    counted = data_statistics(batch)
+    spacing = STAT_NAMES.index("mean_spacing")
+    assert recorded[:, spacing].median() < 0.5 * counted[:, spacing].median()
+    ovm = OptimalVelocityModel.named(DATASETS["ngsim"].regime_ovm)
+    free = REGIMES.index("free")
+    assert (classify_regime(counted, ovm) == free).float().mean() > 0.8  # counting: nearly all free
+    assert (classify_regime(recorded, ovm) == free).float().mean() < 0.1  # at 5.6 m/s: hardly any free
