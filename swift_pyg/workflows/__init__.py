@@ -23,6 +23,7 @@ _LAZY = {
     "write_graph_report": "reports",
     "write_regime_report": "reports",
     "run_demo": "demo",
+    "predictability": "predictability",
 }
 
 __all__ = list(_LAZY)

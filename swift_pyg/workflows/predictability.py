@@ -1,0 +1,119 @@
+"""How much of a dataset's future its windows tell, whatever the model: constant velocity (CV), MLPs fitted by
+least squares to the offsets from CV, and the spread of the real departure from CV.
+
+An MLP fitted by mean squared error approaches the conditional mean, the RMSE-optimal prediction from its inputs:
+given (a) the scored agent's own history (``mlp_own``) and (b) that plus its nearest ``neighbours`` agents' states
+at t0 relative to it (``mlp_with_neighbours``). Where (b) ends near CV, the future is not in these inputs. The
+departure spread is the standard deviation of the real future's departure from CV along the scene's heading
+(:func:`swift_pyg.metrics.departure_result`, the quantity the sim-to-real table compares models' departures
+with). The same numbers on simulated and on real windows cut the same way say whether the simulator's traffic is
+as hard to predict as the real one.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+from torch_geometric.loader import DataLoader
+from torch_geometric.utils import to_dense_batch
+
+from ..metrics import departure_result, departure_sums, rmse_per_step
+from ..models.prediction import FEATURE_SCALE, extrapolate
+from ..protocol import Protocol
+
+#: The predictors :func:`predictability` scores, in its table's order.
+PREDICTORS = ("constant_velocity", "mlp_own", "mlp_with_neighbours")
+
+
+def target_arrays(dataset, neighbours: int = 8, batch_size: int = 1024) -> dict[str, Tensor]:
+    """Per scored agent of ``dataset``: its history (``own``), that with its ``neighbours`` nearest agents' states
+    at t0 relative to its own (``with_neighbours``; missing ones zero with a flag), the CV prediction ``cv``, the
+    future ``y`` / ``y_mask`` and its offset from CV; ``agents``: the agents of every scene."""
+    parts: dict[str, list[Tensor]] = {}
+    for data in DataLoader(dataset, batch_size=batch_size):
+        targets = data.target_mask.nonzero().squeeze(1)
+        scene = data.batch[targets]
+        last = data.x[:, -1]  # [N, 4] states at t0, scene frame
+        dense, valid = to_dense_batch(last, data.batch)  # [B, M, 4]
+        rel = dense[scene] - last[targets][:, None]  # [T, M, 4] every agent of its scene relative to the target
+        distance = rel[..., :2].norm(dim=-1).masked_fill(~valid[scene], float("inf"))
+        distance[torch.arange(len(targets)), targets - data.ptr[scene]] = float("inf")  # not the target itself
+        order = distance.argsort(1)[:, :neighbours]
+        near = torch.gather(rel, 1, order[..., None].expand(-1, -1, 4))
+        seen = torch.gather(distance, 1, order).isfinite()
+        near = torch.cat((near * seen[..., None], seen[..., None].float()), -1)
+        near = nn.functional.pad(near, (0, 0, 0, neighbours - near.size(1)))
+        history = (data.x[targets, :, :4] * data.x_mask[targets, :, None]).flatten(1)
+        cv = extrapolate(data.pos[targets], data.x[targets, -1, 2:4], data.dt, data.y.size(1), scene)
+        arrays = {
+            "own": history / FEATURE_SCALE,
+            "with_neighbours": torch.cat((history, near.flatten(1)), -1) / FEATURE_SCALE,
+            "offset": data.y[targets] - cv,
+            "cv": cv,
+            "y": data.y[targets],
+            "y_mask": data.y_mask[targets],
+            "agents": torch.bincount(data.batch).float(),
+        }
+        for name, value in arrays.items():
+            parts.setdefault(name, []).append(value)
+    if not parts:
+        raise ValueError("target_arrays: the dataset holds no scene")
+    return {name: torch.cat(values) for name, values in parts.items()}
+
+
+def horizon_rmse(prediction: Tensor, arrays: dict, steps: list[int]) -> list[float]:
+    """RMSE (m) of ``[T, S, 2]`` predictions at the future ``steps`` (indices)."""
+    return rmse_per_step(prediction, arrays["y"], arrays["y_mask"])[steps].tolist()
+
+
+def fit_offset_mlp(splits: dict, features: str, steps: list[int], epochs: int, seed: int = 0) -> list[float]:
+    """Test RMSE at ``steps`` of an MLP fitted by MSE to the offsets from CV on ``splits["train"]``, at the epoch
+    of the best validation RMSE at the last of ``steps``."""
+    torch.manual_seed(seed)
+    train = splits["train"]
+    x, offset, mask = train[features], train["offset"], train["y_mask"]
+    net = nn.Sequential(nn.Linear(x.size(1), 256), nn.GELU(), nn.Linear(256, 256), nn.GELU(),
+                        nn.Linear(256, offset[0].numel()))  # fmt: skip
+    optimizer = torch.optim.AdamW(net.parameters(), lr=1e-3, weight_decay=1e-2)
+
+    def score(split: dict) -> list[float]:
+        return horizon_rmse(split["cv"] + net(split[features]).view_as(split["cv"]), split, steps)
+
+    best, result = float("inf"), None
+    for _ in range(epochs):
+        for idx in torch.randperm(len(x)).split(128):
+            residual = (net(x[idx]).view_as(offset[idx]) - offset[idx]) ** 2
+            loss = (residual.sum(-1) * mask[idx]).sum() / mask[idx].sum().clamp(min=1)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        with torch.no_grad():
+            last = score(splits["val"])[-1]
+            if last < best:
+                best, result = last, score(splits["test"])
+    return result
+
+
+def predictability(splits: dict, protocol: Protocol, neighbours: int = 8, epochs: int = 60, seed: int = 0) -> dict:
+    """For datasets ``splits`` (``train`` / ``val`` / ``test``) cut by ``protocol``: the test RMSE at its horizons
+    of every :data:`PREDICTORS` entry, the real departure's spread from CV there (``departure_std``, m), the test
+    targets and the agents per scene."""
+    arrays = {name: target_arrays(dataset, neighbours) for name, dataset in splits.items()}
+    steps = protocol.rmse_indices()
+    test = arrays["test"]
+    rmse = {"constant_velocity": horizon_rmse(test["cv"], test, steps)}
+    for features in ("own", "with_neighbours"):
+        rmse[f"mlp_{features}"] = fit_offset_mlp(arrays, features, steps, epochs, seed)
+    departure = [departure_result(departure_sums(test["cv"], test["cv"], test["y"], test["y_mask"], s))["real_std"]
+                 for s in steps]  # fmt: skip
+    agents = test["agents"]
+    return {
+        "horizons_s": list(protocol.rmse_horizons),
+        "rmse": rmse,
+        "departure_std": departure,
+        "test_targets": len(test["y"]),
+        "agents_per_scene": agents.mean().item(),
+        "single_agent_share": (agents == 1).float().mean().item(),
+        "epochs": epochs,
+        "neighbours": neighbours,
+    }
