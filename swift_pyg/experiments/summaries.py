@@ -113,7 +113,8 @@ def ratios(table: dict) -> dict:
 
 def against_swift(table: dict) -> dict:
     """Every other SWIFT row (ablations, training choices) against full SWIFT at 5 s on the test split: its RMSE,
-    the difference, and whether it lies beyond SWIFT's seed-to-seed spread (half the range), better or worse."""
+    the difference, and its verdict against SWIFT's seed-to-seed spread (half the range): ``worse`` or ``better``
+    beyond it, ``equal`` within it."""
     if "test" not in table.get("swift", {}):
         return {}
     mean, spread = _at(table["swift"]["test"]["overall"])
@@ -121,7 +122,7 @@ def against_swift(table: dict) -> dict:
     for model, e in table.items():
         if model.startswith("swift_") and "test" in e:
             value = _at(e["test"]["overall"])[0]
-            verdict = "worse" if value - mean > spread else "better" if mean - value > spread else "within"
+            verdict = "worse" if value - mean > spread else "better" if mean - value > spread else "equal"
             out[model] = {"rmse_5s": value, "swift": mean, "swift_spread": spread, "difference": value - mean,
                           "against_spread": verdict}  # fmt: skip
     return out
@@ -205,8 +206,8 @@ def _lines(ratio: dict, versus: dict, equal: dict, tta: dict | None, table: dict
         parts.append("\n".join(
             f"- {m}: {v['rmse_5s']:.2f} m at {HEADLINE_HORIZON:g} s, {v['difference']:+.2f} m against SWIFT's "
             f"{v['swift']:.2f} (spread ± {v['swift_spread']:.2f}, {spread.format(seeds=seeds)}): "
-            + {"worse": "worse beyond the spread", "better": "better beyond the spread",
-               "within": "within the spread"}[v["against_spread"]]
+            + {"worse": "worse, beyond the spread", "better": "better, beyond the spread",
+               "equal": "equal, within the spread"}[v["against_spread"]]
             for m, v in versus.items()))  # fmt: skip
     if equal:
         best = ", ".join(f"{m} {_stat(v, equal['seeds'][m])}" for m, v in equal["best_val_rmse_5s"].items())

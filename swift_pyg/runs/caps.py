@@ -19,7 +19,7 @@ QUICK_SIM = ("data.options.minutes=0.25", "data.window.stride_sec=2.0", "data.op
 #: The caps of every run of a table (the defaults of :func:`add_cap_arguments`); ``--quick`` runs replace the
 #: first two by :data:`QUICK_CAPS` and see only the first ``QUICK_BATCHES`` batches of ``QUICK_BATCH_SIZE`` scenes
 #: in each epoch: they test the plumbing in seconds, the full runs are the measurements.
-CAPS = {"max_minutes": 30.0, "max_epochs": 60, "patience": 6}
+CAPS = {"max_minutes": 60.0, "max_epochs": 60, "patience": 6}
 QUICK_CAPS = {"max_minutes": 1.0, "max_epochs": 2}
 QUICK_BATCHES = {"limit_train_batches": 4, "limit_val_batches": 2}
 QUICK_BATCH_SIZE = 8

@@ -50,7 +50,7 @@ def test_against_swift_says_better_beyond_the_spread_where_it_is():
     table = {"swift": entry(2.07, 0.09), "swift_without_swin": entry(1.94), "swift_pairwise": entry(2.30),
              "swift_one_mode": entry(2.10)}  # fmt: skip
     verdicts = {m: v["against_spread"] for m, v in against_swift(table).items()}
-    assert verdicts == {"swift_without_swin": "better", "swift_pairwise": "worse", "swift_one_mode": "within"}
+    assert verdicts == {"swift_without_swin": "better", "swift_pairwise": "worse", "swift_one_mode": "equal"}
 
 
 def test_summarise_keeps_the_regimes_every_seed_has():
