@@ -11,13 +11,11 @@ velocity) where the paper's (BAT, GaVa, HLTP, STDAN) are not implemented here.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
-from ..smallworld.spec import PAPER_REGIME_TABLE
 from .summaries import accuracy_summary, sim_to_real_summary
 
 #: The noise levels of ``tab:robustness`` (rho, in units of :class:`~swift_pyg.data.NoisyHistory`'s ``unit``).
@@ -213,11 +211,10 @@ def flowadapt_table(plan) -> Path:
 
 
 def _flowadapt(plan) -> list[Cell]:
-    paper = json.dumps([list(row) for row in PAPER_REGIME_TABLE]).replace(" ", "")
     return [
         Cell(("default table",)),
         Cell(("grid table",), train=(f"graph.regime_table={flowadapt_table(plan)}",)),
-        Cell(("paper's table",), train=(f"graph.regime_table={paper}",)),
+        Cell(("paper's table",), train=("graph.regime_table=paper",)),
     ]
 
 
@@ -247,6 +244,12 @@ ACCURACY_ROWS = {
     "swift_l_c_on_probability": AccuracyRow(None, ("model.config.loss.interaction_loss_on=probability",), seeds=(0, 1)),
     # the paper's straight-through estimator: every candidate's message weighted 0 or 1, dropped ones trained too
     "swift_every_candidate": AccuracyRow(None, ("model.config.architecture.straight_through=every",), seeds=(0, 1)),
+    # the paper's forms where the defaults depart from it, one at a time, then all together (the model file
+    # swift_paper), and the paper's self-loops taken out: each against "swift", worse, equal or better
+    "swift_all_pairs": AccuracyRow(None, ("model.config.architecture.candidates=null",), seeds=(0, 1)),
+    "swift_paper_regime_table": AccuracyRow(None, ("graph.regime_table=paper",), seeds=(0, 1)),
+    "swift_paper": AccuracyRow("swift_paper", seeds=(0, 1)),
+    "swift_without_self_loops": AccuracyRow(None, ("model.config.ablations.self_loops=false",), seeds=(0, 1)),
 }
 #: The data seed of every accuracy run: one dataset (simulation, split); a run's seed sets its training only.
 ACCURACY_DATA_SEED = 0

@@ -32,6 +32,8 @@ NEUTRAL_REGIME_TABLE = ((0.5, 0.5), (0.5, 0.5), (0.5, 0.5))
 #: The midpoints of the paper's published optimal ranges (tab:flowadapt: free [0.4-0.5] / [0.5-0.6],
 #: synchronized [0.7-0.8] / [0.7-0.8], congested [0.8-0.9] / [0.4-0.5]), for comparison only.
 PAPER_REGIME_TABLE = ((0.45, 0.55), (0.75, 0.75), (0.85, 0.45))
+#: The tables ``SmallWorldSpec(regime_table=NAME)`` takes by name (e.g. ``graph.regime_table=paper``).
+NAMED_REGIME_TABLES = {"neutral": NEUTRAL_REGIME_TABLE, "paper": PAPER_REGIME_TABLE}
 
 
 def write_regime_table(path: str | Path, table, source: str) -> Path:
@@ -60,8 +62,9 @@ class SmallWorldSpec:
         alpha, beta: weights of the connection and isolation costs.
         per_regime: take alpha, beta from each scene's ``regime`` by ``regime_table`` (put
             :class:`~swift_pyg.flow.FlowRegimeLabel` first) instead of ``alpha``, ``beta``.
-        regime_table: (alpha, beta) of the free, synchronized and congested regimes, or the path of a file of
-            :func:`write_regime_table` (its values, not the path, then make the spec and its cache key).
+        regime_table: (alpha, beta) of the free, synchronized and congested regimes, a name of
+            :data:`NAMED_REGIME_TABLES` (``paper``: :data:`PAPER_REGIME_TABLE`) or the path of a file of
+            :func:`write_regime_table` (its values, not the name or path, then make the spec and its cache key).
         varphi: the connection-cost exponent.
         distance, scale: see :func:`~.distance.scene_distances` (``scale``: ``"median_nn"`` or metres).
         schedule: the annealing schedule (T0, eta, H, initial set), :class:`~.anneal.AnnealSchedule`.
@@ -81,9 +84,11 @@ class SmallWorldSpec:
     def __post_init__(self):
         if isinstance(self.schedule, dict):
             object.__setattr__(self, "schedule", AnnealSchedule(**self.schedule))
-        table = (
-            read_regime_table(self.regime_table) if isinstance(self.regime_table, (str, Path)) else self.regime_table
-        )
+        table = self.regime_table
+        if isinstance(table, str) and table in NAMED_REGIME_TABLES:
+            table = NAMED_REGIME_TABLES[table]
+        elif isinstance(table, (str, Path)):
+            table = read_regime_table(table)
         object.__setattr__(self, "regime_table", tuple(tuple(float(v) for v in row) for row in table))
         if len(self.regime_table) != 3 or any(len(row) != 2 for row in self.regime_table):
             raise ValueError(f"SmallWorldSpec.regime_table needs (alpha, beta) for 3 regimes, got {self.regime_table}")

@@ -172,3 +172,6 @@ def test_the_default_regime_table_is_neutral_and_a_table_comes_from_a_file(tmp_p
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(ValueError, match="bad.json: not a regime table file"):
         SmallWorldSpec(regime_table=str(tmp_path / "bad.json"))
+    # a table by name: its values, the same spec as the values given
+    assert SmallWorldSpec(regime_table="paper") == SmallWorldSpec(regime_table=PAPER_REGIME_TABLE)
+    assert SmallWorldSpec(regime_table="paper").to_dict()["regime_table"] == [list(r) for r in PAPER_REGIME_TABLE]
