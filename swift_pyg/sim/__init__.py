@@ -2,11 +2,13 @@
 
 from .analysis import space_time_speed
 from .car_following import acceleration, idm, optimal_velocity, ovm
+from .human import HumanDriving
 from .road import LaneDrop, OnRamp, Road
 from .simulator import RECORD_HZ, SIMULATOR_VERSION, Drivers, SimConfig, SimResult, Simulator, simulate
 
 __all__ = [
     "Drivers",
+    "HumanDriving",
     "LaneDrop",
     "OnRamp",
     "RECORD_HZ",

@@ -12,8 +12,10 @@ Each step (``dt``, default 0.1 s = NGSIM's 10 Hz) acts on all vehicles at once w
 4. ballistic update capped so that no vehicle overruns its leader's new position; inflow at the upstream end
    (and the on-ramp) as Poisson arrivals of the demand, queued while there is no room; outflow at the downstream end.
 
-Drivers are heterogeneous (desired speed, time gap, acceleration, politeness; a share of trucks) and, with
-``acceleration_noise``, noisy (an Ornstein-Uhlenbeck term on every acceleration, :mod:`.noise`). The run is
+Drivers are heterogeneous (desired speed, time gap, acceleration, politeness; a share of trucks), with
+``acceleration_noise`` noisy (an Ornstein-Uhlenbeck term on every acceleration, :mod:`.noise`), and with
+``human`` human: reaction times, estimation errors that persist, anticipation over several leaders and drift
+within a driver over time (the human driver model on the IDM, :mod:`.human`). The run is
 seeded and deterministic. The result is in NGSIM's column layout (SI units), so
 :func:`swift_pyg.data.write_ngsim_raw` writes files the NGSIM loader reads unchanged.
 """
@@ -26,6 +28,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from .car_following import MAX_DECELERATION, acceleration
+from .human import HumanDriving, hdm_acceleration, new_drivers, perceived, remember, step_processes
 from .noise import ou_step
 from .road import Road
 
@@ -94,11 +97,17 @@ class SimConfig:
     lane_change_cooldown: float = 4.0  # minimum time between two lane changes of a driver (s)
     # driver noise (sigma m/s^2, tau s) added to every acceleration (.noise); () for none
     acceleration_noise: tuple = ()
+    # human drivers (reaction time, estimation errors, anticipation, drift: .human) on the IDM; None for none
+    human: HumanDriving | None = None
     seed: int = 0
 
     def __post_init__(self):
         if self.car_following not in ("idm", "ovm"):
             raise ValueError(f"car_following must be 'idm' or 'ovm', got {self.car_following!r}")
+        if isinstance(self.human, dict):
+            object.__setattr__(self, "human", HumanDriving(**self.human))
+        if self.human is not None and self.car_following != "idm":
+            raise ValueError(f"human drivers follow the IDM (the human driver model), not {self.car_following!r}")
         if self.demand < 0 or self.minutes <= 0 or self.dt <= 0:
             raise ValueError(f"demand must be >= 0 and minutes, dt > 0, got {self}")
         noise = tuple(self.acceleration_noise)
@@ -154,6 +163,8 @@ class Simulator:
         self.config = config
         self.road = config.road
         self.rng = np.random.default_rng(config.seed)
+        # the human drivers' own draws, apart: with every human setting at zero a run is the IDM's, vehicle for vehicle
+        self.human_rng = np.random.default_rng((config.seed, 1))
         self.lane_start, self.lane_end = self.road.lane_extent()
         self.fleet = _Fleet()
         self.next_id = 1
@@ -161,6 +172,7 @@ class Simulator:
         self.arrived = 0
         self.inserted = []  # the parameters of every inserted vehicle, for SimResult.drivers
         self.key_scale = self.road.length + 1000.0
+        self.steps_done = 0
 
     # -- neighbours ---------------------------------------------------------------------------------
     def _sort(self):
@@ -328,8 +340,11 @@ class Simulator:
             noise=self._stationary_noise(n),
             id=np.arange(self.next_id, self.next_id + n),
         )
+        if cfg.human is not None:
+            new.update(new_drivers(cfg.human, self.human_rng, n, cfg.dt))
+            new["reaction_time"] = new["lag"] * cfg.dt
         self.next_id += n
-        self.inserted.append({k: new[k] for k in (*drivers, "id")})
+        self.inserted.append({k: new[k] for k in (*drivers, "id", *(("reaction_time",) if cfg.human else ()))})
         self.queue[lanes[sel]] -= 1
         self.fleet.add(new)
 
@@ -348,8 +363,11 @@ class Simulator:
             return 0
         self._sort()
         leader, follower = self._own_neighbours()
-        gap, v_lead = self._gap(f.pos, f.lane, leader)
-        acc = self._yield_to_mergers(self._acc(np.arange(len(f)), gap, v_lead))
+        if cfg.human is None:
+            acc = self._acc(np.arange(len(f)), *self._gap(f.pos, f.lane, leader))
+        else:
+            acc = self._human_acc(leader)
+        acc = self._yield_to_mergers(acc)
         acc, changes = self._lane_changes(acc, leader, follower)
         if cfg.acceleration_noise:
             f.a["noise"] = ou_step(f.noise, self.rng, *cfg.acceleration_noise, cfg.dt)
@@ -368,7 +386,24 @@ class Simulator:
         step_lat = self.road.lane_width / cfg.lane_change_time * dt
         f.a["offset"] = np.sign(f.offset) * np.maximum(np.abs(f.offset) - step_lat, 0.0)
         f.a["cooldown"] = f.cooldown - dt
+        self.steps_done += 1
         return changes
+
+    def _human_acc(self, leader):
+        """The human drivers' accelerations (:mod:`.human`): each acts on its memory of its ``leaders`` nearest
+        vehicles ahead in its lane, and brakes for the end of an ending lane as the IDM would."""
+        cfg, f, human = self.config, self.fleet, self.config.human
+        remember(f.a, self.steps_done)
+        step_processes(f.a, human, self.human_rng, cfg.dt)
+        chain = [leader]
+        for _ in range(human.leaders - 1):
+            chain.append(np.where(chain[-1] >= 0, leader[np.maximum(chain[-1], 0)], -1))
+        acc = hdm_acceleration(f.a, human, *perceived(f.a, self.steps_done, cfg.dt, np.stack(chain, 1)))
+        end = self.lane_end[f.lane]
+        ending = np.flatnonzero(end < self.road.length)
+        if len(ending):
+            acc[ending] = np.minimum(acc[ending], self._acc(ending, end[ending] - f.pos[ending], 0.0))
+        return acc
 
     def _no_overrun(self, new_pos, leader, margin: float = 0.5):
         """Cap new positions so that no vehicle passes its leader's new rear (minus ``margin``) or the end
