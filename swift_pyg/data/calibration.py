@@ -28,6 +28,7 @@ from ..sim.calibration import (
     lane_change_rate,
     smoothing_window,
 )
+from ..sim.human_calibration import fit_estimation_errors, fit_reaction_time
 from ..sim.noise import autocorrelation, fit_acceleration_noise
 from .commonroad_io import read_commonroad
 from .ngsim_io import read_ngsim_columns
@@ -142,6 +143,7 @@ def calibrate(
     min_rows: int = 50,
     minutes: float = 3.0,
     noise: bool = False,
+    human: bool = False,
     command: str = "",
     progress: bool = True,
 ) -> DriverCalibration:
@@ -149,7 +151,13 @@ def calibrate(
     ``smooth_s`` s on both), the Ornstein-Uhlenbeck driver noise to the fit's residuals
     (:func:`~swift_pyg.sim.noise.fit_acceleration_noise`; the drivers take it where ``noise``, and the source
     records it with the residuals' autocorrelation either way) and the MOBIL threshold to the NGSIM files'
-    lane-change rate (:func:`threshold_for_rate`, ``minutes`` per simulated regime, with the drivers' noise)."""
+    lane-change rate (:func:`threshold_for_rate`, ``minutes`` per simulated regime, with the drivers' noise).
+    With ``human`` (IDM only) the drivers are human (:mod:`swift_pyg.sim.human`): each fitted vehicle's reaction
+    time and IDM parameters at it (:func:`~swift_pyg.sim.human_calibration.fit_reaction_time`, drawn jointly),
+    and the gap error and its correlation time from the residuals
+    (:func:`~swift_pyg.sim.human_calibration.fit_estimation_errors`); the other human settings keep the HDM's."""
+    if human and model != "idm":
+        raise ValueError(f"calibrate: human drivers follow the IDM, not {model!r}")
     ngsim, commonroad = [Path(p) for p in ngsim], [Path(p) for p in commonroad]
     if not ngsim:
         raise ValueError("calibrate needs at least one raw NGSIM file (the lane-change rate comes from them)")
@@ -162,7 +170,17 @@ def calibrate(
         parts.append(obs)
         files.append({"file": path.name, "md5": _md5(path), "rows": len(c["Vehicle_ID"]), "observations": len(obs)})
     obs = _merge(parts)
-    fit = fit_car_following(obs, model, min_rows=min_rows)
+    human_fit = {}
+    if human:
+        reaction = fit_reaction_time(obs, min_rows=min_rows)
+        fit = reaction.fit
+        errors = fit_estimation_errors(obs, reaction)
+        times = reaction.reaction_time
+        human_fit = {"reaction_time": [float(times.min()), float(times.max())],
+                     "distance_error": round(errors["distance_error"], 4),
+                     "error_time": round(errors["error_time"], 2)}  # fmt: skip
+    else:
+        fit = fit_car_following(obs, model, min_rows=min_rows)
     r, window = acceleration_residuals(obs, fit), smoothing_window(smooth_s)
     noise_fit = fit_acceleration_noise(r.acceleration, r.vehicle, r.frame, window, 1.0 / RECORD_HZ)
     noise_fit = {k: round(v, 4) if isinstance(v, float) else v for k, v in noise_fit.items()}
@@ -173,8 +191,11 @@ def calibrate(
     noise = {model: noise_fit} if noise else {}
     rates = [lane_change_rate(c) for c in columns]
     changes, km = sum(r["lane_changes"] for r in rates), sum(r["vehicle_km"] for r in rates)
-    fits = {model: {"names": list(fit.names), "samples": fit.params.round(4).tolist()}}
-    calibration = DriverCalibration(model, fits, 0.0, {}, noise)
+    names, samples = list(fit.names), fit.params
+    if human:
+        names, samples = [*names, "reaction_time"], np.column_stack((samples, reaction.reaction_time))
+    fits = {model: {"names": names, "samples": samples.round(4).tolist()}}
+    calibration = DriverCalibration(model, fits, 0.0, {}, noise, human_fit)
     threshold, measured = threshold_for_rate(changes / km, calibration, minutes, progress=progress)
     source = {
         "command": command,
@@ -185,4 +206,6 @@ def calibrate(
         "residuals": residuals,
         "lane_changes": {"changes": changes, "vehicle_km": km, "per_vehicle_km": changes / km, "simulated": measured},
     }
-    return DriverCalibration(model, fits, round(threshold, 4), source, noise)
+    if human:
+        source["human"] = {**errors, "reaction_time_percentiles_10_50_90": np.percentile(times, (10, 50, 90)).tolist()}
+    return DriverCalibration(model, fits, round(threshold, 4), source, noise, human_fit)

@@ -30,6 +30,7 @@ import numpy as np
 import torch
 
 from .car_following import MAX_DECELERATION, MODELS, PARAMETERS
+from .human import HumanDriving
 from .simulator import RECORD_HZ, Drivers
 
 #: Bounds of every car-following parameter in a fit (SI units).
@@ -44,6 +45,9 @@ BOUNDS = {
     "width": (1.0, 80.0),
 }
 LEADER_LENGTH = 4.5  # m, the leader's length where the file does not give it (NGSIM US-101's mean car)
+#: The prior's width per parameter (log units) in a fit: weak, but for the comfortable deceleration b, which only
+#: rows of approaching a slower leader tell and which a weak prior lets pile up at its bound.
+PRIOR_SCALE = {**{name: 1.0 for name in BOUNDS}, "b": 0.3}
 
 
 def prior(drivers: Drivers = Drivers()) -> dict[str, float]:
@@ -229,7 +233,7 @@ def fit_car_following(
     obs: FollowingObservations,
     model: str = "idm",
     prior_params: dict | None = None,
-    prior_scale: float = 1.0,
+    prior_scale: float | dict | None = None,
     noise: float = 0.5,
     robust: float = 1.0,
     min_rows: int = 50,
@@ -241,7 +245,8 @@ def fit_car_following(
     :math:`\sum_k \rho\big((\hat a_k - a_k) / \sigma\big) + \sum_p (\theta_p - \theta^0_p)^2 / \tau^2`, with
     :math:`\rho` the soft-L1 loss of scale ``robust`` (rows the model does not describe, such as a merge
     or a yield, weigh less), :math:`\sigma` = ``noise`` (m/s²), the prior :math:`\theta^0` =
-    ``prior_params`` (default :func:`prior`) and :math:`\tau` = ``prior_scale`` (in log units, weak).
+    ``prior_params`` (default :func:`prior`) and :math:`\tau` = ``prior_scale`` (in log units: one for every
+    parameter, or per parameter; default :data:`PRIOR_SCALE`).
     Vehicles with fewer than ``min_rows`` observations are left out and counted.
     """
     if model not in MODELS:
@@ -252,6 +257,11 @@ def fit_car_following(
     names = PARAMETERS[model]
     p0 = {**prior(), **(prior_params or {})}
     theta0 = torch.tensor([np.log(p0[k]) for k in names], dtype=torch.float64)
+    if isinstance(prior_scale, (int, float)):
+        widths = {k: float(prior_scale) for k in names}
+    else:
+        widths = {**PRIOR_SCALE, **(prior_scale or {})}
+    tau = torch.tensor([widths[k] for k in names], dtype=torch.float64)
     low = torch.tensor([np.log(BOUNDS[k][0]) for k in names], dtype=torch.float64)
     high = torch.tensor([np.log(BOUNDS[k][1]) for k in names], dtype=torch.float64)
     fn, weight = MODELS[model], mask.double()
@@ -261,7 +271,7 @@ def fit_car_following(
         r = (fn(t["speed"], t["gap"], t["leader_speed"], p) - t["acceleration"]) / noise * weight
         z = (r / robust) ** 2
         soft_l1 = r * torch.sqrt(2.0 / (torch.sqrt(1.0 + z) + 1.0))  # its square is the soft-L1 loss
-        return torch.cat((soft_l1, (theta - theta0) / prior_scale), 1)
+        return torch.cat((soft_l1, (theta - theta0) / tau), 1)
 
     theta = theta0.repeat(len(ids), 1)
     damping = torch.full((len(ids), 1, 1), 1e-3, dtype=torch.float64)
@@ -345,8 +355,8 @@ class CalibratedDrivers(Drivers):
         if self.samples:
             drawn = np.asarray(self.samples)[rng.integers(len(self.samples), size=n)]
             car = out["cls"] != 3
-            for i, name in enumerate(self.names):
-                out[name] = np.where(car, drawn[:, i], out[name])
+            for i, name in enumerate(self.names):  # a driver's own (reaction time) where Drivers draws none
+                out[name] = np.where(car, drawn[:, i], out.get(name, drawn[:, i]))
         return out
 
 
@@ -355,14 +365,17 @@ class DriverCalibration:
     """What the simulator takes from real data (:func:`load_driver_calibration`, ``swift-pyg simulate --calibration``):
     the car-following ``model``, the fitted vehicles' parameters (``fits``: model -> ``{"names", "samples"}``),
     the MOBIL ``lane_change_threshold`` that matches the real lane-change rate, ``source`` (files, counts,
-    the command that made it) and ``acceleration_noise`` (model -> the :func:`~.noise.fit_acceleration_noise`
-    of that fit's residuals; a model without an entry drives without noise)."""
+    the command that made it), ``acceleration_noise`` (model -> the :func:`~.noise.fit_acceleration_noise`
+    of that fit's residuals; a model without an entry drives without noise) and ``human`` (the
+    :class:`~.human.HumanDriving` settings fitted, :mod:`.human_calibration`; empty: drivers are not human; the
+    fitted vehicles' reaction times are then among the ``fits``' names)."""
 
     model: str
     fits: dict
     lane_change_threshold: float
     source: dict
     acceleration_noise: dict = dataclasses.field(default_factory=dict)
+    human: dict = dataclasses.field(default_factory=dict)
 
     def drivers(self, model: str | None = None) -> CalibratedDrivers:
         model = model or self.model
@@ -374,7 +387,8 @@ class DriverCalibration:
         return CalibratedDrivers(names=tuple(fit["names"]), samples=tuple(tuple(s) for s in fit["samples"]))
 
     def apply(self, config, model: str | None = None):
-        """``config`` (a :class:`~.simulator.SimConfig`) with the calibrated drivers, model, threshold and noise."""
+        """``config`` (a :class:`~.simulator.SimConfig`) with the calibrated drivers, model, threshold, noise and
+        human driving."""
         model = model or self.model
         noise = self.acceleration_noise.get(model)
         return dataclasses.replace(
@@ -383,6 +397,7 @@ class DriverCalibration:
             drivers=self.drivers(model),
             lane_change_threshold=self.lane_change_threshold,
             acceleration_noise=(noise["sigma"], noise["tau"]) if noise else (),
+            human=HumanDriving(**self.human) if self.human else None,
         )
 
     def save(self, path: str | Path):

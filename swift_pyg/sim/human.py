@@ -84,11 +84,15 @@ PROCESSES = ("w_s", "w_l", "w_T", "w_v")
 REMEMBERED = ("pos", "v", "acc")
 
 
-def new_drivers(human: HumanDriving, rng: np.random.Generator, n: int, dt: float) -> dict:
-    """The per-vehicle state of ``n`` new vehicles: reaction lags (steps), the processes of :data:`PROCESSES`
-    drawn from their stationary law, and an empty memory (``past_*`` of :data:`REMEMBERED`, filled on entry)."""
+def new_drivers(human: HumanDriving, rng: np.random.Generator, n: int, dt: float, reaction=None) -> dict:
+    """The per-vehicle state of ``n`` new vehicles: reaction lags (steps; of the drivers' own ``reaction`` times
+    where given, e.g. drawn from fitted vehicles, within ``human.reaction_time``), the processes of
+    :data:`PROCESSES` drawn from their stationary law, and an empty memory (``past_*`` of :data:`REMEMBERED`,
+    filled on entry)."""
     low, high = human.reaction_time
-    state = {"lag": np.round(rng.uniform(low, high, n) / dt).astype(np.int64)}
+    drawn = rng.uniform(low, high, n)
+    seconds = drawn if reaction is None else np.clip(np.asarray(reaction, float), low, high)
+    state = {"lag": np.round(seconds / dt).astype(np.int64)}
     state.update({name: rng.standard_normal(n) for name in PROCESSES})
     state.update({f"past_{q}": np.full((n, human.memory(dt)), np.nan) for q in REMEMBERED})
     return state

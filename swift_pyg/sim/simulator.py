@@ -341,7 +341,7 @@ class Simulator:
             id=np.arange(self.next_id, self.next_id + n),
         )
         if cfg.human is not None:
-            new.update(new_drivers(cfg.human, self.human_rng, n, cfg.dt))
+            new.update(new_drivers(cfg.human, self.human_rng, n, cfg.dt, new.get("reaction_time")))
             new["reaction_time"] = new["lag"] * cfg.dt
         self.next_id += n
         self.inserted.append({k: new[k] for k in (*drivers, "id", *(("reaction_time",) if cfg.human else ()))})

@@ -15,7 +15,7 @@ def calibrate_drivers(
     """Fit the simulator's drivers to the raw NGSIM ``.txt`` files in ``ngsim`` (lane changes to the CommonRoad
     scenes in ``commonroad`` too), save the driver calibration as JSON in ``out`` and print what was fitted.
     ``options``: those of :func:`~swift_pyg.data.calibration.calibrate` (``model``, ``smooth_s``, ``min_rows``,
-    ``minutes``, ``noise``, ``command``: the command recorded in the file)."""
+    ``minutes``, ``noise``, ``human``, ``command``: the command recorded in the file)."""
     files = sorted(Path(ngsim).glob("*.txt"))
     if not files:
         raise FileNotFoundError(f"calibrate: no raw NGSIM .txt files in {str(ngsim)!r}")
@@ -32,4 +32,8 @@ def calibrate_drivers(
     print(f"  driver noise (Ornstein-Uhlenbeck) sigma {ou['sigma']:.3f} m/s^2, tau {ou['tau']:.3f} s, residual "
           f"autocorrelation {ou['autocorrelation']:.3f} at {ou['window']} frames: "
           f"{'drivers take it' if fitted.acceleration_noise else 'not used (--noise uses it)'}")  # fmt: skip
+    if fitted.human:
+        h, p10, p50, p90 = fitted.human, *fitted.source["human"]["reaction_time_percentiles_10_50_90"]
+        print(f"  human drivers: reaction time 10% {p10:.1f} s, median {p50:.1f} s, 90% {p90:.1f} s; gap error "
+              f"{h['distance_error']:.3f} (relative), its correlation time {h['error_time']:.1f} s")  # fmt: skip
     return fitted
