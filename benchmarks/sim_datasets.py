@@ -16,7 +16,10 @@ US-101 file cut by the shipped configuration ngsim (``us101``, the real referenc
   least-squares MLPs on the scored agent's own history and with its neighbours, and the spread of the real
   departure from constant velocity, at 1..5 s.
 
-Each dataset is cached where its configuration puts it, or under ``--root DIR/<name>``. Writes
+``--cut-as-us101``: the simulated datasets' scenes cut as the US-101 file's are (one per target, its neighbours
+within :data:`~swift_pyg.data.windows.NGSIM_NEIGHBOUR_RANGE`), so that the predictability of simulated and real
+windows compares like with like. Each dataset is cached where its configuration puts it, or under
+``--root DIR/<name>``. Writes
 ``sim_datasets.json`` / ``.md``. ``--quick``: a quarter of a simulated minute and two MLP epochs.
 """
 
@@ -28,6 +31,7 @@ import numpy as np
 
 from swift_pyg.config import dataset_from_config, load_config, protocol, regime_ovm
 from swift_pyg.data import regime_scenarios
+from swift_pyg.data.windows import NGSIM_NEIGHBOUR_RANGE
 from swift_pyg.flow import REGIMES
 from swift_pyg.flow.report import regime_report
 from swift_pyg.report_io import markdown_table
@@ -43,6 +47,8 @@ DATASETS = {
     "us101": ("ngsim", (f"data.raw={NGSIM}", "data.seed=0")),
 }
 MINUTES, QUICK_MINUTES = 8, 0.25
+#: ``--cut-as-us101``: the simulated scenes cut as the NGSIM loader cuts the US-101 file's.
+CUT_AS_US101 = (f"data.window.neighbour_range={NGSIM_NEIGHBOUR_RANGE}", "data.window.scenes=per_target")
 #: Cars drawn from a driver population for its spread.
 DRIVER_SAMPLE = 10_000
 #: The car-following parameters whose spread is reported, where a population draws them.
@@ -63,9 +69,10 @@ def driver_spread(config: dict) -> dict:
 def measure(name: str, args) -> dict:
     base, overrides = DATASETS[name]
     simulated = base == "sim"
-    minutes = [f"data.options.minutes={QUICK_MINUTES if args.quick else MINUTES}"] if simulated else []
+    simulation = [f"data.options.minutes={QUICK_MINUTES if args.quick else MINUTES}"] if simulated else []
+    simulation += list(CUT_AS_US101) if simulated and args.cut_as_us101 else []
     root = [f"data.root={Path(args.root) / name}"] if args.root else []
-    config = load_config(base, [*overrides, *minutes, *root])
+    config = load_config(base, [*overrides, *simulation, *root])
     splits = {split: dataset_from_config(config, split, log=False) for split in ("train", "val", "test")}
     traffic = regime_report(splits["test"], name, regime_ovm(config), progress=False).result["groups"]["overall"]
     return {
@@ -116,6 +123,7 @@ def main():
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--epochs", type=int, default=60, help="MLP epochs (the best validation epoch is scored)")
     p.add_argument("--datasets", default=",".join(DATASETS), help=f"comma-separated, of {list(DATASETS)}")
+    p.add_argument("--cut-as-us101", action="store_true", help="cut the simulated scenes as the US-101 file's")
     p.add_argument("--root", default=None, help="cache each dataset in ROOT/<name> (default: its configuration's)")
     args = p.parse_args()
     names = [n for n in args.datasets.split(",") if n]
@@ -128,7 +136,8 @@ def main():
         results[name] = measure(name, args)
     text = markdown(results)
     print(text)
-    write(__file__, args.out, {"quick": args.quick, "epochs": args.epochs, "results": results}, text)
+    write(__file__, args.out, {"quick": args.quick, "epochs": args.epochs, "cut_as_us101": args.cut_as_us101,
+                               "results": results}, text)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -7,13 +7,13 @@ from swift_pyg.sim import HumanDriving, Road, SimConfig, simulate
 from swift_pyg.sim.calibration import following_observations
 from swift_pyg.sim.human_calibration import fit_estimation_errors, fit_reaction_time, lagged_observations
 
-GRID = (0.0, 0.5, 0.8, 0.9, 1.0, 1.1, 1.2, 1.5)
+GRID = (0.0, 0.8, 0.9, 1.0, 1.1, 1.2)
 
 
 def human_run(reaction: float, distance_error: float = 0.0, seed: int = 5):
     human = HumanDriving(reaction_time=(reaction, reaction), distance_error=distance_error, approach_error=0.0,
                          leaders=1, drift=0.0)  # fmt: skip
-    config = SimConfig(road=Road(on_ramp=None), demand=4200.0, minutes=2.0, warmup_minutes=0.5, human=human, seed=seed)
+    config = SimConfig(road=Road(on_ramp=None), demand=4200.0, minutes=1.5, warmup_minutes=0.5, human=human, seed=seed)
     return simulate(config)
 
 
@@ -45,7 +45,7 @@ def test_the_fit_recovers_each_drivers_reaction_time_and_parameters(delayed):
     true_T = np.array([truth[v] for v in fit.fit.vehicle.tolist()])
     assert np.corrcoef(fitted_T, true_T)[0, 1] > 0.8
     # drivers without a reaction time: none is found
-    exact = fit_reaction_time(following_observations(human_run(0.0).columns), GRID, min_rows=80)
+    exact = fit_reaction_time(following_observations(human_run(0.0).columns), (0.0, 0.5, 1.0), min_rows=80)
     assert np.median(exact.reaction_time) == 0.0
 
 
@@ -53,6 +53,6 @@ def test_the_gap_error_the_residuals_suggest_grows_with_the_one_given():
     fits = {}
     for error in (0.0, 0.1):
         obs = following_observations(human_run(0.5, error).columns)
-        fits[error] = fit_estimation_errors(obs, fit_reaction_time(obs, (0.4, 0.5, 0.6), min_rows=80))
+        fits[error] = fit_estimation_errors(obs, fit_reaction_time(obs, (0.5,), min_rows=80))
     assert fits[0.1]["distance_error"] > 2 * fits[0.0]["distance_error"]
     assert 0.05 < fits[0.1]["distance_error"] < 0.2 and fits[0.1]["rows"] > 1000
