@@ -38,9 +38,11 @@ def cmd_calibrate(args):
     flags = {"ngsim": args.ngsim, "commonroad": args.commonroad, "model": args.model, "smooth": args.smooth,
              "min-rows": args.min_rows, "minutes": args.minutes, "out": args.out}  # fmt: skip
     command = "swift-pyg calibrate " + " ".join(f"--{k} {v}" for k, v in flags.items() if v is not None)
-    command += (" --noise" if args.noise else "") + (" --human" if args.human else "")
+    switches = {"noise": args.noise, "human": args.human, "regime-lane-changes": args.regime_lane_changes}
+    command += "".join(f" --{name}" for name, on in switches.items() if on)
     options = dict(model=args.model, smooth_s=args.smooth, min_rows=args.min_rows, minutes=args.minutes,
-                   noise=args.noise, human=args.human, command=command)  # fmt: skip
+                   noise=args.noise, human=args.human, regime_lane_changes=args.regime_lane_changes,
+                   command=command)  # fmt: skip
     workflows.calibrate_drivers(args.ngsim, args.out, args.commonroad, **options)
 
 
@@ -217,6 +219,8 @@ def _calibrate(p):
     p.add_argument("--noise", action="store_true", help="drivers take the noise fitted to the residuals")
     p.add_argument("--human", action="store_true",
                    help="human drivers (IDM): reaction times and estimation errors fitted too")  # fmt: skip
+    p.add_argument("--regime-lane-changes", action="store_true",
+                   help="one MOBIL threshold per regime, matching the real lane-change rate in each")  # fmt: skip
     p.add_argument("--out", required=True, help="the driver calibration file to write (JSON)")
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from ..flow.statistics import REGIMES
 from ..sim import RECORD_HZ, simulate
 from ..sim.calibration import (
     LEADER_LENGTH,
@@ -30,6 +31,7 @@ from ..sim.calibration import (
 )
 from ..sim.human_calibration import fit_estimation_errors, fit_reaction_time
 from ..sim.noise import autocorrelation, fit_acceleration_noise
+from ..sim.realism import concat_quantities, lane_change_rates, trajectory_quantities
 from .commonroad_io import read_commonroad
 from .ngsim_io import read_ngsim_columns
 from .simulated import regime_scenarios
@@ -135,6 +137,33 @@ def threshold_for_rate(
     return float(value), measured
 
 
+def thresholds_for_regime_rates(
+    rates: dict, calibration: DriverCalibration, minutes: float = 3.0, seed: int = 0, progress=False
+):
+    """The MOBIL threshold per regime (free, synchronized, congested, of each driver's spacing) whose simulated
+    lane changes per vehicle-km in that regime (:func:`~swift_pyg.sim.realism.lane_change_rates`, pooled over the
+    default traffic with ``calibration``'s drivers) match ``rates[regime]``: simulated with each of
+    :data:`THRESHOLDS` in every regime, interpolated in log-log per regime (a driver's regime is local, so one
+    regime's threshold hardly moves another's rate). Returns the three and the rates measured."""
+    measured = []
+    scenarios = regime_scenarios(minutes, seed, drivers=calibration).values()
+    for threshold in tqdm(THRESHOLDS, desc="lane-change thresholds", disable=not progress):
+        runs = [trajectory_quantities(simulate(dataclasses.replace(c, lane_change_threshold=threshold)).columns)
+                for c in scenarios]  # fmt: skip
+        measured.append({"threshold": threshold, **lane_change_rates(concat_quantities(runs))})
+    chosen = []
+    for regime in REGIMES:
+        r = np.array([m[regime] for m in measured])
+        ok = np.isfinite(r) & (r > 0)
+        if ok.sum() < 2:
+            raise ValueError(f"thresholds_for_regime_rates: the simulations change lanes in the {regime} regime at "
+                             f"fewer than two thresholds ({r.tolist()}); simulate more minutes")  # fmt: skip
+        order = np.argsort(r[ok])
+        grid = np.asarray(THRESHOLDS)[ok][order]
+        chosen.append(float(np.exp(np.interp(np.log(rates[regime]), np.log(r[ok][order]), np.log(grid)))))
+    return tuple(chosen), measured
+
+
 def calibrate(
     ngsim: list[str | Path],
     commonroad: list[str | Path] = (),
@@ -144,6 +173,7 @@ def calibrate(
     minutes: float = 3.0,
     noise: bool = False,
     human: bool = False,
+    regime_lane_changes: bool = False,
     command: str = "",
     progress: bool = True,
 ) -> DriverCalibration:
@@ -155,7 +185,9 @@ def calibrate(
     With ``human`` (IDM only) the drivers are human (:mod:`swift_pyg.sim.human`): each fitted vehicle's reaction
     time and IDM parameters at it (:func:`~swift_pyg.sim.human_calibration.fit_reaction_time`, drawn jointly),
     and the gap error and its correlation time from the residuals
-    (:func:`~swift_pyg.sim.human_calibration.fit_estimation_errors`); the other human settings keep the HDM's."""
+    (:func:`~swift_pyg.sim.human_calibration.fit_estimation_errors`); the other human settings keep the HDM's.
+    With ``regime_lane_changes`` the MOBIL threshold is one per regime, matching the NGSIM files' rate in each
+    (:func:`thresholds_for_regime_rates`)."""
     if human and model != "idm":
         raise ValueError(f"calibrate: human drivers follow the IDM, not {model!r}")
     ngsim, commonroad = [Path(p) for p in ngsim], [Path(p) for p in commonroad]
@@ -196,7 +228,13 @@ def calibrate(
         names, samples = [*names, "reaction_time"], np.column_stack((samples, reaction.reaction_time))
     fits = {model: {"names": names, "samples": samples.round(4).tolist()}}
     calibration = DriverCalibration(model, fits, 0.0, {}, noise, human_fit)
-    threshold, measured = threshold_for_rate(changes / km, calibration, minutes, progress=progress)
+    if regime_lane_changes:
+        real = lane_change_rates(concat_quantities([trajectory_quantities(c) for c in columns]))
+        threshold, measured = thresholds_for_regime_rates(real, calibration, minutes, progress=progress)
+        threshold = [round(t, 4) for t in threshold]
+    else:
+        threshold, measured = threshold_for_rate(changes / km, calibration, minutes, progress=progress)
+        threshold = round(threshold, 4)
     source = {
         "command": command,
         "files": files,
@@ -204,8 +242,14 @@ def calibrate(
         "observations": obs.report,
         "fit": fit.summary(),
         "residuals": residuals,
-        "lane_changes": {"changes": changes, "vehicle_km": km, "per_vehicle_km": changes / km, "simulated": measured},
+        "lane_changes": {
+            "changes": changes,
+            "vehicle_km": km,
+            "per_vehicle_km": changes / km,
+            "simulated": measured,
+            **({"per_regime": real} if regime_lane_changes else {}),
+        },  # fmt: skip
     }
     if human:
         source["human"] = {**errors, "reaction_time_percentiles_10_50_90": np.percentile(times, (10, 50, 90)).tolist()}
-    return DriverCalibration(model, fits, round(threshold, 4), source, noise, human_fit)
+    return DriverCalibration(model, fits, threshold, source, noise, human_fit)

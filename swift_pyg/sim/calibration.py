@@ -364,7 +364,8 @@ class CalibratedDrivers(Drivers):
 class DriverCalibration:
     """What the simulator takes from real data (:func:`load_driver_calibration`, ``swift-pyg simulate --calibration``):
     the car-following ``model``, the fitted vehicles' parameters (``fits``: model -> ``{"names", "samples"}``),
-    the MOBIL ``lane_change_threshold`` that matches the real lane-change rate, ``source`` (files, counts,
+    the MOBIL ``lane_change_threshold`` that matches the real lane-change rate (or one per regime, matching each
+    regime's), ``source`` (files, counts,
     the command that made it), ``acceleration_noise`` (model -> the :func:`~.noise.fit_acceleration_noise`
     of that fit's residuals; a model without an entry drives without noise) and ``human`` (the
     :class:`~.human.HumanDriving` settings fitted, :mod:`.human_calibration`; empty: drivers are not human; the
@@ -372,7 +373,7 @@ class DriverCalibration:
 
     model: str
     fits: dict
-    lane_change_threshold: float
+    lane_change_threshold: float | list
     source: dict
     acceleration_noise: dict = dataclasses.field(default_factory=dict)
     human: dict = dataclasses.field(default_factory=dict)

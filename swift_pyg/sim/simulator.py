@@ -27,6 +27,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from tqdm.auto import tqdm
 
+from ..flow.ovm import OptimalVelocityModel
+from ..flow.statistics import REGIMES, regime_of_spacing
 from .car_following import MAX_DECELERATION, acceleration
 from .human import HumanDriving, hdm_acceleration, new_drivers, perceived, remember, step_processes
 from .noise import ou_step
@@ -88,7 +90,10 @@ class SimConfig:
     dt: float = 0.1
     car_following: str = "idm"
     drivers: Drivers = field(default_factory=Drivers)
-    lane_change_threshold: float = 0.2  # MOBIL a_thr (m/s^2)
+    # MOBIL a_thr (m/s^2), or (free, synchronized, congested): by the regime of the driver's spacing to its leader
+    # (Definitions 2-4 with the regime OVM regime_ovm, as the datasets and the realism report label regimes)
+    lane_change_threshold: float | tuple = 0.2
+    regime_ovm: str = "highway"
     safe_decel: float = 4.0  # MOBIL b_safe (m/s^2)
     ending_lane_bias: float = 2.0  # incentive to leave a lane that ends ahead (m/s^2)
     merge_zone: float = 200.0  # last metres of an ending lane where neighbours yield (m)
@@ -106,6 +111,13 @@ class SimConfig:
             raise ValueError(f"car_following must be 'idm' or 'ovm', got {self.car_following!r}")
         if isinstance(self.human, dict):
             object.__setattr__(self, "human", HumanDriving(**self.human))
+        threshold = self.lane_change_threshold
+        if isinstance(threshold, (int, float)):
+            object.__setattr__(self, "lane_change_threshold", float(threshold))
+        else:
+            object.__setattr__(self, "lane_change_threshold", tuple(float(t) for t in threshold))
+            if len(self.lane_change_threshold) != len(REGIMES):
+                raise ValueError(f"lane_change_threshold: one value, or one per regime {REGIMES}, got {threshold}")
         if self.human is not None and self.car_following != "idm":
             raise ValueError(f"human drivers follow the IDM (the human driver model), not {self.car_following!r}")
         if self.demand < 0 or self.minutes <= 0 or self.dt <= 0:
@@ -173,6 +185,7 @@ class Simulator:
         self.inserted = []  # the parameters of every inserted vehicle, for SimResult.drivers
         self.key_scale = self.road.length + 1000.0
         self.steps_done = 0
+        self.regime_ovm = OptimalVelocityModel.named(config.regime_ovm)
 
     # -- neighbours ---------------------------------------------------------------------------------
     def _sort(self):
@@ -239,9 +252,20 @@ class Simulator:
         np.minimum.at(acc, fol[polite], a_yield[polite])
         return acc
 
+    def _thresholds(self, leader):
+        """Each driver's MOBIL threshold: the one, or that of the regime of its spacing to its leader (free
+        without a leader)."""
+        threshold = self.config.lane_change_threshold
+        if isinstance(threshold, float):
+            return threshold
+        f = self.fleet
+        spacing = np.where(leader >= 0, f.pos[np.maximum(leader, 0)] - f.pos, INF)
+        return np.asarray(threshold)[regime_of_spacing(np.minimum(spacing, 1e3), self.regime_ovm)]
+
     def _lane_changes(self, acc, leader, follower):
         cfg, f = self.config, self.fleet
         n = len(f)
+        threshold = self._thresholds(leader)
         idx = np.arange(n)
         best_gain = np.full(n, -INF)
         best_lane = f.lane.copy()
@@ -277,7 +301,7 @@ class Simulator:
                 a_c
                 - acc[c]
                 + f.politeness[c] * (a_f_new - a_f_old + a_o_new - a_o_old)
-                - cfg.lane_change_threshold
+                - (threshold if isinstance(threshold, float) else threshold[c])
                 + cfg.ending_lane_bias * leaving_ending
             )
             better = safe & (gain > 0) & (gain > best_gain[c])

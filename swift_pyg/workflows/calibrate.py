@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from ..data.calibration import calibrate
 from ..sim.calibration import DriverCalibration
 
@@ -15,16 +17,17 @@ def calibrate_drivers(
     """Fit the simulator's drivers to the raw NGSIM ``.txt`` files in ``ngsim`` (lane changes to the CommonRoad
     scenes in ``commonroad`` too), save the driver calibration as JSON in ``out`` and print what was fitted.
     ``options``: those of :func:`~swift_pyg.data.calibration.calibrate` (``model``, ``smooth_s``, ``min_rows``,
-    ``minutes``, ``noise``, ``human``, ``command``: the command recorded in the file)."""
+    ``minutes``, ``noise``, ``human``, ``regime_lane_changes``, ``command``: the command recorded in the file)."""
     files = sorted(Path(ngsim).glob("*.txt"))
     if not files:
         raise FileNotFoundError(f"calibrate: no raw NGSIM .txt files in {str(ngsim)!r}")
     scenes = sorted(Path(commonroad).glob("*.xml")) if commonroad else []
     fitted = calibrate(files, scenes, **options)
     fitted.save(out)
-    fit = fitted.source["fit"]
+    fit, threshold = fitted.source["fit"], fitted.lane_change_threshold
+    threshold = " / ".join(f"{t:.3f}" for t in np.atleast_1d(threshold))
     print(f"{out}: {fitted.model} fitted to {fit['vehicles']} vehicles ({fit['rows']} observations, median "
-          f"acceleration RMSE {fit['rmse_median']:.2f} m/s^2); MOBIL threshold {fitted.lane_change_threshold:.3f} "
+          f"acceleration RMSE {fit['rmse_median']:.2f} m/s^2); MOBIL threshold {threshold} "
           f"m/s^2 for {fitted.source['lane_changes']['per_vehicle_km']:.2f} lane changes per vehicle-km")  # fmt: skip
     for name, (p10, p50, p90) in fit["percentiles_10_50_90"].items():
         print(f"  {name:6s} 10% {p10:7.3f}   median {p50:7.3f}   90% {p90:7.3f}")

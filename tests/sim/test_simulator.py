@@ -116,3 +116,17 @@ def test_invalid_configs():
         Road(length=500.0)
     with pytest.raises(ValueError, match="lane drop needs"):
         Road(lanes=1, on_ramp=None, lane_drop=LaneDrop())
+
+
+def test_a_mobil_threshold_per_regime_of_each_drivers_spacing():
+    from swift_pyg.sim.realism import lane_change_rates, trajectory_quantities
+
+    dense = dict(road=Road(on_ramp=None, lane_drop=LaneDrop(1500.0)), demand=4800.0, minutes=1.0, seed=2)
+    rates = {}
+    for name, threshold in (("one", 0.1), ("no congested changes", (0.1, 0.1, 50.0))):
+        run = simulate(SimConfig(**dense, lane_change_threshold=threshold))
+        rates[name] = lane_change_rates(trajectory_quantities(run.columns))
+    assert rates["one"]["congested"] > 0 and rates["no congested changes"]["congested"] < 0.2 * rates["one"]["congested"]
+    assert rates["no congested changes"]["free"] > 0
+    with pytest.raises(ValueError, match="one per regime"):
+        SimConfig(lane_change_threshold=(0.1, 0.2))
