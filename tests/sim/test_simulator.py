@@ -126,7 +126,8 @@ def test_a_mobil_threshold_per_regime_of_each_drivers_spacing():
     for name, threshold in (("one", 0.1), ("no congested changes", (0.1, 0.1, 50.0))):
         run = simulate(SimConfig(**dense, lane_change_threshold=threshold))
         rates[name] = lane_change_rates(trajectory_quantities(run.columns))
-    assert rates["one"]["congested"] > 0 and rates["no congested changes"]["congested"] < 0.2 * rates["one"]["congested"]
-    assert rates["no congested changes"]["free"] > 0
+    one, none_congested = rates["one"], rates["no congested changes"]
+    assert one["congested"] > 0 and none_congested["congested"] < 0.2 * one["congested"]
+    assert none_congested["free"] > 0
     with pytest.raises(ValueError, match="one per regime"):
         SimConfig(lane_change_threshold=(0.1, 0.2))
