@@ -182,9 +182,9 @@ def calibrate(
     (:func:`~swift_pyg.sim.noise.fit_acceleration_noise`; the drivers take it where ``noise``, and the source
     records it with the residuals' autocorrelation either way) and the MOBIL threshold to the NGSIM files'
     lane-change rate (:func:`threshold_for_rate`, ``minutes`` per simulated regime, with the drivers' noise).
-    With ``human`` (IDM only) the drivers are human (:mod:`swift_pyg.sim.human`): each fitted vehicle's reaction
-    time and IDM parameters at it (:func:`~swift_pyg.sim.human_calibration.fit_reaction_time`, drawn jointly),
-    and the gap error and its correlation time from the residuals
+    With ``human`` (IDM only) the drivers are human (:mod:`swift_pyg.sim.human`): their reaction time and each
+    fitted vehicle's IDM parameters at it (:func:`~swift_pyg.sim.human_calibration.fit_reaction_time`), and the
+    gap error and its correlation time from the residuals
     (:func:`~swift_pyg.sim.human_calibration.fit_estimation_errors`); the other human settings keep the HDM's.
     With ``regime_lane_changes`` the MOBIL threshold is one per regime, matching the NGSIM files' rate in each
     (:func:`thresholds_for_regime_rates`)."""
@@ -207,8 +207,7 @@ def calibrate(
         reaction = fit_reaction_time(obs, min_rows=min_rows)
         fit = reaction.fit
         errors = fit_estimation_errors(obs, reaction)
-        times = reaction.reaction_time
-        human_fit = {"reaction_time": [float(times.min()), float(times.max())],
+        human_fit = {"reaction_time": [reaction.reaction_time, reaction.reaction_time],
                      "distance_error": round(errors["distance_error"], 4),
                      "error_time": round(errors["error_time"], 2)}  # fmt: skip
     else:
@@ -223,10 +222,7 @@ def calibrate(
     noise = {model: noise_fit} if noise else {}
     rates = [lane_change_rate(c) for c in columns]
     changes, km = sum(r["lane_changes"] for r in rates), sum(r["vehicle_km"] for r in rates)
-    names, samples = list(fit.names), fit.params
-    if human:
-        names, samples = [*names, "reaction_time"], np.column_stack((samples, reaction.reaction_time))
-    fits = {model: {"names": names, "samples": samples.round(4).tolist()}}
+    fits = {model: {"names": list(fit.names), "samples": fit.params.round(4).tolist()}}
     calibration = DriverCalibration(model, fits, 0.0, {}, noise, human_fit)
     if regime_lane_changes:
         real = lane_change_rates(concat_quantities([trajectory_quantities(c) for c in columns]))
@@ -251,5 +247,6 @@ def calibrate(
         },  # fmt: skip
     }
     if human:
-        source["human"] = {**errors, "reaction_time_percentiles_10_50_90": np.percentile(times, (10, 50, 90)).tolist()}
+        source["human"] = {**errors, "reaction_time_grid": list(reaction.grid),
+                           "pooled_median_residual": reaction.pooled.round(5).tolist()}  # fmt: skip
     return DriverCalibration(model, fits, threshold, source, noise, human_fit)

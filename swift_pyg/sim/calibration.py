@@ -368,8 +368,7 @@ class DriverCalibration:
     regime's), ``source`` (files, counts,
     the command that made it), ``acceleration_noise`` (model -> the :func:`~.noise.fit_acceleration_noise`
     of that fit's residuals; a model without an entry drives without noise) and ``human`` (the
-    :class:`~.human.HumanDriving` settings fitted, :mod:`.human_calibration`; empty: drivers are not human; the
-    fitted vehicles' reaction times are then among the ``fits``' names)."""
+    :class:`~.human.HumanDriving` settings fitted, :mod:`.human_calibration`; empty: drivers are not human)."""
 
     model: str
     fits: dict

@@ -23,8 +23,8 @@ driver all the time. Per driver :math:`\alpha` and step (:class:`HumanDriving` h
   (``drift``) and slow unit-variance processes of correlation time ``drift_time``; between drivers the
   parameters vary as their population draws them (:class:`~.simulator.Drivers`).
 
-With every setting at zero and one leader the model is the IDM, step for step. Lane changes (MOBIL) keep the
-instantaneous, exact view: the HDM is about following.
+With every setting at zero and one leader the model is the IDM, step for step (to rounding). Lane changes (MOBIL)
+keep the instantaneous, exact view: the HDM is about following.
 """
 
 from __future__ import annotations
@@ -119,8 +119,8 @@ def remember(fleet: dict, step: int) -> None:
 def perceived(fleet: dict, step: int, dt: float, leaders: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each driver's view of its ``leaders`` (``[n, J]`` fleet indices, -1 where none): from the positions and
     speeds of its reaction time ago, anticipated over it (the module docstring's :math:`s', v'`). Returns the
-    perceived own speed ``[n]``, gaps ``[n, J]`` (inf where there is no such leader) and leader speeds ``[n, J]``
-    (the perceived speed less the remembered approach rate)."""
+    perceived own speed ``[n]``, gaps ``[n, J]`` (inf where there is no such leader) and approach rates ``[n, J]``
+    (own speed less the leader's, remembered)."""
     memory = fleet["past_pos"].shape[1]
     slot = (step - fleet["lag"]) % memory
     rows = np.arange(len(slot))
@@ -131,19 +131,20 @@ def perceived(fleet: dict, step: int, dt: float, leaders: np.ndarray) -> tuple[n
     lead_pos, lead_v = fleet["past_pos"][lead, slot[:, None]], fleet["past_v"][lead, slot[:, None]]
     dv = own_v[:, None] - lead_v
     gap = lead_pos - fleet["length"][lead] - own_pos[:, None] - lag_s[:, None] * dv
-    return v_seen, np.where(has, gap, np.inf), np.where(has, v_seen[:, None] - dv, v_seen[:, None])
+    return v_seen, np.where(has, gap, np.inf), np.where(has, dv, 0.0)
 
 
-def hdm_acceleration(p: dict, human: HumanDriving, v, gaps, v_leads) -> np.ndarray:
+def hdm_acceleration(p: dict, human: HumanDriving, v, gaps, approach) -> np.ndarray:
     r"""The HDM's acceleration (the module docstring) of drivers with parameters ``p`` (their ``v0``, ``T``, ``a``,
     ``b``, ``s0``, drifted by ``w_T``, ``w_v``; error processes ``w_s``, ``w_l``) at perceived speed ``v``, with
-    the perceived gaps ``[n, leaders]`` (inf where there is no such leader) and leader speeds ``[n, leaders]``."""
+    the perceived gaps ``[n, leaders]`` (inf where there is no such leader) and approach rates ``[n, leaders]``
+    (own speed less the leader's)."""
     v0 = p["v0"] * np.exp(human.drift * p["w_v"])
     time_gap = p["T"] * np.exp(human.drift * p["w_T"])
     present = np.isfinite(gaps)
     gaps = np.where(present, gaps, 1.0)
     gap_seen = gaps * np.exp(human.distance_error * p["w_s"])[:, None]
-    dv = v[:, None] - v_leads - gaps * human.approach_error * p["w_l"][:, None]
+    dv = approach - gaps * human.approach_error * p["w_l"][:, None]
     s_star = p["s0"][:, None] + np.maximum(
         v[:, None] * time_gap[:, None] + v[:, None] * dv / (2.0 * np.sqrt(p["a"] * p["b"]))[:, None], 0.0
     )

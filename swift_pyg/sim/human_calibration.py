@@ -5,13 +5,19 @@ the estimation errors the fit leaves.
    seen with a reaction time of ``lag`` frames: each row's acceleration against the situation ``lag`` frames
    before, anticipated over the lag as the HDM's driver does (:func:`~.human.perceived`): the gap less the lag
    times the approach rate, the speed plus the lag times the acceleration that led to it.
-2. :func:`fit_reaction_time`: per vehicle, the IDM fitted (:func:`~.calibration.fit_car_following`) at every lag
-   of a grid, the lag of the smallest robust cost its reaction time; the IDM parameters at that lag are its fit.
+2. :func:`fit_reaction_time`: the drivers' reaction time, one for all: per vehicle, the IDM fitted
+   (:func:`~.calibration.fit_car_following`) at every lag of a grid and its median absolute residual (the median,
+   as the rows around a lane change, where the leader changes within the lag, fit no lag); the lag of the smallest
+   geometric mean of those over the vehicles is the reaction time, and each vehicle's IDM parameters there are its
+   fit. One vehicle's costs alone hardly tell its own lag (they are flat while it keeps a steady gap); pooled over
+   the vehicles they recover the simulator's (tests/sim/test_human_calibration.py).
 3. :func:`fit_estimation_errors`: the relative gap error :math:`V_s` whose effect on the acceleration matches the
-   residuals' spread, :math:`V_s \approx \mathrm{std}(r / (s \, \partial a / \partial s))` over the rows (the
-   linear effect of :math:`s e^{V_s w_s}` on the IDM), and their correlation time (the residuals'
-   Ornstein-Uhlenbeck fit, :func:`~.noise.fit_acceleration_noise`). The approach-rate error is not told apart
-   from it by this estimate and keeps the HDM's value.
+   residuals' spread, :math:`V_s \approx \mathrm{spread}(r / (s \, \partial a / \partial s))` over the rows (the
+   linear effect of :math:`s e^{V_s w_s}` on the IDM; the spread robust, 1.4826 times the median absolute
+   deviation, as a lane change leaves outliers), and their correlation time (the residuals' Ornstein-Uhlenbeck
+   fit, :func:`~.noise.fit_acceleration_noise`). On the simulator's own human drivers it gives about three
+   quarters of the error they were given (the fitted IDM parameters absorb the rest), and 0.007 for none. The
+   approach-rate error is not told apart from it by this estimate and keeps the HDM's value.
 """
 
 from __future__ import annotations
@@ -56,52 +62,69 @@ def lagged_observations(obs: FollowingObservations, lag: int, hz: float = RECORD
 
 @dataclass
 class ReactionTimeFit:
-    """Per vehicle: its reaction time (s), the IDM fitted at it (``fit``) and the cost at every lag of ``grid``
-    (``cost [V, G]``, the robust cost per row; NaN where a lag left the vehicle too few rows)."""
+    """The drivers' ``reaction_time`` (s), the IDM fitted per vehicle at it (``fit``), and the median absolute
+    acceleration residual (m/s²) of every vehicle at every lag of ``grid`` (``cost [V, G]``) with its geometric
+    mean over the vehicles (``pooled [G]``, the criterion)."""
 
-    reaction_time: np.ndarray
+    reaction_time: float
     fit: CarFollowingFit
     grid: tuple
     cost: np.ndarray
+    pooled: np.ndarray
 
 
 def fit_reaction_time(obs: FollowingObservations, grid=REACTION_GRID, hz: float = RECORD_HZ, **fit_options):
-    """Each vehicle's reaction time: the lag of ``grid`` (s) whose IDM fit has the smallest mean squared
-    acceleration error over its rows; ``fit_options`` go to :func:`~.calibration.fit_car_following`. Only
-    vehicles fitted at every lag are kept (their rows then differ by the few frames the longest lag needs)."""
-    fits = [fit_car_following(lagged_observations(obs, int(round(g * hz)), hz), "idm", **fit_options) for g in grid]
+    """The drivers' reaction time: the lag of ``grid`` (s) whose IDM fits leave the smallest geometric mean over the
+    vehicles of their median absolute acceleration residuals (see the module docstring); ``fit_options`` go to
+    :func:`~.calibration.fit_car_following`. The vehicles fitted at every lag are compared (their rows then differ
+    by the few frames the longest lag needs) and kept."""
+    fits, medians = [], []
+    for g in grid:
+        lagged = lagged_observations(obs, int(round(g * hz)), hz)
+        fits.append(fit_car_following(lagged, "idm", **fit_options))
+        medians.append(_median_abs_residual(acceleration_residuals(lagged, fits[-1]), fits[-1].vehicle))
     common = fits[0].vehicle
     for fit in fits[1:]:
         common = np.intersect1d(common, fit.vehicle)
+    if not len(common):
+        raise ValueError("fit_reaction_time: no vehicle has enough rows at every lag of the grid")
     rows = [_row_lookup(fit.vehicle, common) for fit in fits]
-    cost = np.stack([fit.rmse[r] for fit, r in zip(fits, rows, strict=True)], 1)
-    best = cost.argmin(1)
-    params = np.stack([fits[g].params[rows[g][i]] for i, g in enumerate(best)]) if len(common) else np.zeros((0, 5))
-    chosen = CarFollowingFit("idm", common, params, np.array([fits[g].rows[rows[g][i]] for i, g in enumerate(best)]),
-                             cost[np.arange(len(common)), best], fits[0].report)  # fmt: skip
-    return ReactionTimeFit(np.asarray(grid)[best], chosen, tuple(grid), cost)
+    cost = np.stack([m[r] for m, r in zip(medians, rows, strict=True)], 1)
+    pooled = np.exp(np.log(np.maximum(cost, 1e-12)).mean(0))
+    best = int(pooled.argmin())
+    at = fits[best]
+    chosen = CarFollowingFit("idm", common, at.params[rows[best]], at.rows[rows[best]], at.rmse[rows[best]], at.report)
+    return ReactionTimeFit(float(grid[best]), chosen, tuple(grid), cost, pooled)
+
+
+def _median_abs_residual(residual: FollowingObservations, vehicles: np.ndarray) -> np.ndarray:
+    """The median of each of ``vehicles``' absolute residual accelerations (the lower median; inf without rows)."""
+    group = _row_lookup(vehicles, residual.vehicle)
+    order = np.lexsort((np.abs(residual.acceleration), group))
+    group, value = group[order], np.abs(residual.acceleration)[order]
+    counts = np.bincount(group[group >= 0], minlength=len(vehicles))
+    start = np.searchsorted(group, np.arange(len(vehicles)))
+    at = np.minimum(start + np.maximum(counts - 1, 0) // 2, len(value) - 1)
+    return np.where(counts > 0, value[at], np.inf)
 
 
 def fit_estimation_errors(obs: FollowingObservations, fit: ReactionTimeFit, hz: float = RECORD_HZ) -> dict:
     """The HDM's gap error :math:`V_s` and error correlation time (s) that the residuals of ``fit`` suggest (see
     the module docstring), with the rows they rest on."""
-    lags = np.rint(fit.reaction_time * hz).astype(int)
-    parts = []
-    for lag in np.unique(lags):
-        seen = lagged_observations(obs, int(lag), hz)
-        seen = seen.select(np.isin(seen.vehicle, fit.fit.vehicle[lags == lag]) & np.isfinite(seen.leader_speed))
-        residual = acceleration_residuals(seen, fit.fit)
-        p = {k: fit.fit.params[_row_lookup(fit.fit.vehicle, seen.vehicle), i] for i, k in enumerate(fit.fit.names)}
-        s_star = p["s0"] + np.maximum(seen.speed * p["T"] + seen.speed * (seen.speed - seen.leader_speed)
-                                      / (2 * np.sqrt(p["a"] * p["b"])), 0.0)  # fmt: skip
-        # d a / d ln s of the IDM, 2 a (s* / s)^2: the acceleration a relative gap error moves
-        scale = 2 * p["a"] * (s_star / np.maximum(seen.gap, 0.1)) ** 2
-        usable = scale > MIN_SENSITIVITY
-        parts.append((residual.acceleration[usable] / scale[usable], seen.vehicle[usable], seen.frame[usable]))
-    relative, vehicle, frame = (np.concatenate(values) for values in zip(*parts, strict=True))
+    seen = lagged_observations(obs, int(round(fit.reaction_time * hz)), hz)
+    seen = seen.select(np.isin(seen.vehicle, fit.fit.vehicle) & np.isfinite(seen.leader_speed))
+    residual = acceleration_residuals(seen, fit.fit)
+    p = {k: fit.fit.params[_row_lookup(fit.fit.vehicle, seen.vehicle), i] for i, k in enumerate(fit.fit.names)}
+    s_star = p["s0"] + np.maximum(seen.speed * p["T"] + seen.speed * (seen.speed - seen.leader_speed)
+                                  / (2 * np.sqrt(p["a"] * p["b"])), 0.0)  # fmt: skip
+    # d a / d ln s of the IDM, 2 a (s* / s)^2: the acceleration a relative gap error moves
+    scale = 2 * p["a"] * (s_star / np.maximum(seen.gap, 0.1)) ** 2
+    usable = scale > MIN_SENSITIVITY
+    relative, vehicle, frame = residual.acceleration[usable] / scale[usable], seen.vehicle[usable], seen.frame[usable]
     order = np.lexsort((frame, vehicle))
     noise = fit_acceleration_noise(relative[order], vehicle[order], frame[order], dt=1.0 / hz)
-    return {"distance_error": float(np.std(relative)), "error_time": noise["tau"], "rows": int(len(relative))}
+    spread = 1.4826 * np.median(np.abs(relative - np.median(relative)))
+    return {"distance_error": float(spread), "error_time": noise["tau"], "rows": int(len(relative))}
 
 
 #: The least acceleration (m/s^2) per unit of relative gap error a row needs to tell the gap error (below it the

@@ -36,7 +36,7 @@ def calibrate_drivers(
           f"autocorrelation {ou['autocorrelation']:.3f} at {ou['window']} frames: "
           f"{'drivers take it' if fitted.acceleration_noise else 'not used (--noise uses it)'}")  # fmt: skip
     if fitted.human:
-        h, p10, p50, p90 = fitted.human, *fitted.source["human"]["reaction_time_percentiles_10_50_90"]
-        print(f"  human drivers: reaction time 10% {p10:.1f} s, median {p50:.1f} s, 90% {p90:.1f} s; gap error "
-              f"{h['distance_error']:.3f} (relative), its correlation time {h['error_time']:.1f} s")  # fmt: skip
+        h = fitted.human
+        print(f"  human drivers: reaction time {h['reaction_time'][0]:.1f} s; gap error {h['distance_error']:.3f} "
+              f"(relative), its correlation time {h['error_time']:.1f} s")  # fmt: skip
     return fitted

@@ -17,34 +17,38 @@ def run(human, **overrides):
 
 
 def test_with_every_setting_at_zero_the_run_is_the_idms():
+    """The same vehicles at the same places, to rounding: the IDM sees an open road as a leader 1e9 m ahead, the
+    human driver model as no leader."""
     exact, idm_run = run(EXACT).columns, run(None).columns
-    for column in ("Vehicle_ID", "Frame_ID", "Local_X", "Local_Y", "v_Vel", "v_Acc"):
+    for column in ("Vehicle_ID", "Frame_ID", "Lane_ID"):
         assert np.array_equal(exact[column], idm_run[column]), column
+    for column in ("Local_Y", "v_Vel", "v_Acc"):
+        assert np.allclose(exact[column], idm_run[column], rtol=0, atol=1e-6), column
 
 
 def test_one_leader_is_the_idm_and_a_platoon_of_equal_gaps_keeps_its_equilibrium():
     v, gap, v_lead = np.array([20.0]), np.array([35.0]), np.array([18.0])
-    one = hdm_acceleration(DRIVER, EXACT, v, gap[:, None], v_lead[:, None])
+    one = hdm_acceleration(DRIVER, EXACT, v, gap[:, None], (v - v_lead)[:, None])
     assert one == pytest.approx(idm(v, gap, v_lead, DRIVER))
     # the IDM's equilibrium gap s, seen over three leaders j s ahead at the same speed: still no acceleration
     s = (2.0 + 20.0 * 1.4) / np.sqrt(1 - (20.0 / 30.0) ** 4)
     three = HumanDriving(reaction_time=(0, 0), distance_error=0, approach_error=0, leaders=3, drift=0)
-    at_rest = hdm_acceleration(DRIVER, three, v, np.array([[s, 2 * s, 3 * s]]), np.full((1, 3), 20.0))
+    at_rest = hdm_acceleration(DRIVER, three, v, np.array([[s, 2 * s, 3 * s]]), np.zeros((1, 3)))
     assert at_rest == pytest.approx([0.0], abs=1e-9)
     # a leader further ahead braking hard is seen by the anticipating driver only
-    slower = hdm_acceleration(DRIVER, three, v, np.array([[s, 2 * s, 3 * s]]), np.array([[20.0, 20.0, 5.0]]))
+    slower = hdm_acceleration(DRIVER, three, v, np.array([[s, 2 * s, 3 * s]]), np.array([[0.0, 0.0, 15.0]]))
     assert slower < at_rest
 
 
 def test_estimation_errors_and_drift_change_what_the_driver_does():
-    v, gaps, v_leads = np.array([20.0]), np.array([[30.0]]), np.array([[20.0]])
+    v, gaps, approach = np.array([20.0]), np.array([[30.0]]), np.array([[0.0]])
     errors = HumanDriving(distance_error=0.2, approach_error=0.05, leaders=1)
-    seen_far = hdm_acceleration({**DRIVER, "w_s": np.ones(1)}, errors, v, gaps, v_leads)
-    seen_near = hdm_acceleration({**DRIVER, "w_s": -np.ones(1)}, errors, v, gaps, v_leads)
-    assert seen_near < hdm_acceleration(DRIVER, errors, v, gaps, v_leads) < seen_far  # a gap seen too long: closer
+    seen_far = hdm_acceleration({**DRIVER, "w_s": np.ones(1)}, errors, v, gaps, approach)
+    seen_near = hdm_acceleration({**DRIVER, "w_s": -np.ones(1)}, errors, v, gaps, approach)
+    assert seen_near < hdm_acceleration(DRIVER, errors, v, gaps, approach) < seen_far  # a gap seen too long: closer
     # a driver whose desired time gap drifted up brakes more at the same gap
-    assert hdm_acceleration({**DRIVER, "w_T": np.ones(1)}, errors, v, gaps, v_leads) < hdm_acceleration(
-        DRIVER, errors, v, gaps, v_leads
+    assert hdm_acceleration({**DRIVER, "w_T": np.ones(1)}, errors, v, gaps, approach) < hdm_acceleration(
+        DRIVER, errors, v, gaps, approach
     )
 
 
@@ -59,12 +63,12 @@ def test_a_driver_acts_on_the_situation_of_its_reaction_time_ago_anticipated_ove
         fleet.update(pos=np.array([15 * t + 0.5 * t * t, 50 + 20 * t]), v=np.array([15 + t, 20.0]),
                      acc=np.array([1.0, 0.0]))  # fmt: skip
         remember(fleet, step)
-    v_seen, gaps, v_leads = perceived(fleet, 11, 0.1, leader)
+    v_seen, gaps, approach = perceived(fleet, 11, 0.1, leader)
     t = 0.6  # step 11 less 5
     own_then, lead_then, v_then = 15 * t + 0.5 * t * t, 50 + 20 * t, 15 + t
     dv = v_then - 20.0
     assert gaps[0, 0] == pytest.approx(lead_then - 4.5 - own_then - 0.5 * dv)  # anticipated at constant dv
-    assert v_seen[0] == pytest.approx(v_then + 0.5 * 1.0) and v_leads[0, 0] == pytest.approx(v_seen[0] - dv)
+    assert v_seen[0] == pytest.approx(v_then + 0.5 * 1.0) and approach[0, 0] == pytest.approx(dv)
     assert np.isinf(gaps[1, 0]), "no leader: no gap"
     with pytest.raises(ValueError, match="reaction_time"):
         HumanDriving(reaction_time=(1.0, 0.5))

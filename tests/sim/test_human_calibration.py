@@ -3,18 +3,19 @@
 import numpy as np
 import pytest
 
-from swift_pyg.sim import HumanDriving, Road, SimConfig, simulate
+from swift_pyg.sim import HumanDriving, LaneDrop, Road, SimConfig, simulate
 from swift_pyg.sim.calibration import following_observations
 from swift_pyg.sim.human_calibration import fit_estimation_errors, fit_reaction_time, lagged_observations
 
-GRID = (0.0, 0.8, 0.9, 1.0, 1.1, 1.2)
+GRID = (0.0, 0.6, 1.0, 1.4)
+#: Dense traffic behind a lane drop: stop-and-go waves, the transients that tell a reaction time.
+JAM = dict(road=Road(on_ramp=None, lane_drop=LaneDrop(1500.0)), demand=4800.0, minutes=1.0, warmup_minutes=1.0)
 
 
 def human_run(reaction: float, distance_error: float = 0.0, seed: int = 5):
     human = HumanDriving(reaction_time=(reaction, reaction), distance_error=distance_error, approach_error=0.0,
                          leaders=1, drift=0.0)  # fmt: skip
-    config = SimConfig(road=Road(on_ramp=None), demand=4200.0, minutes=1.5, warmup_minutes=0.5, human=human, seed=seed)
-    return simulate(config)
+    return simulate(SimConfig(**JAM, human=human, seed=seed))
 
 
 @pytest.fixture(scope="module")
@@ -36,23 +37,25 @@ def test_lagged_observations_see_the_situation_lag_frames_before(delayed):
     assert len(lagged) < len(obs) and lagged.report["no observation 5 frames before"] == len(obs) - len(lagged)
 
 
-def test_the_fit_recovers_each_drivers_reaction_time_and_parameters(delayed):
+def test_the_fit_recovers_the_drivers_reaction_time_and_parameters(delayed):
     fit = fit_reaction_time(following_observations(delayed.columns), GRID, min_rows=80)
-    assert len(fit.reaction_time) > 30 and fit.cost.shape == (len(fit.reaction_time), len(GRID))
-    assert np.median(fit.reaction_time) == 1.0 and np.mean(np.abs(fit.reaction_time - 1.0) <= 0.1) > 0.8
+    assert fit.reaction_time == 1.0 and len(fit.fit.vehicle) > 30
+    assert fit.cost.shape == (len(fit.fit.vehicle), len(GRID))
+    assert fit.pooled.argmin() == GRID.index(1.0) and fit.pooled[0] > 1.2 * fit.pooled.min()
     truth = dict(zip(delayed.drivers["id"].tolist(), delayed.drivers["T"].tolist(), strict=True))
     fitted_T = fit.fit.params[:, fit.fit.names.index("T")]
     true_T = np.array([truth[v] for v in fit.fit.vehicle.tolist()])
-    assert np.corrcoef(fitted_T, true_T)[0, 1] > 0.8
-    # drivers without a reaction time: none is found
-    exact = fit_reaction_time(following_observations(human_run(0.0).columns), (0.0, 0.5, 1.0), min_rows=80)
-    assert np.median(exact.reaction_time) == 0.0
+    # in a minute of stop-and-go the time gap, which matters at speed, is told only roughly
+    assert np.corrcoef(fitted_T, true_T)[0, 1] > 0.5
+    # another reaction time, found as well
+    quicker = fit_reaction_time(following_observations(human_run(0.6).columns), GRID, min_rows=80)
+    assert quicker.reaction_time == 0.6
 
 
 def test_the_gap_error_the_residuals_suggest_grows_with_the_one_given():
     fits = {}
     for error in (0.0, 0.1):
-        obs = following_observations(human_run(0.5, error).columns)
-        fits[error] = fit_estimation_errors(obs, fit_reaction_time(obs, (0.5,), min_rows=80))
-    assert fits[0.1]["distance_error"] > 2 * fits[0.0]["distance_error"]
-    assert 0.05 < fits[0.1]["distance_error"] < 0.2 and fits[0.1]["rows"] > 1000
+        obs = following_observations(human_run(0.6, error).columns)
+        fits[error] = fit_estimation_errors(obs, fit_reaction_time(obs, (0.6,), min_rows=80))
+    assert fits[0.1]["distance_error"] > 4 * fits[0.0]["distance_error"]
+    assert 0.05 < fits[0.1]["distance_error"] < 0.15 and fits[0.1]["rows"] > 1000
