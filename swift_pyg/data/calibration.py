@@ -140,7 +140,7 @@ def threshold_for_rate(
 def thresholds_for_regime_rates(
     rates: dict, calibration: DriverCalibration, minutes: float = 3.0, seed: int = 0, progress=False
 ):
-    """The MOBIL threshold per regime (free, synchronized, congested, of each driver's spacing) whose simulated
+    """The MOBIL threshold per regime (free, synchronized, congested, of the spacing in the target lane) whose simulated
     lane changes per vehicle-km in that regime (:func:`~swift_pyg.sim.realism.lane_change_rates`, pooled over the
     default traffic with ``calibration``'s drivers) match ``rates[regime]``: simulated with each of
     :data:`THRESHOLDS` in every regime, interpolated in log-log per regime (a driver's regime is local, so one

@@ -90,8 +90,9 @@ class SimConfig:
     dt: float = 0.1
     car_following: str = "idm"
     drivers: Drivers = field(default_factory=Drivers)
-    # MOBIL a_thr (m/s^2), or (free, synchronized, congested): by the regime of the driver's spacing to its leader
-    # (Definitions 2-4 with the regime OVM regime_ovm, as the datasets and the realism report label regimes)
+    # MOBIL a_thr (m/s^2), or (free, synchronized, congested): by the regime of the spacing the driver would have in
+    # the target lane (Definitions 2-4 with the regime OVM regime_ovm, as the realism report counts a lane change in
+    # the regime of its first row in the new lane)
     lane_change_threshold: float | tuple = 0.2
     regime_ovm: str = "highway"
     safe_decel: float = 4.0  # MOBIL b_safe (m/s^2)
@@ -252,20 +253,19 @@ class Simulator:
         np.minimum.at(acc, fol[polite], a_yield[polite])
         return acc
 
-    def _thresholds(self, leader):
-        """Each driver's MOBIL threshold: the one, or that of the regime of its spacing to its leader (free
-        without a leader)."""
+    def _threshold(self, subject, leader):
+        """The MOBIL threshold of ``subject`` vehicles moving in behind ``leader`` (-1: none): the one, or that of
+        the regime of the spacing they would have (free without a leader)."""
         threshold = self.config.lane_change_threshold
         if isinstance(threshold, float):
             return threshold
         f = self.fleet
-        spacing = np.where(leader >= 0, f.pos[np.maximum(leader, 0)] - f.pos, INF)
+        spacing = np.where(leader >= 0, f.pos[np.maximum(leader, 0)] - f.pos[subject], INF)
         return np.asarray(threshold)[regime_of_spacing(np.minimum(spacing, 1e3), self.regime_ovm)]
 
     def _lane_changes(self, acc, leader, follower):
         cfg, f = self.config, self.fleet
         n = len(f)
-        threshold = self._thresholds(leader)
         idx = np.arange(n)
         best_gain = np.full(n, -INF)
         best_lane = f.lane.copy()
@@ -301,7 +301,7 @@ class Simulator:
                 a_c
                 - acc[c]
                 + f.politeness[c] * (a_f_new - a_f_old + a_o_new - a_o_old)
-                - (threshold if isinstance(threshold, float) else threshold[c])
+                - self._threshold(c, new_lead)
                 + cfg.ending_lane_bias * leaving_ending
             )
             better = safe & (gain > 0) & (gain > best_gain[c])

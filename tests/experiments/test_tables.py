@@ -4,12 +4,14 @@ train the same configuration share one run, the published tables are whole."""
 import pytest
 import yaml
 
+from swift_pyg.config import max_time
 from swift_pyg.config.named import CONFIG_DIR, MODELS_DIR
 from swift_pyg.config.settings import config_changes
 from swift_pyg.experiments import EXPERIMENTS
 from swift_pyg.experiments.runner import Plan, describe, relative_changes, select_cells
 from swift_pyg.experiments.tables import COMPONENT_ROWS, DEFAULT_LOCATIONS, STRUCTURE_ROWS, Cell
 from swift_pyg.models import SWIFTConfig
+from swift_pyg.runs import CAPS
 
 #: The real data the sim-to-real and accuracy tables name (a configuration needs no files to be valid).
 REAL_LOCATIONS = {
@@ -28,7 +30,8 @@ def plan(tmp_path):
 def test_every_cell_is_a_valid_configuration(plan, name):
     for _, cell in select_cells(name, plan):
         config = plan.config(cell)
-        assert config["trainer"]["max_time"] == "00:00:30:00" and config["optim"]["schedule"] == "plateau"
+        assert config["trainer"]["max_time"] == max_time(CAPS["max_minutes"])
+        assert config["optim"]["schedule"] == "plateau"
         assert config["data"]["root"].startswith(str(plan.out / "data"))
 
 

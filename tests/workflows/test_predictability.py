@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from swift_pyg.data import Scene, scene_to_data
+from swift_pyg.models.prediction import FEATURE_SCALE
 from swift_pyg.protocol import HIGHWAY
 from swift_pyg.workflows.predictability import predictability, target_arrays
 
@@ -40,10 +41,9 @@ def test_target_arrays_take_every_scored_agent_and_its_neighbours():
     scenes = splits(np.random.default_rng(0), 4, 0.0)["train"]
     arrays = target_arrays(scenes, neighbours=3, batch_size=3)  # two batches
     assert arrays["y"].shape == (8, T, 2) and arrays["agents"].tolist() == [3.0] * 4
-    near = arrays["with_neighbours"][:, H * 4 :].view(8, 3, 5)
-    assert near[:, :, 4].sum(1).tolist() == [2.0] * 8, "two neighbours seen each, the third slot padded"
-    # the first target's nearest neighbour is the car 25 m ahead of it (positions are scaled by the features')
-    assert near[0, 0, 0].item() * 10 == pytest.approx(25.0, abs=1e-4)
+    near = arrays["with_neighbours"][:, H * 4 :].view(8, 3, 5) * FEATURE_SCALE  # the features are scaled
+    assert near[:, :, 4].sum(1).tolist() == pytest.approx([2.0] * 8), "two neighbours seen each, the third padded"
+    assert near[0, 0, 0].item() == pytest.approx(25.0, abs=1e-4)  # the first target's nearest: the car 25 m ahead
 
 
 def test_constant_velocity_futures_have_no_departure():
