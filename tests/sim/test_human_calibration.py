@@ -8,6 +8,8 @@ from swift_pyg.sim.calibration import following_observations
 from swift_pyg.sim.human_calibration import fit_estimation_errors, fit_reaction_time, lagged_observations
 
 GRID = (0.0, 0.6, 1.0, 1.4)
+#: (Levenberg-Marquardt iterations are capped below the fits' default where the lag, not the last digit of a
+#: parameter, is under test: the same lags come out, in a fraction of the time.)
 #: Dense traffic behind a lane drop: stop-and-go waves, the transients that tell a reaction time.
 JAM = dict(road=Road(on_ramp=None, lane_drop=LaneDrop(1500.0)), demand=4800.0, minutes=1.0, warmup_minutes=1.0)
 
@@ -38,7 +40,7 @@ def test_lagged_observations_see_the_situation_lag_frames_before(delayed):
 
 
 def test_the_fit_recovers_the_drivers_reaction_time_and_parameters(delayed):
-    fit = fit_reaction_time(following_observations(delayed.columns), GRID, min_rows=80)
+    fit = fit_reaction_time(following_observations(delayed.columns), GRID, min_rows=80, iterations=30)
     assert fit.reaction_time == 1.0 and len(fit.fit.vehicle) > 30
     assert fit.cost.shape == (len(fit.fit.vehicle), len(GRID))
     assert fit.pooled.argmin() == GRID.index(1.0) and fit.pooled[0] > 1.2 * fit.pooled.min()
@@ -48,7 +50,7 @@ def test_the_fit_recovers_the_drivers_reaction_time_and_parameters(delayed):
     # in a minute of stop-and-go the time gap, which matters at speed, is told only roughly
     assert np.corrcoef(fitted_T, true_T)[0, 1] > 0.5
     # another reaction time, found as well
-    quicker = fit_reaction_time(following_observations(human_run(0.6).columns), GRID, min_rows=80)
+    quicker = fit_reaction_time(following_observations(human_run(0.6).columns), GRID, min_rows=80, iterations=15)
     assert quicker.reaction_time == 0.6
 
 
@@ -56,6 +58,6 @@ def test_the_gap_error_the_residuals_suggest_grows_with_the_one_given():
     fits = {}
     for error in (0.0, 0.1):
         obs = following_observations(human_run(0.6, error).columns)
-        fits[error] = fit_estimation_errors(obs, fit_reaction_time(obs, (0.6,), min_rows=80))
+        fits[error] = fit_estimation_errors(obs, fit_reaction_time(obs, (0.6,), min_rows=80, iterations=30))
     assert fits[0.1]["distance_error"] > 4 * fits[0.0]["distance_error"]
     assert 0.05 < fits[0.1]["distance_error"] < 0.15 and fits[0.1]["rows"] > 1000
