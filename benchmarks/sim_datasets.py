@@ -4,7 +4,8 @@
         [--root DIR] [--out DIR]
 
 The accuracy table trains on the uncalibrated drivers (``accuracy``: the configuration sim with
-``data.options.drivers=null``), the experiments on drivers calibrated to US-101 (``experiments``: sim as shipped),
+``data.options.drivers=null``), the experiments on drivers calibrated to US-101 (``experiments``: sim as shipped);
+``human`` is sim with the human drivers fitted to US-101 (``data.options.drivers=us101_human``);
 both :data:`MINUTES` simulated minutes per regime with a window every 2 s, data seed 0. For each, and for the
 US-101 file cut by the shipped configuration ngsim (``us101``, the real reference):
 
@@ -44,6 +45,7 @@ NGSIM = REPO.parent / "shared" / "data" / "ngsim" / "us101"
 DATASETS = {
     "accuracy": ("sim", ("data.window.stride_sec=2.0", "data.seed=0", "data.options.drivers=null")),
     "experiments": ("sim", ("data.window.stride_sec=2.0", "data.seed=0")),
+    "human": ("sim", ("data.window.stride_sec=2.0", "data.seed=0", "data.options.drivers=us101_human")),
     "us101": ("ngsim", (f"data.raw={NGSIM}", "data.seed=0")),
 }
 MINUTES, QUICK_MINUTES = 8, 0.25

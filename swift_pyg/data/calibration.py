@@ -39,7 +39,7 @@ from .tracks import Tracks
 
 LANE_WIDTH = 12 * 0.3048  # m, US-101's lanes
 #: MOBIL thresholds (m/s²) simulated to find the one that gives the real lane-change rate.
-THRESHOLDS = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+THRESHOLDS = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4)
 
 
 def commonroad_columns(tracks: Tracks, lane_width: float = LANE_WIDTH, vehicle_length: float = LEADER_LENGTH) -> dict:
@@ -184,7 +184,7 @@ def calibrate(
     lane-change rate (:func:`threshold_for_rate`, ``minutes`` per simulated regime, with the drivers' noise).
     With ``human`` (IDM only) the drivers are human (:mod:`swift_pyg.sim.human`): their reaction time and each
     fitted vehicle's IDM parameters at it (:func:`~swift_pyg.sim.human_calibration.fit_reaction_time`), and the
-    gap error and its correlation time from the residuals
+    gap error from the residuals
     (:func:`~swift_pyg.sim.human_calibration.fit_estimation_errors`); the other human settings keep the HDM's.
     With ``regime_lane_changes`` the MOBIL threshold is one per regime, matching the NGSIM files' rate in each
     (:func:`thresholds_for_regime_rates`)."""
@@ -208,8 +208,7 @@ def calibrate(
         fit = reaction.fit
         errors = fit_estimation_errors(obs, reaction)
         human_fit = {"reaction_time": [reaction.reaction_time, reaction.reaction_time],
-                     "distance_error": round(errors["distance_error"], 4),
-                     "error_time": round(errors["error_time"], 2)}  # fmt: skip
+                     "distance_error": round(errors["distance_error"], 4)}  # fmt: skip
     else:
         fit = fit_car_following(obs, model, min_rows=min_rows)
     r, window = acceleration_residuals(obs, fit), smoothing_window(smooth_s)

@@ -404,9 +404,9 @@ class DriverCalibration:
         Path(path).write_text(json.dumps(dataclasses.asdict(self), indent=1))
 
 
-#: The calibration shipped with the package (fitted to the US-101 data by ``swift-pyg calibrate``).
-SHIPPED = Path(__file__).with_name("calibration_us101.json")
-DRIVER_CALIBRATIONS = {"us101": SHIPPED}
+#: The calibrations shipped with the package, fitted to the US-101 data by ``swift-pyg calibrate`` (their commands
+#: are in their files): ``us101``, and ``us101_human`` with human drivers and a lane-change threshold per regime.
+DRIVER_CALIBRATIONS = {name: Path(__file__).with_name(f"calibration_{name}.json") for name in ("us101", "us101_human")}
 #: The drivers of the demo and of the shipped configuration sim (the experiments); the accuracy benchmark keeps
 #: the uncalibrated.
 DEFAULT_DRIVERS = "us101"

@@ -1,5 +1,5 @@
-r"""Fitting the human driver model (:mod:`.human`) to trajectories: each driver's reaction time, and the size of
-the estimation errors the fit leaves.
+r"""Fitting the human driver model (:mod:`.human`) to trajectories: the drivers' reaction time, and the size of
+the gap errors the fit leaves.
 
 1. :func:`lagged_observations`: the car-following observations (:func:`~.calibration.following_observations`)
    seen with a reaction time of ``lag`` frames: each row's acceleration against the situation ``lag`` frames
@@ -13,11 +13,13 @@ the estimation errors the fit leaves.
    the vehicles they recover the simulator's (tests/sim/test_human_calibration.py).
 3. :func:`fit_estimation_errors`: the relative gap error :math:`V_s` whose effect on the acceleration matches the
    residuals' spread, :math:`V_s \approx \mathrm{spread}(r / (s \, \partial a / \partial s))` over the rows (the
-   linear effect of :math:`s e^{V_s w_s}` on the IDM; the spread robust, 1.4826 times the median absolute
-   deviation, as a lane change leaves outliers), and their correlation time (the residuals' Ornstein-Uhlenbeck
-   fit, :func:`~.noise.fit_acceleration_noise`). On the simulator's own human drivers it gives about three
-   quarters of the error they were given (the fitted IDM parameters absorb the rest), and 0.007 for none. The
-   approach-rate error is not told apart from it by this estimate and keeps the HDM's value.
+   linear effect of :math:`s e^{V_s w_s}` on the IDM), taken on each vehicle's running mean over
+   :data:`PERSISTENT_S` (measurement noise, correlated over the speeds' smoothing, averages out of it; an error
+   persisting for many seconds stays) and robust (1.4826 times the median absolute deviation, as a lane change
+   leaves outliers). On the simulator's own human drivers it gives about two thirds of the error they were given
+   (the fitted IDM parameters absorb the rest) and 0.007 for none. Neither the errors' correlation time (the
+   residuals' Ornstein-Uhlenbeck fit gave under a second for the simulator's 20 s) nor the approach-rate error is
+   told apart by this estimate: both keep the HDM's values.
 """
 
 from __future__ import annotations
@@ -32,8 +34,8 @@ from .calibration import (
     _row_lookup,
     acceleration_residuals,
     fit_car_following,
+    moving_average,
 )
-from .noise import fit_acceleration_noise
 from .simulator import RECORD_HZ
 
 #: The reaction times (s) :func:`fit_reaction_time` tries by default: 0 to 2 s in steps of 0.1 s.
@@ -109,8 +111,8 @@ def _median_abs_residual(residual: FollowingObservations, vehicles: np.ndarray) 
 
 
 def fit_estimation_errors(obs: FollowingObservations, fit: ReactionTimeFit, hz: float = RECORD_HZ) -> dict:
-    """The HDM's gap error :math:`V_s` and error correlation time (s) that the residuals of ``fit`` suggest (see
-    the module docstring), with the rows they rest on."""
+    """The HDM's gap error :math:`V_s` that the residuals of ``fit`` suggest (see the module docstring), with the
+    rows it rests on."""
     seen = lagged_observations(obs, int(round(fit.reaction_time * hz)), hz)
     seen = seen.select(np.isin(seen.vehicle, fit.fit.vehicle) & np.isfinite(seen.leader_speed))
     residual = acceleration_residuals(seen, fit.fit)
@@ -122,11 +124,18 @@ def fit_estimation_errors(obs: FollowingObservations, fit: ReactionTimeFit, hz: 
     usable = scale > MIN_SENSITIVITY
     relative, vehicle, frame = residual.acceleration[usable] / scale[usable], seen.vehicle[usable], seen.frame[usable]
     order = np.lexsort((frame, vehicle))
-    noise = fit_acceleration_noise(relative[order], vehicle[order], frame[order], dt=1.0 / hz)
-    spread = 1.4826 * np.median(np.abs(relative - np.median(relative)))
-    return {"distance_error": float(spread), "error_time": noise["tau"], "rows": int(len(relative))}
+    relative, vehicle, frame = relative[order], vehicle[order], frame[order]
+    # the persistent part: each vehicle's running mean over PERSISTENT_S, which measurement noise (correlated over
+    # the speeds' smoothing, about a second) averages out of and an error persisting for many seconds keeps
+    run = np.cumsum(np.concatenate(([True], (vehicle[1:] != vehicle[:-1]) | (frame[1:] != frame[:-1] + 1))))
+    persistent = moving_average(relative, run, int(round(PERSISTENT_S * hz / 2)))
+    spread = 1.4826 * np.median(np.abs(persistent - np.median(persistent)))
+    return {"distance_error": float(spread), "rows": int(len(relative))}
 
 
+#: The span (s) over which the residuals are averaged before their spread is taken: longer than the correlation of
+#: measurement noise on smoothed speeds, shorter than the estimation errors' (the HDM's are about 20 s).
+PERSISTENT_S = 5.0
 #: The least acceleration (m/s^2) per unit of relative gap error a row needs to tell the gap error (below it the
 #: driver hardly reacts to the gap: free driving).
 MIN_SENSITIVITY = 0.05

@@ -38,5 +38,5 @@ def calibrate_drivers(
     if fitted.human:
         h = fitted.human
         print(f"  human drivers: reaction time {h['reaction_time'][0]:.1f} s; gap error {h['distance_error']:.3f} "
-              f"(relative), its correlation time {h['error_time']:.1f} s")  # fmt: skip
+              "(relative); the other human settings the model's")  # fmt: skip
     return fitted

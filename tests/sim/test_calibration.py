@@ -6,7 +6,7 @@ import pytest
 
 from swift_pyg.sim import Drivers, SimConfig, simulate
 from swift_pyg.sim.calibration import (
-    SHIPPED,
+    DRIVER_CALIBRATIONS,
     CalibratedDrivers,
     DriverCalibration,
     fit_car_following,
@@ -118,10 +118,12 @@ def test_calibration_files_round_trip_and_bad_ones_name_the_file(tmp_path):
         load_driver_calibration(tmp_path / "missing.json")
 
 
-def test_the_shipped_calibration_records_its_source():
-    shipped = load_driver_calibration("us101")
-    source = json.loads(SHIPPED.read_text())["source"]
-    assert source["command"].startswith("swift-pyg calibrate")
+@pytest.mark.parametrize("name", sorted(DRIVER_CALIBRATIONS))
+def test_the_shipped_calibrations_record_their_source(name):
+    shipped, path = load_driver_calibration(name), DRIVER_CALIBRATIONS[name]
+    source = json.loads(path.read_text())["source"]
+    assert source["command"].startswith("swift-pyg calibrate") and path.name in source["command"]
     assert {f["file"] for f in source["files"]} >= {"trajectories-0750am-0805am.txt"}
     assert len(shipped.fits[shipped.model]["samples"]) == source["fit"]["vehicles"] > 100
-    assert SHIPPED.stat().st_size < 100_000
+    assert path.stat().st_size < 100_000
+    assert bool(shipped.human) == ("--human" in source["command"])
