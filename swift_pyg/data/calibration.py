@@ -39,7 +39,9 @@ from .tracks import Tracks
 
 LANE_WIDTH = 12 * 0.3048  # m, US-101's lanes
 #: MOBIL thresholds (m/s²) simulated to find the one that gives the real lane-change rate.
-THRESHOLDS = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4)
+THRESHOLDS = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+#: The same per regime, further up: in dense traffic the real rates are reached only there, if at all.
+REGIME_THRESHOLDS = (*THRESHOLDS, 3.2, 6.4)
 
 
 def commonroad_columns(tracks: Tracks, lane_width: float = LANE_WIDTH, vehicle_length: float = LEADER_LENGTH) -> dict:
@@ -143,11 +145,11 @@ def thresholds_for_regime_rates(
     """The MOBIL threshold per regime (free, synchronized, congested, of the spacing in the target lane) whose simulated
     lane changes per vehicle-km in that regime (:func:`~swift_pyg.sim.realism.lane_change_rates`, pooled over the
     default traffic with ``calibration``'s drivers) match ``rates[regime]``: simulated with each of
-    :data:`THRESHOLDS` in every regime, interpolated in log-log per regime (a driver's regime is local, so one
+    :data:`REGIME_THRESHOLDS` in every regime, interpolated in log-log per regime (a driver's regime is local, so one
     regime's threshold hardly moves another's rate). Returns the three and the rates measured."""
     measured = []
     scenarios = regime_scenarios(minutes, seed, drivers=calibration).values()
-    for threshold in tqdm(THRESHOLDS, desc="lane-change thresholds", disable=not progress):
+    for threshold in tqdm(REGIME_THRESHOLDS, desc="lane-change thresholds", disable=not progress):
         runs = [trajectory_quantities(simulate(dataclasses.replace(c, lane_change_threshold=threshold)).columns)
                 for c in scenarios]  # fmt: skip
         measured.append({"threshold": threshold, **lane_change_rates(concat_quantities(runs))})
@@ -159,7 +161,7 @@ def thresholds_for_regime_rates(
             raise ValueError(f"thresholds_for_regime_rates: the simulations change lanes in the {regime} regime at "
                              f"fewer than two thresholds ({r.tolist()}); simulate more minutes")  # fmt: skip
         order = np.argsort(r[ok])
-        grid = np.asarray(THRESHOLDS)[ok][order]
+        grid = np.asarray(REGIME_THRESHOLDS)[ok][order]
         chosen.append(float(np.exp(np.interp(np.log(rates[regime]), np.log(r[ok][order]), np.log(grid)))))
     return tuple(chosen), measured
 

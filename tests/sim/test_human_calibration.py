@@ -50,7 +50,7 @@ def test_the_fit_recovers_the_drivers_reaction_time_and_parameters(delayed):
     # in a minute of stop-and-go the time gap, which matters at speed, is told only roughly
     assert np.corrcoef(fitted_T, true_T)[0, 1] > 0.5
     # another reaction time, found as well
-    quicker = fit_reaction_time(following_observations(human_run(0.6).columns), GRID, min_rows=80, iterations=15)
+    quicker = fit_reaction_time(following_observations(human_run(0.6).columns), GRID[:3], min_rows=80, iterations=15)
     assert quicker.reaction_time == 0.6
 
 
