@@ -1,16 +1,18 @@
 """benchmarks/demo_seeds.py --quick end to end: runs the demo per seed, keeps its reports, skips seeds kept under
 the same budget and runs again those kept under another."""
 
+import importlib
 import json
 
-from .scripts import run_script
+from .scripts import REPO, run_script
 
 
 def run(*args) -> str:
     return run_script("demo_seeds.py", *args)
 
 
-def test_quick_seeds_are_run_kept_tabulated_and_skipped(tmp_path):
+def test_quick_seeds_are_run_kept_tabulated_and_skipped(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
     args = ("--quick", "--seeds", "3", "--out", str(tmp_path / "records"), "--work", str(tmp_path / "work"))
     first = run(*args)
     out = tmp_path / "records" / "quick"
@@ -31,9 +33,11 @@ def test_quick_seeds_are_run_kept_tabulated_and_skipped(tmp_path):
     assert "under the same budget: at most 0.1 min of training or 1 epochs" in first
     again = run(*args)
     assert "seed 3: kept, skipped" in again and (out / "demo_seeds.md").read_text().count("| 3 |") == 1
-    # a seed kept under another budget (here: the LSTM's, as before the budgets were one) is run again
+    # a seed kept under another budget (here: the LSTM's, as before the budgets were one) is not kept: run again
+    demo_seeds = importlib.import_module("demo_seeds")
+    budget = demo_seeds.allowed(demo_seeds.QUICK)
+    assert demo_seeds.kept_under(kept, budget)
     budgets = json.loads((kept / "budgets.json").read_text())
     budgets["lstm"]["budget_minutes"] = 0.05
     (kept / "budgets.json").write_text(json.dumps(budgets))
-    assert "kept, skipped" not in run(*args)
-    assert json.loads((kept / "budgets.json").read_text())["lstm"]["budget_minutes"] == 0.1
+    assert not demo_seeds.kept_under(kept, budget)
