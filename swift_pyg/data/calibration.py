@@ -133,10 +133,14 @@ def threshold_for_rate(
         measured.append(
             {"threshold": threshold, "lane_changes": changes, "vehicle_km": km, "per_vehicle_km": changes / km}
         )
-    r = np.array([m["per_vehicle_km"] for m in measured])
-    order = np.argsort(r)
-    value = np.exp(np.interp(np.log(rate), np.log(r[order]), np.log(np.asarray(THRESHOLDS)[order])))
-    return float(value), measured
+    return _log_log_threshold(rate, np.array([m["per_vehicle_km"] for m in measured]), THRESHOLDS), measured
+
+
+def _log_log_threshold(rate: float, rates: np.ndarray, thresholds) -> float:
+    """The threshold at which ``rate`` lies among the ``rates`` simulated at ``thresholds``, interpolated in
+    log-log (clamped at the ends of the grid)."""
+    order = np.argsort(rates)
+    return float(np.exp(np.interp(np.log(rate), np.log(rates[order]), np.log(np.asarray(thresholds)[order]))))
 
 
 def thresholds_for_regime_rates(
@@ -160,9 +164,7 @@ def thresholds_for_regime_rates(
         if ok.sum() < 2:
             raise ValueError(f"thresholds_for_regime_rates: the simulations change lanes in the {regime} regime at "
                              f"fewer than two thresholds ({r.tolist()}); simulate more minutes")  # fmt: skip
-        order = np.argsort(r[ok])
-        grid = np.asarray(REGIME_THRESHOLDS)[ok][order]
-        chosen.append(float(np.exp(np.interp(np.log(rates[regime]), np.log(r[ok][order]), np.log(grid)))))
+        chosen.append(_log_log_threshold(rates[regime], r[ok], np.asarray(REGIME_THRESHOLDS)[ok]))
     return tuple(chosen), measured
 
 

@@ -24,6 +24,14 @@ def _at_least(x, low: float):
     return x.clamp(min=low) if isinstance(x, torch.Tensor) else np.maximum(x, low)
 
 
+def desired_gap(v, approach, p):
+    r"""The IDM's desired gap :math:`s^*(v, \Delta v) = s_0 + \max\big(0, v T + v \Delta v / (2 \sqrt{a b})\big)`
+    at speed ``v`` and approach rate ``approach`` (own speed less the leader's), per-driver ``p`` keys
+    ``T, a, b, s0``."""
+    xp = _lib(v)
+    return p["s0"] + _at_least(v * p["T"] + v * approach / (2.0 * xp.sqrt(p["a"] * p["b"])), 0.0)
+
+
 def idm(v, gap, v_lead, p):
     r"""Intelligent Driver Model (Treiber, Hennecke & Helbing 2000).
 
@@ -34,8 +42,7 @@ def idm(v, gap, v_lead, p):
     with gap s, approach rate :math:`\Delta v = v - v_\text{lead}` and per-driver ``p`` keys
     ``v0, T, a, b, s0``.
     """
-    xp = _lib(v)
-    s_star = p["s0"] + _at_least(v * p["T"] + v * (v - v_lead) / (2.0 * xp.sqrt(p["a"] * p["b"])), 0.0)
+    s_star = desired_gap(v, v - v_lead, p)
     return p["a"] * (1.0 - (v / p["v0"]) ** 4 - (s_star / _at_least(gap, 0.1)) ** 2)
 
 

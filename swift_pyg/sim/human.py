@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .car_following import MAX_DECELERATION
+from .car_following import MAX_DECELERATION, desired_gap
 from .noise import ou_step
 
 
@@ -145,9 +145,8 @@ def hdm_acceleration(p: dict, human: HumanDriving, v, gaps, approach) -> np.ndar
     gaps = np.where(present, gaps, 1.0)
     gap_seen = gaps * np.exp(human.distance_error * p["w_s"])[:, None]
     dv = approach - gaps * human.approach_error * p["w_l"][:, None]
-    s_star = p["s0"][:, None] + np.maximum(
-        v[:, None] * time_gap[:, None] + v[:, None] * dv / (2.0 * np.sqrt(p["a"] * p["b"]))[:, None], 0.0
-    )
+    column = {k: p[k][:, None] for k in ("s0", "a", "b")}
+    s_star = desired_gap(v[:, None], dv, {**column, "T": time_gap[:, None]})
     j = np.arange(1, gaps.shape[1] + 1)
     interaction = np.where(present, (s_star / np.maximum(gap_seen, 0.1)) ** 2, 0.0).sum(1)
     weight = np.where(present, 1.0 / j**2, 0.0).sum(1)

@@ -36,6 +36,7 @@ from .calibration import (
     fit_car_following,
     moving_average,
 )
+from .car_following import desired_gap
 from .simulator import RECORD_HZ
 
 #: The reaction times (s) :func:`fit_reaction_time` tries by default: 0 to 2 s in steps of 0.1 s.
@@ -117,8 +118,7 @@ def fit_estimation_errors(obs: FollowingObservations, fit: ReactionTimeFit, hz: 
     seen = seen.select(np.isin(seen.vehicle, fit.fit.vehicle) & np.isfinite(seen.leader_speed))
     residual = acceleration_residuals(seen, fit.fit)
     p = {k: fit.fit.params[_row_lookup(fit.fit.vehicle, seen.vehicle), i] for i, k in enumerate(fit.fit.names)}
-    s_star = p["s0"] + np.maximum(seen.speed * p["T"] + seen.speed * (seen.speed - seen.leader_speed)
-                                  / (2 * np.sqrt(p["a"] * p["b"])), 0.0)  # fmt: skip
+    s_star = desired_gap(seen.speed, seen.speed - seen.leader_speed, p)
     # d a / d ln s of the IDM, 2 a (s* / s)^2: the acceleration a relative gap error moves
     scale = 2 * p["a"] * (s_star / np.maximum(seen.gap, 0.1)) ** 2
     usable = scale > MIN_SENSITIVITY

@@ -15,9 +15,9 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 from torch_geometric.loader import DataLoader
-from torch_geometric.utils import to_dense_batch
 
 from ..metrics import departure_result, departure_sums, rmse_per_step
+from ..models.baselines import nearest_states
 from ..models.prediction import FEATURE_SCALE, extrapolate
 from ..protocol import Protocol
 
@@ -33,16 +33,7 @@ def target_arrays(dataset, neighbours: int = 8, batch_size: int = 1024) -> dict[
     for data in DataLoader(dataset, batch_size=batch_size):
         targets = data.target_mask.nonzero().squeeze(1)
         scene = data.batch[targets]
-        last = data.x[:, -1]  # [N, 4] states at t0, scene frame
-        dense, valid = to_dense_batch(last, data.batch)  # [B, M, 4]
-        rel = dense[scene] - last[targets][:, None]  # [T, M, 4] every agent of its scene relative to the target
-        distance = rel[..., :2].norm(dim=-1).masked_fill(~valid[scene], float("inf"))
-        distance[torch.arange(len(targets)), targets - data.ptr[scene]] = float("inf")  # not the target itself
-        order = distance.argsort(1)[:, :neighbours]
-        near = torch.gather(rel, 1, order[..., None].expand(-1, -1, 4))
-        seen = torch.gather(distance, 1, order).isfinite()
-        near = torch.cat((near * seen[..., None], seen[..., None].float()), -1)
-        near = nn.functional.pad(near, (0, 0, 0, neighbours - near.size(1)))
+        near = nearest_states(data.x[:, -1, :4], data.batch, neighbours)[targets]  # [T, k, 5] relative, flagged
         history = (data.x[targets, :, :4] * data.x_mask[targets, :, None]).flatten(1)
         cv = extrapolate(data.pos[targets], data.x[targets, -1, 2:4], data.dt, data.y.size(1), scene)
         arrays = {
