@@ -44,7 +44,7 @@ test: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(KERNELS)
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder --durations=25
 
 # The suite on numpy 2, in a virtualenv of its own: the nuScenes devkit pins numpy<2, so its extra (and the
 # nuScenes tests, which skip without it) stay out; everything else is what `make test` installs.

@@ -3,7 +3,7 @@ each stage of the model's forward pass, each loss term, backward, gradient clipp
 the Lightning loop adds, at one and at two threads.
 
     python benchmarks/training_throughput.py [--data accuracy_sim,per_target,synthetic] [--threads 1,2]
-        [--models swift,lstm] [--batches 30] [--quick] [--out DIR]
+        [--models swift,lstm] [--batches 30] [--precision 32-true|bf16-mixed] [--quick] [--out DIR]
 
 Data (:data:`DATA`): ``accuracy_sim``, the accuracy table's simulated set (``swift-pyg experiment accuracy``);
 ``per_target``, per-target 100 m scenes of the CommonRoad US-101 recordings (``data.window.neighbour_range=100``,
@@ -25,7 +25,8 @@ learning rate the learned graph, hence interaction reasoning's cost, changes fro
 batches. The first ``WARMUP`` steps of every pass are left out (first calls, the allocator). Writes
 ``training_throughput.json`` and ``.md``: per dataset ``loop_over_model`` (the loop's step over the model's own
 step on the same batches) and ``swift_over_lstm_epoch`` (SWIFT's epoch over the LSTM's), at the fastest thread
-count, and every figure at each thread count.
+count, and every figure at each thread count. ``--precision bf16-mixed`` times both steps under autocast to
+bfloat16 (Lightning's ``trainer.precision`` of that name; the model step's forward and loss under ``torch.autocast``).
 """
 
 from __future__ import annotations
@@ -76,6 +77,8 @@ DATA = {
     "synthetic": None,
 }
 MODELS = {"swift": [], "lstm": ["model.name=lstm", "model.config.hidden=64"]}
+#: The trainer precisions timed: float32, and autocast to bfloat16.
+PRECISIONS = ("32-true", "bf16-mixed")
 #: The functions SWIFT calls between its stage modules (timed by wrappers; the rest of the forward pass is
 #: the stage modules themselves) and its loss terms.
 SWIFT_FUNCTIONS = ("history_features", "data_statistics", "dense_batch", "extrapolate", "offsets_and_scales",
@@ -83,11 +86,11 @@ SWIFT_FUNCTIONS = ("history_features", "data_statistics", "dense_batch", "extrap
 LOSS_TERMS = ("trajectory_loss", "regime_loss", "interaction_loss", "total_loss")
 
 
-def config_of(data: str, model: str, root: Path, batches: int, quick: bool, count: int) -> dict:
+def config_of(data: str, model: str, root: Path, batches: int, quick: bool, count: int, precision: str) -> dict:
     files, overrides = DATA[data] or (None, [])
     quick_data = ["data.options.minutes=0.5"] if quick and data == "accuracy_sim" else []
     limits = [f"trainer.limit_train_batches={batches + WARMUP}", "trainer.limit_val_batches=10", "trainer.max_epochs=1"]
-    fixed = ["optim.lr=0.0", f"trainer.threads={count}"]  # the loop at the thread count measured
+    fixed = ["optim.lr=0.0", f"trainer.threads={count}", f"trainer.precision={precision}"]  # as measured
     return load_config(
         list(files or []),
         [*overrides, *quick_data, *MODELS[model], f"data.root={root / data}", *fixed, *limits],
@@ -166,22 +169,25 @@ def stage_timer(model: torch.nn.Module, functions=()):
             handle.remove()
 
 
-def model_steps(module, batches, clip: float, functions=None, forward=None) -> tuple[list, dict]:
+def model_steps(module, batches, clip: float, functions=None, forward=None, precision="32-true") -> tuple[list, dict]:
     """The model's own steps on ``batches`` (forward, loss, backward, clipping, AdamW), each timed, the warm-up
     steps first; with ``functions`` (a tuple, maybe empty), also the seconds per stage (the model's children) and
     phase and of those functions, summed over the steps after the warm-up: the stages' hooks are attached only
     then, so that the plain and compiled steps (``functions=None``) run without them. ``forward``: the model's
-    forward pass as another callable (``torch.compile(model)``)."""
+    forward pass as another callable (``torch.compile(model)``); ``precision`` ``bf16-mixed``: forward and loss
+    under autocast to bfloat16, as Lightning's mixed precision runs them."""
     model = module.model
     forward = model if forward is None else forward
     optimizer = torch.optim.AdamW(model.parameters(), lr=0.0, weight_decay=module.hparams.weight_decay, fused=True)
     spans, totals = [], {}
+    autocast = torch.autocast("cpu", dtype=torch.bfloat16) if precision == "bf16-mixed" else nullcontext()
     for index, batch in enumerate(batches):
         with nullcontext({}) if functions is None else stage_timer(model, functions) as seconds:
             t0 = time.perf_counter()
-            out = forward(batch)
-            t1 = time.perf_counter()
-            loss = model.loss(batch, out)["total"]
+            with autocast:
+                out = forward(batch)
+                t1 = time.perf_counter()
+                loss = model.loss(batch, out)["total"]
             t2 = time.perf_counter()
             optimizer.zero_grad()
             loss.backward()
@@ -253,7 +259,7 @@ def loop_steps(config: dict, module, train_loader, val_loader, work: Path) -> di
 
 def measure(data: str, model: str, count: int, args, work: Path) -> dict:
     batches = args.batches
-    config = config_of(data, model, work / "data", batches, args.quick, count)
+    config = config_of(data, model, work / "data", batches, args.quick, count, args.precision)
     train_loader, val_loader = loaders(config, data, batches, args.quick)
     loading, drawn = loading_times(train_loader, min(batches + WARMUP, len(train_loader)))
     module = build_module(config)
@@ -261,14 +267,16 @@ def measure(data: str, model: str, count: int, args, work: Path) -> dict:
     clip = config["trainer"]["gradient_clip_val"]
     compiled = {}
     with threads(count):
-        spans = model_steps(module, drawn, clip)[0][WARMUP:]
+        spans = model_steps(module, drawn, clip, precision=args.precision)[0][WARMUP:]
         module.load_state_dict(initial)
         if args.compile:  # torch.compile of the forward pass (the fused kernels are custom operators it traces)
-            compiled_spans = model_steps(module, drawn, clip, forward=torch.compile(module.model))[0]
+            compiled_model = torch.compile(module.model)
+            compiled_spans = model_steps(module, drawn, clip, forward=compiled_model, precision=args.precision)[0]
             compiled = {"compiled_first_steps_s": compiled_spans[:WARMUP],
                         "compiled_model_step_s": statistics.median(compiled_spans[WARMUP:])}  # fmt: skip
             module.load_state_dict(initial)
-        _, stages = model_steps(module, drawn, clip, SWIFT_FUNCTIONS if model == "swift" else ())
+        functions = SWIFT_FUNCTIONS if model == "swift" else ()
+        _, stages = model_steps(module, drawn, clip, functions, precision=args.precision)
         module.load_state_dict(initial)
         with tempfile.TemporaryDirectory(dir=work) as run:
             loop = loop_steps(config, module, train_loader, val_loader, Path(run))
@@ -345,6 +353,7 @@ def main():
     p.add_argument("--batches", type=int, default=30, help="timed batches per pass (after the warm-up)")
     p.add_argument("--work", default=str(REPO / "benchmarks" / "results" / "throughput"), help="dataset caches")
     p.add_argument("--compile", action="store_true", help="also time the model step under torch.compile")
+    p.add_argument("--precision", default="32-true", choices=PRECISIONS, help="the trainer's precision")
     args = p.parse_args()
     datasets = selected(p, "synthetic" if args.quick and args.data == ",".join(DATA) else args.data, DATA, "data")
     models = selected(p, args.models, MODELS, "models")
@@ -354,7 +363,8 @@ def main():
         args.batches, WARMUP = min(args.batches, 2), 1
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
-    result, rows, sections = {"threads": counts, "batches": args.batches, "datasets": {}}, [], []
+    result = {"threads": counts, "batches": args.batches, "precision": args.precision, "datasets": {}}
+    rows, sections = [], []
     for data in datasets:
         per_count = {}
         for count in counts:
@@ -396,7 +406,7 @@ def main():
         for m, r in per_model.items()
         if "compiled_model_step_s" in r
     ]
-    text = "\n\n".join([summary, "\n".join(ratios), *sections])
+    text = "\n\n".join([f"Trainer precision: {args.precision}.", summary, "\n".join(ratios), *sections])
     print(text)
     write(__file__, args.out, result, text)
 

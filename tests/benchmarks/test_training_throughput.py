@@ -13,7 +13,9 @@ def test_quick_run_times_every_stage_and_writes_the_ratios(tmp_path, monkeypatch
         monkeypatch.setenv(key, value)
     out = run_script("training_throughput.py", "--quick", "--threads", "1", "--out", str(tmp_path),
                      "--work", str(tmp_path / "work"))  # fmt: skip
-    entry = json.loads((tmp_path / "training_throughput.json").read_text())["datasets"]["synthetic"]
+    result = json.loads((tmp_path / "training_throughput.json").read_text())
+    entry = result["datasets"]["synthetic"]
+    assert result["precision"] == "32-true"
     assert set(entry["loop_over_model"]) == {"swift", "lstm"} and entry["swift_over_lstm_epoch"]["fastest"] > 0
     swift = entry["by_threads"]["1"]["swift"]
     for stage in ("history", "learner", "interaction", "static_encoder", "dynamic_encoder", "hybrid_decoder", "head"):
@@ -32,6 +34,7 @@ def test_every_dataset_of_the_benchmark_resolves_its_configuration(tmp_path, mon
     namespace = runpy.run_path(str(REPO / "benchmarks" / "training_throughput.py"), run_name="throughput")
     for data in namespace["DATA"]:
         for model in namespace["MODELS"]:
-            config = namespace["config_of"](data, model, tmp_path, 2, False, 1)
+            config = namespace["config_of"](data, model, tmp_path, 2, False, 1, "bf16-mixed")
             assert config["trainer"]["threads"] == 1 and config["optim"]["lr"] == 0.0
+            assert config["trainer"]["precision"] == "bf16-mixed"
             assert config["model"]["name"] == ("swift" if model == "swift" else "lstm")
