@@ -65,6 +65,35 @@ def _lane_gaps(x: Tensor, batch: Tensor, b: int, lane_width: float, max_spacing:
     return spacing, torch.bincount(batch[order][first_of_lane], minlength=b).to(x.dtype)
 
 
+def _mean_spacing(
+    x: Tensor,
+    batch: Tensor,
+    b: int,
+    agents: Tensor,
+    lane_width: float,
+    max_spacing: float,
+    window_length: Tensor | None,
+    lane_count: Tensor | None,
+    window_agents: Tensor | None,
+    recorded_spacing: Tensor | None,
+) -> tuple[Tensor, Tensor, Tensor]:
+    """Each scene's mean spacing ``s0`` from the first source it has (the module docstring), its lanes, and the
+    source's index into :data:`SPACING_SOURCES`, all ``[B]``."""
+    if window_length is not None and lane_count is not None:  # Definitions 2-4: s0 = 1 / k, k counted
+        lanes = lane_count.to(x.dtype).view(b).clamp(min=1)
+        counted = agents if window_agents is None else window_agents.to(x.dtype).view(b)
+        spacing = (lanes * window_length.to(x.dtype).view(b) / counted).clamp(max=max_spacing)
+        source = torch.full((b,), SPACING_SOURCES.index("counted"), device=x.device)
+    else:
+        spacing, lanes = _lane_gaps(x, batch, b, lane_width, max_spacing)
+        source = torch.full((b,), SPACING_SOURCES.index("lane gaps"), device=x.device)
+    if recorded_spacing is not None:
+        recorded = recorded_spacing.to(x.dtype).view(b)
+        spacing = torch.where(recorded.isfinite(), recorded.clamp(max=max_spacing), spacing)
+        source = torch.where(recorded.isfinite(), SPACING_SOURCES.index("recorded"), source)
+    return spacing, lanes, source
+
+
 def scene_statistics(
     x: Tensor,
     x_mask: Tensor,
@@ -76,13 +105,15 @@ def scene_statistics(
     lane_count: Tensor | None = None,
     window_agents: Tensor | None = None,
     recorded_spacing: Tensor | None = None,
-) -> Tensor:
+    sources: bool = False,
+) -> Tensor | tuple[Tensor, Tensor]:
     """F_s ``[B, len(STAT_NAMES)]`` of the scenes of a PyG batch (see the module docstring).
 
     ``dt`` is the step (s), a float or per scene ``[B]`` (``batch.dt``); ``window_length`` (m), ``lane_count``
     and ``window_agents`` (agents in the window, when the scene was capped) ``[B]``: each scene's window, for the
     counted density; ``recorded_spacing`` ``[B]`` (m, NaN where a scene has none): the recorded mean spacing,
-    taken first (:func:`data_statistics` reads them from a batch).
+    taken first (:func:`data_statistics` reads them from a batch). ``sources``: also return each scene's index
+    into :data:`SPACING_SOURCES` ``[B]``.
     """
     if x.size(0) == 0:
         raise ValueError("scene_statistics: no agents")
@@ -97,16 +128,10 @@ def scene_statistics(
     accel = (x[:, -1, 2] - x[:, -2, 2]) / dt[batch] if x.size(1) > 1 else torch.zeros_like(speed)
     accel_mean, accel_count = _scatter_mean(accel[known], batch[known], b)
     accel_var, _ = _scatter_mean((accel[known] - accel_mean[batch[known]]) ** 2, batch[known], b)
-    if window_length is not None and lane_count is not None:  # Definitions 2-4: s0 = 1 / k, k counted
-        lanes = lane_count.to(x.dtype).view(b).clamp(min=1)
-        counted = agents if window_agents is None else window_agents.to(x.dtype).view(b)
-        spacing = (lanes * window_length.to(x.dtype).view(b) / counted).clamp(max=max_spacing)
-    else:
-        spacing, lanes = _lane_gaps(x, batch, b, lane_width, max_spacing)
-    if recorded_spacing is not None:
-        recorded = recorded_spacing.to(x.dtype).view(b)
-        spacing = torch.where(recorded.isfinite(), recorded.clamp(max=max_spacing), spacing)
-    return torch.stack(
+    spacing, lanes, source = _mean_spacing(
+        x, batch, b, agents, lane_width, max_spacing, window_length, lane_count, window_agents, recorded_spacing
+    )
+    stats = torch.stack(
         (
             mean_speed,
             speed_var.sqrt(),
@@ -119,6 +144,7 @@ def scene_statistics(
         ),
         -1,
     )
+    return (stats, source) if sources else stats
 
 
 def regime_of_spacing(s0, model: OptimalVelocityModel = OptimalVelocityModel()):
@@ -141,21 +167,25 @@ def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocity
     return regime_of_spacing(stats[..., STAT_NAMES.index("mean_spacing")], model).long()
 
 
+def _batch_inputs(data) -> dict:
+    """The keyword arguments of :func:`scene_statistics` that a ``Data`` or ``Batch`` carries."""
+    return {
+        "batch": getattr(data, "batch", None),
+        "dt": data.dt,
+        "window_length": data.get("window_length"),
+        "lane_count": data.get("lane_count"),
+        "window_agents": data.get("window_agents"),
+        "recorded_spacing": data.get("recorded_spacing"),
+    }
+
+
 def data_statistics(data, lane_width: float = LANE_WIDTH) -> Tensor:
     """:func:`scene_statistics` of a ``Data`` or ``Batch`` of scenes, with their recorded spacings and windows
     where they carry them."""
-    return scene_statistics(data.x, data.x_mask, getattr(data, "batch", None), data.dt, lane_width,
-                            window_length=data.get("window_length"), lane_count=data.get("lane_count"),
-                            window_agents=data.get("window_agents"),
-                            recorded_spacing=data.get("recorded_spacing"))  # fmt: skip
+    return scene_statistics(data.x, data.x_mask, lane_width=lane_width, **_batch_inputs(data))
 
 
-def spacing_sources(data) -> Tensor:
-    """``[B]`` index into :data:`SPACING_SOURCES` of the source each scene's mean spacing came from."""
-    b = data.num_graphs if hasattr(data, "num_graphs") else 1
-    counted = data.get("window_length") is not None and data.get("lane_count") is not None
-    source = torch.full((b,), SPACING_SOURCES.index("counted" if counted else "lane gaps"), dtype=torch.long)
-    recorded = data.get("recorded_spacing")
-    if recorded is not None:
-        source[recorded.view(b).isfinite().cpu()] = SPACING_SOURCES.index("recorded")
-    return source
+def spacing_sources(data, lane_width: float = LANE_WIDTH) -> Tensor:
+    """``[B]`` index into :data:`SPACING_SOURCES` of the source each scene's mean spacing came from (in
+    :func:`data_statistics`)."""
+    return scene_statistics(data.x, data.x_mask, lane_width=lane_width, sources=True, **_batch_inputs(data))[1]
