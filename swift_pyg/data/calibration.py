@@ -206,16 +206,16 @@ def calibrate(
         parts.append(obs)
         files.append({"file": path.name, "md5": _md5(path), "rows": len(c["Vehicle_ID"]), "observations": len(obs)})
     obs = _merge(parts)
-    human_fit = {}
+    human_fit, modelled = {}, obs  # modelled: the rows the fit models, its residuals' rows
     if human:
         reaction = fit_reaction_time(obs, min_rows=min_rows)
-        fit = reaction.fit
+        fit, modelled = reaction.fit, reaction.observations(obs)
         errors = fit_estimation_errors(obs, reaction)
         human_fit = {"reaction_time": [reaction.reaction_time, reaction.reaction_time],
                      "distance_error": round(errors["distance_error"], 4)}  # fmt: skip
     else:
         fit = fit_car_following(obs, model, min_rows=min_rows)
-    r, window = acceleration_residuals(obs, fit), smoothing_window(smooth_s)
+    r, window = acceleration_residuals(modelled, fit), smoothing_window(smooth_s)
     noise_fit = fit_acceleration_noise(r.acceleration, r.vehicle, r.frame, window, 1.0 / RECORD_HZ)
     noise_fit = {k: round(v, 4) if isinstance(v, float) else v for k, v in noise_fit.items()}
     lags = np.arange(1, 2 * window + 1)

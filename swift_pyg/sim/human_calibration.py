@@ -75,6 +75,11 @@ class ReactionTimeFit:
     cost: np.ndarray
     pooled: np.ndarray
 
+    def observations(self, obs: FollowingObservations, hz: float = RECORD_HZ) -> FollowingObservations:
+        """The rows of ``obs`` as the drivers saw them, :attr:`reaction_time` before (:func:`lagged_observations`):
+        those :attr:`fit` models, hence those its residuals are taken on."""
+        return lagged_observations(obs, int(round(self.reaction_time * hz)), hz)
+
 
 def fit_reaction_time(obs: FollowingObservations, grid=REACTION_GRID, hz: float = RECORD_HZ, **fit_options):
     """The drivers' reaction time: the lag of ``grid`` (s) whose IDM fits leave the smallest geometric mean over the
@@ -114,7 +119,7 @@ def _median_abs_residual(residual: FollowingObservations, vehicles: np.ndarray) 
 def fit_estimation_errors(obs: FollowingObservations, fit: ReactionTimeFit, hz: float = RECORD_HZ) -> dict:
     """The HDM's gap error :math:`V_s` that the residuals of ``fit`` suggest (see the module docstring), with the
     rows it rests on."""
-    seen = lagged_observations(obs, int(round(fit.reaction_time * hz)), hz)
+    seen = fit.observations(obs, hz)
     seen = seen.select(np.isin(seen.vehicle, fit.fit.vehicle) & np.isfinite(seen.leader_speed))
     residual = acceleration_residuals(seen, fit.fit)
     p = {k: fit.fit.params[_row_lookup(fit.fit.vehicle, seen.vehicle), i] for i, k in enumerate(fit.fit.names)}

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from swift_pyg.sim import HumanDriving, LaneDrop, Road, SimConfig, simulate
-from swift_pyg.sim.calibration import following_observations
+from swift_pyg.sim.calibration import acceleration_residuals, following_observations
 from swift_pyg.sim.human_calibration import fit_estimation_errors, fit_reaction_time, lagged_observations
 
 GRID = (0.0, 0.6, 1.0, 1.4)
@@ -49,6 +49,10 @@ def test_the_fit_recovers_the_drivers_reaction_time_and_parameters(delayed):
     true_T = np.array([truth[v] for v in fit.fit.vehicle.tolist()])
     # in a minute of stop-and-go the time gap, which matters at speed, is told only roughly
     assert np.corrcoef(fitted_T, true_T)[0, 1] > 0.5
+    # the fit's residuals are those of the rows it models, the lagged ones: on the rows of the moment they are larger
+    obs = following_observations(delayed.columns)
+    lagged, now = acceleration_residuals(fit.observations(obs), fit.fit), acceleration_residuals(obs, fit.fit)
+    assert np.median(np.abs(lagged.acceleration)) < 0.8 * np.median(np.abs(now.acceleration))
     # another reaction time, found as well
     quicker = fit_reaction_time(following_observations(human_run(0.6).columns), GRID[:3], min_rows=80, iterations=15)
     assert quicker.reaction_time == 0.6
