@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from swift_pyg.checkpoint import load_model
-from swift_pyg.config import ConfigError
+from swift_pyg.config import ConfigError, load_config
 from swift_pyg.train import train
 
 from ..conftest import tiny_config, tiny_overrides
@@ -83,7 +83,7 @@ def test_two_process_ddp_equals_one_process_with_the_same_global_batch(sim_root,
     # model.config keys of SWIFT do not apply to the LSTM: build its section from scratch
     overrides = [o for o in overrides if not o.startswith("model.config.") or o == "model.config.hidden=8"]
     single = tmp_path / "single"
-    assert cli("train", "--out", str(single), *overrides, stdout=subprocess.DEVNULL).wait() == 0
+    train(load_config(None, overrides), single)  # one process: this one
     ddp = tmp_path / "ddp"
     assert cli("train", "--out", str(ddp), "--devices", "2", *overrides, stdout=subprocess.DEVNULL).wait() == 0
     assert_same_weights(weights(single / "checkpoints/last.ckpt"), weights(ddp / "checkpoints/last.ckpt"), atol=1e-5)
