@@ -40,7 +40,8 @@ def test_lagged_observations_see_the_situation_lag_frames_before(delayed):
 
 
 def test_the_fit_recovers_the_drivers_reaction_time_and_parameters(delayed):
-    fit = fit_reaction_time(following_observations(delayed.columns), GRID, min_rows=80, iterations=30)
+    obs = following_observations(delayed.columns)
+    fit = fit_reaction_time(obs, GRID, min_rows=80, iterations=30)
     assert fit.reaction_time == 1.0 and len(fit.fit.vehicle) > 30
     assert fit.cost.shape == (len(fit.fit.vehicle), len(GRID))
     assert fit.pooled.argmin() == GRID.index(1.0) and fit.pooled[0] > 1.2 * fit.pooled.min()
@@ -50,7 +51,6 @@ def test_the_fit_recovers_the_drivers_reaction_time_and_parameters(delayed):
     # in a minute of stop-and-go the time gap, which matters at speed, is told only roughly
     assert np.corrcoef(fitted_T, true_T)[0, 1] > 0.5
     # the fit's residuals are those of the rows it models, the lagged ones: on the rows of the moment they are larger
-    obs = following_observations(delayed.columns)
     lagged, now = acceleration_residuals(fit.observations(obs), fit.fit), acceleration_residuals(obs, fit.fit)
     assert np.median(np.abs(lagged.acceleration)) < 0.8 * np.median(np.abs(now.acceleration))
     # another reaction time, found as well
