@@ -1,8 +1,11 @@
 # The README's two commands. Each sets up its own virtualenv on a fresh machine:
-# torch first (the local CPU wheel 2.13.0), then the package, so no CUDA build is resolved.
+# torch first with pip (the local CPU wheel 2.13.0, which pip's configuration here points to), then the package
+# with uv, so no CUDA build is resolved: uv keeps the installed torch, and resolves and downloads the rest in
+# parallel, where pip takes several times longer.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+UV_PIP := $(BIN)/uv pip install --quiet --python $(BIN)/python
 TORCH_STAMP := $(VENV)/.torch-installed
 STAMP := $(VENV)/.swift_pyg-installed
 TEST_STAMP := $(VENV)/.swift_pyg-test-extras
@@ -16,11 +19,15 @@ install: $(STAMP)
 
 $(TORCH_STAMP):
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet torch==2.13.0 uv
 	touch $@
 
-$(STAMP): $(TORCH_STAMP) setup.cfg pyproject.toml
-	$(BIN)/pip install --quiet -e '.[test,train]'
+# (for a virtualenv made before the Makefile installed uv)
+$(BIN)/uv: | $(TORCH_STAMP)
+	$(BIN)/pip install --quiet uv
+
+$(STAMP): $(TORCH_STAMP) $(BIN)/uv setup.cfg pyproject.toml
+	$(UV_PIP) -e '.[test,train]'
 	touch $@
 
 demo: $(STAMP)
@@ -31,12 +38,12 @@ demo: $(STAMP)
 # ruff (extra test) lints and checks the formatting first.
 TEST_EXTRAS ?= test,train,sumo,nuscenes,interaction
 PIP_EXTRA ?=
-# The fused CPU kernels need torch alone: they compile (once, cached) from the source tree while pip unpacks the
+# The fused CPU kernels need torch alone: they compile (once, cached) from the source tree while uv installs the
 # extras, instead of after them or inside the first test that needs them while the other worker waits.
 KERNELS := PYTHONPATH=$(CURDIR) $(BIN)/python -c "from swift_pyg import kernels; kernels.load()"
-$(TEST_STAMP): $(TORCH_STAMP) setup.cfg pyproject.toml
+$(TEST_STAMP): $(TORCH_STAMP) $(BIN)/uv setup.cfg pyproject.toml
 	$(KERNELS) & build=$$!; \
-	$(BIN)/pip install --quiet -e '.[$(TEST_EXTRAS)]' $(if $(PIP_EXTRA),'$(PIP_EXTRA)'); installed=$$?; \
+	$(UV_PIP) -e '.[$(TEST_EXTRAS)]' $(if $(PIP_EXTRA),'$(PIP_EXTRA)'); installed=$$?; \
 	wait $$build; exit $$installed
 	touch $@ $(STAMP)
 
