@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -62,6 +63,13 @@ def pytest_sessionfinish(session):
 """
 
 
+def marked_files(groups: list[str]) -> list[Path]:
+    """The test files that mark a case of one of ``groups`` (the child pytest collects these alone: importing every
+    test module takes longer than a group's cases)."""
+    marker = re.compile(r"reliability\(\s*[\"'](" + "|".join(map(re.escape, groups)) + r")[\"']")
+    return [path for path in sorted((REPO / "tests").rglob("test_*.py")) if marker.search(path.read_text())]
+
+
 def run_cases(groups: list[str], workers: int) -> dict:
     """Run the marked tests of ``groups`` (pytest, ``workers`` processes) and return each one's case: its group,
     outcome and result."""
@@ -69,7 +77,7 @@ def run_cases(groups: list[str], workers: int) -> dict:
         (Path(folder) / "reliability_tally.py").write_text(PLUGIN)
         out = Path(folder) / "cases.json"
         command = [sys.executable, "-m", "pytest", "-q", "-p", "reliability_tally", "-p", "no:cacheprovider",
-                   "-m", "reliability", str(REPO / "tests")]  # fmt: skip
+                   "-m", "reliability", *map(str, marked_files(groups))]  # fmt: skip
         command += ["-n", str(workers), "--dist", "loadfile"] if workers > 1 else []
         env = {
             **os.environ,

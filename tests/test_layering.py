@@ -10,7 +10,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "swift_pyg"
 LAYERS = {
-    **dict.fromkeys(("kernels", "checks", "dense", "edges", "metrics", "protocol", "report_io"), 0),
+    **dict.fromkeys(("kernels", "batching", "checks", "dense", "edges", "metrics", "protocol", "report_io"), 0),
     **dict.fromkeys(("data", "sim", "flow", "smallworld", "losses"), 1),
     "nn": 2,
     "models": 3,

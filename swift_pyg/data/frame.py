@@ -39,28 +39,33 @@ def to_world(points, origin, theta):
 
 
 def heading_at_t0(positions, mask, default: float = 0.0, min_displacement: float = 1.0):
-    """Heading (rad) of one agent at t0 from its observed ``[H, 2]`` history.
+    """Heading (rad) at t0 of one agent from its observed ``[H, 2]`` history, or of many at once
+    (``positions [..., H, 2]``, ``mask [..., H]``: an array of headings ``[...]``).
 
     The direction from the earliest observed position to the one at t0 (the last step); this is robust to
     the position noise of real trajectories. Where the agent moved less than ``min_displacement`` metres
     (standing still, or only observed at t0) the heading is ``default`` (e.g. the road direction).
     """
-    lib = _lib(positions)
-    first = int(lib.nonzero(mask)[0][0]) if lib is np else int(mask.nonzero()[0, 0])
-    dx, dy = (positions[-1] - positions[first]).tolist()
-    if (dx * dx + dy * dy) ** 0.5 < min_displacement:
-        return default
-    return float(np.arctan2(dy, dx))
+    if _lib(positions) is torch:
+        positions, mask = positions.detach().cpu().numpy(), mask.detach().cpu().numpy()
+    first = np.take_along_axis(positions, mask.argmax(-1)[..., None, None], -2)[..., 0, :]
+    dx, dy = np.moveaxis((positions[..., -1, :] - first).astype(np.float64), -1, 0)
+    heading = np.where(np.sqrt(dx * dx + dy * dy) < min_displacement, default, np.arctan2(dy, dx))
+    return float(heading) if heading.ndim == 0 else heading
 
 
-def move_to_frame(fields: dict, masks: dict, centre, heading: float) -> dict:
+def move_to_frame(fields: dict, masks: dict, centre, heading) -> dict:
     """Express position fields in the frame centred at ``centre`` with ``heading`` along +x.
 
     ``fields`` maps a name to ``(array, kind)`` with kind ``"point"`` (translated and rotated) or
     ``"vector"`` (rotated only), each ``[..., 2]``; ``masks`` maps the same names to the validity mask
     of the leading dimensions, whose masked entries are set to zero. Returns the moved arrays by name.
+    One frame (``centre [2]``, a float ``heading``) or one per row (numpy arrays ``centre [..., 2]`` and
+    ``heading [...]`` broadcast against the fields' leading dimensions).
     """
-    cos, sin = float(np.cos(-heading)), float(np.sin(-heading))
+    cos, sin = np.cos(-heading), np.sin(-heading)
+    if np.ndim(heading) == 0:
+        cos, sin = float(cos), float(sin)
     moved = {}
     for name, (value, kind) in fields.items():
         out = rotate(value - centre if kind == "point" else value, cos, sin)

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..flow.statistics import LANE_WIDTH
 from ..protocol import HIGHWAY, Protocol, get_protocol
+from .frame import heading_at_t0, move_to_frame
 from .scene import Scene
 from .tracks import Tracks
 
@@ -409,33 +410,50 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
         lanes = np.where(mapped > 0, mapped, lanes)
     is_centre = members == target[window_of]
     scored = is_centre if scored_in is None else scored_in[members, t0[window_of]] == window_of
+    # Every scene in the frame of its target at t0 (Scene.to_agent_frame, for all windows at once).
+    centre_row = np.flatnonzero(is_centre)
+    centre_row = centre_row[np.unique(window_of[centre_row], return_index=True)[1]]  # each window's first
+    heading = heading_at_t0(x[centre_row, :, :2], x_mask[centre_row], tracks.road_heading)
+    centre = x[centre_row, -1, :2]
+    fields = {"pos": (x[..., :2], "point"), "vel": (x[..., 2:], "vector"), "y": (y_pos, "point")}
+    moved = move_to_frame(fields, {"pos": x_mask, "vel": x_mask, "y": y_mask}, centre[window_of, None],
+                          heading[window_of, None])  # fmt: skip
+    x, y_pos = np.concatenate((moved["pos"], moved["vel"]), -1), moved["y"]
+    lane_mask = None if tracks.lanes is None else np.ones(tracks.lanes.shape[:2], bool)
     scenes, keys = [], []
     bounds = np.concatenate(([0], np.cumsum(counts)))
     for w in range(len(target)):  # one Scene object per window (its arrays are slices of the batched ones)
         a, b = bounds[w], bounds[w + 1]
         vid, frame = int(vids[target[w]]), int(t0[w])
-        scene = Scene(
-            x=x[a:b],
-            x_mask=x_mask[a:b],
-            agent_ids=vids[members[a:b]],
-            target_mask=scored[a:b],
-            y=y_pos[a:b],
-            y_mask=y_mask[a:b],
-            lane_pos=tracks.lanes,
-            dataset=dataset,
-            lane_mask=None if tracks.lanes is None else np.ones(tracks.lanes.shape[:2], bool),
-            lane_edges=tracks.lane_edges,
-            location=tracks.location,
-            scene_id=f"{tracks.name}/{vid}/{frame}",
-            recording=tracks.name,
-            t0=frame / config.hz,
-            dt=1.0 / config.hz,
-            window_length=2 * config.neighbour_range,
-            lane_count=int(lanes[w]),
-            window_agents=int(window_agents[w]),
-            recorded_spacing=None if np.isnan(recorded_spacing[w]) else float(recorded_spacing[w]),
+        lanes_moved = None
+        if tracks.lanes is not None:
+            lanes_moved = move_to_frame({"lanes": (tracks.lanes, "point")}, {"lanes": lane_mask}, centre[w],
+                                        float(heading[w]))["lanes"]  # fmt: skip
+        scenes.append(
+            Scene(
+                x=x[a:b],
+                x_mask=x_mask[a:b],
+                agent_ids=vids[members[a:b]],
+                target_mask=scored[a:b],
+                y=y_pos[a:b],
+                y_mask=y_mask[a:b],
+                lane_pos=lanes_moved,
+                dataset=dataset,
+                lane_mask=lane_mask,
+                lane_edges=tracks.lane_edges,
+                location=tracks.location,
+                scene_id=f"{tracks.name}/{vid}/{frame}",
+                recording=tracks.name,
+                t0=frame / config.hz,
+                dt=1.0 / config.hz,
+                origin=centre[w].copy(),
+                theta=float(heading[w]),
+                window_length=2 * config.neighbour_range,
+                lane_count=int(lanes[w]),
+                window_agents=int(window_agents[w]),
+                recorded_spacing=None if np.isnan(recorded_spacing[w]) else float(recorded_spacing[w]),
+            )
         )
-        scenes.append(scene.to_agent_frame(int(np.flatnonzero(is_centre[a:b])[0]), tracks.road_heading))
         if scored_in is None:
             keys.append((tracks.name, vid))
         else:

@@ -167,16 +167,15 @@ def classify_regime(stats: Tensor, model: OptimalVelocityModel = OptimalVelocity
     return regime_of_spacing(stats[..., STAT_NAMES.index("mean_spacing")], model).long()
 
 
+#: The optional fields of a scene that :func:`data_statistics` reads where they are given.
+OPTIONAL_FIELDS = ("window_length", "lane_count", "window_agents", "recorded_spacing")
+#: Every field of a scene that :func:`data_statistics` reads (a batch of scenes needs these alone).
+STATISTICS_FIELDS = ("x", "x_mask", "dt", *OPTIONAL_FIELDS)
+
+
 def _batch_inputs(data) -> dict:
     """The keyword arguments of :func:`scene_statistics` that a ``Data`` or ``Batch`` carries."""
-    return {
-        "batch": getattr(data, "batch", None),
-        "dt": data.dt,
-        "window_length": data.get("window_length"),
-        "lane_count": data.get("lane_count"),
-        "window_agents": data.get("window_agents"),
-        "recorded_spacing": data.get("recorded_spacing"),
-    }
+    return {"batch": getattr(data, "batch", None), "dt": data.dt, **{name: data.get(name) for name in OPTIONAL_FIELDS}}
 
 
 def data_statistics(data, lane_width: float = LANE_WIDTH) -> Tensor:

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from torch_geometric.data import Batch, Data
+from torch_geometric.data import Data
 from torch_geometric.transforms import BaseTransform
 
+from ..batching import batch_of
 from .ovm import OptimalVelocityModel
-from .statistics import LANE_WIDTH, classify_regime, data_statistics
+from .statistics import LANE_WIDTH, STATISTICS_FIELDS, classify_regime, data_statistics
 
 
 class FlowRegimeLabel(BaseTransform):
@@ -32,7 +33,7 @@ class FlowRegimeLabel(BaseTransform):
         scene's are its own: the same values as one at a time)."""
         for start in range(0, len(data_list), batch_size):
             chunk = data_list[start : start + batch_size]
-            stats = data_statistics(Batch.from_data_list(chunk), self.lane_width)
+            stats = data_statistics(batch_of(chunk, STATISTICS_FIELDS), self.lane_width)
             regimes = classify_regime(stats, self.model)
             for data, own, regime in zip(chunk, stats, regimes, strict=True):
                 data.flow_stats, data.regime = own.unsqueeze(0), regime.unsqueeze(0)

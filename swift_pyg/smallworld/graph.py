@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor
-from torch_geometric.data import Batch, Data
+from torch_geometric.data import Data
 from torch_geometric.transforms import BaseTransform
 
+from ..batching import batch_of
 from ..edges import split_edge_index, to_edge_index
 from .anneal import anneal
 from .spec import SmallWorldSpec
+
+#: The fields of a scene that :func:`small_world_edges` reads (``regime`` for a per-regime spec).
+E_OP_FIELDS = ("x", "x_mask", "regime")
 
 
 def _spec(spec: SmallWorldSpec | None, fields: dict) -> SmallWorldSpec:
@@ -67,7 +71,7 @@ class SmallWorldGraph(BaseTransform):
         generator = torch.Generator().manual_seed(self.seed)
         for start in range(0, len(data_list), batch_size):
             chunk = data_list[start : start + batch_size]
-            batch = Batch.from_data_list(chunk)
+            batch = batch_of(chunk, E_OP_FIELDS)
             edges = small_world_edges(batch, self.spec, generator)
             for data, own in zip(chunk, split_edge_index(edges, batch.batch, len(chunk)), strict=True):
                 data.edge_index = own

@@ -7,6 +7,7 @@ from torch_geometric.data import Batch
 from torch_geometric.loader import DataLoader
 
 from swift_pyg.data import AgentFrame, Scene, SceneError, scene_to_data, to_world
+from swift_pyg.data.frame import heading_at_t0, move_to_frame
 
 
 def make_scene(n=3, h=16, t=25, seed=0, **changes):
@@ -118,6 +119,25 @@ def test_agent_frame_centres_rotates_and_inverts(seed, agent):
     # Composing frames: moving again keeps the world coordinates.
     again = local.to_agent_frame((agent + 1) % 4)
     assert np.allclose(again.to_world(again.y), scene.y)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), still=st.integers(0, 5))
+def test_many_frames_at_once_equal_one_at_a_time(seed, still):
+    """heading_at_t0 and move_to_frame over many agents at once give, bit for bit, their one-agent results."""
+    scene = make_scene(n=6, seed=seed)
+    x, mask = scene.x.copy(), scene.x_mask.copy()
+    x[still, :, :2] = x[still, -1, :2]  # standing: the default heading
+    mask[(still + 1) % 6, : seed % 16] = False
+    default = 0.3
+    heading = heading_at_t0(x[..., :2], mask, default)
+    single = [heading_at_t0(x[i, :, :2], mask[i], default) for i in range(6)]
+    assert heading[still] == default and heading.tolist() == single
+    centre = x[:, -1, :2]
+    many = move_to_frame({"p": (x[..., :2], "point")}, {"p": mask}, centre[:, None], heading[:, None])["p"]
+    for i in range(6):
+        one = move_to_frame({"p": (x[i, :, :2], "point")}, {"p": mask[i]}, centre[i], single[i])["p"]
+        assert np.array_equal(many[i], one)
 
 
 def test_agent_frame_keeps_masked_entries_zero():

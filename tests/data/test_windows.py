@@ -1,9 +1,11 @@
+import dataclasses
 import re
 
 import numpy as np
 import pytest
 
 from swift_pyg.data import Tracks, WindowConfig, cut_windows, read_ngsim, scene_to_data, write_ngsim_raw
+from swift_pyg.data.frame import rotate
 
 from ..conftest import convoy_columns
 
@@ -89,6 +91,32 @@ def test_scenes_are_in_the_target_frame_with_velocities_from_the_past_only():
     assert report.unknown_velocity_steps == sum(
         int(((s.x_mask.sum(1) == 1) & (s.x[:, -1, 2:4] == 0).all(1)).sum()) for s in scenes
     )
+
+
+def test_every_scene_is_moved_as_scene_to_agent_frame_moves_it():
+    """cut_windows moves all windows to their targets' frames at once: each scene is the one Scene.to_agent_frame
+    makes of it in the world frame (lanes included)."""
+    rng = np.random.default_rng(0)
+    tracks = convoy_tracks(n_vehicles=6, frames=150)
+    tracks = dataclasses.replace(
+        tracks, x=tracks.x + rng.normal(scale=0.3, size=len(tracks)), lanes=rng.normal(scale=30, size=(3, 5, 2))
+    )
+    scenes, _, _ = cut_windows(tracks, WindowConfig())
+    assert scenes
+    for s in scenes:
+        cos, sin = np.cos(s.theta), np.sin(s.theta)
+        world = dataclasses.replace(
+            s,
+            x=np.concatenate((s.to_world(s.x[..., :2]), rotate(s.x[..., 2:], cos, sin)), -1) * s.x_mask[..., None],
+            y=s.to_world(s.y) * s.y_mask[..., None],
+            lane_pos=tracks.lanes,
+            origin=np.zeros(2),
+            theta=0.0,
+        )
+        again = world.to_agent_frame(int(np.flatnonzero(s.target_mask)[0]), tracks.road_heading)
+        for name in ("x", "y", "lane_pos", "origin"):
+            np.testing.assert_allclose(getattr(again, name), getattr(s, name), atol=1e-9, err_msg=name)
+        assert again.theta == pytest.approx(s.theta, abs=1e-12)
 
 
 @pytest.mark.reliability("windows and ranges", "counted skip")
