@@ -11,7 +11,10 @@ adjacency relations (:func:`read_lanelets`) become ``lane_edges`` for the map en
 
 from __future__ import annotations
 
+import gc
+import math
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -54,15 +57,25 @@ def _fail(path, message: str):
     raise CommonRoadFormatError(f"{path}: {message}")
 
 
+def _find(element, tag: str):
+    """``element.find(tag)`` for a path of plain tags (``"position/point/x"``), one child step at a time: the same
+    element, without the path expression machinery, which costs most of a large file's reading."""
+    for part in tag.split("/"):
+        element = element.find(part)
+        if element is None:
+            return None
+    return element
+
+
 def _number(element, tag: str, path, where: str) -> float:
-    node = element.find(tag)
+    node = _find(element, tag)
     if node is None or node.text is None:
         _fail(path, f"{where} has no <{tag.replace('/', '><')}>")
     try:
         value = float(node.text)
     except ValueError:
         _fail(path, f"{where}: <{tag}> is {node.text!r}, not a number")
-    if not np.isfinite(value):
+    if not math.isfinite(value):
         _fail(path, f"{where}: <{tag}> is {value}")
     return value
 
@@ -85,11 +98,25 @@ def _points(bound, path, where: str) -> np.ndarray:
     return np.asarray(points)
 
 
+@contextmanager
+def gc_paused():
+    """Python's cyclic garbage collector paused: building a large tree (or list) of small objects, none in a cycle,
+    otherwise sets off full collections over every object of the process, torch's included, again and again."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def parse_xml(path, root_tag: str, error: type[ValueError]) -> ET.Element:
     """The root element of an XML file, which must be ``<root_tag>``; a corrupt, unreadable or other file raises
     ``error`` naming the file (and the line and column of a parse error)."""
     try:
-        root = ET.parse(path).getroot()
+        with gc_paused():
+            root = ET.parse(path).getroot()
     except ET.ParseError as problem:
         line, column = problem.position
         raise error(
@@ -136,15 +163,8 @@ def read_lanelets(root: ET.Element, path="", points: int = LANE_POINTS) -> list[
     return lanelets
 
 
-def read_commonroad(path: str | Path, points: int = LANE_POINTS) -> Tracks:
-    """One scenario file as :class:`~swift_pyg.data.tracks.Tracks` with ``lanes`` (centerlines) and
-    velocities; the road heading is the circular mean of the obstacles' orientations."""
-    path = Path(path)
-    root = _parse(path)
-    try:
-        hz = 1.0 / float(root.get("timeStepSize"))
-    except (TypeError, ValueError, ZeroDivisionError):
-        _fail(path, f"<commonRoad> has no usable timeStepSize ({root.get('timeStepSize')!r})")
+def _obstacle_states(root: ET.Element, path) -> list[tuple]:
+    """``(id, time step, x, y, vx, vy, orientation)`` of every state of every dynamic obstacle."""
     rows = []
     for obstacle in root.findall("dynamicObstacle"):
         oid = _integer(obstacle.get("id"), path, f"dynamicObstacle id {obstacle.get('id')!r}: the id")
@@ -161,10 +181,23 @@ def read_commonroad(path: str | Path, points: int = LANE_POINTS) -> Tracks:
             where = f"dynamicObstacle {oid}, time step {step}"
             x, y = _number(state, "position/point/x", path, where), _number(state, "position/point/y", path, where)
             theta = _number(state, "orientation/exact", path, where)
-            speed = (
-                _number(state, "velocity/exact", path, where) if state.find("velocity/exact") is not None else np.nan
-            )
-            rows.append((oid, step, x, y, speed * np.cos(theta), speed * np.sin(theta), theta))
+            has_speed = _find(state, "velocity/exact") is not None
+            speed = _number(state, "velocity/exact", path, where) if has_speed else math.nan
+            rows.append((oid, step, x, y, speed * math.cos(theta), speed * math.sin(theta), theta))
+    return rows
+
+
+def read_commonroad(path: str | Path, points: int = LANE_POINTS) -> Tracks:
+    """One scenario file as :class:`~swift_pyg.data.tracks.Tracks` with ``lanes`` (centerlines) and
+    velocities; the road heading is the circular mean of the obstacles' orientations."""
+    path = Path(path)
+    with gc_paused():
+        root = _parse(path)
+        try:
+            hz = 1.0 / float(root.get("timeStepSize"))
+        except (TypeError, ValueError, ZeroDivisionError):
+            _fail(path, f"<commonRoad> has no usable timeStepSize ({root.get('timeStepSize')!r})")
+        rows = _obstacle_states(root, path)
     if not rows:
         _fail(path, "has no dynamicObstacle with states")
     vid, frame, x, y, vx, vy, theta = (np.asarray(c) for c in zip(*rows, strict=True))
