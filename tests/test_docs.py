@@ -1,22 +1,19 @@
 """The Python snippets of ``docs/usage.md`` run as written, top to bottom in one session, against the real
 recordings in ../shared/data (skipped without)."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 from .conftest import REPO, SHARED_DATA, require
+from .scripts import run_as_main
 from .test_readme import snippets
 
 
 def run_snippets(path: Path, work: Path) -> str:
-    """Run the Python snippets of ``path`` top to bottom in one process in the folder ``work``; its output."""
+    """Run the Python snippets of ``path`` top to bottom as one script in the folder ``work``; its output."""
     work.mkdir(parents=True, exist_ok=True)
     script = work / "snippets.py"
     script.write_text("\n\n".join(snippets(path)))
-    result = subprocess.run([sys.executable, str(script)], cwd=work, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
-    return result.stdout
+    return run_as_main(script, cwd=work)
 
 
 def test_the_usage_guide_has_snippets_for_every_part():

@@ -1,28 +1,24 @@
-"""The examples run as scripts, each in under a minute: the layers and the small-world graph on their own,
-training on NGSIM on the shortest US-101 recording (skipped without ../shared/data), and the plot of a scene
-with a checkpoint trained here."""
+"""The examples run as scripts (in this process, as ``__main__``), each in under a minute: the layers and the
+small-world graph on their own, training on NGSIM on the shortest US-101 recording (skipped without
+../shared/data), and the plot of a scene with a checkpoint trained here."""
 
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
 
 from swift_pyg.train import train
 
 from .conftest import tiny_config
+from .scripts import REPO, run_as_main
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = REPO / "examples"
 
 
-def run_example(script: str, *args, cwd=None) -> str:
+def run_example(script: str, *args) -> str:
     start = time.perf_counter()
-    result = subprocess.run([sys.executable, str(EXAMPLES / script), *map(str, args)], capture_output=True, text=True,
-                            timeout=300, cwd=cwd)  # fmt: skip
-    assert result.returncode == 0, result.stderr[-3000:]
+    out = run_as_main(EXAMPLES / script, *args)
     assert time.perf_counter() - start < 60, f"{script} took {time.perf_counter() - start:.0f} s"
-    return result.stdout
+    return out
 
 
 @pytest.mark.parametrize(

@@ -1,30 +1,10 @@
-"""Running a benchmark script as ``python benchmarks/<script> ...`` from the repository root does, in this process
-(as ``__main__``, its folder first on ``sys.path``), so that each run spares the interpreter's start and imports."""
+"""Running a benchmark script as ``python benchmarks/<script> ...`` does, in this process (:func:`run_as_main`)."""
 
-import io
-import os
-import runpy
-import sys
-from contextlib import redirect_stderr, redirect_stdout
-from pathlib import Path
+from ..scripts import REPO, run_as_main
 
-REPO = Path(__file__).resolve().parents[2]
+__all__ = ["REPO", "run_script"]
 
 
 def run_script(script: str, *args, code: int = 0) -> str:
-    """The stdout of ``benchmarks/<script> args`` (its stderr where it exits with an error); a run that exits with
-    another code than ``code`` fails the test."""
-    path = REPO / "benchmarks" / script
-    argv, search, cwd, out, err = sys.argv, list(sys.path), os.getcwd(), io.StringIO(), io.StringIO()
-    sys.argv, sys.path[:0] = [str(path), *map(str, args)], [str(path.parent)]
-    os.chdir(REPO)
-    exited = 0
-    try:
-        with redirect_stdout(out), redirect_stderr(err):
-            runpy.run_path(str(path), run_name="__main__")
-    except SystemExit as stop:
-        exited = stop.code or 0
-    finally:
-        sys.argv, sys.path[:], _ = argv, search, os.chdir(cwd)
-    assert exited == code, f"{script} exited with {exited}:\n{err.getvalue()[-3000:]}"
-    return err.getvalue() if code else out.getvalue()
+    """The stdout of ``benchmarks/<script> args`` (its stderr where it exits with an error), as :func:`run_as_main`."""
+    return run_as_main(REPO / "benchmarks" / script, *args, code=code)
