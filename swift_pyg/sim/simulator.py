@@ -266,46 +266,55 @@ class Simulator:
     def _lane_changes(self, acc, leader, follower):
         cfg, f = self.config, self.fleet
         n = len(f)
-        idx = np.arange(n)
         best_gain = np.full(n, -INF)
         best_lane = f.lane.copy()
         best_acc = acc.copy()
+        # Every move to the left and to the right at once: the candidates of both directions, left ones first.
         ready = f.cooldown <= 0
+        c, tl = [], []
         for d in (-1, 1):
             target = f.lane + d
             ok = ready & (target >= 0) & (target < self.road.lanes)
             t = np.clip(target, 0, self.road.lanes - 1)
             ok &= (self.lane_start[t] <= f.pos) & (f.pos < self.lane_end[t])
-            c = idx[ok]
-            if not len(c):
-                continue
-            tl = target[c]
-            new_lead, new_fol = self._around(tl, f.pos[c])
-            gap_c, vl_c = self._gap(f.pos[c], tl, new_lead)
-            a_c = self._acc(c, gap_c, vl_c)
-            # New follower: before (behind new_lead, its current acceleration) and after (behind c).
-            has_f = new_fol >= 0
-            nf = np.maximum(new_fol, 0)
-            gap_f = f.pos[c] - f.length[c] - f.pos[nf]
-            a_f_new = np.where(has_f, self._acc(nf, gap_f, f.v[c]), 0.0)
-            a_f_old = np.where(has_f, acc[nf], 0.0)
-            # Old follower: before (behind c) and after (behind c's leader).
-            has_o = follower[c] >= 0
-            of = np.maximum(follower[c], 0)
-            gap_o, vl_o = self._gap(f.pos[of], f.lane[c], leader[c])
-            a_o_new = np.where(has_o, self._acc(of, gap_o, vl_o), 0.0)
-            a_o_old = np.where(has_o, acc[of], 0.0)
-            safe = (gap_c > 0) & (~has_f | ((gap_f > 0) & (a_f_new >= -cfg.safe_decel)))
-            leaving_ending = self.lane_end[f.lane[c]] < self.road.length
-            gain = (
-                a_c
-                - acc[c]
-                + f.politeness[c] * (a_f_new - a_f_old + a_o_new - a_o_old)
-                - self._threshold(c, new_lead)
-                + cfg.ending_lane_bias * leaving_ending
+            c.append(np.flatnonzero(ok))
+            tl.append(target[c[-1]])
+        lefts = len(c[0])
+        c, tl = np.concatenate(c), np.concatenate(tl)
+        if not len(c):
+            return best_acc, 0
+        new_lead, new_fol = self._around(tl, f.pos[c])
+        gap_c, vl_c = self._gap(f.pos[c], tl, new_lead)
+        a_c = self._acc(c, gap_c, vl_c)
+        # New follower: before (behind new_lead, its current acceleration) and after (behind c).
+        has_f = new_fol >= 0
+        nf = np.maximum(new_fol, 0)
+        gap_f = f.pos[c] - f.length[c] - f.pos[nf]
+        a_f_new = np.where(has_f, self._acc(nf, gap_f, f.v[c]), 0.0)
+        a_f_old = np.where(has_f, acc[nf], 0.0)
+        # Old follower: before (behind c) and after (behind c's leader).
+        has_o = follower[c] >= 0
+        of = np.maximum(follower[c], 0)
+        gap_o, vl_o = self._gap(f.pos[of], f.lane[c], leader[c])
+        a_o_new = np.where(has_o, self._acc(of, gap_o, vl_o), 0.0)
+        a_o_old = np.where(has_o, acc[of], 0.0)
+        safe = (gap_c > 0) & (~has_f | ((gap_f > 0) & (a_f_new >= -cfg.safe_decel)))
+        leaving_ending = self.lane_end[f.lane[c]] < self.road.length
+        gain = (
+            a_c
+            - acc[c]
+            + f.politeness[c] * (a_f_new - a_f_old + a_o_new - a_o_old)
+            - self._threshold(c, new_lead)
+            + cfg.ending_lane_bias * leaving_ending
+        )
+        for side in (slice(0, lefts), slice(lefts, None)):  # the right only where it gains more than the left
+            cs, g = c[side], gain[side]
+            better = safe[side] & (g > 0) & (g > best_gain[cs])
+            best_gain[cs[better]], best_lane[cs[better]], best_acc[cs[better]] = (
+                g[better],
+                tl[side][better],
+                a_c[side][better],
             )
-            better = safe & (gain > 0) & (gain > best_gain[c])
-            best_gain[c[better]], best_lane[c[better]], best_acc[c[better]] = gain[better], tl[better], a_c[better]
         movers = np.flatnonzero(best_lane != f.lane)
         if len(movers) > 1:
             # Two drivers moving into the same lane too close to each other: only the front one goes.
