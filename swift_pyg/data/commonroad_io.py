@@ -58,8 +58,9 @@ def _fail(path, message: str):
 
 
 def _find(element, tag: str):
-    """``element.find(tag)`` for a path of plain tags (``"position/point/x"``), one child step at a time: the same
-    element, without the path expression machinery, which costs most of a large file's reading."""
+    """The element at a path of plain tags (``"position/point/x"``), through the first child of each tag in turn (a
+    CommonRoad state holds one of each, so this is ``element.find(tag)``), without the path expression machinery,
+    which costs most of a large file's reading."""
     for part in tag.split("/"):
         element = element.find(part)
         if element is None:
