@@ -419,14 +419,14 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     moved = move_to_frame(fields, {"pos": x_mask, "vel": x_mask, "y": y_mask}, centre[window_of, None],
                           heading[window_of, None])  # fmt: skip
     x, y_pos = np.concatenate((moved["pos"], moved["vel"]), -1), moved["y"]
-    lane_mask = None if tracks.lanes is None else np.ones(tracks.lanes.shape[:2], bool)
     scenes, keys = [], []
     bounds = np.concatenate(([0], np.cumsum(counts)))
     for w in range(len(target)):  # one Scene object per window (its arrays are slices of the batched ones)
         a, b = bounds[w], bounds[w + 1]
         vid, frame = int(vids[target[w]]), int(t0[w])
-        lanes_moved = None
-        if tracks.lanes is not None:
+        lanes_moved = lane_mask = None
+        if tracks.lanes is not None:  # each scene's own lanes and mask
+            lane_mask = np.ones(tracks.lanes.shape[:2], bool)
             lanes_moved = move_to_frame({"lanes": (tracks.lanes, "point")}, {"lanes": lane_mask}, centre[w],
                                         float(heading[w]))["lanes"]  # fmt: skip
         scenes.append(
