@@ -74,6 +74,23 @@ def move_to_frame(fields: dict, masks: dict, centre, heading) -> dict:
     return moved
 
 
+def move_scene_arrays(x, x_mask, centre, heading, y=None, y_mask=None, lanes=None, lane_mask=None) -> dict:
+    """A scene's arrays in the frame at ``centre`` / ``heading`` (one, or one per row, as :func:`move_to_frame`):
+    the histories ``x [..., H, F]`` (positions translated and rotated, velocities rotated, the other features
+    kept) and, where given, the future ``y`` and the ``lanes`` (points); masked entries zero. Returns ``{"x": ...,
+    "y": ..., "lane_pos": ...}`` for those given."""
+    fields = {"pos": (x[..., 0:2], "point"), "vel": (x[..., 2:4], "vector")}
+    masks = {"pos": x_mask, "vel": x_mask}
+    if y is not None:
+        fields["y"], masks["y"] = (y, "point"), y_mask
+    if lanes is not None:
+        fields["lane_pos"], masks["lane_pos"] = (lanes, "point"), lane_mask
+    moved = move_to_frame(fields, masks, centre, heading)
+    x = x.copy()
+    x[..., 0:2], x[..., 2:4] = moved.pop("pos"), moved.pop("vel")
+    return {"x": x, **moved}
+
+
 def compose_frame(origin, theta: float, centre, heading: float):
     """The (origin, theta) of a frame at ``centre``/``heading`` given in a frame (origin, theta)."""
     return to_world(centre, origin, theta), theta + heading

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch_geometric.data import Data
 
-from .frame import compose_frame, heading_at_t0, move_to_frame, to_world
+from .frame import compose_frame, heading_at_t0, move_scene_arrays, to_world
 
 #: Names of the per-step history features; datasets may append more after these four.
 BASE_FEATURES = ("x", "y", "vx", "vy")
@@ -162,17 +162,10 @@ class Scene:
         agent = int(np.flatnonzero(self.target_mask)[0]) if agent is None else int(agent)
         heading = heading_at_t0(self.x[agent, :, :2], self.x_mask[agent], default_heading)
         centre = self.x[agent, -1, :2].copy()
-        fields = {"pos": (self.x[..., 0:2], "point"), "vel": (self.x[..., 2:4], "vector")}
-        masks = {"pos": self.x_mask, "vel": self.x_mask}
-        if self.y is not None:
-            fields["y"], masks["y"] = (self.y, "point"), self.y_mask
-        if self.lane_pos is not None:
-            fields["lane_pos"], masks["lane_pos"] = (self.lane_pos, "point"), self.lane_mask
-        moved = move_to_frame(fields, masks, centre, heading)
-        x = self.x.copy()
-        x[..., 0:2], x[..., 2:4] = moved.pop("pos"), moved.pop("vel")
+        moved = move_scene_arrays(self.x, self.x_mask, centre, heading, self.y, self.y_mask, self.lane_pos,
+                                  self.lane_mask)  # fmt: skip
         origin, theta = compose_frame(self.origin, self.theta, centre, heading)
-        return dataclasses.replace(self, x=x, origin=origin, theta=theta, **moved)
+        return dataclasses.replace(self, origin=origin, theta=theta, **moved)
 
     def to_world(self, points: np.ndarray) -> np.ndarray:
         """Map ``[..., 2]`` points of this scene's frame (e.g. predictions) back to the world frame."""

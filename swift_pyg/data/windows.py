@@ -20,7 +20,7 @@ import numpy as np
 
 from ..flow.statistics import LANE_WIDTH
 from ..protocol import HIGHWAY, Protocol, get_protocol
-from .frame import heading_at_t0, move_to_frame
+from .frame import heading_at_t0, move_scene_arrays, move_to_frame
 from .scene import Scene
 from .tracks import Tracks
 
@@ -415,10 +415,8 @@ def cut_windows(tracks: Tracks, config: WindowConfig, dataset: str = "", targets
     centre_row = centre_row[np.unique(window_of[centre_row], return_index=True)[1]]  # each window's first
     heading = heading_at_t0(x[centre_row, :, :2], x_mask[centre_row], tracks.road_heading)
     centre = x[centre_row, -1, :2]
-    fields = {"pos": (x[..., :2], "point"), "vel": (x[..., 2:], "vector"), "y": (y_pos, "point")}
-    moved = move_to_frame(fields, {"pos": x_mask, "vel": x_mask, "y": y_mask}, centre[window_of, None],
-                          heading[window_of, None])  # fmt: skip
-    x, y_pos = np.concatenate((moved["pos"], moved["vel"]), -1), moved["y"]
+    moved = move_scene_arrays(x, x_mask, centre[window_of, None], heading[window_of, None], y_pos, y_mask)
+    x, y_pos = moved["x"], moved["y"]
     scenes, keys = [], []
     bounds = np.concatenate(([0], np.cumsum(counts)))
     for w in range(len(target)):  # one Scene object per window (its arrays are slices of the batched ones)
