@@ -19,6 +19,8 @@ from collections import Counter
 from contextlib import contextmanager
 from pathlib import Path
 
+from swift_pyg.report_io import markdown_table
+
 from _common import REPO, parser, selected, threads, write
 
 SHARED = REPO.parent / "shared" / "data"
@@ -122,8 +124,6 @@ def main():
     rows = [
         [n, r["scenes"], *(f"{r['seconds'][s]:.2f}" for s in STAGES), f"{r['total']:.2f}"] for n, r in results.items()
     ]
-    from swift_pyg.report_io import markdown_table
-
     text = markdown_table(columns, rows)
     print(text)
     write(__file__, args.out, {"sim_minutes": minutes, "repeats": args.repeats, "datasets": results}, text)
