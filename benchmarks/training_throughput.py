@@ -19,14 +19,17 @@ dataset's first ``--batches`` training batches, in the order the training loop d
   ``SimpleProfiler`` says where the loop's own time goes;
 * ``epoch``: the loop step times the training batches of an epoch, plus the validation steps and the epoch's end
   (checkpointing) measured in the same run.
+* ``GFLOP / step``: the matrix products of the model step (:func:`step_flops`), and the rate the model step
+  runs them at: how much of the gap between two models is arithmetic and how much the speed of doing it.
 
 The learning rate is 0 (AdamW still computes every update) so that every timed step does the same work: with a
 learning rate the learned graph, hence interaction reasoning's cost, changes from step to step on the first
 batches. The first ``WARMUP`` steps of every pass are left out (first calls, the allocator). Writes
 ``training_throughput.json`` and ``.md``: per dataset ``loop_over_model`` (the loop's step over the model's own
-step on the same batches) and ``swift_over_lstm_epoch`` (SWIFT's epoch over the LSTM's), at the fastest thread
-count, and every figure at each thread count. ``--precision bf16-mixed`` times both steps under autocast to
-bfloat16 (Lightning's ``trainer.precision`` of that name; the model step's forward and loss under ``torch.autocast``).
+step on the same batches), ``swift_over_lstm_epoch`` (SWIFT's epoch over the LSTM's) and ``swift_over_lstm_flops``
+(its matrix-product FLOPs per step over the LSTM's), at the fastest thread count, and every figure at each thread
+count. ``--precision bf16-mixed`` times both steps under autocast to bfloat16 (Lightning's ``trainer.precision``
+of that name; the model step's forward and loss under ``torch.autocast``).
 """
 
 from __future__ import annotations
@@ -46,10 +49,12 @@ with_malloc_settings()  # before anything allocates
 import lightning as L  # noqa: E402
 import torch  # noqa: E402
 from lightning.pytorch.profilers import SimpleProfiler  # noqa: E402
+from torch.utils.flop_counter import FlopCounterMode  # noqa: E402
 from torch_geometric.loader import DataLoader  # noqa: E402
 
 import swift_pyg.models.swift as swift_module  # noqa: E402
 from swift_pyg.config import load_config  # noqa: E402
+from swift_pyg.kernels import ops  # noqa: E402, F401 - registers torch.ops.swift_pyg
 from swift_pyg.report_io import markdown_table  # noqa: E402
 from swift_pyg.smallworld import SmallWorldSpec  # noqa: E402
 from swift_pyg.train.data import TrajectoryDataModule  # noqa: E402
@@ -214,6 +219,59 @@ def model_steps(module, batches, clip: float, functions=None, forward=None, prec
     return spans, totals
 
 
+def _lstm_layer_flops(input_shape, w_ih, w_hh, *args, out_shape=None, **kwargs) -> int:
+    """One LSTM layer's products over a ``[B, L, I]`` (or ``[L, B, I]``) input: ``2 B L (4H I + 4H H)``."""
+    return 2 * input_shape[0] * input_shape[1] * (w_ih[0] * w_ih[1] + w_hh[0] * w_hh[1])
+
+
+def _attention_flops(q, k, *args, out_shape=None, **kwargs) -> int:
+    """The fused attention's two products (scores, mix) over ``q [Nq, Lq, D]`` and ``k [B, Lk, D]``."""
+    return 4 * q[0] * q[1] * k[1] * q[2]
+
+
+def _sdpa_flops(q, k, *args, out_shape=None, **kwargs) -> int:
+    """PyTorch's CPU attention over ``q [B, heads, Lq, Dh]`` and ``k [B, heads, Lk, Dh]``: scores and mix."""
+    return 4 * q[0] * q[1] * q[2] * k[2] * q[3]
+
+
+def _pair_layer_flops(target, source, geometry, weight, *args, out_shape=None, **kwargs) -> int:
+    """The graph learner's pair layer: its pairs' geometry ``[P, F]`` through ``weight [C, F]``."""
+    return 2 * geometry[0] * geometry[1] * weight[0]
+
+
+#: Products of the operators that ``torch.utils.flop_counter`` does not count: the LSTM's CPU layer, PyTorch's CPU
+#: attention and the fused kernels' products, each backward pass twice its forward pass (both factors' gradients;
+#: the pair layer's geometry gradient only where it is asked for).
+FLOP_FORMULAS = {
+    torch.ops.aten._scaled_dot_product_flash_attention_for_cpu: _sdpa_flops,
+    torch.ops.aten._scaled_dot_product_flash_attention_for_cpu_backward: lambda g, q, k, *a, **kw: (
+        2 * _sdpa_flops(q, k)
+    ),
+    torch.ops.aten.mkldnn_rnn_layer: _lstm_layer_flops,
+    torch.ops.aten.mkldnn_rnn_layer_backward: lambda i, w_ih, w_hh, *a, **k: 2 * _lstm_layer_flops(i, w_ih, w_hh),
+    torch.ops.swift_pyg.attention_forward: _attention_flops,
+    torch.ops.swift_pyg.attention_backward: lambda q, k, *a, **kw: 2 * _attention_flops(q, k),
+    torch.ops.swift_pyg.pair_layer_forward: _pair_layer_flops,
+    torch.ops.swift_pyg.pair_layer_backward: lambda t, s, g, w, i, j, scale, grad, geometry_grad, **k: (
+        (1 + geometry_grad) * _pair_layer_flops(t, s, g, w)  # the weight's gradient, and the geometry's if asked
+    ),
+}
+
+
+def step_flops(module, batches) -> list[int]:
+    """The floating-point operations of matrix products in each batch's forward pass, loss and backward pass
+    (``torch.utils.flop_counter``'s convention, with :data:`FLOP_FORMULAS`: elementwise work, the selective scans'
+    recurrences, softmax and normalisation are not counted), on the operators the model step runs."""
+    model, counts = module.model, []
+    for batch in batches:
+        counter = FlopCounterMode(display=False, custom_mapping=FLOP_FORMULAS)
+        with counter:
+            model.loss(batch, model(batch))["total"].backward()
+        model.zero_grad(set_to_none=True)
+        counts.append(counter.get_total_flops())
+    return counts
+
+
 class StepClock(L.Callback):
     """The start time of every training batch, and the seconds of every validation batch."""
 
@@ -269,6 +327,7 @@ def measure(data: str, model: str, count: int, args, work: Path) -> dict:
     with threads(count):
         spans = model_steps(module, drawn, clip, precision=args.precision)[0][WARMUP:]
         module.load_state_dict(initial)
+        flops = step_flops(module, drawn[WARMUP:])
         if args.compile:  # torch.compile of the forward pass (the fused kernels are custom operators it traces)
             compiled_model = torch.compile(module.model)
             compiled_spans = model_steps(module, drawn, clip, forward=compiled_model, precision=args.precision)[0]
@@ -293,6 +352,8 @@ def measure(data: str, model: str, count: int, args, work: Path) -> dict:
         "model_step_s": step,
         "loop_step_s": loop_step,
         "loop_over_model": loop_step / step,
+        "gflop_per_step": statistics.mean(flops) / 1e9,
+        "gflop_per_s": sum(flops) / sum(spans) / 1e9,
         "val_step_s": statistics.median(loop["val"]),
         "epoch_end_s": loop["epoch_end"],
         "epoch_minutes": epoch / 60,
@@ -373,8 +434,9 @@ def main():
             sections += [stage_table(per_count[count], data, count), hook_table(per_count[count], data, count)]
             for model, r in per_count[count].items():
                 rows.append([data, count, model, f"{r['agents_per_batch']:.0f}", f"{1000 * r['loading_s']:.1f}",
-                             f"{r['model_step_s']:.3f}", f"{r['loop_step_s']:.3f}", f"{r['loop_over_model']:.2f}",
-                             r["train_batches_per_epoch"], f"{r['epoch_minutes']:.2f}"])  # fmt: skip
+                             f"{r['model_step_s']:.3f}", f"{r['gflop_per_step']:.2f}", f"{r['gflop_per_s']:.1f}",
+                             f"{r['loop_step_s']:.3f}", f"{r['loop_over_model']:.2f}", r["train_batches_per_epoch"],
+                             f"{r['epoch_minutes']:.2f}"])  # fmt: skip
         entry = {"by_threads": per_count}
         fastest = min(counts, key=lambda c: per_count[c][models[0]]["epoch_minutes"])
         entry["fastest_threads"] = fastest
@@ -386,14 +448,22 @@ def main():
             entry["swift_over_lstm_epoch"]["fastest"] = per_count[fastest]["swift"]["epoch_minutes"] / min(
                 per_count[c]["lstm"]["epoch_minutes"] for c in counts
             )
+            entry["swift_over_lstm_flops"] = (
+                per_count[fastest]["swift"]["gflop_per_step"] / per_count[fastest]["lstm"]["gflop_per_step"]
+            )
         result["datasets"][data] = entry
-    columns = ["data", "threads", "model", "agents / batch", "loading ms", "model step s", "loop step s",
-               "loop / model", "batches / epoch", "epoch min"]  # fmt: skip
+    columns = ["data", "threads", "model", "agents / batch", "loading ms", "model step s", "GFLOP / step", "GFLOP/s",
+               "loop step s", "loop / model", "batches / epoch", "epoch min"]  # fmt: skip
     summary = markdown_table(columns, rows)
     ratios = [
         f"- {data}: fastest at {e['fastest_threads']} thread(s); loop / model "
         + ", ".join(f"{m} {v:.2f}" for m, v in e["loop_over_model"].items())
-        + (f"; SWIFT / LSTM epoch {e['swift_over_lstm_epoch']['fastest']:.2f}" if "swift_over_lstm_epoch" in e else "")
+        + (
+            f"; SWIFT / LSTM epoch {e['swift_over_lstm_epoch']['fastest']:.2f}, matrix-product FLOPs per step "
+            f"{e['swift_over_lstm_flops']:.2f}"
+            if "swift_over_lstm_epoch" in e
+            else ""
+        )
         for data, e in result["datasets"].items()
     ]
     ratios += [

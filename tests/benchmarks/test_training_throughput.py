@@ -3,6 +3,15 @@
 import json
 import runpy
 
+import pytest
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from swift_pyg import kernels
+from swift_pyg.nn.attention import heads_attention
+from swift_pyg.nn.fused import FusedAttention, FusedPairLayer
+from swift_pyg.nn.graph_learner import torch_pair_layer
+
 from .scripts import REPO, run_script
 
 MALLOC_ENV = runpy.run_path(str(REPO / "benchmarks" / "_common.py"))["MALLOC_ENV"]
@@ -23,18 +32,51 @@ def test_quick_run_times_every_stage_and_writes_the_ratios(tmp_path, monkeypatch
     for term in ("trajectory_loss", "regime_loss", "interaction_loss"):
         assert f"loss: {term}" in swift["stages_s"]
     assert swift["loop_parts_s"]["data loading and collation"] > 0 and swift["loop_step_s"] > 0
+    assert swift["gflop_per_step"] > 0 and swift["gflop_per_s"] > 0 and entry["swift_over_lstm_flops"] > 0
     assert "| synthetic | 1 | swift |" in out and "SWIFT / LSTM epoch" in out
 
 
 def test_every_dataset_of_the_benchmark_resolves_its_configuration(tmp_path, monkeypatch):
     """The datasets the quick run leaves out: each one's configuration (shipped names and overrides) resolves."""
-    for key, value in MALLOC_ENV.items():  # the script re-executes itself without them
-        monkeypatch.setenv(key, value)
-    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
-    namespace = runpy.run_path(str(REPO / "benchmarks" / "training_throughput.py"), run_name="throughput")
+    namespace = throughput_namespace(monkeypatch)
     for data in namespace["DATA"]:
         for model in namespace["MODELS"]:
             config = namespace["config_of"](data, model, tmp_path, 2, False, 1, "bf16-mixed")
             assert config["trainer"]["threads"] == 1 and config["optim"]["lr"] == 0.0
             assert config["trainer"]["precision"] == "bf16-mixed"
             assert config["model"]["name"] == ("swift" if model == "swift" else "lstm")
+
+
+def throughput_namespace(monkeypatch) -> dict:
+    for key, value in MALLOC_ENV.items():  # the script re-executes itself without them
+        monkeypatch.setenv(key, value)
+    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
+    return runpy.run_path(str(REPO / "benchmarks" / "training_throughput.py"), run_name="throughput")
+
+
+def products(formulas: dict, fn) -> int:
+    """The counted products of ``fn()``'s forward and backward passes."""
+    counter = FlopCounterMode(display=False, custom_mapping=formulas)
+    with counter:
+        fn().sum().backward()
+    return counter.get_total_flops()
+
+
+def test_the_flop_formulas_count_what_pytorch_counts_for_the_same_products(monkeypatch):
+    """Each fused kernel's formula gives the count of its PyTorch operations (PyTorch's own formulas, or the
+    products spelt out), and the LSTM's CPU layer gives 2 B L 4H (I + H) forward, twice that backward."""
+    formulas = throughput_namespace(monkeypatch)["FLOP_FORMULAS"]
+    if not kernels.available(torch.zeros(1)):
+        pytest.skip("the fused CPU kernels are not built here")
+    g = torch.Generator().manual_seed(0)
+    q, k, v = (torch.randn(5, rows, 64, generator=g, requires_grad=True) for rows in (6, 20, 20))
+    fused = products(formulas, lambda: FusedAttention.apply(q, k, v, None, 4, None))
+    assert fused == products(formulas, lambda: heads_attention(q, k, v, None, 4)) == 3 * 4 * 5 * 6 * 20 * 64
+    target, source = torch.randn(4, 32, requires_grad=True), torch.randn(4, 32, requires_grad=True)
+    geometry, weight = torch.randn(12, 6, requires_grad=True), torch.randn(32, 6, requires_grad=True)
+    i, j, scale = torch.arange(12) % 4, torch.arange(12) // 3, torch.rand(12, 4)
+    pair = products(formulas, lambda: FusedPairLayer.apply(target, source, geometry, weight, i, j, scale))
+    assert pair == products(formulas, lambda: torch_pair_layer(target, source, geometry, weight, i, j, scale))
+    assert pair == 3 * 2 * 12 * 6 * 32  # forward, and the gradients of the weight and the geometry
+    lstm, x = torch.nn.LSTM(8, 16, batch_first=True), torch.randn(3, 5, 8, requires_grad=True)
+    assert products(formulas, lambda: lstm(x)[0]) == 3 * 2 * 3 * 5 * 64 * (8 + 16)
