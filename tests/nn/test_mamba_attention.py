@@ -317,6 +317,24 @@ def test_fused_attention_gradients_and_masks():
     assert half.dtype == torch.bfloat16 and torch.allclose(half.double(), out, atol=0.05)
 
 
+@requires_kernel
+def test_fused_attention_in_float32_register_blocks_is_the_float64_result():
+    """Heads of 16 channels and blocks of queries and keys of every size the float32 kernel blocks rows in (8, 4
+    and single rows): its values and gradients are those of the float64 kernel, within float32 rounding."""
+    g = torch.Generator().manual_seed(2)
+    query = torch.randn(13, 3, 32, generator=g, dtype=torch.float64)
+    key, value = (torch.randn(3, 21, 32, generator=g, dtype=torch.float64) for _ in range(2))
+    keep = torch.rand(3, 21, generator=g) > 0.2
+    rows, grad = torch.tensor([0, 11, 11, 13]), torch.randn(13, 3, 32, generator=g, dtype=torch.float64)
+    results = []
+    for dtype in (torch.float64, torch.float32):
+        inputs = [t.to(dtype).requires_grad_() for t in (query, key, value)]
+        out = FusedAttention.apply(*inputs, keep, 2, rows)
+        results.append([out, *torch.autograd.grad(out, inputs, grad.to(dtype))])
+    for exact, single in zip(*results, strict=True):
+        assert single.dtype == torch.float32 and torch.allclose(single.double(), exact, atol=2e-5)
+
+
 def test_precomputed_positional_encodings():
     from swift_pyg.nn.attention import PE_STEPS
 

@@ -12,7 +12,11 @@
 #include <ATen/Parallel.h>
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 #include <vector>
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
 
 #define R __restrict__
 #define SIMD _Pragma("omp simd")
@@ -84,11 +88,44 @@ inline void transpose_head(const T* R x, const Sizes& s, T* R out) {
     for (int64_t d = 0; d < s.Dh; ++d) out[d * s.Lkp + j] = x[j * s.D + d];
 }
 
+#ifdef __AVX512F__
+// multiply_add on RB rows and the 16 columns from c of out, in float32: the RB accumulators stay in registers over
+// the whole inner loop (one load of b's row per step for all RB rows), where the generic loop loads and stores an
+// out row for every multiply-add. The same products summed in the same order.
+template <int RB>
+inline void multiply_add_lanes(const float* R a, int64_t ar, int64_t ak, const float* R b, int64_t bk, int64_t c,
+                               int64_t inner, float* R out, int64_t os) {
+  __m512 acc[RB];
+  for (int r = 0; r < RB; ++r) acc[r] = _mm512_loadu_ps(out + r * os + c);
+  for (int64_t k = 0; k < inner; ++k) {
+    const __m512 bk_row = _mm512_loadu_ps(b + k * bk + c);
+    for (int r = 0; r < RB; ++r) acc[r] = _mm512_fmadd_ps(_mm512_set1_ps(a[r * ar + k * ak]), bk_row, acc[r]);
+  }
+  for (int r = 0; r < RB; ++r) _mm512_storeu_ps(out + r * os + c, acc[r]);
+}
+#endif
+
 // out[r, c] += sum_k a[r * ar + k * ak] b[k * bk + c] for r < rows, c < cols, k < inner (out rows `os` apart):
-// each of the head's small products, looped k, r, c so that consecutive multiply-adds go to different rows.
+// each of the head's small products. In float32 on AVX-512 with whole vectors of columns, in register blocks of
+// 8, 4 and 1 rows (multiply_add_lanes); otherwise looped k, r, c so that consecutive multiply-adds go to different
+// rows.
 template <typename T>
 inline void multiply_add(const T* R a, int64_t ar, int64_t ak, const T* R b, int64_t bk, int64_t rows, int64_t cols,
                          int64_t inner, T* R out, int64_t os) {
+#ifdef __AVX512F__
+  if constexpr (std::is_same_v<T, float>) {
+    if (cols % 16 == 0) {
+      int64_t r = 0;
+      for (; r + 8 <= rows; r += 8)
+        for (int64_t c = 0; c < cols; c += 16) multiply_add_lanes<8>(a + r * ar, ar, ak, b, bk, c, inner, out + r * os, os);
+      for (; r + 4 <= rows; r += 4)
+        for (int64_t c = 0; c < cols; c += 16) multiply_add_lanes<4>(a + r * ar, ar, ak, b, bk, c, inner, out + r * os, os);
+      for (; r < rows; ++r)
+        for (int64_t c = 0; c < cols; c += 16) multiply_add_lanes<1>(a + r * ar, ar, ak, b, bk, c, inner, out + r * os, os);
+      return;
+    }
+  }
+#endif
   for (int64_t k = 0; k < inner; ++k) {
     const T* R bk_row = b + k * bk;
     for (int64_t r = 0; r < rows; ++r) {
