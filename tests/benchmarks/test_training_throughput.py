@@ -3,15 +3,14 @@
 import json
 import runpy
 
-import pytest
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from swift_pyg import kernels
 from swift_pyg.nn.attention import heads_attention
 from swift_pyg.nn.fused import FusedAttention, FusedPairLayer
 from swift_pyg.nn.graph_learner import torch_pair_layer
 
+from ..conftest import requires_kernel
 from .scripts import REPO, run_script
 
 MALLOC_ENV = runpy.run_path(str(REPO / "benchmarks" / "_common.py"))["MALLOC_ENV"]
@@ -62,12 +61,11 @@ def products(formulas: dict, fn) -> int:
     return counter.get_total_flops()
 
 
+@requires_kernel
 def test_the_flop_formulas_count_what_pytorch_counts_for_the_same_products(monkeypatch):
     """Each fused kernel's formula gives the count of its PyTorch operations (PyTorch's own formulas, or the
     products spelt out), and the LSTM's CPU layer gives 2 B L 4H (I + H) forward, twice that backward."""
     formulas = throughput_namespace(monkeypatch)["FLOP_FORMULAS"]
-    if not kernels.available(torch.zeros(1)):
-        pytest.skip("the fused CPU kernels are not built here")
     g = torch.Generator().manual_seed(0)
     q, k, v = (torch.randn(5, rows, 64, generator=g, requires_grad=True) for rows in (6, 20, 20))
     fused = products(formulas, lambda: FusedAttention.apply(q, k, v, None, 4, None))

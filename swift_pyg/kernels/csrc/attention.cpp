@@ -103,6 +103,18 @@ inline void multiply_add_lanes(const float* R a, int64_t ar, int64_t ak, const f
   }
   for (int r = 0; r < RB; ++r) _mm512_storeu_ps(out + r * os + c, acc[r]);
 }
+
+// multiply_add_lanes over the rows from `first` in whole blocks of RB, every vector of columns; returns the first
+// row left.
+template <int RB>
+inline int64_t multiply_add_blocks(const float* R a, int64_t ar, int64_t ak, const float* R b, int64_t bk,
+                                   int64_t first, int64_t rows, int64_t cols, int64_t inner, float* R out, int64_t os) {
+  int64_t r = first;
+  for (; r + RB <= rows; r += RB)
+    for (int64_t c = 0; c < cols; c += 16)
+      multiply_add_lanes<RB>(a + r * ar, ar, ak, b, bk, c, inner, out + r * os, os);
+  return r;
+}
 #endif
 
 // out[r, c] += sum_k a[r * ar + k * ak] b[k * bk + c] for r < rows, c < cols, k < inner (out rows `os` apart):
@@ -115,13 +127,9 @@ inline void multiply_add(const T* R a, int64_t ar, int64_t ak, const T* R b, int
 #ifdef __AVX512F__
   if constexpr (std::is_same_v<T, float>) {
     if (cols % 16 == 0) {
-      int64_t r = 0;
-      for (; r + 8 <= rows; r += 8)
-        for (int64_t c = 0; c < cols; c += 16) multiply_add_lanes<8>(a + r * ar, ar, ak, b, bk, c, inner, out + r * os, os);
-      for (; r + 4 <= rows; r += 4)
-        for (int64_t c = 0; c < cols; c += 16) multiply_add_lanes<4>(a + r * ar, ar, ak, b, bk, c, inner, out + r * os, os);
-      for (; r < rows; ++r)
-        for (int64_t c = 0; c < cols; c += 16) multiply_add_lanes<1>(a + r * ar, ar, ak, b, bk, c, inner, out + r * os, os);
+      int64_t r = multiply_add_blocks<8>(a, ar, ak, b, bk, 0, rows, cols, inner, out, os);
+      r = multiply_add_blocks<4>(a, ar, ak, b, bk, r, rows, cols, inner, out, os);
+      multiply_add_blocks<1>(a, ar, ak, b, bk, r, rows, cols, inner, out, os);
       return;
     }
   }
