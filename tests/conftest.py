@@ -35,15 +35,15 @@ def pytest_configure(config):
         torch.set_num_threads(1)
 
 
-#: The test files that take longest (a quarter of a minute or more each, ``make test``'s ``--durations``), longest
+#: The test files that take longest (about 10 s or more each: a ``--durations=0`` run summed per file), longest
 #: first: they start first, so that no worker is left running one of them alone at the end (``--dist loadfile``
 #: keeps a file whole; ``make test`` passes ``--no-loadscope-reorder``, without which pytest-xdist orders the files
 #: by their number of tests instead).
-LONGEST_FIRST = ("train/test_fit.py", "test_docs.py", "test_readme.py", "experiments/test_runner.py",
-                 "test_examples.py", "test_cli.py", "sim/test_human_calibration.py", "flow/test_ovm.py",
-                 "models/test_swift.py", "data/test_calibration.py", "nn/test_graph_learner.py",
-                 "sim/test_simulator.py", "sim/test_calibration.py", "experiments/test_summaries.py",
-                 "benchmarks/test_reliability.py", "workflows/test_commands.py")  # fmt: skip
+LONGEST_FIRST = ("train/test_fit.py", "test_readme.py", "experiments/test_runner.py", "test_cli.py",
+                 "sim/test_human_calibration.py", "sim/test_calibration.py", "sim/test_simulator.py",
+                 "nn/test_graph_learner.py", "flow/test_ovm.py", "models/test_swift.py", "data/test_calibration.py",
+                 "workflows/test_commands.py", "experiments/test_summaries.py", "benchmarks/test_reliability.py",
+                 "data/test_ngsim.py", "benchmarks/test_realism.py", "benchmarks/test_demo_seeds.py")  # fmt: skip
 
 
 def pytest_collection_modifyitems(session, config, items):
