@@ -315,7 +315,9 @@ def loop_steps(config: dict, module, train_loader, val_loader, work: Path) -> di
     }
 
 
-def measure(data: str, model: str, count: int, args, work: Path) -> dict:
+def measure(data: str, model: str, count: int, args, work: Path, flop_counts: dict) -> dict:
+    """Every figure of ``model`` on ``data`` at ``count`` threads; ``flop_counts`` keeps each (data, model)'s
+    per-batch FLOPs, which do not depend on the thread count, from its first measurement."""
     batches = args.batches
     config = config_of(data, model, work / "data", batches, args.quick, count, args.precision)
     train_loader, val_loader = loaders(config, data, batches, args.quick)
@@ -327,7 +329,9 @@ def measure(data: str, model: str, count: int, args, work: Path) -> dict:
     with threads(count):
         spans = model_steps(module, drawn, clip, precision=args.precision)[0][WARMUP:]
         module.load_state_dict(initial)
-        flops = step_flops(module, drawn[WARMUP:])
+        if (data, model) not in flop_counts:
+            flop_counts[data, model] = step_flops(module, drawn[WARMUP:])
+        flops = flop_counts[data, model]
         if args.compile:  # torch.compile of the forward pass (the fused kernels are custom operators it traces)
             compiled_model = torch.compile(module.model)
             compiled_spans = model_steps(module, drawn, clip, forward=compiled_model, precision=args.precision)[0]
@@ -425,11 +429,11 @@ def main():
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     result = {"threads": counts, "batches": args.batches, "precision": args.precision, "datasets": {}}
-    rows, sections = [], []
+    rows, sections, flop_counts = [], [], {}
     for data in datasets:
         per_count = {}
         for count in counts:
-            per_count[count] = {m: measure(data, m, count, args, work) for m in models}
+            per_count[count] = {m: measure(data, m, count, args, work, flop_counts) for m in models}
             print(f"{data}, {count} thread(s): done", file=sys.stderr)
             sections += [stage_table(per_count[count], data, count), hook_table(per_count[count], data, count)]
             for model, r in per_count[count].items():
