@@ -29,7 +29,7 @@ from ..sim.calibration import (
     lane_change_rate,
     smoothing_window,
 )
-from ..sim.human_calibration import fit_estimation_errors, fit_reaction_time
+from ..sim.human_calibration import fit_anticipation, fit_estimation_errors, fit_reaction_time
 from ..sim.noise import autocorrelation, fit_acceleration_noise
 from ..sim.realism import concat_quantities, lane_change_rates, trajectory_quantities
 from .commonroad_io import read_commonroad
@@ -104,13 +104,14 @@ def _nearest_lane(tracks: Tracks) -> np.ndarray:
 
 def _merge(parts: list[FollowingObservations]) -> FollowingObservations:
     """One set of observations from several files, vehicle ids made unique per file."""
-    offset = np.cumsum([0] + [int(p.vehicle.max()) + 1 if len(p) else 0 for p in parts[:-1]])
+    offset = np.cumsum([0] + [int(max(p.vehicle.max(), p.leader.max())) + 1 if len(p) else 0 for p in parts[:-1]])
     report = {}
     for p in parts:
         for k, v in p.report.items():
             report[k] = report.get(k, 0) + v
     merged = {k: np.concatenate([getattr(p, k) for p in parts]) for k in OBSERVED}
     merged["vehicle"] = np.concatenate([p.vehicle + o for p, o in zip(parts, offset)])
+    merged["leader"] = np.concatenate([np.where(p.leader >= 0, p.leader + o, -1) for p, o in zip(parts, offset)])
     return FollowingObservations(**merged, report=report)
 
 
@@ -187,9 +188,10 @@ def calibrate(
     records it with the residuals' autocorrelation either way) and the MOBIL threshold to the NGSIM files'
     lane-change rate (:func:`threshold_for_rate`, ``minutes`` per simulated regime, with the drivers' noise).
     With ``human`` (IDM only) the drivers are human (:mod:`swift_pyg.sim.human`): their reaction time and each
-    fitted vehicle's IDM parameters at it (:func:`~swift_pyg.sim.human_calibration.fit_reaction_time`), and the
-    gap error from the residuals
-    (:func:`~swift_pyg.sim.human_calibration.fit_estimation_errors`); the other human settings keep the HDM's.
+    fitted vehicle's IDM parameters at it (:func:`~swift_pyg.sim.human_calibration.fit_reaction_time`), the
+    gap error from the residuals (:func:`~swift_pyg.sim.human_calibration.fit_estimation_errors`) and the vehicles
+    ahead they look at (:func:`~swift_pyg.sim.human_calibration.fit_anticipation`, on the rows whose leaders
+    the files name or place); the other human settings keep the HDM's.
     With ``regime_lane_changes`` the MOBIL threshold is one per regime, matching the NGSIM files' rate in each
     (:func:`thresholds_for_regime_rates`)."""
     if human and model != "idm":
@@ -211,8 +213,9 @@ def calibrate(
         reaction = fit_reaction_time(obs, min_rows=min_rows)
         fit, modelled = reaction.fit, reaction.observations(obs)
         errors = fit_estimation_errors(obs, reaction)
+        anticipation = fit_anticipation(obs, reaction, min_rows=min_rows)
         human_fit = {"reaction_time": [reaction.reaction_time, reaction.reaction_time],
-                     "distance_error": round(errors["distance_error"], 4)}  # fmt: skip
+                     "distance_error": round(errors["distance_error"], 4), "leaders": anticipation.leaders}  # fmt: skip
     else:
         fit = fit_car_following(obs, model, min_rows=min_rows)
     r, window = acceleration_residuals(modelled, fit), smoothing_window(smooth_s)
@@ -251,5 +254,8 @@ def calibrate(
     }
     if human:
         source["human"] = {**errors, "reaction_time_grid": list(reaction.grid),
-                           "pooled_median_residual": reaction.pooled.round(5).tolist()}  # fmt: skip
+                           "pooled_median_residual": reaction.pooled.round(5).tolist(),
+                           "anticipation": {"grid": list(anticipation.grid), "rows": anticipation.rows,
+                                            "vehicles": len(anticipation.cost),
+                                            "pooled_median_residual": anticipation.pooled.round(5).tolist()}}  # fmt: skip
     return DriverCalibration(model, fits, threshold, source, noise, human_fit)

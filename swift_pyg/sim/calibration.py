@@ -60,8 +60,10 @@ def prior(drivers: Drivers = Drivers()) -> dict[str, float]:
 @dataclass
 class FollowingObservations:
     """Car-following observations, one per usable row: ``vehicle`` ids, ``frame`` numbers and, in SI units,
-    ``speed``, ``gap`` (to the leader's rear), ``leader_speed`` (NaN where the leader is not known) and
-    ``acceleration``; ``report``: the rows left out, by reason."""
+    ``speed``, ``gap`` (to the leader's rear), ``leader_speed`` (NaN where the leader is not known),
+    ``acceleration``, the ``leader``'s id (-1 where not known) and its length ``leader_length``; ``report``: the
+    rows left out, by reason. ``gap`` and ``leader_speed`` may be ``[rows, J]``, the J vehicles ahead
+    (:func:`~.human_calibration.leader_chain`)."""
 
     vehicle: np.ndarray
     frame: np.ndarray
@@ -69,7 +71,13 @@ class FollowingObservations:
     gap: np.ndarray
     leader_speed: np.ndarray
     acceleration: np.ndarray
+    leader: np.ndarray
+    leader_length: np.ndarray
     report: dict
+
+    def known(self) -> np.ndarray:
+        """The rows whose leaders' speeds are all known (every one of J, in a leader chain)."""
+        return np.isfinite(self.leader_speed).reshape(len(self), -1).all(1)
 
     def __len__(self) -> int:
         return len(self.vehicle)
@@ -79,7 +87,7 @@ class FollowingObservations:
 
 
 #: The per-row fields of :class:`FollowingObservations`.
-OBSERVED = ("vehicle", "frame", "speed", "gap", "leader_speed", "acceleration")
+OBSERVED = ("vehicle", "frame", "speed", "gap", "leader_speed", "acceleration", "leader", "leader_length")
 
 
 def _row_lookup(keys: np.ndarray, wanted: np.ndarray) -> np.ndarray:
@@ -157,7 +165,8 @@ def following_observations(
     known = leader >= 0
     lead = np.maximum(leader, 0)
     leader_speed = np.where(known, v[lead], np.nan)
-    gap = spacing - np.where(known & (length[lead] > 0), length[lead], leader_length)
+    lengths = np.where(known & (length[lead] > 0), length[lead], leader_length)
+    gap = spacing - lengths
     reasons = {
         "speed not known (NaN)": ~np.isfinite(v) | ~np.isfinite(acc) & has_next,
         "no leader (Space_Headway 0)": spacing <= 0,
@@ -172,7 +181,9 @@ def following_observations(
         report[reason] = int((bad & keep).sum())
         keep &= ~bad
     report["leader known"] = int((keep & known).sum())
-    return FollowingObservations(vehicle[keep], frame[keep], v[keep], gap[keep], leader_speed[keep], acc[keep], report)
+    leader_id = np.where(known, vehicle[lead], -1)
+    fields = (vehicle, frame, v, gap, leader_speed, acc, leader_id, lengths)
+    return FollowingObservations(*(f[keep] for f in fields), report)
 
 
 @dataclass
@@ -210,7 +221,8 @@ class CarFollowingFit:
 
 
 def _padded(obs: FollowingObservations, min_rows: int):
-    """Vehicles with at least ``min_rows`` observations and their observations padded to ``[V, M]``."""
+    """Vehicles with at least ``min_rows`` observations and their observations padded to ``[V, M]`` (``[V, M, J]``
+    for the gaps and speeds of J leaders)."""
     ids, inverse, counts = np.unique(obs.vehicle, return_inverse=True, return_counts=True)
     order = np.argsort(inverse, kind="stable")
     start = np.concatenate(([0], np.cumsum(counts)[:-1]))
@@ -221,8 +233,9 @@ def _padded(obs: FollowingObservations, min_rows: int):
     V, M = int(keep.sum()), int(counts[keep].max()) if keep.any() else 0
     out = {}
     for name in ("speed", "gap", "leader_speed", "acceleration"):
-        t = np.zeros((V, M))
-        t[new_index[inverse[order]][rows], slot[rows]] = np.nan_to_num(getattr(obs, name)[order][rows])
+        values = getattr(obs, name)
+        t = np.zeros((V, M, *values.shape[1:]))
+        t[new_index[inverse[order]][rows], slot[rows]] = np.nan_to_num(values[order][rows])
         out[name] = torch.from_numpy(t)
     mask = torch.zeros(V, M, dtype=torch.bool)
     mask[new_index[inverse[order]][rows], slot[rows]] = True
@@ -252,7 +265,7 @@ def fit_car_following(
     if model not in MODELS:
         raise ValueError(f"unknown car-following model {model!r}; one of {sorted(MODELS)}")
     if model == "idm":
-        obs = obs.select(np.isfinite(obs.leader_speed))
+        obs = obs.select(obs.known())
     ids, rows, short, t, mask = _padded(obs, min_rows)
     names = PARAMETERS[model]
     p0 = {**prior(), **(prior_params or {})}
@@ -310,7 +323,7 @@ def acceleration_residuals(obs: FollowingObservations, fit: CarFollowingFit) -> 
     ``acceleration`` replaced by the residual: observed minus fitted acceleration (braking capped as the
     simulator caps it)."""
     row = _row_lookup(fit.vehicle, obs.vehicle)
-    keep = (row >= 0) & (np.isfinite(obs.leader_speed) if fit.model == "idm" else True)
+    keep = (row >= 0) & (obs.known() if fit.model == "idm" else True)
     obs = obs.select(keep)
     p = {k: fit.params[row[keep], i] for i, k in enumerate(fit.names)}
     fitted = np.maximum(MODELS[fit.model](obs.speed, obs.gap, np.nan_to_num(obs.leader_speed), p), -MAX_DECELERATION)

@@ -40,10 +40,34 @@ def idm(v, gap, v_lead, p):
         s^* = s_0 + \max\big(0, v T + v \Delta v / (2 \sqrt{a b})\big),
 
     with gap s, approach rate :math:`\Delta v = v - v_\text{lead}` and per-driver ``p`` keys
-    ``v0, T, a, b, s0``.
+    ``v0, T, a, b, s0``. ``gap`` and ``v_lead`` with one more (trailing) axis than ``v`` are the ``J`` vehicles
+    ahead: the interaction term is then :func:`anticipated_interaction` (the human driver model's spatial
+    anticipation), which for ``J = 1`` is the IDM's.
     """
+    if gap.ndim == v.ndim + 1:
+        column = {k: x[..., None] for k, x in p.items()}
+        interaction = anticipated_interaction(v[..., None], gap, v[..., None] - v_lead, column)
+        return p["a"] * (1.0 - (v / p["v0"]) ** 4 - interaction)
     s_star = desired_gap(v, v - v_lead, p)
     return p["a"] * (1.0 - (v / p["v0"]) ** 4 - (s_star / _at_least(gap, 0.1)) ** 2)
+
+
+def anticipated_interaction(v, gaps, approach, p):
+    r"""The human driver model's interaction term over the ``J`` vehicles ahead (Treiber, Kesting & Helbing 2006):
+
+    .. math:: \frac{\sum_j \big(s^*(v, \Delta v_j) / s_j\big)^2}{\sum_j 1 / j^2}
+
+    over the leaders present (``gaps [..., J]`` finite; inf where there is no j-th leader), so that a platoon of
+    equal gaps (:math:`s_j = j s`) keeps the IDM's equilibrium and one leader is the IDM's term; ``approach
+    [..., J]``: own speed less each leader's, ``v`` and ``p`` broadcasting against them."""
+    xp = _lib(gaps)
+    present = xp.isfinite(gaps)
+    gaps = xp.where(present, gaps, xp.ones_like(gaps))
+    approach = xp.where(present, approach, xp.zeros_like(approach))
+    terms = xp.where(present, (desired_gap(v, approach, p) / _at_least(gaps, 0.1)) ** 2, xp.zeros_like(gaps))
+    j = xp.arange(1, gaps.shape[-1] + 1, dtype=gaps.dtype) if xp is torch else np.arange(1, gaps.shape[-1] + 1)
+    weight = xp.where(present, 1.0 / j**2, xp.zeros_like(gaps)).sum(-1)
+    return terms.sum(-1) / _at_least(weight, 1.0)
 
 
 def optimal_velocity(gap, v0, s_c, width):

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .car_following import MAX_DECELERATION, desired_gap
+from .car_following import MAX_DECELERATION, anticipated_interaction
 from .noise import ou_step
 
 
@@ -143,12 +143,9 @@ def hdm_acceleration(p: dict, human: HumanDriving, v, gaps, approach) -> np.ndar
     time_gap = p["T"] * np.exp(human.drift * p["w_T"])
     present = np.isfinite(gaps)
     gaps = np.where(present, gaps, 1.0)
-    gap_seen = gaps * np.exp(human.distance_error * p["w_s"])[:, None]
+    gap_seen = np.where(present, gaps * np.exp(human.distance_error * p["w_s"])[:, None], np.inf)
     dv = approach - gaps * human.approach_error * p["w_l"][:, None]
     column = {k: p[k][:, None] for k in ("s0", "a", "b")}
-    s_star = desired_gap(v[:, None], dv, {**column, "T": time_gap[:, None]})
-    j = np.arange(1, gaps.shape[1] + 1)
-    interaction = np.where(present, (s_star / np.maximum(gap_seen, 0.1)) ** 2, 0.0).sum(1)
-    weight = np.where(present, 1.0 / j**2, 0.0).sum(1)
+    interaction = anticipated_interaction(v[:, None], gap_seen, dv, {**column, "T": time_gap[:, None]})
     free = 1.0 - (v / v0) ** 4
-    return np.maximum(p["a"] * (free - interaction / np.maximum(weight, 1.0)), -MAX_DECELERATION)
+    return np.maximum(p["a"] * (free - interaction), -MAX_DECELERATION)

@@ -1,5 +1,5 @@
-r"""Fitting the human driver model (:mod:`.human`) to trajectories: the drivers' reaction time, and the size of
-the gap errors the fit leaves.
+r"""Fitting the human driver model (:mod:`.human`) to trajectories: the drivers' reaction time, the size of the gap
+errors the fit leaves, and how many vehicles ahead they look at.
 
 1. :func:`lagged_observations`: the car-following observations (:func:`~.calibration.following_observations`)
    seen with a reaction time of ``lag`` frames: each row's acceleration against the situation ``lag`` frames
@@ -20,10 +20,15 @@ the gap errors the fit leaves.
    (the fitted IDM parameters absorb the rest) and 0.007 for none. Neither the errors' correlation time (the
    residuals' Ornstein-Uhlenbeck fit gave under a second for the simulator's 20 s) nor the approach-rate error is
    told apart by this estimate: both keep the HDM's values.
+4. :func:`fit_anticipation`: how many vehicles ahead the drivers look at (the HDM's spatial anticipation), one
+   number for all, chosen as the reaction time is: the IDM with the HDM's interaction over the first n leaders
+   (:func:`leader_chain`) fitted per vehicle for every n of a grid, on the same rows (those with every leader of
+   the grid known), at the fitted reaction time.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +46,8 @@ from .simulator import RECORD_HZ
 
 #: The reaction times (s) :func:`fit_reaction_time` tries by default: 0 to 2 s in steps of 0.1 s.
 REACTION_GRID = tuple(round(0.1 * k, 1) for k in range(21))
+#: The numbers of vehicles ahead :func:`fit_anticipation` tries by default (the HDM paper's drivers look at up to 5).
+ANTICIPATION_GRID = (1, 2, 3, 4, 5)
 
 
 def lagged_observations(obs: FollowingObservations, lag: int, hz: float = RECORD_HZ) -> FollowingObservations:
@@ -56,11 +63,13 @@ def lagged_observations(obs: FollowingObservations, lag: int, hz: float = RECORD
     keep = (then >= 0) & (before >= 0)
     t, b = then[keep], before[keep]
     lag_s = lag / hz
-    dv = obs.speed[t] - obs.leader_speed[t]
+    per_leader = (slice(None),) + (None,) * (obs.gap.ndim - 1)  # the own speed against each of J leaders
+    dv = obs.speed[t][per_leader] - obs.leader_speed[t]
     speed = np.maximum(obs.speed[t] + lag_s * obs.acceleration[b], 0.0)
     report = {**obs.report, f"no observation {lag} frames before": int((~keep).sum())}
-    return FollowingObservations(obs.vehicle[keep], obs.frame[keep], speed, obs.gap[t] - lag_s * dv, speed - dv,
-                                 obs.acceleration[keep], report)  # fmt: skip
+    return FollowingObservations(obs.vehicle[keep], obs.frame[keep], speed, obs.gap[t] - lag_s * dv,
+                                 speed[per_leader] - dv, obs.acceleration[keep], obs.leader[t], obs.leader_length[t],
+                                 report)  # fmt: skip
 
 
 @dataclass
@@ -86,23 +95,84 @@ def fit_reaction_time(obs: FollowingObservations, grid=REACTION_GRID, hz: float 
     vehicles of their median absolute acceleration residuals (see the module docstring); ``fit_options`` go to
     :func:`~.calibration.fit_car_following`. The vehicles fitted at every lag are compared (their rows then differ
     by the few frames the longest lag needs) and kept."""
+    best, fit, cost, pooled = _pooled_choice([lagged_observations(obs, int(round(g * hz)), hz) for g in grid],
+                                             "fit_reaction_time", **fit_options)  # fmt: skip
+    return ReactionTimeFit(float(grid[best]), fit, tuple(grid), cost, pooled)
+
+
+def _pooled_choice(candidates: list[FollowingObservations], caller: str, **fit_options):
+    """Of the observations of each candidate setting, the one whose per-vehicle IDM fits leave the smallest geometric
+    mean over the vehicles (those fitted under every candidate) of their median absolute acceleration residuals.
+    Returns its index, its fit on those vehicles, the costs ``[V, G]`` and their geometric means ``[G]``."""
     fits, medians = [], []
-    for g in grid:
-        lagged = lagged_observations(obs, int(round(g * hz)), hz)
-        fits.append(fit_car_following(lagged, "idm", **fit_options))
-        medians.append(_median_abs_residual(acceleration_residuals(lagged, fits[-1]), fits[-1].vehicle))
+    for candidate in candidates:
+        fits.append(fit_car_following(candidate, "idm", **fit_options))
+        medians.append(_median_abs_residual(acceleration_residuals(candidate, fits[-1]), fits[-1].vehicle))
     common = fits[0].vehicle
     for fit in fits[1:]:
         common = np.intersect1d(common, fit.vehicle)
     if not len(common):
-        raise ValueError("fit_reaction_time: no vehicle has enough rows at every lag of the grid")
+        raise ValueError(f"{caller}: no vehicle has enough rows under every candidate of the grid")
     rows = [_row_lookup(fit.vehicle, common) for fit in fits]
     cost = np.stack([m[r] for m, r in zip(medians, rows, strict=True)], 1)
     pooled = np.exp(np.log(np.maximum(cost, 1e-12)).mean(0))
     best = int(pooled.argmin())
-    at = fits[best]
-    chosen = CarFollowingFit("idm", common, at.params[rows[best]], at.rows[rows[best]], at.rmse[rows[best]], at.report)
-    return ReactionTimeFit(float(grid[best]), chosen, tuple(grid), cost, pooled)
+    at, r = fits[best], rows[best]
+    return best, CarFollowingFit("idm", common, at.params[r], at.rows[r], at.rmse[r], at.report), cost, pooled
+
+
+def leader_chain(obs: FollowingObservations, depth: int) -> FollowingObservations:
+    """``obs`` with ``gap`` and ``leader_speed`` ``[rows, depth]``: those to the j-th vehicle ahead, found through
+    each leader's own row of ``obs`` at the same frame (the gap to the j-th leader is the gap to the (j-1)-th, its
+    length and its gap to its leader). Where the chain breaks (a leader not known, or its row not in ``obs``) the
+    gaps are inf and the speeds NaN from there on; ``report`` counts the rows without a j-th leader."""
+    if not len(obs):
+        raise ValueError("leader_chain: no observations")
+    frames = int(obs.frame.max()) + 1
+    row_of = lambda vehicle: np.where(  # noqa: E731 - the row of each vehicle at its row's frame, -1 where none
+        vehicle >= 0, _row_lookup(obs.vehicle * frames + obs.frame, np.maximum(vehicle, 0) * frames + obs.frame), -1
+    )
+    gaps, speeds, report = [obs.gap], [obs.leader_speed], dict(obs.report)
+    ahead, length = row_of(obs.leader), obs.leader_length
+    for j in range(2, depth + 1):
+        found = (ahead >= 0) & np.isfinite(gaps[-1])
+        at = np.maximum(ahead, 0)
+        found &= np.isfinite(obs.leader_speed[at])
+        gaps.append(np.where(found, gaps[-1] + length + obs.gap[at], np.inf))
+        speeds.append(np.where(found, obs.leader_speed[at], np.nan))
+        report[f"leader {j} not known"] = int((~found).sum())
+        ahead, length = np.where(found, row_of(obs.leader[at]), -1), obs.leader_length[at]
+    return dataclasses.replace(obs, gap=np.stack(gaps, 1), leader_speed=np.stack(speeds, 1), report=report)
+
+
+@dataclass
+class AnticipationFit:
+    """The vehicles ahead the drivers look at (``leaders``, the HDM's n_a), and as :class:`ReactionTimeFit` the
+    per-vehicle costs of every candidate of ``grid`` (``cost [V, G]``), their geometric means (``pooled [G]``) and
+    the rows compared (``rows``: those with every one of ``max(grid)`` leaders known)."""
+
+    leaders: int
+    grid: tuple
+    cost: np.ndarray
+    pooled: np.ndarray
+    rows: int
+
+
+def fit_anticipation(
+    obs: FollowingObservations, reaction: ReactionTimeFit, grid=ANTICIPATION_GRID, hz: float = RECORD_HZ,
+    **fit_options
+) -> AnticipationFit:  # fmt: skip
+    """The drivers' spatial anticipation: the number of vehicles ahead of ``grid`` whose IDM fits with the HDM's
+    interaction over them (:func:`~.car_following.anticipated_interaction`), at ``reaction``'s reaction time, leave
+    the smallest geometric mean of the vehicles' median absolute residuals, on the same rows for every candidate:
+    those with ``max(grid)`` leaders known (:func:`leader_chain`)."""
+    chain = leader_chain(obs, max(grid))
+    chain = reaction.observations(chain.select(chain.known()), hz)
+    if not len(chain):
+        raise ValueError(f"fit_anticipation: no row has {max(grid)} leaders known ({chain.report})")
+    sliced = [dataclasses.replace(chain, gap=chain.gap[:, :n], leader_speed=chain.leader_speed[:, :n]) for n in grid]
+    best, _, cost, pooled = _pooled_choice(sliced, "fit_anticipation", **fit_options)
+    return AnticipationFit(int(grid[best]), tuple(grid), cost, pooled, len(chain))
 
 
 def _median_abs_residual(residual: FollowingObservations, vehicles: np.ndarray) -> np.ndarray:

@@ -5,7 +5,13 @@ import pytest
 
 from swift_pyg.sim import HumanDriving, LaneDrop, Road, SimConfig, simulate
 from swift_pyg.sim.calibration import acceleration_residuals, following_observations
-from swift_pyg.sim.human_calibration import fit_estimation_errors, fit_reaction_time, lagged_observations
+from swift_pyg.sim.human_calibration import (
+    fit_anticipation,
+    fit_estimation_errors,
+    fit_reaction_time,
+    lagged_observations,
+    leader_chain,
+)
 
 GRID = (0.0, 0.6, 1.0, 1.4)
 #: (Levenberg-Marquardt iterations are capped below the fits' default where the lag, not the last digit of a
@@ -65,3 +71,35 @@ def test_the_gap_error_the_residuals_suggest_grows_with_the_one_given():
         fits[error] = fit_estimation_errors(obs, fit_reaction_time(obs, (0.6,), min_rows=80, iterations=30))
     assert fits[0.1]["distance_error"] > 4 * fits[0.0]["distance_error"]
     assert 0.05 < fits[0.1]["distance_error"] < 0.15 and fits[0.1]["rows"] > 1000
+
+
+def test_the_leader_chain_holds_the_gaps_and_speeds_of_the_vehicles_further_ahead(delayed):
+    obs = following_observations(delayed.columns)
+    chain = leader_chain(obs, 3)
+    assert chain.gap.shape == (len(obs), 3) and np.array_equal(chain.gap[:, 0], obs.gap)
+    c = delayed.columns
+    row = {(v, f): k for k, (v, f) in enumerate(zip(c["Vehicle_ID"].tolist(), c["Frame_ID"].tolist(), strict=True))}
+    checked = 0
+    for k in np.flatnonzero(np.isfinite(chain.gap[:, 2]))[::997]:
+        own, first = row[obs.vehicle[k], obs.frame[k]], row[obs.leader[k], obs.frame[k]]
+        second = row[c["Preceding"][first], obs.frame[k]]
+        third = row[c["Preceding"][second], obs.frame[k]]
+        for j, lead in ((1, second), (2, third)):  # the gap from own front to that leader's rear, and its speed
+            assert chain.gap[k, j] == pytest.approx(c["Local_Y"][lead] - c["v_Length"][lead] - c["Local_Y"][own])
+            assert chain.leader_speed[k, j] == pytest.approx(c["v_Vel"][lead])
+        checked += 1
+    assert checked > 20
+    # a broken chain: inf from there on, and counted
+    broken = ~np.isfinite(chain.gap[:, 1])
+    assert broken.any() and not np.isfinite(chain.gap[broken, 2]).any()
+    assert chain.report["leader 2 not known"] == int(broken.sum())
+
+
+def test_the_fit_recovers_how_many_vehicles_ahead_the_drivers_look_at(delayed):
+    human = HumanDriving(reaction_time=(0.6, 0.6), distance_error=0.0, approach_error=0.0, leaders=3, drift=0.0)
+    for run, reaction, leaders in ((simulate(SimConfig(**JAM, human=human, seed=5)), 0.6, 3), (delayed, 1.0, 1)):
+        obs = following_observations(run.columns)
+        fit = fit_anticipation(obs, fit_reaction_time(obs, (reaction,), min_rows=80, iterations=15), (1, 3),
+                               min_rows=80, iterations=15)  # fmt: skip
+        assert fit.leaders == leaders and fit.pooled.max() > 1.5 * fit.pooled.min()
+        assert fit.cost.shape[1] == 2 and fit.rows > 0.8 * len(obs)
