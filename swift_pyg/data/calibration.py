@@ -253,9 +253,8 @@ def calibrate(
         },  # fmt: skip
     }
     if human:
-        source["human"] = {**errors, "reaction_time_grid": list(reaction.grid),
-                           "pooled_median_residual": reaction.pooled.round(5).tolist(),
-                           "anticipation": {"grid": list(anticipation.grid), "rows": anticipation.rows,
-                                            "vehicles": len(anticipation.cost),
-                                            "pooled_median_residual": anticipation.pooled.round(5).tolist()}}  # fmt: skip
+        leaders = {"grid": list(anticipation.grid), "rows": anticipation.rows, "vehicles": len(anticipation.cost),
+                   "pooled_median_residual": anticipation.pooled.round(5).tolist()}  # fmt: skip
+        source["human"] = {**errors, "reaction_time_grid": list(reaction.grid), "anticipation": leaders,
+                           "pooled_median_residual": reaction.pooled.round(5).tolist()}  # fmt: skip
     return DriverCalibration(model, fits, threshold, source, noise, human_fit)
