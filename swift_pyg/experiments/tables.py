@@ -234,9 +234,10 @@ ACCURACY_ROWS = {
     "mlp_history": AccuracyRow("mlp"),
     "mlp_neighbours": AccuracyRow("mlp_neighbours"),
     "swift": AccuracyRow(None, seeds=(0, 1)),
-    "swift_without_swin": AccuracyRow("swift_without_swin"),
-    "swift_without_fre": AccuracyRow("swift_without_fre"),
-    "swift_pairwise": AccuracyRow("swift_pairwise"),
+    # the paper's ablations, two seeds each: their effects are stated against the seeds' spread
+    "swift_without_swin": AccuracyRow("swift_without_swin", seeds=(0, 1)),
+    "swift_without_fre": AccuracyRow("swift_without_fre", seeds=(0, 1)),
+    "swift_pairwise": AccuracyRow("swift_pairwise", seeds=(0, 1)),
     # one mode (K = 1: RMSE's mode is the only one), one scene per target (the same scored windows, each centred in
     # its own scene), and L_c on the learner's probabilities before the threshold
     "swift_one_mode": AccuracyRow(None, ("model.config.architecture.modes=1",), seeds=(0, 1)),
