@@ -36,7 +36,9 @@ def calibrate_drivers(
           f"autocorrelation {ou['autocorrelation']:.3f} at {ou['window']} frames: "
           f"{'drivers take it' if fitted.acceleration_noise else 'not used (--noise uses it)'}")  # fmt: skip
     if fitted.human:
-        h = fitted.human
+        h, ahead = fitted.human, fitted.source["human"]["anticipation"]
+        pooled = ", ".join(f"{n}: {c:.4f}" for n, c in zip(ahead["grid"], ahead["pooled_median_residual"]))
         print(f"  human drivers: reaction time {h['reaction_time'][0]:.1f} s; gap error {h['distance_error']:.3f} "
-              "(relative); the other human settings the model's")  # fmt: skip
+              f"(relative); {h['leaders']} vehicles ahead (pooled median residual by leaders {pooled} m/s^2, "
+              f"{ahead['vehicles']} vehicles); the other human settings the model's")  # fmt: skip
     return fitted

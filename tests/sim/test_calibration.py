@@ -127,3 +127,9 @@ def test_the_shipped_calibrations_record_their_source(name):
     assert len(shipped.fits[shipped.model]["samples"]) == source["fit"]["vehicles"] > 100
     assert path.stat().st_size < 100_000
     assert bool(shipped.human) == ("--human" in source["command"])
+    if shipped.human:  # the human settings fitted are the recorded fits' choices
+        ahead = source["human"]["anticipation"]
+        assert shipped.human["leaders"] == ahead["grid"][int(np.argmin(ahead["pooled_median_residual"]))]
+        reaction = source["human"]["reaction_time_grid"][int(np.argmin(source["human"]["pooled_median_residual"]))]
+        assert shipped.human["reaction_time"] == [reaction, reaction]
+        assert shipped.apply(SimConfig()).human.leaders == shipped.human["leaders"]
