@@ -29,7 +29,7 @@ from ..sim.calibration import (
     lane_change_rate,
     smoothing_window,
 )
-from ..sim.human_calibration import fit_anticipation, fit_estimation_errors, fit_reaction_time
+from ..sim.human_calibration import fit_anticipation, fit_drift, fit_estimation_errors, fit_reaction_time
 from ..sim.noise import autocorrelation, fit_acceleration_noise
 from ..sim.realism import concat_quantities, lane_change_rates, trajectory_quantities
 from .commonroad_io import read_commonroad
@@ -191,7 +191,8 @@ def calibrate(
     fitted vehicle's IDM parameters at it (:func:`~swift_pyg.sim.human_calibration.fit_reaction_time`), the
     gap error from the residuals (:func:`~swift_pyg.sim.human_calibration.fit_estimation_errors`) and the vehicles
     ahead they look at (:func:`~swift_pyg.sim.human_calibration.fit_anticipation`, on the rows whose leaders
-    the files name or place); the other human settings keep the HDM's.
+    the files name or place), and their drift over time (:func:`~swift_pyg.sim.human_calibration.fit_drift`,
+    taken where plausible, recorded either way); the other human settings keep the HDM's.
     With ``regime_lane_changes`` the MOBIL threshold is one per regime, matching the NGSIM files' rate in each
     (:func:`thresholds_for_regime_rates`)."""
     if human and model != "idm":
@@ -214,8 +215,10 @@ def calibrate(
         fit, modelled = reaction.fit, reaction.observations(obs)
         errors = fit_estimation_errors(obs, reaction)
         anticipation = fit_anticipation(obs, reaction, min_rows=min_rows)
+        drift = fit_drift(obs, reaction, min_rows=min_rows)
         human_fit = {"reaction_time": [reaction.reaction_time, reaction.reaction_time],
-                     "distance_error": round(errors["distance_error"], 4), "leaders": anticipation.leaders}  # fmt: skip
+                     "distance_error": round(errors["distance_error"], 4), "leaders": anticipation.leaders,
+                     **({"drift": round(drift["drift"], 4)} if drift["plausible"] else {})}  # fmt: skip
     else:
         fit = fit_car_following(obs, model, min_rows=min_rows)
     r, window = acceleration_residuals(modelled, fit), smoothing_window(smooth_s)
@@ -255,6 +258,6 @@ def calibrate(
     if human:
         leaders = {"grid": list(anticipation.grid), "rows": anticipation.rows, "vehicles": len(anticipation.cost),
                    "pooled_median_residual": anticipation.pooled.round(5).tolist()}  # fmt: skip
-        source["human"] = {**errors, "reaction_time_grid": list(reaction.grid), "anticipation": leaders,
+        source["human"] = {**errors, "reaction_time_grid": list(reaction.grid), "anticipation": leaders, "drift": drift,
                            "pooled_median_residual": reaction.pooled.round(5).tolist()}  # fmt: skip
     return DriverCalibration(model, fits, threshold, source, noise, human_fit)

@@ -24,6 +24,11 @@ errors the fit leaves, and how many vehicles ahead they look at.
    number for all, chosen as the reaction time is: the IDM with the HDM's interaction over the first n leaders
    (:func:`leader_chain`) fitted per vehicle for every n of a grid, on the same rows (those with every leader of
    the grid known), at the fitted reaction time.
+5. :func:`fit_drift`: how much a driver's desired time gap drifts over time, from the IDM fitted on the halves of
+   each track against the fit on its interleaved blocks (their difference is the drift, the fit's own noise
+   cancelling); on the simulator's own drivers it recovers the drift they were given (0.30 for 0.3, 0.04 for none).
+   An estimate above :data:`MAX_DRIFT` is flagged implausible: the time gaps then move faster or further than a
+   slow drift does, which says that the model misses how the drivers vary, not how much they drift.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .calibration import (
+    OBSERVED,
     CarFollowingFit,
     FollowingObservations,
     _row_lookup,
@@ -42,12 +48,19 @@ from .calibration import (
     moving_average,
 )
 from .car_following import desired_gap
+from .human import HumanDriving
 from .simulator import RECORD_HZ
 
 #: The reaction times (s) :func:`fit_reaction_time` tries by default: 0 to 2 s in steps of 0.1 s.
 REACTION_GRID = tuple(round(0.1 * k, 1) for k in range(21))
 #: The numbers of vehicles ahead :func:`fit_anticipation` tries by default (the HDM paper's drivers look at up to 5).
 ANTICIPATION_GRID = (1, 2, 3, 4, 5)
+#: The blocks (s) that :func:`fit_drift`'s interleaved halves alternate: long against the smoothing of the speeds and
+#: the reaction time, short against the tracks.
+DRIFT_BLOCK_S = 5.0
+#: The largest drift :func:`fit_drift` calls plausible: a driver's desired time gap within a factor e of its own
+#: at two standard deviations (the HDM's drivers differ from each other by about that much).
+MAX_DRIFT = 0.5
 
 
 def lagged_observations(obs: FollowingObservations, lag: int, hz: float = RECORD_HZ) -> FollowingObservations:
@@ -204,8 +217,71 @@ def fit_estimation_errors(obs: FollowingObservations, fit: ReactionTimeFit, hz: 
     # the speeds' smoothing, about a second) averages out of and an error persisting for many seconds keeps
     run = np.cumsum(np.concatenate(([True], (vehicle[1:] != vehicle[:-1]) | (frame[1:] != frame[:-1] + 1))))
     persistent = moving_average(relative, run, int(round(PERSISTENT_S * hz / 2)))
-    spread = 1.4826 * np.median(np.abs(persistent - np.median(persistent)))
+    spread = robust_spread(persistent)
     return {"distance_error": float(spread), "rows": int(len(relative))}
+
+
+def fit_drift(
+    obs: FollowingObservations, reaction: ReactionTimeFit, drift_time: float = HumanDriving.drift_time,
+    block_s: float = DRIFT_BLOCK_S, samples: int = 1000, seed: int = 0, hz: float = RECORD_HZ, **fit_options
+) -> dict:  # fmt: skip
+    r"""The drivers' drift over time, :math:`\sigma_d` of the desired time gap :math:`T e^{\sigma_d w_T}` (see
+    :mod:`.human`), from how far each vehicle's IDM time gap moves within its track: fitted on the first and the
+    second half of its rows (``sequential``, their mean times :math:`\Delta t` apart) and on alternating blocks of
+    ``block_s`` seconds (``interleaved``, nearly the same mean time, so drift cancels while the fit's own noise on
+    half the rows stays). With ``w_T`` an Ornstein-Uhlenbeck process of correlation time ``drift_time`` (kept: a
+    track of a minute cannot tell it),
+
+    .. math:: \sigma_d^2 = \frac{\mathrm{Var}(\Delta \ln T_\text{seq}) - \mathrm{Var}(\Delta \ln T_\text{int})}
+        {2\, \overline{1 - e^{-\Delta t / \tau}}}
+
+    (robust variances, 1.4826 times the median absolute deviation; 0 where negative), with the 5-95 % interval of
+    ``samples`` bootstrap draws over the vehicles and ``plausible``: at most :data:`MAX_DRIFT`. Rows as
+    :func:`fit_estimation_errors` takes them: lagged by the reaction time, leaders known."""
+    seen = reaction.observations(obs, hz)
+    seen = seen.select(seen.known())
+    seen = seen.select(np.lexsort((seen.frame, seen.vehicle)))
+    ids, start, counts = np.unique(seen.vehicle, return_index=True, return_counts=True)
+    rank = np.arange(len(seen)) - np.repeat(start, counts)
+    second = rank >= np.repeat(counts // 2, counts)
+    elapsed = (seen.frame - np.repeat(seen.frame[start], counts)) / hz
+    odd = (elapsed // block_s).astype(np.int64) % 2 == 1
+    # each row twice: in its half (parts 0, 1) and in its blocks (parts 2, 3), each part fitted as a vehicle of its own
+    halves = dataclasses.replace(seen, vehicle=seen.vehicle * 4 + second)
+    blocks = dataclasses.replace(seen, vehicle=seen.vehicle * 4 + 2 + odd)
+    parts = fit_car_following(_concatenated(halves, blocks), "idm", **fit_options)
+    log_T = np.log(parts.params[:, parts.names.index("T")])
+    at = np.stack([_row_lookup(parts.vehicle, ids * 4 + k) for k in range(4)], 1)
+    fitted = (at >= 0).all(1)
+    at = at[fitted]
+    sequential, interleaved = log_T[at[:, 1]] - log_T[at[:, 0]], log_T[at[:, 3]] - log_T[at[:, 2]]
+    half = np.searchsorted(ids, seen.vehicle) * 2 + second  # each row's (vehicle, half)
+    mean_time = np.bincount(half, elapsed, 2 * len(ids)) / np.maximum(np.bincount(half, minlength=2 * len(ids)), 1)
+    separation = (mean_time[1::2] - mean_time[0::2])[fitted]
+    if len(separation) < 10:
+        raise ValueError(f"fit_drift: {len(separation)} vehicles fitted on both halves and both block sets (need 10)")
+    # the estimate on every vehicle (row 0) and on bootstrap draws of them
+    draws = np.concatenate((np.arange(len(separation))[None], np.random.default_rng(seed).integers(
+        0, len(separation), (samples, len(separation)))))  # fmt: skip
+    excess = robust_spread(sequential[draws], 1) ** 2 - robust_spread(interleaved[draws], 1) ** 2
+    drift = np.sqrt(np.maximum(excess, 0.0) / (2 * np.mean(1 - np.exp(-separation[draws] / drift_time), 1)))
+    return {"drift": float(drift[0]), "plausible": bool(drift[0] <= MAX_DRIFT),
+            "interval_5_95": np.percentile(drift[1:], (5, 95)).round(4).tolist(),
+            "drift_time": drift_time, "vehicles": int(len(separation)), "separation_s": float(np.median(separation)),
+            "spread_sequential": float(robust_spread(sequential)),
+            "spread_interleaved": float(robust_spread(interleaved))}  # fmt: skip
+
+
+def robust_spread(values: np.ndarray, axis=None) -> np.ndarray:
+    """1.4826 times the median absolute deviation: the standard deviation of normal values, robust to outliers."""
+    centre = np.median(values, axis, keepdims=True)
+    return 1.4826 * np.median(np.abs(values - centre), axis)
+
+
+def _concatenated(*parts: FollowingObservations) -> FollowingObservations:
+    """The rows of ``parts`` one after another (the first one's report)."""
+    return FollowingObservations(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in OBSERVED},
+                                 report=dict(parts[0].report))  # fmt: skip
 
 
 #: The span (s) over which the residuals are averaged before their spread is taken: longer than the correlation of

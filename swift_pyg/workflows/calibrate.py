@@ -41,4 +41,8 @@ def calibrate_drivers(
         print(f"  human drivers: reaction time {h['reaction_time'][0]:.1f} s; gap error {h['distance_error']:.3f} "
               f"(relative); {h['leaders']} vehicles ahead (pooled median residual by leaders {pooled} m/s^2, "
               f"{ahead['vehicles']} vehicles); the other human settings the model's")  # fmt: skip
+        d = fitted.source["human"]["drift"]
+        taken = "the drivers take it" if d["plausible"] else "implausible, the drivers keep the model's"
+        print(f"  drift of the time gap {d['drift']:.3f} (5-95 % {d['interval_5_95']}, {d['vehicles']} vehicles, "
+              f"halves {d['separation_s']:.1f} s apart): {taken}")  # fmt: skip
     return fitted

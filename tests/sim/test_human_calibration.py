@@ -7,6 +7,7 @@ from swift_pyg.sim import HumanDriving, LaneDrop, Road, SimConfig, simulate
 from swift_pyg.sim.calibration import acceleration_residuals, following_observations
 from swift_pyg.sim.human_calibration import (
     fit_anticipation,
+    fit_drift,
     fit_estimation_errors,
     fit_reaction_time,
     lagged_observations,
@@ -103,3 +104,18 @@ def test_the_fit_recovers_how_many_vehicles_ahead_the_drivers_look_at(delayed):
                                min_rows=80, iterations=15)  # fmt: skip
         assert fit.leaders == leaders and fit.pooled.max() > 1.5 * fit.pooled.min()
         assert fit.cost.shape[1] == 2 and fit.rows > 0.8 * len(obs)
+
+
+def test_the_fit_recovers_how_far_the_drivers_time_gaps_drift():
+    jam = {**JAM, "minutes": 2.0}  # tracks of about a minute
+    fits = {}
+    for drift in (0.0, 0.3):
+        human = HumanDriving(reaction_time=(0.6, 0.6), distance_error=0.0, approach_error=0.0, leaders=1, drift=drift,
+                             drift_time=60.0)  # fmt: skip
+        obs = following_observations(simulate(SimConfig(**jam, human=human, seed=5)).columns)
+        reaction = fit_reaction_time(obs, (0.6,), min_rows=80, iterations=20)
+        fits[drift] = fit_drift(obs, reaction, drift_time=60.0, samples=200, min_rows=50, iterations=20)
+    low, high = fits[0.3]["interval_5_95"]
+    assert 0.2 < fits[0.3]["drift"] < 0.4 and low < 0.3 < high and fits[0.3]["plausible"]
+    assert fits[0.0]["drift"] < 0.1 < low  # none: the fit's own bias, well below the drift given
+    assert fits[0.3]["spread_sequential"] > 1.5 * fits[0.3]["spread_interleaved"] and fits[0.3]["vehicles"] > 100
