@@ -20,14 +20,18 @@ dataset's first ``--batches`` training batches, in the order the training loop d
 * ``epoch``: the loop step times the training batches of an epoch, plus the validation steps and the epoch's end
   (checkpointing) measured in the same run.
 * ``GFLOP / step``: the matrix products of the model step (:func:`step_flops`), and the rate the model step
-  runs them at: how much of the gap between two models is arithmetic and how much the speed of doing it.
+  runs them at: how much of the gap between two models is arithmetic and how much the speed of doing it;
+  ``products ms``: the time per step in the operators that do them (:func:`product_seconds`), and their share of
+  the profiled step. SWIFT's products alone over the LSTM's whole step is a floor under SWIFT / LSTM that no
+  work on the rest of SWIFT's step can go below.
 
 The learning rate is 0 (AdamW still computes every update) so that every timed step does the same work: with a
 learning rate the learned graph, hence interaction reasoning's cost, changes from step to step on the first
 batches. The first ``WARMUP`` steps of every pass are left out (first calls, the allocator). Writes
 ``training_throughput.json`` and ``.md``: per dataset ``loop_over_model`` (the loop's step over the model's own
 step on the same batches), ``swift_over_lstm_epoch`` (SWIFT's epoch over the LSTM's) and ``swift_over_lstm_flops``
-(its matrix-product FLOPs per step over the LSTM's), at the fastest thread count, and every figure at each thread
+(its matrix-product FLOPs per step over the LSTM's) and ``swift_products_over_lstm_step``, at the fastest
+thread count, and every figure at each thread
 count. ``--precision bf16-mixed`` times both steps under autocast to bfloat16 (Lightning's ``trainer.precision``
 of that name; the model step's forward and loss under ``torch.autocast``).
 """
@@ -49,7 +53,8 @@ with_malloc_settings()  # before anything allocates
 import lightning as L  # noqa: E402
 import torch  # noqa: E402
 from lightning.pytorch.profilers import SimpleProfiler  # noqa: E402
-from torch.utils.flop_counter import FlopCounterMode  # noqa: E402
+from torch.profiler import profile  # noqa: E402
+from torch.utils.flop_counter import FlopCounterMode, flop_registry  # noqa: E402
 from torch_geometric.loader import DataLoader  # noqa: E402
 
 import swift_pyg.models.swift as swift_module  # noqa: E402
@@ -272,6 +277,27 @@ def step_flops(module, batches) -> list[int]:
     return counts
 
 
+#: The operators :func:`step_flops` counts products of (torch's flop counter's and :data:`FLOP_FORMULAS`), by the
+#: names torch.profiler gives them.
+PRODUCT_OPERATORS = frozenset(
+    op._qualified_op_name for op in (*flop_registry, *FLOP_FORMULAS) if hasattr(op, "_qualified_op_name")
+)
+
+
+def product_seconds(module, batches, clip: float, precision: str) -> tuple[float, float]:
+    """Seconds per model step in the operators that do its matrix products (:data:`PRODUCT_OPERATORS`, with what
+    is fused into them: the LSTM layer's gates, the attention kernels' softmax) and in all operators: self CPU time
+    under ``torch.profiler`` over the steps after the warm-up, whose overhead lengthens the many small operators'
+    time more than the products'."""
+    model_steps(module, batches[:WARMUP], clip, precision=precision)
+    with profile() as prof:
+        model_steps(module, batches[WARMUP:], clip, precision=precision)
+    steps = len(batches) - WARMUP
+    events = prof.key_averages()
+    products = sum(e.self_cpu_time_total for e in events if e.key in PRODUCT_OPERATORS)
+    return products / 1e6 / steps, sum(e.self_cpu_time_total for e in events) / 1e6 / steps
+
+
 class StepClock(L.Callback):
     """The start time of every training batch, and the seconds of every validation batch."""
 
@@ -332,6 +358,8 @@ def measure(data: str, model: str, count: int, args, work: Path, flop_counts: di
         if (data, model) not in flop_counts:
             flop_counts[data, model] = step_flops(module, drawn[WARMUP:])
         flops = flop_counts[data, model]
+        products, profiled = product_seconds(module, drawn, clip, args.precision)
+        module.load_state_dict(initial)
         if args.compile:  # torch.compile of the forward pass (the fused kernels are custom operators it traces)
             compiled_model = torch.compile(module.model)
             compiled_spans = model_steps(module, drawn, clip, forward=compiled_model, precision=args.precision)[0]
@@ -358,6 +386,8 @@ def measure(data: str, model: str, count: int, args, work: Path, flop_counts: di
         "loop_over_model": loop_step / step,
         "gflop_per_step": statistics.mean(flops) / 1e9,
         "gflop_per_s": sum(flops) / sum(spans) / 1e9,
+        "products_s": products,
+        "products_share": products / profiled,
         "val_step_s": statistics.median(loop["val"]),
         "epoch_end_s": loop["epoch_end"],
         "epoch_minutes": epoch / 60,
@@ -439,6 +469,7 @@ def main():
             for model, r in per_count[count].items():
                 rows.append([data, count, model, f"{r['agents_per_batch']:.0f}", f"{1000 * r['loading_s']:.1f}",
                              f"{r['model_step_s']:.3f}", f"{r['gflop_per_step']:.2f}", f"{r['gflop_per_s']:.1f}",
+                             f"{1000 * r['products_s']:.1f}", f"{100 * r['products_share']:.0f}",
                              f"{r['loop_step_s']:.3f}", f"{r['loop_over_model']:.2f}", r["train_batches_per_epoch"],
                              f"{r['epoch_minutes']:.2f}"])  # fmt: skip
         entry = {"by_threads": per_count}
@@ -455,16 +486,21 @@ def main():
             entry["swift_over_lstm_flops"] = (
                 per_count[fastest]["swift"]["gflop_per_step"] / per_count[fastest]["lstm"]["gflop_per_step"]
             )
+            # a floor under swift_over_lstm_epoch's model step: SWIFT's products alone against the LSTM's whole step
+            entry["swift_products_over_lstm_step"] = (
+                per_count[fastest]["swift"]["products_s"] / per_count[fastest]["lstm"]["model_step_s"]
+            )
         result["datasets"][data] = entry
     columns = ["data", "threads", "model", "agents / batch", "loading ms", "model step s", "GFLOP / step", "GFLOP/s",
-               "loop step s", "loop / model", "batches / epoch", "epoch min"]  # fmt: skip
+               "products ms", "products %", "loop step s", "loop / model", "batches / epoch", "epoch min"]  # fmt: skip
     summary = markdown_table(columns, rows)
     ratios = [
         f"- {data}: fastest at {e['fastest_threads']} thread(s); loop / model "
         + ", ".join(f"{m} {v:.2f}" for m, v in e["loop_over_model"].items())
         + (
             f"; SWIFT / LSTM epoch {e['swift_over_lstm_epoch']['fastest']:.2f}, matrix-product FLOPs per step "
-            f"{e['swift_over_lstm_flops']:.2f}"
+            f"{e['swift_over_lstm_flops']:.2f}, SWIFT's products alone over the LSTM's model step "
+            f"{e['swift_products_over_lstm_step']:.2f}"
             if "swift_over_lstm_epoch" in e
             else ""
         )

@@ -32,7 +32,9 @@ def test_quick_run_times_every_stage_and_writes_the_ratios(tmp_path, monkeypatch
         assert f"loss: {term}" in swift["stages_s"]
     assert swift["loop_parts_s"]["data loading and collation"] > 0 and swift["loop_step_s"] > 0
     assert swift["gflop_per_step"] > 0 and swift["gflop_per_s"] > 0 and entry["swift_over_lstm_flops"] > 0
-    assert "| synthetic | 1 | swift |" in out and "SWIFT / LSTM epoch" in out
+    assert 0 < swift["products_s"] < swift["model_step_s"] * 2 and 0 < swift["products_share"] < 1
+    assert entry["swift_products_over_lstm_step"] > 0
+    assert "| synthetic | 1 | swift |" in out and "SWIFT / LSTM epoch" in out and "products alone" in out
 
 
 def test_every_dataset_of_the_benchmark_resolves_its_configuration(tmp_path, monkeypatch):
@@ -78,3 +80,17 @@ def test_the_flop_formulas_count_what_pytorch_counts_for_the_same_products(monke
     assert pair == 3 * 2 * 12 * 6 * 32  # forward, and the gradients of the weight and the geometry
     lstm, x = torch.nn.LSTM(8, 16, batch_first=True), torch.randn(3, 5, 8, requires_grad=True)
     assert products(formulas, lambda: lstm(x)[0]) == 3 * 2 * 3 * 5 * 64 * (8 + 16)
+
+
+@requires_kernel
+def test_the_product_operators_are_the_ones_the_profiler_times(monkeypatch):
+    """The operators whose time is read as the products' are those a profiled step names, the fused ones too."""
+    operators = throughput_namespace(monkeypatch)["PRODUCT_OPERATORS"]
+    q, k, v = (torch.randn(2, rows, 32, requires_grad=True) for rows in (3, 8, 8))
+    layer = torch.nn.Linear(32, 16)
+    with torch.profiler.profile() as prof:
+        (layer(FusedAttention.apply(q, k, v, None, 2, None)).sum() + layer.weight.sum()).backward()
+    names = {e.key for e in prof.key_averages()}
+    timed = names & operators
+    assert {"aten::addmm", "aten::mm", "swift_pyg::attention_forward", "swift_pyg::attention_backward"} <= timed
+    assert not any(name.startswith(("aten::add_", "aten::sum", "aten::t")) for name in timed)
