@@ -78,7 +78,7 @@ def main():
 
         def train_step():
             optimizer.zero_grad()
-            model.loss(batch, model(batch))["total"].backward()
+            model.loss(batch, model(batch, agents=batch.target_mask))["total"].backward()  # as training decodes
             backward_done.append(time.perf_counter())
             optimizer.step()
 

@@ -10,9 +10,10 @@ Data (:data:`DATA`): ``accuracy_sim``, the accuracy table's simulated set (``swi
 ``scenes=per_target``); ``synthetic``, 32 scenes of 30 agents per batch (``_common.synthetic_scene``). Each
 dataset's first ``--batches`` training batches, in the order the training loop draws them, are timed:
 
-* ``model step``: forward, the model's loss, backward, gradient clipping and AdamW on the collated batches,
-  what the model itself costs; the same steps again with every stage timed (the direct children of the model
-  by forward hooks, the functions the model calls between them by wrappers), for the shares;
+* ``model step``: forward (decoding the scored agents, as the training loop does), the model's loss, backward,
+  gradient clipping and AdamW on the collated batches, what the model itself costs; the same steps again with
+  every stage timed (the direct children of the model by forward hooks, the functions the model calls between
+  them by wrappers), for the shares;
 * ``loop step``: the same batches through Lightning's ``Trainer.fit`` as ``swift-pyg train`` builds it (the
   data module's loader, logging, torchmetrics, checkpoint and early-stopping callbacks), one step timed from the
   start of a batch to the start of the next, so that loading and collation are in it; Lightning's
@@ -195,7 +196,7 @@ def model_steps(module, batches, clip: float, functions=None, forward=None, prec
         with nullcontext({}) if functions is None else stage_timer(model, functions) as seconds:
             t0 = time.perf_counter()
             with autocast:
-                out = forward(batch)
+                out = forward(batch, agents=batch.target_mask)  # as the training loop decodes them
                 t1 = time.perf_counter()
                 loss = model.loss(batch, out)["total"]
             t2 = time.perf_counter()
@@ -271,7 +272,7 @@ def step_flops(module, batches) -> list[int]:
     for batch in batches:
         counter = FlopCounterMode(display=False, custom_mapping=FLOP_FORMULAS)
         with counter:
-            model.loss(batch, model(batch))["total"].backward()
+            model.loss(batch, model(batch, agents=batch.target_mask))["total"].backward()
         model.zero_grad(set_to_none=True)
         counts.append(counter.get_total_flops())
     return counts

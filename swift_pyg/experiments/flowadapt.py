@@ -83,8 +83,8 @@ class FixedGraphParams(torch.nn.Module):
         self.model = model
         self.register_buffer("params", params)
 
-    def forward(self, data):
-        return self.model(data, graph_params=self.params)
+    def forward(self, data, agents: torch.Tensor | None = None):
+        return self.model(data, graph_params=self.params, agents=agents)
 
 
 def _error(metrics: dict) -> float:

@@ -11,7 +11,7 @@ from ..checks import check_scene_inputs
 from ..dense import dense_batch
 from ..edges import dense_distances
 from ..losses import trajectory_loss
-from .prediction import FEATURE_SCALE, Prediction, extrapolate, history_features, offsets_and_scales
+from .prediction import FEATURE_SCALE, Prediction, decoded, extrapolate, history_features, offsets_and_scales
 
 
 class ConstantVelocity(nn.Module):
@@ -48,11 +48,13 @@ class ConstantVelocity(nn.Module):
             vel = torch.where(x_mask[:, -1 - m, None], mean, vel)
         return vel
 
-    def forward(self, data) -> Prediction:
+    def forward(self, data, agents: Tensor | None = None) -> Prediction:
+        """Every agent's prediction, or with ``agents`` (bool ``[N]``) those agents' (:class:`Prediction`)."""
         check_scene_inputs(data)
-        x = data.x
-        traj = extrapolate(x[:, -1, :2], self.velocity(x, data.x_mask), self.dt, self.horizon)
-        return Prediction(traj.unsqueeze(1), None, x.new_ones(x.size(0), 1))
+        rows = decoded(agents)
+        x = data.x[rows]
+        traj = extrapolate(x[:, -1, :2], self.velocity(x, data.x_mask[rows]), self.dt, self.horizon)
+        return Prediction(traj.unsqueeze(1), None, x.new_ones(x.size(0), 1), agents=agents)
 
     def extra_repr(self) -> str:
         return f"horizon={self.horizon}, dt={self.dt}, velocity_steps={self.velocity_steps}"
@@ -62,7 +64,7 @@ def single_mode_loss(data, out: Prediction) -> dict[str, Tensor]:
     """L_a of the highway protocol (L_MSE + L_NLL) over ``data.target_mask``, as ``trajectory`` and ``total``
     (the form of :meth:`SWIFT.loss`): the loss of the one-mode baselines."""
     t = data.target_mask
-    loss = trajectory_loss(out.trajectory[t], out.scale[t], out.prob[t], data.y[t], data.y_mask[t], "highway")
+    loss = trajectory_loss(*out.of(t), data.y[t], data.y_mask[t], "highway")
     return {"trajectory": loss, "total": loss}
 
 
@@ -110,18 +112,21 @@ class LSTMBaseline(nn.Module):
         self.decoder = nn.LSTM(2 * hidden, hidden, batch_first=True)
         self.out = nn.Linear(hidden, 4)
 
-    def forward(self, data):
+    def forward(self, data, agents: Tensor | None = None) -> Prediction:
+        """Every agent's prediction, or with ``agents`` (bool ``[N]``) those agents' (every agent is encoded for
+        the pooling either way)."""
         check_scene_inputs(data)
         x, mask, batch = data.x, data.x_mask, _batch_of(data)
         steps = torch.relu(self.embed(history_features(x, mask)))
         _, (h, _) = self.encoder(steps)
         code = h[-1]  # [N, hidden]
         pooled = scatter(code, batch, 0, reduce="max")[batch]  # the scene's neighbourhood
-        context = torch.cat((code, pooled), -1).unsqueeze(1).expand(-1, self.horizon, -1)
-        decoded, _ = self.decoder(context)
-        out = self.out(decoded)  # [N, T, 4]
-        trajectory, scale = offsets_and_scales(out, extrapolate(data.pos, x[:, -1, 2:4], data.dt, self.horizon, batch))
-        return Prediction(trajectory.unsqueeze(1), scale.unsqueeze(1), x.new_ones(x.size(0), 1))
+        rows = decoded(agents)
+        context = torch.cat((code[rows], pooled[rows]), -1).unsqueeze(1).expand(-1, self.horizon, -1)
+        out = self.out(self.decoder(context)[0])  # [n, T, 4]
+        prior = extrapolate(data.pos[rows], x[rows, -1, 2:4], data.dt, self.horizon, batch[rows])
+        trajectory, scale = offsets_and_scales(out, prior)
+        return Prediction(trajectory.unsqueeze(1), scale.unsqueeze(1), out.new_ones(out.size(0), 1), agents=agents)
 
     loss = staticmethod(single_mode_loss)
 
@@ -164,7 +169,8 @@ class MLPBaseline(nn.Module):
             if isinstance(layer, nn.Linear):
                 layer.reset_parameters()
 
-    def forward(self, data) -> Prediction:
+    def forward(self, data, agents: Tensor | None = None) -> Prediction:
+        """Every agent's prediction, or with ``agents`` (bool ``[N]``) those agents'."""
         check_scene_inputs(data)
         x, mask, batch = data.x, data.x_mask, _batch_of(data)
         if x.size(1) != self.history:
@@ -174,10 +180,11 @@ class MLPBaseline(nn.Module):
         inputs = [history_features(own, mask).flatten(1)]
         if self.neighbours:
             inputs.append(nearest_states(x[:, -1, :4], batch, self.neighbours).flatten(1) / FEATURE_SCALE)
-        out = self.net(torch.cat(inputs, -1)).view(-1, self.horizon, 4)
-        prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, self.horizon, batch)
+        rows = decoded(agents)
+        out = self.net(torch.cat(inputs, -1)[rows]).view(-1, self.horizon, 4)
+        prior = extrapolate(data.pos[rows], x[rows, -1, 2:4], data.dt, self.horizon, batch[rows])
         trajectory, scale = offsets_and_scales(out, prior)
-        return Prediction(trajectory.unsqueeze(1), scale.unsqueeze(1), x.new_ones(x.size(0), 1))
+        return Prediction(trajectory.unsqueeze(1), scale.unsqueeze(1), out.new_ones(out.size(0), 1), agents=agents)
 
     loss = staticmethod(single_mode_loss)
 

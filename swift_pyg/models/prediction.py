@@ -13,7 +13,9 @@ class Prediction(NamedTuple):
     ``scale [N, K, T, 2]`` (None for models without one) and ``prob [N, K]``; then what SWIFT also outputs
     (None for the other models): the Flow Regime Encoder's ``regime_logits [B, 3]`` (None without it), the
     graph parameters ``params [B, 3]`` (alpha, beta, gamma), the interaction graph ``edge_index [2, E]`` (E_le or
-    the radius graph), the learner's ``edge_prob [C]`` over its ``candidates [2, C]``."""
+    the radius graph), the learner's ``edge_prob [C]`` over its ``candidates [2, C]``. ``agents``: where a model
+    decoded only some agents (its ``forward(..., agents=mask)``, as training decodes the scored ones), the boolean
+    mask ``[N]`` of those, whose modes the first three fields then hold in their order; None: every agent's."""
 
     trajectory: Tensor
     scale: Tensor | None
@@ -23,6 +25,21 @@ class Prediction(NamedTuple):
     edge_index: Tensor | None = None
     edge_prob: Tensor | None = None
     candidates: Tensor | None = None
+    agents: Tensor | None = None
+
+    def of(self, mask: Tensor) -> tuple[Tensor, Tensor | None, Tensor]:
+        """``(trajectory, scale, prob)`` of the agents of ``mask`` (bool ``[N]``): every agent's indexed by it, or
+        the decoded agents' as they are when they are those of ``mask``."""
+        if self.agents is None:
+            return self.trajectory[mask], None if self.scale is None else self.scale[mask], self.prob[mask]
+        if self.agents is not mask and not torch.equal(self.agents, mask):
+            raise ValueError("Prediction.of: the modes are of other agents than the mask asks for")
+        return self.trajectory, self.scale, self.prob
+
+
+def decoded(mask: Tensor | None) -> Tensor | slice:
+    """The rows of the agents a model decodes: those of ``mask`` (bool ``[N]``), or every agent's (None)."""
+    return slice(None) if mask is None else mask
 
 
 #: Inputs are divided by this scale (metres, m/s) before the first layer, so that they are of order one.

@@ -30,7 +30,7 @@ from ..nn.interaction import FUSIONS
 from ..nn.trajectory_stages import DECODER_FUSIONS
 from ..protocol import PROTOCOLS, get_protocol
 from ..smallworld import SmallWorldSpec, small_world_edges
-from .prediction import Prediction, extrapolate, history_features, offsets_and_scales
+from .prediction import Prediction, decoded, extrapolate, history_features, offsets_and_scales
 
 GRAPHS = ("learned", "radius")
 INTERACTION_LOSS_ON = ("probability", "e_le")
@@ -292,9 +292,12 @@ class SWIFT(nn.Module):
             "SWIFT(use_map=True) needs lane_pos_batch: batch the scenes with follow_batch=swift_pyg.data.FOLLOW_BATCH"
         )
 
-    def forward(self, data, graph_params: Tensor | None = None) -> Prediction:
-        """The :class:`Prediction` of every agent of ``data`` (a scene or a batch of them); ``graph_params``
-        (``[3]`` or ``[B, 3]``) fixes (alpha, beta, gamma) instead of the Flow Regime Encoder's."""
+    def forward(self, data, graph_params: Tensor | None = None, agents: Tensor | None = None) -> Prediction:
+        """The :class:`Prediction` of every agent of ``data`` (a scene or a batch of them), or with ``agents``
+        (bool ``[N]``) of those agents: every agent is encoded and reasons over the graph (each one is a key of its
+        scene), the static encoder onwards decode only ``agents`` (per agent, so their modes are those of the
+        full pass); training decodes the scored agents. ``graph_params`` (``[3]`` or ``[B, 3]``) fixes (alpha,
+        beta, gamma) instead of the Flow Regime Encoder's."""
         check_scene_inputs(data)
         a, off = self.config.architecture, self.config.ablations
         batch = (
@@ -320,7 +323,8 @@ class SWIFT(nn.Module):
             messages, edge_weight, edge_prob, candidates = edge_index, None, None, None
         f_i = self.interaction(v, messages, edge_weight)  # [N, D]
         scene_f_i, scene_mask = dense_batch(f_i, batch)  # [B, M, D], keys per scene
-        q_s = sequence
+        rows = decoded(agents)
+        q_s, q_mask, q_batch = sequence[rows], x_mask[rows], batch[rows]  # the agents decoded
         if self.static_encoder is not None:
             if self.map_encoder is not None:
                 lane_batch = self.lane_batch(data)
@@ -328,16 +332,16 @@ class SWIFT(nn.Module):
                 keys, key_mask = dense_batch(road, lane_batch, batch_size=scene_f_i.size(0))
             else:
                 keys, key_mask = scene_f_i, scene_mask
-            q_s = self.static_encoder(q_s, x_mask, keys, key_mask, batch)
-        q_d = self.mode_queries.unsqueeze(0) + f_i.unsqueeze(1)  # [N, K, D]: K mode queries per agent
+            q_s = self.static_encoder(q_s, q_mask, keys, key_mask, q_batch)
+        q_d = self.mode_queries.unsqueeze(0) + f_i[rows].unsqueeze(1)  # [n, K, D]: K mode queries per agent
         if self.dynamic_encoder is not None:
-            q_d = self.dynamic_encoder(q_d, scene_f_i, scene_mask, batch)
-        modes = q_d if self.hybrid_decoder is None else self.hybrid_decoder(q_d, q_s, x_mask)  # F_m
+            q_d = self.dynamic_encoder(q_d, scene_f_i, scene_mask, q_batch)
+        modes = q_d if self.hybrid_decoder is None else self.hybrid_decoder(q_d, q_s, q_mask)  # F_m
         out = self.head(modes).view(-1, a.modes, a.horizon, 4)
-        prior = extrapolate(data.pos, x[:, -1, 2:4], data.dt, a.horizon, batch)  # constant velocity
+        prior = extrapolate(data.pos[rows], x[rows, -1, 2:4], data.dt, a.horizon, q_batch)  # constant velocity
         trajectory, scale = offsets_and_scales(out, prior.unsqueeze(1))
         prob = self.mode_logit(modes).squeeze(-1).softmax(-1)
-        return Prediction(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates)
+        return Prediction(trajectory, scale, prob, logits, params, edge_index, edge_prob, candidates, agents)
 
     def gamma_gradients(self, data) -> dict[str, float]:
         r"""How strongly each loss term trains the threshold gamma of the learned graph on ``data``: the norm over
@@ -365,9 +369,7 @@ class SWIFT(nn.Module):
         t = data.target_mask
         terms = {
             "trajectory": trajectory_loss(
-                out.trajectory[t],
-                out.scale[t],
-                out.prob[t],
+                *out.of(t),
                 data.y[t],
                 data.y_mask[t],
                 c.protocol,

@@ -90,7 +90,7 @@ class TrajectoryModule(L.LightningModule):
         return self.model(batch)
 
     def _losses(self, batch, stage: str) -> tuple[dict[str, Tensor], object]:
-        out = self.model(batch)
+        out = self.model(batch, agents=batch.target_mask)  # only the scored agents are decoded
         losses = self.model.loss(batch, out)
         self.log_dict(
             {f"{stage}_{name}" if name != "total" else f"{stage}_loss": value for name, value in losses.items()},
@@ -108,8 +108,9 @@ class TrajectoryModule(L.LightningModule):
     def _evaluation_step(self, batch, split: str):
         _, out = self._losses(batch, split)
         t = batch.target_mask
+        trajectory, _, prob = out.of(t)
         for metric in self.metrics[split].values():
-            metric.update(out.trajectory[t], out.prob[t], batch.y[t], batch.y_mask[t])
+            metric.update(trajectory, prob, batch.y[t], batch.y_mask[t])
 
     def validation_step(self, batch, batch_idx):
         self._evaluation_step(batch, "val")

@@ -58,14 +58,15 @@ def fixed_batch() -> Batch:
     return Batch.from_data_list(scenes)
 
 
-def compute() -> dict:
-    """Outputs, loss terms and the gradient norm of every stage module on the fixed weights and batch."""
+def compute(scored_only: bool = False) -> dict:
+    """Outputs, loss terms and the gradient norm of every stage module on the fixed weights and batch; with
+    ``scored_only`` the scored agents alone decoded, as training decodes them."""
     torch.manual_seed(0)
     model = fixed_weights(SWIFT(SWIFTConfig()))
     with torch.no_grad():  # the learner's logits up, so that E_le keeps most candidates (none near gamma)
         model.learner.head.lins[-1].bias.fill_(1.0)
     batch = fixed_batch()
-    out = model(batch)
+    out = model(batch, agents=batch.target_mask if scored_only else None)
     losses = model.loss(batch, out)
     losses["total"].backward()
     grads = {
@@ -91,6 +92,20 @@ def test_outputs_losses_and_gradients_are_the_references(kernel, monkeypatch):
     for key, value in reference.items():
         if value.is_floating_point():
             torch.testing.assert_close(got[key], value, **tolerance, msg=lambda m, k=key: f"{k}: {m}")
+        else:
+            assert torch.equal(got[key], value), key
+
+
+def test_decoding_the_scored_agents_alone_gives_their_references():
+    """Training decodes only the scored agents: their modes, the loss and every gradient are the full pass's."""
+    reference, got, t = torch.load(FIXTURE), compute(scored_only=True), fixed_batch().target_mask
+    assert torch.equal(got.pop("out.agents"), t) and t.sum() < t.numel()
+    assert set(got) == set(reference)
+    for key, value in reference.items():
+        if key in ("out.trajectory", "out.scale", "out.prob"):
+            value = value[t]
+        if value.is_floating_point():
+            torch.testing.assert_close(got[key], value, **TOLERANCE, msg=lambda m, k=key: f"{k}: {m}")
         else:
             assert torch.equal(got[key], value), key
 
