@@ -307,8 +307,12 @@ class SWIFT(nn.Module):
         )
         x, x_mask = data.x, data.x_mask
         steps = self.embed(history_features(x, x_mask))
-        sequence = self.history(steps, x_mask)  # [N, H, D]
-        v = sequence[:, -1]  # t0 is always observed
+        rows = decoded(agents)
+        if agents is None:
+            sequence = self.history(steps, x_mask)  # [N, H, D]
+            v = sequence[:, -1]  # t0 is always observed
+        else:  # the decoded agents' sequences, every agent's t0
+            sequence, v = self.history.with_last_steps(steps, x_mask, agents)
         params, logits = self.scene_parameters(data, batch, graph_params)
         # Interaction graph: learned E_le (positions in the scenes' characteristic length, like E_op).
         if self.learner is not None:
@@ -323,8 +327,7 @@ class SWIFT(nn.Module):
             messages, edge_weight, edge_prob, candidates = edge_index, None, None, None
         f_i = self.interaction(v, messages, edge_weight)  # [N, D]
         scene_f_i, scene_mask = dense_batch(f_i, batch)  # [B, M, D], keys per scene
-        rows = decoded(agents)
-        q_s, q_mask, q_batch = sequence[rows], x_mask[rows], batch[rows]  # the agents decoded
+        q_s, q_mask, q_batch = sequence, x_mask[rows], batch[rows]  # the decoded agents
         if self.static_encoder is not None:
             if self.map_encoder is not None:
                 lane_batch = self.lane_batch(data)

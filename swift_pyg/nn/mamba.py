@@ -237,19 +237,37 @@ class BiMamba(nn.Module):
         the forward scan then stops there, being causal."""
         first = x.size(1) if first is None else first
         inputs = x if mask is None else x * mask.unsqueeze(-1)  # masked once for both directions
-        ahead = self.forward_block.gated_scan(inputs[:, :first], None if mask is None else mask[:, :first])
-        x = x[:, :first]
+        head = None if mask is None else mask[:, :first]
+        ahead = self.forward_block.gated_scan(inputs[:, :first], head)
+        back = None if self.backward_block is None else self.backward_block.gated_scan(inputs, mask)[:, :first]
+        return self._merged(x[:, :first], ahead, back, head)
+
+    def with_last_steps(self, x: Tensor, mask: Tensor, rows: Tensor) -> tuple[Tensor, Tensor]:
+        """The output sequences of the rows of ``rows`` (bool ``[B]``) and the last step of every row, ``([n, L, D],
+        [B, D])``: the values of :meth:`forward`'s output. The backward scan's last step has seen that step alone,
+        so the other rows run it on their last step only (where a caller reads every row's last step and a few
+        rows' sequences: SWIFT's agents, of which it decodes the scored ones)."""
+        inputs = x * mask.unsqueeze(-1)
+        ahead = self.forward_block.gated_scan(inputs, mask)
         if self.backward_block is None:
+            out = self._merged(x, ahead, None, mask)
+            return out[rows], out[:, -1]
+        back = self.backward_block.gated_scan(inputs[rows], mask[rows])
+        back_last = self.backward_block.gated_scan(inputs[:, -1:], mask[:, -1:])
+        sequences = self._merged(x[rows], ahead[rows], back, mask[rows])
+        return sequences, self._merged(x[:, -1:], ahead[:, -1:], back_last, mask[:, -1:])[:, 0]
+
+    def _merged(self, x: Tensor, ahead: Tensor, back: Tensor | None, mask: Tensor | None) -> Tensor:
+        """LN(x + W [out_f(ahead); out_b(back)]) from the two blocks' gated scans, zero at masked steps."""
+        if back is None:
             merged = F.linear(ahead, self.merge.weight @ self.forward_block.out_proj.weight, self.merge.bias)
-            out = self.norm(x + merged)
-            return out if mask is None else out * mask[:, :first].unsqueeze(-1)
-        back = self.backward_block.gated_scan(inputs, mask)[:, :first]
-        # W [out_f(ahead); out_b(back)] as two products with the composed maps W_f out_f and W_b out_b: the
-        # same function and gradients as the blocks' outputs merged, with one product over the sequence for
-        # each direction instead of two (and none for the steps after `first`), and no concatenated copy.
-        d = x.size(-1)
-        merged = F.linear(ahead, self.merge.weight[:, :d] @ self.forward_block.out_proj.weight) + F.linear(
-            back, self.merge.weight[:, d:] @ self.backward_block.out_proj.weight, self.merge.bias
-        )
+        else:
+            # W [out_f(ahead); out_b(back)] as two products with the composed maps W_f out_f and W_b out_b: the
+            # same function and gradients as the blocks' outputs merged, with one product over the sequence for
+            # each direction instead of two (and none for the steps after `first`), and no concatenated copy.
+            d = x.size(-1)
+            merged = F.linear(ahead, self.merge.weight[:, :d] @ self.forward_block.out_proj.weight) + F.linear(
+                back, self.merge.weight[:, d:] @ self.backward_block.out_proj.weight, self.merge.bias
+            )
         out = self.norm(x + merged)
-        return out if mask is None else out * mask[:, :first].unsqueeze(-1)
+        return out if mask is None else out * mask.unsqueeze(-1)

@@ -218,6 +218,32 @@ def test_bimamba_is_the_merge_of_its_blocks_outputs():
         assert torch.allclose(a, b, atol=1e-10)
 
 
+@pytest.mark.parametrize("directions", [2, 1])
+@kernel_or_not
+def test_bimamba_with_last_steps_is_its_output(directions, kernel, monkeypatch):
+    """A few rows' sequences and every row's last step: the values and gradients of the whole output's."""
+    use_kernels(kernel, monkeypatch)
+    torch.manual_seed(5)
+    block = BiMamba(16, d_state=4, expand=1, directions=directions)
+    x = torch.randn(7, 9, 16, requires_grad=True)
+    mask = torch.rand(7, 9, generator=torch.Generator().manual_seed(6)) > 0.3
+    mask[:, -1] = True  # the last step observed, as SWIFT's t0
+    rows = torch.tensor([True, False, False, True, False, True, False])
+    sequences, last = block.with_last_steps(x, mask, rows)
+    out = block(x, mask)
+    torch.testing.assert_close(sequences, out[rows], rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(last, out[:, -1], rtol=1e-5, atol=1e-6)
+    g_seq, g_last = torch.randn_like(sequences), torch.randn_like(last)
+    inputs = [x, *block.parameters()]
+    got = torch.autograd.grad((sequences * g_seq).sum() + (last * g_last).sum(), inputs)
+    full = torch.zeros_like(out)
+    full[rows] = g_seq
+    full[:, -1] += g_last
+    expected = torch.autograd.grad((out * full).sum(), inputs)
+    for a, b in zip(got, expected, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+
+
 @pytest.mark.parametrize("ffn", [0, 4])
 def test_keys_shared_per_scene_equal_keys_per_query_row(ffn):
     torch.manual_seed(0)
