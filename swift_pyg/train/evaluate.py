@@ -99,7 +99,8 @@ def evaluate(
     threads: int | None = None,
 ) -> dict:
     """Masked metrics of ``model`` over the target agents of ``dataset`` (a PyG dataset or list of ``Data``),
-    as the protocol (:mod:`swift_pyg.protocol`) reports them.
+    as the protocol (:mod:`swift_pyg.protocol`) reports them; the model decodes those agents alone
+    (``model(batch, agents=batch.target_mask)``).
 
     Returns ``n_windows``, ``rmse`` (of the most probable mode at each of the protocol's horizons, listed in
     ``horizons_s``) and ``min_ade`` / ``min_fde`` over all modes, or ``min_ade_k`` / ``min_fde_k`` over the
@@ -127,18 +128,18 @@ def evaluate(
                     f"evaluate: the scenes are sampled every {float(batch.dt[0]):g} s, the protocol "
                     f"{protocol.name!r} every {protocol.dt:g} s"
                 )
-            out = model(batch)
-            pred, prob = out.trajectory, out.prob
+            t = batch.target_mask
+            out = model(batch, agents=t)  # the scored agents decoded
             counts = graph_counts(out, batch)
             if counts is not None:
                 graphs.append(counts.cpu())
                 regimes.append(batch.regime.view(-1).cpu() if "regime" in batch else None)
-            t = batch.target_mask
-            scored = (pred[t], prob[t], batch.y[t], batch.y_mask[t])
+            pred, _, prob = out.of(t)
+            scored = (pred, prob, batch.y[t], batch.y_mask[t])
             overall.add(*scored)
             if reference is not None:
-                guess = reference(batch)
-                start = most_probable(guess.trajectory, guess.prob)[t]
+                guess, _, guess_prob = reference(batch, agents=t).of(t)
+                start = most_probable(guess, guess_prob)
                 departures = departures + departure_sums(most_probable(*scored[:2]), start, *scored[2:], step)
             if "regime" in batch:
                 regime = batch.regime.view(-1)[batch.batch[t]]

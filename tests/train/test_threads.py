@@ -73,9 +73,9 @@ def test_evaluate_runs_with_the_threads_it_is_given():
     seen = []
 
     class Recording(ConstantVelocity):
-        def forward(self, data):
+        def forward(self, data, agents=None):
             seen.append(torch.get_num_threads())
-            return super().forward(data)
+            return super().forward(data, agents)
 
     before = torch.get_num_threads()
     evaluate(Recording(), fixed_batch().to_data_list(), threads=1)
