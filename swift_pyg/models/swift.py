@@ -312,7 +312,7 @@ class SWIFT(nn.Module):
             sequence = self.history(steps, x_mask)  # [N, H, D]
             v = sequence[:, -1]  # t0 is always observed
         else:  # the decoded agents' sequences, every agent's t0
-            sequence, v = self.history.with_last_steps(steps, x_mask, agents)
+            sequence, v = self.history(steps, x_mask, rows=agents)
         params, logits = self.scene_parameters(data, batch, graph_params)
         # Interaction graph: learned E_le (positions in the scenes' characteristic length, like E_op).
         if self.learner is not None:

@@ -232,9 +232,14 @@ class BiMamba(nn.Module):
             if module is not None:
                 module.reset_parameters()
 
-    def forward(self, x: Tensor, mask: Tensor | None = None, first: int | None = None) -> Tensor:
+    def forward(
+        self, x: Tensor, mask: Tensor | None = None, first: int | None = None, rows: Tensor | None = None
+    ) -> Tensor | tuple[Tensor, Tensor]:
         """``first``: compute only the first ``first`` output steps (the same values as the full output's);
-        the forward scan then stops there, being causal."""
+        the forward scan then stops there, being causal. ``rows`` (bool ``[B]``, with ``mask``): return the output
+        sequences of those rows and the last step of every row instead (:meth:`with_last_steps`)."""
+        if rows is not None:
+            return self.with_last_steps(x, mask, rows)
         first = x.size(1) if first is None else first
         inputs = x if mask is None else x * mask.unsqueeze(-1)  # masked once for both directions
         head = None if mask is None else mask[:, :first]
@@ -246,7 +251,8 @@ class BiMamba(nn.Module):
         """The output sequences of the rows of ``rows`` (bool ``[B]``) and the last step of every row, ``([n, L, D],
         [B, D])``: the values of :meth:`forward`'s output. The backward scan's last step has seen that step alone,
         so the other rows run it on their last step only (where a caller reads every row's last step and a few
-        rows' sequences: SWIFT's agents, of which it decodes the scored ones)."""
+        rows' sequences: SWIFT's agents, of which it decodes the scored ones). ``forward(x, mask, rows=rows)``
+        calls it, so that the module's hooks see it."""
         inputs = x * mask.unsqueeze(-1)
         ahead = self.forward_block.gated_scan(inputs, mask)
         if self.backward_block is None:

@@ -229,7 +229,7 @@ def test_bimamba_with_last_steps_is_its_output(directions, kernel, monkeypatch):
     mask = torch.rand(7, 9, generator=torch.Generator().manual_seed(6)) > 0.3
     mask[:, -1] = True  # the last step observed, as SWIFT's t0
     rows = torch.tensor([True, False, False, True, False, True, False])
-    sequences, last = block.with_last_steps(x, mask, rows)
+    sequences, last = block(x, mask, rows=rows)
     out = block(x, mask)
     torch.testing.assert_close(sequences, out[rows], rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(last, out[:, -1], rtol=1e-5, atol=1e-6)
