@@ -1,5 +1,5 @@
 r"""Fitting the human driver model (:mod:`.human`) to trajectories: the drivers' reaction time, the size of the gap
-errors the fit leaves, and how many vehicles ahead they look at.
+errors the fit leaves, how many vehicles ahead they look at and how far their time gaps drift.
 
 1. :func:`lagged_observations`: the car-following observations (:func:`~.calibration.following_observations`)
    seen with a reaction time of ``lag`` frames: each row's acceleration against the situation ``lag`` frames
@@ -26,9 +26,10 @@ errors the fit leaves, and how many vehicles ahead they look at.
    the grid known), at the fitted reaction time.
 5. :func:`fit_drift`: how much a driver's desired time gap drifts over time, from the IDM fitted on the halves of
    each track against the fit on its interleaved blocks (their difference is the drift, the fit's own noise
-   cancelling); on the simulator's own drivers it recovers the drift they were given (0.30 for 0.3, 0.04 for none).
-   An estimate above :data:`MAX_DRIFT` is flagged implausible: the time gaps then move faster or further than a
-   slow drift does, which says that the model misses how the drivers vary, not how much they drift.
+   cancelling); on the simulator's own drivers it recovers the drift they were given
+   (tests/sim/test_human_calibration.py). An estimate above :data:`MAX_DRIFT` is flagged implausible: the time
+   gaps then move faster or further than a slow drift does, which says that the model misses how the drivers vary,
+   not how much they drift.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ ANTICIPATION_GRID = (1, 2, 3, 4, 5)
 #: the reaction time, short against the tracks.
 DRIFT_BLOCK_S = 5.0
 #: The largest drift :func:`fit_drift` calls plausible: a driver's desired time gap within a factor e of its own
-#: at two standard deviations (the HDM's drivers differ from each other by about that much).
+#: at two standard deviations.
 MAX_DRIFT = 0.5
 
 
