@@ -44,7 +44,10 @@ def test_growth_rate_is_the_largest_real_root_of_the_characteristic_equation(k, 
     d = model.dV(s0)
     roots = np.roots([1.0, a, -a * d * (np.exp(1j * k) - 1)])
     assert model.growth_rate(k, s0, a) == pytest.approx(roots.real.max(), abs=1e-7)
-    assert model.growth_rate(torch.tensor(k), s0, a).item() == pytest.approx(roots.real.max(), abs=1e-7)
+    # the same k as a tensor (float64: a float32 tensor would round k itself by up to 2e-7)
+    assert model.growth_rate(torch.tensor(k, dtype=torch.float64), s0, a).item() == pytest.approx(
+        roots.real.max(), abs=1e-7
+    )
 
 
 def test_long_wave_expansion_and_stability():
