@@ -233,9 +233,10 @@ ACCURACY_ROWS = {
     "lstm": AccuracyRow("lstm", seeds=(0, 1)),
     "mlp_history": AccuracyRow("mlp"),
     "mlp_neighbours": AccuracyRow("mlp_neighbours"),
-    "swift": AccuracyRow(None, seeds=(0, 1)),
-    # the paper's ablations, two seeds each: their effects are stated against the seeds' spread
-    "swift_without_swin": AccuracyRow("swift_without_swin", seeds=(0, 1)),
+    "swift": AccuracyRow(None, seeds=(0, 1, 2)),
+    # the paper's ablations, two seeds each: their effects are stated against the seeds' spread; a third for the
+    # one whose two seeds' range overlapped SWIFT's at the 60-minute cap
+    "swift_without_swin": AccuracyRow("swift_without_swin", seeds=(0, 1, 2)),
     "swift_without_fre": AccuracyRow("swift_without_fre", seeds=(0, 1)),
     "swift_pairwise": AccuracyRow("swift_pairwise", seeds=(0, 1)),
     # one mode (K = 1: RMSE's mode is the only one), one scene per target (the same scored windows, each centred in
