@@ -22,9 +22,10 @@ dataset's first ``--batches`` training batches, in the order the training loop d
   (checkpointing) measured in the same run.
 * ``GFLOP / step``: the matrix products of the model step (:func:`step_flops`), and the rate the model step
   runs them at: how much of the gap between two models is arithmetic and how much the speed of doing it;
-  ``products ms``: the time per step in the operators that do them (:func:`product_seconds`), and their share of
+  ``products ms``: the time per step in the operators that do them (:func:`operator_seconds`), and their share of
   the profiled step. SWIFT's products alone over the LSTM's whole step is a floor under SWIFT / LSTM that no
-  work on the rest of SWIFT's step can go below.
+  work on the rest of SWIFT's step can go below; the operator table lists the step's largest operators by self
+  time (``operators_s``), where the rest of the step goes.
 
 The learning rate is 0 (AdamW still computes every update) so that every timed step does the same work: with a
 learning rate the learned graph, hence interaction reasoning's cost, changes from step to step on the first
@@ -285,18 +286,19 @@ PRODUCT_OPERATORS = frozenset(
 )
 
 
-def product_seconds(module, batches, clip: float, precision: str) -> tuple[float, float]:
-    """Seconds per model step in the operators that do its matrix products (:data:`PRODUCT_OPERATORS`, with what
-    is fused into them: the LSTM layer's gates, the attention kernels' softmax) and in all operators: self CPU time
-    under ``torch.profiler`` over the steps after the warm-up, whose overhead lengthens the many small operators'
-    time more than the products'."""
+#: How many of the step's operators, by self time, the operator table lists.
+TOP_OPERATORS = 15
+
+
+def operator_seconds(module, batches, clip: float, precision: str) -> dict[str, float]:
+    """Seconds per model step in every operator (self CPU time under ``torch.profiler``), over the steps after the
+    warm-up, largest first; its overhead lengthens the many small operators' time more than the products'."""
     model_steps(module, batches[:WARMUP], clip, precision=precision)
     with profile() as prof:
         model_steps(module, batches[WARMUP:], clip, precision=precision)
     steps = len(batches) - WARMUP
-    events = prof.key_averages()
-    products = sum(e.self_cpu_time_total for e in events if e.key in PRODUCT_OPERATORS)
-    return products / 1e6 / steps, sum(e.self_cpu_time_total for e in events) / 1e6 / steps
+    seconds = {e.key: e.self_cpu_time_total / 1e6 / steps for e in prof.key_averages()}
+    return dict(sorted(seconds.items(), key=lambda item: -item[1]))
 
 
 class StepClock(L.Callback):
@@ -359,7 +361,9 @@ def measure(data: str, model: str, count: int, args, work: Path, flop_counts: di
         if (data, model) not in flop_counts:
             flop_counts[data, model] = step_flops(module, drawn[WARMUP:])
         flops = flop_counts[data, model]
-        products, profiled = product_seconds(module, drawn, clip, args.precision)
+        operators = operator_seconds(module, drawn, clip, args.precision)
+        products = sum(s for name, s in operators.items() if name in PRODUCT_OPERATORS)
+        profiled = sum(operators.values())
         module.load_state_dict(initial)
         if args.compile:  # torch.compile of the forward pass (the fused kernels are custom operators it traces)
             compiled_model = torch.compile(module.model)
@@ -389,6 +393,7 @@ def measure(data: str, model: str, count: int, args, work: Path, flop_counts: di
         "gflop_per_s": sum(flops) / sum(spans) / 1e9,
         "products_s": products,
         "products_share": products / profiled,
+        "operators_s": dict(list(operators.items())[:TOP_OPERATORS]),
         "val_step_s": statistics.median(loop["val"]),
         "epoch_end_s": loop["epoch_end"],
         "epoch_minutes": epoch / 60,
@@ -406,6 +411,18 @@ def stage_table(results: dict, data: str, count: int) -> str:
     return f"Stages of the model step, {data}, {count} thread(s) (ms per step, % of the step):\n\n" + markdown_table(
         ["model", "stage", "ms", "%"], rows
     )
+
+
+def operator_table(results: dict, data: str, count: int) -> str:
+    rows = []
+    for model, r in results.items():
+        rows += [[model, name, f"{1000 * s:.1f}", "yes" if name in PRODUCT_OPERATORS else ""]
+                 for name, s in r["operators_s"].items()]  # fmt: skip
+    heading = (
+        f"The step's {TOP_OPERATORS} largest operators by self time (torch.profiler), {data}, {count} thread(s) "
+        "(ms per step):\n\n"
+    )
+    return heading + markdown_table(["model", "operator", "ms", "product"], rows)
 
 
 def hook_table(results: dict, data: str, count: int) -> str:
@@ -466,7 +483,11 @@ def main():
         for count in counts:
             per_count[count] = {m: measure(data, m, count, args, work, flop_counts) for m in models}
             print(f"{data}, {count} thread(s): done", file=sys.stderr)
-            sections += [stage_table(per_count[count], data, count), hook_table(per_count[count], data, count)]
+            sections += [
+                stage_table(per_count[count], data, count),
+                operator_table(per_count[count], data, count),
+                hook_table(per_count[count], data, count),
+            ]
             for model, r in per_count[count].items():
                 rows.append([data, count, model, f"{r['agents_per_batch']:.0f}", f"{1000 * r['loading_s']:.1f}",
                              f"{r['model_step_s']:.3f}", f"{r['gflop_per_step']:.2f}", f"{r['gflop_per_s']:.1f}",

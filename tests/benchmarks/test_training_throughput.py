@@ -34,6 +34,10 @@ def test_quick_run_times_every_stage_and_writes_the_ratios(tmp_path, monkeypatch
     assert swift["gflop_per_step"] > 0 and swift["gflop_per_s"] > 0 and entry["swift_over_lstm_flops"] > 0
     assert 0 < swift["products_s"] < swift["model_step_s"] * 2 and 0 < swift["products_share"] < 1
     assert entry["swift_products_over_lstm_step"] > 0
+    operators = list(swift["operators_s"].values())
+    assert 0 < len(operators) <= 15 and operators == sorted(operators, reverse=True)
+    assert sum(operators) <= swift["products_s"] / swift["products_share"] * (1 + 1e-9)
+    assert "largest operators by self time" in out
     assert "| synthetic | 1 | swift |" in out and "SWIFT / LSTM epoch" in out and "products alone" in out
 
 
