@@ -146,8 +146,11 @@ def _build_bounded(seconds: float) -> None:
     import subprocess
     import sys
 
+    # The build needs no numpy: blocked in the child, so that a numpy being installed meanwhile (`make test` builds
+    # while uv installs the extras) cannot break it half-written.
+    build = "import sys; sys.modules['numpy'] = None; from swift_pyg.kernels import compile_extension as c; c()"
     child = subprocess.Popen(
-        [sys.executable, "-c", "from swift_pyg.kernels import compile_extension; compile_extension()"],
+        [sys.executable, "-c", build],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,

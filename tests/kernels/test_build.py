@@ -87,3 +87,15 @@ def test_a_build_that_hangs_is_stopped_and_the_process_runs_on_pytorch(tmp_path)
     assert "loaded: None" in result.stdout and "took more than 3 s" in result.stderr
     assert time.monotonic() - start < 60
     assert not (tmp_path / "extensions" / kernels.build_name() / "swift_pyg.lock").exists()
+
+
+@pytest.mark.reliability("side effects", "handled")
+def test_the_build_does_not_read_a_numpy_being_installed(tmp_path, monkeypatch):
+    """``make test`` builds the kernels while uv installs the extras, numpy among them: the build's own process
+    never imports numpy, so that a half-written one (here a package without its modules) cannot break it."""
+    kernels_or_skip()
+    half_written = tmp_path / "numpy"
+    half_written.mkdir()
+    (half_written / "__init__.py").write_text("")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    kernels._build_bounded(300)  # the child builds (here: finds the build up to date) and imports the kernels
