@@ -22,10 +22,11 @@ dataset's first ``--batches`` training batches, in the order the training loop d
   (checkpointing) measured in the same run.
 * ``GFLOP / step``: the matrix products of the model step (:func:`step_flops`), and the rate the model step
   runs them at: how much of the gap between two models is arithmetic and how much the speed of doing it;
-  ``products ms``: the time per step in the operators that do them (:func:`operator_seconds`), and their share of
-  the profiled step. SWIFT's products alone over the LSTM's whole step is a floor under SWIFT / LSTM that no
-  work on the rest of SWIFT's step can go below; the operator table lists the step's largest operators by self
-  time (``operators_s``), where the rest of the step goes.
+  ``products ms``: the time per step in the operators that do them, each call timed inside a step run without
+  the profiler (:class:`ProductClock`), and their share of the model step. SWIFT's products alone over the LSTM's
+  whole step is a floor under SWIFT / LSTM that no work on the rest of SWIFT's step can go below; the operator
+  table lists the step's largest operators by self time under torch.profiler (``operators_s``), where the rest of
+  the step goes.
 
 The learning rate is 0 (AdamW still computes every update) so that every timed step does the same work: with a
 learning rate the learned graph, hence interaction reasoning's cost, changes from step to step on the first
@@ -56,6 +57,7 @@ import lightning as L  # noqa: E402
 import torch  # noqa: E402
 from lightning.pytorch.profilers import SimpleProfiler  # noqa: E402
 from torch.profiler import profile  # noqa: E402
+from torch.utils._python_dispatch import TorchDispatchMode  # noqa: E402
 from torch.utils.flop_counter import FlopCounterMode, flop_registry  # noqa: E402
 from torch_geometric.loader import DataLoader  # noqa: E402
 
@@ -290,6 +292,34 @@ PRODUCT_OPERATORS = frozenset(
 TOP_OPERATORS = 15
 
 
+class ProductClock(TorchDispatchMode):
+    """The wall-clock seconds of every call of a product operator (:data:`PRODUCT_OPERATORS`) run under it, each
+    call timed alone, and the number of calls: the products' time inside a real step, without the profiler."""
+
+    def __init__(self):
+        super().__init__()
+        self.seconds, self.calls = 0.0, 0
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        if func._overloadpacket._qualified_op_name not in PRODUCT_OPERATORS:
+            return func(*args, **(kwargs or {}))
+        start = time.perf_counter()
+        out = func(*args, **(kwargs or {}))
+        self.seconds += time.perf_counter() - start
+        self.calls += 1
+        return out
+
+
+def product_seconds(module, batches, clip: float, precision: str) -> tuple[float, float]:
+    """Seconds per model step in the product operators (:class:`ProductClock`) and their calls per step, over the
+    steps after the warm-up."""
+    model_steps(module, batches[:WARMUP], clip, precision=precision)
+    with ProductClock() as clock:
+        model_steps(module, batches[WARMUP:], clip, precision=precision)
+    steps = len(batches) - WARMUP
+    return clock.seconds / steps, clock.calls / steps
+
+
 def operator_seconds(module, batches, clip: float, precision: str) -> dict[str, float]:
     """Seconds per model step in every operator (self CPU time under ``torch.profiler``), over the steps after the
     warm-up, largest first; its overhead lengthens the many small operators' time more than the products'."""
@@ -362,8 +392,8 @@ def measure(data: str, model: str, count: int, args, work: Path, flop_counts: di
             flop_counts[data, model] = step_flops(module, drawn[WARMUP:])
         flops = flop_counts[data, model]
         operators = operator_seconds(module, drawn, clip, args.precision)
-        products = sum(s for name, s in operators.items() if name in PRODUCT_OPERATORS)
-        profiled = sum(operators.values())
+        module.load_state_dict(initial)
+        products, product_calls = product_seconds(module, drawn, clip, args.precision)
         module.load_state_dict(initial)
         if args.compile:  # torch.compile of the forward pass (the fused kernels are custom operators it traces)
             compiled_model = torch.compile(module.model)
@@ -392,7 +422,8 @@ def measure(data: str, model: str, count: int, args, work: Path, flop_counts: di
         "gflop_per_step": statistics.mean(flops) / 1e9,
         "gflop_per_s": sum(flops) / sum(spans) / 1e9,
         "products_s": products,
-        "products_share": products / profiled,
+        "product_calls": product_calls,
+        "products_share": products / step,
         "operators_s": dict(list(operators.items())[:TOP_OPERATORS]),
         "val_step_s": statistics.median(loop["val"]),
         "epoch_end_s": loop["epoch_end"],

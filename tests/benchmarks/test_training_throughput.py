@@ -36,7 +36,7 @@ def test_quick_run_times_every_stage_and_writes_the_ratios(tmp_path, monkeypatch
     assert entry["swift_products_over_lstm_step"] > 0
     operators = list(swift["operators_s"].values())
     assert 0 < len(operators) <= 15 and operators == sorted(operators, reverse=True)
-    assert sum(operators) <= swift["products_s"] / swift["products_share"] * (1 + 1e-9)
+    assert swift["product_calls"] > 0 and swift["products_s"] < sum(swift["stages_s"].values())
     assert "largest operators by self time" in out
     assert "| synthetic | 1 | swift |" in out and "SWIFT / LSTM epoch" in out and "products alone" in out
 
@@ -87,6 +87,18 @@ def test_the_flop_formulas_count_what_pytorch_counts_for_the_same_products(monke
 
 
 @requires_kernel
+def test_the_product_clock_times_the_products_alone(monkeypatch):
+    """Every product call of a linear layer's forward and backward passes is counted, and nothing else."""
+    clock_type = throughput_namespace(monkeypatch)["ProductClock"]
+    layer, x = torch.nn.Linear(8, 4), torch.randn(5, 8, requires_grad=True)
+    with clock_type() as clock:
+        torch.relu(layer(x)).sum().backward()  # addmm; the input's and the weight's gradients: two mm
+    assert clock.calls == 3 and clock.seconds > 0
+    with clock_type() as clock:
+        (x * 2).exp().sum().backward()
+    assert clock.calls == 0 and clock.seconds == 0
+
+
 def test_the_product_operators_are_the_ones_the_profiler_times(monkeypatch):
     """The operators whose time is read as the products' are those a profiled step names, the fused ones too."""
     operators = throughput_namespace(monkeypatch)["PRODUCT_OPERATORS"]
