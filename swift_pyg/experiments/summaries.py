@@ -114,15 +114,17 @@ def ratios(table: dict) -> dict:
 def against_swift(table: dict) -> dict:
     """Every other SWIFT row (ablations, training choices) against full SWIFT at 5 s on the test split: its RMSE,
     the difference, and its verdict against SWIFT's seed-to-seed spread (half the range): ``worse`` or ``better``
-    beyond it, ``equal`` within it."""
+    beyond it, ``equal`` within it; ``one seed`` where SWIFT has a single seed, hence no spread to judge by."""
     if "test" not in table.get("swift", {}):
         return {}
     mean, spread = _at(table["swift"]["test"]["overall"])
+    seeds = len(table["swift"]["seed"])
     out = {}
     for model, e in table.items():
         if model.startswith("swift_") and "test" in e:
             value = _at(e["test"]["overall"])[0]
             verdict = "worse" if value - mean > spread else "better" if mean - value > spread else "equal"
+            verdict = verdict if seeds > 1 else "one seed"
             out[model] = {"rmse_5s": value, "swift": mean, "swift_spread": spread, "difference": value - mean,
                           "against_spread": verdict}  # fmt: skip
     return out
@@ -207,7 +209,7 @@ def _lines(ratio: dict, versus: dict, equal: dict, tta: dict | None, table: dict
             f"- {m}: {v['rmse_5s']:.2f} m at {HEADLINE_HORIZON:g} s, {v['difference']:+.2f} m against SWIFT's "
             f"{v['swift']:.2f} (spread ± {v['swift_spread']:.2f}, {spread.format(seeds=seeds)}): "
             + {"worse": "worse, beyond the spread", "better": "better, beyond the spread",
-               "equal": "equal, within the spread"}[v["against_spread"]]
+               "equal": "equal, within the spread", "one seed": "no verdict"}[v["against_spread"]]
             for m, v in versus.items()))  # fmt: skip
     if equal:
         best = ", ".join(f"{m} {_stat(v, equal['seeds'][m])}" for m, v in equal["best_val_rmse_5s"].items())

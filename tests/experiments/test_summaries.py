@@ -44,13 +44,15 @@ def test_accuracy_trains_each_row_once_evaluates_it_on_every_set_and_summarises(
 
 
 def test_against_swift_says_better_beyond_the_spread_where_it_is():
-    def entry(rmse_5s, spread=0.0):
-        return {"test": {"overall": {"rmse": [(rmse_5s, spread)], "horizons_s": [5.0]}}}
+    def entry(rmse_5s, spread=0.0, seeds=("0", "1")):
+        return {"seed": list(seeds), "test": {"overall": {"rmse": [(rmse_5s, spread)], "horizons_s": [5.0]}}}
 
     table = {"swift": entry(2.07, 0.09), "swift_without_swin": entry(1.94), "swift_pairwise": entry(2.30),
              "swift_one_mode": entry(2.10)}  # fmt: skip
     verdicts = {m: v["against_spread"] for m, v in against_swift(table).items()}
     assert verdicts == {"swift_without_swin": "better", "swift_pairwise": "worse", "swift_one_mode": "equal"}
+    table["swift"] = entry(2.07, seeds=("1",))  # one SWIFT seed: no spread, so no verdict either way
+    assert {v["against_spread"] for v in against_swift(table).values()} == {"one seed"}
 
 
 def test_summarise_keeps_the_regimes_every_seed_has():
