@@ -86,7 +86,6 @@ def test_the_flop_formulas_count_what_pytorch_counts_for_the_same_products(monke
     assert products(formulas, lambda: lstm(x)[0]) == 3 * 2 * 3 * 5 * 64 * (8 + 16)
 
 
-@requires_kernel
 def test_the_product_clock_times_the_products_alone(monkeypatch):
     """Every product call of a linear layer's forward and backward passes is counted, and nothing else."""
     clock_type = throughput_namespace(monkeypatch)["ProductClock"]
@@ -99,6 +98,7 @@ def test_the_product_clock_times_the_products_alone(monkeypatch):
     assert clock.calls == 0 and clock.seconds == 0
 
 
+@requires_kernel
 def test_the_product_operators_are_the_ones_the_profiler_times(monkeypatch):
     """The operators whose time is read as the products' are those a profiled step names, the fused ones too."""
     operators = throughput_namespace(monkeypatch)["PRODUCT_OPERATORS"]
