@@ -265,36 +265,56 @@ def accuracy_summary(results: list[dict], plan) -> tuple[list[str], dict]:
                    "time_to_accuracy": tta}  # fmt: skip
 
 
-def _departures(metrics: dict) -> list:
-    d = metrics.get("departure")
-    return [d["predicted_std"], d["real_std"], d["correlation"]] if d else ["-"] * 3
+DEPARTURE_FIELDS = ("predicted_std", "real_std", "correlation")
 
 
 def sim_to_real_summary(results: list[dict], plan) -> tuple[list[str], dict]:
-    """The sim-to-real table's summary: each row's departures from constant velocity on each set, and the goals
-    (sim-trained SWIFT at or below constant velocity at 5 s; fine-tuned SWIFT below SWIFT trained on the real data
-    alone at 3, 4 and 5 s on its test split)."""
-    by_row = {}
+    """The sim-to-real table's summary: per row the mean and spread over its seeds of the RMSE and of the departures
+    from constant velocity on each set, and the goals on the means (sim-trained SWIFT at or below constant velocity
+    at 5 s; fine-tuned SWIFT below SWIFT trained on the real data alone at 3, 4 and 5 s on the first set)."""
+    by_row: dict[str, dict[str, list[dict]]] = {}
+    seeds: dict[str, set] = {}
     for r in results:
-        by_row.setdefault(r["row"][0], {})[r["row"][1]] = r["metrics"]
-    sets = list(dict.fromkeys(r["row"][1] for r in results))
-    rows = [[row, *(v for where in sets for v in _departures(m.get(where, {})))] for row, m in by_row.items()]
-    parts = ["Departure from constant velocity along the heading at the last horizon, predicted and real (std, m), "
-             "and their correlation.",
-             markdown_table(["row", *(f"{w} {c}" for w in sets for c in ("predicted", "real", "corr."))],
-                            rows)]  # fmt: skip
+        row, seed, where = r["row"]
+        by_row.setdefault(row, {}).setdefault(where, []).append(r["metrics"])
+        seeds.setdefault(row, set()).add(seed)
+    sets = list(dict.fromkeys(r["row"][2] for r in results))
+    table = {
+        row: {where: {"rmse": [mean_spread([m["rmse"][i] for m in ms]) for i in range(len(ms[0]["rmse"]))],
+                      "horizons_s": ms[0]["horizons_s"],
+                      **({"departure": {f: mean_spread([m["departure"][f] for m in ms]) for f in DEPARTURE_FIELDS}}
+                         if all("departure" in m for m in ms) else {})}
+              for where, ms in per_set.items()}
+        for row, per_set in by_row.items()
+    }  # fmt: skip
+    parts = []
+    for where in sets:
+        rows = [[row, len(seeds[row]), *(_stat(v, len(seeds[row])) for v in t[where]["rmse"])]
+                for row, t in table.items() if where in t]  # fmt: skip
+        horizons = next(t[where]["horizons_s"] for t in table.values() if where in t)
+        parts += [f"RMSE (m) on {where}, mean ± half the range over each row's seeds.",
+                  markdown_table(["row", "seeds", *(f"{h:g} s" for h in horizons)], rows)]  # fmt: skip
+    dash = ["-"] * len(DEPARTURE_FIELDS)
+    rows = [[row, len(seeds[row]), *(v for where in sets for v in (
+        [_stat(t[where]["departure"][f], len(seeds[row])) for f in DEPARTURE_FIELDS]
+        if "departure" in t.get(where, {}) else dash))] for row, t in table.items()]  # fmt: skip
+    parts += ["Departure from constant velocity along the heading at the last horizon, predicted and real (std, m), "
+              "and their correlation, mean ± half the range over seeds.",
+              markdown_table(["row", "seeds", *(f"{w} {c}" for w in sets for c in ("predicted", "real", "corr."))],
+                             rows)]  # fmt: skip
     goals = []
-    cv, sim = by_row.get("constant_velocity", {}), by_row.get("swift_sim", {})
+    cv, sim = table.get("constant_velocity", {}), table.get("swift_sim", {})
     for where in sets:
         if where in cv and where in sim:
-            ratio = _at(sim[where]) / _at(cv[where])
-            goals.append(f"- sim-trained SWIFT / constant velocity at 5 s on {where}: {ratio:.3f} (goal <= 1)")
-    tuned, real = by_row.get("swift_finetuned", {}).get(sets[0]), by_row.get("swift_real", {}).get(sets[0])
+            ratio = _at(sim[where])[0] / _at(cv[where])[0]
+            goals.append(f"- sim-trained SWIFT / constant velocity at 5 s on {where}: {ratio:.3f} "
+                         f"({len(seeds['swift_sim'])} seed(s); goal <= 1)")  # fmt: skip
+    tuned, real = table.get("swift_finetuned", {}).get(sets[0]), table.get("swift_real", {}).get(sets[0])
     if tuned and real:
         for horizon in (3.0, 4.0, 5.0):
-            a, b = _at(tuned, horizon), _at(real, horizon)
+            a, b = _at(tuned, horizon)[0], _at(real, horizon)[0]
             goals.append(f"- fine-tuned SWIFT against real-only SWIFT at {horizon:g} s on {sets[0]}: {a:.2f} vs "
                          f"{b:.2f} m ({'below' if a < b else 'not below'})")  # fmt: skip
     if goals:
         parts.append("\n".join(goals))
-    return parts, {"goals": goals}
+    return parts, {"table": table, "seeds": {row: sorted(s) for row, s in seeds.items()}, "goals": goals}

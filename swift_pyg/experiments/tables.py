@@ -277,6 +277,8 @@ SIM_LOCATION = "sim"
 FINETUNE_LR = 3e-4
 #: The real windows every sim-to-real row is scored on, cut as the real training data is: (name, location, split).
 SIM_TO_REAL_SETS = (("us101_test", "us101", "test"), ("commonroad", "commonroad", "all"))
+#: The training seeds of every trained sim-to-real row; a fine-tuned row starts from the simulator run of its seed.
+SIM_TO_REAL_SEEDS = (0, 1)
 
 
 def _sim_to_real(plan) -> list[Cell]:
@@ -286,14 +288,18 @@ def _sim_to_real(plan) -> list[Cell]:
                          f"missing {missing}")  # fmt: skip
     real = SIM_TO_REAL_LOCATIONS[0]
     simulated = SIM_LOCATION if SIM_LOCATION in plan.locations else None  # else the plan's own data
-    trained = {"constant_velocity": Cell((), "constant_velocity", location=real)}
-    for name, model in (("lstm", "lstm"), ("swift", None)):
-        sim = Cell((), model, location=simulated)
-        trained.update({f"{name}_sim": sim, f"{name}_real": Cell((), model, location=real),
-                        f"{name}_finetuned": Cell((), model, (f"optim.lr={FINETUNE_LR}",), location=real,
-                                                  init_from=sim)})  # fmt: skip
+    trained = {("constant_velocity", "-"): Cell((), "constant_velocity", location=real)}
+    for seed in SIM_TO_REAL_SEEDS:  # seed by seed: a seed's rows are consecutive cells
+        for name, model in (("lstm", "lstm"), ("swift", None)):
+            sim = Cell((), model, (f"seed={seed}",), location=simulated)
+            trained.update({
+                (f"{name}_sim", str(seed)): sim,
+                (f"{name}_real", str(seed)): Cell((), model, (f"seed={seed}",), location=real),
+                (f"{name}_finetuned", str(seed)): Cell((), model, (f"optim.lr={FINETUNE_LR}", f"seed={seed}"),
+                                                       location=real, init_from=sim),
+            })  # fmt: skip
     return [
-        Cell((row, where), c.model, c.train, location=c.location, test_location=location, test_split=split,
+        Cell((*row, where), c.model, c.train, location=c.location, test_location=location, test_split=split,
              cut_as=real, init_from=c.init_from, departure=True)
         for row, c in trained.items()
         for where, location, split in SIM_TO_REAL_SETS
@@ -482,7 +488,7 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment(
             "sim_to_real",
             "Trained on the simulator, on the real data, and pretrained on the first then fine-tuned on the second",
-            ("row", "evaluated on"),
+            ("row", "seed", "evaluated on"),
             _sim_to_real,
             summary=sim_to_real_summary,
         ),

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from swift_pyg.cli import main
-from swift_pyg.experiments.summaries import against_swift, summarise
+from swift_pyg.experiments.summaries import against_swift, sim_to_real_summary, summarise
 
 from .test_runner import TINY
 
@@ -77,16 +77,39 @@ def test_sim_to_real_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_
     # constant velocity and the LSTM fine-tuned, on both sets: the pretraining on the simulator runs first
     text, result = experiment("sim_to_real", tmp_path, "--cells", "0,1,6,7", *locations)
     assert [tuple(c["row"]) for c in result["cells"]] == [
-        (row, where) for row in ("constant_velocity", "lstm_finetuned") for where in ("us101_test", "commonroad")
+        (row, seed, where)
+        for row, seed in (("constant_velocity", "-"), ("lstm_finetuned", "0"))
+        for where in ("us101_test", "commonroad")
     ]
     for where in ("us101_test", "commonroad"):
-        scored = [c["metrics"] for c in result["cells"] if c["row"][1] == where]
+        scored = [c["metrics"] for c in result["cells"] if c["row"][2] == where]
         assert len({m["n_windows"] for m in scored}) == 1  # one set of windows for every row
         assert scored[0]["departure"]["predicted_std"] == 0.0 and scored[1]["departure"]["predicted_std"] > 0
     tuned = next(c for c in result["cells"] if c["row"][0] == "lstm_finetuned")
     config = (tmp_path / "runs" / tuned["run"].split("/")[-1] / "config.yaml").read_text()
     assert "init_from:" in config and "best.ckpt" in config
-    assert "Departure from constant velocity" in text and "| lstm_finetuned | commonroad |" in text
+    assert "Departure from constant velocity" in text and "| lstm_finetuned | 0 | commonroad |" in text
+    summary = result["summary"]
+    assert summary["seeds"] == {"constant_velocity": ["-"], "lstm_finetuned": ["0"]}
+    cell = next(c["metrics"] for c in result["cells"] if c["row"][0] == "lstm_finetuned")
+    assert summary["table"]["lstm_finetuned"]["us101_test"]["rmse"][-1] == [cell["rmse"][-1], 0.0]
+
+
+def test_the_sim_to_real_summary_averages_each_row_over_its_seeds():
+    def cell(row, seed, rmse_5s, predicted):
+        departure = {"predicted_std": predicted, "real_std": 7.6, "correlation": 0.2}
+        return {"row": [row, seed, "us101_test"], "metrics": {"rmse": [rmse_5s], "horizons_s": [5.0],
+                                                               "departure": departure}}  # fmt: skip
+
+    results = [cell("constant_velocity", "-", 8.0, 0.0), cell("swift_sim", "0", 10.0, 9.0),
+               cell("swift_sim", "1", 9.0, 8.0)]  # fmt: skip
+    parts, extra = sim_to_real_summary(results, plan=None)
+    assert extra["table"]["swift_sim"]["us101_test"]["rmse"] == [(9.5, 0.5)]
+    assert extra["table"]["swift_sim"]["us101_test"]["departure"]["predicted_std"] == (8.5, 0.5)
+    assert extra["goals"] == [
+        "- sim-trained SWIFT / constant velocity at 5 s on us101_test: 1.188 (2 seed(s); goal <= 1)"
+    ]
+    assert "| swift_sim | 2 | 9.50 ± 0.50 |" in "\n".join(parts)
 
 
 def test_sim_to_real_names_the_locations_it_needs(tmp_path):
