@@ -22,7 +22,7 @@ from ..config import protocol as run_protocol
 from ..config.settings import config_changes
 from .data import TrajectoryDataModule
 from .module import TrajectoryModule
-from .threads import resolve_threads
+from .threads import RECHECK_S, resolve_threads
 
 
 def build_module(config: dict) -> TrajectoryModule:
@@ -56,14 +56,16 @@ def _strategy(trainer: dict, accelerator: str):
 
 class CPUThreads(L.Callback):
     """Every training process's intra-op threads as ``trainer.threads`` says (:mod:`.threads`; auto: decided
-    again at every epoch, so a job started beside this one takes its cores back), restored at teardown."""
+    again at every epoch and, within one, every :data:`~.threads.RECHECK_S` seconds of training, so a job started
+    beside this one takes its cores back, and they return when it ends), restored at teardown."""
 
     def __init__(self, threads: int | None):
-        self.threads, self.previous = threads, None
+        self.threads, self.previous, self.decided = threads, None, 0.0
 
     def _apply(self, trainer) -> None:
         processes = trainer.world_size // max(1, trainer.num_nodes)
         torch.set_num_threads(resolve_threads(self.threads, processes))
+        self.decided = time.monotonic()
 
     def setup(self, trainer, pl_module, stage):
         self.previous = torch.get_num_threads()
@@ -71,6 +73,10 @@ class CPUThreads(L.Callback):
 
     def on_train_epoch_start(self, trainer, pl_module):
         if self.threads is None:
+            self._apply(trainer)
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        if self.threads is None and time.monotonic() - self.decided >= RECHECK_S:
             self._apply(trainer)
 
     def teardown(self, trainer, pl_module, stage):

@@ -3,7 +3,8 @@ use, ``trainer.threads`` of a run configuration.
 
 ``trainer.threads: null`` (the default) is ``auto``: every core this process may run on (its CPU affinity, at most
 ``OMP_NUM_THREADS`` where that is set) less those that other processes keep busy, read from the kernel's count
-of runnable tasks when training starts and again at every epoch. ``benchmarks/training_throughput.py`` measures
+of runnable tasks when training starts, at every epoch and every :data:`RECHECK_S` seconds within one.
+``benchmarks/training_throughput.py`` measures
 both settings: on a quiet machine two threads train faster than one, but the fused kernels' and PyTorch's
 parallel regions wait for their slowest thread, so a thread that shares its core with another process stalls
 the others at every region, and the step gets many times slower than with one thread. A whole number fixes the
@@ -22,6 +23,10 @@ import torch
 
 #: Reads of the runnable-task count per decision (their median), and the pause between them (s).
 SAMPLES, PAUSE = 5, 0.02
+#: Seconds of training between two decisions of the auto policy within an epoch (each costs about
+#: ``SAMPLES * PAUSE``): a load that comes or goes mid-epoch moves the thread count within this time, not at the
+#: next epoch.
+RECHECK_S = 30.0
 
 
 def usable_cores() -> int:

@@ -11,7 +11,7 @@ from swift_pyg.config import load_config
 from swift_pyg.models import ConstantVelocity
 from swift_pyg.train import evaluate
 from swift_pyg.train.fit import CPUThreads
-from swift_pyg.train.threads import busy_cores_elsewhere, cpu_threads, resolve_threads, usable_cores
+from swift_pyg.train.threads import RECHECK_S, busy_cores_elsewhere, cpu_threads, resolve_threads, usable_cores
 
 from ..models.test_fixed_weights import fixed_batch
 
@@ -64,6 +64,17 @@ def test_the_callback_sets_every_epoch_and_restores(monkeypatch):
     assert torch.get_num_threads() == 2
     monkeypatch.setattr("swift_pyg.train.threads.busy_cores_elsewhere", lambda: 1)  # a job started beside it
     auto.on_train_epoch_start(trainer, None)
+    assert torch.get_num_threads() == 1
+    # it ends mid-epoch: the cores come back at the first batch RECHECK_S after the last decision, not before
+    monkeypatch.setattr("swift_pyg.train.threads.busy_cores_elsewhere", lambda: 0)
+    auto.decided = time.monotonic() - RECHECK_S / 2
+    auto.on_train_batch_start(trainer, None, None, 0)
+    assert torch.get_num_threads() == 1
+    auto.decided = time.monotonic() - RECHECK_S
+    auto.on_train_batch_start(trainer, None, None, 1)
+    assert torch.get_num_threads() == 2
+    fixed.setup(trainer, None, "fit")  # a fixed count is never decided again
+    fixed.on_train_batch_start(trainer, None, None, 2)
     assert torch.get_num_threads() == 1
     auto.teardown(trainer, None, "fit")
     assert torch.get_num_threads() == before
