@@ -273,11 +273,12 @@ def sim_to_real_summary(results: list[dict], plan) -> tuple[list[str], dict]:
     from constant velocity on each set, and the goals on the means (sim-trained SWIFT at or below constant velocity
     at 5 s; fine-tuned SWIFT below SWIFT trained on the real data alone at 3, 4 and 5 s on the first set)."""
     by_row: dict[str, dict[str, list[dict]]] = {}
-    seeds: dict[str, set] = {}
+    seeds: dict[str, dict[str, dict]] = {}  # per row and seed: how its run trained
     for r in results:
         row, seed, where = r["row"]
         by_row.setdefault(row, {}).setdefault(where, []).append(r["metrics"])
-        seeds.setdefault(row, set()).add(seed)
+        seeds.setdefault(row, {})[seed] = {"epochs": r["epochs"], "minutes": r["minutes"],
+                                           "stopped_by": stopped_by(r["run"])}  # fmt: skip
     sets = list(dict.fromkeys(r["row"][2] for r in results))
     table = {
         row: {where: {"rmse": [mean_spread([m["rmse"][i] for m in ms]) for i in range(len(ms[0]["rmse"]))],
@@ -287,7 +288,11 @@ def sim_to_real_summary(results: list[dict], plan) -> tuple[list[str], dict]:
               for where, ms in per_set.items()}
         for row, per_set in by_row.items()
     }  # fmt: skip
-    parts = []
+    training = [[row, ", ".join(seeds[row]), ", ".join(str(t["epochs"]) for t in seeds[row].values()),
+                 ", ".join(f"{t['minutes']:.1f}" for t in seeds[row].values()),
+                 ", ".join(t["stopped_by"] for t in seeds[row].values())] for row in table]  # fmt: skip
+    parts = ["Training per row, seed by seed.",
+             markdown_table(["row", "seeds", "epochs", "minutes", "stopped by"], training)]  # fmt: skip
     for where in sets:
         rows = [[row, len(seeds[row]), *(_stat(v, len(seeds[row])) for v in t[where]["rmse"])]
                 for row, t in table.items() if where in t]  # fmt: skip
@@ -317,4 +322,4 @@ def sim_to_real_summary(results: list[dict], plan) -> tuple[list[str], dict]:
                          f"{b:.2f} m ({'below' if a < b else 'not below'})")  # fmt: skip
     if goals:
         parts.append("\n".join(goals))
-    return parts, {"table": table, "seeds": {row: sorted(s) for row, s in seeds.items()}, "goals": goals}
+    return parts, {"table": table, "seeds": seeds, "goals": goals}

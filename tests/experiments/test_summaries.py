@@ -90,7 +90,11 @@ def test_sim_to_real_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_
     assert "init_from:" in config and "best.ckpt" in config
     assert "Departure from constant velocity" in text and "| lstm_finetuned | 0 | commonroad |" in text
     summary = result["summary"]
-    assert summary["seeds"] == {"constant_velocity": ["-"], "lstm_finetuned": ["0"]}
+    assert {row: list(s) for row, s in summary["seeds"].items()} == {
+        "constant_velocity": ["-"],
+        "lstm_finetuned": ["0"],
+    }
+    assert summary["seeds"]["lstm_finetuned"]["0"]["epochs"] == tuned["epochs"] > 0
     cell = next(c["metrics"] for c in result["cells"] if c["row"][0] == "lstm_finetuned")
     assert summary["table"]["lstm_finetuned"]["us101_test"]["rmse"][-1] == [cell["rmse"][-1], 0.0]
 
@@ -98,8 +102,8 @@ def test_sim_to_real_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_
 def test_the_sim_to_real_summary_averages_each_row_over_its_seeds():
     def cell(row, seed, rmse_5s, predicted):
         departure = {"predicted_std": predicted, "real_std": 7.6, "correlation": 0.2}
-        return {"row": [row, seed, "us101_test"], "metrics": {"rmse": [rmse_5s], "horizons_s": [5.0],
-                                                               "departure": departure}}  # fmt: skip
+        metrics = {"rmse": [rmse_5s], "horizons_s": [5.0], "departure": departure}
+        return {"row": [row, seed, "us101_test"], "epochs": 3, "minutes": 1.5, "run": "not-a-run", "metrics": metrics}
 
     results = [cell("constant_velocity", "-", 8.0, 0.0), cell("swift_sim", "0", 10.0, 9.0),
                cell("swift_sim", "1", 9.0, 8.0)]  # fmt: skip
@@ -109,7 +113,8 @@ def test_the_sim_to_real_summary_averages_each_row_over_its_seeds():
     assert extra["goals"] == [
         "- sim-trained SWIFT / constant velocity at 5 s on us101_test: 1.188 (2 seed(s); goal <= 1)"
     ]
-    assert "| swift_sim | 2 | 9.50 ± 0.50 |" in "\n".join(parts)
+    text = "\n".join(parts)
+    assert "| swift_sim | 2 | 9.50 ± 0.50 |" in text and "| swift_sim | 0, 1 | 3, 3 | 1.5, 1.5 | -, - |" in text
 
 
 def test_sim_to_real_names_the_locations_it_needs(tmp_path):
