@@ -292,6 +292,14 @@ def run_experiment(name: str, plan: Plan, cells: list[int] | None = None, log=pr
     experiment = EXPERIMENTS[name]
     results = [run_cell(plan, cell, log) for cell in chosen]
     description = ", ".join(map(str, plan.files)) + (" " + " ".join(plan.overrides) if plan.overrides else "")
+    used = dict.fromkeys(
+        name
+        for cell in chosen
+        for name in (cell.location, cell.test_location, cell.cut_as, cell.init_from and cell.init_from.location)
+        if name
+    )
+    if used:
+        description += "; locations: " + "; ".join(f"{name} = {' '.join(plan.locations[name])}" for name in used)
     noisy = any(cell.noise for cell in chosen)
     if noisy:
         description += f"; noise rho in units of {plan.noise_unit:g} m (standard deviation per coordinate)"

@@ -89,6 +89,7 @@ def test_sim_to_real_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_
     config = (tmp_path / "runs" / tuned["run"].split("/")[-1] / "config.yaml").read_text()
     assert "init_from:" in config and "best.ckpt" in config
     assert "Departure from constant velocity" in text and "| lstm_finetuned | 0 | commonroad |" in text
+    assert f"; locations: us101 = ngsim data.raw={small_us101} data.window.stride_sec=4.0; commonroad = " in text
     summary = result["summary"]
     assert {row: list(s) for row, s in summary["seeds"].items()} == {
         "constant_velocity": ["-"],
