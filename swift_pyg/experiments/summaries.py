@@ -19,6 +19,8 @@ from ..viz.backend import subplots
 HEADLINE = ("swift", "swift_one_mode")
 #: The horizon of the headline numbers (s).
 HEADLINE_HORIZON = 5.0
+#: The fields of a cell's ``departure`` (``evaluate``'s), averaged over seeds like the RMSE.
+DEPARTURE_FIELDS = ("predicted_std", "real_std", "correlation")
 
 
 def _at(metrics: dict, horizon: float = HEADLINE_HORIZON):
@@ -59,6 +61,8 @@ def _group_summary(metrics: list[dict]) -> dict:
     graphs = [m["graph"] for m in metrics if "graph" in m]
     if graphs:
         out.update(graph={f: mean_spread([g[f] for g in graphs]) for f in GRAPH_FIELDS}, graph_seeds=len(graphs))
+    if all("departure" in m for m in metrics):
+        out["departure"] = {f: mean_spread([m["departure"][f] for m in metrics]) for f in DEPARTURE_FIELDS}
     return out
 
 
@@ -265,9 +269,6 @@ def accuracy_summary(results: list[dict], plan) -> tuple[list[str], dict]:
                    "time_to_accuracy": tta}  # fmt: skip
 
 
-DEPARTURE_FIELDS = ("predicted_std", "real_std", "correlation")
-
-
 def sim_to_real_summary(results: list[dict], plan) -> tuple[list[str], dict]:
     """The sim-to-real table's summary: per row the mean and spread over its seeds of the RMSE and of the departures
     from constant velocity on each set, and the goals on the means (sim-trained SWIFT at or below constant velocity
@@ -280,17 +281,10 @@ def sim_to_real_summary(results: list[dict], plan) -> tuple[list[str], dict]:
         seeds.setdefault(row, {})[seed] = {"epochs": r["epochs"], "minutes": r["minutes"],
                                            "stopped_by": stopped_by(r["run"])}  # fmt: skip
     sets = list(dict.fromkeys(r["row"][2] for r in results))
-    table = {
-        row: {where: {"rmse": [mean_spread([m["rmse"][i] for m in ms]) for i in range(len(ms[0]["rmse"]))],
-                      "horizons_s": ms[0]["horizons_s"],
-                      **({"departure": {f: mean_spread([m["departure"][f] for m in ms]) for f in DEPARTURE_FIELDS}}
-                         if all("departure" in m for m in ms) else {})}
-              for where, ms in per_set.items()}
-        for row, per_set in by_row.items()
-    }  # fmt: skip
-    training = [[row, ", ".join(seeds[row]), ", ".join(str(t["epochs"]) for t in seeds[row].values()),
-                 ", ".join(f"{t['minutes']:.1f}" for t in seeds[row].values()),
-                 ", ".join(t["stopped_by"] for t in seeds[row].values())] for row in table]  # fmt: skip
+    table = {row: {where: _group_summary(ms) for where, ms in per_set.items()} for row, per_set in by_row.items()}
+    columns = (("epochs", str), ("minutes", "{:.1f}".format), ("stopped_by", str))
+    training = [[row, ", ".join(seeds[row]), *(", ".join(shown(t[key]) for t in seeds[row].values())
+                                                for key, shown in columns)] for row in table]  # fmt: skip
     parts = ["Training per row, seed by seed.",
              markdown_table(["row", "seeds", "epochs", "minutes", "stopped by"], training)]  # fmt: skip
     for where in sets:

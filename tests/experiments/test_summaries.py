@@ -103,7 +103,8 @@ def test_sim_to_real_pretrains_fine_tunes_and_scores_every_row_on_the_same_real_
 def test_the_sim_to_real_summary_averages_each_row_over_its_seeds():
     def cell(row, seed, rmse_5s, predicted):
         departure = {"predicted_std": predicted, "real_std": 7.6, "correlation": 0.2}
-        metrics = {"rmse": [rmse_5s], "horizons_s": [5.0], "departure": departure}
+        metrics = {"n_windows": 4, "rmse": [rmse_5s], "horizons_s": [5.0], "min_ade": 1.0, "min_fde": 2.0,
+                   "departure": departure}  # fmt: skip
         return {"row": [row, seed, "us101_test"], "epochs": 3, "minutes": 1.5, "run": "not-a-run", "metrics": metrics}
 
     results = [cell("constant_velocity", "-", 8.0, 0.0), cell("swift_sim", "0", 10.0, 9.0),
