@@ -17,11 +17,16 @@ US-101 file cut by the shipped configuration ngsim (``us101``, the real referenc
   least-squares MLPs on the scored agent's own history and with its neighbours, and the spread of the real
   departure from constant velocity, at 1..5 s.
 
-``--cut-as-us101``: the simulated datasets' scenes cut as the US-101 file's are (one per target, its neighbours
-within :data:`~swift_pyg.data.windows.NGSIM_NEIGHBOUR_RANGE`), so that the predictability of simulated and real
-windows compares like with like. Each dataset is cached where its configuration puts it, or under
-``--root DIR/<name>``. Writes
-``sim_datasets.json`` / ``.md``. ``--quick``: a quarter of a simulated minute and two MLP epochs.
+``commonroad`` is the CommonRoad US-101 scenes, cut as the US-101 file. ``--cut-as-us101``: the simulated
+datasets' scenes cut as the US-101 file's are (one per target, its neighbours within
+:data:`~swift_pyg.data.windows.NGSIM_NEIGHBOUR_RANGE`), so that the predictability of simulated and real windows
+compares like with like. ``--transfer``: the MLPs fitted on each simulated dataset are also scored on the real
+datasets among ``--datasets``, on the windows the sim-to-real table scores
+(:data:`~swift_pyg.experiments.tables.SIM_TO_REAL_SETS`), with their departures from constant velocity at 5 s
+(spread and correlation with the real one): whether what a predictor learns from the simulated windows holds on
+real ones, whatever the model (with ``--cut-as-us101`` the neighbours' MLP sees neighbourhoods cut alike). Each
+dataset is cached where its configuration puts it, or under ``--root DIR/<name>``. Writes ``sim_datasets.json`` /
+``.md``. ``--quick``: a quarter of a simulated minute and two MLP epochs.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import numpy as np
 from swift_pyg.config import dataset_from_config, load_config, protocol, regime_ovm
 from swift_pyg.data import regime_scenarios
 from swift_pyg.data.windows import NGSIM_NEIGHBOUR_RANGE
+from swift_pyg.experiments.tables import SIM_TO_REAL_SETS
 from swift_pyg.flow import REGIMES
 from swift_pyg.flow.report import regime_report
 from swift_pyg.report_io import markdown_table
@@ -40,13 +46,15 @@ from swift_pyg.workflows.predictability import PREDICTORS, predictability
 
 from _common import REPO, parser, write
 
-NGSIM = REPO.parent / "shared" / "data" / "ngsim" / "us101"
+SHARED = REPO.parent / "shared" / "data"
+NGSIM, COMMONROAD = SHARED / "ngsim" / "us101", SHARED / "commonroad" / "US101"
 #: name -> (configuration, overrides); the simulated ones also get their minutes (``--quick``: a quarter)
 DATASETS = {
     "accuracy": ("sim", ("data.window.stride_sec=2.0", "data.seed=0", "data.options.drivers=null")),
     "experiments": ("sim", ("data.window.stride_sec=2.0", "data.seed=0")),
     "human": ("sim", ("data.window.stride_sec=2.0", "data.seed=0", "data.options.drivers=us101_human")),
     "us101": ("ngsim", (f"data.raw={NGSIM}", "data.seed=0")),
+    "commonroad": ("commonroad", (f"data.raw={COMMONROAD}", "data.seed=0")),  # per target, as NGSIM is cut
 }
 MINUTES, QUICK_MINUTES = 8, 0.25
 #: ``--cut-as-us101``: the simulated scenes cut as the NGSIM loader cuts the US-101 file's.
@@ -68,19 +76,31 @@ def driver_spread(config: dict) -> dict:
             "coefficient_of_variation": spread}  # fmt: skip
 
 
-def measure(name: str, args) -> dict:
+def splits_of(name: str, args) -> tuple[dict, dict]:
+    """The configuration of dataset ``name`` and its splits (``all`` too for a real one, :func:`transfer_sets`)."""
     base, overrides = DATASETS[name]
     simulated = base == "sim"
     simulation = [f"data.options.minutes={QUICK_MINUTES if args.quick else MINUTES}"] if simulated else []
     simulation += list(CUT_AS_US101) if simulated and args.cut_as_us101 else []
     root = [f"data.root={Path(args.root) / name}"] if args.root else []
     config = load_config(base, [*overrides, *simulation, *root])
-    splits = {split: dataset_from_config(config, split, log=False) for split in ("train", "val", "test")}
+    names = ("train", "val", "test") if simulated else ("train", "val", "test", "all")
+    return config, {split: dataset_from_config(config, split, log=False) for split in names}
+
+
+def transfer_sets(real: dict) -> dict:
+    """The windows of the real datasets ``real`` (name -> splits) that the sim-to-real table scores, by its names."""
+    return {where: real[location][split] for where, location, split in SIM_TO_REAL_SETS if location in real}
+
+
+def measure(name: str, config: dict, splits: dict, args, transfer: dict | None) -> dict:
     traffic = regime_report(splits["test"], name, regime_ovm(config), progress=False).result["groups"]["overall"]
+    epochs = 2 if args.quick else args.epochs
+    fitted = {split: splits[split] for split in ("train", "val", "test")}
     return {
-        "drivers": driver_spread(config) if simulated else None,
+        "drivers": driver_spread(config) if config["data"]["source"] == "sim" else None,
         "traffic": traffic,
-        "predictability": predictability(splits, protocol(config), epochs=2 if args.quick else args.epochs),
+        "predictability": predictability(fitted, protocol(config), epochs=epochs, transfer=transfer),
     }
 
 
@@ -118,7 +138,28 @@ def markdown(results: dict) -> str:
         [f"real departure from CV, std (m, {' / '.join(f'{h:g}' for h in horizons)} s)"]
         + [cell(p[n]["departure_std"]) for n in names],
     ]
-    return markdown_table(["", *names], rows)
+    return "\n\n".join([markdown_table(["", *names], rows), transfer_table(p, horizons[-1])])
+
+
+def transfer_table(predictability: dict, horizon: float) -> str:
+    """The MLPs fitted on each dataset scored on other windows (``--transfer``), at the last horizon; empty
+    without any."""
+    rows = []
+    for name, result in predictability.items():
+        for where, there in result["transfer"].items():
+            cv = there["rmse"]["constant_velocity"][-1]
+            fitted = [f"{there['rmse'][m][-1]:.2f} ({there['rmse'][m][-1] / cv:.2f}x)" for m in PREDICTORS[1:]]
+            departures = [there["departure"][m] for m in PREDICTORS[1:]]
+            spread = " / ".join(f"{d['predicted_std']:.2f}" for d in departures)
+            rows.append([name, where, there["test_targets"], f"{cv:.2f}", *fitted,
+                         f"{spread} ({there['departure_std'][-1]:.2f})",
+                         " / ".join(f"{d['correlation']:.2f}" for d in departures)])  # fmt: skip
+    if not rows:
+        return ""
+    columns = ["fitted on", "scored on", "targets", "CV", *PREDICTORS[1:],
+               "departure std own / with neighbours (real)", "correlation own / with neighbours"]  # fmt: skip
+    heading = f"The MLPs fitted on each simulated set, scored on real windows, at {horizon:g} s (RMSE m, x CV):\n\n"
+    return heading + markdown_table(columns, rows)
 
 
 def main():
@@ -127,15 +168,21 @@ def main():
     p.add_argument("--datasets", default=",".join(DATASETS), help=f"comma-separated, of {list(DATASETS)}")
     p.add_argument("--cut-as-us101", action="store_true", help="cut the simulated scenes as the US-101 file's")
     p.add_argument("--root", default=None, help="cache each dataset in ROOT/<name> (default: its configuration's)")
+    p.add_argument("--transfer", action="store_true", help="score the simulated sets' MLPs on the real sets too")
     args = p.parse_args()
     names = [n for n in args.datasets.split(",") if n]
     unknown = sorted(set(names) - set(DATASETS))
     if unknown:
         raise SystemExit(f"unknown dataset(s) {unknown}: of {list(DATASETS)}")
+    built = {name: splits_of(name, args) for name in names}
+    real = {name: splits for name, (config, splits) in built.items() if config["data"]["source"] != "sim"}
+    transfer = transfer_sets(real) if args.transfer else {}
+    if args.transfer and not transfer:
+        raise SystemExit(f"--transfer: name a real dataset in --datasets, of {sorted(set(DATASETS) - set(real))}")
     results = {}
-    for name in names:
+    for name, (config, splits) in built.items():
         print(f"{name}: measuring", flush=True)
-        results[name] = measure(name, args)
+        results[name] = measure(name, config, splits, args, None if name in real else transfer)
     text = markdown(results)
     print(text)
     write(__file__, args.out, {"quick": args.quick, "epochs": args.epochs, "cut_as_us101": args.cut_as_us101,

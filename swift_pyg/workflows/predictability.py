@@ -12,6 +12,8 @@ as hard to predict as the real one.
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from torch import Tensor, nn
 from torch_geometric.loader import DataLoader
@@ -57,20 +59,21 @@ def horizon_rmse(prediction: Tensor, arrays: dict, steps: list[int]) -> list[flo
     return rmse_per_step(prediction, arrays["y"], arrays["y_mask"])[steps].tolist()
 
 
-def fit_offset_mlp(splits: dict, features: str, steps: list[int], epochs: int, seed: int = 0) -> list[float]:
-    """Test RMSE at ``steps`` of an MLP fitted by MSE to the offsets from CV on ``splits["train"]``, at the epoch
-    of the best validation RMSE at the last of ``steps``."""
+def mlp_prediction(net: nn.Module, arrays: dict, features: str) -> Tensor:
+    """The prediction ``[T, S, 2]`` of an offset MLP (:func:`fit_offset_mlp`): CV plus its offsets."""
+    return arrays["cv"] + net(arrays[features]).view_as(arrays["cv"])
+
+
+def fit_offset_mlp(splits: dict, features: str, steps: list[int], epochs: int, seed: int = 0) -> nn.Module:
+    """An MLP fitted by MSE to the offsets from CV on ``splits["train"]``, with its weights of the epoch of the
+    best validation RMSE at the last of ``steps``."""
     torch.manual_seed(seed)
     train = splits["train"]
     x, offset, mask = train[features], train["offset"], train["y_mask"]
     net = nn.Sequential(nn.Linear(x.size(1), 256), nn.GELU(), nn.Linear(256, 256), nn.GELU(),
                         nn.Linear(256, offset[0].numel()))  # fmt: skip
     optimizer = torch.optim.AdamW(net.parameters(), lr=1e-3, weight_decay=1e-2)
-
-    def score(split: dict) -> list[float]:
-        return horizon_rmse(split["cv"] + net(split[features]).view_as(split["cv"]), split, steps)
-
-    best, result = float("inf"), None
+    best, weights = float("inf"), None
     for _ in range(epochs):
         for idx in torch.randperm(len(x)).split(128):
             residual = (net(x[idx]).view_as(offset[idx]) - offset[idx]) ** 2
@@ -79,32 +82,56 @@ def fit_offset_mlp(splits: dict, features: str, steps: list[int], epochs: int, s
             loss.backward()
             optimizer.step()
         with torch.no_grad():
-            last = score(splits["val"])[-1]
-            if last < best:
-                best, result = last, score(splits["test"])
-    return result
+            last = horizon_rmse(mlp_prediction(net, splits["val"], features), splits["val"], steps)[-1]
+        if last < best:
+            best, weights = last, copy.deepcopy(net.state_dict())
+    net.load_state_dict(weights)
+    return net.eval()
 
 
-def predictability(splits: dict, protocol: Protocol, neighbours: int = 8, epochs: int = 60, seed: int = 0) -> dict:
-    """For datasets ``splits`` (``train`` / ``val`` / ``test``) cut by ``protocol``: the test RMSE at its horizons
-    of every :data:`PREDICTORS` entry, the real departure's spread from CV there (``departure_std``, m), the test
-    targets and the agents per scene."""
+def scores(arrays: dict, predictions: dict[str, Tensor], steps: list[int]) -> dict:
+    """On the windows of ``arrays``: every prediction's RMSE at ``steps``, the departure of every prediction but
+    CV's from CV at the last of them (its spread and its correlation with the real one,
+    :func:`~swift_pyg.metrics.departure_result`), the real departure's spread at each step, and the targets."""
+    cv, y, mask = arrays["cv"], arrays["y"], arrays["y_mask"]
+    departing = {name: p for name, p in predictions.items() if name != "constant_velocity"}
+    return {
+        "rmse": {name: horizon_rmse(p, arrays, steps) for name, p in predictions.items()},
+        "departure": {
+            name: departure_result(departure_sums(p, cv, y, mask, steps[-1])) for name, p in departing.items()
+        },
+        "departure_std": [departure_result(departure_sums(cv, cv, y, mask, s))["real_std"] for s in steps],
+        "test_targets": len(y),
+    }
+
+
+def predictability(
+    splits: dict, protocol: Protocol, neighbours: int = 8, epochs: int = 60, seed: int = 0, transfer: dict | None = None
+) -> dict:
+    """For datasets ``splits`` (``train`` / ``val`` / ``test``) cut by ``protocol``: on the test split
+    (:func:`scores`) the RMSE at its horizons of every :data:`PREDICTORS` entry, the MLPs' departures from CV at the
+    last horizon, the real departure's spread from CV (``departure_std``, m), the test targets and the agents per
+    scene. ``transfer`` (name -> dataset): other windows cut by the same protocol, real ones say, on which the MLPs
+    fitted here are scored too (``transfer[name]``, as the test split): what a predictor fitted on these windows
+    keeps elsewhere."""
     arrays = {name: target_arrays(dataset, neighbours) for name, dataset in splits.items()}
+    others = {name: target_arrays(dataset, neighbours) for name, dataset in (transfer or {}).items()}
     steps = protocol.rmse_indices()
-    test = arrays["test"]
-    rmse = {"constant_velocity": horizon_rmse(test["cv"], test, steps)}
-    for features in ("own", "with_neighbours"):
-        rmse[f"mlp_{features}"] = fit_offset_mlp(arrays, features, steps, epochs, seed)
-    departure = [departure_result(departure_sums(test["cv"], test["cv"], test["y"], test["y_mask"], s))["real_std"]
-                 for s in steps]  # fmt: skip
-    agents = test["agents"]
+    nets = {f"mlp_{features}": (features, fit_offset_mlp(arrays, features, steps, epochs, seed))
+            for features in ("own", "with_neighbours")}  # fmt: skip
+
+    def scored(windows: dict) -> dict:
+        with torch.no_grad():
+            fitted = {name: mlp_prediction(net, windows, features) for name, (features, net) in nets.items()}
+        return scores(windows, {"constant_velocity": windows["cv"], **fitted}, steps)
+
+    agents = arrays["test"]["agents"]
     return {
         "horizons_s": list(protocol.rmse_horizons),
-        "rmse": rmse,
-        "departure_std": departure,
-        "test_targets": len(test["y"]),
+        **scored(arrays["test"]),
         "agents_per_scene": agents.mean().item(),
         "single_agent_share": (agents == 1).float().mean().item(),
         "epochs": epochs,
         "neighbours": neighbours,
+        "transfer": {name: scored(windows) for name, windows in others.items()},
     }

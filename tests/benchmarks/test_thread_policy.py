@@ -1,16 +1,12 @@
 """benchmarks/thread_policy.py --quick end to end: training steps timed alone, beside a job and alone again."""
 
 import json
-import runpy
 
-from .scripts import REPO, run_script
-
-MALLOC_ENV = runpy.run_path(str(REPO / "benchmarks" / "_common.py"))["MALLOC_ENV"]
+from .scripts import run_script, with_malloc_env
 
 
 def test_quick_run_times_every_phase_beside_the_job(tmp_path, monkeypatch):
-    for key, value in MALLOC_ENV.items():  # as after the script's own re-execution with them
-        monkeypatch.setenv(key, value)
+    with_malloc_env(monkeypatch)
     out = run_script("thread_policy.py", "--quick", "--policies", "auto,1", "--out", str(tmp_path),
                      "--work", str(tmp_path / "work"))  # fmt: skip
     result = json.loads((tmp_path / "thread_policy.json").read_text())

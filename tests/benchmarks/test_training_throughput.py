@@ -11,14 +11,11 @@ from swift_pyg.nn.fused import FusedAttention, FusedPairLayer
 from swift_pyg.nn.graph_learner import torch_pair_layer
 
 from ..conftest import requires_kernel
-from .scripts import REPO, run_script
-
-MALLOC_ENV = runpy.run_path(str(REPO / "benchmarks" / "_common.py"))["MALLOC_ENV"]
+from .scripts import REPO, run_script, with_malloc_env
 
 
 def test_quick_run_times_every_stage_and_writes_the_ratios(tmp_path, monkeypatch):
-    for key, value in MALLOC_ENV.items():  # as after the script's own re-execution with them
-        monkeypatch.setenv(key, value)
+    with_malloc_env(monkeypatch)
     out = run_script("training_throughput.py", "--quick", "--threads", "1", "--out", str(tmp_path),
                      "--work", str(tmp_path / "work"))  # fmt: skip
     result = json.loads((tmp_path / "training_throughput.json").read_text())
@@ -53,8 +50,7 @@ def test_every_dataset_of_the_benchmark_resolves_its_configuration(tmp_path, mon
 
 
 def throughput_namespace(monkeypatch) -> dict:
-    for key, value in MALLOC_ENV.items():  # the script re-executes itself without them
-        monkeypatch.setenv(key, value)
+    with_malloc_env(monkeypatch)
     monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
     return runpy.run_path(str(REPO / "benchmarks" / "training_throughput.py"), run_name="throughput")
 

@@ -52,9 +52,23 @@ def test_constant_velocity_futures_have_no_departure():
     assert result["test_targets"] == 40 and result["agents_per_scene"] == 3.0
 
 
-def test_only_the_neighbours_tell_a_departure_that_depends_on_them():
+def test_only_the_neighbours_tell_a_departure_that_depends_on_them_here_and_on_other_windows():
+    """Fitted on convoys where a car brakes when its leader stands: on new convoys of the same kind (``transfer``)
+    the neighbours' MLP keeps its accuracy and its departures follow the real ones; on convoys where nobody brakes
+    CV is exact and the real departure has no spread."""
     torch.manual_seed(0)
-    result = predictability(splits(np.random.default_rng(2), 150, 0.5), HIGHWAY, neighbours=2, epochs=40)
+    same, calm = splits(np.random.default_rng(3), 150, 0.5)["test"], splits(np.random.default_rng(4), 30, 0.0)["test"]
+    result = predictability(splits(np.random.default_rng(2), 150, 0.5), HIGHWAY, neighbours=2, epochs=40,
+                            transfer={"same": same, "calm": calm})  # fmt: skip
     cv, own, near = (result["rmse"][k][-1] for k in ("constant_velocity", "mlp_own", "mlp_with_neighbours"))
     assert result["departure_std"][-1] > 1.0  # half the middle cars brake 3 m short by 5 s
     assert near < 0.5 * own and own > 0.7 * cv, (cv, own, near)
+    there = result["transfer"]["same"]
+    near_there, own_there = there["rmse"]["mlp_with_neighbours"][-1], there["rmse"]["mlp_own"][-1]
+    assert near_there < 0.5 * own_there and abs(near_there - near) < 0.25, (near_there, own_there, near)
+    correlation = {name: d["correlation"] for name, d in there["departure"].items()}  # CV departs from nothing
+    assert set(correlation) == {"mlp_own", "mlp_with_neighbours"} and correlation["mlp_with_neighbours"] > 0.9
+    assert correlation["mlp_own"] < correlation["mlp_with_neighbours"]
+    assert result["transfer"]["calm"]["test_targets"] == 60
+    assert max(result["transfer"]["calm"]["rmse"]["constant_velocity"]) < 1e-3
+    assert max(result["transfer"]["calm"]["departure_std"]) < 1e-3
