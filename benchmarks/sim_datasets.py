@@ -24,7 +24,9 @@ compares like with like. ``--transfer``: the MLPs fitted on each simulated datas
 datasets among ``--datasets``, on the windows the sim-to-real table scores
 (:data:`~swift_pyg.experiments.tables.SIM_TO_REAL_SETS`), with their departures from constant velocity at 5 s
 (spread and correlation with the real one): whether what a predictor learns from the simulated windows holds on
-real ones, whatever the model (with ``--cut-as-us101`` the neighbours' MLP sees neighbourhoods cut alike). Each
+real ones, whatever the model (with ``--cut-as-us101`` the neighbours' MLP sees neighbourhoods cut alike).
+``--history-noise RHO``: the simulated sets' histories seen through a noisy sensor
+(:class:`~swift_pyg.data.NoisyHistory` of level RHO, on every split), as real recordings' are. Each
 dataset is cached where its configuration puts it, or under ``--root DIR/<name>``. Writes ``sim_datasets.json`` /
 ``.md``. ``--quick``: a quarter of a simulated minute and two MLP epochs.
 """
@@ -37,6 +39,7 @@ import numpy as np
 
 from swift_pyg.config import dataset_from_config, load_config, protocol, regime_ovm
 from swift_pyg.data import regime_scenarios
+from swift_pyg.data.transforms import with_noisy_history
 from swift_pyg.data.windows import NGSIM_NEIGHBOUR_RANGE
 from swift_pyg.experiments.tables import SIM_TO_REAL_SETS
 from swift_pyg.flow import REGIMES
@@ -85,7 +88,9 @@ def splits_of(name: str, args) -> tuple[dict, dict]:
     root = [f"data.root={Path(args.root) / name}"] if args.root else []
     config = load_config(base, [*overrides, *simulation, *root])
     names = ("train", "val", "test") if simulated else ("train", "val", "test", "all")
-    return config, {split: dataset_from_config(config, split, log=False) for split in names}
+    splits = {split: dataset_from_config(config, split, log=False) for split in names}
+    noise = args.history_noise if simulated else 0.0
+    return config, {split: with_noisy_history(dataset, noise) for split, dataset in splits.items()}
 
 
 def transfer_sets(real: dict) -> dict:
@@ -169,6 +174,7 @@ def main():
     p.add_argument("--cut-as-us101", action="store_true", help="cut the simulated scenes as the US-101 file's")
     p.add_argument("--root", default=None, help="cache each dataset in ROOT/<name> (default: its configuration's)")
     p.add_argument("--transfer", action="store_true", help="score the simulated sets' MLPs on the real sets too")
+    p.add_argument("--history-noise", type=float, default=0.0, help="NoisyHistory's rho on the simulated histories")
     args = p.parse_args()
     names = [n for n in args.datasets.split(",") if n]
     unknown = sorted(set(names) - set(DATASETS))
@@ -186,7 +192,7 @@ def main():
     text = markdown(results)
     print(text)
     write(__file__, args.out, {"quick": args.quick, "epochs": args.epochs, "cut_as_us101": args.cut_as_us101,
-                               "results": results}, text)  # fmt: skip
+                               "history_noise": args.history_noise, "results": results}, text)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ import zlib
 
 import torch
 from torch_geometric.data import Data
-from torch_geometric.transforms import BaseTransform
+from torch_geometric.transforms import BaseTransform, Compose
 
 from .frame import compose_frame, heading_at_t0, move_to_frame
 from .windows import history_velocities
@@ -108,3 +108,12 @@ class NoisyHistory(BaseTransform):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(rho={self.rho}, unit={self.unit}, seed={self.seed})"
+
+
+def with_noisy_history(dataset, rho: float, unit: float = NOISE_UNIT_M, seed: int = 0):
+    """``dataset`` seen through :class:`NoisyHistory` ``(rho, unit, seed)`` after its own transform (unchanged for
+    ``rho = 0``); returns it."""
+    if rho:
+        noise = NoisyHistory(rho, unit, seed)
+        dataset.transform = noise if dataset.transform is None else Compose([dataset.transform, noise])
+    return dataset

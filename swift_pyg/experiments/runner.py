@@ -14,13 +14,10 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from torch_geometric.transforms import Compose
-
 from ..config import apply_overrides, dataset_from_config, load_config, protocol, transfer_dataset
 from ..config.named import MODELS_DIR
 from ..config.settings import run_settings
-from ..data import NoisyHistory
-from ..data.transforms import NOISE_UNIT_M
+from ..data.transforms import NOISE_UNIT_M, with_noisy_history
 from ..models.registry import build_model
 from ..report_io import markdown_table, write_report
 from ..runs import CAPS, QUICK_SIM, QUICK_SWIFT, caps
@@ -141,13 +138,6 @@ def evaluation_set(plan: Plan, cell: Cell, config: dict):
     return transfer_dataset(cut, plan.config(Cell((), location=cell.test_location)), cell.test_split)
 
 
-def _with_noise(dataset, rho: float, unit: float):
-    if rho:
-        noise = NoisyHistory(rho, unit)
-        dataset.transform = noise if dataset.transform is None else Compose([dataset.transform, noise])
-    return dataset
-
-
 def run_cell(plan: Plan, cell: Cell, log=print) -> dict:
     """Train (or resume, or reuse) ``cell``'s run and evaluate it as the cell says; the cell's result."""
     config = plan.config(cell)
@@ -161,7 +151,7 @@ def run_cell(plan: Plan, cell: Cell, log=print) -> dict:
         metrics = json.loads(path.read_text())
     else:
         start = time.perf_counter()
-        dataset = _with_noise(evaluation_set(plan, cell, config), cell.noise, plan.noise_unit)
+        dataset = with_noisy_history(evaluation_set(plan, cell, config), cell.noise, plan.noise_unit)
         p = protocol(config)
         reference = build_model("constant_velocity", {}, p) if cell.departure else None
         metrics = evaluate(run_model(config, run), dataset, p, reference=reference)

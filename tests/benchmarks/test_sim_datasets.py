@@ -8,8 +8,10 @@ from .scripts import run_script
 
 def test_quick_run_measures_drivers_traffic_and_predictability(tmp_path):
     out = run_script("sim_datasets.py", "--quick", "--datasets", "accuracy,commonroad", "--transfer",
-                     "--root", tmp_path / "data", "--out", tmp_path / "out")  # fmt: skip
-    results = json.loads((tmp_path / "out" / "sim_datasets.json").read_text())["results"]
+                     "--history-noise", "3", "--root", tmp_path / "data", "--out", tmp_path / "out")  # fmt: skip
+    written = json.loads((tmp_path / "out" / "sim_datasets.json").read_text())
+    results = written["results"]
+    assert written["history_noise"] == 3.0
     result, real = results["accuracy"], results["commonroad"]
     drivers = result["drivers"]
     assert drivers["model"] == "idm" and drivers["acceleration_noise"] == []  # the uncalibrated population

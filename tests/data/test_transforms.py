@@ -1,10 +1,13 @@
-"""NoisyHistory: the history corrupted as a noisy sensor would, the future clean."""
+"""NoisyHistory: the history corrupted as a noisy sensor would, the future clean; a dataset seen through it."""
 
 import numpy as np
 import pytest
 import torch
+from torch_geometric.data import InMemoryDataset
+from torch_geometric.transforms import Compose
 
 from swift_pyg.data import NoisyHistory, scene_to_data, to_world
+from swift_pyg.data.transforms import with_noisy_history
 
 from .test_scene import make_scene
 
@@ -47,3 +50,13 @@ def test_noise_is_seeded_per_scene_and_zero_noise_changes_nothing():
     assert torch.equal(NoisyHistory(rho=0)(a).x, a.x)
     with pytest.raises(ValueError, match="rho must be >= 0"):
         NoisyHistory(rho=-1)
+
+
+def test_a_dataset_seen_through_the_noise_after_its_own_transform():
+    clean = [scene(scene_id="a"), scene(scene_id="b")]
+    dataset = InMemoryDataset(transform=lambda data: data.clone())  # a transform of its own, kept first
+    dataset.data, dataset.slices = dataset.collate(clean)
+    assert with_noisy_history(dataset, 0.0).transform is dataset.transform  # rho = 0: unchanged
+    noisy = with_noisy_history(dataset, 3.0, seed=2)
+    assert isinstance(noisy.transform, Compose) and noisy.transform.transforms[1].seed == 2
+    assert torch.equal(noisy[1].x, NoisyHistory(rho=3.0, seed=2)(clean[1]).x)
