@@ -253,15 +253,24 @@ ACCURACY_ROWS = {
     "swift_paper": AccuracyRow("swift_paper", seeds=(0, 1)),
     "swift_without_self_loops": AccuracyRow(None, ("model.config.ablations.self_loops=false",), seeds=(0, 1)),
 }
-#: The data seed of every accuracy run: one dataset (simulation, split); a run's seed sets its training only.
+#: The data seed of every accuracy run unless the sitting gives ``data.seed``: one dataset (simulation, split) for
+#: every cell; a run's seed sets its training only.
 ACCURACY_DATA_SEED = 0
+
+
+def _accuracy_data_seed(plan) -> str:
+    """The sitting's last ``data.seed=...`` override (another split, or simulation, for every cell), else
+    :data:`ACCURACY_DATA_SEED`."""
+    given = [o.split("=", 1)[1] for o in plan.overrides if o.startswith("data.seed=")]
+    return given[-1] if given else str(ACCURACY_DATA_SEED)
 
 
 def _accuracy(plan) -> list[Cell]:
     cells = []
+    data_seed = _accuracy_data_seed(plan)
     for name, row in ACCURACY_ROWS.items():
         for seed in row.seeds:
-            train = (*row.overrides, f"seed={seed}", f"data.seed={ACCURACY_DATA_SEED}")
+            train = (*row.overrides, f"seed={seed}", f"data.seed={data_seed}")
             cells.append(Cell((name, str(seed), "test"), row.model, train))
             cells += [
                 Cell((name, str(seed), where), row.model, train, test_location=where) for where in plan.evaluate_on

@@ -158,3 +158,15 @@ def test_relative_changes_pair_rows_by_the_other_columns():
         ["6", "A", "+50.0 %", "+50.0 %", "+0.0 %", "+0.0 %"]
     ]
     assert relative_changes(EXPERIMENTS["fusion"], results) == []
+
+
+def test_the_accuracy_cells_take_the_sittings_data_seed(tmp_path):
+    """Every accuracy cell trains on data seed 0 (one split) unless the sitting names another, which then holds for
+    every cell (it used to be overridden by the cell's own seed 0): another split is another run."""
+    default, other = (Plan("sim", out=tmp_path, overrides=extra) for extra in ([], ["data.seed=1"]))
+    cells = {plan: [c for _, c in select_cells("accuracy", plan)] for plan in (default, other)}
+    assert {default.config(c)["data"]["seed"] for c in cells[default]} == {0}
+    assert {other.config(c)["data"]["seed"] for c in cells[other]} == {1}
+    assert {other.config(c)["seed"] for c in cells[other]} == {0, 1, 2}  # the training seeds are the rows' own
+    runs = {plan: plan.run_folder(plan.config(cells[plan][5])) for plan in (default, other)}
+    assert runs[default] != runs[other]
