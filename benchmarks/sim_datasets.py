@@ -79,33 +79,40 @@ def driver_spread(config: dict) -> dict:
             "coefficient_of_variation": spread}  # fmt: skip
 
 
+def simulated(name: str) -> bool:
+    return DATASETS[name][0] == "sim"
+
+
 def splits_of(name: str, args) -> tuple[dict, dict]:
-    """The configuration of dataset ``name`` and its splits (``all`` too for a real one, :func:`transfer_sets`)."""
+    """The configuration of dataset ``name`` and its train / val / test splits."""
     base, overrides = DATASETS[name]
-    simulated = base == "sim"
-    simulation = [f"data.options.minutes={QUICK_MINUTES if args.quick else MINUTES}"] if simulated else []
-    simulation += list(CUT_AS_US101) if simulated and args.cut_as_us101 else []
+    simulation = [f"data.options.minutes={QUICK_MINUTES if args.quick else MINUTES}"] if simulated(name) else []
+    simulation += list(CUT_AS_US101) if simulated(name) and args.cut_as_us101 else []
     root = [f"data.root={Path(args.root) / name}"] if args.root else []
     config = load_config(base, [*overrides, *simulation, *root])
-    names = ("train", "val", "test") if simulated else ("train", "val", "test", "all")
-    splits = {split: dataset_from_config(config, split, log=False) for split in names}
-    noise = args.history_noise if simulated else 0.0
+    noise = args.history_noise if simulated(name) else 0.0
+    splits = {split: dataset_from_config(config, split, log=False) for split in ("train", "val", "test")}
     return config, {split: with_noisy_history(dataset, noise) for split, dataset in splits.items()}
 
 
 def transfer_sets(real: dict) -> dict:
-    """The windows of the real datasets ``real`` (name -> splits) that the sim-to-real table scores, by its names."""
-    return {where: real[location][split] for where, location, split in SIM_TO_REAL_SETS if location in real}
+    """The windows of the real datasets ``real`` (name -> (configuration, splits)) that the sim-to-real table scores,
+    by its names (a split not built yet, ``all``, read from the configuration's cache)."""
+    sets = {}
+    for where, location, split in SIM_TO_REAL_SETS:
+        if location in real:
+            config, splits = real[location]
+            sets[where] = splits[split] if split in splits else dataset_from_config(config, split, log=False)
+    return sets
 
 
 def measure(name: str, config: dict, splits: dict, args, transfer: dict | None) -> dict:
     traffic = regime_report(splits["test"], name, regime_ovm(config), progress=False).result["groups"]["overall"]
     epochs = 2 if args.quick else args.epochs
-    fitted = {split: splits[split] for split in ("train", "val", "test")}
     return {
-        "drivers": driver_spread(config) if config["data"]["source"] == "sim" else None,
+        "drivers": driver_spread(config) if simulated(name) else None,
         "traffic": traffic,
-        "predictability": predictability(fitted, protocol(config), epochs=epochs, transfer=transfer),
+        "predictability": predictability(splits, protocol(config), epochs=epochs, transfer=transfer),
     }
 
 
@@ -181,7 +188,7 @@ def main():
     if unknown:
         raise SystemExit(f"unknown dataset(s) {unknown}: of {list(DATASETS)}")
     built = {name: splits_of(name, args) for name in names}
-    real = {name: splits for name, (config, splits) in built.items() if config["data"]["source"] != "sim"}
+    real = {name: built[name] for name in names if not simulated(name)}
     transfer = transfer_sets(real) if args.transfer else {}
     if args.transfer and not transfer:
         raise SystemExit(f"--transfer: name a real dataset in --datasets, of {sorted(set(DATASETS) - set(real))}")
